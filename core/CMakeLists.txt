@@ -1,0 +1,16 @@
+# The navigation core: pure C++20 + Eigen. Nothing here may include gRPC,
+# protobuf, SQLite or spdlog.
+seamnav_core_module(base SOURCES status.cc)
+
+add_subdirectory(geo)
+add_subdirectory(signal)
+add_subdirectory(nmea)
+add_subdirectory(detect)
+add_subdirectory(pdr)
+
+seamnav_core_module(navigator SOURCES navigator.cc
+  DEPS seamnav_core_base seamnav_core_geo seamnav_core_signal seamnav_core_detect seamnav_core_pdr seamnav_core_nmea)
+
+# Everything of the core, for consumers that want all of it.
+add_library(seamnav_core INTERFACE)
+target_link_libraries(seamnav_core INTERFACE seamnav_core_navigator)
