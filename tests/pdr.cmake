@@ -1,1 +1,2 @@
-# tests for pdr
+seamnav_test(step_detector_test SOURCES core/step_detector_test.cc LIBS seamnav_core_pdr)
+seamnav_test(oxford_steps_data_test SOURCES data/oxford_steps_test.cc LIBS seamnav_core_pdr)

@@ -1,1 +1,1 @@
-seamnav_core_module(detect SOURCES detectors.cc DEPS seamnav_core_base seamnav_core_geo)
+seamnav_core_module(detect SOURCES detectors.cc sun.cc DEPS seamnav_core_base seamnav_core_geo)

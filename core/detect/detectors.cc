@@ -1,1 +1,527 @@
-// placeholder
+#include "core/detect/detectors.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <string>
+#include <utility>
+
+#include "core/geo/wgs84.h"
+
+namespace seamnav::core::detect {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr int kMaxMagCapacity = 1 << 16;
+constexpr int kDefaultMagCapacity = 401;
+constexpr double kMaxHysteresisS = 600.0;
+
+// Saturating int64 arithmetic: timestamps come from the outside world and an
+// overflow would be undefined behaviour.
+int64_t SatSub(int64_t a, int64_t b) {
+  int64_t r;
+  if (__builtin_sub_overflow(a, b, &r)) {
+    return b < 0 ? std::numeric_limits<int64_t>::max() : std::numeric_limits<int64_t>::min();
+  }
+  return r;
+}
+
+int64_t SatAdd(int64_t a, int64_t b) {
+  int64_t r;
+  if (__builtin_add_overflow(a, b, &r)) {
+    return b > 0 ? std::numeric_limits<int64_t>::max() : std::numeric_limits<int64_t>::min();
+  }
+  return r;
+}
+
+int64_t SecondsToNs(double s) {
+  if (!std::isfinite(s) || s <= 0.0) return 0;
+  return static_cast<int64_t>(std::llround(std::min(s, 1e9) * 1e9));
+}
+
+// ceil(window_s * rate) + 1, guarded against options that failed Validate().
+int MagCapacity(const DetectorOptions& o) {
+  const double window_s = static_cast<double>(o.window_ns) * 1e-9;
+  const double n = std::ceil(window_s * o.mag_max_rate_hz) + 1.0;
+  if (!std::isfinite(n) || n < 2.0) return kDefaultMagCapacity;
+  return static_cast<int>(std::min(n, static_cast<double>(kMaxMagCapacity)));
+}
+
+bool Finite(const Eigen::Vector3d& v) { return v.allFinite(); }
+
+std::string Fmt(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+Status Bad(const char* field, const std::string& limit, const std::string& got) {
+  return InvalidArgument(std::string("DetectorOptions.") + field + " must be " + limit + ", got " +
+                         got);
+}
+
+}  // namespace
+
+const char* ModeName(Mode mode) {
+  switch (mode) {
+    case Mode::kUnknown:
+      return "unknown";
+    case Mode::kIndoor:
+      return "indoor";
+    case Mode::kOutdoor:
+      return "outdoor";
+  }
+  return "unknown";
+}
+
+const char* VoteName(Vote vote) {
+  switch (vote) {
+    case Vote::kUnusable:
+      return "unusable";
+    case Vote::kIndoor:
+      return "indoor";
+    case Vote::kOutdoor:
+      return "outdoor";
+  }
+  return "unusable";
+}
+
+const char* LightReasonName(LightReason reason) {
+  switch (reason) {
+    case LightReason::kOk:
+      return "ok";
+    case LightReason::kNoReading:
+      return "no_reading";
+    case LightReason::kStale:
+      return "stale";
+    case LightReason::kCovered:
+      return "covered";
+    case LightReason::kTooDark:
+      return "too_dark";
+    case LightReason::kLowSun:
+      return "low_sun";
+  }
+  return "unknown";
+}
+
+const char* GnssReasonName(GnssReason reason) {
+  switch (reason) {
+    case GnssReason::kOk:
+      return "ok";
+    case GnssReason::kNeverSeen:
+      return "never_seen";
+    case GnssReason::kExpired:
+      return "expired";
+    case GnssReason::kStale:
+      return "stale";
+    case GnssReason::kNoFix:
+      return "no_fix";
+    case GnssReason::kHdop:
+      return "hdop";
+    case GnssReason::kAccuracy:
+      return "accuracy";
+    case GnssReason::kNoPrecision:
+      return "no_precision";
+    case GnssReason::kSatellites:
+      return "satellites";
+    case GnssReason::kJump:
+      return "jump";
+  }
+  return "unknown";
+}
+
+Status DetectorOptions::Validate() const {
+  constexpr int64_t kMaxWindowNs = 60 * kNsPerSecond;
+  if (window_ns <= 0 || window_ns > kMaxWindowNs) {
+    return Bad("window_ns", "in (0, 60e9]", std::to_string(window_ns));
+  }
+  if (!std::isfinite(light_outdoor_lux) || light_outdoor_lux <= 0.0) {
+    return Bad("light_outdoor_lux", "finite and > 0", Fmt(light_outdoor_lux));
+  }
+  if (!std::isfinite(proximity_far_cm) || proximity_far_cm < 0.0) {
+    return Bad("proximity_far_cm", "finite and >= 0", Fmt(proximity_far_cm));
+  }
+  if (!std::isfinite(light_min_uncovered_lux) || light_min_uncovered_lux < 0.0 ||
+      light_min_uncovered_lux >= light_outdoor_lux) {
+    return Bad("light_min_uncovered_lux", "finite, >= 0 and < light_outdoor_lux",
+               Fmt(light_min_uncovered_lux));
+  }
+  if (light_max_age_ns <= 0) {
+    return Bad("light_max_age_ns", "> 0", std::to_string(light_max_age_ns));
+  }
+  if (!std::isfinite(light_min_sun_elevation_deg) || light_min_sun_elevation_deg < -90.0 ||
+      light_min_sun_elevation_deg > 90.0) {
+    return Bad("light_min_sun_elevation_deg", "in [-90, 90]", Fmt(light_min_sun_elevation_deg));
+  }
+  if (!std::isfinite(mag_variance_outdoor_uT2) || mag_variance_outdoor_uT2 <= 0.0) {
+    return Bad("mag_variance_outdoor_uT2", "finite and > 0", Fmt(mag_variance_outdoor_uT2));
+  }
+  if (!std::isfinite(mag_max_rate_hz) || mag_max_rate_hz <= 0.0) {
+    return Bad("mag_max_rate_hz", "finite and > 0", Fmt(mag_max_rate_hz));
+  }
+  const double capacity = std::ceil(static_cast<double>(window_ns) * 1e-9 * mag_max_rate_hz) + 1.0;
+  if (capacity > kMaxMagCapacity) {
+    return Bad("mag_max_rate_hz",
+               "such that window_ns * rate <= " + std::to_string(kMaxMagCapacity - 1) + " samples",
+               Fmt(mag_max_rate_hz));
+  }
+  if (mag_min_samples < 2 || mag_min_samples > capacity) {
+    return Bad("mag_min_samples",
+               "in [2, " + Fmt(capacity) + "] (the window's ring-buffer capacity)",
+               std::to_string(mag_min_samples));
+  }
+  if (!std::isfinite(gnss_max_hdop) || gnss_max_hdop <= 0.0) {
+    return Bad("gnss_max_hdop", "finite and > 0", Fmt(gnss_max_hdop));
+  }
+  if (!std::isfinite(gnss_max_accuracy_m) || gnss_max_accuracy_m <= 0.0) {
+    return Bad("gnss_max_accuracy_m", "finite and > 0", Fmt(gnss_max_accuracy_m));
+  }
+  if (gnss_min_satellites < 0 || gnss_min_satellites > 128) {
+    return Bad("gnss_min_satellites", "in [0, 128]", std::to_string(gnss_min_satellites));
+  }
+  if (!std::isfinite(gnss_max_speed_mps) || gnss_max_speed_mps <= 0.0) {
+    return Bad("gnss_max_speed_mps", "finite and > 0", Fmt(gnss_max_speed_mps));
+  }
+  if (gnss_fix_timeout_ns <= 0) {
+    return Bad("gnss_fix_timeout_ns", "> 0", std::to_string(gnss_fix_timeout_ns));
+  }
+  if (gnss_availability_timeout_ns != 0 && gnss_availability_timeout_ns < gnss_fix_timeout_ns) {
+    return Bad("gnss_availability_timeout_ns", "0 (never) or >= gnss_fix_timeout_ns",
+               std::to_string(gnss_availability_timeout_ns));
+  }
+  if (!std::isfinite(hysteresis_outdoor_s) || hysteresis_outdoor_s < 0.0 ||
+      hysteresis_outdoor_s > kMaxHysteresisS) {
+    return Bad("hysteresis_outdoor_s", "in [0, 600]", Fmt(hysteresis_outdoor_s));
+  }
+  if (!std::isfinite(hysteresis_indoor_s) || hysteresis_indoor_s < 0.0 ||
+      hysteresis_indoor_s > kMaxHysteresisS) {
+    return Bad("hysteresis_indoor_s", "in [0, 600]", Fmt(hysteresis_indoor_s));
+  }
+  return Status::Ok();
+}
+
+// Every row of Table I is "outdoor iff every usable vote is outdoor": the table
+// only enumerates which of G and L are usable, with M always present. Folding
+// the usable votes with AND therefore reproduces all eight rows and extends
+// them naturally to a missing magnetometer.
+Mode FuseTableI(Vote g, Vote l, Vote m) {
+  bool any_usable = false;
+  bool all_outdoor = true;
+  for (Vote v : {g, l, m}) {
+    if (!IsUsable(v)) continue;
+    any_usable = true;
+    all_outdoor = all_outdoor && v == Vote::kOutdoor;
+  }
+  if (!any_usable) return Mode::kUnknown;
+  return all_outdoor ? Mode::kOutdoor : Mode::kIndoor;
+}
+
+LightCheck CheckLight(const LightInput& input, const DetectorOptions& options) {
+  if (!input.lux.has_value() || !std::isfinite(*input.lux)) {
+    return {Vote::kUnusable, LightReason::kNoReading};
+  }
+  if (input.age_ns > options.light_max_age_ns) return {Vote::kUnusable, LightReason::kStale};
+  const double lux = *input.lux;
+  if (input.proximity_cm.has_value()) {
+    // The paper: "if the output of distance sensor is greater than 0, the light
+    // sensor is available". A NaN distance fails the comparison: covered.
+    if (!(*input.proximity_cm > options.proximity_far_cm)) {
+      return {Vote::kUnusable, LightReason::kCovered};
+    }
+  } else if (!(lux >= options.light_min_uncovered_lux)) {
+    return {Vote::kUnusable, LightReason::kTooDark};
+  }
+  if (options.light_daylight_rule && input.sun_elevation_deg.has_value() &&
+      *input.sun_elevation_deg < options.light_min_sun_elevation_deg) {
+    return {Vote::kUnusable, LightReason::kLowSun};
+  }
+  return {lux > options.light_outdoor_lux ? Vote::kOutdoor : Vote::kIndoor, LightReason::kOk};
+}
+
+Vote LightVote(double lux, std::optional<double> proximity_cm, const DetectorOptions& options) {
+  LightInput input;
+  input.lux = lux;
+  input.proximity_cm = proximity_cm;
+  return CheckLight(input, options).vote;
+}
+
+Vote MagVote(double variance_uT2, int n, const DetectorOptions& options) {
+  if (n < options.mag_min_samples || n < 2 || !std::isfinite(variance_uT2) || variance_uT2 < 0.0) {
+    return Vote::kUnusable;
+  }
+  return variance_uT2 < options.mag_variance_outdoor_uT2 ? Vote::kOutdoor : Vote::kIndoor;
+}
+
+MagWindow::MagWindow(int capacity)
+    : capacity_(std::max(capacity, 2)),
+      t_ns_(static_cast<size_t>(capacity_)),
+      xyz_uT_(3 * static_cast<size_t>(capacity_)) {}
+
+void MagWindow::Push(int64_t t_ns, const Eigen::Vector3d& mag_uT) {
+  t_ns_[static_cast<size_t>(head_)] = t_ns;
+  float* p = &xyz_uT_[3 * static_cast<size_t>(head_)];
+  p[0] = static_cast<float>(mag_uT.x());
+  p[1] = static_cast<float>(mag_uT.y());
+  p[2] = static_cast<float>(mag_uT.z());
+  head_ = head_ + 1 == capacity_ ? 0 : head_ + 1;
+  if (size_ < capacity_) ++size_;
+}
+
+void MagWindow::Clear() {
+  head_ = 0;
+  size_ = 0;
+}
+
+MagWindow::Stats MagWindow::Compute(int64_t from_ns, int64_t to_ns) const {
+  // Samples are time-ordered, so the ones in (from, to] are one contiguous run
+  // in ring order: skip the newest ones after `to`, then count back to `from`.
+  auto slot = [this](int k) {  // k-th newest sample, k = 0 is the newest
+    int i = head_ - 1 - k;
+    return i < 0 ? i + capacity_ : i;
+  };
+  int k = 0;
+  while (k < size_ && t_ns_[static_cast<size_t>(slot(k))] > to_ns) ++k;
+  const int newest = k;
+  while (k < size_ && t_ns_[static_cast<size_t>(slot(k))] > from_ns) ++k;
+  Stats stats;
+  stats.n = k - newest;
+  if (stats.n < 2) return stats;
+
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (int j = newest; j < k; ++j) {
+    const float* p = &xyz_uT_[3 * static_cast<size_t>(slot(j))];
+    sum += Eigen::Vector3d(p[0], p[1], p[2]);
+  }
+  const Eigen::Vector3d mean = sum / stats.n;
+  double sq = 0.0;
+  for (int j = newest; j < k; ++j) {
+    const float* p = &xyz_uT_[3 * static_cast<size_t>(slot(j))];
+    sq += (Eigen::Vector3d(p[0], p[1], p[2]) - mean).squaredNorm();
+  }
+  stats.total_variance_uT2 = sq / (stats.n - 1);
+  return stats;
+}
+
+GnssCheck CheckGnssFix(const GnssFix& fix, const GnssFix* last_accepted,
+                       const DetectorOptions& options) {
+  // (1) The fix itself.
+  if (!fix.valid || !std::isfinite(fix.lat_deg) || !std::isfinite(fix.lon_deg) ||
+      std::abs(fix.lat_deg) > 90.0 || std::abs(fix.lon_deg) > 180.0) {
+    return {Vote::kIndoor, GnssReason::kNoFix};
+  }
+  // (2) Precision: HDOP < 3 (strict, as the paper), else the accuracy radius.
+  // Negative or NaN values fail the comparisons.
+  if (fix.hdop.has_value()) {
+    if (!(*fix.hdop >= 0.0 && *fix.hdop < options.gnss_max_hdop)) {
+      return {Vote::kIndoor, GnssReason::kHdop};
+    }
+  } else if (fix.accuracy_m.has_value()) {
+    if (!(*fix.accuracy_m >= 0.0 && *fix.accuracy_m <= options.gnss_max_accuracy_m)) {
+      return {Vote::kIndoor, GnssReason::kAccuracy};
+    }
+  } else {
+    return {Vote::kIndoor, GnssReason::kNoPrecision};
+  }
+  // (2) Satellites: used, else visible, else unchecked.
+  const std::optional<int> satellites =
+      fix.satellites_used.has_value() ? fix.satellites_used : fix.satellites_visible;
+  if (satellites.has_value() && *satellites < options.gnss_min_satellites) {
+    return {Vote::kIndoor, GnssReason::kSatellites};
+  }
+  // (3) Walking reach from the last accepted fix. Compared as a product so a
+  // repeated fix (same time, same place) passes.
+  if (last_accepted != nullptr) {
+    const double dt_s = static_cast<double>(SatSub(fix.t_ns, last_accepted->t_ns)) * 1e-9;
+    const double d_m = geo::HaversineDistanceM(last_accepted->lat_deg, last_accepted->lon_deg,
+                                               fix.lat_deg, fix.lon_deg);
+    if (!(d_m <= options.gnss_max_speed_mps * std::max(dt_s, 0.0))) {
+      return {Vote::kIndoor, GnssReason::kJump};
+    }
+  }
+  return {Vote::kOutdoor, GnssReason::kOk};
+}
+
+ModeHysteresis::ModeHysteresis(double hold_outdoor_s, double hold_indoor_s, int64_t window_ns)
+    : hold_outdoor_ns_(SecondsToNs(hold_outdoor_s)),
+      hold_indoor_ns_(SecondsToNs(hold_indoor_s)),
+      window_ns_(std::max<int64_t>(window_ns, 0)) {}
+
+Mode ModeHysteresis::Update(int64_t t_ns, Mode raw) {
+  if (raw == Mode::kUnknown) {
+    pending_ = Mode::kUnknown;
+    return mode_;
+  }
+  if (mode_ == Mode::kUnknown) {  // the first decision sets the mode directly
+    mode_ = raw;
+    pending_ = Mode::kUnknown;
+    return mode_;
+  }
+  if (raw == mode_) {
+    pending_ = Mode::kUnknown;
+    return mode_;
+  }
+  if (pending_ != raw) {
+    pending_ = raw;
+    pending_since_ns_ = t_ns;
+  }
+  // The streak's evidence spans from the start of its first window to t_ns;
+  // half a window of slack makes "k windows" mean k evaluations despite jitter.
+  const int64_t span_ns = SatAdd(SatSub(t_ns, pending_since_ns_), window_ns_);
+  const int64_t hold_ns = raw == Mode::kOutdoor ? hold_outdoor_ns_ : hold_indoor_ns_;
+  if (SatAdd(span_ns, window_ns_ / 2) > hold_ns) {
+    mode_ = raw;
+    pending_ = Mode::kUnknown;
+  }
+  return mode_;
+}
+
+EnvironmentDetector::EnvironmentDetector(DetectorOptions options)
+    : options_(options),
+      mag_window_(MagCapacity(options_)),
+      hysteresis_(options_.hysteresis_outdoor_s, options_.hysteresis_indoor_s, options_.window_ns) {
+}
+
+StatusOr<EnvironmentDetector> EnvironmentDetector::Create(DetectorOptions options) {
+  if (Status s = options.Validate(); !s.ok()) return s;
+  return EnvironmentDetector(options);
+}
+
+void EnvironmentDetector::AddLight(const LightSample& sample) {
+  if (!std::isfinite(sample.lux) || sample.lux < 0.0) {
+    ++stats_.invalid;
+    return;
+  }
+  if (has_light_ && sample.t_ns < light_t_ns_) {
+    ++stats_.out_of_order;
+    return;
+  }
+  has_light_ = true;
+  light_t_ns_ = sample.t_ns;
+  lux_ = sample.lux;
+}
+
+void EnvironmentDetector::AddProximity(const ProximitySample& sample) {
+  if (!std::isfinite(sample.distance_cm) || sample.distance_cm < 0.0) {
+    ++stats_.invalid;
+    return;
+  }
+  if (has_proximity_ && sample.t_ns < proximity_t_ns_) {
+    ++stats_.out_of_order;
+    return;
+  }
+  has_proximity_ = true;
+  proximity_t_ns_ = sample.t_ns;
+  proximity_cm_ = sample.distance_cm;
+}
+
+void EnvironmentDetector::AddMag(const MagSample& sample) {
+  if (!Finite(sample.mag_uT)) {
+    ++stats_.invalid;
+    return;
+  }
+  if (has_mag_ && sample.t_ns < mag_t_ns_) {
+    ++stats_.out_of_order;
+    return;
+  }
+  has_mag_ = true;
+  mag_t_ns_ = sample.t_ns;
+  mag_window_.Push(sample.t_ns, sample.mag_uT);
+}
+
+void EnvironmentDetector::AddGnss(const GnssFix& fix) {
+  if (has_gnss_ && fix.t_ns < gnss_t_ns_) {
+    ++stats_.out_of_order;
+    return;
+  }
+  has_gnss_ = true;
+  gnss_t_ns_ = fix.t_ns;
+  gnss_check_ = CheckGnssFix(fix, has_accepted_fix_ ? &accepted_fix_ : nullptr, options_);
+  if (gnss_check_.vote == Vote::kOutdoor) {
+    has_accepted_fix_ = true;
+    accepted_fix_ = fix;
+  }
+  // Any fix with usable coordinates locates the sun well enough, even one that
+  // failed the quality checks.
+  if (gnss_check_.reason != GnssReason::kNoFix) {
+    has_position_ = true;
+    lat_deg_ = fix.lat_deg;
+    lon_deg_ = fix.lon_deg;
+  }
+}
+
+void EnvironmentDetector::SetUtc(int64_t t_ns, double unix_time_s) {
+  if (!std::isfinite(unix_time_s)) {
+    ++stats_.invalid;
+    return;
+  }
+  has_utc_ = true;
+  utc_minus_session_s_ = unix_time_s - static_cast<double>(t_ns) * 1e-9;
+}
+
+void EnvironmentDetector::SetPosition(double lat_deg, double lon_deg) {
+  if (!std::isfinite(lat_deg) || !std::isfinite(lon_deg) || std::abs(lat_deg) > 90.0 ||
+      std::abs(lon_deg) > 180.0) {
+    ++stats_.invalid;
+    return;
+  }
+  has_position_ = true;
+  lat_deg_ = lat_deg;
+  lon_deg_ = lon_deg;
+}
+
+GnssCheck EnvironmentDetector::GnssAt(int64_t t_ns) const {
+  if (!has_gnss_) return {Vote::kUnusable, GnssReason::kNeverSeen};
+  const int64_t age_ns = std::max<int64_t>(SatSub(t_ns, gnss_t_ns_), 0);
+  if (options_.gnss_availability_timeout_ns > 0 && age_ns > options_.gnss_availability_timeout_ns) {
+    return {Vote::kUnusable, GnssReason::kExpired};
+  }
+  if (age_ns > options_.gnss_fix_timeout_ns) return {Vote::kIndoor, GnssReason::kStale};
+  return gnss_check_;
+}
+
+Decision EnvironmentDetector::Evaluate(int64_t t_ns) {
+  if (has_evaluated_ && t_ns < last_decision_.t_ns) {
+    ++stats_.out_of_order;
+    return last_decision_;
+  }
+  ++stats_.evaluations;
+  Decision d;
+  d.t_ns = t_ns;
+
+  const GnssCheck g = GnssAt(t_ns);
+  d.gnss = g.vote;
+  d.gnss_reason = g.reason;
+
+  if (has_utc_ && has_position_) {
+    const double unix_s = utc_minus_session_s_ + static_cast<double>(t_ns) * 1e-9;
+    d.sun_elevation_deg = SunElevationDeg(unix_s, lat_deg_, lon_deg_);
+  }
+  LightInput light;
+  if (has_light_) {
+    light.lux = lux_;
+    light.age_ns = std::max<int64_t>(SatSub(t_ns, light_t_ns_), 0);
+    d.lux = lux_;
+  }
+  if (has_proximity_) light.proximity_cm = proximity_cm_;
+  if (std::isfinite(d.sun_elevation_deg)) light.sun_elevation_deg = d.sun_elevation_deg;
+  const LightCheck l = CheckLight(light, options_);
+  d.light = l.vote;
+  d.light_reason = l.reason;
+
+  const MagWindow::Stats m = mag_window_.Compute(SatSub(t_ns, options_.window_ns), t_ns);
+  d.mag_samples = m.n;
+  d.mag_variance_uT2 = m.total_variance_uT2;
+  d.mag = MagVote(m.total_variance_uT2, m.n, options_);
+
+  d.gnss_usable = IsUsable(d.gnss);
+  d.light_usable = IsUsable(d.light);
+  d.mag_usable = IsUsable(d.mag);
+  d.raw = FuseTableI(d.gnss, d.light, d.mag);
+  d.mode = hysteresis_.Update(t_ns, d.raw);
+
+  has_evaluated_ = true;
+  last_decision_ = d;
+  return d;
+}
+
+}  // namespace seamnav::core::detect

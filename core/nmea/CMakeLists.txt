@@ -1,1 +1,1 @@
-seamnav_core_module(nmea SOURCES nmea.cc DEPS seamnav_core_base)
+seamnav_core_module(nmea SOURCES nmea.cc fix_assembler.cc DEPS seamnav_core_base)

@@ -1,1 +1,182 @@
-// placeholder
+#include "core/pdr/gyro_heading.h"
+
+#include <cmath>
+
+namespace seamnav::core::pdr {
+namespace {
+
+bool Finite(double v) { return std::isfinite(v); }
+
+int64_t SecondsToNs(double s) { return static_cast<int64_t>(std::llround(s * 1e9)); }
+
+bool SameSign(double a, double b) { return (a > 0.0 && b > 0.0) || (a < 0.0 && b < 0.0); }
+
+}  // namespace
+
+Status GyroHeadingOptions::Validate() const {
+  if (!Finite(turn_threshold_radps) || turn_threshold_radps <= 0.0) {
+    return InvalidArgument("GyroHeadingOptions: turn_threshold_radps must be > 0");
+  }
+  if (!Finite(block_duration_s) || block_duration_s < 0.1 || block_duration_s > 10.0) {
+    return InvalidArgument("GyroHeadingOptions: block_duration_s must be in [0.1, 10]");
+  }
+  if (!Finite(edge_threshold_radps) || edge_threshold_radps < 0.0 ||
+      edge_threshold_radps >= turn_threshold_radps) {
+    return InvalidArgument(
+        "GyroHeadingOptions: edge_threshold_radps must be in [0, turn_threshold_radps)");
+  }
+  if (!Finite(max_sample_gap_s) || max_sample_gap_s <= 0.0 || max_sample_gap_s > block_duration_s) {
+    return InvalidArgument("GyroHeadingOptions: max_sample_gap_s must be in (0, block_duration_s]");
+  }
+  if (!Finite(min_partial_block_fraction) || min_partial_block_fraction < 0.0 ||
+      min_partial_block_fraction > 1.0) {
+    return InvalidArgument("GyroHeadingOptions: min_partial_block_fraction must be in [0, 1]");
+  }
+  if (!Finite(tilt_correction_gain_per_s) || tilt_correction_gain_per_s < 0.0 ||
+      tilt_correction_gain_per_s > 20.0) {
+    return InvalidArgument("GyroHeadingOptions: tilt_correction_gain_per_s must be in [0, 20]");
+  }
+  if (mode != VerticalRateMode::kPaperZAxis && mode != VerticalRateMode::kGravityProjected) {
+    return InvalidArgument("GyroHeadingOptions: unknown mode");
+  }
+  return Status::Ok();
+}
+
+GyroHeading::GyroHeading(const GyroHeadingOptions& options)
+    : options_(options),
+      block_ns_(SecondsToNs(options.block_duration_s)),
+      max_gap_ns_(SecondsToNs(options.max_sample_gap_s)),
+      min_partial_ns_(SecondsToNs(options.min_partial_block_fraction * options.block_duration_s)) {}
+
+StatusOr<GyroHeading> GyroHeading::Create(const GyroHeadingOptions& options) {
+  if (Status s = options.Validate(); !s.ok()) return s;
+  return GyroHeading(options);
+}
+
+void GyroHeading::SetHeading(double heading_rad) {
+  if (!Finite(heading_rad)) {
+    ++invalid_count_;
+    return;
+  }
+  heading_rad_ = WrapTwoPi(heading_rad);
+  integrated_heading_rad_ = heading_rad_;
+  turning_ = false;
+  prev_valid_ = false;
+  StartBlock();
+  if (attitude_initialized_) attitude_.SetHeading(heading_rad_);
+}
+
+void GyroHeading::StartBlock() {
+  block_ccw_rad_ = 0.0;
+  block_covered_ns_ = 0;
+}
+
+void GyroHeading::AddGyro(const GyroSample& s, const Eigen::Vector3d& up_unit_body) {
+  if (!s.gyro_radps.allFinite()) {
+    ++invalid_count_;
+    return;
+  }
+  const double up_norm2 = up_unit_body.squaredNorm();
+  const bool up_ok = Finite(up_norm2) && up_norm2 >= 0.25;
+  double vertical_radps = 0.0;  // counter-clockwise about up
+  if (options_.mode == VerticalRateMode::kGravityProjected) {
+    if (!up_ok) {
+      ++invalid_count_;
+      return;
+    }
+    vertical_radps = s.gyro_radps.dot(up_unit_body) / std::sqrt(up_norm2);
+  } else {
+    vertical_radps = s.gyro_radps.z();  // Android z: out of the screen = up when flat
+  }
+  const Eigen::Vector3d omega_b = AndroidToBody(s.gyro_radps);
+
+  if (!attitude_initialized_) {
+    if (up_ok) {
+      attitude_ = Attitude::FromGravity(up_unit_body, heading_rad_).value();
+    } else {
+      attitude_ = Attitude::FromEuler(heading_rad_, 0.0, 0.0);
+    }
+    attitude_initialized_ = true;
+  }
+
+  if (has_last_ && s.t_ns <= last_t_ns_) {
+    ++out_of_order_count_;
+    return;
+  }
+  ++sample_count_;
+  const bool first = !has_last_;
+  const int64_t dt_ns = s.t_ns - last_t_ns_;
+  const Eigen::Vector3d last_omega_b = last_omega_b_radps_;
+  const double last_vertical = last_vertical_radps_;
+  has_last_ = true;
+  last_t_ns_ = s.t_ns;
+  last_vertical_radps_ = vertical_radps;
+  last_omega_b_radps_ = omega_b;
+  if (first) return;
+  if (dt_ns > max_gap_ns_) {
+    ++gap_count_;
+    CloseBlock(/*partial=*/true);
+    return;
+  }
+
+  const double dt_s = static_cast<double>(dt_ns) * 1e-9;
+  const double d_ccw_rad = 0.5 * (vertical_radps + last_vertical) * dt_s;  // midpoint rule
+  block_ccw_rad_ += d_ccw_rad;
+  block_covered_ns_ += dt_ns;
+  integrated_heading_rad_ -= d_ccw_rad;  // counter-clockwise decreases a clockwise heading
+
+  Eigen::Vector3d omega_mid = 0.5 * (omega_b + last_omega_b);
+  if (options_.tilt_correction_gain_per_s > 0.0 && up_ok) {
+    // Rotates the predicted up towards the measured one; the correction is
+    // perpendicular to up, so it leaves the heading alone.
+    const Eigen::Vector3d up_meas_b = AndroidToBody(up_unit_body) / std::sqrt(up_norm2);
+    omega_mid += options_.tilt_correction_gain_per_s * up_meas_b.cross(attitude_.up_body());
+  }
+  attitude_.Propagate(omega_mid, dt_s);
+
+  if (block_covered_ns_ >= block_ns_) CloseBlock(/*partial=*/false);
+}
+
+void GyroHeading::CloseBlock(bool partial) {
+  const int64_t covered_ns = block_covered_ns_;
+  const double ccw_rad = block_ccw_rad_;
+  StartBlock();
+  if (covered_ns <= 0 || (partial && covered_ns < min_partial_ns_)) {
+    prev_valid_ = false;
+    turning_ = false;
+    return;
+  }
+  const double mean_radps = ccw_rad / (static_cast<double>(covered_ns) * 1e-9);
+  const bool turn = std::abs(mean_radps) > options_.turn_threshold_radps;  // eq. (7)
+  bool applied = false;
+  if (turn) {
+    heading_rad_ -= ccw_rad;
+    applied = true;
+    ++turn_block_count_;
+    // Lead-in of the turn, held by the previous block.
+    if (options_.edge_recovery && prev_valid_ && !prev_turn_ && !prev_applied_ &&
+        SameSign(prev_ccw_rad_, ccw_rad) &&
+        std::abs(prev_mean_radps_) > options_.edge_threshold_radps) {
+      heading_rad_ -= prev_ccw_rad_;
+    }
+  } else {
+    ++held_block_count_;
+    // Lead-out of the previous turn.
+    if (options_.edge_recovery && prev_valid_ && prev_turn_ && SameSign(prev_ccw_rad_, ccw_rad) &&
+        std::abs(mean_radps) > options_.edge_threshold_radps) {
+      heading_rad_ -= ccw_rad;
+      applied = true;
+    }
+  }
+  heading_rad_ = WrapTwoPi(heading_rad_);
+  integrated_heading_rad_ = WrapTwoPi(integrated_heading_rad_);
+  turning_ = turn;
+  // After a gap the next block is not adjacent to this one.
+  prev_valid_ = !partial;
+  prev_turn_ = turn;
+  prev_applied_ = applied;
+  prev_ccw_rad_ = ccw_rad;
+  prev_mean_radps_ = mean_radps;
+}
+
+}  // namespace seamnav::core::pdr

@@ -1,0 +1,398 @@
+// Indoor/outdoor detection after Zeng et al., IEEE Sensors J. 2018, section II:
+// three per-second detectors (light II-A, magnetic II-B, GNSS II-C) fused by the
+// "AND" decision table (Table I, II-D), plus what the paper leaves open:
+// usability rules for phones without a proximity sensor, a daylight rule for
+// the light sensor, GNSS staleness and hysteresis on the reported mode.
+//
+// Votes follow the paper's notation G(), L(), M(): 1 = outdoor, 0 = indoor, and
+// here -1 = the detector has no usable evidence this second.
+//
+// Time is int64 nanoseconds on the session's monotonic clock (see
+// core/samples.h). Nothing here allocates after construction; nothing here is
+// thread-safe: one EnvironmentDetector per session, used from one thread at a
+// time. The pure functions are thread-safe.
+#pragma once
+
+#include <cstdint>
+#include <limits>
+#include <optional>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/samples.h"
+#include "core/status.h"
+
+namespace seamnav::core::detect {
+
+inline constexpr int64_t kNsPerSecond = 1'000'000'000;
+
+// The walker's environment as reported to the navigator.
+enum class Mode { kUnknown, kIndoor, kOutdoor };
+// "unknown", "indoor" or "outdoor".
+const char* ModeName(Mode mode);
+
+// One detector's verdict for one evaluation. The integer values are the
+// paper's Table I notation (1 outdoor, 0 indoor); -1 means "not usable".
+enum class Vote : int8_t { kUnusable = -1, kIndoor = 0, kOutdoor = 1 };
+// "unusable", "indoor" or "outdoor".
+const char* VoteName(Vote vote);
+inline bool IsUsable(Vote vote) { return vote != Vote::kUnusable; }
+
+// Every threshold of section II as a named option; defaults are the paper's
+// values where the paper gives one, otherwise the documented choice here.
+struct DetectorOptions {
+  // --- Evaluation ---------------------------------------------------------
+  // Length of the magnetic variance window ("total variance per second",
+  // II-B) and the nominal spacing of Evaluate() calls. Range (0, 60 s].
+  int64_t window_ns = kNsPerSecond;
+
+  // --- Light, section II-A -------------------------------------------------
+  // L = outdoor iff lux > light_outdoor_lux (paper: 500 lux; indoor <= 300,
+  // outdoor daylight >= 2000).
+  double light_outdoor_lux = 500.0;
+  // With a proximity sensor, light is usable only while the latest proximity
+  // reading is > proximity_far_cm (the paper's "distance sensor > 0"; phones
+  // report 0 when covered and their maximum range, e.g. 5 or 8 cm, when not).
+  double proximity_far_cm = 0.0;
+  // Beyond the paper: a phone that has reported no proximity sample in this
+  // session (many have none, or report only on change) cannot tell "covered"
+  // from "dark". Its light is usable only when lux >= light_min_uncovered_lux:
+  // a covered sensor (pocket, bag) reads ~0 lux, while any lit room reads tens
+  // of lux. Must be < light_outdoor_lux.
+  double light_min_uncovered_lux = 5.0;
+  // A light reading older than this is unusable (sensor off or stuck). Android
+  // reports light on change, but real lux is noisy and arrives at several Hz
+  // (the IPIN 2023 phones: ~6 Hz), so 5 s of silence means no information.
+  int64_t light_max_age_ns = 5 * kNsPerSecond;
+  // Beyond the paper: light is unusable while the sun is low, because outdoor
+  // illuminance then falls below light_outdoor_lux and L would veto outdoor
+  // (Table I is an AND). Applied only when both a UTC time (SetUtc) and a
+  // position (a valid GNSS fix or SetPosition) are known; otherwise the rule is
+  // silently skipped.
+  bool light_daylight_rule = true;
+  // Sun elevation (geometric, degrees) below which light is unusable. Default
+  // +5 deg rather than civil twilight (-6 deg): horizontal illuminance under
+  // an overcast sky is roughly 300 + 21000 sin(h) lux (Krochmann), i.e. it is
+  // only safely above 500 lux once the sun is a few degrees up; between -6 and
+  // ~+3 deg an outdoor phone would read < 500 lux and wrongly vote indoor. Set
+  // -6 for the civil-twilight definition of night. Range [-90, 90].
+  double light_min_sun_elevation_deg = 5.0;
+
+  // --- Magnetic, section II-B ----------------------------------------------
+  // M = outdoor iff the total variance over the last window < this (paper: 4;
+  // outdoor ~< 3, indoor ~> 5). Total variance = sum of the three per-axis
+  // sample variances (divisor n - 1) of the samples in (t - window_ns, t].
+  double mag_variance_outdoor_uT2 = 4.0;
+  // M is usable only with at least this many samples in the window (>= 2).
+  int mag_min_samples = 5;
+  // Sizes the ring buffer: ceil(window_s * mag_max_rate_hz) + 1 samples. At
+  // higher rates only the newest that many samples of the window are used.
+  double mag_max_rate_hz = 400.0;
+
+  // --- GNSS, section II-C ----------------------------------------------------
+  // Criterion (2): HDOP < gnss_max_hdop (strict, paper: 3).
+  double gnss_max_hdop = 3.0;
+  // Used only when a fix has no HDOP (Android Location gives a 68% horizontal
+  // accuracy radius instead): accuracy_m <= gnss_max_accuracy_m. Default 10 m
+  // = HDOP 3 times a ~3.3 m smartphone user-equivalent range error, i.e. the
+  // same geometry limit expressed as a radius. A fix with neither HDOP nor
+  // accuracy cannot be checked and votes indoor.
+  double gnss_max_accuracy_m = 10.0;
+  // Criterion (2): satellites used >= gnss_min_satellites (paper: 4). When a
+  // fix reports only satellites visible, that count is checked instead (the
+  // paper's own section IV states the rule with visible satellites); when it
+  // reports neither, the count is not checked (Android Location fixes often
+  // carry no count, and criteria (1) and the precision bound still apply).
+  int gnss_min_satellites = 4;
+  // Criterion (3): the distance from the last accepted fix must be
+  // <= gnss_max_speed_mps * elapsed time (paper: 3 m in 1 s for walking;
+  // raise for runners). Great-circle distance (geo::HaversineDistanceM).
+  double gnss_max_speed_mps = 3.0;
+  // A GNSS message older than this is no current valid fix: G votes indoor.
+  int64_t gnss_fix_timeout_ns = 2 * kNsPerSecond;
+  // GNSS availability (Table I's first column): GNSS is "available" once the
+  // session has seen any GNSS message, valid fix or no-fix report, because
+  // that shows the receiver is on; from then on silence or a poor fix is
+  // evidence of being indoors (G = 0). Before the first message G is unusable
+  // and Table I's no-satellite rows apply. If > 0, availability expires after
+  // this much GNSS silence (e.g. an app that switches GNSS off to save power);
+  // 0 = never expires (default). Must be 0 or >= gnss_fix_timeout_ns.
+  int64_t gnss_availability_timeout_ns = 0;
+
+  // --- Hysteresis, beyond the paper ------------------------------------------
+  // The reported mode switches only after the raw Table I decision has held
+  // over consecutive evaluations whose windows span at least this long (half
+  // a window of slack absorbs evaluation jitter). At 1 Hz evaluation, a hold
+  // of k seconds means k consecutive evaluations; 0 or one window = no delay.
+  // Default 2 s each way: two agreeing seconds stop single-second flips (a
+  // parked car next to the path, a GNSS glitch in a semi-open area) while
+  // adding only 1 s of latency. The first decision sets the mode directly.
+  // Range [0, 600].
+  double hysteresis_outdoor_s = 2.0;  // indoor -> outdoor
+  double hysteresis_indoor_s = 2.0;   // outdoor -> indoor
+
+  // OK, or INVALID_ARGUMENT naming the first bad field and its limit.
+  Status Validate() const;
+};
+
+// ----------------------------------------------------------------------------
+// Table I.
+
+// The paper's Table I ("AND" logic, II-D): the outdoor mode only when every
+// usable detector says outdoor.
+//   satellite and light available: outdoor iff G(1), L(1), M(1)   (rows 1-2)
+//   satellite only:                outdoor iff G(1), M(1)         (rows 3-4)
+//   light only:                    outdoor iff L(1), M(1)         (rows 5-6)
+//   neither:                       outdoor iff M(1)               (rows 7-8)
+// Beyond the table (magnetometer unusable, e.g. a phone without one or too
+// few samples): the same AND over whatever of G and L is usable; kUnknown when
+// no vote is usable at all.
+Mode FuseTableI(Vote g, Vote l, Vote m);
+
+// ----------------------------------------------------------------------------
+// Light, section II-A.
+
+enum class LightReason : uint8_t {
+  kOk,         // usable; the vote is the threshold test
+  kNoReading,  // no light sample yet
+  kStale,      // latest reading older than light_max_age_ns
+  kCovered,    // proximity reads near (<= proximity_far_cm)
+  kTooDark,    // no proximity sensor and lux < light_min_uncovered_lux
+  kLowSun,     // daylight rule: sun below light_min_sun_elevation_deg
+};
+const char* LightReasonName(LightReason reason);
+
+struct LightCheck {
+  Vote vote = Vote::kUnusable;
+  LightReason reason = LightReason::kNoReading;
+};
+
+struct LightInput {
+  std::optional<double> lux;  // latest reading; nullopt: none yet
+  int64_t age_ns = 0;         // evaluation time minus reading time
+  // Latest proximity reading, cm; nullopt: the phone has shown no proximity
+  // sensor in this session.
+  std::optional<double> proximity_cm;
+  // Sun elevation at the evaluation time and place, degrees; nullopt: unknown
+  // (the daylight rule is then not applied).
+  std::optional<double> sun_elevation_deg;
+};
+
+// The light detector with its usability rules, in this order: reading
+// present, fresh, uncovered (proximity far, or bright enough without a
+// proximity sensor), sun high enough; then L = outdoor iff lux > threshold.
+LightCheck CheckLight(const LightInput& input, const DetectorOptions& options);
+
+// Shorthand for a fresh reading with the daylight rule not applying.
+Vote LightVote(double lux, std::optional<double> proximity_cm, const DetectorOptions& options = {});
+
+// Geometric elevation of the sun's centre above the horizon, degrees, at a
+// UTC instant (seconds since 1970-01-01T00:00:00Z, no leap seconds) seen
+// from a WGS84 latitude/longitude (east positive). NOAA's solar calculator
+// equations (Meeus, Astronomical Algorithms, low-precision solar position);
+// error well under 0.1 deg for 1900-2100. No atmospheric refraction.
+double SunElevationDeg(double unix_time_s, double lat_deg, double lon_deg);
+
+// ----------------------------------------------------------------------------
+// Magnetic, section II-B.
+
+// M for one window: unusable with fewer than mag_min_samples samples or a
+// non-finite variance; else outdoor iff variance_uT2 < mag_variance_outdoor_uT2.
+Vote MagVote(double variance_uT2, int n, const DetectorOptions& options = {});
+
+// Fixed-capacity ring buffer of magnetometer samples for the windowed total
+// variance. Push is O(1) and allocation-free; Compute is O(samples in range)
+// with a two-pass (mean, then squared deviations) sum in double, which stays
+// exact to rounding even for a 50 uT field varying by 0.01 uT. Values are
+// stored as float (resolution ~4e-6 uT at 60 uT, far below sensor noise).
+class MagWindow {
+ public:
+  struct Stats {
+    int n = 0;
+    // Sum of per-axis sample variances (divisor n - 1), uT^2; NaN if n < 2.
+    double total_variance_uT2 = std::numeric_limits<double>::quiet_NaN();
+  };
+
+  // capacity >= 2 samples (smaller values are raised to 2).
+  explicit MagWindow(int capacity);
+
+  // Precondition: t_ns not earlier than the previous Push (the detector
+  // enforces it). When full, the oldest sample is overwritten.
+  void Push(int64_t t_ns, const Eigen::Vector3d& mag_uT);
+  // Over the stored samples with from_ns < t <= to_ns.
+  Stats Compute(int64_t from_ns, int64_t to_ns) const;
+
+  int capacity() const { return capacity_; }
+  int size() const { return size_; }
+  void Clear();
+
+ private:
+  int capacity_;
+  int head_ = 0;  // next slot to write
+  int size_ = 0;
+  std::vector<int64_t> t_ns_;
+  std::vector<float> xyz_uT_;  // 3 per sample
+};
+
+// ----------------------------------------------------------------------------
+// GNSS, section II-C.
+
+enum class GnssReason : uint8_t {
+  kOk,           // criteria (1)-(3) met: G = outdoor
+  kNeverSeen,    // no GNSS message this session: G unusable
+  kExpired,      // silent longer than gnss_availability_timeout_ns: unusable
+  kStale,        // latest message older than gnss_fix_timeout_ns: indoor
+  kNoFix,        // (1) fix not valid, or coordinates not finite / out of range
+  kHdop,         // (2) HDOP not < gnss_max_hdop
+  kAccuracy,     // (2) no HDOP and accuracy_m > gnss_max_accuracy_m
+  kNoPrecision,  // (2) neither HDOP nor accuracy given
+  kSatellites,   // (2) satellites used (or visible) < gnss_min_satellites
+  kJump,         // (3) jump from the last accepted fix beyond walking reach
+};
+const char* GnssReasonName(GnssReason reason);
+
+struct GnssCheck {
+  Vote vote = Vote::kUnusable;
+  GnssReason reason = GnssReason::kNeverSeen;
+};
+
+// Criteria (1)-(3) for one fix; never returns kUnusable. last_accepted is the
+// latest earlier fix that passed this check (nullptr: none, criterion (3) is
+// then met). HDOP is used when present, the accuracy radius only without it.
+GnssCheck CheckGnssFix(const GnssFix& fix, const GnssFix* last_accepted,
+                       const DetectorOptions& options);
+
+// ----------------------------------------------------------------------------
+// Hysteresis, beyond the paper.
+
+// Debounces the raw Table I decision (see DetectorOptions::hysteresis_*). A
+// raw kUnknown keeps the current mode and breaks any pending streak.
+class ModeHysteresis {
+ public:
+  ModeHysteresis(double hold_outdoor_s, double hold_indoor_s, int64_t window_ns);
+
+  // Feed the raw decision of the evaluation at t_ns (non-decreasing); returns
+  // the reported mode.
+  Mode Update(int64_t t_ns, Mode raw);
+  Mode mode() const { return mode_; }
+
+ private:
+  int64_t hold_outdoor_ns_;
+  int64_t hold_indoor_ns_;
+  int64_t window_ns_;
+  Mode mode_ = Mode::kUnknown;
+  Mode pending_ = Mode::kUnknown;  // raw decision differing from mode_
+  int64_t pending_since_ns_ = 0;   // first evaluation of the pending streak
+};
+
+// ----------------------------------------------------------------------------
+// The streaming detector.
+
+// The result of one evaluation: the three votes, the evidence behind them,
+// the raw Table I decision and the debounced mode.
+struct Decision {
+  int64_t t_ns = 0;
+  Vote gnss = Vote::kUnusable;
+  Vote light = Vote::kUnusable;
+  Vote mag = Vote::kUnusable;
+  // The same as IsUsable(vote), spelled out for readers of the evidence.
+  bool gnss_usable = false;
+  bool light_usable = false;
+  bool mag_usable = false;
+  GnssReason gnss_reason = GnssReason::kNeverSeen;
+  LightReason light_reason = LightReason::kNoReading;
+  double mag_variance_uT2 = std::numeric_limits<double>::quiet_NaN();  // NaN if < 2 samples
+  int mag_samples = 0;                                                 // in the window
+  double lux = std::numeric_limits<double>::quiet_NaN();  // latest reading; NaN if none
+  double sun_elevation_deg = std::numeric_limits<double>::quiet_NaN();  // NaN if unknown
+  Mode raw = Mode::kUnknown;                                            // Table I this second
+  Mode mode = Mode::kUnknown;                                           // after hysteresis
+};
+
+struct DetectorStats {
+  int64_t out_of_order = 0;  // samples (per stream) or evaluations going back in time
+  int64_t invalid = 0;       // samples with non-finite or negative values
+  int64_t evaluations = 0;
+};
+
+// Streaming indoor/outdoor detector for one session. Samples of each stream
+// arrive in time order (equal times are fine); a sample earlier than the
+// previous one of its stream is dropped and counted, as is a non-finite one.
+// Memory is bounded: the latest light, proximity and GNSS message, and a
+// magnetometer ring buffer sized at construction. AddMag is O(1) and
+// allocation-free. Call Evaluate once per window_ns, after adding the samples
+// up to t_ns; the latest light/proximity/GNSS values count even if stamped
+// after t_ns (age 0), while the magnetic window is exactly (t_ns - window_ns,
+// t_ns].
+class EnvironmentDetector {
+ public:
+  // Precondition: options.Validate().ok(). Invalid options do not crash, but
+  // the decisions are then unspecified; use Create() to check.
+  explicit EnvironmentDetector(DetectorOptions options = {});
+  static StatusOr<EnvironmentDetector> Create(DetectorOptions options);
+
+  void AddLight(const LightSample& sample);
+  void AddProximity(const ProximitySample& sample);
+  // mag_uT is used as is (calibrated or not): a constant hard-iron offset
+  // does not change the variance, and bias_uT is ignored because Android's
+  // re-estimates would add steps to it.
+  void AddMag(const MagSample& sample);
+  // A fix with valid == false is a no-fix report: it makes GNSS available
+  // and votes indoor.
+  void AddGnss(const GnssFix& fix);
+
+  // Optional, for the daylight rule: the session clock reads t_ns at UTC
+  // unix_time_s. The latest call wins.
+  void SetUtc(int64_t t_ns, double unix_time_s);
+  // Optional position for the daylight rule before (or without) a valid GNSS
+  // fix; a later valid fix replaces it.
+  void SetPosition(double lat_deg, double lon_deg);
+
+  // Evaluates all detectors at t_ns. An evaluation earlier than the previous
+  // one is counted as out of order and returns the previous Decision.
+  Decision Evaluate(int64_t t_ns);
+
+  Mode mode() const { return hysteresis_.mode(); }
+  const DetectorOptions& options() const { return options_; }
+  const DetectorStats& stats() const { return stats_; }
+
+ private:
+  GnssCheck GnssAt(int64_t t_ns) const;
+
+  DetectorOptions options_;
+  DetectorStats stats_;
+
+  // Light and proximity: latest values only.
+  bool has_light_ = false;
+  int64_t light_t_ns_ = 0;
+  double lux_ = 0.0;
+  bool has_proximity_ = false;
+  int64_t proximity_t_ns_ = 0;
+  double proximity_cm_ = 0.0;
+
+  // Magnetometer.
+  MagWindow mag_window_;
+  bool has_mag_ = false;
+  int64_t mag_t_ns_ = 0;
+
+  // GNSS: the latest message, its verdict, and the last accepted fix.
+  bool has_gnss_ = false;
+  int64_t gnss_t_ns_ = 0;
+  GnssCheck gnss_check_;
+  bool has_accepted_fix_ = false;
+  GnssFix accepted_fix_;
+
+  // Daylight rule.
+  bool has_utc_ = false;
+  double utc_minus_session_s_ = 0.0;  // unix_time_s - t_ns * 1e-9
+  bool has_position_ = false;
+  double lat_deg_ = 0.0;
+  double lon_deg_ = 0.0;
+
+  ModeHysteresis hysteresis_;
+  bool has_evaluated_ = false;
+  Decision last_decision_;
+};
+
+}  // namespace seamnav::core::detect

@@ -1,0 +1,217 @@
+// Step detection after the paper's eq. (2).
+//
+// The vertical acceleration is band-passed (windowed-sinc FIR designed for
+// the internal grid rate); each monotone half-cycle between two
+// confirmed extrema whose duration lies in [min_half_cycle_s, max_half_cycle_s]
+// (0.1-0.5 s) and whose peak-to-valley swing lies in (thr_min, thr_max)
+// counts half a step.
+//
+// "Vertical" is either the phone's Z axis (the paper's mode: phone held flat)
+// or, by default, the acceleration projected on the estimated gravity
+// direction, so a phone in a pocket, a bag or a swinging hand still counts.
+//
+// Jittered input at any rate is first averaged onto a uniform grid
+// (grid_rate_hz, or the input rate when that is lower), so the filter's
+// frequency response is the designed one whatever the phone delivers.
+//
+// Not thread-safe; one instance per session. Memory is bounded by the filter length.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+
+#include "core/pdr/gravity.h"
+#include "core/samples.h"
+#include "core/signal/fir.h"
+#include "core/status.h"
+
+namespace seamnav::core::pdr {
+
+enum class VerticalAxis {
+  kGravityProjected,  // default: works in any carrying position
+  kPhoneZ,            // the paper: phone held flat, screen up
+};
+
+struct StepDetectorOptions {
+  VerticalAxis axis = VerticalAxis::kGravityProjected;
+  // The paper names 1-5 Hz for a step rate of 1-3 steps/s. Its upper half
+  // passes the gait's second harmonic, which splits every step in two when
+  // the phone is not held flat (measured on the Oxford walks: 37% mean count
+  // error at 1-5 Hz with a 1 s filter, 1.5% at 1-3 Hz with 3 s). The band
+  // therefore ends at the fastest step rate the paper names, and the filter is
+  // long enough (Blackman, 3 s) for that edge to be sharp.
+  double band_low_hz = 1.0;
+  double band_high_hz = 3.0;
+  double filter_span_s = 3.0;   // FIR length in seconds (taps = span * rate, odd); delay = span / 2
+  double grid_rate_hz = 50.0;   // internal uniform rate (the paper's 50 Hz)
+  double min_half_cycle_s = 0.1;
+  double max_half_cycle_s = 0.5;
+  double thr_min_mps2 = 0.5;    // eq. (2) lower bound of the peak-to-valley swing
+  double thr_max_mps2 = 30.0;   // eq. (2) upper bound (rejects knocks and drops)
+  // An extremum is confirmed once the signal has moved back from it by this
+  // share of thr_min: suppresses the ripple that splits a half-cycle in two.
+  double reversal_fraction = 0.5;
+  // ... or this share of the running mean swing, whichever is larger, so the
+  // ripple of a vigorous gait does not count while a gentle one still does.
+  double adaptive_reversal_fraction = 0.3;
+  double initial_swing_mps2 = 2.0;
+  double gravity_time_constant_s = 1.0;
+  // Larger gaps between samples restart the filter instead of bridging them.
+  double max_gap_s = 0.5;
+
+  Status Validate() const;
+};
+
+struct StepEvent {
+  int64_t t_ns = 0;       // time of the extremum that completed the step (input time base)
+  int64_t step_index = 0; // 1-based count of whole steps
+};
+
+class StepDetector {
+ public:
+  // Options must be valid (see Create for a checked constructor).
+  explicit StepDetector(const StepDetectorOptions& options = {});
+  static StatusOr<StepDetector> Create(const StepDetectorOptions& options);
+
+  // Feeds one accelerometer sample. Calls on_step(const StepEvent&) for each
+  // completed step. Samples older than the previous one are dropped.
+  template <typename OnStep>
+  void Add(const AccelSample& s, OnStep&& on_step);
+
+  // Whole steps so far (half steps / 2, rounded down).
+  int64_t step_count() const { return half_steps_ / 2; }
+  int64_t half_steps() const { return half_steps_; }
+  int64_t dropped_samples() const { return dropped_; }
+  const GravityEstimator& gravity() const { return gravity_; }
+  const StepDetectorOptions& options() const { return options_; }
+
+ private:
+  template <typename OnStep>
+  void OnGridSample(int64_t t_ns, double v, bool restarted, OnStep& on_step);
+  template <typename OnStep>
+  void OnFiltered(int64_t t_ns, double y, OnStep& on_step);
+  void ConfigureFor(double rate_hz);
+
+  StepDetectorOptions options_;
+  GravityEstimator gravity_;
+  signal::AveragingResampler resampler_;
+  signal::StreamingFir fir_;
+  int64_t grid_period_ns_ = 0;
+  int64_t delay_ns_ = 0;
+
+  // Rate discovery: the grid runs at min(grid_rate_hz, input rate).
+  bool configured_ = false;
+  int64_t first_t_ns_ = 0;
+  int64_t last_t_ns_ = 0;
+  int64_t probe_count_ = 0;
+
+  // Extremum tracking on the filtered signal.
+  int direction_ = 0;  // +1 rising (tracking a max), -1 falling (tracking a min), 0 unknown
+  double cand_value_ = 0.0;
+  int64_t cand_t_ns_ = 0;
+  bool have_last_extremum_ = false;
+  double last_ext_value_ = 0.0;
+  int64_t last_ext_t_ns_ = 0;
+  int64_t half_steps_ = 0;
+  int64_t dropped_ = 0;
+  int64_t min_half_ns_ = 0;
+  int64_t max_half_ns_ = 0;
+  double reversal_mps2_ = 0.0;
+  double swing_ema_mps2_ = 0.0;
+};
+
+// ---- implementation of the templates ----
+
+template <typename OnStep>
+void StepDetector::Add(const AccelSample& s, OnStep&& on_step) {
+  if (probe_count_ > 0 && s.t_ns < last_t_ns_) {
+    ++dropped_;
+    return;
+  }
+  gravity_.Add(s);
+  double v;
+  if (options_.axis == VerticalAxis::kPhoneZ) {
+    v = s.accel_mps2.z();
+  } else {
+    v = s.accel_mps2.dot(gravity_.up_unit());
+  }
+  if (!configured_) {
+    // Measure the input rate over the first 16 samples before designing.
+    if (probe_count_ == 0) first_t_ns_ = s.t_ns;
+    last_t_ns_ = s.t_ns;
+    ++probe_count_;
+    if (probe_count_ < 16) return;
+    const double span_s = static_cast<double>(s.t_ns - first_t_ns_) * 1e-9;
+    const double rate_hz = span_s > 0 ? (probe_count_ - 1) / span_s : options_.grid_rate_hz;
+    ConfigureFor(rate_hz);
+  }
+  last_t_ns_ = s.t_ns;
+  ++probe_count_;
+  resampler_.Add(s.t_ns, v,
+                 [&](int64_t t, double x, bool restarted) { OnGridSample(t, x, restarted, on_step); });
+}
+
+template <typename OnStep>
+void StepDetector::OnGridSample(int64_t t_ns, double v, bool restarted, OnStep& on_step) {
+  if (restarted) {
+    fir_.Reset();
+    direction_ = 0;
+    have_last_extremum_ = false;
+  }
+  const double y = fir_.Process(v);
+  if (!fir_.primed()) return;
+  OnFiltered(t_ns - delay_ns_, y, on_step);
+}
+
+template <typename OnStep>
+void StepDetector::OnFiltered(int64_t t_ns, double y, OnStep& on_step) {
+  auto confirm = [&](double value, int64_t t) {
+    if (have_last_extremum_) {
+      const int64_t dur = t - last_ext_t_ns_;
+      const double swing = std::abs(value - last_ext_value_);
+      if (dur >= min_half_ns_ && dur <= max_half_ns_ && swing > options_.thr_min_mps2 &&
+          swing < options_.thr_max_mps2) {
+        ++half_steps_;
+        swing_ema_mps2_ += 0.2 * (swing - swing_ema_mps2_);
+        if (half_steps_ % 2 == 0) on_step(StepEvent{t, half_steps_ / 2});
+      }
+    }
+    have_last_extremum_ = true;
+    last_ext_value_ = value;
+    last_ext_t_ns_ = t;
+  };
+  if (direction_ == 0) {
+    direction_ = 1;
+    cand_value_ = y;
+    cand_t_ns_ = t_ns;
+    // Start by looking for whichever extremum comes first.
+    last_ext_value_ = y;
+    return;
+  }
+  const double reversal =
+      std::max(reversal_mps2_, options_.adaptive_reversal_fraction * swing_ema_mps2_);
+  if (direction_ > 0) {
+    if (y >= cand_value_) {
+      cand_value_ = y;
+      cand_t_ns_ = t_ns;
+    } else if (cand_value_ - y >= reversal) {
+      confirm(cand_value_, cand_t_ns_);
+      direction_ = -1;
+      cand_value_ = y;
+      cand_t_ns_ = t_ns;
+    }
+  } else {
+    if (y <= cand_value_) {
+      cand_value_ = y;
+      cand_t_ns_ = t_ns;
+    } else if (y - cand_value_ >= reversal) {
+      confirm(cand_value_, cand_t_ns_);
+      direction_ = 1;
+      cand_value_ = y;
+      cand_t_ns_ = t_ns;
+    }
+  }
+}
+
+}  // namespace seamnav::core::pdr

@@ -1,0 +1,337 @@
+#include "core/pdr/gyro_heading.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "core/geo/wgs84.h"
+
+namespace seamnav::core::pdr {
+namespace {
+
+using geo::DegToRad;
+using geo::kPi;
+using geo::RadToDeg;
+
+double AngleDiffDeg(double a_rad, double b_rad) {
+  return RadToDeg(std::abs(geo::WrapPi(a_rad - b_rad)));
+}
+
+// Feeds GyroHeading with synthetic samples. Time is absolute (t_ns_ keeps
+// running across calls); the rate callback gets seconds since the start.
+class Feeder {
+ public:
+  Feeder(GyroHeading* h, double hz, double jitter_fraction, uint32_t seed = 1)
+      : h_(h), hz_(hz), jitter_(jitter_fraction), rng_(seed) {}
+
+  // rate(t_s) -> Android gyro vector; up: Android up vector.
+  template <typename RateFn>
+  void Run(double duration_s, RateFn rate, const Eigen::Vector3d& up = Eigen::Vector3d::UnitZ()) {
+    const int64_t end_ns = t_ns_ + static_cast<int64_t>(std::llround(duration_s * 1e9));
+    std::uniform_real_distribution<double> u(-jitter_, jitter_);
+    while (t_ns_ < end_ns) {
+      GyroSample s;
+      s.t_ns = t_ns_;
+      s.gyro_radps = rate(static_cast<double>(t_ns_) * 1e-9);
+      h_->AddGyro(s, up);
+      const double dt_s = (1.0 + (jitter_ > 0 ? u(rng_) : 0.0)) / hz_;
+      t_ns_ += std::max<int64_t>(1, static_cast<int64_t>(std::llround(dt_s * 1e9)));
+    }
+  }
+  void Skip(double duration_s) { t_ns_ += static_cast<int64_t>(std::llround(duration_s * 1e9)); }
+  int64_t t_ns() const { return t_ns_; }
+  std::mt19937& rng() { return rng_; }
+
+ private:
+  GyroHeading* h_;
+  double hz_;
+  double jitter_;
+  std::mt19937 rng_;
+  int64_t t_ns_ = 0;
+};
+
+// Vertical (about up, counter-clockwise positive) rate of a walker: body sway
+// at the stride frequency, a gyro bias, white noise; plus turns.
+struct Walker {
+  double sway_radps = 0.4;  // amplitude; angle amplitude = 0.4 / (2 pi 0.9) = 4 deg
+  double sway_hz = 0.9;
+  double bias_radps = 0.01;
+  double noise_radps = 0.02;
+  // Turns: clockwise (heading-increasing) rate turn_radps between the times.
+  double turn_start_s = -1, turn_end_s = -1, turn_cw_radps = 0.0;
+  std::normal_distribution<double> noise{0.0, 1.0};
+
+  double Ccw(double t, std::mt19937& rng) {
+    double w = sway_radps * std::sin(2 * kPi * sway_hz * t) + bias_radps + noise_radps * noise(rng);
+    if (t >= turn_start_s && t < turn_end_s) w -= turn_cw_radps;
+    return w;
+  }
+};
+
+TEST(GyroHeadingOptions, DefaultsValidAndBadRejected) {
+  EXPECT_TRUE(GyroHeadingOptions{}.Validate().ok());
+  EXPECT_EQ(GyroHeadingOptions{}.mode, VerticalRateMode::kGravityProjected);
+  auto bad = [](auto mutate) {
+    GyroHeadingOptions o;
+    mutate(o);
+    return !o.Validate().ok() && !GyroHeading::Create(o).ok();
+  };
+  EXPECT_TRUE(bad([](GyroHeadingOptions& o) { o.turn_threshold_radps = 0; }));
+  EXPECT_TRUE(bad([](GyroHeadingOptions& o) { o.turn_threshold_radps = NAN; }));
+  EXPECT_TRUE(bad([](GyroHeadingOptions& o) { o.block_duration_s = 0.0; }));
+  EXPECT_TRUE(bad([](GyroHeadingOptions& o) { o.edge_threshold_radps = 0.2; }));
+  EXPECT_TRUE(bad([](GyroHeadingOptions& o) { o.max_sample_gap_s = 2.0; }));
+  EXPECT_TRUE(bad([](GyroHeadingOptions& o) { o.max_sample_gap_s = 0.0; }));
+  EXPECT_TRUE(bad([](GyroHeadingOptions& o) { o.min_partial_block_fraction = 1.5; }));
+  EXPECT_TRUE(bad([](GyroHeadingOptions& o) { o.tilt_correction_gain_per_s = -1; }));
+  EXPECT_TRUE(GyroHeading::Create(GyroHeadingOptions{}).ok());
+}
+
+TEST(GyroHeading, ClockwiseTurnOfFlatPhoneIncreasesHeading) {
+  for (VerticalRateMode mode :
+       {VerticalRateMode::kPaperZAxis, VerticalRateMode::kGravityProjected}) {
+    GyroHeadingOptions o;
+    o.mode = mode;
+    GyroHeading h(o);
+    h.SetHeading(DegToRad(10));
+    Feeder f(&h, 100, 0.0);
+    f.Run(2.0, [](double) { return Eigen::Vector3d::Zero(); });
+    // Android z out of the screen: clockwise seen from above is negative z.
+    f.Run(kPi / 2, [](double) { return Eigen::Vector3d(0, 0, -1.0); });
+    f.Run(3.0, [](double) { return Eigen::Vector3d::Zero(); });
+    EXPECT_LT(AngleDiffDeg(h.heading_rad(), DegToRad(100)), 1.0) << RadToDeg(h.heading_rad());
+    EXPECT_LT(AngleDiffDeg(h.integrated_heading_rad(), DegToRad(100)), 0.5);
+    EXPECT_FALSE(h.turning());
+    EXPECT_EQ(h.turn_block_count(), 2);
+  }
+}
+
+TEST(GyroHeading, TurningFlagDuringTurn) {
+  GyroHeading h;
+  Feeder f(&h, 100, 0.0);
+  f.Run(2.0, [](double) { return Eigen::Vector3d::Zero(); });
+  EXPECT_FALSE(h.turning());
+  f.Run(2.5, [](double) { return Eigen::Vector3d(0, 0, 1.0); });  // counter-clockwise
+  EXPECT_TRUE(h.turning());
+  EXPECT_LT(AngleDiffDeg(h.heading_rad(), -2.0), 1.0);  // counter-clockwise decreases it
+  EXPECT_GT(h.pending_rotation_rad(), -0.6);
+  f.Run(2.0, [](double) { return Eigen::Vector3d::Zero(); });
+  EXPECT_FALSE(h.turning());
+  EXPECT_LT(AngleDiffDeg(h.heading_rad(), -2.5), 1.0);
+}
+
+TEST(GyroHeading, StraightWalkWithSwayAndBiasStaysPut) {
+  GyroHeading h;
+  h.SetHeading(DegToRad(45));
+  Feeder f(&h, 100, 0.3, 7);
+  Walker w;
+  f.Run(180.0, [&](double t) { return Eigen::Vector3d(0, 0, w.Ccw(t, f.rng())); });
+  EXPECT_LT(AngleDiffDeg(h.heading_rad(), DegToRad(45)), 0.5) << RadToDeg(h.heading_rad());
+  EXPECT_EQ(h.turn_block_count(), 0);
+  EXPECT_GT(h.held_block_count(), 170);
+  // Without the gate the bias alone drifts 0.01 rad/s * 180 s = 103 deg.
+  EXPECT_GT(AngleDiffDeg(h.integrated_heading_rad(), DegToRad(45)), 90.0);
+}
+
+TEST(GyroHeading, SlowDriftBelowThresholdIsRejected) {
+  GyroHeading h;
+  Feeder f(&h, 50, 0.2, 3);
+  f.Run(30.0, [](double) { return Eigen::Vector3d(0, 0, -0.08); });  // 0.08 < thr 0.15
+  EXPECT_LT(AngleDiffDeg(h.heading_rad(), 0.0), 1e-9);
+  EXPECT_LT(AngleDiffDeg(h.integrated_heading_rad(), 2.4), 0.5);  // 0.08 * 30 = 137 deg ungated
+  EXPECT_EQ(h.turn_block_count(), 0);
+}
+
+// A 90 deg turn at 1 rad/s inside a straight walk, for turn starts at every
+// phase of the one-second blocks and both directions.
+void CheckTurn(const GyroHeadingOptions& o, double hz, double jitter, double sway, double tol_deg,
+               double* worst_deg) {
+  for (int dir : {+1, -1}) {
+    for (int k = 0; k < 10; ++k) {
+      GyroHeading h(o);
+      h.SetHeading(DegToRad(180));
+      Feeder f(&h, hz, jitter, 100 + k);
+      Walker w;
+      w.sway_radps = sway;
+      w.turn_start_s = 10.0 + 0.1 * k + 0.013;
+      w.turn_end_s = w.turn_start_s + kPi / 2;
+      w.turn_cw_radps = dir * 1.0;
+      f.Run(25.0, [&](double t) { return Eigen::Vector3d(0, 0, w.Ccw(t, f.rng())); });
+      const double err = AngleDiffDeg(h.heading_rad(), DegToRad(180 + dir * 90));
+      *worst_deg = std::max(*worst_deg, err);
+      EXPECT_LT(err, tol_deg) << "dir " << dir << " phase " << k << " hz " << hz;
+    }
+  }
+}
+
+TEST(GyroHeading, NinetyDegreeTurnAtOneRadPerSecond) {
+  double worst = 0.0;
+  CheckTurn(GyroHeadingOptions{}, 100, 0.0, 0.0, 2.5, &worst);  // bias + noise only
+  std::printf("90 deg turn, no sway: worst error %.2f deg\n", worst);
+  worst = 0.0;
+  CheckTurn(GyroHeadingOptions{}, 100, 0.3, 0.4, 4.0, &worst);  // with body sway
+  std::printf("90 deg turn, sway 0.4 rad/s: worst error %.2f deg\n", worst);
+}
+
+TEST(GyroHeading, PaperGateWithoutEdgeRecoveryLosesTurnEdges) {
+  // The paper's gate exactly: the lead-in/out fractions of a turn in held
+  // blocks are lost, bounded by thr * 1 s per edge (8.6 deg).
+  GyroHeadingOptions o;
+  o.edge_recovery = false;
+  double worst = 0.0;
+  CheckTurn(o, 100, 0.0, 0.0, 2 * RadToDeg(o.turn_threshold_radps) + 1.0, &worst);
+  std::printf("90 deg turn, paper gate (no edge recovery): worst error %.2f deg\n", worst);
+  EXPECT_GT(worst, 2.5);  // edge recovery is what buys the accuracy above
+}
+
+TEST(GyroHeading, RatesFrom50To400HzWithJitter) {
+  for (double hz : {50.0, 100.0, 200.0, 400.0}) {
+    double worst = 0.0;
+    CheckTurn(GyroHeadingOptions{}, hz, 0.4, 0.4, 4.0, &worst);
+    std::printf("%3.0f Hz, 40%% jitter: worst error %.2f deg\n", hz, worst);
+  }
+}
+
+TEST(GyroHeading, GravityProjectedWorksInAnyPlacement) {
+  // Phone upright in a pocket (Android y up) and an arbitrary tilt.
+  for (const Eigen::Vector3d& up_raw :
+       {Eigen::Vector3d(0, 1, 0), Eigen::Vector3d(0.3, 0.9, -0.3), Eigen::Vector3d(-1, 0.2, 0.1)}) {
+    const Eigen::Vector3d up = up_raw.normalized();
+    const Eigen::Vector3d side = up.unitOrthogonal();
+    GyroHeading h;
+    Feeder f(&h, 100, 0.2, 11);
+    Walker w;
+    w.turn_start_s = 5.3;
+    w.turn_end_s = 5.3 + kPi / 2;
+    w.turn_cw_radps = 1.0;
+    f.Run(
+        12.0,
+        [&](double t) {
+          // Leg swing about a horizontal axis, projected out.
+          return w.Ccw(t, f.rng()) * up + 2.0 * std::sin(2 * kPi * 0.9 * t) * side;
+        },
+        9.8 * up);  // need not be unit
+    EXPECT_LT(AngleDiffDeg(h.heading_rad(), kPi / 2), 4.0) << up.transpose();
+
+    // The paper's z axis does not see this turn.
+    GyroHeadingOptions o;
+    o.mode = VerticalRateMode::kPaperZAxis;
+    GyroHeading paper(o);
+    Feeder g(&paper, 100, 0.0);
+    g.Run(
+        12.0,
+        [&](double t) {
+          return (t >= 5.3 && t < 5.3 + kPi / 2) ? Eigen::Vector3d(-up) : Eigen::Vector3d::Zero();
+        },
+        up);
+    EXPECT_GT(AngleDiffDeg(paper.heading_rad(), kPi / 2), 30.0);
+  }
+}
+
+TEST(GyroHeading, GapIsNotIntegrated) {
+  GyroHeading h;
+  Feeder f(&h, 100, 0.0);
+  f.Run(2.0, [](double) { return Eigen::Vector3d::Zero(); });
+  f.Run(0.7, [](double) { return Eigen::Vector3d(0, 0, -1.0); });  // turning clockwise
+  f.Skip(3.0);                                                     // no samples for 3 s
+  f.Run(3.0, [](double) { return Eigen::Vector3d::Zero(); });
+  EXPECT_EQ(h.gap_count(), 1);
+  // Only the 0.7 s before the gap (the partial block is >= half a block).
+  EXPECT_LT(AngleDiffDeg(h.heading_rad(), 0.7), 1.0) << RadToDeg(h.heading_rad());
+  EXPECT_LT(AngleDiffDeg(h.integrated_heading_rad(), 0.7), 1.0);
+}
+
+TEST(GyroHeading, OutOfOrderAndInvalidSamplesIgnored) {
+  GyroHeading h;
+  Feeder f(&h, 100, 0.0);
+  f.Run(1.5, [](double) { return Eigen::Vector3d::Zero(); });
+  const int64_t n = h.sample_count();
+  GyroSample late;
+  late.t_ns = f.t_ns() - 500'000'000;
+  late.gyro_radps = Eigen::Vector3d(0, 0, 100.0);
+  h.AddGyro(late, Eigen::Vector3d::UnitZ());
+  late.t_ns = f.t_ns() - 10'000'000;  // same time as the last accepted sample
+  h.AddGyro(late, Eigen::Vector3d::UnitZ());
+  EXPECT_EQ(h.out_of_order_count(), 2);
+  GyroSample bad;
+  bad.t_ns = f.t_ns();
+  bad.gyro_radps = Eigen::Vector3d(0, NAN, 0);
+  h.AddGyro(bad, Eigen::Vector3d::UnitZ());
+  bad.gyro_radps = Eigen::Vector3d(0, 0, 50.0);
+  h.AddGyro(bad, Eigen::Vector3d::Zero());  // no usable up in projected mode
+  h.AddGyro(bad, Eigen::Vector3d(NAN, 0, 1));
+  EXPECT_EQ(h.invalid_count(), 3);
+  h.SetHeading(INFINITY);
+  EXPECT_EQ(h.invalid_count(), 4);
+  EXPECT_EQ(h.sample_count(), n);
+  f.Run(3.0, [](double) { return Eigen::Vector3d::Zero(); });
+  EXPECT_LT(AngleDiffDeg(h.heading_rad(), 0.0), 1e-9);
+  EXPECT_LT(AngleDiffDeg(h.integrated_heading_rad(), 0.0), 1e-9);
+}
+
+TEST(GyroHeading, SetHeadingWrapsAndRestartsBlock) {
+  GyroHeading h;
+  h.SetHeading(-kPi / 2);
+  EXPECT_NEAR(h.heading_rad(), 1.5 * kPi, 1e-12);
+  h.SetHeading(DegToRad(350));
+  Feeder f(&h, 200, 0.1, 5);
+  f.Run(1.0, [](double) { return Eigen::Vector3d::Zero(); });
+  f.Run(DegToRad(30) / 0.8, [](double) { return Eigen::Vector3d(0, 0, -0.8); });
+  f.Run(2.0, [](double) { return Eigen::Vector3d::Zero(); });
+  EXPECT_LT(AngleDiffDeg(h.heading_rad(), DegToRad(20)), 1.0) << RadToDeg(h.heading_rad());
+  EXPECT_GE(h.heading_rad(), 0.0);
+  EXPECT_LT(h.heading_rad(), 2 * kPi);
+}
+
+TEST(GyroHeading, AttitudeReportsTiltAndFollowsFlatYaw) {
+  const Attitude truth = Attitude::FromEuler(0.0, DegToRad(20), DegToRad(-10));
+  const Eigen::Vector3d up_android = BodyToAndroid(truth.up_body());
+  for (double gain : {0.0, 0.5}) {
+    GyroHeadingOptions o;
+    o.tilt_correction_gain_per_s = gain;
+    GyroHeading h(o);
+    Feeder f(&h, 100, 0.2, 9);
+    // A bias of 0.02 rad/s about the Android y axis (the top edge, roll axis).
+    f.Run(
+        60.0, [](double) { return Eigen::Vector3d(0, 0.02, 0); }, up_android);
+    ASSERT_TRUE(h.attitude_initialized());
+    const double pitch_err = RadToDeg(std::abs(h.attitude().pitch_rad() - DegToRad(20)));
+    const double roll_err =
+        RadToDeg(std::abs(geo::WrapPi(h.attitude().roll_rad() - DegToRad(-10))));
+    if (gain > 0) {
+      // Steady state error ~ bias / gain = 0.04 rad.
+      EXPECT_LT(pitch_err, 3.0);
+      EXPECT_LT(roll_err, 3.0);
+    } else {
+      EXPECT_GT(pitch_err + roll_err, 30.0);
+    }
+  }
+  // Flat phone: the attitude's eq. (6) heading follows the ungated integral.
+  GyroHeading h;
+  Feeder f(&h, 100, 0.2, 10);
+  f.Run(5.0, [](double t) { return Eigen::Vector3d(0, 0, -0.5 * std::sin(t)); });
+  EXPECT_LT(AngleDiffDeg(h.attitude().heading_rad(), h.integrated_heading_rad()), 0.01);
+}
+
+TEST(GyroHeading, PerSampleCostIsTiny) {
+  GyroHeading h;
+  const int n = 2'000'000;
+  GyroSample s;
+  const Eigen::Vector3d up(0.1, 0.2, 0.97);
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int i = 0; i < n; ++i) {
+    s.t_ns = static_cast<int64_t>(i) * 5'000'000;
+    s.gyro_radps = Eigen::Vector3d(0.01 * (i & 7), -0.02, 0.3 * ((i >> 9) & 1));
+    h.AddGyro(s, up);
+  }
+  const double ns =
+      std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count() / n;
+  std::printf("GyroHeading::AddGyro: %.1f ns/sample (heading %.3f)\n", ns, h.heading_rad());
+  EXPECT_LT(ns, 2000.0);  // loose: sanitizer and debug builds run here too
+}
+
+}  // namespace
+}  // namespace seamnav::core::pdr

@@ -1,0 +1,3 @@
+#include "core/nmea/nmea.h"
+#include <gtest/gtest.h>
+TEST(X, Y) {}

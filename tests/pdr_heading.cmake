@@ -1,0 +1,5 @@
+# tests for pdr heading, step length and dead reckoning
+seamnav_test(attitude_test SOURCES core/attitude_test.cc LIBS seamnav_core_pdr)
+seamnav_test(gyro_heading_test SOURCES core/gyro_heading_test.cc LIBS seamnav_core_pdr)
+seamnav_test(step_length_test SOURCES core/step_length_test.cc LIBS seamnav_core_pdr)
+seamnav_test(dead_reckoning_test SOURCES core/dead_reckoning_test.cc LIBS seamnav_core_pdr)
