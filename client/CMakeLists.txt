@@ -1,1 +1,16 @@
-# client library and CLI
+# Recorded-log readers (pure C++: no gRPC), usable by tools and tests.
+add_library(seamnav_logs STATIC logs/ipin_log.cc)
+target_include_directories(seamnav_logs PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(seamnav_logs PUBLIC seamnav_core_base Eigen3::Eigen)
+seamnav_target_settings(seamnav_logs)
+
+# Offline replay: a log through the navigator into the track CSV.
+add_library(seamnav_replay STATIC replay.cc track_csv.cc)
+target_include_directories(seamnav_replay PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(seamnav_replay PUBLIC seamnav_logs seamnav_core)
+seamnav_target_settings(seamnav_replay)
+
+find_package(CLI11 CONFIG REQUIRED)
+add_executable(seamnav seamnav_main.cc)
+target_link_libraries(seamnav PRIVATE seamnav_replay CLI11::CLI11)
+seamnav_target_settings(seamnav)

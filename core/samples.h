@@ -68,6 +68,7 @@ struct GnssFix {
   std::optional<int> satellites_visible;
   std::optional<double> speed_mps;
   std::optional<double> course_deg;  // clockwise from true north
+  std::optional<double> utc_s;       // UTC time of the fix, seconds since the Unix epoch
 };
 
 }  // namespace seamnav::core

@@ -1,1 +1,27 @@
-# proto
+# Generated code for the API contract. Generated headers mirror the proto
+# path: include "grpc/health/v1/health.grpc.pb.h", "seamnav/v1/....grpc.pb.h".
+set(SEAMNAV_PROTOS grpc/health/v1/health.proto)
+
+set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/gen)
+file(MAKE_DIRECTORY ${gen_dir})
+set(gen_srcs)
+foreach(proto ${SEAMNAV_PROTOS})
+  string(REGEX REPLACE "\\.proto$" "" base ${proto})
+  set(outs ${gen_dir}/${base}.pb.cc ${gen_dir}/${base}.pb.h ${gen_dir}/${base}.grpc.pb.cc
+           ${gen_dir}/${base}.grpc.pb.h)
+  add_custom_command(
+    OUTPUT ${outs}
+    COMMAND protobuf::protoc ARGS --proto_path=${CMAKE_CURRENT_SOURCE_DIR} --cpp_out=${gen_dir}
+            --grpc_out=${gen_dir} --plugin=protoc-gen-grpc=$<TARGET_FILE:gRPC::grpc_cpp_plugin>
+            ${CMAKE_CURRENT_SOURCE_DIR}/${proto}
+    DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${proto} protobuf::protoc gRPC::grpc_cpp_plugin
+    COMMENT "protoc ${proto}")
+  list(APPEND gen_srcs ${gen_dir}/${base}.pb.cc ${gen_dir}/${base}.grpc.pb.cc)
+endforeach()
+
+add_library(seamnav_proto STATIC ${gen_srcs})
+target_include_directories(seamnav_proto PUBLIC ${gen_dir})
+target_link_libraries(seamnav_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
+target_compile_features(seamnav_proto PUBLIC cxx_std_20)
+# Generated code is not ours to warn about.
+target_compile_options(seamnav_proto PRIVATE -w)

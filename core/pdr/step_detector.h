@@ -119,6 +119,7 @@ class StepDetector {
   int64_t max_half_ns_ = 0;
   double reversal_mps2_ = 0.0;
   double swing_ema_mps2_ = 0.0;
+  int64_t last_accept_t_ns_ = 0;
 };
 
 // ---- implementation of the templates ----
@@ -174,6 +175,7 @@ void StepDetector::OnFiltered(int64_t t_ns, double y, OnStep& on_step) {
           swing < options_.thr_max_mps2) {
         ++half_steps_;
         swing_ema_mps2_ += 0.2 * (swing - swing_ema_mps2_);
+        last_accept_t_ns_ = t;
         if (half_steps_ % 2 == 0) on_step(StepEvent{t, half_steps_ / 2});
       }
     }
@@ -188,6 +190,12 @@ void StepDetector::OnFiltered(int64_t t_ns, double y, OnStep& on_step) {
     // Start by looking for whichever extremum comes first.
     last_ext_value_ = y;
     return;
+  }
+  // After a pause in stepping (or a burst of handling that lifted the running
+  // swing), the adaptive threshold falls back to its initial value, so it can
+  // never lock the detector out of a gentler gait.
+  if (t_ns - last_accept_t_ns_ > 2 * max_half_ns_ && swing_ema_mps2_ > options_.initial_swing_mps2) {
+    swing_ema_mps2_ = options_.initial_swing_mps2;
   }
   const double reversal =
       std::max(reversal_mps2_, options_.adaptive_reversal_fraction * swing_ema_mps2_);

@@ -20,7 +20,8 @@ TEST(BandPass, ResponseAtPassAndStopBands) {
     auto h = DesignBandPass(d);
     ASSERT_TRUE(h.ok()) << h.status().ToString();
     // Pass band: the walking step rates.
-    for (double f : {1.5, 1.8, 2.0}) EXPECT_NEAR(MagnitudeResponse(*h, f, fs), 1.0, 0.05) << fs << " " << f;
+    for (double f : {1.5, 1.8, 2.0})
+      EXPECT_NEAR(MagnitudeResponse(*h, f, fs), 1.0, 0.05) << fs << " " << f;
     // Gravity is removed exactly; slow attitude changes and the gait's
     // harmonics and vibration are suppressed.
     EXPECT_LT(MagnitudeResponse(*h, 0.0, fs), 1e-9);
@@ -95,7 +96,9 @@ TEST(AveragingResampler, UniformGridFromJitteredInput) {
   std::vector<std::pair<int64_t, double>> out;
   for (int k = 0; k < 2000; ++k) {
     const int64_t t = static_cast<int64_t>(k) * 5'000'000 + jitter(rng);  // 200 Hz with jitter
-    r.Add(t, std::sin(2 * kPi * 2.0 * t * 1e-9), [&](int64_t tt, double v, bool) { out.push_back({tt, v}); });
+    r.Add(t, std::sin(2 * kPi * 2.0 * t * 1e-9), [&](int64_t tt, double v, bool) {
+      out.push_back({tt, v});
+    });
   }
   ASSERT_GT(out.size(), 480u);
   for (size_t i = 1; i < out.size(); ++i) EXPECT_EQ(out[i].first - out[i - 1].first, 20'000'000);

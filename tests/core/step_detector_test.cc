@@ -3,8 +3,8 @@
 #include <cmath>
 #include <random>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 namespace seamnav::core::pdr {
 namespace {
@@ -18,9 +18,9 @@ struct GaitSim {
   double rate_hz = 50;
   double step_hz = 1.8;
   double amp_mps2 = 2.0;
-  double harmonic = 0.6;   // second-harmonic amplitude relative to the fundamental
+  double harmonic = 0.6;  // second-harmonic amplitude relative to the fundamental
   double noise_mps2 = 0.2;
-  double jitter = 0.2;     // share of the period
+  double jitter = 0.2;  // share of the period
   Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
   unsigned seed = 1;
 

@@ -1,0 +1,30 @@
+# The project's front door. Both targets do all set-up on a fresh Debian 12
+# machine (scripts/bootstrap installs what is missing, configures and builds).
+BUILD_DIR ?= build
+SEAMNAV_LISTEN ?= 127.0.0.1:50051
+export BUILD_DIR
+
+.PHONY: run test build bench asan format clean
+
+build:
+	scripts/bootstrap
+
+run: build
+	$(BUILD_DIR)/server/seamnav-server --listen $(SEAMNAV_LISTEN)
+
+test: build
+	ctest --test-dir $(BUILD_DIR) --output-on-failure -j 2
+
+bench: build
+	$(BUILD_DIR)/bench/seamnav_core_bench
+
+# The test suite under AddressSanitizer and UndefinedBehaviorSanitizer.
+asan:
+	BUILD_DIR=build-asan BUILD_TYPE=Debug SEAMNAV_CMAKE_ARGS="-DSEAMNAV_SANITIZE=ON -DSEAMNAV_BUILD_BENCH=OFF" scripts/bootstrap
+	ctest --test-dir build-asan --output-on-failure -j 2
+
+format:
+	git ls-files '*.h' '*.cc' | xargs clang-format -i
+
+clean:
+	rm -rf $(BUILD_DIR) build-asan

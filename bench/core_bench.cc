@@ -1,0 +1,173 @@
+// Per-sample cost of the navigation core (Google Benchmark).
+//   build/bench/seamnav_core_bench
+// items_per_second counts IMU samples (accelerometer + gyroscope +
+// magnetometer) pushed through the measured path.
+#include <cmath>
+#include <filesystem>
+#include <random>
+#include <variant>
+#include <vector>
+
+#include <benchmark/benchmark.h>
+
+#include "client/logs/ipin_log.h"
+#include "client/replay.h"
+#include "core/detect/detectors.h"
+#include "core/navigator.h"
+#include "core/pdr/gyro_heading.h"
+#include "core/pdr/step_detector.h"
+
+namespace seamnav {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+struct ImuStream {
+  std::vector<core::AccelSample> accel;
+  std::vector<core::GyroSample> gyro;
+  std::vector<core::MagSample> mag;
+};
+
+// A walk at 50 Hz: gait in the vertical, turns every 20 s, a field with noise.
+const ImuStream& Walk() {
+  static const ImuStream s = [] {
+    ImuStream w;
+    std::mt19937 rng(42);
+    std::normal_distribution<double> n(0, 0.1);
+    const int count = 50 * 600;
+    for (int k = 0; k < count; ++k) {
+      const int64_t t = static_cast<int64_t>(k) * 20'000'000;
+      const double ts = k / 50.0;
+      const double vert = 2.0 * std::sin(2 * kPi * 1.8 * ts);
+      w.accel.push_back({t, {n(rng), n(rng), 9.81 + vert + n(rng)}});
+      const double turn = (std::fmod(ts, 20.0) < 2.0) ? 0.78 : 0.0;
+      w.gyro.push_back({t + 1'000'000, {0.05 * n(rng), 0.05 * n(rng), turn + 0.1 * n(rng)}});
+      w.mag.push_back({t + 2'000'000, {20 + n(rng), 5 + n(rng), -40 + n(rng)}, std::nullopt});
+    }
+    return w;
+  }();
+  return s;
+}
+
+void BM_StepDetector(benchmark::State& state) {
+  const auto& w = Walk();
+  for (auto _ : state) {
+    core::pdr::StepDetector det;
+    int64_t steps = 0;
+    for (const auto& a : w.accel) det.Add(a, [&](const core::pdr::StepEvent&) { ++steps; });
+    benchmark::DoNotOptimize(steps);
+  }
+  state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(w.accel.size()));
+}
+BENCHMARK(BM_StepDetector)->Unit(benchmark::kMillisecond);
+
+void BM_GyroHeading(benchmark::State& state) {
+  const auto& w = Walk();
+  const Eigen::Vector3d up(0, 0, 1);
+  for (auto _ : state) {
+    core::pdr::GyroHeading h;
+    for (const auto& g : w.gyro) h.AddGyro(g, up);
+    benchmark::DoNotOptimize(h.heading_rad());
+  }
+  state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(w.gyro.size()));
+}
+BENCHMARK(BM_GyroHeading)->Unit(benchmark::kMillisecond);
+
+void BM_DetectorMagAndEvaluate(benchmark::State& state) {
+  const auto& w = Walk();
+  for (auto _ : state) {
+    core::detect::EnvironmentDetector d{core::detect::DetectorOptions{}};
+    int64_t next = 1'000'000'000;
+    for (const auto& m : w.mag) {
+      if (m.t_ns >= next) {
+        benchmark::DoNotOptimize(d.Evaluate(next));
+        next += 1'000'000'000;
+      }
+      d.AddMag(m);
+    }
+  }
+  state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(w.mag.size()));
+}
+BENCHMARK(BM_DetectorMagAndEvaluate)->Unit(benchmark::kMillisecond);
+
+// The complete offline navigator path on in-memory samples.
+void BM_NavigatorOffline(benchmark::State& state) {
+  const auto& w = Walk();
+  std::vector<core::NavUpdate> out;
+  for (auto _ : state) {
+    core::Navigator nav;
+    nav.SetStart({49.46, 11.11, 0.0, 0, 90.0});
+    for (size_t i = 0; i < w.accel.size(); ++i) {
+      nav.Add(w.accel[i]);
+      nav.Add(w.gyro[i]);
+      nav.Add(w.mag[i]);
+      if (i % 50 == 0) {
+        nav.TakeUpdates(&out);
+        out.clear();
+      }
+    }
+    benchmark::DoNotOptimize(nav.step_count());
+  }
+  state.SetItemsProcessed(state.iterations() * 3 * static_cast<int64_t>(w.accel.size()));
+}
+BENCHMARK(BM_NavigatorOffline)->Unit(benchmark::kMillisecond);
+
+// A real IPIN 2023 log, parsed once, then replayed through the navigator.
+void BM_NavigatorIpinLog(benchmark::State& state) {
+  const std::filesystem::path log = std::filesystem::path(SEAMNAV_SOURCE_DIR) /
+                                    "../shared/data/ipin2023/IPIN2023_T3_TrainingTrial51_repetition02.txt";
+  if (!std::filesystem::exists(log)) {
+    state.SkipWithError("IPIN 2023 recordings not present");
+    return;
+  }
+  std::vector<logs::LogRecord> records;
+  int64_t imu = 0;
+  (void)logs::ReadIpinFile(log, [&](const logs::LogRecord& r) {
+    records.push_back(r);
+    imu += std::holds_alternative<core::AccelSample>(r) || std::holds_alternative<core::GyroSample>(r) ||
+           std::holds_alternative<core::MagSample>(r);
+  });
+  std::vector<core::NavUpdate> out;
+  for (auto _ : state) {
+    core::Navigator nav;
+    for (const auto& r : records) {
+      std::visit(
+          [&](const auto& s) {
+            if constexpr (!std::is_same_v<std::decay_t<decltype(s)>, logs::TruthPoint>) nav.Add(s);
+          },
+          r);
+    }
+    nav.TakeUpdates(&out);
+    out.clear();
+  }
+  state.SetItemsProcessed(state.iterations() * imu);
+}
+BENCHMARK(BM_NavigatorIpinLog)->Unit(benchmark::kMillisecond);
+
+// Parsing plus navigation: the whole `seamnav replay --offline` minus the CSV.
+void BM_ReplayIpinFile(benchmark::State& state) {
+  const std::filesystem::path log = std::filesystem::path(SEAMNAV_SOURCE_DIR) /
+                                    "../shared/data/ipin2023/IPIN2023_T3_TrainingTrial51_repetition02.txt";
+  if (!std::filesystem::exists(log)) {
+    state.SkipWithError("IPIN 2023 recordings not present");
+    return;
+  }
+  client::ReplayOptions o;
+  o.input = log;
+  int64_t imu = 0;
+  for (auto _ : state) {
+    auto s = client::ReplayOffline(o, [](const core::NavUpdate&) {});
+    benchmark::DoNotOptimize(s.ok());
+  }
+  (void)logs::ReadIpinFile(log, [&](const logs::LogRecord& r) {
+    imu += std::holds_alternative<core::AccelSample>(r) || std::holds_alternative<core::GyroSample>(r) ||
+           std::holds_alternative<core::MagSample>(r);
+  });
+  state.SetItemsProcessed(state.iterations() * imu);
+}
+BENCHMARK(BM_ReplayIpinFile)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace seamnav
+
+BENCHMARK_MAIN();

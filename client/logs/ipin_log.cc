@@ -1,0 +1,220 @@
+#include "client/logs/ipin_log.h"
+
+#include <charconv>
+#include <cmath>
+
+namespace seamnav::logs {
+namespace {
+
+// Splits on ';' into at most N fields without allocating.
+template <size_t N>
+size_t Split(std::string_view line, std::string_view (&fields)[N]) {
+  size_t n = 0;
+  size_t start = 0;
+  while (n < N) {
+    const size_t pos = line.find(';', start);
+    if (pos == std::string_view::npos) {
+      fields[n++] = line.substr(start);
+      break;
+    }
+    fields[n++] = line.substr(start, pos - start);
+    start = pos + 1;
+  }
+  return n;
+}
+
+bool ParseDouble(std::string_view s, double* out) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
+  if (s.empty()) return false;
+  const auto r = std::from_chars(s.data(), s.data() + s.size(), *out);
+  return r.ec == std::errc() && r.ptr == s.data() + s.size() && std::isfinite(*out);
+}
+
+}  // namespace
+
+int64_t IpinReader::Clock::ToNs(double app_s, double sensor_s) {
+  if (!set) {
+    set = true;
+    app0_s = app_s;
+    sensor0_s = sensor_s;
+  }
+  return static_cast<int64_t>(std::llround((app0_s + (sensor_s - sensor0_s)) * 1e9));
+}
+
+core::StatusOr<IpinReader> IpinReader::Open(const std::filesystem::path& path,
+                                            const IpinReaderOptions& options) {
+  IpinReader r;
+  r.in_.open(path);
+  if (!r.in_) return core::NotFound("cannot open log file " + path.string());
+  r.options_ = options;
+  return r;
+}
+
+core::StatusOr<bool> IpinReader::Next(LogRecord* out) {
+  while (std::getline(in_, line_)) {
+    ++stats_.lines;
+    auto parsed = ParseLine(line_, out);
+    if (!parsed.ok()) {
+      ++stats_.malformed_lines;
+      const std::string msg = "line " + std::to_string(stats_.lines) + ": " + parsed.status().message();
+      if (options_.strict) return core::InvalidArgument(msg);
+      if (warnings_.size() < options_.max_warnings) warnings_.push_back({stats_.lines, msg});
+      continue;
+    }
+    if (*parsed) {
+      ++stats_.records;
+      return true;
+    }
+  }
+  if (in_.bad()) return core::Status(core::StatusCode::kDataLoss, "read error");
+  return false;
+}
+
+core::StatusOr<bool> IpinReader::ParseLine(std::string_view line, LogRecord* out) {
+  while (!line.empty() && (line.back() == '\r' || line.back() == '\n')) line.remove_suffix(1);
+  if (line.empty()) return false;
+  if (line.front() == '%') {
+    ++stats_.comments;
+    return false;
+  }
+  std::string_view f[16];
+  const size_t n = Split(line, f);
+  const std::string_view type = f[0];
+  auto need = [&](size_t count, const char* layout) -> core::Status {
+    if (n < count) {
+      return core::InvalidArgument(std::string(type) + " needs " + std::to_string(count) +
+                                   " fields (" + layout + "), got " + std::to_string(n));
+    }
+    return core::Status::Ok();
+  };
+  auto num = [&](size_t i, const char* name, double* v) -> core::Status {
+    if (!ParseDouble(f[i], v)) {
+      return core::InvalidArgument(std::string(type) + " field " + std::to_string(i) + " (" + name +
+                                   ") is not a finite number: '" + std::string(f[i]) + "'");
+    }
+    return core::Status::Ok();
+  };
+#define SEAMNAV_TRY(expr)                   \
+  do {                                      \
+    if (core::Status s_ = (expr); !s_.ok()) \
+      return s_;                            \
+  } while (0)
+
+  double app = 0, sensor = 0;
+  if (type == "ACCE" || type == "GYRO" || type == "MAGN") {
+    SEAMNAV_TRY(need(6, "App;Sensor;X;Y;Z"));
+    double x, y, z;
+    SEAMNAV_TRY(num(1, "AppTimestamp", &app));
+    SEAMNAV_TRY(num(2, "SensorTimestamp", &sensor));
+    SEAMNAV_TRY(num(3, "X", &x));
+    SEAMNAV_TRY(num(4, "Y", &y));
+    SEAMNAV_TRY(num(5, "Z", &z));
+    if (type == "ACCE") {
+      *out = core::AccelSample{accel_clock_.ToNs(app, sensor), {x, y, z}};
+    } else if (type == "GYRO") {
+      *out = core::GyroSample{gyro_clock_.ToNs(app, sensor), {x, y, z}};
+    } else {
+      *out = core::MagSample{mag_clock_.ToNs(app, sensor), {x, y, z}, std::nullopt};
+    }
+    return true;
+  }
+  if (type == "PRES" || type == "LIGH" || type == "PROX") {
+    SEAMNAV_TRY(need(4, "App;Sensor;Value"));
+    double v;
+    SEAMNAV_TRY(num(1, "AppTimestamp", &app));
+    SEAMNAV_TRY(num(2, "SensorTimestamp", &sensor));
+    SEAMNAV_TRY(num(3, "value", &v));
+    if (type == "PRES") {
+      *out = core::PressureSample{pressure_clock_.ToNs(app, sensor), v};
+    } else if (type == "LIGH") {
+      *out = core::LightSample{light_clock_.ToNs(app, sensor), v};
+    } else {
+      *out = core::ProximitySample{prox_clock_.ToNs(app, sensor), v};
+    }
+    return true;
+  }
+  if (type == "AHRS") {
+    SEAMNAV_TRY(need(6, "App;Sensor;PitchX;RollY;YawZ"));
+    double pitch, roll, yaw;
+    SEAMNAV_TRY(num(1, "AppTimestamp", &app));
+    SEAMNAV_TRY(num(2, "SensorTimestamp", &sensor));
+    SEAMNAV_TRY(num(3, "PitchX", &pitch));
+    SEAMNAV_TRY(num(4, "RollY", &roll));
+    SEAMNAV_TRY(num(5, "YawZ", &yaw));
+    *out = core::AttitudeSample{ahrs_clock_.ToNs(app, sensor), yaw, pitch, roll};
+    return true;
+  }
+  if (type == "GNSS") {
+    SEAMNAV_TRY(need(11, "App;Sensor;Lat;Lon;Alt;Bearing;Accuracy;Speed;SatInView;SatInUse"));
+    double utc, lat, lon, alt, bearing, acc, speed, in_view, in_use;
+    SEAMNAV_TRY(num(1, "AppTimestamp", &app));
+    SEAMNAV_TRY(num(2, "SensorTimestamp", &utc));
+    SEAMNAV_TRY(num(3, "Latitude", &lat));
+    SEAMNAV_TRY(num(4, "Longitude", &lon));
+    SEAMNAV_TRY(num(5, "Altitude", &alt));
+    SEAMNAV_TRY(num(6, "Bearing", &bearing));
+    SEAMNAV_TRY(num(7, "Accuracy", &acc));
+    SEAMNAV_TRY(num(8, "Speed", &speed));
+    SEAMNAV_TRY(num(9, "SatInView", &in_view));
+    SEAMNAV_TRY(num(10, "SatInUse", &in_use));
+    if (std::abs(lat) > 90 || std::abs(lon) > 180) {
+      return core::InvalidArgument("GNSS latitude/longitude out of range: " + std::string(f[3]) +
+                                   ", " + std::string(f[4]));
+    }
+    if (utc <= last_fix_utc_s_) {
+      ++stats_.gnss_duplicates;
+      return false;
+    }
+    last_fix_utc_s_ = utc;
+    core::GnssFix fix;
+    fix.t_ns = static_cast<int64_t>(std::llround(app * 1e9));
+    fix.valid = true;
+    fix.lat_deg = lat;
+    fix.lon_deg = lon;
+    fix.alt_m = alt;
+    fix.accuracy_m = acc;
+    fix.speed_mps = speed;
+    fix.course_deg = bearing;
+    fix.satellites_visible = static_cast<int>(in_view);
+    fix.satellites_used = static_cast<int>(in_use);
+    fix.utc_s = utc;
+    *out = fix;
+    return true;
+  }
+  if (type == "POSI") {
+    SEAMNAV_TRY(need(6, "Timestamp;Counter;Latitude;Longitude;Floor;Building"));
+    double lat, lon, floor, building = 0;
+    SEAMNAV_TRY(num(1, "Timestamp", &app));
+    SEAMNAV_TRY(num(3, "Latitude", &lat));
+    SEAMNAV_TRY(num(4, "Longitude", &lon));
+    SEAMNAV_TRY(num(5, "Floor", &floor));
+    if (n > 6 && !f[6].empty()) SEAMNAV_TRY(num(6, "Building", &building));
+    *out = TruthPoint{static_cast<int64_t>(std::llround(app * 1e9)), lat, lon,
+                      static_cast<int>(floor), static_cast<int>(building)};
+    return true;
+  }
+#undef SEAMNAV_TRY
+  ++stats_.unknown_lines;
+  return false;
+}
+
+core::Status ReadIpinFile(const std::filesystem::path& path,
+                          const std::function<void(const LogRecord&)>& on_record,
+                          IpinReadStats* stats, std::vector<LogWarning>* warnings,
+                          const IpinReaderOptions& options) {
+  auto reader = IpinReader::Open(path, options);
+  if (!reader.ok()) return reader.status();
+  LogRecord rec;
+  while (true) {
+    auto more = reader->Next(&rec);
+    if (!more.ok()) return more.status();
+    if (!*more) break;
+    on_record(rec);
+  }
+  if (stats != nullptr) *stats = reader->stats();
+  if (warnings != nullptr) *warnings = reader->warnings();
+  return core::Status::Ok();
+}
+
+}  // namespace seamnav::logs

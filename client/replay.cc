@@ -1,0 +1,172 @@
+#include "client/replay.h"
+
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+
+#include "client/logs/ipin_log.h"
+#include "client/track_csv.h"
+
+namespace seamnav::client {
+namespace {
+
+bool ParseNumber(std::string_view s, double* v) {
+  const auto r = std::from_chars(s.data(), s.data() + s.size(), *v);
+  return r.ec == std::errc() && r.ptr == s.data() + s.size() && std::isfinite(*v);
+}
+
+// The first POSI of an IPIN log, if any.
+core::StatusOr<std::optional<logs::TruthPoint>> FirstTruthPoint(const std::filesystem::path& p) {
+  auto reader = logs::IpinReader::Open(p);
+  if (!reader.ok()) return reader.status();
+  logs::LogRecord rec;
+  while (true) {
+    auto more = reader->Next(&rec);
+    if (!more.ok()) return more.status();
+    if (!*more) return std::optional<logs::TruthPoint>();
+    if (const auto* t = std::get_if<logs::TruthPoint>(&rec)) return std::optional<logs::TruthPoint>(*t);
+  }
+}
+
+}  // namespace
+
+core::StatusOr<LogFormat> ParseLogFormat(const std::string& name) {
+  if (name == "ipin") return LogFormat::kIpin;
+  return core::InvalidArgument("--format must be one of: ipin; got '" + name + "'");
+}
+
+core::StatusOr<core::StartPose> ParseStart(const std::string& text) {
+  std::vector<std::string_view> parts;
+  std::string_view rest(text);
+  while (true) {
+    const size_t c = rest.find(',');
+    parts.push_back(rest.substr(0, c));
+    if (c == std::string_view::npos) break;
+    rest.remove_prefix(c + 1);
+  }
+  if (parts.size() < 2 || parts.size() > 4) {
+    return core::InvalidArgument("--start must be LAT,LON[,FLOOR[,HEADING_DEG]], got '" + text + "'");
+  }
+  core::StartPose s;
+  if (!ParseNumber(parts[0], &s.lat_deg) || std::abs(s.lat_deg) > 90) {
+    return core::InvalidArgument("--start latitude must be a number in [-90, 90], got '" +
+                                 std::string(parts[0]) + "'");
+  }
+  if (!ParseNumber(parts[1], &s.lon_deg) || std::abs(s.lon_deg) > 180) {
+    return core::InvalidArgument("--start longitude must be a number in [-180, 180], got '" +
+                                 std::string(parts[1]) + "'");
+  }
+  if (parts.size() > 2 && !parts[2].empty()) {
+    double f;
+    if (!ParseNumber(parts[2], &f) || f != std::floor(f) || std::abs(f) > 200) {
+      return core::InvalidArgument("--start floor must be an integer in [-200, 200], got '" +
+                                   std::string(parts[2]) + "'");
+    }
+    s.floor = static_cast<int>(f);
+  }
+  if (parts.size() > 3) {
+    double h;
+    if (!ParseNumber(parts[3], &h) || h < -360 || h > 360) {
+      return core::InvalidArgument("--start heading must be degrees in [-360, 360], got '" +
+                                   std::string(parts[3]) + "'");
+    }
+    s.heading_deg = h;
+  }
+  return s;
+}
+
+core::StatusOr<ReplaySummary> ReplayOffline(
+    const ReplayOptions& options, const std::function<void(const core::NavUpdate&)>& on_update) {
+  if (options.start && options.start_from_first_posi) {
+    return core::InvalidArgument("--start and --start-from-first-posi are mutually exclusive");
+  }
+  auto nav = core::Navigator::Create(options.navigator);
+  if (!nav.ok()) return nav.status();
+
+  // The anchor waits for its time in the log (a plain flag: GCC 12 warns
+  // spuriously about an optional here).
+  bool posi_pending = false;
+  logs::TruthPoint posi;
+  if (options.start_from_first_posi) {
+    auto first = FirstTruthPoint(options.input);
+    if (!first.ok()) return first.status();
+    if (!*first) {
+      return core::FailedPrecondition("--start-from-first-posi: the log has no POSI line");
+    }
+    posi = **first;
+    posi_pending = true;
+  }
+  if (options.start) nav->SetStart(*options.start);
+
+  ReplaySummary summary;
+  std::vector<core::NavUpdate> updates;
+  auto drain = [&] {
+    nav->TakeUpdates(&updates);
+    for (const auto& u : updates) {
+      ++summary.updates;
+      if (u.trigger == core::NavUpdate::Trigger::kTick) {
+        switch (u.mode) {
+          case core::detect::Mode::kIndoor: ++summary.indoor_seconds; break;
+          case core::detect::Mode::kOutdoor: ++summary.outdoor_seconds; break;
+          case core::detect::Mode::kUnknown: ++summary.unknown_seconds; break;
+        }
+      }
+      on_update(u);
+    }
+    updates.clear();
+  };
+  int64_t last_t_ns = 0;
+  auto reader = logs::IpinReader::Open(options.input);
+  if (!reader.ok()) return reader.status();
+  logs::LogRecord rec;
+  while (true) {
+    auto more = reader->Next(&rec);
+    if (!more.ok()) return more.status();
+    if (!*more) break;
+    ++summary.records;
+    std::visit(
+        [&](const auto& r) {
+          using T = std::decay_t<decltype(r)>;
+          if constexpr (std::is_same_v<T, logs::TruthPoint>) {
+            // Ground truth is not a sensor: only the --start-from-first-posi anchor uses it.
+            if (posi_pending && r.t_ns == posi.t_ns) {
+              core::StartPose s;
+              s.lat_deg = r.lat_deg;
+              s.lon_deg = r.lon_deg;
+              s.floor = r.floor;
+              nav->SetStart(s);
+              posi_pending = false;
+            }
+          } else {
+            last_t_ns = std::max(last_t_ns, r.t_ns);
+            nav->Add(r);
+          }
+        },
+        rec);
+    drain();
+  }
+  nav->Flush(last_t_ns);
+  drain();
+  summary.steps = nav->step_count();
+  for (const auto& w : reader->warnings()) summary.warnings.push_back(w.message);
+  return summary;
+}
+
+core::StatusOr<ReplaySummary> ReplayOfflineToCsv(const ReplayOptions& options,
+                                                 const std::filesystem::path& out_csv) {
+  std::FILE* f = std::fopen(out_csv.c_str(), "w");
+  if (f == nullptr) return core::FailedPrecondition("cannot write " + out_csv.string());
+  std::fprintf(f, "%s\n", kTrackCsvHeader);
+  auto summary = ReplayOffline(options, [&](const core::NavUpdate& u) {
+    const std::string row = FormatTrackRow(u);
+    std::fwrite(row.data(), 1, row.size(), f);
+    std::fputc('\n', f);
+  });
+  const bool write_ok = std::ferror(f) == 0;
+  std::fclose(f);
+  if (summary.ok() && !write_ok) return core::Status(core::StatusCode::kDataLoss, "write error on " + out_csv.string());
+  return summary;
+}
+
+}  // namespace seamnav::client

@@ -1,0 +1,112 @@
+#include "client/logs/ipin_log.h"
+
+#include <cstdio>
+#include <fstream>
+
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+namespace seamnav::logs {
+namespace {
+
+std::filesystem::path WriteTemp(const std::string& name, const std::string& text) {
+  const auto p = std::filesystem::temp_directory_path() / ("seamnav_" + name + "_" + std::to_string(::getpid()));
+  std::ofstream(p) << text;
+  return p;
+}
+
+TEST(IpinLog, ParsesEveryKnownLineType) {
+  const auto p = WriteTemp("all",
+                           "% comment\n"
+                           "ACCE;0.0542;65093.5471;-1.01514;8.26000;6.21535;3\n"
+                           "ACCE;0.0580;65093.5672;0.22505;8.30788;8.50420;3\n"
+                           "GYRO;0.0536;65093.5461;-0.78496;-0.53878;0.09835;3\n"
+                           "MAGN;0.0527;65093.5402;-2.10000;-34.14000;-45.42000;0\n"
+                           "PRES;0.1198;65093.6620;976.2273;3\n"
+                           "LIGH;0.1220;65093.6677;349.0;3\n"
+                           "PROX;0.1300;65093.7000;8.0;3\n"
+                           "AHRS;0.0547;65093.5471;49.975651;11.576796;-16.530445;0.429;0.030;-0.087;3\n"
+                           "GNSS;0.9633;1686729678.0000;49.461269;11.111049;346.000;79.500;9.0;0.1;22;19\n"
+                           "GNSS;0.9732;1686729678.0000;49.461269;11.111049;346.000;79.500;9.0;0.1;22;19\n"
+                           "WIFI;1.0;2.0;ssid;00:11;2412;-70\n"
+                           "POSI;61.4235;1;49.461316433032;11.110964442580;0;100\n");
+  std::vector<LogRecord> recs;
+  IpinReadStats stats;
+  ASSERT_TRUE(ReadIpinFile(p, [&](const LogRecord& r) { recs.push_back(r); }, &stats).ok());
+  ASSERT_EQ(recs.size(), 10u);
+  const auto& a0 = std::get<core::AccelSample>(recs[0]);
+  const auto& a1 = std::get<core::AccelSample>(recs[1]);
+  EXPECT_EQ(a0.t_ns, 54'200'000);
+  // Spacing from the sensor's own clock: 20.1 ms, not the app's 3.8 ms.
+  EXPECT_EQ(a1.t_ns - a0.t_ns, 20'100'000);
+  EXPECT_DOUBLE_EQ(a0.accel_mps2.y(), 8.26);
+  EXPECT_DOUBLE_EQ(std::get<core::MagSample>(recs[3]).mag_uT.z(), -45.42);
+  EXPECT_DOUBLE_EQ(std::get<core::PressureSample>(recs[4]).pressure_hPa, 976.2273);
+  EXPECT_DOUBLE_EQ(std::get<core::LightSample>(recs[5]).lux, 349.0);
+  EXPECT_DOUBLE_EQ(std::get<core::ProximitySample>(recs[6]).distance_cm, 8.0);
+  EXPECT_DOUBLE_EQ(std::get<core::AttitudeSample>(recs[7]).yaw_deg, -16.530445);
+  const auto& fix = std::get<core::GnssFix>(recs[8]);
+  EXPECT_TRUE(fix.valid);
+  EXPECT_EQ(fix.t_ns, 963'300'000);
+  EXPECT_DOUBLE_EQ(*fix.accuracy_m, 9.0);
+  EXPECT_EQ(*fix.satellites_used, 19);
+  EXPECT_EQ(*fix.satellites_visible, 22);
+  EXPECT_DOUBLE_EQ(*fix.utc_s, 1686729678.0);
+  EXPECT_FALSE(fix.hdop.has_value());
+  const auto& truth = std::get<TruthPoint>(recs[9]);
+  EXPECT_EQ(truth.t_ns, 61'423'500'000);
+  EXPECT_EQ(truth.building, 100);
+  EXPECT_EQ(stats.gnss_duplicates, 1);
+  EXPECT_EQ(stats.unknown_lines, 1);
+  EXPECT_EQ(stats.comments, 1);
+  std::filesystem::remove(p);
+}
+
+TEST(IpinLog, MalformedLinesNameTheLineAndField) {
+  const auto p = WriteTemp("bad",
+                           "ACCE;0.1;1.0;1;2;3;3\n"
+                           "ACCE;0.2;1.02;1;nan;3;3\n"
+                           "GYRO;0.3;1.0;1\n"
+                           "ACCE;0.3;1.04;1;2;3;3\n");
+  // Lenient: skipped, counted, reported with line numbers; the rest is read.
+  std::vector<LogRecord> recs;
+  IpinReadStats stats;
+  std::vector<LogWarning> warnings;
+  ASSERT_TRUE(ReadIpinFile(p, [&](const LogRecord& r) { recs.push_back(r); }, &stats, &warnings).ok());
+  EXPECT_EQ(recs.size(), 2u);
+  EXPECT_EQ(stats.malformed_lines, 2);
+  ASSERT_EQ(warnings.size(), 2u);
+  EXPECT_EQ(warnings[0].line, 2);
+  EXPECT_NE(warnings[0].message.find("line 2"), std::string::npos);
+  EXPECT_NE(warnings[0].message.find("Y"), std::string::npos);
+  EXPECT_NE(warnings[1].message.find("line 3"), std::string::npos);
+  EXPECT_NE(warnings[1].message.find("needs 6 fields"), std::string::npos);
+  // Strict: the first one is the error.
+  IpinReaderOptions strict;
+  strict.strict = true;
+  const core::Status s = ReadIpinFile(p, [](const LogRecord&) {}, nullptr, nullptr, strict);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("line 2"), std::string::npos);
+  std::filesystem::remove(p);
+}
+
+TEST(IpinLog, OlderFixFromAnotherProviderIsDropped) {
+  const auto p = WriteTemp("fix",
+                           "GNSS;16.9;1686729694.0;49.46;11.11;346;0;10;0.1;23;21\n"
+                           "GNSS;17.2;1686729675.443;49.46;11.11;346;0;12;0.1;23;21\n"
+                           "GNSS;17.9;1686729695.0;49.46;11.11;346;0;10;0.1;23;21\n");
+  int fixes = 0;
+  ASSERT_TRUE(ReadIpinFile(p, [&](const LogRecord&) { ++fixes; }).ok());
+  EXPECT_EQ(fixes, 2);
+  std::filesystem::remove(p);
+}
+
+TEST(IpinLog, MissingFileIsNotFound) {
+  auto r = IpinReader::Open("/nonexistent/log.txt");
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), core::StatusCode::kNotFound);
+}
+
+}  // namespace
+}  // namespace seamnav::logs

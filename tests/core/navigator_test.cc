@@ -1,0 +1,151 @@
+#include "core/navigator.h"
+
+#include <cmath>
+#include <random>
+
+#include <gtest/gtest.h>
+
+namespace seamnav::core {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// A phone held flat walking a square: straight legs of `leg_s` seconds, then a
+// right turn of 90 degrees over 1.5 s. Accelerometer, gyroscope and
+// magnetometer at `rate_hz`.
+struct SquareWalk {
+  double rate_hz = 50;
+  double step_hz = 1.8;
+  double leg_s = 20;
+  double turn_s = 1.5;
+  int legs = 4;
+  bool with_gyro = true;
+  bool with_mag = true;
+  unsigned seed = 5;
+
+  double duration_s() const { return legs * (leg_s + turn_s) + 5; }
+
+  template <typename F>
+  void Run(F&& f) const {
+    std::mt19937 rng(seed);
+    std::normal_distribution<double> n(0, 1);
+    const int count = static_cast<int>(duration_s() * rate_hz);
+    for (int k = 0; k < count; ++k) {
+      const double t = k / rate_hz;
+      const int64_t t_ns = static_cast<int64_t>(std::llround(t * 1e9));
+      const double cycle = leg_s + turn_s;
+      const double in_cycle = std::fmod(t, cycle);
+      const bool turning = in_cycle >= leg_s && t < legs * cycle;
+      const bool walking = t < legs * cycle;
+      const double vert = walking ? 2.0 * std::sin(2 * kPi * step_hz * t) : 0.0;
+      f(AccelSample{t_ns, {0.1 * n(rng), 0.1 * n(rng), 9.81 + vert + 0.1 * n(rng)}});
+      if (with_gyro) {
+        // Right turn (clockwise from above) = negative rate about the screen normal.
+        const double wz = turning ? -(kPi / 2) / turn_s : 0.0;
+        f(GyroSample{t_ns + 1'000'000, {0.02 * n(rng), 0.02 * n(rng), wz + 0.01 + 0.02 * n(rng)}});
+      }
+      if (with_mag) {
+        f(MagSample{t_ns + 2'000'000, {20 + 0.3 * n(rng), 5 + 0.3 * n(rng), -40 + 0.3 * n(rng)}, std::nullopt});
+      }
+    }
+  }
+};
+
+std::vector<NavUpdate> RunWalk(const SquareWalk& w, std::optional<StartPose> start) {
+  Navigator nav;
+  if (start) nav.SetStart(*start);
+  int64_t last = 0;
+  w.Run([&](const auto& s) {
+    nav.Add(s);
+    last = s.t_ns;
+  });
+  nav.Flush(last);
+  std::vector<NavUpdate> out;
+  nav.TakeUpdates(&out);
+  return out;
+}
+
+TEST(Navigator, SquareWalkClosesWithGatedGyroHeading) {
+  SquareWalk w;
+  const auto updates = RunWalk(w, StartPose{49.46, 11.11, 0.0, 2, 0.0});
+  ASSERT_FALSE(updates.empty());
+  const NavUpdate& last = updates.back();
+  // 4 legs x 20 s x 1.8 steps/s = 144 steps (plus a few during the turns).
+  EXPECT_NEAR(last.step_count, 4 * 21.5 * 1.8 - 6, 6);
+  ASSERT_TRUE(last.east_m && last.north_m);
+  // Each leg is ~25 m; the loop closes within a few metres.
+  EXPECT_LT(std::hypot(*last.east_m, *last.north_m), 6.0);
+  ASSERT_TRUE(last.heading_deg.has_value());
+  const double h = *last.heading_deg;
+  EXPECT_LT(std::min(h, 360 - h), 12.0);  // four right turns: back to north
+  EXPECT_TRUE(last.lat_deg.has_value());
+  EXPECT_EQ(last.floor, 2);
+  ASSERT_TRUE(last.accuracy_m.has_value());
+  EXPECT_GT(*last.accuracy_m, 2.0);
+  // The first leg goes north, the second east (right turn from north).
+  bool saw_east_leg = false;
+  for (const auto& u : updates) {
+    if (u.east_m && *u.east_m > 15 && std::abs(*u.north_m - 25) < 8) saw_east_leg = true;
+  }
+  EXPECT_TRUE(saw_east_leg);
+}
+
+TEST(Navigator, UpdatesEverySecondAndEveryStepInTimeOrder) {
+  SquareWalk w;
+  const auto updates = RunWalk(w, std::nullopt);
+  int ticks = 0, steps = 0;
+  for (size_t i = 0; i < updates.size(); ++i) {
+    if (updates[i].trigger == NavUpdate::Trigger::kTick) ++ticks;
+    if (updates[i].trigger == NavUpdate::Trigger::kStep) ++steps;
+    if (i > 0) EXPECT_GE(updates[i].t_ns, updates[i - 1].t_ns);
+  }
+  EXPECT_NEAR(ticks, w.duration_s(), 2);
+  EXPECT_EQ(steps, updates.back().step_count);
+  // No geographic start: local position, no lat/lon, no accuracy.
+  EXPECT_FALSE(updates.back().lat_deg.has_value());
+  EXPECT_FALSE(updates.back().accuracy_m.has_value());
+  EXPECT_TRUE(updates.back().east_m.has_value());
+}
+
+TEST(Navigator, AccelerometerOnlyStillCountsSteps) {
+  SquareWalk w;
+  w.with_gyro = false;
+  w.with_mag = false;
+  const auto updates = RunWalk(w, std::nullopt);
+  ASSERT_FALSE(updates.empty());
+  EXPECT_GT(updates.back().step_count, 130);
+  EXPECT_FALSE(updates.back().east_m.has_value());
+  EXPECT_FALSE(updates.back().heading_deg.has_value());
+  EXPECT_EQ(updates.back().decision.mag, detect::Vote::kUnusable);
+}
+
+TEST(Navigator, DeterministicAndRejectsNonFinite) {
+  SquareWalk w;
+  const auto a = RunWalk(w, std::nullopt);
+  const auto b = RunWalk(w, std::nullopt);
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].t_ns, b[i].t_ns);
+    EXPECT_EQ(a[i].east_m, b[i].east_m);
+    EXPECT_EQ(a[i].heading_deg, b[i].heading_deg);
+  }
+  Navigator nav;
+  nav.Add(AccelSample{0, {NAN, 0, 9.8}});
+  nav.Add(GyroSample{0, {INFINITY, 0, 0}});
+  nav.Add(LightSample{0, -5});
+  EXPECT_EQ(nav.stats().rejected, 3);
+}
+
+TEST(Navigator, OptionsValidateNamesTheField) {
+  NavigatorOptions o;
+  o.steps.thr_min_mps2 = -1;
+  auto n = Navigator::Create(o);
+  ASSERT_FALSE(n.ok());
+  EXPECT_NE(n.status().message().find("steps.thr_min_mps2"), std::string::npos);
+  o = {};
+  o.update_period_ns = 0;
+  EXPECT_FALSE(Navigator::Create(o).ok());
+}
+
+}  // namespace
+}  // namespace seamnav::core
