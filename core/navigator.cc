@@ -3,6 +3,8 @@
 #include <cmath>
 #include <string>
 
+#include "core/geo/wmm.h"
+
 namespace seamnav::core {
 namespace {
 
@@ -50,6 +52,20 @@ void Navigator::SetStart(const StartPose& start) {
   distance_at_start_m_ = dr_.distance_m();
   if (start.heading_deg) heading_.SetHeading(geo::DegToRad(*start.heading_deg));
   detector_.SetPosition(start.lat_deg, start.lon_deg);
+  UpdateFieldModel(start.lat_deg, start.lon_deg, start.alt_m);
+}
+
+void Navigator::UpdateFieldModel(double lat_deg, double lon_deg, double alt_m) {
+  // The expected geomagnetic magnitude barely changes over a walk: refresh it
+  // only when the position moved by more than ~10 km or the date became known.
+  const bool moved = !field_model_set_ || std::abs(lat_deg - field_lat_deg_) > 0.1 ||
+                     std::abs(lon_deg - field_lon_deg_) > 0.1;
+  if (!moved && field_model_year_known_ == utc_known_) return;
+  field_model_set_ = true;
+  field_model_year_known_ = utc_known_;
+  field_lat_deg_ = lat_deg;
+  field_lon_deg_ = lon_deg;
+  detector_.SetPositionForFieldModel(lat_deg, lon_deg, alt_m, decimal_year_);
 }
 
 void Navigator::Advance(int64_t t_ns) {
@@ -143,8 +159,19 @@ void Navigator::Add(const AttitudeSample& s) {
 void Navigator::Add(const GnssFix& s) {
   ++stats_.gnss;
   Advance(s.t_ns);
-  if (s.utc_s) detector_.SetUtc(s.t_ns, *s.utc_s);
+  if (s.utc_s) {
+    detector_.SetUtc(s.t_ns, *s.utc_s);
+    utc_known_ = true;
+    decimal_year_ = geo::DecimalYearFromUnixTime(*s.utc_s);
+  }
   if (s.valid && !start_) detector_.SetPosition(s.lat_deg, s.lon_deg);
+  if (s.valid) {
+    if (start_) {
+      UpdateFieldModel(start_->lat_deg, start_->lon_deg, start_->alt_m);
+    } else {
+      UpdateFieldModel(s.lat_deg, s.lon_deg, s.alt_m.value_or(0.0));
+    }
+  }
   detector_.AddGnss(s);
   // Table II: calibrate the step length only on fixes the GNSS detector
   // accepts while the walker is outdoors.

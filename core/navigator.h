@@ -120,6 +120,7 @@ class Navigator {
   void Advance(int64_t t_ns);  // runs the ticks due before t_ns
   void Emit(int64_t t_ns, NavUpdate::Trigger trigger);
   void OnStep(const pdr::StepEvent& e);
+  void UpdateFieldModel(double lat_deg, double lon_deg, double alt_m);
 
   NavigatorOptions options_;
   pdr::StepDetector steps_;
@@ -137,6 +138,13 @@ class Navigator {
   int64_t next_tick_ns_ = 0;
   int64_t last_t_ns_ = 0;
   double distance_at_start_m_ = 0.0;
+  // Reference geomagnetic magnitude for the magnetic vote (WMM at the position).
+  bool field_model_set_ = false;
+  bool field_model_year_known_ = false;
+  bool utc_known_ = false;
+  double decimal_year_ = 2025.5;  // until a GNSS fix tells the date
+  double field_lat_deg_ = 0.0;
+  double field_lon_deg_ = 0.0;
   NavigatorStats stats_;
   std::vector<NavUpdate> pending_;
 };

@@ -7,14 +7,18 @@
 #include <utility>
 
 #include "core/geo/wgs84.h"
+#include "core/geo/wmm.h"
 
 namespace seamnav::core::detect {
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr int kMaxMagCapacity = 1 << 16;
 constexpr int kDefaultMagCapacity = 401;
 constexpr double kMaxHysteresisS = 600.0;
+// Plausible reference magnitudes: the Earth's field is 22-67 uT, so anything
+// outside this is a unit mistake (nT, gauss, tesla), not a location.
+constexpr double kMinReferenceFieldUt = 10.0;
+constexpr double kMaxReferenceFieldUt = 200.0;
 
 // Saturating int64 arithmetic: timestamps come from the outside world and an
 // overflow would be undefined behaviour.
@@ -48,6 +52,13 @@ int MagCapacity(const DetectorOptions& o) {
 }
 
 bool Finite(const Eigen::Vector3d& v) { return v.allFinite(); }
+
+// double -> float without the undefined behaviour of an out-of-range finite
+// value (a wild but finite sample saturates instead).
+float ToFloat(double v) {
+  constexpr double kMax = std::numeric_limits<float>::max();
+  return static_cast<float>(std::clamp(v, -kMax, kMax));
+}
 
 std::string Fmt(double v) {
   std::ostringstream s;
@@ -84,6 +95,30 @@ const char* VoteName(Vote vote) {
       return "outdoor";
   }
   return "unusable";
+}
+
+const char* FusionName(Fusion fusion) {
+  switch (fusion) {
+    case Fusion::kComprehensive:
+      return "comprehensive";
+    case Fusion::kGnssOnly:
+      return "gnss_only";
+  }
+  return "unknown";
+}
+
+const char* MagReasonName(MagReason reason) {
+  switch (reason) {
+    case MagReason::kOk:
+      return "ok";
+    case MagReason::kFewSamples:
+      return "few_samples";
+    case MagReason::kVariance:
+      return "variance";
+    case MagReason::kField:
+      return "field";
+  }
+  return "unknown";
 }
 
 const char* LightReasonName(LightReason reason) {
@@ -132,6 +167,10 @@ const char* GnssReasonName(GnssReason reason) {
 
 Status DetectorOptions::Validate() const {
   constexpr int64_t kMaxWindowNs = 60 * kNsPerSecond;
+  if (fusion != Fusion::kComprehensive && fusion != Fusion::kGnssOnly) {
+    return Bad("fusion", "Fusion::kComprehensive or Fusion::kGnssOnly",
+               std::to_string(static_cast<int>(fusion)));
+  }
   if (window_ns <= 0 || window_ns > kMaxWindowNs) {
     return Bad("window_ns", "in (0, 60e9]", std::to_string(window_ns));
   }
@@ -169,6 +208,10 @@ Status DetectorOptions::Validate() const {
     return Bad("mag_min_samples",
                "in [2, " + Fmt(capacity) + "] (the window's ring-buffer capacity)",
                std::to_string(mag_min_samples));
+  }
+  if (!std::isfinite(mag_field_tolerance_fraction) || mag_field_tolerance_fraction <= 0.0 ||
+      mag_field_tolerance_fraction > 1.0) {
+    return Bad("mag_field_tolerance_fraction", "in (0, 1]", Fmt(mag_field_tolerance_fraction));
   }
   if (!std::isfinite(gnss_max_hdop) || gnss_max_hdop <= 0.0) {
     return Bad("gnss_max_hdop", "finite and > 0", Fmt(gnss_max_hdop));
@@ -216,6 +259,14 @@ Mode FuseTableI(Vote g, Vote l, Vote m) {
   return all_outdoor ? Mode::kOutdoor : Mode::kIndoor;
 }
 
+Mode Fuse(Fusion fusion, Vote g, Vote l, Vote m) {
+  if (fusion == Fusion::kGnssOnly) {
+    if (!IsUsable(g)) return Mode::kUnknown;
+    return g == Vote::kOutdoor ? Mode::kOutdoor : Mode::kIndoor;
+  }
+  return FuseTableI(g, l, m);
+}
+
 LightCheck CheckLight(const LightInput& input, const DetectorOptions& options) {
   if (!input.lux.has_value() || !std::isfinite(*input.lux)) {
     return {Vote::kUnusable, LightReason::kNoReading};
@@ -245,24 +296,47 @@ Vote LightVote(double lux, std::optional<double> proximity_cm, const DetectorOpt
   return CheckLight(input, options).vote;
 }
 
-Vote MagVote(double variance_uT2, int n, const DetectorOptions& options) {
-  if (n < options.mag_min_samples || n < 2 || !std::isfinite(variance_uT2) || variance_uT2 < 0.0) {
-    return Vote::kUnusable;
+MagCheck CheckMag(const MagInput& input, const DetectorOptions& options) {
+  const int n = input.n;
+  const double variance = input.variance_uT2;
+  if (n < options.mag_min_samples || n < 2 || !std::isfinite(variance) || variance < 0.0) {
+    return {Vote::kUnusable, MagReason::kFewSamples};
   }
-  return variance_uT2 < options.mag_variance_outdoor_uT2 ? Vote::kOutdoor : Vote::kIndoor;
+  if (!(variance < options.mag_variance_outdoor_uT2)) return {Vote::kIndoor, MagReason::kVariance};
+  if (input.reference_field_uT.has_value()) {
+    const double deviation = input.mean_field_uT / *input.reference_field_uT - 1.0;
+    if (!(std::abs(deviation) <= options.mag_field_tolerance_fraction)) {
+      return {Vote::kIndoor, MagReason::kField};
+    }
+  }
+  return {Vote::kOutdoor, MagReason::kOk};
+}
+
+Vote MagVote(double variance_uT2, int n, const DetectorOptions& options) {
+  MagInput input;
+  input.n = n;
+  input.variance_uT2 = variance_uT2;
+  return CheckMag(input, options).vote;
 }
 
 MagWindow::MagWindow(int capacity)
     : capacity_(std::max(capacity, 2)),
       t_ns_(static_cast<size_t>(capacity_)),
-      xyz_uT_(3 * static_cast<size_t>(capacity_)) {}
+      xyz_uT_(3 * static_cast<size_t>(capacity_)),
+      field_uT_(static_cast<size_t>(capacity_)) {}
 
 void MagWindow::Push(int64_t t_ns, const Eigen::Vector3d& mag_uT) {
-  t_ns_[static_cast<size_t>(head_)] = t_ns;
-  float* p = &xyz_uT_[3 * static_cast<size_t>(head_)];
-  p[0] = static_cast<float>(mag_uT.x());
-  p[1] = static_cast<float>(mag_uT.y());
-  p[2] = static_cast<float>(mag_uT.z());
+  Push(t_ns, mag_uT, mag_uT.norm());
+}
+
+void MagWindow::Push(int64_t t_ns, const Eigen::Vector3d& mag_uT, double field_uT) {
+  const auto slot = static_cast<size_t>(head_);
+  t_ns_[slot] = t_ns;
+  float* p = &xyz_uT_[3 * slot];
+  p[0] = ToFloat(mag_uT.x());
+  p[1] = ToFloat(mag_uT.y());
+  p[2] = ToFloat(mag_uT.z());
+  field_uT_[slot] = ToFloat(field_uT);
   head_ = head_ + 1 == capacity_ ? 0 : head_ + 1;
   if (size_ < capacity_) ++size_;
 }
@@ -285,6 +359,11 @@ MagWindow::Stats MagWindow::Compute(int64_t from_ns, int64_t to_ns) const {
   while (k < size_ && t_ns_[static_cast<size_t>(slot(k))] > from_ns) ++k;
   Stats stats;
   stats.n = k - newest;
+  if (stats.n < 1) return stats;
+
+  double field_sum = 0.0;
+  for (int j = newest; j < k; ++j) field_sum += field_uT_[static_cast<size_t>(slot(j))];
+  stats.mean_field_uT = field_sum / stats.n;
   if (stats.n < 2) return stats;
 
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
@@ -425,7 +504,12 @@ void EnvironmentDetector::AddMag(const MagSample& sample) {
   }
   has_mag_ = true;
   mag_t_ns_ = sample.t_ns;
-  mag_window_.Push(sample.t_ns, sample.mag_uT);
+  // Android's uncalibrated samples: calibrated = raw - bias. A non-finite
+  // bias is ignored rather than poisoning the window's mean magnitude.
+  const bool has_bias = sample.bias_uT.has_value() && Finite(*sample.bias_uT);
+  const double field_uT =
+      has_bias ? (sample.mag_uT - *sample.bias_uT).norm() : sample.mag_uT.norm();
+  mag_window_.Push(sample.t_ns, sample.mag_uT, field_uT);
 }
 
 void EnvironmentDetector::AddGnss(const GnssFix& fix) {
@@ -467,6 +551,28 @@ void EnvironmentDetector::SetPosition(double lat_deg, double lon_deg) {
   has_position_ = true;
   lat_deg_ = lat_deg;
   lon_deg_ = lon_deg;
+}
+
+void EnvironmentDetector::SetReferenceFieldMagnitude(double total_uT) {
+  if (!std::isfinite(total_uT) || total_uT < kMinReferenceFieldUt ||
+      total_uT > kMaxReferenceFieldUt) {
+    ++stats_.invalid;
+    return;
+  }
+  reference_field_uT_ = total_uT;
+}
+
+void EnvironmentDetector::SetPositionForFieldModel(double lat_deg, double lon_deg, double alt_m,
+                                                   double decimal_year) {
+  // WorldMagneticModel answers NaN for bad input, which the setter counts.
+  SetReferenceFieldMagnitude(
+      geo::WorldMagneticModel(lat_deg, lon_deg, alt_m, decimal_year).total_uT);
+}
+
+void EnvironmentDetector::ClearReferenceFieldMagnitude() { reference_field_uT_.reset(); }
+
+std::optional<double> EnvironmentDetector::reference_field_uT() const {
+  return reference_field_uT_;
 }
 
 GnssCheck EnvironmentDetector::GnssAt(int64_t t_ns) const {
@@ -511,12 +617,21 @@ Decision EnvironmentDetector::Evaluate(int64_t t_ns) {
   const MagWindow::Stats m = mag_window_.Compute(SatSub(t_ns, options_.window_ns), t_ns);
   d.mag_samples = m.n;
   d.mag_variance_uT2 = m.total_variance_uT2;
-  d.mag = MagVote(m.total_variance_uT2, m.n, options_);
+  d.mag_field_uT = m.mean_field_uT;
+  if (reference_field_uT_.has_value()) d.mag_reference_uT = *reference_field_uT_;
+  MagInput mag;
+  mag.n = m.n;
+  mag.variance_uT2 = m.total_variance_uT2;
+  mag.mean_field_uT = m.mean_field_uT;
+  mag.reference_field_uT = reference_field_uT_;
+  const MagCheck mc = CheckMag(mag, options_);
+  d.mag = mc.vote;
+  d.mag_reason = mc.reason;
 
   d.gnss_usable = IsUsable(d.gnss);
   d.light_usable = IsUsable(d.light);
   d.mag_usable = IsUsable(d.mag);
-  d.raw = FuseTableI(d.gnss, d.light, d.mag);
+  d.raw = Fuse(options_.fusion, d.gnss, d.light, d.mag);
   d.mode = hysteresis_.Update(t_ns, d.raw);
 
   has_evaluated_ = true;

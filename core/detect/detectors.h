@@ -2,7 +2,9 @@
 // three per-second detectors (light II-A, magnetic II-B, GNSS II-C) fused by the
 // "AND" decision table (Table I, II-D), plus what the paper leaves open:
 // usability rules for phones without a proximity sensor, a daylight rule for
-// the light sensor, GNSS staleness and hysteresis on the reported mode.
+// the light sensor, a field-magnitude check against the World Magnetic Model
+// in the magnetic vote, GNSS staleness, hysteresis on the reported mode, and
+// the paper's GNSS-only baseline (Table IV) as an alternative fusion.
 //
 // Votes follow the paper's notation G(), L(), M(): 1 = outdoor, 0 = indoor, and
 // here -1 = the detector has no usable evidence this second.
@@ -39,9 +41,27 @@ enum class Vote : int8_t { kUnusable = -1, kIndoor = 0, kOutdoor = 1 };
 const char* VoteName(Vote vote);
 inline bool IsUsable(Vote vote) { return vote != Vote::kUnusable; }
 
+// How the three votes become the raw decision of one evaluation.
+enum class Fusion : uint8_t {
+  // The paper's method: Table I, the AND of the usable G, L and M votes.
+  kComprehensive,
+  // The paper's baseline ("GPS identification", Table IV and Fig. 21): the G
+  // vote alone. An unusable G gives a raw kUnknown, so the reported mode stays
+  // as it was (kUnknown before the first GNSS message).
+  kGnssOnly,
+};
+// "comprehensive" or "gnss_only".
+const char* FusionName(Fusion fusion);
+
 // Every threshold of section II as a named option; defaults are the paper's
 // values where the paper gives one, otherwise the documented choice here.
 struct DetectorOptions {
+  // --- Fusion ----------------------------------------------------------------
+  // kComprehensive (Table I, default) or kGnssOnly (the Table IV baseline).
+  // Every Decision carries all three votes whichever is chosen, so both can
+  // be compared on one run (see Fuse()).
+  Fusion fusion = Fusion::kComprehensive;
+
   // --- Evaluation ---------------------------------------------------------
   // Length of the magnetic variance window ("total variance per second",
   // II-B) and the nominal spacing of Evaluate() calls. Range (0, 60 s].
@@ -89,6 +109,18 @@ struct DetectorOptions {
   // Sizes the ring buffer: ceil(window_s * mag_max_rate_hz) + 1 samples. At
   // higher rates only the newest that many samples of the window are used.
   double mag_max_rate_hz = 400.0;
+  // Beyond the paper: the field-magnitude criterion. Steel and concrete
+  // distort the geomagnetic field's magnitude as well as its direction (the
+  // IPIN 2023 museum logs read |B| of 24-36 uT where the Earth's field is
+  // ~48.6 uT, i.e. 26-51 % low), while outdoors away from structures a
+  // calibrated phone reads the model within a few percent (WMM error ~0.3 %,
+  // typical crustal anomalies and calibration residuals a few percent). When
+  // a reference magnitude is known (EnvironmentDetector::
+  // SetReferenceFieldMagnitude or SetPositionForFieldModel), M = outdoor also
+  // requires |mean |B| over the window / reference - 1| <= this fraction. The
+  // default 0.25 sits between the two populations; widen it for a poorly
+  // calibrated magnetometer. Range (0, 1].
+  double mag_field_tolerance_fraction = 0.25;
 
   // --- GNSS, section II-C ----------------------------------------------------
   // Criterion (2): HDOP < gnss_max_hdop (strict, paper: 3).
@@ -121,16 +153,26 @@ struct DetectorOptions {
   int64_t gnss_availability_timeout_ns = 0;
 
   // --- Hysteresis, beyond the paper ------------------------------------------
-  // The reported mode switches only after the raw Table I decision has held
-  // over consecutive evaluations whose windows span at least this long (half
-  // a window of slack absorbs evaluation jitter). At 1 Hz evaluation, a hold
-  // of k seconds means k consecutive evaluations; 0 or one window = no delay.
-  // Default 2 s each way: two agreeing seconds stop single-second flips (a
-  // parked car next to the path, a GNSS glitch in a semi-open area) while
-  // adding only 1 s of latency. The first decision sets the mode directly.
-  // Range [0, 600].
-  double hysteresis_outdoor_s = 2.0;  // indoor -> outdoor
-  double hysteresis_indoor_s = 2.0;   // outdoor -> indoor
+  // The reported mode switches only after the raw decision has held over
+  // consecutive evaluations whose windows span at least this long (half a
+  // window of slack absorbs evaluation jitter). At 1 Hz evaluation, a hold of
+  // k seconds means k consecutive evaluations; 0 or one window = no delay.
+  // The first decision sets the mode directly. Range [0, 600].
+  //
+  // Asymmetric by default, because the two errors cost differently. A wrong
+  // outdoor mode indoors lets GNSS fixes with multipath errors of up to ~10 m
+  // (section VI) drag the PDR track: that is the paper's Table IV, where the
+  // GNSS-only baseline ends 6.96 m off and the comprehensive detector 3.16 m.
+  // A wrong indoor mode outdoors only leaves PDR unaided for a few seconds
+  // (it drifts ~1 % of the distance walked, centimetres per second). So:
+  // indoor -> outdoor waits for 3 agreeing seconds, which stops single-second
+  // outdoor flips in semi-open areas (doorways, arcades, skylit atria) and
+  // costs little, since a receiver leaving a building needs seconds to
+  // recover anyway; outdoor -> indoor switches at once (1 s = one window),
+  // because the first seconds inside the door are where GNSS is worst, and a
+  // spurious indoor second outdoors costs only PDR-only seconds.
+  double hysteresis_outdoor_s = 3.0;  // indoor -> outdoor
+  double hysteresis_indoor_s = 1.0;   // outdoor -> indoor
 
   // OK, or INVALID_ARGUMENT naming the first bad field and its limit.
   Status Validate() const;
@@ -149,6 +191,10 @@ struct DetectorOptions {
 // few samples): the same AND over whatever of G and L is usable; kUnknown when
 // no vote is usable at all.
 Mode FuseTableI(Vote g, Vote l, Vote m);
+
+// The raw decision under a fusion strategy: FuseTableI(g, l, m) for
+// kComprehensive; for kGnssOnly the G vote alone (kUnknown if unusable).
+Mode Fuse(Fusion fusion, Vote g, Vote l, Vote m);
 
 // ----------------------------------------------------------------------------
 // Light, section II-A.
@@ -197,29 +243,63 @@ double SunElevationDeg(double unix_time_s, double lat_deg, double lon_deg);
 // ----------------------------------------------------------------------------
 // Magnetic, section II-B.
 
-// M for one window: unusable with fewer than mag_min_samples samples or a
-// non-finite variance; else outdoor iff variance_uT2 < mag_variance_outdoor_uT2.
+enum class MagReason : uint8_t {
+  kOk,          // outdoor: variance below threshold, magnitude matches (or no reference)
+  kFewSamples,  // unusable: < mag_min_samples samples in the window, or a bad variance
+  kVariance,    // indoor: total variance >= mag_variance_outdoor_uT2 (II-B)
+  kField,       // indoor: variance passes, but mean |B| is off the reference (beyond the paper)
+};
+const char* MagReasonName(MagReason reason);
+
+struct MagCheck {
+  Vote vote = Vote::kUnusable;
+  MagReason reason = MagReason::kFewSamples;
+};
+
+struct MagInput {
+  int n = 0;  // samples in the window
+  double variance_uT2 = std::numeric_limits<double>::quiet_NaN();
+  double mean_field_uT = std::numeric_limits<double>::quiet_NaN();  // mean |B| over the window
+  // Expected magnitude here, uT; nullopt: unknown, the field criterion is skipped.
+  std::optional<double> reference_field_uT;
+};
+
+// M for one window, criteria in this order: usable only with at least
+// mag_min_samples samples and a finite, non-negative variance; indoor unless
+// variance_uT2 < mag_variance_outdoor_uT2 (II-B); with a reference, indoor
+// unless |mean_field_uT / reference - 1| <= mag_field_tolerance_fraction (a
+// NaN mean fails). The reason names the first criterion that decided.
+MagCheck CheckMag(const MagInput& input, const DetectorOptions& options);
+
+// The paper's M alone (no field reference): CheckMag(...).vote.
 Vote MagVote(double variance_uT2, int n, const DetectorOptions& options = {});
 
 // Fixed-capacity ring buffer of magnetometer samples for the windowed total
-// variance. Push is O(1) and allocation-free; Compute is O(samples in range)
-// with a two-pass (mean, then squared deviations) sum in double, which stays
-// exact to rounding even for a 50 uT field varying by 0.01 uT. Values are
-// stored as float (resolution ~4e-6 uT at 60 uT, far below sensor noise).
+// variance and mean magnitude. Push is O(1) and allocation-free; Compute is
+// O(samples in range) with a two-pass (mean, then squared deviations) sum in
+// double, which stays exact to rounding even for a 50 uT field varying by
+// 0.01 uT. Values are stored as float (resolution ~4e-6 uT at 60 uT, far
+// below sensor noise).
 class MagWindow {
  public:
   struct Stats {
     int n = 0;
     // Sum of per-axis sample variances (divisor n - 1), uT^2; NaN if n < 2.
     double total_variance_uT2 = std::numeric_limits<double>::quiet_NaN();
+    // Mean of the per-sample magnitudes, uT; NaN if n == 0.
+    double mean_field_uT = std::numeric_limits<double>::quiet_NaN();
   };
 
   // capacity >= 2 samples (smaller values are raised to 2).
   explicit MagWindow(int capacity);
 
   // Precondition: t_ns not earlier than the previous Push (the detector
-  // enforces it). When full, the oldest sample is overwritten.
+  // enforces it). When full, the oldest sample is overwritten. The variance
+  // uses mag_uT; the mean magnitude uses field_uT (default |mag_uT|), so a
+  // caller can give the hard-iron-corrected magnitude of an uncalibrated
+  // sample while the variance stays free of bias re-estimation steps.
   void Push(int64_t t_ns, const Eigen::Vector3d& mag_uT);
+  void Push(int64_t t_ns, const Eigen::Vector3d& mag_uT, double field_uT);
   // Over the stored samples with from_ns < t <= to_ns.
   Stats Compute(int64_t from_ns, int64_t to_ns) const;
 
@@ -232,7 +312,8 @@ class MagWindow {
   int head_ = 0;  // next slot to write
   int size_ = 0;
   std::vector<int64_t> t_ns_;
-  std::vector<float> xyz_uT_;  // 3 per sample
+  std::vector<float> xyz_uT_;    // 3 per sample
+  std::vector<float> field_uT_;  // 1 per sample
 };
 
 // ----------------------------------------------------------------------------
@@ -266,7 +347,7 @@ GnssCheck CheckGnssFix(const GnssFix& fix, const GnssFix* last_accepted,
 // ----------------------------------------------------------------------------
 // Hysteresis, beyond the paper.
 
-// Debounces the raw Table I decision (see DetectorOptions::hysteresis_*). A
+// Debounces the raw decision (see DetectorOptions::hysteresis_*). A
 // raw kUnknown keeps the current mode and breaks any pending streak.
 class ModeHysteresis {
  public:
@@ -290,7 +371,8 @@ class ModeHysteresis {
 // The streaming detector.
 
 // The result of one evaluation: the three votes, the evidence behind them,
-// the raw Table I decision and the debounced mode.
+// the raw decision (Table I, or G alone under Fusion::kGnssOnly) and the
+// debounced mode.
 struct Decision {
   int64_t t_ns = 0;
   Vote gnss = Vote::kUnusable;
@@ -302,12 +384,15 @@ struct Decision {
   bool mag_usable = false;
   GnssReason gnss_reason = GnssReason::kNeverSeen;
   LightReason light_reason = LightReason::kNoReading;
+  MagReason mag_reason = MagReason::kFewSamples;
   double mag_variance_uT2 = std::numeric_limits<double>::quiet_NaN();  // NaN if < 2 samples
   int mag_samples = 0;                                                 // in the window
+  double mag_field_uT = std::numeric_limits<double>::quiet_NaN();      // mean |B|; NaN if no sample
+  double mag_reference_uT = std::numeric_limits<double>::quiet_NaN();  // NaN if unknown
   double lux = std::numeric_limits<double>::quiet_NaN();  // latest reading; NaN if none
   double sun_elevation_deg = std::numeric_limits<double>::quiet_NaN();  // NaN if unknown
-  Mode raw = Mode::kUnknown;                                            // Table I this second
-  Mode mode = Mode::kUnknown;                                           // after hysteresis
+  Mode raw = Mode::kUnknown;   // Fuse(options.fusion, ...) this second
+  Mode mode = Mode::kUnknown;  // after hysteresis
 };
 
 struct DetectorStats {
@@ -334,9 +419,12 @@ class EnvironmentDetector {
 
   void AddLight(const LightSample& sample);
   void AddProximity(const ProximitySample& sample);
-  // mag_uT is used as is (calibrated or not): a constant hard-iron offset
-  // does not change the variance, and bias_uT is ignored because Android's
-  // re-estimates would add steps to it.
+  // The variance uses mag_uT as is (calibrated or not): a constant hard-iron
+  // offset does not change it, and bias_uT is left out because Android's
+  // re-estimates would add steps to it. The magnitude for the field criterion
+  // is |mag_uT - bias_uT| when the (uncalibrated) sample carries a bias, else
+  // |mag_uT|: the field criterion needs calibrated data, so leave the
+  // reference unset for a phone that gives raw samples without a bias.
   void AddMag(const MagSample& sample);
   // A fix with valid == false is a no-fix report: it makes GNSS available
   // and votes indoor.
@@ -348,6 +436,25 @@ class EnvironmentDetector {
   // Optional position for the daylight rule before (or without) a valid GNSS
   // fix; a later valid fix replaces it.
   void SetPosition(double lat_deg, double lon_deg);
+
+  // Optional, for the field criterion of M (DetectorOptions::
+  // mag_field_tolerance_fraction): the geomagnetic field magnitude expected
+  // here, uT, e.g. geo::WorldMagneticModel's total_uT at the session position
+  // or a magnitude calibrated outdoors. Until one is set the criterion is
+  // skipped. A value outside [10, 200] uT (the Earth's field is 22-67 uT; a
+  // value outside is a unit mistake: nT, gauss) or non-finite is dropped and
+  // counted invalid; the latest valid call wins.
+  void SetReferenceFieldMagnitude(double total_uT);
+  // Convenience: the reference from geo::WorldMagneticModel(lat_deg, lon_deg,
+  // alt_m above the ellipsoid, decimal_year), whose date clamping applies (see
+  // geo::DecimalYearFromUnixTime). Only the reference: the daylight rule's
+  // position is SetPosition's. Invalid input (non-finite, |lat_deg| > 90) is
+  // dropped and counted.
+  void SetPositionForFieldModel(double lat_deg, double lon_deg, double alt_m, double decimal_year);
+  // Back to no reference: the field criterion is skipped again.
+  void ClearReferenceFieldMagnitude();
+  // The current reference, uT; nullopt if none.
+  std::optional<double> reference_field_uT() const;
 
   // Evaluates all detectors at t_ns. An evaluation earlier than the previous
   // one is counted as out of order and returns the previous Decision.
@@ -371,10 +478,11 @@ class EnvironmentDetector {
   int64_t proximity_t_ns_ = 0;
   double proximity_cm_ = 0.0;
 
-  // Magnetometer.
+  // Magnetometer and the field criterion's reference.
   MagWindow mag_window_;
   bool has_mag_ = false;
   int64_t mag_t_ns_ = 0;
+  std::optional<double> reference_field_uT_;
 
   // GNSS: the latest message, its verdict, and the last accepted fix.
   bool has_gnss_ = false;

@@ -1,1 +1,1 @@
-seamnav_core_module(geo SOURCES wgs84.cc DEPS seamnav_core_base)
+seamnav_core_module(geo SOURCES wgs84.cc wmm.cc DEPS seamnav_core_base)

@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <type_traits>
 
 #include "core/nmea/nmea.h"
 
@@ -10,6 +11,10 @@ constexpr std::size_t kGgaIndex = 0;
 constexpr std::size_t kRmcIndex = 1;
 constexpr std::size_t kGnsIndex = 5;
 constexpr std::size_t kGllIndex = 6;
+static_assert(std::is_same_v<std::variant_alternative_t<kGgaIndex, SentenceData>, Gga>);
+static_assert(std::is_same_v<std::variant_alternative_t<kRmcIndex, SentenceData>, Rmc>);
+static_assert(std::is_same_v<std::variant_alternative_t<kGnsIndex, SentenceData>, Gns>);
+static_assert(std::is_same_v<std::variant_alternative_t<kGllIndex, SentenceData>, Gll>);
 
 bool IsTimeStamped(const Sentence& s) {
   const std::size_t i = s.data.index();
@@ -32,12 +37,26 @@ uint32_t TimedKey(const Sentence& s) {
 
 std::size_t Index(Constellation c) { return static_cast<std::size_t>(c); }
 
+// Days since 1970-01-01 of a proleptic Gregorian date (H. Hinnant's algorithm).
+int64_t DaysFromCivil(int y, int m, int d) {
+  y -= m <= 2 ? 1 : 0;
+  const int64_t era = (y >= 0 ? y : y - 399) / 400;
+  const int64_t yoe = y - era * 400;
+  const int64_t doy = (153 * (m + (m > 2 ? -3 : 9)) + 2) / 5 + d - 1;
+  const int64_t doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+  return era * 146097 + doe - 719468;
+}
+
 }  // namespace
 
 bool FixAssembler::StartsNewEpoch(const Sentence& sentence,
                                   const std::optional<int64_t>& time_ns) const {
   if (!epoch_.active) return false;
-  if (time_ns) return epoch_.time_ns.has_value() && *epoch_.time_ns != *time_ns;
+  // An epoch of untimed sentences only (start of stream) ends here.
+  if (epoch_.num_timed_keys == 0) return true;
+  if (time_ns && epoch_.time_ns) return *epoch_.time_ns != *time_ns;
+  // A time is missing on one side: a repeated sentence type and talker means
+  // the receiver moved on.
   const uint32_t key = TimedKey(sentence);
   const auto* begin = epoch_.timed_keys.begin();
   return std::find(begin, begin + epoch_.num_timed_keys, key) != begin + epoch_.num_timed_keys;
@@ -79,12 +98,17 @@ void FixAssembler::Merge(const Sentence& sentence, int64_t t_ns) {
   auto take_used = [&e, talker](const std::optional<int>& used) {
     if (used && !e.used_by_talker[talker]) e.used_by_talker[talker] = used;
   };
+  // Speed and course separately: an RMC with empty fields leaves VTG's.
   auto take_velocity = [&e](int rank, const std::optional<double>& speed_mps,
                             const std::optional<double>& course_deg) {
-    if (rank <= e.velocity_rank) return;
-    e.velocity_rank = rank;
-    e.speed_mps = speed_mps;
-    e.course_deg = course_deg;
+    if (speed_mps && rank > e.speed_rank) {
+      e.speed_rank = rank;
+      e.speed_mps = speed_mps;
+    }
+    if (course_deg && rank > e.course_rank) {
+      e.course_rank = rank;
+      e.course_deg = course_deg;
+    }
   };
 
   if (const auto* g = sentence.get_if<Gga>()) {
@@ -124,6 +148,14 @@ void FixAssembler::Merge(const Sentence& sentence, int64_t t_ns) {
   } else if (const auto* s = sentence.get_if<Gsv>()) {
     auto& in_view = e.in_view_by_talker[talker];
     in_view = std::max(in_view.value_or(0), s->satellites_in_view);
+    for (const GsvSatellite& sat : s->listed()) {
+      const uint32_t key = static_cast<uint32_t>(talker) << 16 | static_cast<uint32_t>(sat.prn);
+      const auto* begin = e.listed_keys.begin();
+      if (std::find(begin, begin + e.num_listed_keys, key) == begin + e.num_listed_keys &&
+          e.num_listed_keys < kMaxListedKeys) {
+        e.listed_keys[e.num_listed_keys++] = key;
+      }
+    }
   }
 }
 
@@ -144,6 +176,10 @@ EpochFix FixAssembler::Complete() const {
     fix.course_deg = e.course_deg;
   }
   fix.hdop = e.hdop_gsa ? e.hdop_gsa : e.hdop_fix;
+  if (e.time_ns && e.date) {
+    const int64_t days = DaysFromCivil(e.date->year, e.date->month, e.date->day);
+    fix.utc_s = static_cast<double>(days * 86400) + static_cast<double>(*e.time_ns) * 1e-9;
+  }
 
   // GGA/GNS: a whole-receiver count (GN or a non-GNSS talker) wins over the
   // sum of per-constellation counts (e.g. GPGGA + GLGGA from one receiver).
@@ -160,8 +196,13 @@ EpochFix FixAssembler::Complete() const {
     fix.satellites_used = fix_used;
   }
 
-  for (const auto& v : e.in_view_by_talker) {
-    if (v) fix.satellites_visible = fix.satellites_visible.value_or(0) + *v;
+  for (std::size_t c = 0; c < e.in_view_by_talker.size(); ++c) {
+    if (!e.in_view_by_talker[c]) continue;
+    const int listed = static_cast<int>(
+        std::count_if(e.listed_keys.begin(), e.listed_keys.begin() + e.num_listed_keys,
+                      [c](uint32_t key) { return (key >> 16) == c; }));
+    fix.satellites_visible =
+        fix.satellites_visible.value_or(0) + std::max(*e.in_view_by_talker[c], listed);
   }
   return out;
 }

@@ -73,8 +73,7 @@ class Reader {
   }
 
   // A decimal number; empty -> nullopt. Accepts a leading '+' or '-'.
-  Status Double(int i, const char* name, double min, double max,
-                std::optional<double>* out) const {
+  Status Double(int i, const char* name, double min, double max, std::optional<double>* out) const {
     out->reset();
     std::string_view s = f_[i];
     if (s.empty()) return Status::Ok();
@@ -200,8 +199,8 @@ class Reader {
   // All four empty -> nullopt; partially empty is an error.
   Status Position(int i, std::optional<LatLon>* out) const {
     out->reset();
-    const bool all_empty = f_[i].empty() && f_[i + 1].empty() && f_[i + 2].empty() &&
-                           f_[i + 3].empty();
+    const bool all_empty =
+        f_[i].empty() && f_[i + 1].empty() && f_[i + 2].empty() && f_[i + 3].empty();
     if (all_empty) return Status::Ok();
     double lat = 0.0;
     double lon = 0.0;
@@ -228,15 +227,16 @@ class Reader {
     if (s.empty()) return Syntax(i, name, "is empty but its hemisphere is not");
     if (h.empty()) return Syntax(i + 1, hemi_name, "is empty but the coordinate is not");
     if (h.size() != 1 || hemispheres.find(h[0]) == std::string_view::npos) {
-      return Syntax(i + 1, hemi_name, std::string("is not ").append(hemispheres.substr(0, 1))
-                                          .append(" or ")
-                                          .append(hemispheres.substr(1, 1)));
+      return Syntax(i + 1, hemi_name,
+                    std::string("is not ")
+                        .append(hemispheres.substr(0, 1))
+                        .append(" or ")
+                        .append(hemispheres.substr(1, 1)));
     }
     const std::size_t dot = s.find('.');
     const std::size_t int_len = dot == std::string_view::npos ? s.size() : dot;
     if (int_len < 2) return Syntax(i, name, "has fewer than two digits of whole minutes");
-    const std::size_t max_int_len = max_deg == 90 ? 4 : 5;
-    if (int_len > max_int_len) return Syntax(i, name, "has too many integer digits");
+    if (int_len > 9) return Syntax(i, name, "has too many integer digits");
     for (std::size_t k = 0; k < s.size(); ++k) {
       if (k == dot) continue;
       if (!IsDigit(s[k])) return Syntax(i, name, "is not d...dmm.mmmm");
@@ -280,14 +280,14 @@ bool IsFixMode(char mode) {
 
 constexpr std::string_view kModeChars = "ADEFMNPRS";
 
-#define SEAMNAV_RETURN_IF_ERROR(expr)  \
-  do {                                 \
+#define SEAMNAV_RETURN_IF_ERROR(expr)   \
+  do {                                  \
     if (Status _s = (expr); !_s.ok()) { \
-      return _s;                       \
-    }                                  \
+      return _s;                        \
+    }                                   \
   } while (false)
 
-StatusOr<Sentence> ParseGga(const Fields& f, Sentence out) {
+Status ParseGga(const Fields& f, Sentence* out) {
   const Reader r(Gga::kType, f);
   if (f.data_count() < 14) return TooFewFields(Gga::kType, f.data_count(), 14);
   Gga g;
@@ -305,11 +305,11 @@ StatusOr<Sentence> ParseGga(const Fields& f, Sentence out) {
   SEAMNAV_RETURN_IF_ERROR(r.Char(12, "geoid separation unit", "M", &unit));
   SEAMNAV_RETURN_IF_ERROR(r.Double(13, "DGPS age", 0.0, 1e9, &g.dgps_age_s));
   // Field 14 (DGPS station ID) is not used.
-  out.data = g;
-  return out;
+  out->data = g;
+  return Status::Ok();
 }
 
-StatusOr<Sentence> ParseRmc(const Fields& f, Sentence out) {
+Status ParseRmc(const Fields& f, Sentence* out) {
   const Reader r(Rmc::kType, f);
   if (f.data_count() < 11) return TooFewFields(Rmc::kType, f.data_count(), 11);
   Rmc m;
@@ -326,18 +326,31 @@ StatusOr<Sentence> ParseRmc(const Fields& f, Sentence out) {
   SEAMNAV_RETURN_IF_ERROR(r.Date(9, &m.date));
   std::optional<double> magvar;
   SEAMNAV_RETURN_IF_ERROR(r.Double(10, "magnetic variation", 0.0, 180.0, &magvar));
-  char magvar_dir = '\0';
-  SEAMNAV_RETURN_IF_ERROR(r.Char(11, "magnetic variation E/W", "EW", &magvar_dir));
-  if (magvar) m.magnetic_variation_deg = magvar_dir == 'W' ? -*magvar : *magvar;
-  if (f.data_count() >= 12) SEAMNAV_RETURN_IF_ERROR(r.Char(12, "mode", kModeChars, &m.mode));
+  int mode_field = 12;
+  if (f.data_count() == 11 && f[11].size() == 1 && f[11] != "E" && f[11] != "W" &&
+      kModeChars.find(f[11][0]) != std::string_view::npos) {
+    // Some receivers (Motorola) drop the variation's E/W field but keep the
+    // NMEA 2.3 mode, which then lands in field 11.
+    mode_field = 11;
+    magvar.reset();  // its sign is unknown
+  } else {
+    char magvar_dir = '\0';
+    SEAMNAV_RETURN_IF_ERROR(r.Char(11, "magnetic variation E/W", "EW", &magvar_dir));
+    if (magvar && (magvar_dir != '\0' || *magvar == 0.0)) {
+      m.magnetic_variation_deg = magvar_dir == 'W' ? -*magvar : *magvar;
+    }
+  }
+  if (f.data_count() >= mode_field) {
+    SEAMNAV_RETURN_IF_ERROR(r.Char(mode_field, "mode", kModeChars, &m.mode));
+  }
   if (f.data_count() >= 13) {
     SEAMNAV_RETURN_IF_ERROR(r.Char(13, "navigational status", "SCUV", &m.nav_status));
   }
-  out.data = m;
-  return out;
+  out->data = m;
+  return Status::Ok();
 }
 
-StatusOr<Sentence> ParseGsa(const Fields& f, Sentence out) {
+Status ParseGsa(const Fields& f, Sentence* out) {
   const Reader r(Gsa::kType, f);
   // mode, fix type, N PRN slots (12 in the standard), PDOP, HDOP, VDOP,
   // [system ID]. Some receivers send more slots (24); with exactly 18 fields
@@ -365,11 +378,11 @@ StatusOr<Sentence> ParseGsa(const Fields& f, Sentence out) {
   SEAMNAV_RETURN_IF_ERROR(r.Double(dop + 1, "HDOP", 0.0, 1e4, &g.hdop));
   SEAMNAV_RETURN_IF_ERROR(r.Double(dop + 2, "VDOP", 0.0, 1e4, &g.vdop));
   if (has_system_id) SEAMNAV_RETURN_IF_ERROR(r.HexDigit(dop + 3, "system ID", &g.system_id));
-  out.data = g;
-  return out;
+  out->data = g;
+  return Status::Ok();
 }
 
-StatusOr<Sentence> ParseGsv(const Fields& f, Sentence out) {
+Status ParseGsv(const Fields& f, Sentence* out) {
   const Reader r(Gsv::kType, f);
   const int n = f.data_count();
   if (n < 3) return TooFewFields(Gsv::kType, n, 3);
@@ -410,11 +423,11 @@ StatusOr<Sentence> ParseGsv(const Fields& f, Sentence out) {
     g.satellites[g.num_satellites++] = sat;
   }
   if (has_signal_id) SEAMNAV_RETURN_IF_ERROR(r.HexDigit(n, "signal ID", &g.signal_id));
-  out.data = g;
-  return out;
+  out->data = g;
+  return Status::Ok();
 }
 
-StatusOr<Sentence> ParseVtg(const Fields& f, Sentence out) {
+Status ParseVtg(const Fields& f, Sentence* out) {
   const Reader r(Vtg::kType, f);
   if (f.data_count() < 8) return TooFewFields(Vtg::kType, f.data_count(), 8);
   Vtg v;
@@ -437,11 +450,11 @@ StatusOr<Sentence> ParseVtg(const Fields& f, Sentence out) {
     v.speed_mps = *kmh * kKmhToMps;
   }
   if (f.data_count() >= 9) SEAMNAV_RETURN_IF_ERROR(r.Char(9, "mode", kModeChars, &v.mode));
-  out.data = v;
-  return out;
+  out->data = v;
+  return Status::Ok();
 }
 
-StatusOr<Sentence> ParseGns(const Fields& f, Sentence out) {
+Status ParseGns(const Fields& f, Sentence* out) {
   const Reader r(Gns::kType, f);
   if (f.data_count() < 12) return TooFewFields(Gns::kType, f.data_count(), 12);
   Gns g;
@@ -465,11 +478,11 @@ StatusOr<Sentence> ParseGns(const Fields& f, Sentence out) {
   if (f.data_count() >= 13) {
     SEAMNAV_RETURN_IF_ERROR(r.Char(13, "navigational status", "SCUV", &g.nav_status));
   }
-  out.data = g;
-  return out;
+  out->data = g;
+  return Status::Ok();
 }
 
-StatusOr<Sentence> ParseGll(const Fields& f, Sentence out) {
+Status ParseGll(const Fields& f, Sentence* out) {
   const Reader r(Gll::kType, f);
   // NMEA 2.0: lat, N/S, lon, E/W, time, status; 2.3 adds the mode.
   if (f.data_count() < 6) return TooFewFields(Gll::kType, f.data_count(), 6);
@@ -480,8 +493,8 @@ StatusOr<Sentence> ParseGll(const Fields& f, Sentence out) {
   SEAMNAV_RETURN_IF_ERROR(r.Char(6, "status", "AV", &status));
   g.status_active = status == 'A';
   if (f.data_count() >= 7) SEAMNAV_RETURN_IF_ERROR(r.Char(7, "mode", kModeChars, &g.mode));
-  out.data = g;
-  return out;
+  out->data = g;
+  return Status::Ok();
 }
 
 #undef SEAMNAV_RETURN_IF_ERROR
@@ -490,15 +503,24 @@ StatusOr<Sentence> ParseGll(const Fields& f, Sentence out) {
 
 const char* ConstellationName(Constellation c) {
   switch (c) {
-    case Constellation::kUnknown: return "unknown";
-    case Constellation::kMulti: return "multi";
-    case Constellation::kGps: return "GPS";
-    case Constellation::kGlonass: return "GLONASS";
-    case Constellation::kGalileo: return "Galileo";
-    case Constellation::kBeidou: return "BeiDou";
-    case Constellation::kQzss: return "QZSS";
-    case Constellation::kNavic: return "NavIC";
-    case Constellation::kSbas: return "SBAS";
+    case Constellation::kUnknown:
+      return "unknown";
+    case Constellation::kMulti:
+      return "multi";
+    case Constellation::kGps:
+      return "GPS";
+    case Constellation::kGlonass:
+      return "GLONASS";
+    case Constellation::kGalileo:
+      return "Galileo";
+    case Constellation::kBeidou:
+      return "BeiDou";
+    case Constellation::kQzss:
+      return "QZSS";
+    case Constellation::kNavic:
+      return "NavIC";
+    case Constellation::kSbas:
+      return "SBAS";
   }
   return "unknown";
 }
@@ -509,14 +531,22 @@ Constellation ConstellationFromTalker(std::string_view talker) {
   const char b = talker[1];
   if (a == 'G') {
     switch (b) {
-      case 'P': return Constellation::kGps;
-      case 'L': return Constellation::kGlonass;
-      case 'A': return Constellation::kGalileo;
-      case 'B': return Constellation::kBeidou;
-      case 'Q': return Constellation::kQzss;
-      case 'I': return Constellation::kNavic;
-      case 'N': return Constellation::kMulti;
-      default: return Constellation::kUnknown;
+      case 'P':
+        return Constellation::kGps;
+      case 'L':
+        return Constellation::kGlonass;
+      case 'A':
+        return Constellation::kGalileo;
+      case 'B':
+        return Constellation::kBeidou;
+      case 'Q':
+        return Constellation::kQzss;
+      case 'I':
+        return Constellation::kNavic;
+      case 'N':
+        return Constellation::kMulti;
+      default:
+        return Constellation::kUnknown;
     }
   }
   if (a == 'B' && b == 'D') return Constellation::kBeidou;
@@ -527,13 +557,20 @@ Constellation ConstellationFromTalker(std::string_view talker) {
 
 Constellation ConstellationFromSystemId(int system_id) {
   switch (system_id) {
-    case 1: return Constellation::kGps;
-    case 2: return Constellation::kGlonass;
-    case 3: return Constellation::kGalileo;
-    case 4: return Constellation::kBeidou;
-    case 5: return Constellation::kQzss;
-    case 6: return Constellation::kNavic;
-    default: return Constellation::kUnknown;
+    case 1:
+      return Constellation::kGps;
+    case 2:
+      return Constellation::kGlonass;
+    case 3:
+      return Constellation::kGalileo;
+    case 4:
+      return Constellation::kBeidou;
+    case 5:
+      return Constellation::kQzss;
+    case 6:
+      return Constellation::kNavic;
+    default:
+      return Constellation::kUnknown;
   }
 }
 
@@ -544,7 +581,7 @@ bool Rmc::valid() const {
 bool Vtg::valid() const { return speed_mps.has_value() && (mode == '\0' || IsFixMode(mode)); }
 
 bool Gns::valid() const {
-  if (!position) return false;
+  if (!position || satellites_used == 0) return false;
   for (int k = 0; k < mode_len; ++k) {
     if (IsFixMode(mode_chars[k])) return true;
   }
@@ -574,8 +611,7 @@ StatusOr<Sentence> ParseSentence(std::string_view line, const ParseOptions& opti
                            std::to_string(kMaxSentenceLength));
   }
   if (line[0] != '$') {
-    return InvalidArgument("sentence does not start with '$' but with " +
-                           Quote(line.substr(0, 1)));
+    return InvalidArgument("sentence does not start with '$' but with " + Quote(line.substr(0, 1)));
   }
 
   // One pass: validate the bytes, accumulate the checksum, split the fields.
@@ -597,8 +633,7 @@ StatusOr<Sentence> ParseSentence(std::string_view line, const ParseOptions& opti
     sum ^= u;
     if (c == ',') {
       if (f.n == kMaxFields) {
-        return InvalidArgument("sentence has more than " + std::to_string(kMaxFields) +
-                               " fields");
+        return InvalidArgument("sentence has more than " + std::to_string(kMaxFields) + " fields");
       }
       f.v[f.n++] = line.substr(field_start, k - field_start);
       field_start = k + 1;
@@ -646,14 +681,26 @@ StatusOr<Sentence> ParseSentence(std::string_view line, const ParseOptions& opti
   out.talker = {address[0], address[1]};
   out.constellation = ConstellationFromTalker(address.substr(0, 2));
   const std::string_view type = address.substr(2);
-  if (type == "GGA") return ParseGga(f, std::move(out));
-  if (type == "RMC") return ParseRmc(f, std::move(out));
-  if (type == "GSA") return ParseGsa(f, std::move(out));
-  if (type == "GSV") return ParseGsv(f, std::move(out));
-  if (type == "VTG") return ParseVtg(f, std::move(out));
-  if (type == "GNS") return ParseGns(f, std::move(out));
-  if (type == "GLL") return ParseGll(f, std::move(out));
-  return NotFound("sentence type " + Quote(type) + " is not decoded");
+  Status status;
+  if (type == "GGA") {
+    status = ParseGga(f, &out);
+  } else if (type == "RMC") {
+    status = ParseRmc(f, &out);
+  } else if (type == "GSA") {
+    status = ParseGsa(f, &out);
+  } else if (type == "GSV") {
+    status = ParseGsv(f, &out);
+  } else if (type == "VTG") {
+    status = ParseVtg(f, &out);
+  } else if (type == "GNS") {
+    status = ParseGns(f, &out);
+  } else if (type == "GLL") {
+    status = ParseGll(f, &out);
+  } else {
+    return NotFound("sentence type " + Quote(type) + " is not decoded");
+  }
+  if (!status.ok()) return status;
+  return out;
 }
 
 }  // namespace seamnav::core::nmea

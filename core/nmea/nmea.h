@@ -22,7 +22,8 @@
 //
 // Units are in the names: *_deg degrees, *_mps metres per second, *_m metres,
 // *_ns nanoseconds, hdop dimensionless. Latitude is positive north, longitude
-// positive east, courses are clockwise from true north in [0, 360).
+// positive east; courses are clockwise from north in [0, 360), from true north
+// unless the name says magnetic.
 //
 // Thread safety: free functions are reentrant; SentenceSplitter and
 // FixAssembler are plain values (one instance per stream, no shared state).
@@ -69,8 +70,8 @@ inline constexpr int kNumConstellations = 9;
 const char* ConstellationName(Constellation c);
 // "GP" -> kGps, "GN" -> kMulti, "GB"/"BD" -> kBeidou, ... anything else kUnknown.
 Constellation ConstellationFromTalker(std::string_view talker);
-// NMEA 4.10/4.11 GSA system ID / GSV signal-group system: 1 GPS, 2 GLONASS,
-// 3 Galileo, 4 BeiDou, 5 QZSS, 6 NavIC; anything else kUnknown.
+// NMEA 4.10/4.11 GSA system ID: 1 GPS, 2 GLONASS, 3 Galileo, 4 BeiDou,
+// 5 QZSS, 6 NavIC; anything else kUnknown.
 Constellation ConstellationFromSystemId(int system_id);
 
 struct LatLon {
@@ -98,8 +99,12 @@ struct Gga {
   std::optional<double> alt_msl_m;           // antenna altitude above mean sea level (geoid)
   std::optional<double> geoid_separation_m;  // geoid height above the WGS84 ellipsoid
   std::optional<double> dgps_age_s;
-  // A real fix: quality 1..5 and a position. Estimated/manual/simulated are not.
-  bool valid() const { return quality >= 1 && quality <= 5 && position.has_value(); }
+  // A real fix: quality 1..5, a position, and not an explicit satellite count
+  // of 0 (receivers that coast or converge report that; gpsd sees no fix too).
+  // Estimated, manual and simulated positions are not fixes.
+  bool valid() const {
+    return quality >= 1 && quality <= 5 && position.has_value() && satellites_used != 0;
+  }
 };
 
 // RMC: recommended minimum data.
@@ -111,7 +116,7 @@ struct Rmc {
   std::optional<double> speed_mps;   // over ground
   std::optional<double> course_deg;  // over ground, true
   std::optional<UtcDate> date;
-  std::optional<double> magnetic_variation_deg;  // east positive
+  std::optional<double> magnetic_variation_deg;  // east positive; absent without E/W
   // NMEA 2.3+ mode: A autonomous, D differential, E estimated, F float RTK,
   // M manual, N not valid, P precise, R RTK, S simulator. '\0' when absent.
   char mode = '\0';
@@ -125,15 +130,17 @@ struct Rmc {
 // constellation's own talker); the DOPs are then usually the combined ones.
 struct Gsa {
   static constexpr std::string_view kType = "GSA";
-  char selection_mode = '\0';  // 'A' automatic 2D/3D, 'M' manual, '\0' empty
-  int fix_type = 0;            // 1 no fix, 2 2D, 3 3D; 0 empty
+  char selection_mode = '\0';           // 'A' automatic 2D/3D, 'M' manual, '\0' empty
+  int fix_type = 0;                     // 1 no fix, 2 2D, 3 3D; 0 empty
   std::array<int, kMaxGsaPrns> prns{};  // the non-empty PRN slots, in order
   int num_prns = 0;
   std::optional<double> pdop;
   std::optional<double> hdop;
   std::optional<double> vdop;
   std::optional<int> system_id;  // NMEA 4.10+, see ConstellationFromSystemId
-  std::span<const int> used_prns() const { return {prns.data(), static_cast<std::size_t>(num_prns)}; }
+  std::span<const int> used_prns() const {
+    return {prns.data(), static_cast<std::size_t>(num_prns)};
+  }
 };
 
 struct GsvSatellite {
@@ -188,7 +195,8 @@ struct Gns {
   std::optional<double> dgps_age_s;
   char nav_status = '\0';  // NMEA 4.10+
   std::string_view mode() const { return {mode_chars.data(), static_cast<std::size_t>(mode_len)}; }
-  // A position and at least one constellation with mode A, D, F, P or R.
+  // A position, at least one constellation with mode A, D, F, P or R, and not
+  // an explicit satellite count of 0.
   bool valid() const;
 };
 
@@ -205,7 +213,7 @@ struct Gll {
 using SentenceData = std::variant<Gga, Rmc, Gsa, Gsv, Vtg, Gns, Gll>;
 
 struct Sentence {
-  std::array<char, 2> talker{};  // e.g. {'G', 'P'}
+  std::array<char, 2> talker{};                           // e.g. {'G', 'P'}
   Constellation constellation = Constellation::kUnknown;  // from the talker
   bool has_checksum = false;
   SentenceData data;
@@ -252,7 +260,7 @@ class SentenceSplitter {
   template <typename OnSentence>
   void Finish(OnSentence&& on_sentence);
 
-  // Bytes that were not part of an emitted candidate.
+  // Bytes that were not part of an emitted candidate (line ends included).
   int64_t skipped_bytes() const { return skipped_bytes_; }
 
  private:
@@ -272,15 +280,21 @@ struct EpochFix {
   // separation; when the separation field is empty the receiver's altitude
   // field is used as is (receivers without a geoid model report ellipsoidal
   // height there). Only for a valid fix.
-  // hdop: GSA's (the first GSA of the epoch), else GGA's, else GNS's.
+  // hdop: GSA's (the first GSA of the epoch), else GGA's, else GNS's; also
+  // reported without a valid fix, as are the satellite counts.
   // satellites_used: the larger of (a) distinct (constellation, PRN) pairs
   // listed by the epoch's GSA sentences and (b) GGA/GNS's count (the GN
   // talker's value, else the sum over per-constellation talkers). Both are
   // lower bounds on real receivers (12-slot GSA, 2-digit GGA capped at 12).
-  // satellites_visible: the sum over GSV talkers of "satellites in view"
-  // (the largest value among that talker's signal groups, so a satellite
-  // tracked on L1 and L5 counts once). Absent when the epoch had no GSV.
-  // speed_mps/course_deg: from a valid RMC, else a valid VTG.
+  // satellites_visible: the sum over GSV talkers of that talker's satellites
+  // in view: the larger of its "satellites in view" field (the largest among
+  // its signal groups, so a satellite tracked on L1 and L5 counts once) and
+  // the distinct PRNs it listed (some receivers' field undercounts; a lost
+  // GSV part makes the listing undercount). Absent when the epoch had no GSV.
+  // speed_mps/course_deg: from a valid RMC, else a valid VTG (each field
+  // separately: RMC's course is often empty when stationary).
+  // utc_s: Unix time (no leap seconds) from the epoch's UTC time and RMC
+  // date, when both are present.
   // accuracy_m: never set (NMEA has no such field; GST is not decoded).
   core::GnssFix fix;
   std::optional<int64_t> utc_time_of_day_ns;  // the epoch's UTC time
@@ -295,10 +309,12 @@ struct EpochFix {
 // epoch's starts a new epoch and completes the previous one. Untimed sentences
 // (GSA, GSV, VTG) belong to the epoch in progress, i.e. to the most recent
 // time-stamped sentence before them -- the order all common receivers use
-// (time-stamped sentences first, GSA/GSV after). Sentences before the first
-// time-stamped one join the first epoch. A time-stamped sentence with an
-// empty time field (receivers without a fix) starts a new epoch when the
-// epoch already holds one of the same type and talker.
+// (time-stamped sentences first, GSA/GSV after). Untimed sentences at the
+// start of a stream belong to an epoch whose time-stamped sentences were
+// missed; they form an epoch of their own (no time, no fix), completed by the
+// first time-stamped sentence. When a time is missing (receivers without a
+// fix leave the field empty), a time-stamped sentence starts a new epoch if
+// the epoch already holds one of the same type and talker.
 //
 // Consequently an epoch is reported when the next one begins, one update
 // interval late; call Flush() at end of stream or when the receiver goes
@@ -330,6 +346,7 @@ class FixAssembler {
 
  private:
   static constexpr int kMaxUsedKeys = 128;
+  static constexpr int kMaxListedKeys = 256;
   static constexpr int kMaxTimedKeys = 16;
 
   struct Epoch {
@@ -350,10 +367,13 @@ class FixAssembler {
     int num_used_keys = 0;
     bool any_gsa = false;
     std::array<std::optional<int>, kNumConstellations> in_view_by_talker{};
+    std::array<uint32_t, kMaxListedKeys> listed_keys{};  // GSV (talker << 16) | PRN
+    int num_listed_keys = 0;
     std::optional<double> speed_mps;
     std::optional<double> course_deg;
-    int velocity_rank = 0;  // 0 none, 1 VTG, 2 RMC
-    std::array<uint32_t, kMaxTimedKeys> timed_keys{};  // (type index << 8) | constellation
+    int speed_rank = 0;  // 0 none, 1 VTG, 2 RMC
+    int course_rank = 0;
+    std::array<uint32_t, kMaxTimedKeys> timed_keys{};  // (type index << 16) | talker chars
     int num_timed_keys = 0;
   };
 

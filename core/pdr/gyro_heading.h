@@ -28,6 +28,13 @@
 //    block adjacent to a turn block, turning the same way, with |mean| above
 //    edge_threshold_radps, is applied too. Set edge_recovery = false for the
 //    paper's gate exactly.
+//  - Inherent to (7): an applied block carries everything in it, so a turn
+//    also picks up the gyro bias over its 2-4 applied blocks and the body-sway
+//    angle between the first and last applied block edges (bounded by the
+//    sway's peak-to-peak, zero-mean over turns). Simulated 90 deg turns at
+//    1 rad/s, all block phases: worst error 1.3 deg (bias 0.005 rad/s), 4 deg
+//    with +-2 deg sway, 9 deg with +-4 deg sway; 5.7 deg without edge recovery.
+//  - Heading updates at block ends: it lags a turn by up to one block.
 //
 // Modes: kPaperZAxis uses the phone's z rate (the paper's hand-held, flat
 // phone); kGravityProjected (default) projects the gyro vector on the current

@@ -20,18 +20,21 @@ Status StepLengthOptions::Validate() const {
   if (!Finite(default_relative_sigma) || !(default_relative_sigma > 0.0)) {
     return InvalidArgument("StepLengthOptions: default_relative_sigma must be > 0");
   }
-  if (!Finite(segment_min_distance_m) || !(segment_min_distance_m > 0.0)) {
-    return InvalidArgument("StepLengthOptions: segment_min_distance_m must be > 0");
+  if (segment_steps < 2) {
+    return InvalidArgument("StepLengthOptions: segment_steps must be >= 2");
+  }
+  if (!Finite(stationary_reanchor_s) || stationary_reanchor_s < 0.0) {
+    return InvalidArgument("StepLengthOptions: stationary_reanchor_s must be >= 0");
   }
   if (!Finite(segment_max_duration_s) || !(segment_max_duration_s > 0.0)) {
     return InvalidArgument("StepLengthOptions: segment_max_duration_s must be > 0");
   }
-  if (min_segment_steps < 1) {
-    return InvalidArgument("StepLengthOptions: min_segment_steps must be >= 1");
-  }
   if (!Finite(max_mid_deviation_fraction) || !(max_mid_deviation_fraction > 0.0) ||
       max_mid_deviation_fraction > 1.0) {
     return InvalidArgument("StepLengthOptions: max_mid_deviation_fraction must be in (0, 1]");
+  }
+  if (!Finite(max_segment_turn_rad) || !(max_segment_turn_rad > 0.0)) {
+    return InvalidArgument("StepLengthOptions: max_segment_turn_rad must be > 0");
   }
   if (!Finite(max_fix_gap_s) || !(max_fix_gap_s > 0.0)) {
     return InvalidArgument("StepLengthOptions: max_fix_gap_s must be > 0");
@@ -39,9 +42,12 @@ Status StepLengthOptions::Validate() const {
   if (!Finite(min_calibration_distance_m) || min_calibration_distance_m < 0.0) {
     return InvalidArgument("StepLengthOptions: min_calibration_distance_m must be >= 0");
   }
-  if (!Finite(prior_segment_spread) || !(prior_segment_spread > 0.0) ||
+  if (!Finite(prior_segment_residual_m) || !(prior_segment_residual_m > 0.0) ||
       !Finite(prior_segment_count) || !(prior_segment_count > 0.0)) {
-    return InvalidArgument("StepLengthOptions: prior_segment_spread and _count must be > 0");
+    return InvalidArgument("StepLengthOptions: prior_segment_residual_m and _count must be > 0");
+  }
+  if (!Finite(pace_relative_spread) || pace_relative_spread < 0.0) {
+    return InvalidArgument("StepLengthOptions: pace_relative_spread must be >= 0");
   }
   if (!Finite(zero_confidence_relative_sigma) || !(zero_confidence_relative_sigma > 0.0)) {
     return InvalidArgument("StepLengthOptions: zero_confidence_relative_sigma must be > 0");
@@ -69,10 +75,11 @@ int64_t StepLengthEstimator::StepsUpTo(int64_t t_ns) const {
   return n;
 }
 
-void StepLengthEstimator::Anchor(const Fix& f) {
+void StepLengthEstimator::Anchor(const Fix& f, bool chain) {
+  if (!chain) FinalizePending();
   has_anchor_ = true;
   anchor_ = f;
-  has_mid_ = false;
+  has_first_ = has_mid_ = has_latest_ = false;
 }
 
 void StepLengthEstimator::OnGoodGnss(int64_t t_ns, double east_m, double north_m) {
@@ -90,52 +97,138 @@ void StepLengthEstimator::OnGoodGnss(int64_t t_ns, double east_m, double north_m
     Anchor(f);
     return;
   }
-  if (f.steps <= anchor_.steps) {  // not walking: the anchor follows the latest fix
-    Anchor(f);
+  const int64_t steps = f.steps - anchor_.steps;
+  if (steps <= 0) {
+    // Standing: the anchor follows the latest fix. Within a short pause (or
+    // between fast fixes) the segment keeps its anchor and its chain.
+    if (static_cast<double>(t_ns - anchor_.t_ns) * 1e-9 > options_.stationary_reanchor_s) {
+      Anchor(f);
+    }
     return;
   }
-  const double chord_m = std::hypot(east_m - anchor_.east_m, north_m - anchor_.north_m);
-  if (!has_mid_ && chord_m >= 0.5 * options_.segment_min_distance_m) {
+  if (steps >= options_.segment_steps) {
+    CloseSegment(f);
+    return;
+  }
+  if (!has_first_) {
+    has_first_ = true;
+    first_ = f;
+  }
+  if (!has_mid_ && 2 * steps >= options_.segment_steps) {
     has_mid_ = true;
     mid_ = f;
   }
-  if (chord_m >= options_.segment_min_distance_m) {
-    CloseSegment(f, chord_m);
-    Anchor(f);
-    return;
-  }
+  has_latest_ = true;
+  latest_ = f;
   if (static_cast<double>(t_ns - anchor_.t_ns) * 1e-9 > options_.segment_max_duration_s) {
     ++dropped_segments_;
     Anchor(f);
   }
 }
 
-void StepLengthEstimator::CloseSegment(const Fix& end, double chord_m) {
-  const int64_t steps = end.steps - anchor_.steps;
-  const double length_m = chord_m / static_cast<double>(steps);
+namespace {
+
+// Distance of p from the line through a and b (|b - a| > 0), m.
+double LineDistance(double ae, double an, double be, double bn, double pe, double pn) {
+  const double ux = be - ae, uy = bn - an;
+  return std::abs(ux * (pn - an) - uy * (pe - ae)) / std::hypot(ux, uy);
+}
+
+// (-pi, pi]
+double WrapAngle(double a) { return std::remainder(a, 2.0 * 3.14159265358979323846); }
+
+}  // namespace
+
+void StepLengthEstimator::CloseSegment(const Fix& end) {
+  const double steps = static_cast<double>(end.steps - anchor_.steps);
+  const double ce = end.east_m - anchor_.east_m, cn = end.north_m - anchor_.north_m;
+  const double chord_m = std::hypot(ce, cn);
+  const double length_m = chord_m / steps;
+  // Only interior fixes judge the segment: a tolerance or a direction taken
+  // from the chord's own end fixes would select on their noise.
+  const double ie = latest_.east_m - first_.east_m, in = latest_.north_m - first_.north_m;
+  const double interior_m = std::hypot(ie, in);
+  const bool interior = has_first_ && has_mid_ && has_latest_ && first_.t_ns < mid_.t_ns &&
+                        mid_.t_ns < latest_.t_ns && interior_m > 0.5 * chord_m;
+  // Direction clockwise from north; sparse fixes: the chord's.
+  const double direction_rad = interior ? std::atan2(ie, in) : std::atan2(ce, cn);
   bool straight = false;
-  if (has_mid_) {
-    const double ax = end.east_m - anchor_.east_m, ay = end.north_m - anchor_.north_m;
-    const double mx = mid_.east_m - anchor_.east_m, my = mid_.north_m - anchor_.north_m;
-    const double deviation_m = std::abs(ax * my - ay * mx) / chord_m;
-    straight = deviation_m <= options_.max_mid_deviation_fraction * chord_m;
+  if (has_mid_ && length_m >= options_.min_length_m && length_m <= options_.max_length_m) {
+    double deviation_m = 0.0;
+    double tol_m = 0.0;
+    if (interior) {
+      tol_m = options_.max_mid_deviation_fraction * interior_m;
+      deviation_m = LineDistance(first_.east_m, first_.north_m, latest_.east_m, latest_.north_m,
+                                 mid_.east_m, mid_.north_m);
+    } else {
+      tol_m = options_.max_mid_deviation_fraction * chord_m;
+      deviation_m = LineDistance(anchor_.east_m, anchor_.north_m, end.east_m, end.north_m,
+                                 mid_.east_m, mid_.north_m);
+    }
+    straight = deviation_m <= tol_m;
+    const double capped_m = std::min(deviation_m, tol_m);
+    sum_mid_dev2_m2_ += capped_m * capped_m;
+    ++closed_segments_;
   }
-  if (steps < options_.min_segment_steps || length_m < options_.min_length_m ||
-      length_m > options_.max_length_m || !straight) {
+  if (!straight) ++rejected_segments_;  // also: length out of bounds
+  Segment seg{anchor_.t_ns, end.t_ns, chord_m, steps, direction_rad, straight, true};
+  if (has_pending_) {
+    const bool turn = std::abs(WrapAngle(seg.direction_rad - pending_.direction_rad)) >
+                      options_.max_segment_turn_rad;
+    if (pending_.passes_own_tests) {
+      if (!turn && pending_.agrees_with_prev) {
+        Commit(pending_);
+      } else {
+        ++rejected_segments_;
+      }
+    }
+    seg.agrees_with_prev = !turn;
+  }
+  pending_ = seg;
+  has_pending_ = true;
+  Anchor(end, /*chain=*/true);
+}
+
+void StepLengthEstimator::FinalizePending() {
+  if (!has_pending_) return;
+  has_pending_ = false;
+  if (!pending_.passes_own_tests) return;  // counted when it closed
+  if (pending_.agrees_with_prev) {
+    Commit(pending_);
+  } else {
     ++rejected_segments_;
-    return;
   }
-  sum_distance_m_ += chord_m;
-  sum_steps_ += static_cast<double>(steps);
-  sum_len_m_ += length_m;
-  sum_len2_m2_ += length_m * length_m;
+}
+
+void StepLengthEstimator::Commit(const Segment& s) {
+  if (!has_committed_ || s.start_t_ns != last_committed_end_t_ns_) ++runs_;
+  has_committed_ = true;
+  last_committed_end_t_ns_ = s.end_t_ns;
+  sum_distance_m_ += s.chord_m;
+  sum_steps_ += s.steps;
+  sum_c2_m2_ += s.chord_m * s.chord_m;
+  sum_cn_m_ += s.chord_m * s.steps;
+  sum_n2_ += s.steps * s.steps;
+  sum_inv_chord_ += 1.0 / s.chord_m;
   ++accepted_segments_;
+}
+
+double StepLengthEstimator::gnss_noise_sigma_m() const {
+  if (closed_segments_ == 0) return 0.0;
+  return std::sqrt(sum_mid_dev2_m2_ / (1.5 * static_cast<double>(closed_segments_)));
+}
+
+double StepLengthEstimator::CorrectedDistance() const {
+  const double sigma2 = gnss_noise_sigma_m() * gnss_noise_sigma_m();
+  const double d = sum_distance_m_ - sigma2 * sum_inv_chord_;
+  return d > 0.0 ? d : sum_distance_m_;
 }
 
 void StepLengthEstimator::OnGnssLost() {
   if (has_anchor_ && total_steps_ > anchor_.steps) ++dropped_segments_;
+  FinalizePending();
   has_anchor_ = false;
-  has_mid_ = false;
+  has_first_ = has_mid_ = has_latest_ = false;
 }
 
 void StepLengthEstimator::SetLearned(double length_m, double confidence) {
@@ -155,15 +248,17 @@ StepLengthEstimator::Estimate StepLengthEstimator::Combined() const {
   if (accepted_segments_ == 0) return {prior_m, prior_rs};
 
   const double n = static_cast<double>(accepted_segments_);
-  const double gnss_m = sum_distance_m_ / sum_steps_;  // Table II: distance / steps
-  // Spread of the per-segment lengths about the estimate, relative, pooled
-  // with the prior spread.
+  const double d_m = CorrectedDistance();
+  const double gnss_m = d_m / sum_steps_;  // Table II: distance / steps
+  // Per-segment distance residuals about the raw ratio, pooled with the prior.
+  const double raw_m = sum_distance_m_ / sum_steps_;
   const double ss_m2 =
-      std::max(0.0, sum_len2_m2_ - 2.0 * gnss_m * sum_len_m_ + n * gnss_m * gnss_m);
+      std::max(0.0, sum_c2_m2_ - 2.0 * raw_m * sum_cn_m_ + raw_m * raw_m * sum_n2_);
   const double n0 = options_.prior_segment_count;
-  const double s0 = options_.prior_segment_spread;
-  const double spread2 = (n0 * s0 * s0 + ss_m2 / (gnss_m * gnss_m)) / (n0 + n - 1.0);
-  const double gnss_rs = std::sqrt(spread2 / n);
+  const double r0 = options_.prior_segment_residual_m;
+  const double s2_m2 = (n0 * r0 * r0 + ss_m2) / (n0 + n - 1.0);
+  const double p = options_.pace_relative_spread;
+  const double gnss_rs = std::sqrt(static_cast<double>(runs_) * s2_m2 / (d_m * d_m) + p * p / n);
 
   const double w_prior = 1.0 / ((prior_rs * prior_m) * (prior_rs * prior_m));
   const double w_gnss = 1.0 / ((gnss_rs * gnss_m) * (gnss_rs * gnss_m));

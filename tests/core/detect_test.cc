@@ -1,8 +1,11 @@
 #include "core/detect/detectors.h"
 
+#include <atomic>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <limits>
+#include <new>
 #include <random>
 #include <string>
 #include <utility>
@@ -11,6 +14,20 @@
 #include <gtest/gtest.h>
 
 #include "core/geo/wgs84.h"
+#include "core/geo/wmm.h"
+
+// Counts global allocations so a test can prove the per-sample path makes none.
+namespace {
+std::atomic<long> g_allocations{0};
+}  // namespace
+
+void* operator new(std::size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace seamnav::core::detect {
 namespace {
@@ -54,6 +71,12 @@ TEST(Names, ModeVoteAndReasons) {
   EXPECT_EQ(static_cast<int>(O), 1);
   EXPECT_STREQ(GnssReasonName(GnssReason::kJump), "jump");
   EXPECT_STREQ(LightReasonName(LightReason::kCovered), "covered");
+  EXPECT_STREQ(MagReasonName(MagReason::kOk), "ok");
+  EXPECT_STREQ(MagReasonName(MagReason::kFewSamples), "few_samples");
+  EXPECT_STREQ(MagReasonName(MagReason::kVariance), "variance");
+  EXPECT_STREQ(MagReasonName(MagReason::kField), "field");
+  EXPECT_STREQ(FusionName(Fusion::kComprehensive), "comprehensive");
+  EXPECT_STREQ(FusionName(Fusion::kGnssOnly), "gnss_only");
 }
 
 // --------------------------------------------------------------------------
@@ -263,6 +286,208 @@ TEST(MagWindow, ExactlyFourUt2ThroughTheDetector) {
   }
   EXPECT_EQ(quiet.Evaluate(2 * kSec).mag, O);
   EXPECT_NEAR(quiet.Evaluate(2 * kSec).mag_variance_uT2, 50.0 / 49.0, 1e-6);
+}
+
+// --------------------------------------------------------------------------
+// Magnetic field magnitude, beyond the paper.
+
+MagInput QuietWindow(double mean_field_uT, std::optional<double> reference_uT) {
+  MagInput in;
+  in.n = 50;
+  in.variance_uT2 = 1.0;
+  in.mean_field_uT = mean_field_uT;
+  in.reference_field_uT = reference_uT;
+  return in;
+}
+
+TEST(MagField, WithinToleranceOfTheReferenceIsOutdoor) {
+  const DetectorOptions o;  // tolerance 0.25
+  for (double f : {48.6, 40.0, 55.0, 48.6 * 0.76, 48.6 * 1.24}) {
+    const MagCheck c = CheckMag(QuietWindow(f, 48.6), o);
+    EXPECT_EQ(c.vote, O) << f;
+    EXPECT_EQ(c.reason, MagReason::kOk) << f;
+  }
+  // The boundary is inclusive: exactly 25 % off still passes (0.25 and 0.5
+  // are exact in binary, so 40 / 32 - 1 is exactly 0.25).
+  EXPECT_EQ(CheckMag(QuietWindow(40.0, 32.0), o).vote, O);
+  EXPECT_EQ(CheckMag(QuietWindow(std::nextafter(40.0, 100.0), 32.0), o).vote, I);
+}
+
+TEST(MagField, OffTheReferenceIsIndoor) {
+  const DetectorOptions o;
+  // The IPIN 2023 museum: 24-36 uT where the model says ~48.6 uT.
+  for (double f : {24.0, 30.0, 36.0, 48.6 * 0.74, 48.6 * 1.26, 80.0}) {
+    const MagCheck c = CheckMag(QuietWindow(f, 48.6), o);
+    EXPECT_EQ(c.vote, I) << f;
+    EXPECT_EQ(c.reason, MagReason::kField) << f;
+  }
+  // A NaN mean fails the criterion.
+  EXPECT_EQ(CheckMag(QuietWindow(std::numeric_limits<double>::quiet_NaN(), 48.6), o).reason,
+            MagReason::kField);
+  // A wider tolerance admits the museum's upper end.
+  DetectorOptions wide;
+  wide.mag_field_tolerance_fraction = 0.3;
+  EXPECT_EQ(CheckMag(QuietWindow(36.0, 48.6), wide).vote, O);
+}
+
+TEST(MagField, NoReferenceSkipsTheCriterion) {
+  const DetectorOptions o;
+  for (double f : {24.0, 48.6, 80.0, std::numeric_limits<double>::quiet_NaN()}) {
+    const MagCheck c = CheckMag(QuietWindow(f, std::nullopt), o);
+    EXPECT_EQ(c.vote, O) << f;
+    EXPECT_EQ(c.reason, MagReason::kOk) << f;
+  }
+}
+
+TEST(MagField, VarianceAndSampleCountDecideFirst) {
+  const DetectorOptions o;
+  MagInput in = QuietWindow(30.0, 48.6);  // the field would fail too
+  in.variance_uT2 = 6.0;
+  EXPECT_EQ(CheckMag(in, o).vote, I);
+  EXPECT_EQ(CheckMag(in, o).reason, MagReason::kVariance);
+  in.n = 4;
+  EXPECT_EQ(CheckMag(in, o).vote, U);
+  EXPECT_EQ(CheckMag(in, o).reason, MagReason::kFewSamples);
+  in.n = 50;
+  in.variance_uT2 = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(CheckMag(in, o).reason, MagReason::kFewSamples);
+  // MagVote is CheckMag without a reference.
+  EXPECT_EQ(MagVote(1.0, 50, o), O);
+}
+
+TEST(MagWindow, MeanFieldIsTheMeanOfTheMagnitudes) {
+  MagWindow w(16);
+  EXPECT_TRUE(std::isnan(w.Compute(0, 100).mean_field_uT));
+  w.Push(1, {3.0, 4.0, 0.0});  // |B| = 5
+  EXPECT_EQ(w.Compute(0, 100).n, 1);
+  EXPECT_NEAR(w.Compute(0, 100).mean_field_uT, 5.0, 1e-6);  // defined for one sample
+  w.Push(2, {0.0, 0.0, -7.0});                              // |B| = 7
+  EXPECT_NEAR(w.Compute(0, 100).mean_field_uT, 6.0, 1e-6);  // not |mean B| = 4.3
+  w.Push(3, {100.0, 0.0, 0.0}, 9.0);                        // an explicit magnitude wins
+  EXPECT_NEAR(w.Compute(0, 100).mean_field_uT, 7.0, 1e-6);
+  EXPECT_NEAR(w.Compute(1, 100).mean_field_uT, 8.0, 1e-6);  // the window (1, 100]
+}
+
+// Samples of a field of magnitude field_uT with a small alternating spread.
+void AddFieldMag(EnvironmentDetector& det, int64_t from_ns, int64_t to_ns, double field_uT,
+                 const Eigen::Vector3d& bias_uT = Eigen::Vector3d::Zero(), bool with_bias = false) {
+  const Eigen::Vector3d dir = Eigen::Vector3d(0.3, 0.1, -0.9).normalized();
+  int i = 0;
+  for (int64_t t = from_ns; t < to_ns; t += 20 * kMs, ++i) {
+    const Eigen::Vector3d b = dir * (field_uT + (i % 2 ? 0.3 : -0.3));
+    MagSample s{t, b + bias_uT, {}};
+    if (with_bias) s.bias_uT = bias_uT;
+    det.AddMag(s);
+  }
+}
+
+TEST(Detector, FieldMagnitudeVetoesAQuietIndoorField) {
+  EnvironmentDetector det;
+  AddFieldMag(det, 10 * kMs, kSec, 30.0);  // quiet but weak: a steel-framed hall
+  Decision d = det.Evaluate(kSec);
+  EXPECT_TRUE(std::isnan(d.mag_reference_uT));
+  EXPECT_NEAR(d.mag_field_uT, 30.0, 0.01);
+  EXPECT_LT(d.mag_variance_uT2, 4.0);
+  EXPECT_EQ(d.mag, O);  // no reference: the paper's variance test alone
+  EXPECT_EQ(d.mag_reason, MagReason::kOk);
+
+  det.SetReferenceFieldMagnitude(48.6);
+  ASSERT_TRUE(det.reference_field_uT().has_value());
+  d = det.Evaluate(kSec);
+  EXPECT_DOUBLE_EQ(d.mag_reference_uT, 48.6);
+  EXPECT_EQ(d.mag, I);
+  EXPECT_EQ(d.mag_reason, MagReason::kField);
+  EXPECT_EQ(d.raw, Mode::kIndoor);
+
+  // Out in the open: the model's magnitude.
+  AddFieldMag(det, kSec + 10 * kMs, 2 * kSec, 47.9);
+  d = det.Evaluate(2 * kSec);
+  EXPECT_NEAR(d.mag_field_uT, 47.9, 0.01);
+  EXPECT_EQ(d.mag, O);
+  EXPECT_EQ(d.mag_reason, MagReason::kOk);
+
+  det.ClearReferenceFieldMagnitude();
+  EXPECT_FALSE(det.reference_field_uT().has_value());
+  EXPECT_TRUE(std::isnan(det.Evaluate(2 * kSec).mag_reference_uT));
+}
+
+TEST(Detector, NoMagSamplesGiveANaNField) {
+  EnvironmentDetector det;
+  det.SetReferenceFieldMagnitude(48.6);
+  const Decision d = det.Evaluate(kSec);
+  EXPECT_TRUE(std::isnan(d.mag_field_uT));
+  EXPECT_EQ(d.mag, U);
+  EXPECT_EQ(d.mag_reason, MagReason::kFewSamples);
+}
+
+TEST(Detector, UncalibratedSamplesUseTheBiasForTheMagnitude) {
+  const Eigen::Vector3d hard_iron(60.0, -35.0, 20.0);
+  EnvironmentDetector with_bias;
+  EnvironmentDetector calibrated;
+  with_bias.SetReferenceFieldMagnitude(48.6);
+  calibrated.SetReferenceFieldMagnitude(48.6);
+  AddFieldMag(with_bias, 10 * kMs, kSec, 48.0, hard_iron, true);
+  AddFieldMag(calibrated, 10 * kMs, kSec, 48.0);
+  const Decision a = with_bias.Evaluate(kSec);
+  const Decision b = calibrated.Evaluate(kSec);
+  EXPECT_NEAR(a.mag_field_uT, b.mag_field_uT, 1e-4);
+  EXPECT_NEAR(a.mag_variance_uT2, b.mag_variance_uT2, 1e-4);  // an offset leaves it alone
+  EXPECT_EQ(a.mag, O);
+  // Without the bias the raw magnitude is meaningless (here ~98 uT): this is
+  // why the reference should stay unset for raw samples without a bias.
+  EnvironmentDetector raw;
+  raw.SetReferenceFieldMagnitude(48.6);
+  AddFieldMag(raw, 10 * kMs, kSec, 48.0, hard_iron, false);
+  EXPECT_EQ(raw.Evaluate(kSec).mag_reason, MagReason::kField);
+}
+
+TEST(Detector, ReferenceFromTheWorldMagneticModel) {
+  EnvironmentDetector det;
+  det.SetPositionForFieldModel(49.4613, 11.1110, 350.0, 2025.5);  // Nuremberg
+  ASSERT_TRUE(det.reference_field_uT().has_value());
+  EXPECT_DOUBLE_EQ(*det.reference_field_uT(),
+                   geo::WorldMagneticModel(49.4613, 11.1110, 350.0, 2025.5).total_uT);
+  EXPECT_NEAR(*det.reference_field_uT(), 49.1, 0.5);
+  // The IPIN 2023 museum's 24-36 uT is indoor; the open-air model value outdoor.
+  AddFieldMag(det, 10 * kMs, kSec, 33.0);
+  EXPECT_EQ(det.Evaluate(kSec).mag_reason, MagReason::kField);
+  AddFieldMag(det, kSec + 10 * kMs, 2 * kSec, 48.6);
+  EXPECT_EQ(det.Evaluate(2 * kSec).mag, O);
+  // The daylight position is not touched.
+  det.SetUtc(0, 1718884800.0);
+  EXPECT_TRUE(std::isnan(det.Evaluate(2 * kSec).sun_elevation_deg));
+}
+
+TEST(Detector, BadReferencesAreDroppedAndCounted) {
+  EnvironmentDetector det;
+  det.SetReferenceFieldMagnitude(48.6);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  det.SetReferenceFieldMagnitude(nan);
+  det.SetReferenceFieldMagnitude(48600.0);  // nT by mistake
+  det.SetReferenceFieldMagnitude(0.486);    // gauss by mistake
+  det.SetReferenceFieldMagnitude(-48.6);
+  det.SetPositionForFieldModel(nan, 11.0, 0.0, 2025.0);
+  det.SetPositionForFieldModel(95.0, 11.0, 0.0, 2025.0);
+  det.SetPositionForFieldModel(49.0, 11.0, 0.0, std::numeric_limits<double>::infinity());
+  EXPECT_EQ(det.stats().invalid, 7);
+  ASSERT_TRUE(det.reference_field_uT().has_value());
+  EXPECT_DOUBLE_EQ(*det.reference_field_uT(), 48.6);  // the last valid one stays
+}
+
+TEST(Detector, AddMagAndEvaluateDoNotAllocate) {
+  EnvironmentDetector det;
+  det.SetReferenceFieldMagnitude(48.6);
+  det.AddGnss(GoodFix(0));
+  det.AddLight({0, 3000.0});
+  const long before = g_allocations.load();
+  int64_t t = 0;
+  for (int s = 1; s <= 5; ++s) {
+    for (; t < s * kSec; t += 10 * kMs) {
+      det.AddMag({t, Eigen::Vector3d(20.0, 5.0, -43.0), Eigen::Vector3d(1.0, 2.0, 3.0)});
+    }
+    (void)det.Evaluate(s * kSec);
+  }
+  EXPECT_EQ(g_allocations.load(), before);
 }
 
 // --------------------------------------------------------------------------
@@ -498,7 +723,64 @@ TEST(Detector, AllThreeOutdoorGivesOutdoor) {
   EXPECT_EQ(d.mag, I);
   EXPECT_GT(d.mag_variance_uT2, 4.0);
   EXPECT_EQ(d.raw, Mode::kIndoor);
-  EXPECT_EQ(d.mode, Mode::kOutdoor);  // hysteresis: one second is not enough
+  EXPECT_EQ(d.mode, Mode::kIndoor);  // default hysteresis: outdoor -> indoor at once
+}
+
+// --------------------------------------------------------------------------
+// Fusion strategies: Table I and the paper's GNSS-only baseline (Table IV).
+
+TEST(Fusion, ComprehensiveIsTableI) {
+  for (Vote g : {U, I, O}) {
+    for (Vote l : {U, I, O}) {
+      for (Vote m : {U, I, O}) {
+        EXPECT_EQ(Fuse(Fusion::kComprehensive, g, l, m), FuseTableI(g, l, m));
+      }
+    }
+  }
+}
+
+TEST(Fusion, GnssOnlyIsTheGVoteAlone) {
+  for (Vote l : {U, I, O}) {
+    for (Vote m : {U, I, O}) {
+      EXPECT_EQ(Fuse(Fusion::kGnssOnly, O, l, m), Mode::kOutdoor);
+      EXPECT_EQ(Fuse(Fusion::kGnssOnly, I, l, m), Mode::kIndoor);
+      EXPECT_EQ(Fuse(Fusion::kGnssOnly, U, l, m), Mode::kUnknown);
+    }
+  }
+}
+
+TEST(Detector, GnssOnlyFusionIgnoresLightAndMagnetometer) {
+  DetectorOptions o;
+  o.fusion = Fusion::kGnssOnly;
+  o.gnss_availability_timeout_ns = 10 * kSec;
+  ASSERT_TRUE(o.Validate().ok());
+  EnvironmentDetector det(o);
+  // Before any GNSS: unknown, whatever light and magnetometer say.
+  det.AddProximity({0, 8.0});
+  det.AddLight({0, 100.0});
+  AddQuietMag(det, 10 * kMs, kSec, 3.0);
+  Decision d = det.Evaluate(kSec);
+  EXPECT_EQ(d.light, I);
+  EXPECT_EQ(d.mag, I);
+  EXPECT_EQ(d.raw, Mode::kUnknown);
+  EXPECT_EQ(d.mode, Mode::kUnknown);
+  // A good fix in a semi-open area: outdoor although L and M say indoor (the
+  // comprehensive detector would say indoor from the same votes).
+  det.AddGnss(GoodFix(2 * kSec));
+  d = det.Evaluate(2 * kSec);
+  EXPECT_EQ(d.gnss, O);
+  EXPECT_EQ(d.raw, Mode::kOutdoor);
+  EXPECT_EQ(d.mode, Mode::kOutdoor);
+  EXPECT_EQ(FuseTableI(d.gnss, d.light, d.mag), Mode::kIndoor);
+  // A stale fix votes indoor.
+  d = det.Evaluate(5 * kSec);
+  EXPECT_EQ(d.raw, Mode::kIndoor);
+  EXPECT_EQ(d.mode, Mode::kIndoor);
+  // GNSS availability expired: G unusable, the mode is kept.
+  d = det.Evaluate(13 * kSec);
+  EXPECT_EQ(d.gnss, U);
+  EXPECT_EQ(d.raw, Mode::kUnknown);
+  EXPECT_EQ(d.mode, Mode::kIndoor);
 }
 
 // --------------------------------------------------------------------------
@@ -552,19 +834,46 @@ TEST(Hysteresis, ZeroOrOneWindowHoldSwitchesImmediately) {
   }
 }
 
-TEST(Detector, DefaultHysteresisDelaysTheSwitchByOneSecond) {
+TEST(Detector, DefaultHysteresisIsAsymmetric) {
   EnvironmentDetector det;
   det.AddGnss(GoodFix(0));
   EXPECT_EQ(det.Evaluate(0).mode, Mode::kOutdoor);
-  // GNSS lost (no-fix reports): raw indoor from t = 1 s, mode follows at 2 s.
+  // GNSS lost (no-fix reports): raw indoor from t = 1 s, the mode follows at
+  // once (outdoor -> indoor: one window).
   for (int s = 1; s <= 3; ++s) {
     GnssFix none;
     none.t_ns = s * kSec;
     det.AddGnss(none);
     const Decision d = det.Evaluate(s * kSec);
     EXPECT_EQ(d.raw, Mode::kIndoor);
-    EXPECT_EQ(d.mode, s >= 2 ? Mode::kIndoor : Mode::kOutdoor) << s;
+    EXPECT_EQ(d.mode, Mode::kIndoor) << s;
   }
+  // GNSS back (walking 1 m/s): raw outdoor from t = 4 s, the mode follows only
+  // on the third agreeing second (indoor -> outdoor: 3 s).
+  for (int s = 4; s <= 7; ++s) {
+    det.AddGnss(GoodFix(s * kSec, NorthBy(49.4613, s - 4.0)));
+    const Decision d = det.Evaluate(s * kSec);
+    EXPECT_EQ(d.raw, Mode::kOutdoor) << s;
+    EXPECT_EQ(d.mode, s >= 6 ? Mode::kOutdoor : Mode::kIndoor) << s;
+  }
+}
+
+// A semi-open area (arcade, doorway, skylit atrium): the raw decision says
+// outdoor two seconds in three. With the defaults the walker stays indoor, so
+// GNSS cannot drag the track (Table IV); a symmetric 2 s hold would flip.
+TEST(Hysteresis, DefaultsKeepASemiOpenAreaIndoor) {
+  const DetectorOptions o;
+  ModeHysteresis defaults(o.hysteresis_outdoor_s, o.hysteresis_indoor_s, o.window_ns);
+  ModeHysteresis symmetric(2.0, 2.0, o.window_ns);
+  defaults.Update(0, Mode::kIndoor);
+  symmetric.Update(0, Mode::kIndoor);
+  bool symmetric_flipped = false;
+  for (int i = 1; i < 60; ++i) {
+    const Mode raw = i % 3 == 0 ? Mode::kIndoor : Mode::kOutdoor;
+    EXPECT_EQ(defaults.Update(i * kSec, raw), Mode::kIndoor) << i;
+    symmetric_flipped = symmetric_flipped || symmetric.Update(i * kSec, raw) == Mode::kOutdoor;
+  }
+  EXPECT_TRUE(symmetric_flipped);
 }
 
 // --------------------------------------------------------------------------
@@ -573,6 +882,10 @@ TEST(Detector, DefaultHysteresisDelaysTheSwitchByOneSecond) {
 TEST(Options, DefaultsAreThePapersAndValid) {
   const DetectorOptions o;
   EXPECT_TRUE(o.Validate().ok()) << o.Validate().ToString();
+  EXPECT_EQ(o.fusion, Fusion::kComprehensive);
+  EXPECT_EQ(o.mag_field_tolerance_fraction, 0.25);
+  EXPECT_EQ(o.hysteresis_outdoor_s, 3.0);
+  EXPECT_EQ(o.hysteresis_indoor_s, 1.0);
   EXPECT_EQ(o.light_outdoor_lux, 500.0);
   EXPECT_EQ(o.proximity_far_cm, 0.0);
   EXPECT_EQ(o.mag_variance_outdoor_uT2, 4.0);
@@ -602,6 +915,15 @@ TEST(Options, ValidateNamesTheFieldAndLimit) {
       {"mag_min_samples", [](DetectorOptions& o) { o.mag_min_samples = 100000; }},
       {"mag_max_rate_hz", [](DetectorOptions& o) { o.mag_max_rate_hz = 0.0; }},
       {"mag_max_rate_hz", [](DetectorOptions& o) { o.mag_max_rate_hz = 1e6; }},
+      {"mag_field_tolerance_fraction",
+       [](DetectorOptions& o) { o.mag_field_tolerance_fraction = 0.0; }},
+      {"mag_field_tolerance_fraction",
+       [](DetectorOptions& o) { o.mag_field_tolerance_fraction = 1.5; }},
+      {"mag_field_tolerance_fraction",
+       [](DetectorOptions& o) {
+         o.mag_field_tolerance_fraction = std::numeric_limits<double>::quiet_NaN();
+       }},
+      {"fusion", [](DetectorOptions& o) { o.fusion = static_cast<Fusion>(7); }},
       {"gnss_max_hdop", [](DetectorOptions& o) { o.gnss_max_hdop = 0.0; }},
       {"gnss_max_accuracy_m",
        [](DetectorOptions& o) { o.gnss_max_accuracy_m = std::numeric_limits<double>::infinity(); }},

@@ -45,7 +45,9 @@ struct SquareWalk {
         f(GyroSample{t_ns + 1'000'000, {0.02 * n(rng), 0.02 * n(rng), wz + 0.01 + 0.02 * n(rng)}});
       }
       if (with_mag) {
-        f(MagSample{t_ns + 2'000'000, {20 + 0.3 * n(rng), 5 + 0.3 * n(rng), -40 + 0.3 * n(rng)}, std::nullopt});
+        f(MagSample{t_ns + 2'000'000,
+                    {20 + 0.3 * n(rng), 5 + 0.3 * n(rng), -40 + 0.3 * n(rng)},
+                    std::nullopt});
       }
     }
   }
@@ -97,7 +99,9 @@ TEST(Navigator, UpdatesEverySecondAndEveryStepInTimeOrder) {
   for (size_t i = 0; i < updates.size(); ++i) {
     if (updates[i].trigger == NavUpdate::Trigger::kTick) ++ticks;
     if (updates[i].trigger == NavUpdate::Trigger::kStep) ++steps;
-    if (i > 0) EXPECT_GE(updates[i].t_ns, updates[i - 1].t_ns);
+    if (i > 0) {
+      EXPECT_GE(updates[i].t_ns, updates[i - 1].t_ns);
+    }
   }
   EXPECT_NEAR(ticks, w.duration_s(), 2);
   EXPECT_EQ(steps, updates.back().step_count);

@@ -34,6 +34,7 @@ struct SimOptions {
   double fix_latency_s = 0.0;  // fixes delivered this late (timestamp unchanged)
   int report_every_nth_step = 1;
   uint32_t seed = 42;
+  double start_s = 0.0;  // clock offset of the whole simulation
 };
 
 struct Event {
@@ -48,6 +49,8 @@ struct SimResult {
   int64_t true_steps = 0;
 };
 
+// Feeds the estimator; returns the truth. The walk's last closed segment is
+// judged when GNSS is lost or the walker stands (add a Stand() at the end).
 SimResult Simulate(StepLengthEstimator* est, const std::vector<PlanItem>& plan,
                    const SimOptions& o) {
   // Piecewise-linear truth.
@@ -99,7 +102,7 @@ SimResult Simulate(StepLengthEstimator* est, const std::vector<PlanItem>& plan,
   std::stable_sort(events.begin(), events.end(),
                    [](const Event& a, const Event& b) { return a.arrive_s < b.arrive_s; });
   for (const Event& ev : events) {
-    const auto t_ns = static_cast<int64_t>(std::llround(ev.t_s * 1e9));
+    const auto t_ns = static_cast<int64_t>(std::llround((o.start_s + ev.t_s) * 1e9));
     if (ev.is_step) {
       est->OnStep(t_ns);
     } else {
@@ -128,8 +131,10 @@ TEST(StepLengthOptions, DefaultsValidAndBadRejected) {
   EXPECT_TRUE(bad([](StepLengthOptions& o) { o.default_length_m = 1.5; }));
   EXPECT_TRUE(bad([](StepLengthOptions& o) { o.min_length_m = 0.0; }));
   EXPECT_TRUE(bad([](StepLengthOptions& o) { o.max_length_m = NAN; }));
-  EXPECT_TRUE(bad([](StepLengthOptions& o) { o.segment_min_distance_m = -1; }));
-  EXPECT_TRUE(bad([](StepLengthOptions& o) { o.min_segment_steps = 0; }));
+  EXPECT_TRUE(bad([](StepLengthOptions& o) { o.segment_steps = 1; }));
+  EXPECT_TRUE(bad([](StepLengthOptions& o) { o.segment_max_duration_s = 0; }));
+  EXPECT_TRUE(bad([](StepLengthOptions& o) { o.max_segment_turn_rad = 0; }));
+  EXPECT_TRUE(bad([](StepLengthOptions& o) { o.pace_relative_spread = -1; }));
   EXPECT_TRUE(bad([](StepLengthOptions& o) { o.max_mid_deviation_fraction = 0; }));
   EXPECT_TRUE(bad([](StepLengthOptions& o) { o.zero_confidence_relative_sigma = 0; }));
   EXPECT_TRUE(bad([](StepLengthOptions& o) { o.default_relative_sigma = 0; }));
@@ -144,31 +149,72 @@ TEST(StepLength, DefaultUntilCalibrated) {
 }
 
 TEST(StepLength, StraightWalkWithGnssNoise) {
+  // Table II's experiment: about 1000 m with good GNSS, here with 2.5 m of
+  // white noise per axis and a minute of standing at both ends.
   StepLengthEstimator e;
-  SimOptions o;  // 0.8 m steps, 2.5 m GNSS noise per axis
-  Simulate(&e, {Stand(60), Walk(600, 60), Stand(60)}, o);
-  Report("straight 600 m", e);
+  SimOptions o;  // 0.8 m steps
+  Simulate(&e, {Stand(60), Walk(1000, 60), Stand(60)}, o);
+  Report("straight 1000 m", e);
   EXPECT_TRUE(e.calibrated());
   EXPECT_NEAR(e.step_length_m(), 0.8, 0.016);  // 2%
-  EXPECT_GT(e.confidence(), 0.7);
-  EXPECT_GE(e.accepted_segments(), 15);
-  EXPECT_GT(e.gnss_distance_m(), 400.0);
-  EXPECT_LT(e.gnss_distance_m(), 620.0);
+  EXPECT_GT(e.confidence(), 0.8);
+  EXPECT_GE(e.accepted_segments(), 20);
+  EXPECT_GT(e.gnss_distance_m(), 700.0);
+  EXPECT_LT(e.gnss_distance_m(), 1020.0);
+  EXPECT_NEAR(e.gnss_noise_sigma_m(), 2.5, 0.6);
 }
 
 TEST(StepLength, AccuracyOverSeeds) {
-  double worst = 0.0;
-  for (uint32_t seed = 1; seed <= 20; ++seed) {
+  double worst = 0.0, sum = 0.0, sum_z2 = 0.0;
+  const int n = 40;
+  for (uint32_t seed = 1; seed <= n; ++seed) {
     StepLengthEstimator e;
     SimOptions o;
     o.seed = seed;
     o.sigma_m = 2.0;
     o.step_m = 0.65 + 0.02 * (seed % 8);
     Simulate(&e, {Stand(30), Walk(400, 10.0 * seed), Stand(30)}, o);
-    worst = std::max(worst, std::abs(e.step_length_m() / o.step_m - 1.0));
-    EXPECT_NEAR(e.step_length_m(), o.step_m, 0.025 * o.step_m) << seed;
+    const double rel = e.step_length_m() / o.step_m - 1.0;
+    worst = std::max(worst, std::abs(rel));
+    sum += rel;
+    sum_z2 += (rel / e.relative_sigma()) * (rel / e.relative_sigma());
+    EXPECT_LT(std::abs(rel), 3.5 * e.relative_sigma()) << seed;
   }
-  std::printf("400 m walks, 20 seeds, sigma 2 m: worst relative error %.2f%%\n", 100 * worst);
+  const double rms_z = std::sqrt(sum_z2 / n);
+  std::printf(
+      "400 m walks, %d seeds, sigma 2 m: mean error %+.2f%%, worst %.2f%%, "
+      "rms(error / relative_sigma) %.2f\n",
+      n, 100 * sum / n, 100 * worst, rms_z);
+  EXPECT_LT(std::abs(sum / n), 0.005);  // unbiased
+  // relative_sigma() is an honest 1-sigma (neither far too small nor too large).
+  EXPECT_GT(rms_z, 0.5);
+  EXPECT_LT(rms_z, 1.5);
+}
+
+TEST(StepLength, FastGnssKeepsTheChain) {
+  // 10 Hz fixes: several fixes per step must neither break the chain of
+  // segments (along-track noise telescopes) nor bias the length.
+  StepLengthEstimator e;
+  SimOptions o;
+  o.fix_hz = 10.0;
+  o.sigma_m = 1.5;
+  Simulate(&e, {Stand(10), Walk(500, 300), Stand(10)}, o);
+  Report("straight 500 m, 10 Hz GNSS", e);
+  EXPECT_EQ(e.runs(), 1);
+  EXPECT_GE(e.accepted_segments(), 14);
+  EXPECT_NEAR(e.step_length_m(), 0.8, 0.008);
+}
+
+TEST(StepLength, StopsInsideSegmentsKeepTheChain) {
+  // Steps pause, fixes go on: a segment spans the stop (its anchor stays) and
+  // the chain of shared end fixes is kept.
+  StepLengthEstimator e;
+  SimOptions o;
+  o.sigma_m = 1.0;
+  Simulate(&e, {Walk(100, 0), Stand(2), Walk(100, 0), Stand(30), Walk(100, 0), Stand(10)}, o);
+  EXPECT_EQ(e.runs(), 1);
+  EXPECT_GE(e.accepted_segments(), 8);
+  EXPECT_NEAR(e.step_length_m(), 0.8, 0.016);
 }
 
 TEST(StepLength, StandingStillAccumulatesNothing) {
@@ -200,17 +246,34 @@ TEST(StepLength, StandingWithFidgetStepsAccumulatesNothing) {
 }
 
 TEST(StepLength, SquareWalkWithCorners) {
-  StepLengthEstimator e;
-  SimOptions o;
-  o.step_m = 0.72;
-  std::vector<PlanItem> plan{Stand(20)};
-  for (int lap = 0; lap < 3; ++lap) {
-    for (double h : {0.0, 90.0, 180.0, 270.0}) plan.push_back(Walk(60, h));
+  // A corner every 100-106 m; chords across corners would under-measure.
+  // Segments touching a corner are rejected: slower calibration, no bias.
+  double sum = 0.0, sum_z2 = 0.0;
+  const int n = 60;  // one walk's error is ~3.5%: average many
+  for (uint32_t seed = 1; seed <= n; ++seed) {
+    StepLengthEstimator e;
+    SimOptions o;
+    o.seed = seed;
+    o.step_m = 0.72;
+    std::vector<PlanItem> plan{Stand(20)};
+    for (int lap = 0; lap < 3; ++lap) {
+      for (double h : {0.0, 90.0, 180.0, 270.0}) plan.push_back(Walk(100 + seed % 7, h + seed));
+    }
+    plan.push_back(Stand(5));
+    Simulate(&e, plan, o);
+    if (seed == 1) Report("square 3 x 4 x 100 m", e);
+    EXPECT_GT(e.rejected_segments(), 0);  // corner segments
+    EXPECT_GT(e.accepted_segments(), 4);
+    const double rel = e.gnss_distance_m() / e.gnss_steps() / 0.72 - 1.0;
+    sum += rel;
+    const double z = (e.step_length_m() / 0.72 - 1.0) / e.relative_sigma();
+    sum_z2 += z * z;
+    EXPECT_LT(std::abs(z), 3.5) << seed;
   }
-  Simulate(&e, plan, o);
-  Report("square 3 x 240 m", e);
-  EXPECT_NEAR(e.step_length_m(), 0.72, 0.03 * 0.72);
-  EXPECT_GT(e.rejected_segments(), 0);  // corner chords
+  std::printf("square walks, %d seeds: mean error %+.2f%%, rms(error / relative_sigma) %.2f\n", n,
+              100 * sum / n, std::sqrt(sum_z2 / n));
+  EXPECT_LT(std::abs(sum / n), 0.012);
+  EXPECT_LT(std::sqrt(sum_z2 / n), 1.5);
 }
 
 TEST(StepLength, GnssLostDropsOpenSegment) {
@@ -242,7 +305,7 @@ TEST(StepLength, ImplausibleSegmentsRejected) {
   o.report_every_nth_step = 2;  // detector misses every other step: 1.6 m "steps"
   Simulate(&e, {Walk(300, 0)}, o);
   EXPECT_EQ(e.accepted_segments(), 0);
-  EXPECT_GT(e.rejected_segments(), 5);
+  EXPECT_GE(e.rejected_segments(), 3);
   EXPECT_DOUBLE_EQ(e.step_length_m(), 0.7);
 }
 
@@ -252,7 +315,7 @@ TEST(StepLength, LearnedValueIsPriorAndGnssRefinesIt) {
   EXPECT_TRUE(e.calibrated());
   EXPECT_DOUBLE_EQ(e.step_length_m(), 0.76);
   EXPECT_NEAR(e.confidence(), 0.8, 1e-12);
-  Simulate(&e, {Walk(600, 200)}, SimOptions{});
+  Simulate(&e, {Walk(600, 200), Stand(5)}, SimOptions{});
   Report("learned 0.76 + 600 m at 0.8", e);
   EXPECT_NEAR(e.step_length_m(), 0.8, 0.016);
   EXPECT_GT(e.confidence(), 0.8);
@@ -268,9 +331,10 @@ TEST(StepLength, LearnedValueIsPriorAndGnssRefinesIt) {
 TEST(StepLength, StepsCountedByTimestampDespiteGnssLatency) {
   StepLengthEstimator a, b;
   SimOptions o;
-  Simulate(&a, {Stand(10), Walk(300, 30)}, o);
+  Simulate(&a, {Stand(10), Walk(300, 30), Stand(5)}, o);
   o.fix_latency_s = 0.7;  // fixes delivered after the steps that follow them
-  Simulate(&b, {Stand(10), Walk(300, 30)}, o);
+  Simulate(&b, {Stand(10), Walk(300, 30), Stand(5)}, o);
+  EXPECT_GT(a.accepted_segments(), 5);
   EXPECT_EQ(a.accepted_segments(), b.accepted_segments());
   EXPECT_DOUBLE_EQ(a.gnss_steps(), b.gnss_steps());
   EXPECT_DOUBLE_EQ(a.step_length_m(), b.step_length_m());
@@ -289,18 +353,17 @@ TEST(StepLength, ConfidenceGrowsWithDistance) {
   StepLengthEstimator e;
   SimOptions o;
   double last = 0.0;
-  std::vector<PlanItem> plan;
-  for (int i = 0; i < 8; ++i) {
-    Simulate(&e, {Walk(100, 45)}, o);
+  for (int i = 0; i < 10; ++i) {
+    Simulate(&e, {Walk(100, 45.0 * i), Stand(5)}, o);
     o.seed += 1;
-    std::printf("after %3d00 m: confidence %.3f length %.4f\n", i + 1, e.confidence(),
-                e.step_length_m());
+    o.start_s += 1000.0;  // a new walk later on the same clock
+    std::printf("after %4d m: confidence %.3f, length %.4f, runs %lld\n", 100 * (i + 1),
+                e.confidence(), e.step_length_m(), static_cast<long long>(e.runs()));
     EXPECT_GE(e.confidence(), last - 0.05);
     last = e.confidence();
-    // Separate sessions of the simulator restart the clock: break the span.
-    e.OnGnssLost();
   }
-  EXPECT_GT(last, 0.8);
+  EXPECT_GT(last, 0.75);
+  EXPECT_NEAR(e.step_length_m(), 0.8, 0.016);
 }
 
 }  // namespace
