@@ -2,32 +2,64 @@
 
 #include <charconv>
 #include <cmath>
+#include <cstring>
 
 namespace seamnav::logs {
 namespace {
 
-// Splits on ';' into at most N fields without allocating.
+// Splits on ';' into at most N fields in one pass, without allocating.
 template <size_t N>
 size_t Split(std::string_view line, std::string_view (&fields)[N]) {
   size_t n = 0;
-  size_t start = 0;
-  while (n < N) {
-    const size_t pos = line.find(';', start);
-    if (pos == std::string_view::npos) {
-      fields[n++] = line.substr(start);
-      break;
+  const char* p = line.data();
+  const char* end = p + line.size();
+  const char* start = p;
+  for (; p != end && n + 1 < N; ++p) {
+    if (*p == ';') {
+      fields[n++] = std::string_view(start, static_cast<size_t>(p - start));
+      start = p + 1;
     }
-    fields[n++] = line.substr(start, pos - start);
-    start = pos + 1;
   }
+  fields[n++] = std::string_view(start, static_cast<size_t>(end - start));
   return n;
 }
 
+// Decimal numbers as loggers write them ("-1.01514", "976.2273"): digits with
+// an optional sign and point are assembled exactly in an integer and divided
+// once by an exact power of ten, which rounds correctly (so the result equals
+// from_chars'). Anything else (exponents, long mantissas) goes to from_chars.
 bool ParseDouble(std::string_view s, double* out) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
   while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
   if (s.empty()) return false;
-  const auto r = std::from_chars(s.data(), s.data() + s.size(), *out);
+  static constexpr double kPow10[] = {1e0, 1e1, 1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
+                                      1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15};
+  size_t i = 0;
+  const bool negative = s[0] == '-';
+  if (s[0] == '-' || s[0] == '+') i = 1;
+  uint64_t mantissa = 0;
+  int digits = 0, frac_digits = 0;
+  bool point = false, simple = i < s.size();
+  for (; i < s.size(); ++i) {
+    const char c = s[i];
+    if (c >= '0' && c <= '9') {
+      mantissa = mantissa * 10 + static_cast<uint64_t>(c - '0');
+      ++digits;
+      frac_digits += point;
+    } else if (c == '.' && !point) {
+      point = true;
+    } else {
+      simple = false;
+      break;
+    }
+  }
+  if (simple && digits > 0 && digits <= 15 && frac_digits < 16) {
+    const double v = static_cast<double>(mantissa) / kPow10[frac_digits];
+    *out = negative ? -v : v;
+    return true;
+  }
+  const char* first = s.data() + (s[0] == '+' ? 1 : 0);
+  const auto r = std::from_chars(first, s.data() + s.size(), *out);
   return r.ec == std::errc() && r.ptr == s.data() + s.size() && std::isfinite(*out);
 }
 
@@ -45,16 +77,48 @@ int64_t IpinReader::Clock::ToNs(double app_s, double sensor_s) {
 core::StatusOr<IpinReader> IpinReader::Open(const std::filesystem::path& path,
                                             const IpinReaderOptions& options) {
   IpinReader r;
-  r.in_.open(path);
-  if (!r.in_) return core::NotFound("cannot open log file " + path.string());
+  r.file_.reset(std::fopen(path.c_str(), "rb"));
+  if (r.file_ == nullptr) return core::NotFound("cannot open log file " + path.string());
   r.options_ = options;
   return r;
 }
 
+bool IpinReader::ReadLine(std::string_view* line) {
+  constexpr size_t kChunk = 1 << 20;
+  while (true) {
+    const char* begin = buffer_.data() + buffer_pos_;
+    const size_t avail = buffer_.size() - buffer_pos_;
+    if (const void* nl = std::memchr(begin, '\n', avail); nl != nullptr) {
+      const size_t len = static_cast<const char*>(nl) - begin;
+      *line = std::string_view(begin, len);
+      buffer_pos_ += len + 1;
+      return true;
+    }
+    if (eof_) {
+      if (avail == 0) return false;
+      *line = std::string_view(begin, avail);  // last line without a newline
+      buffer_pos_ = buffer_.size();
+      return true;
+    }
+    // Keep the partial line, read the next chunk after it.
+    buffer_.erase(0, buffer_pos_);
+    buffer_pos_ = 0;
+    const size_t old = buffer_.size();
+    buffer_.resize(old + kChunk);
+    const size_t got = std::fread(buffer_.data() + old, 1, kChunk, file_.get());
+    buffer_.resize(old + got);
+    if (got < kChunk) {
+      eof_ = true;
+      read_error_ = std::ferror(file_.get()) != 0;
+    }
+  }
+}
+
 core::StatusOr<bool> IpinReader::Next(LogRecord* out) {
-  while (std::getline(in_, line_)) {
+  std::string_view line;
+  while (ReadLine(&line)) {
     ++stats_.lines;
-    auto parsed = ParseLine(line_, out);
+    auto parsed = ParseLine(line, out);
     if (!parsed.ok()) {
       ++stats_.malformed_lines;
       const std::string msg = "line " + std::to_string(stats_.lines) + ": " + parsed.status().message();
@@ -67,7 +131,7 @@ core::StatusOr<bool> IpinReader::Next(LogRecord* out) {
       return true;
     }
   }
-  if (in_.bad()) return core::Status(core::StatusCode::kDataLoss, "read error");
+  if (read_error_) return core::Status(core::StatusCode::kDataLoss, "read error");
   return false;
 }
 

@@ -13,7 +13,8 @@
 
 #include <cstdint>
 #include <filesystem>
-#include <fstream>
+#include <cstdio>
+#include <memory>
 #include <functional>
 #include <string>
 #include <variant>
@@ -84,8 +85,17 @@ class IpinReader {
     int64_t ToNs(double app_s, double sensor_s);
   };
 
-  std::ifstream in_;
-  std::string line_;
+  // Next line of the file, without its newline; false at the end.
+  bool ReadLine(std::string_view* line);
+
+  struct FileCloser {
+    void operator()(std::FILE* f) const { std::fclose(f); }
+  };
+  std::unique_ptr<std::FILE, FileCloser> file_;
+  std::string buffer_;      // bounded chunk of the file
+  size_t buffer_pos_ = 0;   // start of the unread part of buffer_
+  bool eof_ = false;
+  bool read_error_ = false;
   IpinReaderOptions options_;
   IpinReadStats stats_;
   std::vector<LogWarning> warnings_;

@@ -2,6 +2,7 @@
 
 #include <cstdio>
 #include <fstream>
+#include <random>
 
 #include <unistd.h>
 
@@ -100,6 +101,32 @@ TEST(IpinLog, OlderFixFromAnotherProviderIsDropped) {
   ASSERT_TRUE(ReadIpinFile(p, [&](const LogRecord&) { ++fixes; }).ok());
   EXPECT_EQ(fixes, 2);
   std::filesystem::remove(p);
+}
+
+TEST(IpinLog, NumbersParseExactlyAsStrtod) {
+  auto reader = IpinReader::Open("/dev/null");
+  ASSERT_TRUE(reader.ok());
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-2000.0, 2000.0);
+  for (int i = 0; i < 20000; ++i) {
+    char x[40], y[40], z[40];
+    std::snprintf(x, sizeof x, "%.5f", u(rng));
+    std::snprintf(y, sizeof y, "%.1f", u(rng) * 1e3);
+    std::snprintf(z, sizeof z, "%.3e", u(rng));  // exponent form: the slow path
+    const std::string line = std::string("MAGN;1.5;") + std::to_string(100 + i) + ";" + x + ";" + y + ";" + z + ";3";
+    LogRecord rec;
+    auto ok = reader->ParseLine(line, &rec);
+    ASSERT_TRUE(ok.ok() && *ok) << line;
+    const auto& m = std::get<core::MagSample>(rec);
+    ASSERT_EQ(m.mag_uT.x(), std::strtod(x, nullptr)) << x;
+    ASSERT_EQ(m.mag_uT.y(), std::strtod(y, nullptr)) << y;
+    ASSERT_EQ(m.mag_uT.z(), std::strtod(z, nullptr)) << z;
+  }
+  LogRecord rec;
+  EXPECT_FALSE(reader->ParseLine("ACCE;1;2;1.2.3;0;0;3", &rec).ok());
+  EXPECT_FALSE(reader->ParseLine("ACCE;1;2;-;0;0;3", &rec).ok());
+  EXPECT_FALSE(reader->ParseLine("ACCE;1;2;inf;0;0;3", &rec).ok());
+  EXPECT_TRUE(reader->ParseLine("ACCE;1;2;+1.5;-.5;7.;3", &rec).ok());
 }
 
 TEST(IpinLog, MissingFileIsNotFound) {
