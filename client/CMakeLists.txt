@@ -4,6 +4,8 @@ target_include_directories(seamnav_logs PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(seamnav_logs PUBLIC seamnav_core_base Eigen3::Eigen)
 seamnav_target_settings(seamnav_logs)
 
+add_subdirectory(sim)
+
 # Offline replay: a log through the navigator into the track CSV.
 add_library(seamnav_replay STATIC replay.cc track_csv.cc)
 target_include_directories(seamnav_replay PUBLIC ${PROJECT_SOURCE_DIR})

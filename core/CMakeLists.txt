@@ -7,6 +7,10 @@ add_subdirectory(signal)
 add_subdirectory(nmea)
 add_subdirectory(detect)
 add_subdirectory(pdr)
+add_subdirectory(calib)
+add_subdirectory(filter)
+add_subdirectory(map)
+add_subdirectory(floor)
 
 seamnav_core_module(navigator SOURCES navigator.cc
   DEPS seamnav_core_base seamnav_core_geo seamnav_core_signal seamnav_core_detect seamnav_core_pdr seamnav_core_nmea)
