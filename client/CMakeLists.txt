@@ -7,7 +7,7 @@ seamnav_target_settings(seamnav_logs)
 add_subdirectory(sim)
 
 # Offline replay: a log through the navigator into the track CSV.
-add_library(seamnav_replay STATIC replay.cc track_csv.cc)
+add_library(seamnav_replay STATIC replay.cc track_csv.cc eval.cc)
 target_include_directories(seamnav_replay PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(seamnav_replay PUBLIC seamnav_logs seamnav_core)
 seamnav_target_settings(seamnav_replay)

@@ -1,0 +1,61 @@
+// Position and floor at the ground-truth points of the IPIN 2023 Track 3
+// training logs (Torres-Sospedra et al., doi:10.5281/zenodo.8362205), started
+// from each log's first POSI point. Reports mean / median / 75th-percentile
+// error and the floor hit rate per log; the three-floor trial (51) must get
+// the floor right at >= 90% of its POSI points.
+#include <cstdio>
+
+#include <gtest/gtest.h>
+
+#include "client/eval.h"
+#include "client/logs/ipin_log.h"
+#include "client/replay.h"
+#include "tests/util/test_data.h"
+
+namespace seamnav {
+namespace {
+
+TEST(IpinPosition, ErrorAtPosiPointsAndFloors) {
+  SEAMNAV_REQUIRE_DATA("ipin2023");
+  std::vector<std::filesystem::path> logs;
+  for (const auto& e : std::filesystem::directory_iterator(data_dir)) {
+    if (e.path().extension() == ".txt") logs.push_back(e.path());
+  }
+  std::sort(logs.begin(), logs.end());
+  ASSERT_EQ(logs.size(), 13u);
+  std::printf("  %-44s %6s %8s %8s %8s %7s\n", "log", "points", "mean_m", "median_m", "p75_m", "floor");
+  std::vector<double> all;
+  for (const auto& log : logs) {
+    client::ReplayOptions o;
+    o.input = log;
+    o.start_from_first_posi = true;
+    std::vector<client::TrackPoint> track;
+    auto s = client::ReplayOffline(o, [&](const core::NavUpdate& u) {
+      if (u.lat_deg && u.lon_deg) track.push_back({u.t_ns, *u.lat_deg, *u.lon_deg, u.floor});
+    });
+    ASSERT_TRUE(s.ok()) << s.status().ToString();
+    std::vector<client::TruthPoint> truth;
+    ASSERT_TRUE(logs::ReadIpinFile(log, [&](const logs::LogRecord& r) {
+                  if (const auto* t = std::get_if<logs::TruthPoint>(&r)) {
+                    truth.push_back({t->t_ns, t->lat_deg, t->lon_deg, t->floor});
+                  }
+                }).ok());
+    auto score = client::ScoreTrack(track, truth);
+    ASSERT_TRUE(score.ok()) << score.status().ToString();
+    std::printf("  %-44s %6d %8.2f %8.2f %8.2f %6.0f%%\n", log.filename().string().c_str(),
+                score->points, score->mean_m, score->median_m, score->p75_m,
+                100 * score->floor_hit_rate());
+    all.insert(all.end(), score->errors_m.begin(), score->errors_m.end());
+    EXPECT_GT(score->points, 5);
+    if (log.filename().string().find("Trial51") != std::string::npos) {
+      EXPECT_GE(score->floor_hit_rate(), 0.9) << "three-floor trial";
+    }
+  }
+  double sum = 0;
+  for (double e : all) sum += e;
+  std::printf("  all logs: %zu points, mean %.2f m, median %.2f m, p75 %.2f m\n", all.size(),
+              sum / all.size(), client::Percentile(all, 50), client::Percentile(all, 75));
+}
+
+}  // namespace
+}  // namespace seamnav
