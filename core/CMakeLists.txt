@@ -13,7 +13,8 @@ add_subdirectory(map)
 add_subdirectory(floor)
 
 seamnav_core_module(navigator SOURCES navigator.cc
-  DEPS seamnav_core_base seamnav_core_geo seamnav_core_signal seamnav_core_detect seamnav_core_pdr seamnav_core_nmea)
+  DEPS seamnav_core_base seamnav_core_geo seamnav_core_signal seamnav_core_detect seamnav_core_pdr
+       seamnav_core_nmea seamnav_core_calib seamnav_core_filter seamnav_core_floor seamnav_core_map)
 
 # Everything of the core, for consumers that want all of it.
 add_library(seamnav_core INTERFACE)

@@ -1,5 +1,6 @@
 #include "core/navigator.h"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -10,25 +11,63 @@ namespace {
 
 bool Finite(const Eigen::Vector3d& v) { return v.allFinite(); }
 
+double CircularMean(double sum_sin, double sum_cos) {
+  return pdr::WrapTwoPi(std::atan2(sum_sin, sum_cos));
+}
+
+Status Prefixed(const Status& s, const char* prefix) {
+  return s.ok() ? s : Status(s.code(), std::string(prefix) + s.message());
+}
+
 }  // namespace
 
+const char* FusionLevelName(FusionLevel level) {
+  switch (level) {
+    case FusionLevel::kPdr: return "pdr";
+    case FusionLevel::kPdrMagnetic: return "pdr+magnetometer";
+    case FusionLevel::kHeadingKf: return "heading-kf";
+    case FusionLevel::kFull: return "gnss+magnetometer+pdr";
+  }
+  return "unknown";
+}
+
 Status NavigatorOptions::Validate() const {
-  if (Status s = steps.Validate(); !s.ok()) return Status(s.code(), "steps." + s.message());
-  if (Status s = heading.Validate(); !s.ok()) return Status(s.code(), "heading." + s.message());
-  if (Status s = step_length.Validate(); !s.ok()) {
-    return Status(s.code(), "step_length." + s.message());
-  }
-  if (Status s = detect.Validate(); !s.ok()) return Status(s.code(), "detect." + s.message());
+  if (Status s = Prefixed(steps.Validate(), "steps."); !s.ok()) return s;
+  if (Status s = Prefixed(heading.Validate(), "heading."); !s.ok()) return s;
+  if (Status s = Prefixed(step_length.Validate(), "step_length."); !s.ok()) return s;
+  if (Status s = Prefixed(detect.Validate(), "detect."); !s.ok()) return s;
+  if (Status s = Prefixed(mag_calibration.Validate(), "mag_calibration."); !s.ok()) return s;
+  if (Status s = Prefixed(mag_heading.Validate(), "mag_heading."); !s.ok()) return s;
+  if (Status s = Prefixed(heading_kf.Validate(), "heading_kf."); !s.ok()) return s;
+  if (Status s = Prefixed(ekf.Validate(), "ekf."); !s.ok()) return s;
+  if (Status s = Prefixed(floor.Validate(), "floor."); !s.ok()) return s;
+  auto bad = [](const char* field, const char* limit, double v) {
+    return InvalidArgument(std::string(field) + " must be " + limit + ", got " + std::to_string(v));
+  };
   if (update_period_ns < 10'000'000 || update_period_ns > 60'000'000'000) {
-    return InvalidArgument("update_period_ns must be in [1e7, 6e10], got " +
-                           std::to_string(update_period_ns));
+    return bad("update_period_ns", "in [1e7, 6e10]", static_cast<double>(update_period_ns));
   }
-  if (!(start_accuracy_m >= 0) || !std::isfinite(start_accuracy_m)) {
-    return InvalidArgument("start_accuracy_m must be >= 0, got " + std::to_string(start_accuracy_m));
+  if (!(mag_heading_sigma_deg > 0 && mag_heading_sigma_deg <= 90)) {
+    return bad("mag_heading_sigma_deg", "in (0, 90]", mag_heading_sigma_deg);
+  }
+  if (declination_deg && !(std::abs(*declination_deg) <= 180)) {
+    return bad("declination_deg", "in [-180, 180]", *declination_deg);
+  }
+  if (!(gnss_uere_m > 0 && gnss_uere_m <= 100)) return bad("gnss_uere_m", "in (0, 100]", gnss_uere_m);
+  if (gnss_reseed_after_gated < 1 || gnss_reseed_after_gated > 1000) {
+    return bad("gnss_reseed_after_gated", "in [1, 1000]", gnss_reseed_after_gated);
+  }
+  if (!(start_accuracy_m >= 0 && start_accuracy_m < 1e4)) {
+    return bad("start_accuracy_m", "in [0, 1e4)", start_accuracy_m);
   }
   if (!(accuracy_growth_per_m >= 0 && accuracy_growth_per_m <= 1)) {
-    return InvalidArgument("accuracy_growth_per_m must be in [0, 1], got " +
-                           std::to_string(accuracy_growth_per_m));
+    return bad("accuracy_growth_per_m", "in [0, 1]", accuracy_growth_per_m);
+  }
+  if (heading_kf_restart_after_gated < 1) {
+    return bad("heading_kf_restart_after_gated", ">= 1", heading_kf_restart_after_gated);
+  }
+  if (initial_heading_samples < 1 || initial_heading_samples > 10000) {
+    return bad("initial_heading_samples", "in [1, 10000]", initial_heading_samples);
   }
   return Status::Ok();
 }
@@ -38,26 +77,55 @@ Navigator::Navigator(const NavigatorOptions& options)
       steps_(options.steps),
       heading_(options.heading),
       step_length_(options.step_length),
-      detector_(options.detect) {}
+      detector_(options.detect),
+      heading_kf_(options.heading_kf),
+      ekf_(options.ekf),
+      floor_(*floor::FloorTracker::Create(options.floor, 0)) {
+  if (options.declination_deg) {
+    mag_reference_ = calib::MagneticReference::FixedDeclination(*options.declination_deg);
+  }
+}
 
 StatusOr<Navigator> Navigator::Create(const NavigatorOptions& options) {
   if (Status s = options.Validate(); !s.ok()) return s;
   return Navigator(options);
 }
 
+const std::optional<calib::MagCalibration>& Navigator::mag_calibration() const {
+  return device_calibration_;
+}
+
+void Navigator::SetFrame(const geo::Geodetic& origin) { frame_.emplace(origin); }
+
 void Navigator::SetStart(const StartPose& start) {
   start_ = start;
-  frame_.emplace(geo::Geodetic{start.lat_deg, start.lon_deg, start.alt_m});
+  SetFrame({start.lat_deg, start.lon_deg, start.alt_m});
   dr_.Reset(0.0, 0.0);
-  distance_at_start_m_ = dr_.distance_m();
-  if (start.heading_deg) heading_.SetHeading(geo::DegToRad(*start.heading_deg));
+  anchor_sigma_m_ = start.accuracy_m;
+  distance_at_anchor_m_ = dr_.distance_m();
+  if (start.floor) (void)floor_.SetFloor(*start.floor);
+  if (start.heading_deg) {
+    SetAllHeadings(geo::DegToRad(*start.heading_deg), geo::DegToRad(5.0), last_t_ns_);
+    heading_absolute_ = true;
+  }
+  if (ekf_.initialised()) {
+    SeedEkf(last_t_ns_, 0.0, 0.0, start.accuracy_m, CurrentHeadingRad(), geo::DegToRad(10.0));
+  }
   detector_.SetPosition(start.lat_deg, start.lon_deg);
   UpdateFieldModel(start.lat_deg, start.lon_deg, start.alt_m);
 }
 
+void Navigator::SetMagCalibration(const calib::MagCalibration& calibration) {
+  if (calibration.Validate().ok()) device_calibration_ = calibration;
+}
+
+void Navigator::SetLearnedStepLength(double length_m, double confidence) {
+  step_length_.SetLearned(length_m, confidence);
+}
+
 void Navigator::UpdateFieldModel(double lat_deg, double lon_deg, double alt_m) {
-  // The expected geomagnetic magnitude barely changes over a walk: refresh it
-  // only when the position moved by more than ~10 km or the date became known.
+  // The expected field barely changes over a walk: refresh it only when the
+  // position moved by more than ~10 km or the date became known.
   const bool moved = !field_model_set_ || std::abs(lat_deg - field_lat_deg_) > 0.1 ||
                      std::abs(lon_deg - field_lon_deg_) > 0.1;
   if (!moved && field_model_year_known_ == utc_known_) return;
@@ -66,6 +134,11 @@ void Navigator::UpdateFieldModel(double lat_deg, double lon_deg, double alt_m) {
   field_lat_deg_ = lat_deg;
   field_lon_deg_ = lon_deg;
   detector_.SetPositionForFieldModel(lat_deg, lon_deg, alt_m, decimal_year_);
+  calib::MagneticReference wmm =
+      calib::MagneticReference::FromWmm(lat_deg, lon_deg, alt_m, decimal_year_);
+  if (options_.declination_deg) wmm.declination_deg = *options_.declination_deg;
+  mag_reference_ = wmm;
+  if (calibrator_ && wmm.dip_deg) calibrator_->SetReferenceDip(wmm.dip_deg);
 }
 
 void Navigator::Advance(int64_t t_ns) {
@@ -77,18 +150,135 @@ void Navigator::Advance(int64_t t_ns) {
   }
   if (t_ns > last_t_ns_) last_t_ns_ = t_ns;
   while (t_ns >= next_tick_ns_) {
-    decision_ = detector_.Evaluate(next_tick_ns_);
-    Emit(next_tick_ns_, NavUpdate::Trigger::kTick);
+    OnTick(next_tick_ns_);
     next_tick_ns_ += options_.update_period_ns;
   }
 }
 
+void Navigator::OnTick(int64_t t_ns) {
+  const detect::Mode before = decision_.mode;
+  decision_ = detector_.Evaluate(t_ns);
+  if (decision_.mode != before) OnModeChange(before, decision_.mode, t_ns);
+  Emit(t_ns, NavUpdate::Trigger::kTick);
+}
+
+bool Navigator::UsingEkf() const {
+  return options_.fusion == FusionLevel::kFull && ekf_.initialised() &&
+         decision_.mode == detect::Mode::kOutdoor;
+}
+
+double Navigator::CurrentHeadingRad() const {
+  if (UsingEkf()) return ekf_.heading_rad();
+  const bool outdoor = decision_.mode == detect::Mode::kOutdoor;
+  switch (options_.fusion) {
+    case FusionLevel::kPdr:
+      break;
+    case FusionLevel::kPdrMagnetic:
+      if (have_mag_heading_) return last_mag_heading_rad_;
+      break;
+    case FusionLevel::kHeadingKf:
+    case FusionLevel::kFull:
+      // Indoors the magnetometer is disturbed: the gated gyro heading carries
+      // on from the last filtered heading (paper section III).
+      if ((outdoor || !have_gyro_) && heading_kf_.initialised()) return heading_kf_.heading_rad();
+      break;
+  }
+  if (!have_gyro_ && have_mag_heading_) return last_mag_heading_rad_;
+  return heading_.heading_rad();
+}
+
+void Navigator::SetAllHeadings(double heading_rad, double sigma_rad, int64_t t_ns) {
+  heading_.SetHeading(heading_rad);
+  if (options_.fusion >= FusionLevel::kHeadingKf) {
+    (void)heading_kf_.Initialise(t_ns, heading_rad, sigma_rad * sigma_rad);
+  }
+  heading_known_ = true;
+}
+
+void Navigator::SeedEkf(int64_t t_ns, double east_m, double north_m, double sigma_m,
+                        double heading_rad, double heading_sigma_rad) {
+  const double sl = step_length_.step_length_m();
+  const double sl_sigma = std::max(0.02, sl * step_length_.relative_sigma());
+  const Status s = ekf_.Initialise(
+      t_ns, east_m, north_m, sl, heading_rad,
+      filter::OutdoorEkf::DiagonalCovariance(std::max(sigma_m, 0.5), std::max(sigma_m, 0.5), sl_sigma,
+                                             std::max(heading_sigma_rad, geo::DegToRad(2.0))));
+  if (!s.ok()) ++stats_.filter_failures;
+  gnss_gated_in_row_ = 0;
+}
+
+void Navigator::OnModeChange(detect::Mode from, detect::Mode to, int64_t t_ns) {
+  const bool was_outdoor = from == detect::Mode::kOutdoor;
+  const bool is_outdoor = to == detect::Mode::kOutdoor;
+  if (was_outdoor && !is_outdoor) {
+    // Dead reckoning continues from the fused state.
+    if (ekf_.initialised()) {
+      dr_.Reset(ekf_.east_m(), ekf_.north_m());
+      anchor_sigma_m_ = ekf_.position_sigma_m();
+      distance_at_anchor_m_ = 0.0;
+      heading_.SetHeading(ekf_.heading_rad());
+      ekf_.Clear();
+    } else if (heading_kf_.initialised()) {
+      heading_.SetHeading(heading_kf_.heading_rad());
+    }
+  } else if (!was_outdoor && is_outdoor) {
+    if (options_.fusion == FusionLevel::kFull && frame_ && heading_known_) {
+      const double sigma =
+          anchor_sigma_m_ + options_.accuracy_growth_per_m * (dr_.distance_m() - distance_at_anchor_m_);
+      SeedEkf(t_ns, dr_.east_m(), dr_.north_m(), sigma, CurrentHeadingRad(), geo::DegToRad(15.0));
+    }
+  }
+}
+
 void Navigator::OnStep(const pdr::StepEvent& e) {
+  const int64_t t = std::max(e.t_ns, last_t_ns_);
   step_length_.OnStep(e.t_ns);
-  if (have_gyro_) dr_.Step(step_length_.step_length_m(), heading_.heading_rad());
-  // Stamped with the time it became known (the extremum lies a filter delay
-  // earlier), so updates stay in time order.
-  Emit(std::max(e.t_ns, last_t_ns_), NavUpdate::Trigger::kStep);
+  // The gyro's (ungated) heading change since the previous step: the filters'
+  // control input (eq. 16).
+  double dpsi = 0.0;
+  if (have_gyro_) {
+    const double now = heading_.integrated_heading_rad();
+    if (have_integrated_) dpsi = geo::WrapPi(now - last_integrated_rad_);
+    last_integrated_rad_ = now;
+    have_integrated_ = true;
+  }
+  if (options_.fusion >= FusionLevel::kHeadingKf && heading_kf_.initialised()) {
+    if (!heading_kf_.Predict(t, dpsi).ok()) ++stats_.filter_failures;
+    if (mag_n_ > 0 && decision_.mode == detect::Mode::kOutdoor) {
+      filter::ScalarMeasurement m;
+      m.t_ns = t;
+      m.value = CircularMean(mag_sin_, mag_cos_);
+      const double sigma = geo::DegToRad(options_.mag_heading_sigma_deg);
+      m.variance = sigma * sigma;
+      (void)heading_kf_.Update(m);
+      // A filter started from a wrong heading would take minutes to accept
+      // the magnetometer through its gate: after a run of gated but trusted
+      // readings outdoors, restart it on them.
+      if (heading_kf_.consecutive_gated() >= options_.heading_kf_restart_after_gated) {
+        (void)heading_kf_.Initialise(t, m.value, m.variance);
+        heading_.SetHeading(m.value);
+        ++stats_.heading_restarts;
+      }
+    }
+  }
+  mag_sin_ = mag_cos_ = 0.0;
+  mag_n_ = 0;
+
+  if (UsingEkf()) {
+    if (!ekf_.Predict(t, dpsi).ok()) ++stats_.filter_failures;
+    if (heading_kf_.initialised()) (void)ekf_.UpdateHeading(heading_kf_.AsMeasurement());
+    if (step_length_.calibrated()) {
+      filter::ScalarMeasurement m;
+      m.t_ns = t;
+      m.value = step_length_.step_length_m();
+      const double sigma = std::max(0.005, m.value * step_length_.relative_sigma());
+      m.variance = sigma * sigma;
+      (void)ekf_.UpdateStepLength(m);
+    }
+  } else if (heading_known_) {
+    dr_.Step(step_length_.step_length_m(), CurrentHeadingRad());
+  }
+  Emit(t, NavUpdate::Trigger::kStep);
 }
 
 void Navigator::Add(const AccelSample& s) {
@@ -107,19 +297,84 @@ void Navigator::Add(const GyroSample& s) {
     return;
   }
   ++stats_.gyro;
-  have_gyro_ = true;
   Advance(s.t_ns);
+  if (!have_gyro_) {
+    have_gyro_ = true;
+    heading_known_ = true;  // relative to the walk's start until an absolute reference comes
+  }
   heading_.AddGyro(s, steps_.gravity().up_unit());
 }
 
 void Navigator::Add(const MagSample& s) {
-  if (!Finite(s.mag_uT)) {
+  if (!Finite(s.mag_uT) || (s.bias_uT && !s.bias_uT->allFinite())) {
     ++stats_.rejected;
     return;
   }
   ++stats_.mag;
   Advance(s.t_ns);
-  detector_.AddMag(s);
+  const bool gravity_ready = steps_.gravity().ready();
+  const Eigen::Vector3d up = steps_.gravity().up_unit();
+  // A calibrated field: the phone's, the device calibration's, or the phone's
+  // own hard-iron estimate until our fit has enough coverage.
+  std::optional<Eigen::Vector3d> field;
+  const char* source = "none";
+  if (!s.uncalibrated) {
+    field = s.mag_uT;
+    phone_calibrated_mag_ = true;
+  } else {
+    if (!calibrator_) {
+      calib::MagCalibratorOptions o = options_.mag_calibration;
+      if (mag_reference_.dip_deg && !o.reference_dip_deg) o.reference_dip_deg = mag_reference_.dip_deg;
+      auto c = calib::MagCalibrator::Create(o);
+      if (c.ok()) calibrator_.emplace(std::move(c).value());
+    }
+    if (calibrator_) {
+      auto fitted = calibrator_->Add(s, gravity_ready ? std::optional<Eigen::Vector3d>(up) : std::nullopt);
+      if (fitted.ok() && *fitted && calibrator_->calibration()) {
+        device_calibration_ = calibrator_->calibration();
+        ++stats_.mag_fits;
+      }
+    }
+    if (device_calibration_) {
+      field = device_calibration_->Correct(s.mag_uT);
+    } else if (s.bias_uT) {
+      field = s.mag_uT - *s.bias_uT;
+    }
+  }
+  (void)source;
+  MagSample calibrated = s;
+  calibrated.bias_uT.reset();
+  calibrated.uncalibrated = false;
+  if (field) {
+    calibrated.mag_uT = *field;
+    detector_.AddMag(calibrated);
+  } else {
+    // Raw field: its variance still votes, its magnitude means nothing.
+    detector_.ClearReferenceFieldMagnitude();
+    field_model_set_ = false;
+    detector_.AddMag(calibrated);
+    return;
+  }
+  if (!gravity_ready || options_.fusion == FusionLevel::kPdr) return;
+  const calib::MagHeading h = calib::ComputeMagHeading(up, *field, mag_reference_, options_.mag_heading);
+  if (!h.valid) return;
+  last_mag_heading_rad_ = h.heading_rad;
+  have_mag_heading_ = true;
+  if (h.trusted()) {
+    mag_sin_ += std::sin(h.heading_rad);
+    mag_cos_ += std::cos(h.heading_rad);
+    ++mag_n_;
+  }
+  if (!heading_absolute_) {
+    // No start heading: the first magnetic headings give an absolute one.
+    init_sin_ += std::sin(h.heading_rad);
+    init_cos_ += std::cos(h.heading_rad);
+    if (++init_n_ >= options_.initial_heading_samples) {
+      SetAllHeadings(CircularMean(init_sin_, init_cos_), geo::DegToRad(h.trusted() ? 10.0 : 25.0),
+                     s.t_ns);
+      heading_absolute_ = true;
+    }
+  }
 }
 
 void Navigator::Add(const LightSample& s) {
@@ -149,6 +404,7 @@ void Navigator::Add(const PressureSample& s) {
   }
   ++stats_.pressure;
   Advance(s.t_ns);
+  floor_.Update(s);
 }
 
 void Navigator::Add(const AttitudeSample& s) {
@@ -173,44 +429,102 @@ void Navigator::Add(const GnssFix& s) {
     }
   }
   detector_.AddGnss(s);
-  // Table II: calibrate the step length only on fixes the GNSS detector
-  // accepts while the walker is outdoors.
-  const bool good = s.valid && decision_.mode == detect::Mode::kOutdoor &&
-                    decision_.gnss == detect::Vote::kOutdoor;
+  const detect::GnssCheck check =
+      detect::CheckGnssFix(s, last_good_fix_ ? &*last_good_fix_ : nullptr, options_.detect);
+  const bool good = s.valid && check.vote == detect::Vote::kOutdoor;
+  const bool outdoor = decision_.mode == detect::Mode::kOutdoor;
   if (!good) {
     step_length_.OnGnssLost();
     return;
   }
-  if (!gnss_frame_) gnss_frame_.emplace(geo::Geodetic{s.lat_deg, s.lon_deg, 0.0});
-  const geo::Enu p = gnss_frame_->ToEnu({s.lat_deg, s.lon_deg, 0.0});
-  step_length_.OnGoodGnss(s.t_ns, p.east_m, p.north_m);
+  last_good_fix_ = s;
+  Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
+  if (s.hdop && *s.hdop > 0) {
+    cov = filter::GnssCovarianceFromHdop(*s.hdop, options_.gnss_uere_m);
+  } else if (s.accuracy_m && *s.accuracy_m > 0) {
+    cov = filter::GnssCovarianceFromAndroidAccuracy(*s.accuracy_m);
+  }
+  const double fix_sigma_m = std::sqrt(std::max(cov.trace(), 1.0));
+  if (!frame_) {
+    // No start: the first good fix is the frame's origin, and the walk so far
+    // is re-anchored there.
+    SetFrame({s.lat_deg, s.lon_deg, 0.0});
+    dr_.Reset(0.0, 0.0);
+    anchor_sigma_m_ = fix_sigma_m;
+    distance_at_anchor_m_ = 0.0;
+  }
+  const geo::Enu p = frame_->ToEnu({s.lat_deg, s.lon_deg, frame_->origin().alt_m});
+  if (outdoor) {
+    step_length_.OnGoodGnss(s.t_ns, p.east_m, p.north_m);
+  } else {
+    step_length_.OnGnssLost();
+  }
+  if (options_.fusion != FusionLevel::kFull || !outdoor || !heading_known_ || cov.trace() <= 0) return;
+  if (!ekf_.initialised()) {
+    SeedEkf(s.t_ns, p.east_m, p.north_m, fix_sigma_m, CurrentHeadingRad(), geo::DegToRad(20.0));
+    return;
+  }
+  filter::PositionMeasurement m;
+  m.t_ns = s.t_ns;
+  m.value_m = Eigen::Vector2d(p.east_m, p.north_m);
+  m.covariance_m2 = cov;
+  const filter::UpdateResult r = ekf_.UpdateGnss(m);
+  if (r.applied()) {
+    ++stats_.gnss_applied;
+    gnss_gated_in_row_ = 0;
+  } else if (r.gated()) {
+    ++stats_.gnss_gated;
+    if (++gnss_gated_in_row_ >= options_.gnss_reseed_after_gated) {
+      // GNSS has disagreed beyond the gate for a while: the dead-reckoned
+      // track drifted, so the evidence supports the jump.
+      ++stats_.ekf_reseeds;
+      SeedEkf(s.t_ns, p.east_m, p.north_m, fix_sigma_m, ekf_.heading_rad(),
+              std::sqrt(std::max(ekf_.covariance()(filter::kHeading, filter::kHeading), 1e-6)));
+    }
+  } else if (r.numerical_failure()) {
+    ++stats_.filter_failures;
+  }
 }
 
 void Navigator::Emit(int64_t t_ns, NavUpdate::Trigger trigger) {
   NavUpdate u;
   u.t_ns = t_ns;
   u.trigger = trigger;
-  if (have_gyro_) {
+  if (UsingEkf()) {
+    u.east_m = ekf_.east_m();
+    u.north_m = ekf_.north_m();
+    u.heading_deg = geo::Wrap360(geo::RadToDeg(ekf_.heading_rad()));
+    u.accuracy_m = ekf_.position_sigma_m();
+    u.source = PositionSource::kFused;
+  } else if (heading_known_) {
     u.east_m = dr_.east_m();
     u.north_m = dr_.north_m();
-    u.heading_deg = geo::Wrap360(geo::RadToDeg(heading_.heading_rad()));
-    u.heading_absolute = start_ && start_->heading_deg.has_value();
+    u.heading_deg = geo::Wrap360(geo::RadToDeg(CurrentHeadingRad()));
+    u.source = PositionSource::kDeadReckoning;
     if (frame_) {
-      const geo::Geodetic g = frame_->ToGeodetic({*u.east_m, *u.north_m, 0.0});
-      u.lat_deg = g.lat_deg;
-      u.lon_deg = g.lon_deg;
+      u.accuracy_m =
+          anchor_sigma_m_ + options_.accuracy_growth_per_m * (dr_.distance_m() - distance_at_anchor_m_);
     }
   }
-  if (start_) {
-    u.floor = start_->floor;
-    u.accuracy_m = options_.start_accuracy_m +
-                   options_.accuracy_growth_per_m * (dr_.distance_m() - distance_at_start_m_);
+  u.heading_absolute = heading_absolute_;
+  if (frame_ && u.east_m) {
+    const geo::Geodetic g = frame_->ToGeodetic({*u.east_m, *u.north_m, 0.0});
+    u.lat_deg = g.lat_deg;
+    u.lon_deg = g.lon_deg;
   }
+  const floor::FloorEstimate& fe = floor_.estimate();
+  if (fe.initialised || (start_ && start_->floor)) u.floor = floor_.floor();
+  if (fe.initialised) u.height_m = fe.height_m;
   u.mode = decision_.mode;
   u.decision = decision_;
   u.step_count = steps_.step_count();
-  u.step_length_m = step_length_.step_length_m();
+  u.step_length_m = UsingEkf() ? ekf_.step_length_m() : step_length_.step_length_m();
   u.step_length_confidence = step_length_.confidence();
+  if (phone_calibrated_mag_) {
+    u.mag_calibration = "phone";
+  } else if (device_calibration_) {
+    u.mag_calibration = calib::MagModelName(device_calibration_->model);
+  }
   pending_.push_back(u);
 }
 

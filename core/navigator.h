@@ -1,18 +1,34 @@
-// The per-session navigator: takes time-ordered phone samples of any kind
-// and emits navigation updates (position, heading, steps, mode and its
-// evidence).
+// The per-session navigator: takes time-ordered phone samples of any kind and
+// emits navigation updates (position, floor, heading, steps, mode and the
+// evidence for the mode). It is the paper's whole method (Zeng et al. 2018)
+// plus what a service needs around it.
 //
-// Indoors it dead-reckons (paper section III): steps from the accelerometer
-// (eq. 2), heading from the gyroscope with the turn gate (eqs. 3-7), step
-// length constant or calibrated with good GNSS (Table II), position by eq. (1).
 // Once a second it decides indoor/outdoor from light, magnetometer and GNSS
 // (section II, Table I, with hysteresis).
 //
-// Updates are emitted on every step and on every whole second of sample time
-// (the first sample's time + k seconds). Missing sensors degrade the output
-// instead of failing it: without a gyroscope there is no heading and hence no
-// position, without a start there are no geographic coordinates, and a log
-// with only an accelerometer still counts steps.
+// Indoors it dead-reckons (section III): steps from the accelerometer
+// (eq. 2), the gated gyro heading (eqs. 3-7) continued from the last fused
+// heading or a door start, the step length learned outdoors (Table II),
+// position by eq. (1).
+//
+// Outdoors (section IV) the magnetometer is calibrated online (eqs. 8-14),
+// its tilt-compensated heading corrected for declination feeds the heading
+// Kalman filter (eqs. 15-17) whose control is the gyro, and the EKF over
+// [E, N, step length, heading] (eqs. 18-22) is predicted at every step and
+// updated with GNSS, the calibrated step length and the filtered heading.
+//
+// Transitions: outdoor -> indoor continues dead reckoning from the EKF's
+// position and heading; indoor -> outdoor re-initialises the EKF around the
+// dead-reckoned position with the uncertainty dead reckoning has accumulated,
+// so GNSS pulls it over only as far as the evidence supports. When GNSS keeps
+// disagreeing beyond the gate (the indoor track drifted), the EKF is re-seeded
+// on GNSS.
+//
+// Updates are emitted on every step and on every whole second of sample time.
+// Missing sensors degrade the output instead of failing it: without a
+// gyroscope or magnetometer there is no heading and hence no position, without
+// a start or GNSS no geographic coordinates, a log with only an accelerometer
+// still counts steps.
 //
 // Deterministic: the same samples in the same order give the same updates.
 // Not thread-safe: one instance per session, driven by one thread at a time.
@@ -20,9 +36,15 @@
 
 #include <cstdint>
 #include <optional>
+#include <string>
 #include <vector>
 
+#include "core/calib/mag_calibrator.h"
+#include "core/calib/mag_heading.h"
 #include "core/detect/detectors.h"
+#include "core/filter/heading_kf.h"
+#include "core/filter/outdoor_ekf.h"
+#include "core/floor/floor_tracker.h"
 #include "core/geo/wgs84.h"
 #include "core/pdr/dead_reckoning.h"
 #include "core/pdr/gyro_heading.h"
@@ -33,17 +55,48 @@
 
 namespace seamnav::core {
 
+// How much of the method runs: the rungs of the paper's Table III.
+enum class FusionLevel {
+  kPdr,             // gyro heading only, no magnetometer or GNSS position
+  kPdrMagnetic,     // heading = calibrated magnetic heading
+  kHeadingKf,       // heading = gyro + magnetometer Kalman filter (eqs. 15-17)
+  kFull,            // + the outdoor EKF with GNSS (eqs. 18-22): the default
+};
+const char* FusionLevelName(FusionLevel level);
+
 struct NavigatorOptions {
   pdr::StepDetectorOptions steps;
   pdr::GyroHeadingOptions heading;
   pdr::StepLengthOptions step_length;
   detect::DetectorOptions detect;
+  calib::MagCalibratorOptions mag_calibration;
+  calib::MagHeadingOptions mag_heading;
+  filter::HeadingKfOptions heading_kf;
+  filter::OutdoorEkfOptions ekf;
+  floor::FloorTrackerOptions floor;
+  FusionLevel fusion = FusionLevel::kFull;
+
   // Period of the time-driven updates and of the indoor/outdoor decision.
   int64_t update_period_ns = 1'000'000'000;
-  // Accuracy model of dead reckoning (1-sigma horizontal radius): the start's
-  // uncertainty plus a share of the distance walked since.
+  // Magnetic heading noise (1 sigma) as a heading-KF measurement, degrees.
+  double mag_heading_sigma_deg = 8.0;
+  // Declination, degrees east; unset: from the World Magnetic Model at the
+  // session's position.
+  std::optional<double> declination_deg;
+  // GNSS: user-equivalent range error turning HDOP into a covariance, m.
+  double gnss_uere_m = 4.0;
+  // GNSS fixes gated in a row after which the EKF is re-seeded on GNSS.
+  int gnss_reseed_after_gated = 5;
+  // Dead-reckoning accuracy model (1-sigma radius): the start's uncertainty
+  // plus a share of the distance walked since.
   double start_accuracy_m = 2.0;
   double accuracy_growth_per_m = 0.05;
+  // Without a start heading, the first magnetic headings (averaged over this
+  // many samples) give the initial heading.
+  int initial_heading_samples = 50;
+  // Trusted magnetic headings gated in a row (outdoors) after which the
+  // heading filter restarts on them.
+  int heading_kf_restart_after_gated = 20;
 
   Status Validate() const;
 };
@@ -56,36 +109,47 @@ struct StartPose {
   double alt_m = 0.0;
   std::optional<int> floor;
   std::optional<double> heading_deg;
+  double accuracy_m = 2.0;
 };
+
+enum class PositionSource { kNone, kDeadReckoning, kFused };
 
 struct NavUpdate {
   enum class Trigger { kStep, kTick };
 
   int64_t t_ns = 0;
   Trigger trigger = Trigger::kTick;
-  // Local tangent-plane position relative to the start (or to where the walk
-  // began when there is no geographic start); absent without a heading.
+  // Local tangent-plane position relative to the frame origin: the start, or
+  // the first accepted GNSS fix, or where the walk began. Absent without a
+  // heading.
   std::optional<double> east_m;
   std::optional<double> north_m;
-  std::optional<double> lat_deg;  // only with a geographic start
+  std::optional<double> lat_deg;  // only with a geographic frame
   std::optional<double> lon_deg;
   std::optional<int> floor;
+  std::optional<double> height_m;  // barometric, relative to the start
   // Clockwise from north in [0, 360). Relative to the initial direction when
-  // no start heading is known. Absent without a gyroscope.
+  // heading_absolute is false. Absent without a gyroscope or magnetometer.
   std::optional<double> heading_deg;
   bool heading_absolute = false;
+  PositionSource source = PositionSource::kNone;
   detect::Mode mode = detect::Mode::kUnknown;
   detect::Decision decision;  // the latest once-a-second decision and its evidence
   int64_t step_count = 0;
   double step_length_m = 0.0;
   double step_length_confidence = 0.0;
-  std::optional<double> accuracy_m;  // 1-sigma horizontal radius; only with a start
+  std::optional<double> accuracy_m;  // 1-sigma horizontal radius; only with a frame
+  // Magnetometer calibration: "none", "phone", "2d", "3d".
+  const char* mag_calibration = "none";
 };
 
 struct NavigatorStats {
   int64_t accel = 0, gyro = 0, mag = 0, light = 0, proximity = 0, pressure = 0, gnss = 0,
           attitude = 0;
   int64_t rejected = 0;  // non-finite or impossible values
+  int64_t gnss_applied = 0, gnss_gated = 0, ekf_reseeds = 0, filter_failures = 0;
+  int64_t mag_fits = 0;
+  int64_t heading_restarts = 0;
 };
 
 class Navigator {
@@ -94,9 +158,13 @@ class Navigator {
   explicit Navigator(const NavigatorOptions& options = {});
   static StatusOr<Navigator> Create(const NavigatorOptions& options);
 
-  // Anchors the walk geographically (a door, a known fix). Before the first
+  // Anchors the walk geographically (a door, a known fix): before the first
   // sample, or at any time to re-anchor at the current position.
   void SetStart(const StartPose& start);
+  // A magnetometer calibration learned earlier for this device.
+  void SetMagCalibration(const calib::MagCalibration& calibration);
+  // A step length learned earlier for this walker (Table II), with its confidence.
+  void SetLearnedStepLength(double length_m, double confidence);
 
   void Add(const AccelSample& s);
   void Add(const GyroSample& s);
@@ -115,12 +183,23 @@ class Navigator {
   const NavigatorStats& stats() const { return stats_; }
   int64_t step_count() const { return steps_.step_count(); }
   const NavigatorOptions& options() const { return options_; }
+  const std::optional<calib::MagCalibration>& mag_calibration() const;
+  double step_length_m() const { return step_length_.step_length_m(); }
+  double step_length_confidence() const { return step_length_.confidence(); }
 
  private:
   void Advance(int64_t t_ns);  // runs the ticks due before t_ns
+  void OnTick(int64_t t_ns);
   void Emit(int64_t t_ns, NavUpdate::Trigger trigger);
   void OnStep(const pdr::StepEvent& e);
   void UpdateFieldModel(double lat_deg, double lon_deg, double alt_m);
+  void OnModeChange(detect::Mode from, detect::Mode to, int64_t t_ns);
+  void SeedEkf(int64_t t_ns, double east_m, double north_m, double sigma_m, double heading_rad,
+               double heading_sigma_rad);
+  bool UsingEkf() const;
+  double CurrentHeadingRad() const;
+  void SetAllHeadings(double heading_rad, double sigma_rad, int64_t t_ns);
+  void SetFrame(const geo::Geodetic& origin);
 
   NavigatorOptions options_;
   pdr::StepDetector steps_;
@@ -129,22 +208,50 @@ class Navigator {
   pdr::DeadReckoning dr_;
   detect::EnvironmentDetector detector_;
   detect::Decision decision_;
+  std::optional<calib::MagCalibrator> calibrator_;
+  std::optional<calib::MagCalibration> device_calibration_;  // given, or fitted
+  bool phone_calibrated_mag_ = false;
+  calib::MagneticReference mag_reference_;
+  filter::HeadingKf heading_kf_;
+  filter::OutdoorEkf ekf_;
+  floor::FloorTracker floor_;
 
   std::optional<StartPose> start_;
-  std::optional<geo::LocalFrame> frame_;       // from the start
-  std::optional<geo::LocalFrame> gnss_frame_;  // for step-length calibration without a start
+  std::optional<geo::LocalFrame> frame_;
   bool have_gyro_ = false;
+  bool heading_known_ = false;     // some heading (absolute or relative) exists
+  bool heading_absolute_ = false;  // relative to north, not to the walk's start
   bool started_ = false;
   int64_t next_tick_ns_ = 0;
   int64_t last_t_ns_ = 0;
-  double distance_at_start_m_ = 0.0;
-  // Reference geomagnetic magnitude for the magnetic vote (WMM at the position).
+
+  // Magnetic heading between steps: circular sums of trusted (and of merely
+  // valid) headings.
+  double mag_sin_ = 0.0, mag_cos_ = 0.0;
+  int mag_n_ = 0;
+  double last_mag_heading_rad_ = 0.0;
+  bool have_mag_heading_ = false;
+  double init_sin_ = 0.0, init_cos_ = 0.0;
+  int init_n_ = 0;
+
+  // Gyro heading increments for the filters' control input (ungated).
+  double last_integrated_rad_ = 0.0;
+  bool have_integrated_ = false;
+
+  // Dead-reckoning accuracy: sigma at the last anchor plus growth since.
+  double anchor_sigma_m_ = 0.0;
+  double distance_at_anchor_m_ = 0.0;
+  int gnss_gated_in_row_ = 0;
+  std::optional<GnssFix> last_good_fix_;
+
+  // Reference geomagnetic field for the magnetic vote and heading (WMM).
   bool field_model_set_ = false;
   bool field_model_year_known_ = false;
   bool utc_known_ = false;
   double decimal_year_ = 2025.5;  // until a GNSS fix tells the date
   double field_lat_deg_ = 0.0;
   double field_lon_deg_ = 0.0;
+
   NavigatorStats stats_;
   std::vector<NavUpdate> pending_;
 };

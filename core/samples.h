@@ -26,6 +26,10 @@ struct MagSample {
   Eigen::Vector3d mag_uT = Eigen::Vector3d::Zero();
   // Android's hard-iron estimate for uncalibrated samples, when the phone gives it.
   std::optional<Eigen::Vector3d> bias_uT;
+  // True for the raw (uncalibrated) field, which the navigator calibrates
+  // itself; false for a field the phone already calibrated (Android
+  // TYPE_MAGNETIC_FIELD, IPIN MAGN lines).
+  bool uncalibrated = false;
 };
 
 struct LightSample {

@@ -30,6 +30,7 @@ struct SquareWalk {
     std::mt19937 rng(seed);
     std::normal_distribution<double> n(0, 1);
     const int count = static_cast<int>(duration_s() * rate_hz);
+    double psi = 0.0;  // true heading, clockwise from north
     for (int k = 0; k < count; ++k) {
       const double t = k / rate_hz;
       const int64_t t_ns = static_cast<int64_t>(std::llround(t * 1e9));
@@ -39,14 +40,19 @@ struct SquareWalk {
       const bool walking = t < legs * cycle;
       const double vert = walking ? 2.0 * std::sin(2 * kPi * step_hz * t) : 0.0;
       f(AccelSample{t_ns, {0.1 * n(rng), 0.1 * n(rng), 9.81 + vert + 0.1 * n(rng)}});
+      // Right turn (clockwise from above) = negative rate about the screen normal.
+      const double wz = turning ? -(kPi / 2) / turn_s : 0.0;
+      psi -= wz / rate_hz;
       if (with_gyro) {
-        // Right turn (clockwise from above) = negative rate about the screen normal.
-        const double wz = turning ? -(kPi / 2) / turn_s : 0.0;
         f(GyroSample{t_ns + 1'000'000, {0.02 * n(rng), 0.02 * n(rng), wz + 0.01 + 0.02 * n(rng)}});
       }
       if (with_mag) {
+        // The Earth's field (20 uT north, 44 uT down) seen by a flat phone
+        // whose top edge points along psi.
+        const double bn = 20.0, bd = 44.0;
         f(MagSample{t_ns + 2'000'000,
-                    {20 + 0.3 * n(rng), 5 + 0.3 * n(rng), -40 + 0.3 * n(rng)},
+                    {-bn * std::sin(psi) + 0.3 * n(rng), bn * std::cos(psi) + 0.3 * n(rng),
+                     -bd + 0.3 * n(rng)},
                     std::nullopt});
       }
     }
@@ -54,7 +60,9 @@ struct SquareWalk {
 };
 
 std::vector<NavUpdate> RunWalk(const SquareWalk& w, std::optional<StartPose> start) {
-  Navigator nav;
+  NavigatorOptions o;
+  o.declination_deg = 0.0;  // the synthetic field has none
+  Navigator nav(o);
   if (start) nav.SetStart(*start);
   int64_t last = 0;
   w.Run([&](const auto& s) {
