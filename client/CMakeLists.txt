@@ -1,3 +1,4 @@
+add_subdirectory(logs)
 # Recorded-log readers (pure C++: no gRPC), usable by tools and tests.
 add_library(seamnav_logs STATIC logs/ipin_log.cc)
 target_include_directories(seamnav_logs PUBLIC ${PROJECT_SOURCE_DIR})
@@ -12,7 +13,13 @@ target_include_directories(seamnav_replay PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(seamnav_replay PUBLIC seamnav_logs seamnav_core)
 seamnav_target_settings(seamnav_replay)
 
+# The paper's experiments on simulated walks.
+add_library(seamnav_experiment STATIC experiment.cc)
+target_include_directories(seamnav_experiment PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(seamnav_experiment PUBLIC seamnav_replay seamnav_sim seamnav_core)
+seamnav_target_settings(seamnav_experiment)
+
 find_package(CLI11 CONFIG REQUIRED)
 add_executable(seamnav seamnav_main.cc)
-target_link_libraries(seamnav PRIVATE seamnav_replay CLI11::CLI11)
+target_link_libraries(seamnav PRIVATE seamnav_replay seamnav_experiment CLI11::CLI11)
 seamnav_target_settings(seamnav)

@@ -6,6 +6,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "client/experiment.h"
 #include "client/replay.h"
 
 namespace {
@@ -70,7 +71,27 @@ int main(int argc, char** argv) {
                    "anchor at the log's first ground-truth point (IPIN POSI)")
       ->excludes(start_opt);
 
+  auto* experiment = app.add_subcommand("experiment", "regenerate the paper's experiments");
+  experiment->require_subcommand(1);
+  auto* tables = experiment->add_subcommand(
+      "paper-tables", "Tables III and IV of Zeng et al. 2018 on seeded simulated walks");
+  int seeds = 5;
+  uint64_t seed = 1;
+  tables->add_option("--seeds", seeds, "number of seeded runs averaged per row")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000));
+  tables->add_option("--seed", seed, "first seed")->capture_default_str();
+
   CLI11_PARSE(app, argc, argv);
   if (replay->parsed()) return RunReplay(offline, format, input, out, start, first_posi);
+  if (tables->parsed()) {
+    auto t = seamnav::client::RunPaperTables(seeds, seed);
+    if (!t.ok()) {
+      std::fprintf(stderr, "seamnav experiment: %s\n", t.status().ToString().c_str());
+      return 1;
+    }
+    std::fputs(seamnav::client::FormatPaperTables(*t).c_str(), stdout);
+    return 0;
+  }
   return 2;
 }

@@ -138,7 +138,7 @@ void Navigator::UpdateFieldModel(double lat_deg, double lon_deg, double alt_m) {
       calib::MagneticReference::FromWmm(lat_deg, lon_deg, alt_m, decimal_year_);
   if (options_.declination_deg) wmm.declination_deg = *options_.declination_deg;
   mag_reference_ = wmm;
-  if (calibrator_ && wmm.dip_deg) calibrator_->SetReferenceDip(wmm.dip_deg);
+  if (calibrator_) (void)calibrator_->SetReference(wmm.field_uT, wmm.dip_deg);
 }
 
 void Navigator::Advance(int64_t t_ns) {
@@ -187,8 +187,17 @@ double Navigator::CurrentHeadingRad() const {
   return heading_.heading_rad();
 }
 
-void Navigator::SetAllHeadings(double heading_rad, double sigma_rad, int64_t t_ns) {
+void Navigator::SetGyroHeading(double heading_rad) {
+  // Keep the turn accumulated since the last step in the filters' control
+  // input across the jump.
+  const double pending =
+      have_integrated_ ? geo::WrapPi(heading_.heading_rad() - last_integrated_rad_) : 0.0;
   heading_.SetHeading(heading_rad);
+  if (have_integrated_) last_integrated_rad_ = heading_.heading_rad() - pending;
+}
+
+void Navigator::SetAllHeadings(double heading_rad, double sigma_rad, int64_t t_ns) {
+  SetGyroHeading(heading_rad);
   if (options_.fusion >= FusionLevel::kHeadingKf) {
     (void)heading_kf_.Initialise(t_ns, heading_rad, sigma_rad * sigma_rad);
   }
@@ -216,10 +225,10 @@ void Navigator::OnModeChange(detect::Mode from, detect::Mode to, int64_t t_ns) {
       dr_.Reset(ekf_.east_m(), ekf_.north_m());
       anchor_sigma_m_ = ekf_.position_sigma_m();
       distance_at_anchor_m_ = 0.0;
-      heading_.SetHeading(ekf_.heading_rad());
+      SetGyroHeading(ekf_.heading_rad());
       ekf_.Clear();
     } else if (heading_kf_.initialised()) {
-      heading_.SetHeading(heading_kf_.heading_rad());
+      SetGyroHeading(heading_kf_.heading_rad());
     }
   } else if (!was_outdoor && is_outdoor) {
     if (options_.fusion == FusionLevel::kFull && frame_ && heading_known_) {
@@ -233,11 +242,12 @@ void Navigator::OnModeChange(detect::Mode from, detect::Mode to, int64_t t_ns) {
 void Navigator::OnStep(const pdr::StepEvent& e) {
   const int64_t t = std::max(e.t_ns, last_t_ns_);
   step_length_.OnStep(e.t_ns);
-  // The gyro's (ungated) heading change since the previous step: the filters'
-  // control input (eq. 16).
+  // The gyro's heading change since the previous step, through the eq. (7)
+  // gate so that gyro bias does not drift the filters while walking straight:
+  // their control input (eq. 16).
   double dpsi = 0.0;
   if (have_gyro_) {
-    const double now = heading_.integrated_heading_rad();
+    const double now = heading_.heading_rad();
     if (have_integrated_) dpsi = geo::WrapPi(now - last_integrated_rad_);
     last_integrated_rad_ = now;
     have_integrated_ = true;
@@ -256,7 +266,7 @@ void Navigator::OnStep(const pdr::StepEvent& e) {
       // readings outdoors, restart it on them.
       if (heading_kf_.consecutive_gated() >= options_.heading_kf_restart_after_gated) {
         (void)heading_kf_.Initialise(t, m.value, m.variance);
-        heading_.SetHeading(m.value);
+        SetGyroHeading(m.value);
         ++stats_.heading_restarts;
       }
     }
@@ -325,6 +335,7 @@ void Navigator::Add(const MagSample& s) {
     if (!calibrator_) {
       calib::MagCalibratorOptions o = options_.mag_calibration;
       if (mag_reference_.dip_deg && !o.reference_dip_deg) o.reference_dip_deg = mag_reference_.dip_deg;
+      if (mag_reference_.field_uT && !o.reference_field_uT) o.reference_field_uT = mag_reference_.field_uT;
       auto c = calib::MagCalibrator::Create(o);
       if (c.ok()) calibrator_.emplace(std::move(c).value());
     }
@@ -346,7 +357,13 @@ void Navigator::Add(const MagSample& s) {
   calibrated.bias_uT.reset();
   calibrated.uncalibrated = false;
   if (field) {
-    calibrated.mag_uT = *field;
+    // The paper's variance is of the field's components over one second; in
+    // the phone's frame it also measures the phone's own rotation (every turn
+    // would look like an indoor disturbance). Expressed in the navigation
+    // frame through the gyro attitude it measures the field alone.
+    calibrated.mag_uT = heading_.attitude_initialized()
+                            ? Eigen::Vector3d(heading_.attitude().C_b_n() * pdr::AndroidToBody(*field))
+                            : *field;
     detector_.AddMag(calibrated);
   } else {
     // Raw field: its variance still votes, its magnitude means nothing.

@@ -199,6 +199,7 @@ class Navigator {
   bool UsingEkf() const;
   double CurrentHeadingRad() const;
   void SetAllHeadings(double heading_rad, double sigma_rad, int64_t t_ns);
+  void SetGyroHeading(double heading_rad);
   void SetFrame(const geo::Geodetic& origin);
 
   NavigatorOptions options_;
@@ -234,7 +235,7 @@ class Navigator {
   double init_sin_ = 0.0, init_cos_ = 0.0;
   int init_n_ = 0;
 
-  // Gyro heading increments for the filters' control input (ungated).
+  // Gated gyro heading at the last step: the filters' control input.
   double last_integrated_rad_ = 0.0;
   bool have_integrated_ = false;
 

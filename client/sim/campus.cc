@@ -334,7 +334,7 @@ Campus DemoCampus() {
   passage.blocked.push_back({30.0, 150.0, 90.0});   // Wing B
   passage.cn0_loss_db = 4.0;
   passage.nlos_probability = 0.6;
-  passage.multipath_sigma_m = 3.5;
+  passage.multipath_sigma_m = 8.0;  // reflected (NLOS) signals under the roof: biases HDOP does not show
   c.zones.push_back(MakeZone("Covered passage", EnvironmentClass::kSemiOpen,
                              Rectangle(44.0, 24.0, 52.0, 60.0), passage, 0.1, 0.0));
 

@@ -70,7 +70,7 @@ struct GnssOptions {
   double latency_s = 0.0;           // device time of the samples after the epoch
   std::string talker = "GP";
   std::vector<SatelliteSky> satellites = DefaultSatellites();
-  double uere_m = 3.0;  // user equivalent range error (1 sigma)
+  double uere_m = 2.0;  // user equivalent range error (1 sigma): a current dual-frequency phone in open sky
   double base_tau_s = 30.0;
   double multipath_tau_s = 15.0;
   double velocity_noise_mps = 0.15;

@@ -59,9 +59,9 @@
 //   barometer      p = p0(t) (1 - 2.25577e-5 h_msl)^5.25588 + n;    10 Hz; n 0.03 hPa;
 //                  p0 = 1013.25 + drift t + random walk             drift 0.3 hPa/h, rw
 //                                                                   0.002 hPa/sqrt(s)
-//   GNSS           see gnss.h: sky per zone, C/N0, DOP from         1 Hz; UERE 3 m (open HDOP
-//                  geometry, GM errors base (UERE x DOP, tau 30     ~0.7 -> ~2 m rms); multipath
-//                  s) + multipath (zone sigma, tau 15 s), no fix    0.3 open, 1.5 near bldg, 5
+//   GNSS           see gnss.h: sky per zone, C/N0, DOP from         1 Hz; UERE 2 m (open HDOP
+//                  geometry, GM errors base (UERE x DOP, tau 30     ~0.7 -> ~1.4 m rms); multipath
+//                  s) + multipath (zone sigma, tau 15 s), no fix    0.3 open, 1.5 near bldg, 8
 //                  indoors, reacquisition 3 s after >= 5 s out;     passage, 8 entrance halls;
 //                  GnssFix + NMEA GGA/RMC/GSA/GSV                   latency 0
 //

@@ -83,6 +83,9 @@ class StepDetector {
   int64_t step_count() const { return half_steps_ / 2; }
   int64_t half_steps() const { return half_steps_; }
   int64_t dropped_samples() const { return dropped_; }
+  // The band-pass filter's group delay, ns (0 until the input rate is known):
+  // a step is reported at least this long after its extremum.
+  int64_t delay_ns() const { return delay_ns_; }
   const GravityEstimator& gravity() const { return gravity_; }
   const StepDetectorOptions& options() const { return options_; }
 

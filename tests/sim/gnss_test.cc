@@ -86,7 +86,7 @@ TEST(SimGnssReceiver, OpenSkyFixesAreGoodAndDecodeAsEmitted) {
     // The paper's Fig. 1 outdoors: > 10 satellites, HDOP < 1.
     EXPECT_GT(*e.fix.satellites_used, 10);
     EXPECT_LT(*e.fix.hdop, 1.0);
-    EXPECT_NEAR(*e.fix.accuracy_m, 3.0 * *e.fix.hdop, 1e-12);
+    EXPECT_NEAR(*e.fix.accuracy_m, GnssOptions{}.uere_m * *e.fix.hdop, 1e-12);
     sum2 += e.error_m.head<2>().squaredNorm();
   }
   const double rms = std::sqrt(sum2 / epochs.size());

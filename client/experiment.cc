@@ -1,0 +1,187 @@
+#include "client/experiment.h"
+
+#include <cmath>
+#include <cstdio>
+
+#include "client/eval.h"
+#include "client/sim/campus.h"
+#include "client/sim/route.h"
+#include "client/sim/simulator.h"
+
+namespace seamnav::client {
+
+core::StatusOr<WalkScore> RunSimulatedWalk(const SimulatedWalkOptions& options) {
+  auto route = sim::DemoRoute(options.route);
+  if (!route.ok()) return route.status();
+  const sim::Campus campus = sim::DemoCampus();
+  sim::SimOptions so;
+  // The phone reports its raw field only: the navigator calibrates it
+  // (eqs. 8-14) from a short calibration turn at the start.
+  so.mag.output = sim::MagOutput::kUncalibrated;
+  so.mag.report_bias = false;
+  so.motion.calibration_dance_s = 15.0;
+  auto simulator = sim::Simulator::Create(campus, *route, so, options.seed);
+  if (!simulator.ok()) return simulator.status();
+
+  auto nav = core::Navigator::Create(options.navigator);
+  if (!nav.ok()) return nav.status();
+  // The walk starts where the calibration turn ended: the walker's pose there
+  // is the start fix (as a door fix would be), and only the walk is scored.
+  bool walking = false;
+  auto start_at = [&](const sim::GroundTruth& g) {
+    core::StartPose start;
+    start.lat_deg = g.lat_deg;
+    start.lon_deg = g.lon_deg;
+    start.floor = g.level;
+    start.heading_deg = g.heading_rad * 180.0 / 3.14159265358979323846;
+    start.accuracy_m = 0.5;
+    nav->SetStart(start);
+  };
+  std::vector<TrackPoint> track;
+  std::vector<TruthPoint> truth;
+  std::vector<TruthPoint> covered_truth;  // semi-open and indoor points
+  double distance_m = 0.0;
+  std::vector<core::NavUpdate> updates;
+  simulator->Run(
+      [&](const sim::Sample& s) {
+        std::visit(
+            [&](const auto& d) {
+              using T = std::decay_t<decltype(d)>;
+              if constexpr (!std::is_same_v<T, sim::NmeaSentence>) nav->Add(d);
+            },
+            s.data);
+        nav->TakeUpdates(&updates);
+        for (const auto& u : updates) {
+          if (walking && u.lat_deg && u.lon_deg) track.push_back({u.t_ns, *u.lat_deg, *u.lon_deg, u.floor});
+        }
+        updates.clear();
+      },
+      [&](const sim::GroundTruth& g) {
+        if (!walking && g.activity == sim::Activity::kWalking) {
+          walking = true;
+          start_at(g);
+          truth.push_back({g.t_ns, g.lat_deg, g.lon_deg, g.level});
+        }
+        if (!walking || g.trigger != sim::GroundTruth::Trigger::kTick) return;
+        truth.push_back({g.t_ns, g.lat_deg, g.lon_deg, g.level});
+        if (g.environment == sim::EnvironmentClass::kSemiOpen ||
+            g.environment == sim::EnvironmentClass::kIndoor) {
+          covered_truth.push_back({g.t_ns, g.lat_deg, g.lon_deg, g.level});
+        }
+        distance_m = g.distance_m;
+      });
+  auto score = ScoreTrack(track, truth);
+  if (!score.ok()) return score.status();
+  WalkScore w;
+  w.label = options.route;
+  w.distance_m = distance_m;
+  w.final_error_m = score->final_m;
+  w.final_pct = distance_m > 0 ? 100.0 * score->final_m / distance_m : 0.0;
+  w.mean_error_m = score->mean_m;
+  w.p75_error_m = score->p75_m;
+  if (!covered_truth.empty()) {
+    auto covered = ScoreTrack(track, covered_truth);
+    if (covered.ok()) w.covered_mean_error_m = covered->mean_m;
+  }
+  return w;
+}
+
+namespace {
+
+core::StatusOr<WalkScore> Averaged(const std::string& label, const std::string& route, int seeds,
+                                   uint64_t first_seed, const core::NavigatorOptions& nav,
+                                   double paper_error_m, double paper_pct) {
+  WalkScore avg;
+  avg.label = label;
+  avg.paper_error_m = paper_error_m;
+  avg.paper_pct = paper_pct;
+  for (int i = 0; i < seeds; ++i) {
+    SimulatedWalkOptions o;
+    o.route = route;
+    o.seed = first_seed + static_cast<uint64_t>(i);
+    o.navigator = nav;
+    auto w = RunSimulatedWalk(o);
+    if (!w.ok()) return w.status();
+    avg.distance_m += w->distance_m / seeds;
+    avg.final_error_m += w->final_error_m / seeds;
+    avg.final_pct += w->final_pct / seeds;
+    avg.mean_error_m += w->mean_error_m / seeds;
+    avg.p75_error_m += w->p75_error_m / seeds;
+    avg.covered_mean_error_m += w->covered_mean_error_m / seeds;
+  }
+  return avg;
+}
+
+}  // namespace
+
+core::StatusOr<PaperTables> RunPaperTables(int seeds, uint64_t first_seed) {
+  if (seeds < 1 || seeds > 1000) return core::InvalidArgument("seeds must be in [1, 1000]");
+  PaperTables t;
+  t.seeds = seeds;
+  t.first_seed = first_seed;
+  struct Rung {
+    const char* label;
+    core::FusionLevel level;
+    double paper_m, paper_pct;
+  };
+  const Rung rungs[] = {
+      {"Pure inertial PDR", core::FusionLevel::kPdr, 15.6, 3.90},
+      {"Magnetic sensor + PDR", core::FusionLevel::kPdrMagnetic, 3.46, 0.87},
+      {"Heading KF", core::FusionLevel::kHeadingKf, 1.72, 0.44},
+      {"GNSS + Magnetic sensor + PDR", core::FusionLevel::kFull, 0.95, 0.23},
+  };
+  for (const Rung& r : rungs) {
+    core::NavigatorOptions o;
+    o.fusion = r.level;
+    auto w = Averaged(r.label, "outdoor_loop", seeds, first_seed, o, r.paper_m, r.paper_pct);
+    if (!w.ok()) return w.status();
+    t.table3.push_back(*w);
+  }
+  struct Detection {
+    const char* label;
+    core::detect::Fusion fusion;
+    double paper_m, paper_pct;
+  };
+  const Detection detections[] = {
+      {"GNSS-only detection", core::detect::Fusion::kGnssOnly, 6.96, 2.36},
+      {"Comprehensive detection", core::detect::Fusion::kComprehensive, 3.16, 1.07},
+  };
+  for (const Detection& d : detections) {
+    core::NavigatorOptions o;
+    o.detect.fusion = d.fusion;
+    auto w = Averaged(d.label, "mixed", seeds, first_seed, o, d.paper_m, d.paper_pct);
+    if (!w.ok()) return w.status();
+    t.table4.push_back(*w);
+  }
+  return t;
+}
+
+std::string FormatPaperTables(const PaperTables& t) {
+  std::string out;
+  char line[256];
+  auto table = [&](const char* title, const std::vector<WalkScore>& rows) {
+    out += title;
+    out += "\n";
+    std::snprintf(line, sizeof line, "  %-30s %10s %8s %10s %8s %11s %10s %9s\n", "", "final err",
+                  "% dist", "mean err", "p75 err", "covered err", "paper err", "paper %");
+    out += line;
+    for (const auto& r : rows) {
+      std::snprintf(line, sizeof line, "  %-30s %8.2f m %7.2f%% %8.2f m %6.2f m %9.2f m %8.2f m %8.2f%%\n",
+                    r.label.c_str(), r.final_error_m, r.final_pct, r.mean_error_m, r.p75_error_m,
+                    r.covered_mean_error_m, r.paper_error_m, r.paper_pct);
+      out += line;
+    }
+  };
+  std::snprintf(line, sizeof line,
+                "Simulated walks, %d seeds from %llu (demo campus; distances %.0f m and %.0f m)\n\n",
+                t.seeds, static_cast<unsigned long long>(t.first_seed),
+                t.table3.empty() ? 0.0 : t.table3[0].distance_m,
+                t.table4.empty() ? 0.0 : t.table4[0].distance_m);
+  out += line;
+  table("Table III: outdoor loop, positioning error by sensors used", t.table3);
+  out += "\n";
+  table("Table IV: mixed route with a semi-open passage, by detection method", t.table4);
+  return out;
+}
+
+}  // namespace seamnav::client
