@@ -79,7 +79,7 @@ StatusOr<Normalised<N>> Normalise(std::span<const Vec<N>> points, std::span<cons
   }
   // Points in a lower-dimensional subspace (a plane in 3-D, a line in 2-D)
   // determine no ellipsoid (ellipse) however they are fitted.
-  Eigen::SelfAdjointEigenSolver<Mat<N>> es(cov);
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es{Eigen::MatrixXd(cov)};
   if (!(es.eigenvalues()(0) > 1e-10 * es.eigenvalues()(N - 1))) {
     return InvalidArgument(std::string(what) + (N == 3 ? " fit: the points are coplanar"
                                                        : " fit: the points are collinear"));
@@ -89,10 +89,14 @@ StatusOr<Normalised<N>> Normalise(std::span<const Vec<N>> points, std::span<cons
   return out;
 }
 
+// The decompositions run on dynamic-size matrices: one instantiation of each
+// solver instead of one per fixed size, which keeps this file's compile time
+// and object size small at a negligible run-time cost (fits are rare).
+
 // Symmetric square root of a symmetric positive-definite matrix; false if not PD.
 template <int N>
 bool SqrtSpd(const Mat<N>& a, Mat<N>* root) {
-  Eigen::SelfAdjointEigenSolver<Mat<N>> es(a);
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es{Eigen::MatrixXd(a)};
   if (es.info() != Eigen::Success || !(es.eigenvalues().minCoeff() > 0.0) ||
       !es.eigenvalues().allFinite()) {
     return false;
@@ -106,7 +110,7 @@ bool SqrtSpd(const Mat<N>& a, Mat<N>* root) {
 // it is an ellipsoid (ellipse).
 template <int N>
 bool CentreAndRoot(const Mat<N>& q, const Vec<N>& l, double d, Vec<N>* c, Mat<N>* m) {
-  Eigen::FullPivLU<Mat<N>> lu(q);
+  Eigen::FullPivLU<Eigen::MatrixXd> lu{Eigen::MatrixXd(q)};
   if (!lu.isInvertible()) return false;
   *c = -lu.solve(l);
   const double rho = c->dot(q * *c) - d;
@@ -133,7 +137,7 @@ bool HyperFit(const Normalised<N>& p, const Vec<D>& e, DataFn data, Vec<D>* thet
     m.noalias() += p.w[i] * zs[i] * zs[i].transpose();
   }
   // M^- of rank D - 1: drop the smallest eigenvalue (the fitted direction).
-  Eigen::SelfAdjointEigenSolver<Mat<D>> me(m);
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> me{Eigen::MatrixXd(m)};
   if (me.info() != Eigen::Success) return false;
   const Vec<D> ev = me.eigenvalues();
   if (!(ev(1) > 1e-10 * ev(D - 1))) return false;  // rank < D - 1: degenerate data
@@ -153,7 +157,8 @@ bool HyperFit(const Normalised<N>& p, const Vec<D>& e, DataFn data, Vec<D>* thet
   // N theta = mu M theta; the solution has the largest |mu| (mu = 1/lambda).
   // M is positive definite unless the data fit exactly: regularise for that.
   const Mat<D> m_reg = m + 1e-15 * m.trace() * Mat<D>::Identity();
-  Eigen::GeneralizedSelfAdjointEigenSolver<Mat<D>> ge(nn, m_reg);
+  Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> ge{Eigen::MatrixXd(nn),
+                                                               Eigen::MatrixXd(m_reg)};
   if (ge.info() != Eigen::Success) return false;
   int best = 0;
   for (int k = 1; k < D; ++k) {
@@ -167,7 +172,7 @@ bool HyperFit(const Normalised<N>& p, const Vec<D>& e, DataFn data, Vec<D>* thet
 // among those satisfying accept(v); false if none.
 template <int K, typename Accept>
 bool PickEigenvector(const Mat<K>& m, Accept accept, Vec<K>* out) {
-  Eigen::EigenSolver<Mat<K>> es(m);
+  Eigen::EigenSolver<Eigen::MatrixXd> es{Eigen::MatrixXd(m)};
   if (es.info() != Eigen::Success) return false;
   double best = -std::numeric_limits<double>::infinity();
   bool found = false;
@@ -288,7 +293,8 @@ bool Circle(const Normalised<2>& p, bool hyper, Vec<2>* c, Mat<2>* m) {
         4 * mean_zxy(2), 0, 1, 0,                                //
         2, 0, 0, 0;
     const Mat<4> m_reg = mm + 1e-15 * mm.trace() * Mat<4>::Identity();
-    Eigen::GeneralizedSelfAdjointEigenSolver<Mat<4>> ge(nh, m_reg);
+    Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> ge{Eigen::MatrixXd(nh),
+                                                                 Eigen::MatrixXd(m_reg)};
     if (ge.info() == Eigen::Success) {
       int best = -1;  // the largest positive mu = 1/eta
       for (int k = 0; k < 4; ++k) {
@@ -337,7 +343,7 @@ struct Geometry {
 
 template <int N>
 Geometry<N> GeometryOf(const Mat<N>& m) {
-  Eigen::SelfAdjointEigenSolver<Mat<N>> es(m);
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es{Eigen::MatrixXd(m)};
   const Vec<N> mu = es.eigenvalues();
   const Mat<N>& v = es.eigenvectors();
   Geometry<N> g;

@@ -100,8 +100,8 @@ size_t HeadingSector(const Eigen::Vector2d& d, int sectors) {
       std::clamp(static_cast<int>(a / (2.0 * kPi) * sectors), 0, sectors - 1));
 }
 
-// Fits the cells, then repeatedly (1 + outlier_rounds times in all): drops
-// the cells whose residual is an outlier, gives every direction bin (around
+// Fits the cells (equal weights), then outlier_rounds times: drops the
+// cells whose residual is an outlier, gives every direction bin (around
 // the current fit) the same total weight, shared by its cells in proportion
 // to their sample counts, and refits. Equal weight per direction keeps a long
 // walk one way from dominating; within a bin, sample counts favour the steady
