@@ -1,6 +1,5 @@
 #include "core/filter/outdoor_ekf.h"
 
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -651,45 +650,6 @@ TEST(OutdoorEkfTest, JosephFormKeepsTheCovarianceSymmetricPositiveDefinite) {
   }
   EXPECT_EQ(ekf.reset_count(), 0);
   std::printf("min eigenvalue over the run: %.3g\n", min_eig);
-}
-
-TEST(OutdoorEkfTest, PerCallCost) {
-#if !defined(NDEBUG) || defined(__SANITIZE_ADDRESS__)
-  GTEST_SKIP() << "timing is only meaningful in an optimised, uninstrumented build";
-#endif
-  OutdoorEkf ekf;
-  ASSERT_TRUE(ekf.Initialise(0, 0.0, 0.0, 0.7, 0.0, DefaultInitialCovariance()).ok());
-  constexpr int kN = 100000;
-  int64_t t = 0;
-  volatile double sink = 0.0;
-  auto start = std::chrono::steady_clock::now();
-  for (int k = 0; k < kN; ++k) {
-    t += 500 * kMsNs;
-    if (!ekf.Predict(t, 1e-3).ok()) ADD_FAILURE();
-  }
-  const double predict_ns =
-      std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - start).count() /
-      kN;
-  sink = sink + ekf.east_m();
-  start = std::chrono::steady_clock::now();
-  for (int k = 0; k < kN; ++k) {
-    sink = sink + ekf.UpdateGnss(Gnss(t, ekf.east_m() + 0.1, ekf.north_m(), 3.0)).mahalanobis_sq;
-  }
-  const double gnss_ns =
-      std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - start).count() /
-      kN;
-  start = std::chrono::steady_clock::now();
-  for (int k = 0; k < kN; ++k) {
-    sink = sink + ekf.UpdateHeading(Scalar(t, ekf.heading_rad() + 0.01, 0.1)).mahalanobis_sq;
-  }
-  const double heading_ns =
-      std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - start).count() /
-      kN;
-  std::printf("Predict %.0f ns, UpdateGnss %.0f ns, UpdateHeading %.0f ns\n", predict_ns, gnss_ns,
-              heading_ns);
-  // Generous bounds: a loaded CI machine.
-  EXPECT_LT(predict_ns, 5000.0);
-  EXPECT_LT(gnss_ns, 10000.0);
 }
 
 }  // namespace

@@ -1,6 +1,5 @@
 #include "core/pdr/gyro_heading.h"
 
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -332,31 +331,6 @@ TEST(GyroHeading, AttitudeReportsTiltAndFollowsFlatYaw) {
   Feeder f(&h, 100, 0.2, 10);
   f.Run(5.0, [](double t) { return Eigen::Vector3d(0, 0, -0.5 * std::sin(t)); });
   EXPECT_LT(AngleDiffDeg(h.attitude().heading_rad(), h.integrated_heading_rad()), 0.01);
-}
-
-TEST(GyroHeading, PerSampleCostIsTiny) {
-  GyroHeading h;
-#if defined(NDEBUG) && !defined(__SANITIZE_ADDRESS__)
-  constexpr bool kOptimized = true;
-  const int n = 2'000'000;
-#else
-  constexpr bool kOptimized = false;  // debug / sanitizer build: report only
-  const int n = 100'000;
-#endif
-  GyroSample s;
-  const Eigen::Vector3d up(0.1, 0.2, 0.97);
-  const auto t0 = std::chrono::steady_clock::now();
-  for (int i = 0; i < n; ++i) {
-    s.t_ns = static_cast<int64_t>(i) * 5'000'000;
-    s.gyro_radps = Eigen::Vector3d(0.01 * (i & 7), -0.02, 0.3 * ((i >> 9) & 1));
-    h.AddGyro(s, up);
-  }
-  const double ns =
-      std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count() / n;
-  std::printf("GyroHeading::AddGyro: %.1f ns/sample (heading %.3f)\n", ns, h.heading_rad());
-  if (kOptimized) {
-    EXPECT_LT(ns, 500.0);  // loose: ~70 ns measured
-  }
 }
 
 }  // namespace

@@ -1,7 +1,6 @@
 #include "core/nmea/nmea.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -692,29 +691,6 @@ TEST(NmeaFraming, FuzzDoesNotCrash) {
   (void)assembler.Flush();
   EXPECT_GT(ok, 0);  // some mutations survive (e.g. digit changes without checksum)
   EXPECT_GT(assembler.stats().rejected, 0);
-}
-
-TEST(NmeaFraming, ParsingIsFast) {
-  const std::string lines[] = {
-      "$GPGGA,030719.000,3747.0873,S,17518.8938,E,1,08,1.1,59.9,M,23.7,M,,0000*7D",
-      "$GNRMC,003956.00,A,4552.65403,S,17030.00668,E,0.025,,120419,,,A,V*07",
-      "$GPGSV,3,1,12,17,72,207,32,28,59,095,31,06,35,347,25,01,29,132,23*7B",
-      "$GNGSA,A,3,13,16,21,15,10,29,27,20,,,,,1.05,0.64,0.83,1*03",
-  };
-  constexpr int kIterations = 50000;
-  int ok = 0;
-  const auto start = std::chrono::steady_clock::now();
-  for (int i = 0; i < kIterations; ++i) {
-    for (const std::string& l : lines) ok += ParseSentence(l).ok() ? 1 : 0;
-  }
-  const double ns_per_sentence =
-      std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - start).count() /
-      (kIterations * 4.0);
-  EXPECT_EQ(ok, kIterations * 4);
-  std::printf("ParseSentence: %.0f ns per sentence\n", ns_per_sentence);
-  // Typically ~0.2-0.4 us in an optimised build; the bound leaves room for
-  // sanitizer and debug builds.
-  EXPECT_LT(ns_per_sentence, 50000.0);
 }
 
 // ---------------------------------------------------------------- splitter

@@ -1,7 +1,6 @@
 #include "core/geo/wmm.h"
 
 #include <atomic>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -258,27 +257,20 @@ TEST(DecimalYear, FromUnixTime) {
 }
 
 // --------------------------------------------------------------------------
-// Cost.
+// No allocation (its speed is measured by the benchmarks, not here).
 
-TEST(Wmm2025, NoAllocationAndMicroseconds) {
+TEST(Wmm2025, NoAllocation) {
   constexpr int kCalls = 20000;
   double sink = 0.0;
   const long before = g_allocations.load();
-  const auto t0 = std::chrono::steady_clock::now();
   for (int i = 0; i < kCalls; ++i) {
     const double f = static_cast<double>(i) / kCalls;
     sink += WorldMagneticModel(-89.0 + 178.0 * f, -180.0 + 360.0 * std::fmod(7.0 * f, 1.0), 300.0,
                                2025.0 + 5.0 * f)
                 .total_uT;
   }
-  const auto t1 = std::chrono::steady_clock::now();
   EXPECT_EQ(g_allocations.load(), before);
-  const double us = std::chrono::duration<double, std::micro>(t1 - t0).count() / kCalls;
-  std::printf("WorldMagneticModel: %.3f us per call\n", us);
   EXPECT_TRUE(std::isfinite(sink));
-  // ~0.6 us optimised on the 2-core CI box; the bound leaves room for
-  // sanitizer and debug builds.
-  EXPECT_LT(us, 50.0);
 }
 
 }  // namespace
