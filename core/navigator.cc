@@ -327,7 +327,6 @@ void Navigator::Add(const MagSample& s) {
   // A calibrated field: the phone's, the device calibration's, or the phone's
   // own hard-iron estimate until our fit has enough coverage.
   std::optional<Eigen::Vector3d> field;
-  const char* source = "none";
   if (!s.uncalibrated) {
     field = s.mag_uT;
     phone_calibrated_mag_ = true;
@@ -352,7 +351,6 @@ void Navigator::Add(const MagSample& s) {
       field = s.mag_uT - *s.bias_uT;
     }
   }
-  (void)source;
   MagSample calibrated = s;
   calibrated.bias_uT.reset();
   calibrated.uncalibrated = false;
