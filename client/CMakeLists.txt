@@ -10,7 +10,7 @@ add_subdirectory(sim)
 # Offline replay: a log through the navigator into the track CSV.
 add_library(seamnav_replay STATIC replay.cc track_csv.cc eval.cc)
 target_include_directories(seamnav_replay PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(seamnav_replay PUBLIC seamnav_logs seamnav_core)
+target_link_libraries(seamnav_replay PUBLIC seamnav_logs seamnav_core seamnav_wire)
 seamnav_target_settings(seamnav_replay)
 
 # The paper's experiments on simulated walks.
@@ -19,7 +19,14 @@ target_include_directories(seamnav_experiment PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(seamnav_experiment PUBLIC seamnav_replay seamnav_sim seamnav_core)
 seamnav_target_settings(seamnav_experiment)
 
+# The client library: a resuming Navigate stream, Tracks/Maps/health helpers
+# and the commands that talk to a server.
+add_library(seamnav_client STATIC client.cc remote.cc sim_batches.cc)
+target_include_directories(seamnav_client PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(seamnav_client PUBLIC seamnav_replay seamnav_sim seamnav_wire seamnav_proto gRPC::grpc++)
+seamnav_target_settings(seamnav_client)
+
 find_package(CLI11 CONFIG REQUIRED)
 add_executable(seamnav seamnav_main.cc)
-target_link_libraries(seamnav PRIVATE seamnav_replay seamnav_experiment CLI11::CLI11)
+target_link_libraries(seamnav PRIVATE seamnav_client seamnav_replay seamnav_experiment CLI11::CLI11)
 seamnav_target_settings(seamnav)

@@ -7,6 +7,9 @@
 
 #include "client/logs/ipin_log.h"
 #include "client/track_csv.h"
+#include "proto/wire/batch_codec.h"
+#include "proto/wire/convert.h"
+#include "proto/wire/session_engine.h"
 
 namespace seamnav::client {
 namespace {
@@ -25,7 +28,8 @@ core::StatusOr<std::optional<logs::TruthPoint>> FirstTruthPoint(const std::files
     auto more = reader->Next(&rec);
     if (!more.ok()) return more.status();
     if (!*more) return std::optional<logs::TruthPoint>();
-    if (const auto* t = std::get_if<logs::TruthPoint>(&rec)) return std::optional<logs::TruthPoint>(*t);
+    if (const auto* t = std::get_if<logs::TruthPoint>(&rec))
+      return std::optional<logs::TruthPoint>(*t);
   }
 }
 
@@ -46,7 +50,8 @@ core::StatusOr<core::StartPose> ParseStart(const std::string& text) {
     rest.remove_prefix(c + 1);
   }
   if (parts.size() < 2 || parts.size() > 4) {
-    return core::InvalidArgument("--start must be LAT,LON[,FLOOR[,HEADING_DEG]], got '" + text + "'");
+    return core::InvalidArgument("--start must be LAT,LON[,FLOOR[,HEADING_DEG]], got '" + text +
+                                 "'");
   }
   core::StartPose s;
   if (!ParseNumber(parts[0], &s.lat_deg) || std::abs(s.lat_deg) > 90) {
@@ -76,14 +81,12 @@ core::StatusOr<core::StartPose> ParseStart(const std::string& text) {
   return s;
 }
 
-core::StatusOr<ReplaySummary> ReplayOffline(
-    const ReplayOptions& options, const std::function<void(const core::NavUpdate&)>& on_update) {
+core::StatusOr<ReplaySummary> ReadLogBatches(
+    const ReplayOptions& options, const std::function<core::Status(v1::SensorBatch)>& sink) {
   if (options.start && options.start_from_first_posi) {
     return core::InvalidArgument("--start and --start-from-first-posi are mutually exclusive");
   }
-  auto nav = core::Navigator::Create(options.navigator);
-  if (!nav.ok()) return nav.status();
-
+  if (options.batch_period_ns <= 0) return core::InvalidArgument("batch period must be > 0");
   // The anchor waits for its time in the log (a plain flag: GCC 12 warns
   // spuriously about an optional here).
   bool posi_pending = false;
@@ -97,34 +100,38 @@ core::StatusOr<ReplaySummary> ReplayOffline(
     posi = **first;
     posi_pending = true;
   }
-  if (options.start) nav->SetStart(*options.start);
 
   ReplaySummary summary;
-  std::vector<core::NavUpdate> updates;
-  auto drain = [&] {
-    nav->TakeUpdates(&updates);
-    for (const auto& u : updates) {
-      ++summary.updates;
-      if (u.trigger == core::NavUpdate::Trigger::kTick) {
-        switch (u.mode) {
-          case core::detect::Mode::kIndoor: ++summary.indoor_seconds; break;
-          case core::detect::Mode::kOutdoor: ++summary.outdoor_seconds; break;
-          case core::detect::Mode::kUnknown: ++summary.unknown_seconds; break;
-        }
-      }
-      on_update(u);
-    }
-    updates.clear();
+  wire::BatchBuilder builder;
+  uint64_t sequence = 0;
+  bool have_window = false;
+  int64_t window_end_ns = 0;
+  core::Status sink_status;
+  auto flush = [&](bool end_of_walk) {
+    if (builder.empty() && !end_of_walk) return;
+    v1::SensorBatch batch = builder.Take(++sequence);
+    batch.set_end_of_walk(end_of_walk);
+    ++summary.batches;
+    if (sink_status.ok()) sink_status = sink(std::move(batch));
   };
-  int64_t last_t_ns = 0;
   auto reader = logs::IpinReader::Open(options.input);
   if (!reader.ok()) return reader.status();
   logs::LogRecord rec;
-  while (true) {
+  while (sink_status.ok()) {
     auto more = reader->Next(&rec);
     if (!more.ok()) return more.status();
     if (!*more) break;
     ++summary.records;
+    const int64_t t_ns = std::visit([](const auto& r) { return r.t_ns; }, rec);
+    // Batches cover consecutive windows of the log's time, as a phone
+    // sending every batch_period would.
+    if (!have_window) {
+      have_window = true;
+      window_end_ns = t_ns + options.batch_period_ns;
+    } else if (t_ns >= window_end_ns) {
+      flush(false);
+      while (window_end_ns <= t_ns) window_end_ns += options.batch_period_ns;
+    }
     std::visit(
         [&](const auto& r) {
           using T = std::decay_t<decltype(r)>;
@@ -135,21 +142,57 @@ core::StatusOr<ReplaySummary> ReplayOffline(
               s.lat_deg = r.lat_deg;
               s.lon_deg = r.lon_deg;
               s.floor = r.floor;
-              nav->SetStart(s);
+              builder.AddAnchor(r.t_ns, wire::ToProto(s));
               posi_pending = false;
             }
           } else {
-            last_t_ns = std::max(last_t_ns, r.t_ns);
-            nav->Add(r);
+            builder.Add(r);
           }
         },
         rec);
-    drain();
   }
-  nav->Flush(last_t_ns);
-  drain();
-  summary.steps = nav->step_count();
+  flush(true);
+  if (!sink_status.ok()) return sink_status;
   for (const auto& w : reader->warnings()) summary.warnings.push_back(w.message);
+  return summary;
+}
+
+core::StatusOr<ReplaySummary> ReplayOffline(
+    const ReplayOptions& options, const std::function<void(const core::NavUpdate&)>& on_update) {
+  wire::SessionParams params;
+  params.navigator = options.navigator;
+  params.start = options.start;
+  ReplaySummary counts;
+  params.on_update = [&](const core::NavUpdate& u) {
+    ++counts.updates;
+    if (u.trigger == core::NavUpdate::Trigger::kTick) {
+      switch (u.mode) {
+        case core::detect::Mode::kIndoor:
+          ++counts.indoor_seconds;
+          break;
+        case core::detect::Mode::kOutdoor:
+          ++counts.outdoor_seconds;
+          break;
+        case core::detect::Mode::kUnknown:
+          ++counts.unknown_seconds;
+          break;
+      }
+    }
+    on_update(u);
+  };
+  auto engine = wire::SessionEngine::Create(std::move(params));
+  if (!engine.ok()) return engine.status();
+  v1::BatchUpdate update;
+  auto summary = ReadLogBatches(options, [&](v1::SensorBatch batch) {
+    update.Clear();
+    return (*engine)->Apply(batch, &update);
+  });
+  if (!summary.ok()) return summary.status();
+  summary->updates = counts.updates;
+  summary->indoor_seconds = counts.indoor_seconds;
+  summary->outdoor_seconds = counts.outdoor_seconds;
+  summary->unknown_seconds = counts.unknown_seconds;
+  summary->steps = (*engine)->navigator().step_count();
   return summary;
 }
 
@@ -165,7 +208,8 @@ core::StatusOr<ReplaySummary> ReplayOfflineToCsv(const ReplayOptions& options,
   });
   const bool write_ok = std::ferror(f) == 0;
   std::fclose(f);
-  if (summary.ok() && !write_ok) return core::Status(core::StatusCode::kDataLoss, "write error on " + out_csv.string());
+  if (summary.ok() && !write_ok)
+    return core::Status(core::StatusCode::kDataLoss, "write error on " + out_csv.string());
   return summary;
 }
 

@@ -10,6 +10,7 @@
 
 #include "core/navigator.h"
 #include "core/status.h"
+#include "seamnav/v1/navigation.pb.h"
 
 namespace seamnav::client {
 
@@ -27,19 +28,30 @@ struct ReplayOptions {
   // Anchor at the log's first ground-truth point (IPIN POSI), at its time.
   bool start_from_first_posi = false;
   core::NavigatorOptions navigator;
+  // The log is cut into batches of this much log time, as a phone sends them.
+  int64_t batch_period_ns = 1'000'000'000;
 };
 
 struct ReplaySummary {
   int64_t updates = 0;
   int64_t steps = 0;
   int64_t records = 0;
+  int64_t batches = 0;
   int64_t indoor_seconds = 0;
   int64_t outdoor_seconds = 0;
   int64_t unknown_seconds = 0;
   std::vector<std::string> warnings;
 };
 
-// Replays the log, calling on_update for every update in time order.
+// Reads the log as the SensorBatches a phone would stream (sequence 1, 2,
+// ...; the last one has end_of_walk; the --start-from-first-posi anchor rides
+// in the batch at its time) and hands each to `sink`; a sink error stops the
+// replay. --start is not in the batches: it belongs to the session's opening.
+core::StatusOr<ReplaySummary> ReadLogBatches(
+    const ReplayOptions& options, const std::function<core::Status(v1::SensorBatch)>& sink);
+
+// Replays the log through the same path the service uses (batches into a
+// wire::SessionEngine), calling on_update for every update in time order.
 core::StatusOr<ReplaySummary> ReplayOffline(
     const ReplayOptions& options, const std::function<void(const core::NavUpdate&)>& on_update);
 

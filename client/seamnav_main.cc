@@ -1,21 +1,27 @@
 // seamnav: the command line.
-//   seamnav replay --offline --format ipin --input LOG --out TRACK.csv
+//   seamnav replay (--offline | --server HOST:PORT) --format ipin --input LOG --out TRACK.csv
 //                  [--start LAT,LON[,FLOOR[,HEADING_DEG]]] [--start-from-first-posi]
+//   seamnav tracks list|get|export --server HOST:PORT ...
+//   seamnav maps import|list|find-door --server HOST:PORT ...
+//   seamnav health --server HOST:PORT
+//   seamnav experiment paper-tables [--seeds N] [--seed S]
 #include <cstdio>
 #include <string>
 
 #include <CLI/CLI.hpp>
 
 #include "client/experiment.h"
+#include "client/remote.h"
 #include "client/replay.h"
 
 namespace {
 
-int RunReplay(bool offline, const std::string& format, const std::string& input,
-              const std::string& out, const std::string& start, bool first_posi) {
+int RunReplay(bool offline, const std::string& server, const std::string& format,
+              const std::string& input, const std::string& out, const std::string& start,
+              bool first_posi) {
   using seamnav::client::ReplayOptions;
-  if (!offline) {
-    std::fprintf(stderr, "seamnav replay: only --offline is available in this build\n");
+  if (offline == !server.empty()) {
+    std::fprintf(stderr, "seamnav replay: give exactly one of --offline and --server\n");
     return 2;
   }
   ReplayOptions o;
@@ -35,6 +41,11 @@ int RunReplay(bool offline, const std::string& format, const std::string& input,
     o.start = *s;
   }
   o.start_from_first_posi = first_posi;
+  if (!server.empty()) {
+    seamnav::client::RemoteReplayOptions remote;
+    remote.server = server;
+    return seamnav::client::ReplayToServer(o, remote, out);
+  }
   auto summary = seamnav::client::ReplayOfflineToCsv(o, out);
   if (!summary.ok()) {
     std::fprintf(stderr, "seamnav replay: %s\n", summary.status().ToString().c_str());
@@ -60,15 +71,17 @@ int main(int argc, char** argv) {
 
   auto* replay = app.add_subcommand("replay", "run a recorded log through the navigator");
   bool offline = false, first_posi = false;
-  std::string format = "ipin", input, out, start;
+  std::string format = "ipin", input, out, start, replay_server;
   replay->add_flag("--offline", offline, "run the navigator in this process (no server)");
+  replay->add_option("--server", replay_server, "stream to a seamnav server at HOST:PORT");
   replay->add_option("--format", format, "log format: ipin")->capture_default_str();
   replay->add_option("--input", input, "the recorded log")->required()->check(CLI::ExistingFile);
   replay->add_option("--out", out, "the track CSV to write")->required();
   auto* start_opt =
       replay->add_option("--start", start, "start pose LAT,LON[,FLOOR[,HEADING_DEG]]");
-  replay->add_flag("--start-from-first-posi", first_posi,
-                   "anchor at the log's first ground-truth point (IPIN POSI)")
+  replay
+      ->add_flag("--start-from-first-posi", first_posi,
+                 "anchor at the log's first ground-truth point (IPIN POSI)")
       ->excludes(start_opt);
 
   auto* experiment = app.add_subcommand("experiment", "regenerate the paper's experiments");
@@ -82,8 +95,78 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 1000));
   tables->add_option("--seed", seed, "first seed")->capture_default_str();
 
+  std::string server = "127.0.0.1:50051";
+  auto add_server = [&](CLI::App* cmd) {
+    cmd->add_option("--server", server, "the seamnav server, HOST:PORT")->capture_default_str();
+  };
+
+  auto* tracks = app.add_subcommand("tracks", "stored sessions and their tracks");
+  tracks->require_subcommand(1);
+  auto* tracks_list = tracks->add_subcommand("list", "list sessions, newest first");
+  std::string device;
+  int limit = 100;
+  add_server(tracks_list);
+  tracks_list->add_option("--device", device, "only this device");
+  tracks_list->add_option("--limit", limit, "at most this many")->capture_default_str();
+  auto* tracks_get = tracks->add_subcommand("get", "print a track as CSV");
+  std::string session;
+  int64_t from_t_ns = 0, to_t_ns = 0;
+  double speed = 0.0;
+  add_server(tracks_get);
+  tracks_get->add_option("--session", session, "session id")->required();
+  auto* from_opt = tracks_get->add_option("--from-t-ns", from_t_ns, "window start (device clock)");
+  auto* to_opt = tracks_get->add_option("--to-t-ns", to_t_ns, "window end (device clock)");
+  tracks_get->add_option("--speed", speed, "replay at this multiple of real time (0: at once)");
+  auto* tracks_export = tracks->add_subcommand("export", "export a track as GPX, GeoJSON or CSV");
+  std::string export_format = "gpx", export_out;
+  add_server(tracks_export);
+  tracks_export->add_option("--session", session, "session id")->required();
+  tracks_export->add_option("--format", export_format, "gpx, geojson or csv")
+      ->capture_default_str();
+  tracks_export->add_option("--out", export_out, "file to write")->required();
+
+  auto* maps = app.add_subcommand("maps", "indoor maps");
+  maps->require_subcommand(1);
+  auto* maps_import = maps->add_subcommand("import", "import a GeoJSON map (docs/map-schema.md)");
+  std::string map_file;
+  add_server(maps_import);
+  maps_import->add_option("--file", map_file, "the GeoJSON file")
+      ->required()
+      ->check(CLI::ExistingFile);
+  auto* maps_list = maps->add_subcommand("list", "list buildings");
+  add_server(maps_list);
+  auto* maps_find = maps->add_subcommand("find-door", "look a door up by its text");
+  std::string door_text, building;
+  int floor = 0;
+  add_server(maps_find);
+  maps_find->add_option("--text", door_text, "what the door says, e.g. \"Room 112\"")->required();
+  auto* building_opt = maps_find->add_option("--building", building, "building id hint");
+  auto* floor_opt = maps_find->add_option("--floor", floor, "level hint");
+
+  auto* health = app.add_subcommand("health", "exit 0 when the server is SERVING");
+  add_server(health);
+
   CLI11_PARSE(app, argc, argv);
-  if (replay->parsed()) return RunReplay(offline, format, input, out, start, first_posi);
+  namespace c = seamnav::client;
+  if (replay->parsed()) {
+    return RunReplay(offline, replay_server, format, input, out, start, first_posi);
+  }
+  if (tracks_list->parsed()) return c::TracksList(server, device, limit);
+  if (tracks_get->parsed()) {
+    return c::TracksGet(server, session,
+                        from_opt->count() ? std::optional<int64_t>(from_t_ns) : std::nullopt,
+                        to_opt->count() ? std::optional<int64_t>(to_t_ns) : std::nullopt, speed);
+  }
+  if (tracks_export->parsed()) return c::TracksExport(server, session, export_format, export_out);
+  if (maps_import->parsed()) return c::MapsImport(server, map_file);
+  if (maps_list->parsed()) return c::MapsList(server);
+  if (maps_find->parsed()) {
+    return c::MapsFindDoor(
+        server, door_text,
+        building_opt->count() ? std::optional<std::string>(building) : std::nullopt,
+        floor_opt->count() ? std::optional<int>(floor) : std::nullopt);
+  }
+  if (health->parsed()) return c::Health(server);
   if (tables->parsed()) {
     auto t = seamnav::client::RunPaperTables(seeds, seed);
     if (!t.ok()) {

@@ -26,3 +26,4 @@ target_link_libraries(seamnav_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
 target_compile_features(seamnav_proto PUBLIC cxx_std_20)
 # Generated code is not ours to warn about.
 target_compile_options(seamnav_proto PRIVATE -w)
+add_subdirectory(wire)

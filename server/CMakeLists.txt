@@ -1,9 +1,28 @@
-add_library(seamnav_server STATIC server.cc)
+# Server-side modules, each its own target.
+add_subdirectory(storage)  # seamnav_storage: SQLite persistence
+add_subdirectory(formats)  # seamnav_formats: map GeoJSON, track export (GPX/GeoJSON/CSV)
+add_subdirectory(ocr)      # seamnav_ocr: door-number OCR (Tesseract)
+
+find_package(spdlog REQUIRED)
+
+# The demo campus map, compiled in (imported into an empty database).
+set(demo_map_src ${PROJECT_SOURCE_DIR}/maps/demo_campus.geojson)
+set(demo_map_cc ${CMAKE_CURRENT_BINARY_DIR}/demo_campus_geojson.cc)
+add_custom_command(
+  OUTPUT ${demo_map_cc}
+  COMMAND ${CMAKE_COMMAND} -DIN=${demo_map_src} -DOUT=${demo_map_cc} -DSYMBOL=kDemoCampusGeoJson
+          -P ${PROJECT_SOURCE_DIR}/cmake/EmbedFile.cmake
+  DEPENDS ${demo_map_src} ${PROJECT_SOURCE_DIR}/cmake/EmbedFile.cmake
+  COMMENT "embedding maps/demo_campus.geojson")
+
+add_library(seamnav_server STATIC server.cc service.cc executor.cc ${demo_map_cc})
 target_include_directories(seamnav_server PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(seamnav_server PUBLIC seamnav_core seamnav_proto gRPC::grpc++
-                                            gRPC::grpc++_reflection Threads::Threads)
+target_link_libraries(seamnav_server PUBLIC seamnav_core seamnav_proto seamnav_wire seamnav_storage
+                                            seamnav_formats seamnav_ocr gRPC::grpc++
+                                            gRPC::grpc++_reflection spdlog::spdlog Threads::Threads)
 seamnav_target_settings(seamnav_server)
 
+find_package(CLI11 CONFIG REQUIRED)
 add_executable(seamnav-server main.cc)
-target_link_libraries(seamnav-server PRIVATE seamnav_server)
+target_link_libraries(seamnav-server PRIVATE seamnav_server CLI11::CLI11)
 seamnav_target_settings(seamnav-server)

@@ -1,10 +1,15 @@
 // seamnav-server: the positioning service's executable.
+//
+// Options come from flags and, with --config FILE, from an INI/TOML file of
+// the same names (flags win). They are validated once and logged once.
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
+
 #include <cerrno>
 #include <csignal>
 #include <cstdio>
-#include <cstring>
 #include <string>
-#include <thread>
 
 #include <semaphore.h>
 
@@ -16,31 +21,54 @@ sem_t g_stop;
 
 void OnSignal(int) { sem_post(&g_stop); }  // async-signal-safe
 
-void Usage() {
-  std::fprintf(stderr,
-               "usage: seamnav-server [--listen HOST:PORT]\n"
-               "  --listen HOST:PORT   address to serve on (default 127.0.0.1:50051)\n");
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
   seamnav::server::ServerOptions options;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    if (arg == "--listen" && i + 1 < argc) {
-      options.listen_address = argv[++i];
-    } else if (arg.rfind("--listen=", 0) == 0) {
-      options.listen_address = arg.substr(9);
-    } else if (arg == "--help" || arg == "-h") {
-      Usage();
-      return 0;
-    } else {
-      std::fprintf(stderr, "seamnav-server: unknown argument '%s'\n", arg.c_str());
-      Usage();
-      return 2;
-    }
+  CLI::App app{"seamnav-server: indoor/outdoor pedestrian positioning over gRPC"};
+  app.set_config("--config", "", "read options from an INI/TOML file (flags win)");
+  app.add_option("--listen", options.listen_address, "HOST:PORT to serve on")
+      ->capture_default_str();
+  app.add_option("--db", options.db_path, "SQLite database file (created if missing)")
+      ->capture_default_str();
+  bool no_demo_map = false;
+  app.add_flag("--no-demo-map", no_demo_map,
+               "do not import the demo campus map into an empty database");
+  bool no_ocr = false;
+  app.add_flag("--no-ocr", no_ocr, "do not start the door OCR");
+  app.add_option("--tessdata", options.tessdata_dir, "Tesseract language data directory");
+  app.add_option("--workers", options.service.workers, "navigation worker threads")
+      ->capture_default_str();
+  app.add_option("--max-sessions", options.service.max_sessions, "live sessions limit")
+      ->capture_default_str();
+  app.add_option("--max-inflight-batches", options.service.max_inflight_batches,
+                 "batches processed or awaiting commit per stream")
+      ->capture_default_str();
+  int idle_s = static_cast<int>(options.service.idle_timeout.count());
+  app.add_option("--idle-timeout-s", idle_s, "a session with no batch for this long is closed")
+      ->capture_default_str();
+  int grace_ms = static_cast<int>(options.shutdown_grace.count());
+  app.add_option("--shutdown-grace-ms", grace_ms, "time in-flight calls get at SIGTERM")
+      ->capture_default_str();
+  app.add_option("--max-message-bytes", options.max_message_bytes, "largest request accepted")
+      ->capture_default_str();
+  std::string log_level = "info";
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
+      ->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+
+  // Logs go to stderr; stdout carries the one "listening" line tools read.
+  spdlog::set_default_logger(spdlog::stderr_color_mt("seamnav"));
+  options.demo_map = !no_demo_map;
+  options.ocr = !no_ocr;
+  options.service.idle_timeout = std::chrono::seconds(idle_s);
+  options.shutdown_grace = std::chrono::milliseconds(grace_ms);
+  spdlog::set_level(spdlog::level::from_str(log_level));
+  if (auto s = options.Validate(); !s.ok()) {
+    std::fprintf(stderr, "seamnav-server: invalid option: %s\n", s.message().c_str());
+    return 2;
   }
+  spdlog::info("seamnav-server options: {}", options.Describe());
   auto server = seamnav::server::Server::Start(options);
   if (!server.ok()) {
     std::fprintf(stderr, "seamnav-server: %s\n", server.status().ToString().c_str());
@@ -49,14 +77,25 @@ int main(int argc, char** argv) {
   sem_init(&g_stop, 0, 0);
   std::signal(SIGTERM, OnSignal);
   std::signal(SIGINT, OnSignal);
-  std::printf("seamnav-server listening on %s (port %d); gRPC health: SERVING\n",
-              options.listen_address.c_str(), (*server)->port());
+  const std::string host = options.listen_address.substr(0, options.listen_address.rfind(':'));
+  const std::string address = (host == "0.0.0.0" || host == "[::]" ? "127.0.0.1" : host) + ":" +
+                              std::to_string((*server)->port());
+  std::printf(
+      "seamnav-server listening on %s (port %d); database %s; gRPC health: SERVING; door OCR: "
+      "%s\n"
+      "  try: build/client/seamnav maps list --server %s\n"
+      "       build/client/seamnav maps find-door --server %s --text \"Room 112\"\n"
+      "       build/client/seamnav replay --server %s --input LOG.txt --out track.csv\n"
+      "       build/client/seamnav tracks list --server %s\n"
+      "  stop with Ctrl-C (SIGTERM drains)\n",
+      options.listen_address.c_str(), (*server)->port(), options.db_path.c_str(),
+      (*server)->ocr_available() ? "on" : "off", address.c_str(), address.c_str(), address.c_str(),
+      address.c_str());
   std::fflush(stdout);
   while (sem_wait(&g_stop) != 0 && errno == EINTR) {
   }
-  std::printf("seamnav-server: draining\n");
-  std::fflush(stdout);
+  spdlog::info("seamnav-server: draining");
   (*server)->Shutdown();
-  (*server)->Wait();
+  spdlog::info("seamnav-server: stopped");
   return 0;
 }

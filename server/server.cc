@@ -3,26 +3,109 @@
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/grpcpp.h>
 #include <grpcpp/health_check_service_interface.h>
+#include <spdlog/spdlog.h>
+
+#include <filesystem>
+#include <sstream>
+
+#include "server/ocr/door_ocr.h"
+
+extern const unsigned char kDemoCampusGeoJson[];
+extern const std::size_t kDemoCampusGeoJson_size;
 
 namespace seamnav::server {
 
 core::Status ServerOptions::Validate() const {
-  if (listen_address.empty()) return core::InvalidArgument("listen_address must not be empty");
+  if (listen_address.empty()) return core::InvalidArgument("listen must not be empty");
   if (listen_address.find(':') == std::string::npos) {
-    return core::InvalidArgument("listen_address must be HOST:PORT, got '" + listen_address + "'");
+    return core::InvalidArgument("listen must be HOST:PORT, got '" + listen_address + "'");
   }
-  if (shutdown_grace.count() < 0) return core::InvalidArgument("shutdown_grace must be >= 0 ms");
-  return core::Status::Ok();
+  if (db_path.empty()) return core::InvalidArgument("db must not be empty (or \":memory:\")");
+  if (shutdown_grace.count() < 0) return core::InvalidArgument("shutdown_grace_ms must be >= 0");
+  if (max_message_bytes < (1 << 16) || max_message_bytes > (1 << 30)) {
+    return core::InvalidArgument("max_message_bytes must be in [65536, 1073741824]");
+  }
+  return service.Validate();
+}
+
+std::string ServerOptions::Describe() const {
+  std::ostringstream o;
+  o << "listen=" << listen_address << " db=" << db_path << " demo_map=" << demo_map
+    << " ocr=" << ocr << " workers=" << service.workers << " max_sessions=" << service.max_sessions
+    << " max_inflight_batches=" << service.max_inflight_batches
+    << " idle_timeout_s=" << service.idle_timeout.count()
+    << " shutdown_grace_ms=" << shutdown_grace.count()
+    << " max_message_bytes=" << max_message_bytes;
+  return o.str();
 }
 
 core::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
   if (core::Status s = options.Validate(); !s.ok()) return s;
-  grpc::EnableDefaultHealthCheckService(true);
-  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  auto log = spdlog::default_logger();
   std::unique_ptr<Server> self(new Server());
   self->options_ = options;
+
+  if (options.db_path != ":memory:") {
+    const auto dir = std::filesystem::path(options.db_path).parent_path();
+    std::error_code ec;
+    if (!dir.empty()) std::filesystem::create_directories(dir, ec);
+  }
+  storage::StoreOptions store_options;
+  store_options.path = options.db_path;
+  auto store = storage::Store::Open(store_options);
+  if (!store.ok()) return store.status();
+  self->store_ = std::move(*store);
+
+  wire::DoorReader reader;
+  if (options.ocr) {
+    ocr::DoorOcrOptions ocr_options;
+    ocr_options.tessdata_dir = options.tessdata_dir;
+    auto engine = ocr::DoorOcr::Create(ocr_options);
+    if (engine.ok()) {
+      std::shared_ptr<ocr::DoorOcr> shared(std::move(*engine));
+      self->ocr_ = shared;
+      self->ocr_available_ = true;
+      reader = [shared](std::string_view image) -> core::StatusOr<std::vector<wire::ReadText>> {
+        auto result = shared->Read(image);
+        if (!result.ok()) return result.status();
+        std::vector<wire::ReadText> texts;
+        for (const auto& c : result->candidates) texts.push_back({c.text, c.confidence});
+        return texts;
+      };
+    } else {
+      log->warn("door OCR unavailable: {}", engine.status().ToString());
+    }
+  }
+
+  self->core_ = std::make_unique<ServiceCore>(options.service, self->store_.get(), reader);
+  if (options.demo_map) {
+    auto existing = self->store_->ListBuildings();
+    if (!existing.ok()) return existing.status();
+    if (existing->empty()) {
+      const std::string demo(reinterpret_cast<const char*>(kDemoCampusGeoJson),
+                             kDemoCampusGeoJson_size);
+      auto imported = self->core_->ImportMap(demo);
+      if (!imported.ok()) {
+        return core::FailedPrecondition("importing the demo map: " + imported.status().message());
+      }
+      log->info("imported the demo campus map ({} buildings, {} doors)",
+                imported->building_ids_size(), imported->doors());
+    }
+  }
+  if (auto s = self->core_->LoadMap(); !s.ok()) return s;
+
+  self->navigation_ = std::make_unique<NavigationService>(self->core_.get());
+  self->tracks_ = std::make_unique<TracksService>(self->core_.get());
+  self->maps_ = std::make_unique<MapsService>(self->core_.get());
+
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
   builder.AddListeningPort(options.listen_address, grpc::InsecureServerCredentials(), &self->port_);
+  builder.SetMaxReceiveMessageSize(options.max_message_bytes);
+  builder.RegisterService(self->navigation_.get());
+  builder.RegisterService(self->tracks_.get());
+  builder.RegisterService(self->maps_.get());
   self->server_ = builder.BuildAndStart();
   if (self->server_ == nullptr || self->port_ == 0) {
     return core::FailedPrecondition("cannot listen on " + options.listen_address);
@@ -37,7 +120,10 @@ void Server::Shutdown() {
   if (shut_down_ || server_ == nullptr) return;
   shut_down_ = true;
   server_->GetHealthCheckService()->SetServingStatus(false);
+  core_->BeginDrain();
   server_->Shutdown(std::chrono::system_clock::now() + options_.shutdown_grace);
+  server_->Wait();
+  core_->SaveAndDropAll();
 }
 
 void Server::Wait() {

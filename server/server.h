@@ -1,7 +1,14 @@
 // The seamnav gRPC server: options, start-up and orderly shutdown.
 //
-// Today it serves the gRPC health and reflection services; the navigation,
-// track and map services attach here.
+// Start-up (Server::Start): validate the options once; open (create,
+// migrate) the SQLite store; import the embedded demo campus map when the
+// database has no building yet (unless disabled); load the maps; start the
+// door OCR when its language data is installed; register Navigation, Tracks,
+// Maps, gRPC health and reflection; bind and check the port.
+//
+// Shutdown: health NOT_SERVING, new streams refused with UNAVAILABLE, the
+// calls in flight get the grace period, then every device's learned state is
+// saved and the store flushed.
 #pragma once
 
 #include <chrono>
@@ -9,6 +16,7 @@
 #include <string>
 
 #include "core/status.h"
+#include "server/service.h"
 
 namespace grpc {
 class Server;
@@ -18,31 +26,53 @@ namespace seamnav::server {
 
 struct ServerOptions {
   std::string listen_address = "127.0.0.1:50051";
+  std::string db_path = "var/seamnav.db";  // ":memory:" for a throwaway store
+  // Import the built-in demo campus (maps/demo_campus.geojson) into an empty
+  // database at start.
+  bool demo_map = true;
+  // Door OCR: Tesseract language data directory (empty: Tesseract's default).
+  bool ocr = true;
+  std::string tessdata_dir;
   std::chrono::milliseconds shutdown_grace{5000};
+  // Receive limit per message (a batch with a door photo), bytes.
+  int max_message_bytes = 16 << 20;
+  ServiceOptions service;
 
   core::Status Validate() const;
+  // One line per option, for the start-up log.
+  std::string Describe() const;
 };
 
 class Server {
  public:
-  // Builds and starts the server; fails with a Status when the address
-  // cannot be bound or the options are invalid.
+  // Builds and starts the server; fails with a Status when the options are
+  // invalid, the store cannot be opened or the address cannot be bound.
   static core::StatusOr<std::unique_ptr<Server>> Start(const ServerOptions& options);
   ~Server();
 
   // The port actually bound (useful with port 0).
   int port() const { return port_; }
   // Marks the server NOT_SERVING, lets in-flight calls finish within the
-  // grace period, then stops. Idempotent.
+  // grace period, saves device state and stops. Idempotent.
   void Shutdown();
   void Wait();
+
+  ServiceCore& core() { return *core_; }
+  bool ocr_available() const { return ocr_available_; }
 
  private:
   Server() = default;
   ServerOptions options_;
+  std::unique_ptr<storage::Store> store_;
+  std::unique_ptr<ServiceCore> core_;
+  std::unique_ptr<NavigationService> navigation_;
+  std::unique_ptr<TracksService> tracks_;
+  std::unique_ptr<MapsService> maps_;
+  std::shared_ptr<void> ocr_;  // the door OCR engine, type-erased
   std::unique_ptr<grpc::Server> server_;
   int port_ = 0;
   bool shut_down_ = false;
+  bool ocr_available_ = false;
 };
 
 }  // namespace seamnav::server

@@ -34,6 +34,8 @@ grpc::health::v1::HealthCheckResponse::ServingStatus Check(int port) {
 TEST(Server, AnswersHealthOnLoopback) {
   ServerOptions o;
   o.listen_address = "127.0.0.1:0";
+  o.db_path = ":memory:";
+  o.ocr = false;
   auto server = Server::Start(o);
   ASSERT_TRUE(server.ok()) << server.status().ToString();
   ASSERT_GT((*server)->port(), 0);
@@ -46,7 +48,7 @@ TEST(Server, RejectsBadListenAddress) {
   o.listen_address = "no-port";
   auto server = Server::Start(o);
   ASSERT_FALSE(server.ok());
-  EXPECT_NE(server.status().message().find("listen_address"), std::string::npos);
+  EXPECT_NE(server.status().message().find("listen"), std::string::npos);
 }
 
 TEST(ServerProcess, ServesThenDrainsOnSigterm) {
@@ -57,7 +59,8 @@ TEST(ServerProcess, ServesThenDrainsOnSigterm) {
   if (pid == 0) {
     dup2(out[1], STDOUT_FILENO);
     close(out[0]);
-    execl(SEAMNAV_SERVER_BIN, SEAMNAV_SERVER_BIN, "--listen", "127.0.0.1:0", nullptr);
+    execl(SEAMNAV_SERVER_BIN, SEAMNAV_SERVER_BIN, "--listen", "127.0.0.1:0", "--db", ":memory:",
+          "--no-ocr", nullptr);
     _exit(127);
   }
   close(out[1]);

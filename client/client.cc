@@ -1,0 +1,272 @@
+#include "client/client.h"
+
+#include <thread>
+
+#include "grpc/health/v1/health.grpc.pb.h"
+
+namespace seamnav::client {
+namespace {
+
+const char* CodeName(grpc::StatusCode code) {
+  switch (code) {
+    case grpc::StatusCode::OK:
+      return "OK";
+    case grpc::StatusCode::CANCELLED:
+      return "CANCELLED";
+    case grpc::StatusCode::UNKNOWN:
+      return "UNKNOWN";
+    case grpc::StatusCode::INVALID_ARGUMENT:
+      return "INVALID_ARGUMENT";
+    case grpc::StatusCode::DEADLINE_EXCEEDED:
+      return "DEADLINE_EXCEEDED";
+    case grpc::StatusCode::NOT_FOUND:
+      return "NOT_FOUND";
+    case grpc::StatusCode::ALREADY_EXISTS:
+      return "ALREADY_EXISTS";
+    case grpc::StatusCode::PERMISSION_DENIED:
+      return "PERMISSION_DENIED";
+    case grpc::StatusCode::RESOURCE_EXHAUSTED:
+      return "RESOURCE_EXHAUSTED";
+    case grpc::StatusCode::FAILED_PRECONDITION:
+      return "FAILED_PRECONDITION";
+    case grpc::StatusCode::ABORTED:
+      return "ABORTED";
+    case grpc::StatusCode::OUT_OF_RANGE:
+      return "OUT_OF_RANGE";
+    case grpc::StatusCode::UNIMPLEMENTED:
+      return "UNIMPLEMENTED";
+    case grpc::StatusCode::INTERNAL:
+      return "INTERNAL";
+    case grpc::StatusCode::UNAVAILABLE:
+      return "UNAVAILABLE";
+    case grpc::StatusCode::DATA_LOSS:
+      return "DATA_LOSS";
+    case grpc::StatusCode::UNAUTHENTICATED:
+      return "UNAUTHENTICATED";
+    default:
+      return "UNKNOWN";
+  }
+}
+
+// Errors after which resuming the session can help.
+bool Retryable(grpc::StatusCode code) {
+  return code == grpc::StatusCode::UNAVAILABLE || code == grpc::StatusCode::CANCELLED ||
+         code == grpc::StatusCode::ABORTED || code == grpc::StatusCode::UNKNOWN ||
+         code == grpc::StatusCode::INTERNAL || code == grpc::StatusCode::DEADLINE_EXCEEDED;
+}
+
+}  // namespace
+
+std::shared_ptr<grpc::Channel> Connect(const std::string& address) {
+  grpc::ChannelArguments args;
+  args.SetMaxReceiveMessageSize(64 << 20);
+  args.SetMaxSendMessageSize(64 << 20);
+  return grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args);
+}
+
+core::Status FromGrpc(const grpc::Status& status) {
+  if (status.ok()) return core::Status::Ok();
+  const std::string message =
+      std::string(CodeName(status.error_code())) + ": " + status.error_message();
+  switch (status.error_code()) {
+    case grpc::StatusCode::INVALID_ARGUMENT:
+      return core::InvalidArgument(message);
+    case grpc::StatusCode::NOT_FOUND:
+      return core::NotFound(message);
+    case grpc::StatusCode::OUT_OF_RANGE:
+      return core::OutOfRange(message);
+    case grpc::StatusCode::DATA_LOSS:
+      return core::Status(core::StatusCode::kDataLoss, message);
+    default:
+      return core::FailedPrecondition(message);
+  }
+}
+
+SessionStream::SessionStream(std::shared_ptr<grpc::Channel> channel, const StreamOptions& options)
+    : channel_(std::move(channel)), stub_(v1::Navigation::NewStub(channel_)), options_(options) {}
+
+SessionStream::~SessionStream() {
+  if (!closed_) Abandon();
+}
+
+core::StatusOr<std::unique_ptr<SessionStream>> SessionStream::Open(
+    std::shared_ptr<grpc::Channel> channel, const v1::OpenSession& open,
+    const StreamOptions& options) {
+  std::unique_ptr<SessionStream> s(new SessionStream(std::move(channel), options));
+  v1::NavigateRequest first;
+  *first.mutable_open() = open;
+  if (auto st = s->Start(first); !st.ok()) return st;
+  return s;
+}
+
+core::StatusOr<std::unique_ptr<SessionStream>> SessionStream::Resume(
+    std::shared_ptr<grpc::Channel> channel, const std::string& session_id,
+    const StreamOptions& options) {
+  std::unique_ptr<SessionStream> s(new SessionStream(std::move(channel), options));
+  v1::NavigateRequest first;
+  first.mutable_resume()->set_session_id(session_id);
+  if (auto st = s->Start(first); !st.ok()) return st;
+  s->last_acked_ = s->opened_.last_sequence();
+  return s;
+}
+
+core::Status SessionStream::Start(const v1::NavigateRequest& first) {
+  context_ = std::make_unique<grpc::ClientContext>();
+  context_->set_wait_for_ready(true);
+  last_code_ = grpc::StatusCode::UNAVAILABLE;
+  if (!channel_->WaitForConnected(std::chrono::system_clock::now() + options_.connect_timeout)) {
+    return core::FailedPrecondition("UNAVAILABLE: cannot connect to the server");
+  }
+  stream_ = stub_->Navigate(context_.get());
+  v1::NavigateResponse response;
+  if (!stream_->Write(first) || !stream_->Read(&response)) {
+    const grpc::Status s = stream_->Finish();
+    stream_.reset();
+    last_code_ = s.ok() ? grpc::StatusCode::UNAVAILABLE : s.error_code();
+    return FromGrpc(s.ok() ? grpc::Status(grpc::StatusCode::UNAVAILABLE, "no answer") : s);
+  }
+  last_code_ = grpc::StatusCode::OK;
+  if (!response.has_opened()) {
+    return core::FailedPrecondition("the server answered the opening with an update");
+  }
+  opened_ = response.opened();
+  session_id_ = opened_.session_id();
+  return core::Status::Ok();
+}
+
+bool SessionStream::ReadOne(grpc::Status* end) {
+  v1::NavigateResponse response;
+  if (!stream_->Read(&response)) {
+    const grpc::Status s = stream_->Finish();
+    stream_.reset();
+    *end = s.ok() ? grpc::Status(grpc::StatusCode::UNAVAILABLE, "the stream ended early") : s;
+    return false;
+  }
+  if (!response.has_update()) return true;
+  const auto& u = response.update();
+  // One answer per batch, in order: this one answers the oldest unanswered.
+  if (!unacked_.empty()) unacked_.pop_front();
+  last_acked_ = std::max(last_acked_, u.sequence());
+  if (on_update_) on_update_(u);
+  return true;
+}
+
+core::Status SessionStream::Reconnect(const core::Status& why) {
+  while (true) {
+    if (reconnects_ >= options_.max_reconnects) {
+      return core::FailedPrecondition("gave up after " + std::to_string(reconnects_) +
+                                      " reconnects; last error: " + why.message());
+    }
+    ++reconnects_;
+    std::this_thread::sleep_for(options_.reconnect_delay);
+    if (context_) context_->TryCancel();
+    stream_.reset();
+    v1::NavigateRequest first;
+    first.mutable_resume()->set_session_id(session_id_);
+    first.mutable_resume()->set_last_acked_sequence(last_acked_);
+    if (auto s = Start(first); !s.ok()) {
+      if (Retryable(last_code_)) continue;
+      return s;
+    }
+    // The server holds everything up to last_sequence: resend only the rest.
+    const uint64_t held = opened_.last_sequence();
+    while (!unacked_.empty() && unacked_.front().sequence() <= held) unacked_.pop_front();
+    last_acked_ = std::max(last_acked_, held);
+    bool ok = true;
+    for (const auto& b : unacked_) {
+      v1::NavigateRequest r;
+      *r.mutable_batch() = b;
+      if (!stream_->Write(r)) {
+        ok = false;
+        break;
+      }
+    }
+    if (ok) return core::Status::Ok();
+  }
+}
+
+core::Status SessionStream::Pump(size_t max_unacked) {
+  while (unacked_.size() > max_unacked) {
+    grpc::Status end;
+    if (!ReadOne(&end)) {
+      if (!Retryable(end.error_code())) return FromGrpc(end);
+      if (auto s = Reconnect(FromGrpc(end)); !s.ok()) return s;
+    }
+  }
+  return core::Status::Ok();
+}
+
+core::Status SessionStream::Send(v1::SensorBatch batch) {
+  if (closed_) return core::FailedPrecondition("the stream is closed");
+  unacked_.push_back(batch);
+  v1::NavigateRequest r;
+  *r.mutable_batch() = std::move(batch);
+  if (stream_ == nullptr || !stream_->Write(r)) {
+    grpc::Status why(grpc::StatusCode::UNAVAILABLE, "write failed");
+    if (stream_ != nullptr) {
+      // Drain what was answered before the break, then resume.
+      while (ReadOne(&why)) {
+      }
+    }
+    if (!Retryable(why.error_code())) return FromGrpc(why);
+    if (auto s = Reconnect(FromGrpc(why)); !s.ok()) return s;
+  }
+  return Pump(static_cast<size_t>(options_.max_inflight));
+}
+
+core::Status SessionStream::Close() {
+  if (closed_) return core::Status::Ok();
+  if (auto s = Pump(0); !s.ok()) return s;
+  closed_ = true;
+  if (stream_ == nullptr) return core::Status::Ok();
+  stream_->WritesDone();
+  v1::NavigateResponse extra;
+  while (stream_->Read(&extra)) {
+    if (extra.has_update() && on_update_) on_update_(extra.update());
+  }
+  const grpc::Status s = stream_->Finish();
+  stream_.reset();
+  return FromGrpc(s);
+}
+
+void SessionStream::Abandon() {
+  closed_ = true;
+  if (context_) context_->TryCancel();
+  if (stream_) {
+    (void)stream_->Finish();
+    stream_.reset();
+  }
+}
+
+core::Status CheckHealth(const std::shared_ptr<grpc::Channel>& channel,
+                         std::chrono::milliseconds timeout) {
+  auto stub = grpc::health::v1::Health::NewStub(channel);
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() + timeout);
+  grpc::health::v1::HealthCheckRequest request;
+  grpc::health::v1::HealthCheckResponse response;
+  const grpc::Status s = stub->Check(&context, request, &response);
+  if (!s.ok()) return FromGrpc(s);
+  if (response.status() != grpc::health::v1::HealthCheckResponse::SERVING) {
+    return core::FailedPrecondition(
+        "health: " + grpc::health::v1::HealthCheckResponse::ServingStatus_Name(response.status()));
+  }
+  return core::Status::Ok();
+}
+
+core::StatusOr<std::vector<v1::TrackPoint>> GetTrack(const std::shared_ptr<grpc::Channel>& channel,
+                                                     const v1::GetTrackRequest& request) {
+  auto stub = v1::Tracks::NewStub(channel);
+  grpc::ClientContext context;
+  auto reader = stub->GetTrack(&context, request);
+  std::vector<v1::TrackPoint> points;
+  v1::TrackChunk chunk;
+  while (reader->Read(&chunk)) {
+    for (auto& p : *chunk.mutable_points()) points.push_back(std::move(p));
+  }
+  const grpc::Status s = reader->Finish();
+  if (!s.ok()) return FromGrpc(s);
+  return points;
+}
+
+}  // namespace seamnav::client

@@ -1,0 +1,96 @@
+// The seamnav client library: a Navigate stream that survives reconnects,
+// and thin helpers for the Tracks, Maps and health services.
+//
+// SessionStream sends SensorBatches with a window of unacknowledged batches
+// and hands every BatchUpdate to a callback. If the stream breaks
+// (UNAVAILABLE, a server restart, a network cut) it reconnects, resumes the
+// session, and resends exactly the batches the server does not hold, so the
+// stored track has no gaps and no duplicates. Not thread-safe: one thread
+// drives a stream.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include <grpcpp/grpcpp.h>
+
+#include "core/status.h"
+#include "seamnav/v1/maps.grpc.pb.h"
+#include "seamnav/v1/navigation.grpc.pb.h"
+#include "seamnav/v1/tracks.grpc.pb.h"
+
+namespace seamnav::client {
+
+std::shared_ptr<grpc::Channel> Connect(const std::string& address);
+
+// grpc::Status -> core::Status with the gRPC code name in the message.
+core::Status FromGrpc(const grpc::Status& status);
+
+struct StreamOptions {
+  int max_inflight = 8;     // unacknowledged batches before Send waits
+  int max_reconnects = 20;  // per stream lifetime
+  std::chrono::milliseconds reconnect_delay{250};
+  std::chrono::seconds connect_timeout{10};
+};
+
+class SessionStream {
+ public:
+  using UpdateFn = std::function<void(const v1::BatchUpdate&)>;
+
+  static core::StatusOr<std::unique_ptr<SessionStream>> Open(std::shared_ptr<grpc::Channel> channel,
+                                                             const v1::OpenSession& open,
+                                                             const StreamOptions& options = {});
+  static core::StatusOr<std::unique_ptr<SessionStream>> Resume(
+      std::shared_ptr<grpc::Channel> channel, const std::string& session_id,
+      const StreamOptions& options = {});
+  ~SessionStream();
+
+  void set_on_update(UpdateFn fn) { on_update_ = std::move(fn); }
+  // Sends one batch (its sequence must follow the previous one's).
+  core::Status Send(v1::SensorBatch batch);
+  // Waits for every acknowledgement and closes the stream.
+  core::Status Close();
+  // Drops the stream without closing it (a client dying mid-walk).
+  void Abandon();
+
+  const std::string& session_id() const { return session_id_; }
+  const v1::SessionOpened& opened() const { return opened_; }
+  uint64_t last_acked() const { return last_acked_; }
+  int reconnects() const { return reconnects_; }
+
+ private:
+  SessionStream(std::shared_ptr<grpc::Channel> channel, const StreamOptions& options);
+  core::Status Start(const v1::NavigateRequest& first);
+  core::Status Reconnect(const core::Status& why);
+  // Reads one response; false when the stream ended (status in *end).
+  bool ReadOne(grpc::Status* end);
+  core::Status Pump(size_t max_unacked);
+
+  std::shared_ptr<grpc::Channel> channel_;
+  std::unique_ptr<v1::Navigation::Stub> stub_;
+  StreamOptions options_;
+  std::unique_ptr<grpc::ClientContext> context_;
+  std::unique_ptr<grpc::ClientReaderWriter<v1::NavigateRequest, v1::NavigateResponse>> stream_;
+  std::string session_id_;
+  v1::SessionOpened opened_;
+  std::deque<v1::SensorBatch> unacked_;
+  uint64_t last_acked_ = 0;
+  int reconnects_ = 0;
+  bool closed_ = false;
+  grpc::StatusCode last_code_ = grpc::StatusCode::OK;  // of the last Start
+  UpdateFn on_update_;
+};
+
+// SERVING? OK, or the reason (health status or RPC error).
+core::Status CheckHealth(const std::shared_ptr<grpc::Channel>& channel,
+                         std::chrono::milliseconds timeout = std::chrono::milliseconds(3000));
+
+// All points of a stored track (Tracks.GetTrack, unpaced).
+core::StatusOr<std::vector<v1::TrackPoint>> GetTrack(const std::shared_ptr<grpc::Channel>& channel,
+                                                     const v1::GetTrackRequest& request);
+
+}  // namespace seamnav::client

@@ -1,0 +1,37 @@
+// The `seamnav` commands that talk to a server: replay --server, tracks,
+// maps and health. Each returns a process exit code and prints errors to
+// stderr (2: bad usage, 1: the operation failed).
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "client/replay.h"
+
+namespace seamnav::client {
+
+struct RemoteReplayOptions {
+  std::string server;  // HOST:PORT
+  std::string device_id = "seamnav-replay";
+  std::optional<std::string> building_id;
+  int max_inflight = 8;
+};
+// Streams the log's batches to the server as one session, then writes the
+// stored track (Tracks.ExportTrack CSV, byte-identical to --offline's) to
+// out_csv. Prints the session id.
+int ReplayToServer(const ReplayOptions& options, const RemoteReplayOptions& remote,
+                   const std::string& out_csv);
+
+int TracksList(const std::string& server, const std::string& device_id, int limit);
+int TracksGet(const std::string& server, const std::string& session_id,
+              std::optional<int64_t> from_t_ns, std::optional<int64_t> to_t_ns, double speed);
+int TracksExport(const std::string& server, const std::string& session_id,
+                 const std::string& format, const std::string& out);
+int MapsImport(const std::string& server, const std::string& file);
+int MapsList(const std::string& server);
+int MapsFindDoor(const std::string& server, const std::string& text,
+                 std::optional<std::string> building_id, std::optional<int> floor);
+int Health(const std::string& server);
+
+}  // namespace seamnav::client

@@ -1,0 +1,203 @@
+#include "proto/wire/session_engine.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "proto/wire/convert.h"
+
+namespace seamnav::wire {
+
+core::Status ParamsFromOpen(const v1::OpenSession& open, SessionParams* params) {
+  if (open.device_id().empty() || open.device_id().size() > 128) {
+    return core::InvalidArgument("open.device_id must be 1..128 bytes, got " +
+                                 std::to_string(open.device_id().size()));
+  }
+  if (auto s = ApplyOverrides(open.options(), &params->navigator); !s.ok()) return s;
+  if (open.has_start()) {
+    auto start = FromProto(open.start());
+    if (!start.ok()) return start.status();
+    params->start = *start;
+  }
+  if (open.has_building_id()) params->building_id = open.building_id();
+  return core::Status::Ok();
+}
+
+SessionEngine::SessionEngine(SessionParams params)
+    : params_(std::move(params)), decoder_(params_.limits) {}
+
+core::StatusOr<std::unique_ptr<SessionEngine>> SessionEngine::Create(SessionParams params) {
+  if (auto s = params.limits.Validate(); !s.ok()) return s;
+  auto nav = core::Navigator::Create(params.navigator);
+  if (!nav.ok()) return nav.status();
+  std::unique_ptr<SessionEngine> e(new SessionEngine(std::move(params)));
+  e->navigator_ = std::make_unique<core::Navigator>(std::move(*nav));
+  auto& p = e->params_;
+  if (p.mag_calibration) {
+    auto cal = core::calib::MagCalibration::Import(*p.mag_calibration);
+    if (!cal.ok()) {
+      return core::InvalidArgument("stored magnetometer calibration: " + cal.status().message());
+    }
+    e->navigator_->SetMagCalibration(*cal);
+  }
+  if (p.step_length_m) {
+    e->navigator_->SetLearnedStepLength(*p.step_length_m, p.step_length_confidence);
+  }
+  if (p.start) e->navigator_->SetStart(*p.start);
+  return e;
+}
+
+std::optional<std::string> SessionEngine::ExportMagCalibration() const {
+  const auto& cal = navigator_->mag_calibration();
+  if (!cal) return std::nullopt;
+  return cal->Export();
+}
+
+void SessionEngine::Feed(const Sample& s) {
+  std::visit([this](const auto& v) { navigator_->Add(v); }, s);
+  last_t_ns_ = std::max(last_t_ns_, SampleTimeNs(s));
+}
+
+void SessionEngine::ResolveDoor(const v1::DoorObservation& door, v1::DoorMatch* match) {
+  match->set_t_ns(door.t_ns());
+  match->set_applied(false);
+  std::vector<ReadText> texts;
+  if (door.observation_case() == v1::DoorObservation::kText) {
+    texts.push_back({door.text(), 1.0});
+  } else if (!params_.door_reader) {
+    match->set_message("door image: this server has no OCR");
+    return;
+  } else {
+    auto read = params_.door_reader(door.image());
+    if (!read.ok()) {
+      match->set_message("door image: " + read.status().message());
+      return;
+    }
+    texts = std::move(*read);
+    if (texts.empty()) {
+      match->set_message("door image: no text found");
+      return;
+    }
+  }
+  if (!params_.map) {
+    match->set_read_text(texts.front().text);
+    match->set_ocr_confidence(texts.front().confidence);
+    match->set_message("no indoor map loaded");
+    return;
+  }
+  core::map::DoorQuery query;
+  if (door.has_building_id()) {
+    query.building_id = door.building_id();
+  } else if (params_.building_id) {
+    query.building_id = params_.building_id;
+  }
+  if (door.has_floor()) query.level = door.floor();
+
+  // The best door over all read texts; the first text that gives a
+  // confident, unambiguous start wins.
+  std::string why = "no door matched";
+  for (const auto& t : texts) {
+    query.text = t.text;
+    auto candidates = params_.map->FindDoors(query);
+    if (!candidates.ok() || candidates->empty()) continue;
+    const auto& best = candidates->front();
+    auto start = params_.map->StartPoseFromText(query);
+    match->set_read_text(t.text);
+    match->set_ocr_confidence(t.confidence);
+    match->set_building_id(best.building->id);
+    match->set_door_id(best.door->id);
+    match->set_door_text(best.door->text);
+    match->set_score(best.score);
+    if (!start.ok()) {
+      why = start.status().message();
+      match->set_message(why);
+      continue;
+    }
+    core::StartPose s;
+    s.lat_deg = start->geodetic.lat_deg;
+    s.lon_deg = start->geodetic.lon_deg;
+    s.alt_m = start->geodetic.alt_m;
+    s.floor = start->level;
+    s.heading_deg = start->heading_deg;
+    s.accuracy_m = params_.door_start_accuracy_m;
+    navigator_->SetStart(s);
+    match->set_applied(true);
+    if (candidates->size() > 1) {
+      const auto& second = (*candidates)[1];
+      match->set_message("runner-up " + second.door->text + " (" + second.building->id +
+                         ") score " + std::to_string(second.score));
+    } else {
+      match->clear_message();
+    }
+    return;
+  }
+  if (match->read_text().empty()) {
+    match->set_read_text(texts.front().text);
+    match->set_ocr_confidence(texts.front().confidence);
+  }
+  match->set_message(why);
+}
+
+core::Status SessionEngine::Apply(const v1::SensorBatch& batch, v1::BatchUpdate* update) {
+  if (ended_) {
+    return core::FailedPrecondition("the walk ended (end_of_walk) at an earlier batch");
+  }
+  if (auto s = decoder_.Decode(batch, &decoded_); !s.ok()) return s;
+  std::vector<std::pair<int64_t, core::StartPose>> anchors;
+  for (int i = 0; i < batch.anchors_size(); ++i) {
+    auto pose = FromProto(batch.anchors(i).fix(), "anchors[" + std::to_string(i) + "].fix");
+    if (!pose.ok()) return pose.status();
+    anchors.emplace_back(batch.anchors(i).t_ns(), *pose);
+  }
+  std::stable_sort(anchors.begin(), anchors.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
+  update->set_sequence(batch.sequence());
+
+  // Door observations take effect at their time, between the samples.
+  std::vector<int> door_order(static_cast<size_t>(batch.doors_size()));
+  for (size_t i = 0; i < door_order.size(); ++i) door_order[i] = static_cast<int>(i);
+  std::stable_sort(door_order.begin(), door_order.end(),
+                   [&](int a, int b) { return batch.doors(a).t_ns() < batch.doors(b).t_ns(); });
+  size_t next_door = 0;
+  size_t next_anchor = 0;
+  auto doors_before = [&](int64_t t_ns) {
+    while (next_anchor < anchors.size() && anchors[next_anchor].first <= t_ns) {
+      navigator_->SetStart(anchors[next_anchor].second);
+      ++next_anchor;
+    }
+    while (next_door < door_order.size() && batch.doors(door_order[next_door]).t_ns() <= t_ns) {
+      ResolveDoor(batch.doors(door_order[next_door]), update->add_doors());
+      ++next_door;
+    }
+  };
+  for (const auto& s : decoded_.samples) {
+    doors_before(SampleTimeNs(s));
+    Feed(s);
+  }
+  doors_before(INT64_MAX);
+
+  if (batch.end_of_walk()) {
+    if (auto fix = decoder_.FlushNmea(last_t_ns_)) Feed(*fix);
+    navigator_->Flush(last_t_ns_);
+    ended_ = true;
+  }
+
+  updates_.clear();
+  navigator_->TakeUpdates(&updates_);
+  for (const auto& u : updates_) {
+    ToTrackPoint(u, update->add_points());
+    if (params_.on_update) params_.on_update(u);
+  }
+  if (!updates_.empty()) {
+    latest_ = update->points(update->points_size() - 1);
+    have_latest_ = true;
+    ToEvidence(updates_.back().decision, update->mutable_evidence());
+  }
+  if (have_latest_) *update->mutable_latest() = latest_;
+  const int32_t total = static_cast<int32_t>(decoded_.samples.size());
+  update->mutable_samples()->set_applied(total);
+  update->mutable_samples()->set_dropped(decoded_.dropped);
+  for (auto& r : decoded_.drop_reasons) update->add_drop_reasons(std::move(r));
+  return core::Status::Ok();
+}
+
+}  // namespace seamnav::wire

@@ -1,0 +1,93 @@
+// One navigation session as the service runs it: decodes SensorBatches,
+// drives a core::Navigator, resolves door observations against the indoor
+// map, and answers each batch with a BatchUpdate.
+//
+// The server, the offline replay and ReprocessSession all run batches through
+// this class, so the same batches give the same track wherever they run.
+// Deterministic: the same open parameters and batches give the same updates
+// (door images too, as long as the OCR is deterministic).
+//
+// Sequence numbers are the caller's business (the server checks them against
+// storage); Apply() only sees batches to apply. Not thread-safe.
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/map/indoor_map.h"
+#include "core/navigator.h"
+#include "core/status.h"
+#include "proto/wire/batch_codec.h"
+#include "seamnav/v1/navigation.pb.h"
+
+namespace seamnav::wire {
+
+// Text read from a door image, candidates best first, confidence in [0, 1].
+struct ReadText {
+  std::string text;
+  double confidence = 0.0;
+};
+using DoorReader = std::function<core::StatusOr<std::vector<ReadText>>(std::string_view image)>;
+
+struct SessionParams {
+  core::NavigatorOptions navigator;  // defaults with the session's overrides applied
+  DecodeLimits limits;
+  std::optional<core::StartPose> start;
+  std::optional<std::string> building_id;  // door lookup hint
+  // What the device learned in earlier sessions.
+  std::optional<std::string> mag_calibration;  // core::calib::MagCalibration::Export()
+  std::optional<double> step_length_m;
+  double step_length_confidence = 0.0;
+  // The indoor map for door observations (may be null) and the image reader
+  // (may be empty: images are then answered "no OCR available").
+  std::shared_ptr<const core::map::IndoorMap> map;
+  DoorReader door_reader;
+  // Horizontal accuracy of a door start, m (1 sigma).
+  double door_start_accuracy_m = 1.5;
+  // Also called with every navigator update (evaluation tools want the
+  // core's own types); may be empty.
+  std::function<void(const core::NavUpdate&)> on_update;
+};
+
+// Builds SessionParams::navigator etc. from an OpenSession request and the
+// server's defaults; INVALID_ARGUMENT names the field.
+core::Status ParamsFromOpen(const v1::OpenSession& open, SessionParams* params);
+
+class SessionEngine {
+ public:
+  static core::StatusOr<std::unique_ptr<SessionEngine>> Create(SessionParams params);
+
+  // Applies one batch and fills *update (sequence, points, latest, evidence,
+  // samples, doors). A batch-level problem returns INVALID_ARGUMENT (or
+  // FAILED_PRECONDITION after the end of the walk) and changes nothing.
+  core::Status Apply(const v1::SensorBatch& batch, v1::BatchUpdate* update);
+
+  bool ended() const { return ended_; }
+  const core::Navigator& navigator() const { return *navigator_; }
+  // The device's state to keep for its next session.
+  std::optional<std::string> ExportMagCalibration() const;
+  double step_length_m() const { return navigator_->step_length_m(); }
+  double step_length_confidence() const { return navigator_->step_length_confidence(); }
+  int64_t last_t_ns() const { return last_t_ns_; }
+
+ private:
+  explicit SessionEngine(SessionParams params);
+  void ResolveDoor(const v1::DoorObservation& door, v1::DoorMatch* match);
+  void Feed(const Sample& s);
+
+  SessionParams params_;
+  std::unique_ptr<core::Navigator> navigator_;
+  BatchDecoder decoder_;
+  DecodedBatch decoded_;
+  std::vector<core::NavUpdate> updates_;
+  v1::TrackPoint latest_;
+  bool have_latest_ = false;
+  bool ended_ = false;
+  int64_t last_t_ns_ = 0;
+};
+
+}  // namespace seamnav::wire

@@ -1,0 +1,177 @@
+#include "server/storage/schema.h"
+
+#include <string>
+
+namespace seamnav::storage {
+namespace {
+
+// Version 1. Tables are STRICT (a wrong type is an error, not a silent
+// conversion). Geometry of a building is in its local ENU frame, metres;
+// `ordinal` keeps the vector order of the core::map::Building it came from.
+// Point lists (room polygons, corridor polylines) are BLOBs of little-endian
+// IEEE-754 float64 pairs (east_m, north_m): exact and compact.
+// No foreign key from sessions to devices or buildings: a session may start
+// before its device has a row, and buildings are replaced by re-import.
+constexpr char kMigration1[] = R"sql(
+CREATE TABLE buildings (
+  id TEXT PRIMARY KEY NOT NULL,
+  name TEXT NOT NULL,
+  origin_lat_deg REAL NOT NULL,
+  origin_lon_deg REAL NOT NULL,
+  origin_alt_m REAL NOT NULL,          -- above the WGS84 ellipsoid
+  traffic TEXT CHECK (traffic IN ('right_hand', 'left_hand')),  -- NULL: the map's default
+  imported_unix_ms INTEGER NOT NULL,
+  source_geojson TEXT NOT NULL
+) STRICT;
+
+CREATE TABLE levels (
+  building_id TEXT NOT NULL REFERENCES buildings(id) ON DELETE CASCADE,
+  ordinal INTEGER NOT NULL,
+  level_index INTEGER NOT NULL,        -- 0 ground, > 0 above, < 0 basement
+  name TEXT NOT NULL,
+  elevation_m REAL,
+  height_m REAL,
+  PRIMARY KEY (building_id, ordinal),
+  UNIQUE (building_id, level_index)
+) STRICT;
+
+CREATE TABLE rooms (
+  building_id TEXT NOT NULL REFERENCES buildings(id) ON DELETE CASCADE,
+  ordinal INTEGER NOT NULL,
+  room_id TEXT NOT NULL,
+  number TEXT NOT NULL,
+  level_index INTEGER NOT NULL,
+  polygon BLOB NOT NULL,
+  PRIMARY KEY (building_id, ordinal),
+  UNIQUE (building_id, room_id)
+) STRICT;
+
+CREATE TABLE doors (
+  building_id TEXT NOT NULL REFERENCES buildings(id) ON DELETE CASCADE,
+  ordinal INTEGER NOT NULL,
+  door_id TEXT NOT NULL,
+  text TEXT NOT NULL,                  -- as written on the door
+  level_index INTEGER NOT NULL,
+  east_m REAL NOT NULL,
+  north_m REAL NOT NULL,
+  corridor_bearing_deg REAL NOT NULL,  -- clockwise from north, [0, 360)
+  side TEXT NOT NULL CHECK (side IN ('left', 'right')),
+  PRIMARY KEY (building_id, ordinal),
+  UNIQUE (building_id, door_id)
+) STRICT;
+
+CREATE TABLE corridors (
+  building_id TEXT NOT NULL REFERENCES buildings(id) ON DELETE CASCADE,
+  ordinal INTEGER NOT NULL,
+  corridor_id TEXT NOT NULL,
+  level_index INTEGER NOT NULL,
+  polyline BLOB NOT NULL,
+  PRIMARY KEY (building_id, ordinal),
+  UNIQUE (building_id, corridor_id)
+) STRICT;
+
+CREATE TABLE devices (
+  device_id TEXT PRIMARY KEY NOT NULL,
+  mag_calibration BLOB,                -- core::calib::MagCalibration::Export() text
+  step_length_m REAL,
+  step_length_confidence REAL,         -- [0, 1]
+  updated_unix_ms INTEGER NOT NULL
+) STRICT;
+
+CREATE TABLE sessions (
+  session_id TEXT PRIMARY KEY NOT NULL,
+  device_id TEXT NOT NULL,
+  building_id TEXT,
+  created_unix_ms INTEGER NOT NULL,
+  open_request BLOB NOT NULL,          -- opaque: the serialized open message
+  initial_state BLOB NOT NULL,         -- opaque: the device state the session started with
+  last_sequence INTEGER NOT NULL DEFAULT 0 CHECK (last_sequence >= 0),  -- 0: no batch yet
+  first_t_ns INTEGER,                  -- device monotonic clock; NULL until the first batch
+  last_t_ns INTEGER,
+  point_count INTEGER NOT NULL DEFAULT 0 CHECK (point_count >= 0),
+  closed_unix_ms INTEGER,
+  reprocessed_from TEXT REFERENCES sessions(session_id) ON DELETE SET NULL
+) STRICT;
+CREATE INDEX sessions_by_device ON sessions (device_id, created_unix_ms);
+CREATE INDEX sessions_by_created ON sessions (created_unix_ms);
+
+CREATE TABLE raw_batches (
+  session_id TEXT NOT NULL REFERENCES sessions(session_id) ON DELETE CASCADE,
+  sequence INTEGER NOT NULL CHECK (sequence > 0),
+  received_unix_ms INTEGER NOT NULL,
+  payload BLOB NOT NULL,               -- opaque: the serialized batch
+  PRIMARY KEY (session_id, sequence)
+) STRICT;
+
+CREATE TABLE track_points (
+  session_id TEXT NOT NULL REFERENCES sessions(session_id) ON DELETE CASCADE,
+  seq INTEGER NOT NULL CHECK (seq >= 0),  -- 0-based index in the session
+  batch_sequence INTEGER NOT NULL,     -- the raw_batches.sequence it came from
+  t_ns INTEGER NOT NULL,               -- device monotonic clock
+  lat_deg REAL,
+  lon_deg REAL,
+  floor INTEGER,                       -- level index
+  mode INTEGER NOT NULL,
+  payload BLOB NOT NULL,               -- opaque: the serialized point
+  PRIMARY KEY (session_id, seq)
+) STRICT, WITHOUT ROWID;
+CREATE INDEX track_points_by_time ON track_points (session_id, t_ns);
+)sql";
+
+constexpr Migration kMigrations[] = {
+    {1, kMigration1},
+};
+
+core::Status Apply(Database& db, const Migration& migration) {
+  const std::string context = "schema migration " + std::to_string(migration.version);
+  core::StatusOr<Transaction> tx = Transaction::Begin(db, Transaction::Mode::kImmediate);
+  if (!tx.ok()) return Annotate(tx.status(), context);
+  // Another process may have migrated between our check and the write lock.
+  core::StatusOr<int64_t> version = db.UserVersion();
+  if (!version.ok()) return Annotate(version.status(), context);
+  if (*version >= migration.version) return core::Status::Ok();
+  if (*version != migration.version - 1) {
+    return core::FailedPrecondition(context + ": database is at version " +
+                                    std::to_string(*version));
+  }
+  if (core::Status s = db.Exec(migration.sql); !s.ok()) return Annotate(s, context);
+  // PRAGMA takes no parameters; the version is our own integer.
+  if (core::Status s = db.Exec("PRAGMA user_version=" + std::to_string(migration.version));
+      !s.ok()) {
+    return Annotate(s, context);
+  }
+  return Annotate(tx->Commit(), context);
+}
+
+}  // namespace
+
+std::span<const Migration> Migrations() { return kMigrations; }
+
+int64_t LatestSchemaVersion() { return kMigrations[std::size(kMigrations) - 1].version; }
+
+core::Status Migrate(Database& db) { return Migrate(db, Migrations()); }
+
+core::Status Migrate(Database& db, std::span<const Migration> migrations) {
+  for (size_t i = 0; i < migrations.size(); ++i) {
+    if (migrations[i].version != static_cast<int64_t>(i) + 1 || migrations[i].sql == nullptr) {
+      return core::InvalidArgument("schema migrations: entry " + std::to_string(i) +
+                                   " has version " + std::to_string(migrations[i].version) +
+                                   ", expected " + std::to_string(i + 1));
+    }
+  }
+  core::StatusOr<int64_t> version = db.UserVersion();
+  if (!version.ok()) return Annotate(version.status(), "schema version");
+  const auto latest = static_cast<int64_t>(migrations.size());
+  if (*version > latest) {
+    return core::FailedPrecondition("schema version " + std::to_string(*version) + " of \"" +
+                                    db.path() + "\" is newer than this build's " +
+                                    std::to_string(latest));
+  }
+  for (const Migration& migration : migrations) {
+    if (migration.version <= *version) continue;
+    if (core::Status s = Apply(db, migration); !s.ok()) return s;
+  }
+  return core::Status::Ok();
+}
+
+}  // namespace seamnav::storage

@@ -1,0 +1,246 @@
+// seamnav's persistent store: indoor maps, per-device calibration, sessions,
+// their raw sensor batches and estimated tracks, in one SQLite file (schema
+// and units: schema.h, schema.cc, records.h).
+//
+// Threads. A Store is thread-safe: every method may be called from any
+// thread concurrently.
+//  - Reads run on the calling thread, on one of `read_connections` pooled
+//    connections (WAL lets them proceed while the writer writes); each read
+//    is one snapshot. With ":memory:" the reads share the writer's connection
+//    (a private in-memory database has only one) and wait for its transaction.
+//  - Writes are queued and applied, in the order they were queued, by ONE
+//    writer thread that groups them into transactions: it keeps taking queued
+//    operations into the open transaction and commits when the queue is
+//    empty, when the transaction has been open for max_batch_delay, or when
+//    it holds max_rows_per_txn rows. Each operation runs inside its own
+//    SAVEPOINT, so a failing operation is undone alone and never fails the
+//    others; should the whole transaction fail (e.g. COMMIT), each of its
+//    operations is retried in a transaction of its own.
+//  - `done` callbacks are called exactly once per operation, always on the
+//    writer thread (never inline in the queuing call), in queue order, after
+//    the operation's transaction committed (OK) or after it was undone (the
+//    error). They must be quick and must not throw (an exception is
+//    swallowed); they may queue further writes, but Flush() and the *Sync
+//    wrappers refuse (FAILED_PRECONDITION) to run there, as they would wait
+//    for the thread they are running on.
+//
+// Durability. An OK callback means committed: with WAL and
+// synchronous=NORMAL the data survives a crash or SIGKILL of the process; a
+// power loss or OS crash may lose the last commits (never corrupts the file).
+//
+// Errors (core::Status): INVALID_ARGUMENT for arguments refused before any
+// SQL; NOT_FOUND for an unknown session/building; FAILED_PRECONDITION for a
+// duplicate batch (IsDuplicateBatch), an existing session id, a closed
+// session, a full queue, or a locked database; DATA_LOSS for I/O errors or a
+// corrupt file. Messages name the table and operation and carry SQLite's text.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstddef>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <thread>
+#include <vector>
+
+#include "core/map/indoor_map.h"
+#include "core/status.h"
+#include "server/storage/records.h"
+
+namespace seamnav::storage {
+
+class Database;
+
+// Called once with the outcome of a queued write (see the file comment).
+using Callback = std::function<void(core::Status)>;
+
+// True for the status AppendBatch reports for a sequence <= the session's
+// last_sequence (that batch, or a later one, is already stored).
+bool IsDuplicateBatch(const core::Status& status);
+
+struct StoreOptions {
+  // File path (created if missing, migrated to the latest schema), or
+  // ":memory:" (tests: a private database gone when the Store is).
+  std::string path{};
+  // Longest a write transaction stays open collecting queued operations
+  // while the queue never empties (bounds the latency a steady stream of
+  // writes adds to each callback). >= 0; 0 commits after every operation.
+  std::chrono::microseconds max_batch_delay{2000};
+  // Rows (a batch counts 1 + its points, a building 1 + its elements) after
+  // which the transaction commits even if more is queued. >= 1.
+  size_t max_rows_per_txn = 20000;
+  // Operations waiting for the writer beyond which new writes are refused
+  // (FAILED_PRECONDITION, through their callback): backpressure rather than
+  // unbounded memory when the disk cannot keep up. >= 1.
+  size_t max_queued_ops = 100000;
+  // Pooled read connections, >= 1 (file databases only).
+  int read_connections = 2;
+  // SQLite page cache per connection, KiB (grows as used), >= 64. The
+  // writer's working set is a few pages per live session.
+  int64_t cache_size_kib = 32768;
+  // How long SQLite waits for a lock held by another process, >= 0.
+  std::chrono::milliseconds busy_timeout{5000};
+  // Wall clock for received_unix_ms, imported_unix_ms and the zero defaults
+  // of created_unix_ms / updated_unix_ms. Empty: the system clock.
+  std::function<int64_t()> clock_unix_ms{};
+
+  core::Status Validate() const;
+};
+
+// Counters since Open (for metrics and tests); a consistent-enough snapshot.
+struct StoreStats {
+  uint64_t transactions = 0;     // committed write transactions
+  uint64_t ops_ok = 0;           // operations whose callback got OK
+  uint64_t ops_failed = 0;       // operations whose callback got an error
+  uint64_t rows_written = 0;     // rows of the OK operations
+  uint64_t max_ops_per_txn = 0;  // largest transaction, in operations
+  uint64_t retried_ops = 0;      // operations re-run alone after a transaction failed
+  size_t queued = 0;             // operations waiting now
+};
+
+class Store {
+ public:
+  // Opens (creating and migrating) the database and starts the writer
+  // thread. INVALID_ARGUMENT for bad options; the SQLite error otherwise.
+  static core::StatusOr<std::unique_ptr<Store>> Open(const StoreOptions& options);
+
+  Store(const Store&) = delete;
+  Store& operator=(const Store&) = delete;
+  // Applies everything still queued (calling its callbacks), stops the
+  // writer and closes the connections. No method may be called concurrently
+  // with or after the destructor.
+  ~Store();
+
+  // ---- Reads (blocking, on the calling thread) -----------------------------
+
+  // NOT_FOUND if absent.
+  core::StatusOr<SessionRecord> LoadSession(std::string_view session_id) const;
+  // Newest first; see SessionFilter.
+  core::StatusOr<std::vector<SessionRecord>> ListSessions(const SessionFilter& filter) const;
+  // Raw batches with sequence > after_sequence in sequence order, at most
+  // `limit` (0 = all). NOT_FOUND for an unknown session.
+  core::StatusOr<std::vector<BatchRow>> LoadBatches(std::string_view session_id,
+                                                    int64_t after_sequence = 0,
+                                                    size_t limit = 0) const;
+  // Track points with t_ns in [t_from_ns, t_to_ns) (a missing bound is
+  // open), in seq order, seq and batch_sequence filled. NOT_FOUND for an
+  // unknown session.
+  core::StatusOr<std::vector<TrackPointRow>> LoadTrack(
+      std::string_view session_id, std::optional<int64_t> t_from_ns = std::nullopt,
+      std::optional<int64_t> t_to_ns = std::nullopt) const;
+  // nullopt when the device has no row.
+  core::StatusOr<std::optional<DeviceRecord>> LoadDevice(std::string_view device_id) const;
+  // Every building, id ascending (e.g. to build the core::map::Map at
+  // start). source_geojson only when asked for (it can be large).
+  core::StatusOr<std::vector<StoredBuilding>> LoadBuildings(
+      bool include_source_geojson = false) const;
+  // One building with its source GeoJSON; NOT_FOUND if absent.
+  core::StatusOr<StoredBuilding> LoadBuilding(std::string_view building_id) const;
+  // Id, name, origin and element counts of every building, id ascending.
+  core::StatusOr<std::vector<BuildingSummary>> ListBuildings() const;
+
+  // ---- Writes (queued; `done` as in the file comment; may be empty) --------
+
+  // Inserts the session (see SessionRecord for the fields it takes).
+  // FAILED_PRECONDITION if the id exists.
+  void CreateSession(SessionRecord session, Callback done);
+  // Atomically: the raw batch, its points (seq continuing from the session's
+  // point_count) and the session's last_sequence = sequence, point_count,
+  // first_t_ns (if unset) and last_t_ns = last_t_ns. A sequence <= the
+  // session's last_sequence is refused (IsDuplicateBatch), so a batch is never
+  // applied twice; gaps are allowed. Queue a session's batches from one
+  // thread, in sequence order (writes apply in queue order). NOT_FOUND for an
+  // unknown session, FAILED_PRECONDITION for a closed one. first_t_ns <=
+  // last_t_ns; lat/lon finite when present.
+  void AppendBatch(std::string session_id, int64_t sequence, std::string payload,
+                   std::vector<TrackPointRow> points, int64_t first_t_ns, int64_t last_t_ns,
+                   Callback done);
+  // Sets closed_unix_ms (closing again keeps the first time). A closed
+  // session takes no more batches. NOT_FOUND for an unknown session.
+  void CloseSession(std::string session_id, int64_t closed_unix_ms, Callback done);
+  // Inserts or replaces the device's row.
+  void SaveDevice(DeviceRecord device, Callback done);
+  // Validates (core::map::ValidateMap) and inserts the building, replacing
+  // one with the same id (all its levels, rooms, doors and corridors).
+  // imported_unix_ms is the store's clock at the call.
+  void SaveBuilding(core::map::Building building, std::string source_geojson, Callback done);
+
+  // Synchronous forms: queue, then wait for the callback's status. For
+  // tests and tools; not on the writer thread (FAILED_PRECONDITION there).
+  core::Status CreateSessionSync(SessionRecord session);
+  core::Status AppendBatchSync(std::string session_id, int64_t sequence, std::string payload,
+                               std::vector<TrackPointRow> points, int64_t first_t_ns,
+                               int64_t last_t_ns);
+  core::Status CloseSessionSync(std::string session_id, int64_t closed_unix_ms);
+  core::Status SaveDeviceSync(DeviceRecord device);
+  core::Status SaveBuildingSync(core::map::Building building, std::string source_geojson);
+
+  // Waits until every write queued before the call has committed (or failed)
+  // and its callback returned. FAILED_PRECONDITION on the writer thread.
+  core::Status Flush();
+
+  StoreStats stats() const;
+  const StoreOptions& options() const { return options_; }
+
+ private:
+  struct Connection;
+  class ReadPool;
+  // A queued write.
+  struct Op {
+    size_t rows = 1;
+    core::Status precheck;  // not OK: reported as is, nothing is applied
+    std::function<core::Status(Database&)> apply;
+    Callback done;
+  };
+
+  explicit Store(const StoreOptions& options);
+
+  int64_t NowUnixMs() const;
+  bool OnWriterThread() const;
+  void Enqueue(Op op);
+  core::Status Wait(const std::function<void(Callback)>& submit);
+  void WriterLoop();
+  // Runs one write transaction over ops taken from the queue (at least one);
+  // fills `ops` and their outcomes, callbacks not yet called.
+  void RunTransaction(std::vector<Op>& ops, std::vector<core::Status>& results);
+  // The next queued op if it still belongs in the transaction being built.
+  bool TakeNext(Op& op, size_t rows_so_far, std::chrono::steady_clock::time_point deadline,
+                bool first);
+  core::Status ApplyInSavepoint(Database& db, Op& op);
+  core::Status ApplyAlone(Database& db, Op& op);
+
+  // Runs fn(Database&) -> StatusOr<T> in a read snapshot on a pooled connection.
+  template <typename T, typename Fn>
+  core::StatusOr<T> Read(Fn&& fn) const;
+
+  StoreOptions options_;
+  std::unique_ptr<Connection> writer_;
+  std::unique_ptr<ReadPool> readers_;
+
+  mutable std::mutex queue_mu_;
+  std::condition_variable queue_cv_;  // writer: work or stop
+  std::condition_variable done_cv_;   // Flush: progress
+  std::deque<Op> queue_;
+  uint64_t enqueued_count_ = 0;   // ops ever queued
+  uint64_t completed_count_ = 0;  // ops ever reported (they complete in queue order)
+  bool stop_ = false;
+
+  std::thread writer_thread_;
+  std::atomic<std::thread::id> writer_thread_id_;
+
+  std::atomic<uint64_t> stat_transactions_{0};
+  std::atomic<uint64_t> stat_ops_ok_{0};
+  std::atomic<uint64_t> stat_ops_failed_{0};
+  std::atomic<uint64_t> stat_rows_{0};
+  std::atomic<uint64_t> stat_max_ops_{0};
+  std::atomic<uint64_t> stat_retried_{0};
+};
+
+}  // namespace seamnav::storage

@@ -1,0 +1,750 @@
+#include "server/storage/tables.h"
+
+#include <bit>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <utility>
+
+// Early returns for Status and StatusOr in this file only.
+#define STORAGE_CONCAT_INNER(a, b) a##b
+#define STORAGE_CONCAT(a, b) STORAGE_CONCAT_INNER(a, b)
+#define STORAGE_RETURN_IF_ERROR(expr, context)                       \
+  do {                                                               \
+    ::seamnav::core::Status storage_status_ = (expr);                \
+    if (!storage_status_.ok()) {                                     \
+      return ::seamnav::storage::Annotate(storage_status_, context); \
+    }                                                                \
+  } while (0)
+#define STORAGE_ASSIGN_OR_RETURN_IMPL(result, lhs, expr, context)                  \
+  auto result = (expr);                                                            \
+  if (!result.ok()) return ::seamnav::storage::Annotate(result.status(), context); \
+  lhs = std::move(result).value()
+#define STORAGE_ASSIGN_OR_RETURN(lhs, expr, context) \
+  STORAGE_ASSIGN_OR_RETURN_IMPL(STORAGE_CONCAT(storage_result_, __LINE__), lhs, expr, context)
+
+namespace seamnav::storage::tables {
+namespace {
+
+using core::Status;
+using core::StatusOr;
+using core::map::Building;
+using core::map::Corridor;
+using core::map::Door;
+using core::map::DoorSide;
+using core::map::Level;
+using core::map::Point2;
+using core::map::Room;
+using core::map::Traffic;
+
+std::string Quote(std::string_view s) {
+  std::string out;
+  out.reserve(s.size() + 2);
+  out += '"';
+  out += s;
+  out += '"';
+  return out;
+}
+
+const char* TrafficText(Traffic traffic) {
+  return traffic == Traffic::kLeftHand ? "left_hand" : "right_hand";
+}
+
+std::optional<Traffic> TrafficFromText(std::string_view text) {
+  if (text == "right_hand") return Traffic::kRightHand;
+  if (text == "left_hand") return Traffic::kLeftHand;
+  return std::nullopt;
+}
+
+const char* SideText(DoorSide side) { return side == DoorSide::kLeft ? "left" : "right"; }
+
+std::optional<DoorSide> SideFromText(std::string_view text) {
+  if (text == "left") return DoorSide::kLeft;
+  if (text == "right") return DoorSide::kRight;
+  return std::nullopt;
+}
+
+void PutF64(std::string& out, double value) {
+  const auto bits = std::bit_cast<uint64_t>(value);
+  for (int i = 0; i < 8; ++i) out.push_back(static_cast<char>((bits >> (8 * i)) & 0xffu));
+}
+
+double GetF64(const char* p) {
+  uint64_t bits = 0;
+  for (int i = 0; i < 8; ++i) {
+    bits |= static_cast<uint64_t>(static_cast<unsigned char>(p[i])) << (8 * i);
+  }
+  return std::bit_cast<double>(bits);
+}
+
+int64_t ToInt64(size_t n) { return static_cast<int64_t>(n); }
+
+constexpr char kSessionColumns[] =
+    "session_id, device_id, building_id, created_unix_ms, open_request, initial_state, "
+    "last_sequence, first_t_ns, last_t_ns, point_count, closed_unix_ms, reprocessed_from";
+
+SessionRecord SessionFromRow(const Statement& row) {
+  SessionRecord s;
+  s.session_id = row.ColumnText(0);
+  s.device_id = row.ColumnText(1);
+  s.building_id = row.ColumnOptionalText(2);
+  s.created_unix_ms = row.ColumnInt64(3);
+  s.open_request = row.ColumnBlob(4);
+  s.initial_state = row.ColumnBlob(5);
+  s.last_sequence = row.ColumnInt64(6);
+  s.first_t_ns = row.ColumnOptionalInt64(7);
+  s.last_t_ns = row.ColumnOptionalInt64(8);
+  s.point_count = row.ColumnInt64(9);
+  s.closed_unix_ms = row.ColumnOptionalInt64(10);
+  s.reprocessed_from = row.ColumnOptionalText(11);
+  return s;
+}
+
+// NOT_FOUND unless the session has a row.
+Status CheckSessionExists(Database& db, std::string_view session_id, const std::string& context) {
+  STORAGE_ASSIGN_OR_RETURN(Statement * stmt,
+                           db.Cached("SELECT 1 FROM sessions WHERE session_id = ?1"), context);
+  ResetOnExit reset(stmt);
+  stmt->BindText(1, session_id);
+  STORAGE_ASSIGN_OR_RETURN(bool row, stmt->Step(), context);
+  if (!row) return core::NotFound(context + ": no such session");
+  return Status::Ok();
+}
+
+// Runs a statement expected to return nothing.
+Status Run(Statement* stmt) { return stmt->Run(); }
+
+}  // namespace
+
+// ---------------------------------------------------------------------------
+// Validation
+
+Status ValidateNewSession(const SessionRecord& s) {
+  const std::string context = "sessions: create " + Quote(s.session_id);
+  if (s.session_id.empty()) return core::InvalidArgument("sessions: create: session_id is empty");
+  if (s.device_id.empty()) return core::InvalidArgument(context + ": device_id is empty");
+  if (s.last_sequence != 0 || s.point_count != 0 || s.first_t_ns || s.last_t_ns ||
+      s.closed_unix_ms) {
+    return core::InvalidArgument(context +
+                                 ": last_sequence, point_count, first_t_ns, last_t_ns and "
+                                 "closed_unix_ms are maintained by the store; leave them unset");
+  }
+  if (s.reprocessed_from && *s.reprocessed_from == s.session_id) {
+    return core::InvalidArgument(context + ": reprocessed_from names the session itself");
+  }
+  return Status::Ok();
+}
+
+Status ValidateBatch(const BatchWrite& b) {
+  const std::string context = "raw_batches: append session " + Quote(b.session_id) + " sequence " +
+                              std::to_string(b.sequence);
+  if (b.session_id.empty())
+    return core::InvalidArgument("raw_batches: append: session_id is empty");
+  if (b.sequence <= 0) return core::InvalidArgument(context + ": sequence must be > 0");
+  if (b.first_t_ns > b.last_t_ns) {
+    return core::InvalidArgument(context + ": first_t_ns " + std::to_string(b.first_t_ns) +
+                                 " > last_t_ns " + std::to_string(b.last_t_ns));
+  }
+  for (size_t i = 0; i < b.points.size(); ++i) {
+    const TrackPointRow& p = b.points[i];
+    // SQLite would store NaN as NULL: refuse instead of changing the value.
+    if (p.lat_deg && !(std::isfinite(*p.lat_deg) && std::fabs(*p.lat_deg) <= 90.0)) {
+      return core::InvalidArgument(context + ": points[" + std::to_string(i) +
+                                   "].lat_deg is not a finite latitude");
+    }
+    if (p.lon_deg && !(std::isfinite(*p.lon_deg) && std::fabs(*p.lon_deg) <= 180.0)) {
+      return core::InvalidArgument(context + ": points[" + std::to_string(i) +
+                                   "].lon_deg is not a finite longitude");
+    }
+  }
+  return Status::Ok();
+}
+
+Status ValidateDevice(const DeviceRecord& d) {
+  const std::string context = "devices: save " + Quote(d.device_id);
+  if (d.device_id.empty()) return core::InvalidArgument("devices: save: device_id is empty");
+  if (d.mag_calibration) {
+    STORAGE_RETURN_IF_ERROR(d.mag_calibration->Validate(), context + ": mag_calibration");
+  }
+  if (d.step_length_m && !(std::isfinite(*d.step_length_m) && *d.step_length_m > 0.0)) {
+    return core::InvalidArgument(context + ": step_length_m must be finite and > 0");
+  }
+  if (d.step_length_confidence &&
+      !(*d.step_length_confidence >= 0.0 && *d.step_length_confidence <= 1.0)) {
+    return core::InvalidArgument(context + ": step_length_confidence must be in [0, 1]");
+  }
+  return Status::Ok();
+}
+
+Status ValidateBuilding(const Building& building) {
+  core::map::Map map;
+  map.buildings.push_back(building);
+  return Annotate(core::map::ValidateMap(map), "buildings: save " + Quote(building.id));
+}
+
+bool IsDuplicateBatch(const Status& status) {
+  return status.code() == core::StatusCode::kFailedPrecondition &&
+         status.message().starts_with(kDuplicateBatchPrefix);
+}
+
+// ---------------------------------------------------------------------------
+// Writes
+
+Status InsertSession(Database& db, const SessionRecord& s) {
+  const std::string context = "sessions: create " + Quote(s.session_id);
+  STORAGE_ASSIGN_OR_RETURN(
+      Statement * stmt,
+      db.Cached("INSERT INTO sessions (session_id, device_id, building_id, created_unix_ms, "
+                "open_request, initial_state, reprocessed_from) "
+                "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)"),
+      context);
+  stmt->BindText(1, s.session_id);
+  stmt->BindText(2, s.device_id);
+  stmt->BindOptionalText(3, s.building_id);
+  stmt->BindInt64(4, s.created_unix_ms);
+  stmt->BindBlob(5, s.open_request);
+  stmt->BindBlob(6, s.initial_state);
+  stmt->BindOptionalText(7, s.reprocessed_from);
+  return Annotate(Run(stmt), context);
+}
+
+Status CloseSession(Database& db, std::string_view session_id, int64_t closed_unix_ms) {
+  const std::string context = "sessions: close " + Quote(session_id);
+  STORAGE_ASSIGN_OR_RETURN(
+      Statement * stmt,
+      db.Cached("UPDATE sessions SET closed_unix_ms = COALESCE(closed_unix_ms, ?2) "
+                "WHERE session_id = ?1"),
+      context);
+  stmt->BindText(1, session_id);
+  stmt->BindInt64(2, closed_unix_ms);
+  STORAGE_RETURN_IF_ERROR(Run(stmt), context);
+  if (db.Changes() == 0) return core::NotFound(context + ": no such session");
+  return Status::Ok();
+}
+
+Status AppendBatch(Database& db, const BatchWrite& b) {
+  const std::string context = "raw_batches: append session " + Quote(b.session_id) + " sequence " +
+                              std::to_string(b.sequence);
+  int64_t last_sequence = 0;
+  int64_t point_count = 0;
+  {
+    STORAGE_ASSIGN_OR_RETURN(
+        Statement * stmt,
+        db.Cached("SELECT last_sequence, point_count, closed_unix_ms FROM sessions "
+                  "WHERE session_id = ?1"),
+        context);
+    ResetOnExit reset(stmt);
+    stmt->BindText(1, b.session_id);
+    STORAGE_ASSIGN_OR_RETURN(bool row, stmt->Step(), context);
+    if (!row) return core::NotFound(context + ": no such session");
+    last_sequence = stmt->ColumnInt64(0);
+    point_count = stmt->ColumnInt64(1);
+    if (!stmt->ColumnIsNull(2)) {
+      return core::FailedPrecondition(context + ": session was closed at unix ms " +
+                                      std::to_string(stmt->ColumnInt64(2)));
+    }
+  }
+  if (b.sequence <= last_sequence) {
+    return core::FailedPrecondition(std::string(kDuplicateBatchPrefix) + ": session " +
+                                    Quote(b.session_id) + " sequence " +
+                                    std::to_string(b.sequence) + " <= last_sequence " +
+                                    std::to_string(last_sequence) + " (already stored)");
+  }
+  {
+    STORAGE_ASSIGN_OR_RETURN(
+        Statement * stmt,
+        db.Cached("INSERT INTO raw_batches (session_id, sequence, received_unix_ms, payload) "
+                  "VALUES (?1, ?2, ?3, ?4)"),
+        context);
+    stmt->BindText(1, b.session_id);
+    stmt->BindInt64(2, b.sequence);
+    stmt->BindInt64(3, b.received_unix_ms);
+    stmt->BindBlob(4, b.payload);
+    STORAGE_RETURN_IF_ERROR(Run(stmt), context);
+  }
+  if (!b.points.empty()) {
+    STORAGE_ASSIGN_OR_RETURN(
+        Statement * stmt,
+        db.Cached("INSERT INTO track_points (session_id, seq, batch_sequence, t_ns, lat_deg, "
+                  "lon_deg, floor, mode, payload) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)"),
+        context);
+    for (size_t i = 0; i < b.points.size(); ++i) {
+      const TrackPointRow& p = b.points[i];
+      stmt->BindText(1, b.session_id);
+      stmt->BindInt64(2, point_count + ToInt64(i));
+      stmt->BindInt64(3, b.sequence);
+      stmt->BindInt64(4, p.t_ns);
+      stmt->BindOptionalDouble(5, p.lat_deg);
+      stmt->BindOptionalDouble(6, p.lon_deg);
+      stmt->BindOptionalInt64(7, p.floor ? std::optional<int64_t>(*p.floor) : std::nullopt);
+      stmt->BindInt64(8, p.mode);
+      stmt->BindBlob(9, p.payload);
+      STORAGE_RETURN_IF_ERROR(Run(stmt), context + ": track_points[" + std::to_string(i) + "]");
+    }
+  }
+  STORAGE_ASSIGN_OR_RETURN(
+      Statement * stmt,
+      db.Cached("UPDATE sessions SET last_sequence = ?2, point_count = ?3, "
+                "first_t_ns = COALESCE(first_t_ns, ?4), last_t_ns = ?5 WHERE session_id = ?1"),
+      context);
+  stmt->BindText(1, b.session_id);
+  stmt->BindInt64(2, b.sequence);
+  stmt->BindInt64(3, point_count + ToInt64(b.points.size()));
+  stmt->BindInt64(4, b.first_t_ns);
+  stmt->BindInt64(5, b.last_t_ns);
+  return Annotate(Run(stmt), context + ": sessions");
+}
+
+Status UpsertDevice(Database& db, const DeviceRecord& d) {
+  const std::string context = "devices: save " + Quote(d.device_id);
+  STORAGE_ASSIGN_OR_RETURN(
+      Statement * stmt,
+      db.Cached("INSERT INTO devices (device_id, mag_calibration, step_length_m, "
+                "step_length_confidence, updated_unix_ms) VALUES (?1, ?2, ?3, ?4, ?5) "
+                "ON CONFLICT (device_id) DO UPDATE SET "
+                "mag_calibration = excluded.mag_calibration, "
+                "step_length_m = excluded.step_length_m, "
+                "step_length_confidence = excluded.step_length_confidence, "
+                "updated_unix_ms = excluded.updated_unix_ms"),
+      context);
+  std::optional<std::string> calibration;
+  if (d.mag_calibration) calibration = d.mag_calibration->Export();
+  stmt->BindText(1, d.device_id);
+  stmt->BindOptionalBlob(2, calibration);
+  stmt->BindOptionalDouble(3, d.step_length_m);
+  stmt->BindOptionalDouble(4, d.step_length_confidence);
+  stmt->BindInt64(5, d.updated_unix_ms);
+  return Annotate(Run(stmt), context);
+}
+
+Status ReplaceBuilding(Database& db, const Building& b, std::string_view source_geojson,
+                       int64_t imported_unix_ms) {
+  const std::string context = "buildings: save " + Quote(b.id);
+  {
+    STORAGE_ASSIGN_OR_RETURN(Statement * stmt, db.Cached("DELETE FROM buildings WHERE id = ?1"),
+                             context);
+    stmt->BindText(1, b.id);
+    STORAGE_RETURN_IF_ERROR(Run(stmt), context + ": delete old");
+  }
+  {
+    STORAGE_ASSIGN_OR_RETURN(
+        Statement * stmt,
+        db.Cached("INSERT INTO buildings (id, name, origin_lat_deg, origin_lon_deg, "
+                  "origin_alt_m, traffic, imported_unix_ms, source_geojson) "
+                  "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)"),
+        context);
+    stmt->BindText(1, b.id);
+    stmt->BindText(2, b.name);
+    stmt->BindDouble(3, b.origin.lat_deg);
+    stmt->BindDouble(4, b.origin.lon_deg);
+    stmt->BindDouble(5, b.origin.alt_m);
+    if (b.traffic) {
+      stmt->BindText(6, TrafficText(*b.traffic));
+    } else {
+      stmt->BindNull(6);
+    }
+    stmt->BindInt64(7, imported_unix_ms);
+    stmt->BindText(8, source_geojson);
+    STORAGE_RETURN_IF_ERROR(Run(stmt), context);
+  }
+  if (!b.levels.empty()) {
+    STORAGE_ASSIGN_OR_RETURN(
+        Statement * stmt,
+        db.Cached("INSERT INTO levels (building_id, ordinal, level_index, name, elevation_m, "
+                  "height_m) VALUES (?1, ?2, ?3, ?4, ?5, ?6)"),
+        context);
+    for (size_t i = 0; i < b.levels.size(); ++i) {
+      const Level& l = b.levels[i];
+      stmt->BindText(1, b.id);
+      stmt->BindInt64(2, ToInt64(i));
+      stmt->BindInt64(3, l.index);
+      stmt->BindText(4, l.name);
+      stmt->BindOptionalDouble(5, l.elevation_m);
+      stmt->BindOptionalDouble(6, l.height_m);
+      STORAGE_RETURN_IF_ERROR(Run(stmt), context + ": levels[" + std::to_string(i) + "]");
+    }
+  }
+  if (!b.rooms.empty()) {
+    STORAGE_ASSIGN_OR_RETURN(
+        Statement * stmt,
+        db.Cached("INSERT INTO rooms (building_id, ordinal, room_id, number, level_index, "
+                  "polygon) VALUES (?1, ?2, ?3, ?4, ?5, ?6)"),
+        context);
+    for (size_t i = 0; i < b.rooms.size(); ++i) {
+      const Room& r = b.rooms[i];
+      const std::string polygon = EncodePoints(r.polygon);
+      stmt->BindText(1, b.id);
+      stmt->BindInt64(2, ToInt64(i));
+      stmt->BindText(3, r.id);
+      stmt->BindText(4, r.number);
+      stmt->BindInt64(5, r.level);
+      stmt->BindBlob(6, polygon);
+      STORAGE_RETURN_IF_ERROR(Run(stmt), context + ": rooms[" + std::to_string(i) + "]");
+    }
+  }
+  if (!b.doors.empty()) {
+    STORAGE_ASSIGN_OR_RETURN(
+        Statement * stmt,
+        db.Cached("INSERT INTO doors (building_id, ordinal, door_id, text, level_index, east_m, "
+                  "north_m, corridor_bearing_deg, side) "
+                  "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)"),
+        context);
+    for (size_t i = 0; i < b.doors.size(); ++i) {
+      const Door& d = b.doors[i];
+      stmt->BindText(1, b.id);
+      stmt->BindInt64(2, ToInt64(i));
+      stmt->BindText(3, d.id);
+      stmt->BindText(4, d.text);
+      stmt->BindInt64(5, d.level);
+      stmt->BindDouble(6, d.position.east_m);
+      stmt->BindDouble(7, d.position.north_m);
+      stmt->BindDouble(8, d.corridor_bearing_deg);
+      stmt->BindText(9, SideText(d.side));
+      STORAGE_RETURN_IF_ERROR(Run(stmt), context + ": doors[" + std::to_string(i) + "]");
+    }
+  }
+  if (!b.corridors.empty()) {
+    STORAGE_ASSIGN_OR_RETURN(
+        Statement * stmt,
+        db.Cached("INSERT INTO corridors (building_id, ordinal, corridor_id, level_index, "
+                  "polyline) VALUES (?1, ?2, ?3, ?4, ?5)"),
+        context);
+    for (size_t i = 0; i < b.corridors.size(); ++i) {
+      const Corridor& c = b.corridors[i];
+      const std::string polyline = EncodePoints(c.polyline);
+      stmt->BindText(1, b.id);
+      stmt->BindInt64(2, ToInt64(i));
+      stmt->BindText(3, c.id);
+      stmt->BindInt64(4, c.level);
+      stmt->BindBlob(5, polyline);
+      STORAGE_RETURN_IF_ERROR(Run(stmt), context + ": corridors[" + std::to_string(i) + "]");
+    }
+  }
+  return Status::Ok();
+}
+
+// ---------------------------------------------------------------------------
+// Reads
+
+StatusOr<SessionRecord> ReadSession(Database& db, std::string_view session_id) {
+  const std::string context = "sessions: load " + Quote(session_id);
+  static const std::string kSql =
+      std::string("SELECT ") + kSessionColumns + " FROM sessions WHERE session_id = ?1";
+  STORAGE_ASSIGN_OR_RETURN(Statement * stmt, db.Cached(kSql), context);
+  ResetOnExit reset(stmt);
+  stmt->BindText(1, session_id);
+  STORAGE_ASSIGN_OR_RETURN(bool row, stmt->Step(), context);
+  if (!row) return core::NotFound(context + ": no such session");
+  return SessionFromRow(*stmt);
+}
+
+StatusOr<std::vector<SessionRecord>> ReadSessions(Database& db, const SessionFilter& filter) {
+  const std::string context = "sessions: list";
+  static const std::string kByDevice =
+      std::string("SELECT ") + kSessionColumns +
+      " FROM sessions WHERE device_id = ?1 AND created_unix_ms >= ?2 AND created_unix_ms < ?3 "
+      "ORDER BY created_unix_ms DESC, session_id DESC LIMIT ?4";
+  static const std::string kAll =
+      std::string("SELECT ") + kSessionColumns +
+      " FROM sessions WHERE created_unix_ms >= ?2 AND created_unix_ms < ?3 "
+      "ORDER BY created_unix_ms DESC, session_id DESC LIMIT ?4";
+  STORAGE_ASSIGN_OR_RETURN(Statement * stmt, db.Cached(filter.device_id ? kByDevice : kAll),
+                           context);
+  ResetOnExit reset(stmt);
+  if (filter.device_id) stmt->BindText(1, *filter.device_id);
+  stmt->BindInt64(2, filter.created_from_unix_ms.value_or(std::numeric_limits<int64_t>::min()));
+  stmt->BindInt64(3, filter.created_to_unix_ms.value_or(std::numeric_limits<int64_t>::max()));
+  stmt->BindInt64(4, filter.limit == 0 ? -1 : ToInt64(filter.limit));
+  std::vector<SessionRecord> sessions;
+  while (true) {
+    STORAGE_ASSIGN_OR_RETURN(bool row, stmt->Step(), context);
+    if (!row) break;
+    sessions.push_back(SessionFromRow(*stmt));
+  }
+  return sessions;
+}
+
+StatusOr<std::vector<BatchRow>> ReadBatches(Database& db, std::string_view session_id,
+                                            int64_t after_sequence, size_t limit) {
+  const std::string context = "raw_batches: load session " + Quote(session_id);
+  STORAGE_RETURN_IF_ERROR(CheckSessionExists(db, session_id, context), "");
+  STORAGE_ASSIGN_OR_RETURN(
+      Statement * stmt,
+      db.Cached("SELECT sequence, received_unix_ms, payload FROM raw_batches "
+                "WHERE session_id = ?1 AND sequence > ?2 ORDER BY sequence LIMIT ?3"),
+      context);
+  ResetOnExit reset(stmt);
+  stmt->BindText(1, session_id);
+  stmt->BindInt64(2, after_sequence);
+  stmt->BindInt64(3, limit == 0 ? -1 : ToInt64(limit));
+  std::vector<BatchRow> batches;
+  while (true) {
+    STORAGE_ASSIGN_OR_RETURN(bool row, stmt->Step(), context);
+    if (!row) break;
+    BatchRow& batch = batches.emplace_back();
+    batch.sequence = stmt->ColumnInt64(0);
+    batch.received_unix_ms = stmt->ColumnInt64(1);
+    batch.payload = stmt->ColumnBlob(2);
+  }
+  return batches;
+}
+
+StatusOr<std::vector<TrackPointRow>> ReadTrack(Database& db, std::string_view session_id,
+                                               std::optional<int64_t> t_from_ns,
+                                               std::optional<int64_t> t_to_ns) {
+  const std::string context = "track_points: load session " + Quote(session_id);
+  STORAGE_RETURN_IF_ERROR(CheckSessionExists(db, session_id, context), "");
+  const bool windowed = t_from_ns.has_value() || t_to_ns.has_value();
+  // Without a window the primary key (session_id, seq) gives the order for free.
+  STORAGE_ASSIGN_OR_RETURN(
+      Statement * stmt,
+      db.Cached(windowed ? "SELECT seq, batch_sequence, t_ns, lat_deg, lon_deg, floor, mode, "
+                           "payload FROM track_points WHERE session_id = ?1 AND t_ns >= ?2 "
+                           "AND t_ns < ?3 ORDER BY seq"
+                         : "SELECT seq, batch_sequence, t_ns, lat_deg, lon_deg, floor, mode, "
+                           "payload FROM track_points WHERE session_id = ?1 ORDER BY seq"),
+      context);
+  ResetOnExit reset(stmt);
+  stmt->BindText(1, session_id);
+  if (windowed) {
+    stmt->BindInt64(2, t_from_ns.value_or(std::numeric_limits<int64_t>::min()));
+    stmt->BindInt64(3, t_to_ns.value_or(std::numeric_limits<int64_t>::max()));
+  }
+  std::vector<TrackPointRow> points;
+  while (true) {
+    STORAGE_ASSIGN_OR_RETURN(bool row, stmt->Step(), context);
+    if (!row) break;
+    TrackPointRow& p = points.emplace_back();
+    p.seq = stmt->ColumnInt64(0);
+    p.batch_sequence = stmt->ColumnInt64(1);
+    p.t_ns = stmt->ColumnInt64(2);
+    p.lat_deg = stmt->ColumnOptionalDouble(3);
+    p.lon_deg = stmt->ColumnOptionalDouble(4);
+    p.floor = stmt->ColumnOptionalInt(5);
+    p.mode = stmt->ColumnInt(6);
+    p.payload = stmt->ColumnBlob(7);
+  }
+  return points;
+}
+
+StatusOr<std::optional<DeviceRecord>> ReadDevice(Database& db, std::string_view device_id) {
+  const std::string context = "devices: load " + Quote(device_id);
+  STORAGE_ASSIGN_OR_RETURN(
+      Statement * stmt,
+      db.Cached("SELECT mag_calibration, step_length_m, step_length_confidence, "
+                "updated_unix_ms FROM devices WHERE device_id = ?1"),
+      context);
+  ResetOnExit reset(stmt);
+  stmt->BindText(1, device_id);
+  STORAGE_ASSIGN_OR_RETURN(bool row, stmt->Step(), context);
+  if (!row) return std::optional<DeviceRecord>();
+  DeviceRecord d;
+  d.device_id = std::string(device_id);
+  if (std::optional<std::string> text = stmt->ColumnOptionalBlob(0)) {
+    StatusOr<core::calib::MagCalibration> calibration = core::calib::MagCalibration::Import(*text);
+    if (!calibration.ok()) {
+      return Status(core::StatusCode::kDataLoss,
+                    context + ": mag_calibration: " + calibration.status().message());
+    }
+    d.mag_calibration = std::move(calibration).value();
+  }
+  d.step_length_m = stmt->ColumnOptionalDouble(1);
+  d.step_length_confidence = stmt->ColumnOptionalDouble(2);
+  d.updated_unix_ms = stmt->ColumnInt64(3);
+  return std::optional<DeviceRecord>(std::move(d));
+}
+
+StatusOr<StoredBuilding> ReadBuilding(Database& db, std::string_view building_id,
+                                      bool include_source_geojson) {
+  const std::string context = "buildings: load " + Quote(building_id);
+  auto data_loss = [&](const std::string& what) {
+    return Status(core::StatusCode::kDataLoss, context + ": " + what);
+  };
+  StoredBuilding stored;
+  Building& b = stored.building;
+  {
+    // The CASE keeps SQLite from reading a large source it is not asked for.
+    STORAGE_ASSIGN_OR_RETURN(
+        Statement * stmt,
+        db.Cached("SELECT id, name, origin_lat_deg, origin_lon_deg, origin_alt_m, traffic, "
+                  "imported_unix_ms, CASE WHEN ?2 THEN source_geojson ELSE '' END "
+                  "FROM buildings WHERE id = ?1"),
+        context);
+    ResetOnExit reset(stmt);
+    stmt->BindText(1, building_id);
+    stmt->BindInt64(2, include_source_geojson ? 1 : 0);
+    STORAGE_ASSIGN_OR_RETURN(bool row, stmt->Step(), context);
+    if (!row) return core::NotFound(context + ": no such building");
+    b.id = stmt->ColumnText(0);
+    b.name = stmt->ColumnText(1);
+    b.origin.lat_deg = stmt->ColumnDouble(2);
+    b.origin.lon_deg = stmt->ColumnDouble(3);
+    b.origin.alt_m = stmt->ColumnDouble(4);
+    if (std::optional<std::string> traffic = stmt->ColumnOptionalText(5)) {
+      b.traffic = TrafficFromText(*traffic);
+      if (!b.traffic) return data_loss("unknown traffic " + Quote(*traffic));
+    }
+    stored.imported_unix_ms = stmt->ColumnInt64(6);
+    stored.source_geojson = stmt->ColumnText(7);
+  }
+  {
+    STORAGE_ASSIGN_OR_RETURN(
+        Statement * stmt,
+        db.Cached("SELECT level_index, name, elevation_m, height_m FROM levels "
+                  "WHERE building_id = ?1 ORDER BY ordinal"),
+        context + ": levels");
+    ResetOnExit reset(stmt);
+    stmt->BindText(1, building_id);
+    while (true) {
+      STORAGE_ASSIGN_OR_RETURN(bool row, stmt->Step(), context + ": levels");
+      if (!row) break;
+      Level& l = b.levels.emplace_back();
+      l.index = stmt->ColumnInt(0);
+      l.name = stmt->ColumnText(1);
+      l.elevation_m = stmt->ColumnOptionalDouble(2);
+      l.height_m = stmt->ColumnOptionalDouble(3);
+    }
+  }
+  {
+    STORAGE_ASSIGN_OR_RETURN(Statement * stmt,
+                             db.Cached("SELECT room_id, number, level_index, polygon FROM rooms "
+                                       "WHERE building_id = ?1 ORDER BY ordinal"),
+                             context + ": rooms");
+    ResetOnExit reset(stmt);
+    stmt->BindText(1, building_id);
+    while (true) {
+      STORAGE_ASSIGN_OR_RETURN(bool row, stmt->Step(), context + ": rooms");
+      if (!row) break;
+      Room& r = b.rooms.emplace_back();
+      r.id = stmt->ColumnText(0);
+      r.number = stmt->ColumnText(1);
+      r.level = stmt->ColumnInt(2);
+      STORAGE_ASSIGN_OR_RETURN(r.polygon, DecodePoints(stmt->ColumnBlob(3)),
+                               context + ": room " + Quote(r.id) + " polygon");
+    }
+  }
+  {
+    STORAGE_ASSIGN_OR_RETURN(
+        Statement * stmt,
+        db.Cached("SELECT door_id, text, level_index, east_m, north_m, corridor_bearing_deg, "
+                  "side FROM doors WHERE building_id = ?1 ORDER BY ordinal"),
+        context + ": doors");
+    ResetOnExit reset(stmt);
+    stmt->BindText(1, building_id);
+    while (true) {
+      STORAGE_ASSIGN_OR_RETURN(bool row, stmt->Step(), context + ": doors");
+      if (!row) break;
+      Door& d = b.doors.emplace_back();
+      d.id = stmt->ColumnText(0);
+      d.text = stmt->ColumnText(1);
+      d.level = stmt->ColumnInt(2);
+      d.position.east_m = stmt->ColumnDouble(3);
+      d.position.north_m = stmt->ColumnDouble(4);
+      d.corridor_bearing_deg = stmt->ColumnDouble(5);
+      const std::string side = stmt->ColumnText(6);
+      std::optional<DoorSide> parsed = SideFromText(side);
+      if (!parsed) return data_loss("door " + Quote(d.id) + ": unknown side " + Quote(side));
+      d.side = *parsed;
+    }
+  }
+  {
+    STORAGE_ASSIGN_OR_RETURN(Statement * stmt,
+                             db.Cached("SELECT corridor_id, level_index, polyline FROM corridors "
+                                       "WHERE building_id = ?1 ORDER BY ordinal"),
+                             context + ": corridors");
+    ResetOnExit reset(stmt);
+    stmt->BindText(1, building_id);
+    while (true) {
+      STORAGE_ASSIGN_OR_RETURN(bool row, stmt->Step(), context + ": corridors");
+      if (!row) break;
+      Corridor& c = b.corridors.emplace_back();
+      c.id = stmt->ColumnText(0);
+      c.level = stmt->ColumnInt(1);
+      STORAGE_ASSIGN_OR_RETURN(c.polyline, DecodePoints(stmt->ColumnBlob(2)),
+                               context + ": corridor " + Quote(c.id) + " polyline");
+    }
+  }
+  return stored;
+}
+
+StatusOr<std::vector<StoredBuilding>> ReadBuildings(Database& db, bool include_source_geojson) {
+  const std::string context = "buildings: load all";
+  std::vector<std::string> ids;
+  {
+    STORAGE_ASSIGN_OR_RETURN(Statement * stmt, db.Cached("SELECT id FROM buildings ORDER BY id"),
+                             context);
+    ResetOnExit reset(stmt);
+    while (true) {
+      STORAGE_ASSIGN_OR_RETURN(bool row, stmt->Step(), context);
+      if (!row) break;
+      ids.push_back(stmt->ColumnText(0));
+    }
+  }
+  std::vector<StoredBuilding> buildings;
+  buildings.reserve(ids.size());
+  for (const std::string& id : ids) {
+    STORAGE_ASSIGN_OR_RETURN(StoredBuilding b, ReadBuilding(db, id, include_source_geojson),
+                             context);
+    buildings.push_back(std::move(b));
+  }
+  return buildings;
+}
+
+StatusOr<std::vector<BuildingSummary>> ReadBuildingSummaries(Database& db) {
+  const std::string context = "buildings: list";
+  STORAGE_ASSIGN_OR_RETURN(
+      Statement * stmt,
+      db.Cached("SELECT b.id, b.name, b.origin_lat_deg, b.origin_lon_deg, b.origin_alt_m, "
+                "b.imported_unix_ms, "
+                "(SELECT count(*) FROM levels WHERE building_id = b.id), "
+                "(SELECT count(*) FROM rooms WHERE building_id = b.id), "
+                "(SELECT count(*) FROM doors WHERE building_id = b.id), "
+                "(SELECT count(*) FROM corridors WHERE building_id = b.id) "
+                "FROM buildings AS b ORDER BY b.id"),
+      context);
+  ResetOnExit reset(stmt);
+  std::vector<BuildingSummary> summaries;
+  while (true) {
+    STORAGE_ASSIGN_OR_RETURN(bool row, stmt->Step(), context);
+    if (!row) break;
+    BuildingSummary& s = summaries.emplace_back();
+    s.id = stmt->ColumnText(0);
+    s.name = stmt->ColumnText(1);
+    s.origin = {stmt->ColumnDouble(2), stmt->ColumnDouble(3), stmt->ColumnDouble(4)};
+    s.imported_unix_ms = stmt->ColumnInt64(5);
+    s.level_count = static_cast<size_t>(stmt->ColumnInt64(6));
+    s.room_count = static_cast<size_t>(stmt->ColumnInt64(7));
+    s.door_count = static_cast<size_t>(stmt->ColumnInt64(8));
+    s.corridor_count = static_cast<size_t>(stmt->ColumnInt64(9));
+  }
+  return summaries;
+}
+
+// ---------------------------------------------------------------------------
+// Point blobs
+
+std::string EncodePoints(std::span<const Point2> points) {
+  std::string out;
+  out.reserve(points.size() * 16);
+  for (const Point2& p : points) {
+    PutF64(out, p.east_m);
+    PutF64(out, p.north_m);
+  }
+  return out;
+}
+
+StatusOr<std::vector<Point2>> DecodePoints(std::string_view bytes) {
+  if (bytes.size() % 16 != 0) {
+    return Status(core::StatusCode::kDataLoss,
+                  "point list of " + std::to_string(bytes.size()) +
+                      " bytes is not a whole number of 16-byte points");
+  }
+  std::vector<Point2> points(bytes.size() / 16);
+  for (size_t i = 0; i < points.size(); ++i) {
+    points[i].east_m = GetF64(bytes.data() + 16 * i);
+    points[i].north_m = GetF64(bytes.data() + 16 * i + 8);
+  }
+  return points;
+}
+
+}  // namespace seamnav::storage::tables

@@ -1,0 +1,94 @@
+// The SQL of every Store operation on one connection, without threads or
+// queues: Store runs the writes on its writer connection inside batched
+// transactions and the reads on its read connections. Usable directly by
+// tools and tests that own a migrated Database.
+//
+// Writes expect an open transaction (or run in autocommit) and leave nothing
+// half-done only if the caller wraps them in a Savepoint/Transaction: a
+// failure may come after some rows were written. Reads that run several
+// statements should be wrapped in a read Transaction for one snapshot.
+// Statements are the connection's cached ones. Not thread-safe (see sqlite.h).
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/map/indoor_map.h"
+#include "core/status.h"
+#include "server/storage/records.h"
+#include "server/storage/sqlite.h"
+
+namespace seamnav::storage::tables {
+
+// A batch to append (Store::AppendBatch's arguments).
+struct BatchWrite {
+  std::string session_id;
+  int64_t sequence = 0;  // > 0
+  int64_t received_unix_ms = 0;
+  std::string payload;
+  std::vector<TrackPointRow> points;  // seq/batch_sequence are assigned, not read
+  int64_t first_t_ns = 0;             // sample time range of the batch, first <= last
+  int64_t last_t_ns = 0;
+};
+
+// Argument checks that need no database (INVALID_ARGUMENT naming the field).
+core::Status ValidateNewSession(const SessionRecord& session);
+core::Status ValidateBatch(const BatchWrite& batch);
+core::Status ValidateDevice(const DeviceRecord& device);
+// core::map::ValidateMap of a map holding just this building.
+core::Status ValidateBuilding(const core::map::Building& building);
+
+// The status AppendBatch returns for a sequence <= sessions.last_sequence:
+// FAILED_PRECONDITION whose message starts with kDuplicateBatchPrefix.
+inline constexpr std::string_view kDuplicateBatchPrefix = "duplicate batch";
+bool IsDuplicateBatch(const core::Status& status);
+
+// INSERT; FAILED_PRECONDITION if the id exists (or reprocessed_from does not).
+core::Status InsertSession(Database& db, const SessionRecord& session);
+// Sets closed_unix_ms unless already set (closing twice keeps the first
+// time); NOT_FOUND for an unknown session.
+core::Status CloseSession(Database& db, std::string_view session_id, int64_t closed_unix_ms);
+// Inserts the raw batch and its points (seq = point_count, point_count + 1,
+// ...) and advances the session's last_sequence, point_count, first_t_ns (if
+// unset) and last_t_ns. NOT_FOUND: unknown session; FAILED_PRECONDITION:
+// closed session, or a duplicate (IsDuplicateBatch).
+core::Status AppendBatch(Database& db, const BatchWrite& batch);
+// INSERT or replace the whole row.
+core::Status UpsertDevice(Database& db, const DeviceRecord& device);
+// Deletes the building (and, by cascade, its levels, rooms, doors and
+// corridors) if it exists, then inserts it.
+core::Status ReplaceBuilding(Database& db, const core::map::Building& building,
+                             std::string_view source_geojson, int64_t imported_unix_ms);
+
+// NOT_FOUND for an unknown id.
+core::StatusOr<SessionRecord> ReadSession(Database& db, std::string_view session_id);
+core::StatusOr<std::vector<SessionRecord>> ReadSessions(Database& db, const SessionFilter& filter);
+// Batches with sequence > after_sequence, ascending; at most `limit` (0 = all).
+// NOT_FOUND for an unknown session.
+core::StatusOr<std::vector<BatchRow>> ReadBatches(Database& db, std::string_view session_id,
+                                                  int64_t after_sequence, size_t limit);
+// Points with t_ns in [t_from_ns, t_to_ns) (unbounded sides when absent), in
+// seq order. NOT_FOUND for an unknown session.
+core::StatusOr<std::vector<TrackPointRow>> ReadTrack(Database& db, std::string_view session_id,
+                                                     std::optional<int64_t> t_from_ns,
+                                                     std::optional<int64_t> t_to_ns);
+core::StatusOr<std::optional<DeviceRecord>> ReadDevice(Database& db, std::string_view device_id);
+// NOT_FOUND for an unknown id. DATA_LOSS for rows this code cannot have
+// written (bad point blobs, unknown enum text, calibration text Import refuses).
+core::StatusOr<StoredBuilding> ReadBuilding(Database& db, std::string_view building_id,
+                                            bool include_source_geojson);
+// All buildings, id ascending.
+core::StatusOr<std::vector<StoredBuilding>> ReadBuildings(Database& db,
+                                                          bool include_source_geojson);
+core::StatusOr<std::vector<BuildingSummary>> ReadBuildingSummaries(Database& db);
+
+// Point lists as BLOBs: little-endian float64 (east_m, north_m) pairs.
+std::string EncodePoints(std::span<const core::map::Point2> points);
+// DATA_LOSS when the size is not a multiple of 16 bytes.
+core::StatusOr<std::vector<core::map::Point2>> DecodePoints(std::string_view bytes);
+
+}  // namespace seamnav::storage::tables

@@ -1,0 +1,482 @@
+// The service end to end: a real seamnav-server process, a real SQLite file,
+// real gRPC over loopback, the client library; walks from the simulator (and
+// an IPIN log when ../shared is present).
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "client/client.h"
+#include "client/remote.h"
+#include "client/replay.h"
+#include "client/sim_batches.h"
+#include "proto/wire/session_engine.h"
+#include "tests/util/server_process.h"
+#include "tests/util/test_data.h"
+
+namespace seamnav {
+namespace {
+
+using testing::ServerProcess;
+using testing::TempDir;
+
+v1::OpenSession OpenFor(const client::SimulatedWalk& walk, const std::string& device) {
+  v1::OpenSession open;
+  open.set_device_id(device);
+  open.set_fresh_device(true);
+  *open.mutable_start() = walk.start;
+  return open;
+}
+
+const client::SimulatedWalk& Walk() {
+  static const client::SimulatedWalk walk = [] {
+    auto w = client::SimulateWalk("mixed", 7, 1'000'000'000);
+    EXPECT_TRUE(w.ok()) << w.status().ToString();
+    return *w;
+  }();
+  return walk;
+}
+
+// The same batches through a local engine with the server's defaults.
+std::vector<v1::TrackPoint> LocalTrack(const client::SimulatedWalk& walk,
+                                       const v1::OpenSession& open) {
+  wire::SessionParams params;
+  EXPECT_TRUE(wire::ParamsFromOpen(open, &params).ok());
+  auto engine = wire::SessionEngine::Create(std::move(params));
+  EXPECT_TRUE(engine.ok());
+  std::vector<v1::TrackPoint> points;
+  for (const auto& b : walk.batches) {
+    v1::BatchUpdate u;
+    EXPECT_TRUE((*engine)->Apply(b, &u).ok());
+    for (const auto& p : u.points()) points.push_back(p);
+  }
+  return points;
+}
+
+std::vector<v1::TrackPoint> StoredTrack(const std::string& address, const std::string& session) {
+  v1::GetTrackRequest request;
+  request.set_session_id(session);
+  auto points = client::GetTrack(client::Connect(address), request);
+  EXPECT_TRUE(points.ok()) << points.status().ToString();
+  return points.ok() ? *points : std::vector<v1::TrackPoint>{};
+}
+
+void ExpectSameTrack(const std::vector<v1::TrackPoint>& got,
+                     const std::vector<v1::TrackPoint>& want) {
+  ASSERT_EQ(got.size(), want.size());
+  for (size_t i = 0; i < got.size(); ++i) {
+    ASSERT_EQ(got[i].SerializeAsString(), want[i].SerializeAsString())
+        << "point " << i << "\n got: " << got[i].ShortDebugString()
+        << "\nwant: " << want[i].ShortDebugString();
+  }
+}
+
+class Service : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = TempDir("service");
+    db_ = dir_ + "/seamnav.db";
+    ASSERT_TRUE(server_.Start(db_, 0, {"--no-ocr"})) << server_.error();
+    channel_ = client::Connect(server_.address());
+  }
+
+  std::string dir_, db_;
+  ServerProcess server_;
+  std::shared_ptr<grpc::Channel> channel_;
+};
+
+TEST_F(Service, LiveUpdatesAndStoredTrackEqualTheLocalEngine) {
+  const auto& walk = Walk();
+  const auto open = OpenFor(walk, "phone-a");
+  auto stream = client::SessionStream::Open(channel_, open);
+  ASSERT_TRUE(stream.ok()) << stream.status().ToString();
+  std::vector<v1::TrackPoint> live;
+  uint64_t expected_seq = 1;
+  (*stream)->set_on_update([&](const v1::BatchUpdate& u) {
+    EXPECT_EQ(u.sequence(), expected_seq++);
+    EXPECT_FALSE(u.has_problem()) << u.problem().message();
+    for (const auto& p : u.points()) live.push_back(p);
+  });
+  for (const auto& b : walk.batches) ASSERT_TRUE((*stream)->Send(b).ok());
+  ASSERT_TRUE((*stream)->Close().ok());
+  const auto local = LocalTrack(walk, open);
+  ASSERT_GT(local.size(), 300u);
+  ExpectSameTrack(live, local);
+  ExpectSameTrack(StoredTrack(server_.address(), (*stream)->session_id()), local);
+}
+
+TEST_F(Service, ClientKilledMidStreamResumesWithoutGapsOrDuplicates) {
+  const auto& walk = Walk();
+  const auto open = OpenFor(walk, "phone-b");
+  std::string session;
+  const size_t half = walk.batches.size() / 2;
+  {
+    auto stream = client::SessionStream::Open(channel_, open);
+    ASSERT_TRUE(stream.ok());
+    session = (*stream)->session_id();
+    for (size_t i = 0; i < half; ++i) ASSERT_TRUE((*stream)->Send(walk.batches[i]).ok());
+    (*stream)->Abandon();  // unacknowledged batches may or may not have landed
+  }
+  auto resumed = client::SessionStream::Resume(channel_, session);
+  ASSERT_TRUE(resumed.ok()) << resumed.status().ToString();
+  const uint64_t held = (*resumed)->opened().last_sequence();
+  EXPECT_LE(held, half);
+  EXPECT_GE(held + 8, half);  // at most the in-flight window was lost
+  // Resend from the first batch the server does not hold, plus one it holds
+  // (a client unsure of its last ack): that one must be a duplicate.
+  int duplicates = 0;
+  (*resumed)->set_on_update([&](const v1::BatchUpdate& u) { duplicates += u.duplicate(); });
+  const size_t from = held > 0 ? held - 1 : 0;
+  for (size_t i = from; i < walk.batches.size(); ++i) {
+    ASSERT_TRUE((*resumed)->Send(walk.batches[i]).ok());
+  }
+  ASSERT_TRUE((*resumed)->Close().ok());
+  EXPECT_EQ(duplicates, held > 0 ? 1 : 0);
+  ExpectSameTrack(StoredTrack(server_.address(), session), LocalTrack(walk, open));
+}
+
+TEST_F(Service, ServerKilledMidStreamRestartsAndTheResumedTrackEqualsAnUninterruptedRun) {
+  const auto& walk = Walk();
+  const auto open = OpenFor(walk, "phone-c");
+  client::StreamOptions options;
+  options.reconnect_delay = std::chrono::milliseconds(100);
+  auto stream = client::SessionStream::Open(channel_, open, options);
+  ASSERT_TRUE(stream.ok());
+  const size_t cut = walk.batches.size() / 3;
+  for (size_t i = 0; i < cut; ++i) ASSERT_TRUE((*stream)->Send(walk.batches[i]).ok());
+  const int port = server_.port();
+  server_.Kill();  // SIGKILL: no drain, no flush
+  ASSERT_TRUE(server_.Start(db_, port, {"--no-ocr"})) << server_.error();
+  for (size_t i = cut; i < walk.batches.size(); ++i) {
+    ASSERT_TRUE((*stream)->Send(walk.batches[i]).ok()) << "batch " << i;
+  }
+  ASSERT_TRUE((*stream)->Close().ok());
+  EXPECT_GE((*stream)->reconnects(), 1);
+  ExpectSameTrack(StoredTrack(server_.address(), (*stream)->session_id()), LocalTrack(walk, open));
+}
+
+TEST_F(Service, ReprocessReproducesTheStoredTrackAndExportsParse) {
+  const auto& walk = Walk();
+  const auto open = OpenFor(walk, "phone-d");
+  auto stream = client::SessionStream::Open(channel_, open);
+  ASSERT_TRUE(stream.ok());
+  for (const auto& b : walk.batches) ASSERT_TRUE((*stream)->Send(b).ok());
+  ASSERT_TRUE((*stream)->Close().ok());
+  const std::string session = (*stream)->session_id();
+
+  auto tracks = v1::Tracks::NewStub(channel_);
+  {
+    grpc::ClientContext context;
+    v1::ReprocessRequest request;
+    request.set_session_id(session);
+    request.set_store(true);
+    v1::ReprocessResponse response;
+    ASSERT_TRUE(tracks->ReprocessSession(&context, request, &response).ok());
+    EXPECT_TRUE(response.identical_to_stored());
+    EXPECT_EQ(response.max_position_difference_m(), 0.0);
+    EXPECT_EQ(response.batches(), static_cast<int64_t>(walk.batches.size()));
+    ASSERT_FALSE(response.new_session_id().empty());
+    ExpectSameTrack(StoredTrack(server_.address(), response.new_session_id()),
+                    StoredTrack(server_.address(), session));
+  }
+  {
+    // Other options give another track (the ladder's pure PDR rung).
+    grpc::ClientContext context;
+    v1::ReprocessRequest request;
+    request.set_session_id(session);
+    request.mutable_options()->set_fusion(v1::NavigatorOverrides::FUSION_PDR);
+    v1::ReprocessResponse response;
+    ASSERT_TRUE(tracks->ReprocessSession(&context, request, &response).ok());
+    EXPECT_FALSE(response.identical_to_stored()) << response.ShortDebugString();
+  }
+  for (auto format : {v1::ExportTrackRequest::FORMAT_GPX, v1::ExportTrackRequest::FORMAT_GEOJSON,
+                      v1::ExportTrackRequest::FORMAT_CSV}) {
+    grpc::ClientContext context;
+    v1::ExportTrackRequest request;
+    request.set_session_id(session);
+    request.set_format(format);
+    v1::ExportTrackResponse response;
+    ASSERT_TRUE(tracks->ExportTrack(&context, request, &response).ok());
+    EXPECT_GT(response.point_count(), 300);
+    const std::string& c = response.content();
+    if (format == v1::ExportTrackRequest::FORMAT_GPX) {
+      EXPECT_NE(c.find("<gpx"), std::string::npos);
+      EXPECT_NE(c.find("version=\"1.1\""), std::string::npos);
+      EXPECT_NE(c.find("http://www.topografix.com/GPX/1/1"), std::string::npos);
+      EXPECT_NE(c.find("<trkpt"), std::string::npos);
+    } else if (format == v1::ExportTrackRequest::FORMAT_GEOJSON) {
+      EXPECT_NE(c.find("FeatureCollection"), std::string::npos);
+    } else {
+      EXPECT_EQ(c.rfind("t_s,east_m,north_m", 0), 0u);
+    }
+  }
+  {
+    grpc::ClientContext context;
+    v1::ListSessionsRequest request;
+    request.set_device_id("phone-d");
+    v1::ListSessionsResponse response;
+    ASSERT_TRUE(tracks->ListSessions(&context, request, &response).ok());
+    ASSERT_EQ(response.sessions_size(), 2);  // the session and its reprocessed copy
+  }
+}
+
+// ------------------------------------------------------------- bad input
+
+grpc::Status FirstRequestStatus(const std::shared_ptr<grpc::Channel>& channel,
+                                const v1::NavigateRequest& first) {
+  auto stub = v1::Navigation::NewStub(channel);
+  grpc::ClientContext context;
+  auto stream = stub->Navigate(&context);
+  stream->Write(first);
+  stream->WritesDone();
+  v1::NavigateResponse r;
+  while (stream->Read(&r)) {
+  }
+  return stream->Finish();
+}
+
+TEST(SessionEngine, FusionOverridesChangeTheTrack) {
+  const auto& walk = Walk();
+  auto open = OpenFor(walk, "x");
+  const auto full = LocalTrack(walk, open);
+  open.mutable_options()->set_fusion(v1::NavigatorOverrides::FUSION_PDR);
+  const auto pdr = LocalTrack(walk, open);
+  ASSERT_EQ(full.size(), pdr.size());
+  int differ = 0;
+  for (size_t i = 0; i < full.size(); ++i)
+    differ += full[i].SerializeAsString() != pdr[i].SerializeAsString();
+  EXPECT_GT(differ, 100);
+}
+
+TEST(SessionEngine, NmeaOnlyPhonesAreFusedLikePhonesWithFixes) {
+  sim::SimOptions options;
+  options.gnss.emit_fix = false;
+  auto nmea_only = client::SimulateWalk("outdoor_loop", 3, 1'000'000'000, options);
+  ASSERT_TRUE(nmea_only.ok());
+  const auto track = LocalTrack(*nmea_only, OpenFor(*nmea_only, "x"));
+  int fused = 0;
+  for (const auto& p : track) fused += p.source() == v1::POSITION_SOURCE_FUSED;
+  EXPECT_GT(fused, static_cast<int>(track.size()) / 2);
+}
+
+TEST_F(Service, StreamLevelErrorsHavePreciseCodes) {
+  v1::NavigateRequest batch_first;
+  batch_first.mutable_batch()->set_sequence(1);
+  auto s = FirstRequestStatus(channel_, batch_first);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_NE(s.error_message().find("open or resume"), std::string::npos);
+
+  v1::NavigateRequest unknown;
+  unknown.mutable_resume()->set_session_id("no-such-session");
+  s = FirstRequestStatus(channel_, unknown);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::NOT_FOUND);
+
+  v1::NavigateRequest no_device;
+  no_device.mutable_open();
+  s = FirstRequestStatus(channel_, no_device);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(s.error_message().find("device_id"), std::string::npos);
+
+  v1::NavigateRequest bad_start;
+  bad_start.mutable_open()->set_device_id("x");
+  bad_start.mutable_open()->mutable_start()->set_lat_deg(123);
+  s = FirstRequestStatus(channel_, bad_start);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(s.error_message().find("start.lat_deg"), std::string::npos);
+
+  auto maps = v1::Maps::NewStub(channel_);
+  grpc::ClientContext context;
+  v1::ImportMapRequest request;
+  request.set_geojson(R"({"type":"FeatureCollection","features":[{"type":"Feature",
+      "geometry":{"type":"Point","coordinates":[118.78,32.02]},
+      "properties":{"feature_type":"building","id":"b","levels":[]}}]})");
+  v1::ImportMapResponse response;
+  s = maps->ImportMap(&context, request, &response);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << s.error_message();
+  // The service still works.
+  EXPECT_TRUE(client::CheckHealth(channel_).ok());
+}
+
+TEST_F(Service, BadBatchesAreAnsweredAndTheStreamGoesOn) {
+  v1::OpenSession open;
+  open.set_device_id("phone-e");
+  auto stream = client::SessionStream::Open(channel_, open);
+  ASSERT_TRUE(stream.ok());
+  std::vector<v1::BatchUpdate> updates;
+  (*stream)->set_on_update([&](const v1::BatchUpdate& u) { updates.push_back(u); });
+  const int64_t t0 = 5'000'000'000;
+  auto good = [&](uint64_t seq, int64_t start_ns) {
+    v1::SensorBatch b;
+    b.set_sequence(seq);
+    b.set_t0_ns(start_ns);
+    auto* a = b.mutable_accel_mps2();
+    for (int i = 0; i < 50; ++i) {
+      a->add_dt_ns(i == 0 ? 0 : 20'000'000);
+      a->add_x(0.1f);
+      a->add_y(0.2f);
+      a->add_z(9.8f);
+    }
+    return b;
+  };
+  // 1: NaN and impossible samples, a malformed NMEA sentence: dropped, counted.
+  v1::SensorBatch b1 = good(1, t0);
+  b1.mutable_accel_mps2()->set_x(3, std::nanf(""));
+  b1.mutable_accel_mps2()->set_z(4, 1e6f);
+  auto* g = b1.mutable_gyro_radps();
+  g->add_dt_ns(0);
+  g->add_x(INFINITY);
+  g->add_y(0);
+  g->add_z(0);
+  auto* n = b1.add_nmea();
+  n->set_t_ns(t0);
+  n->set_sentence("$GPGGA,garbage*00");
+  ASSERT_TRUE((*stream)->Send(b1).ok());
+  // 2: parallel arrays of different lengths: the whole batch is refused.
+  v1::SensorBatch b2 = good(2, t0 + 1'000'000'000);
+  b2.mutable_accel_mps2()->add_x(1.0f);
+  ASSERT_TRUE((*stream)->Send(b2).ok());
+  // 2 again (not applied the first time), oversized.
+  v1::SensorBatch b3 = good(2, t0 + 1'000'000'000);
+  for (int i = 0; i < 25'000; ++i) {
+    b3.mutable_gyro_radps()->add_dt_ns(1000);
+    b3.mutable_gyro_radps()->add_x(0);
+    b3.mutable_gyro_radps()->add_y(0);
+    b3.mutable_gyro_radps()->add_z(0);
+  }
+  ASSERT_TRUE((*stream)->Send(b3).ok());
+  // 2 once more, with time going backwards: those samples are dropped.
+  v1::SensorBatch b4 = good(2, t0 - 10'000'000'000);
+  ASSERT_TRUE((*stream)->Send(b4).ok());
+  // 5: a gap (3 and 4 missing).
+  ASSERT_TRUE((*stream)->Send(good(5, t0 + 3'000'000'000)).ok());
+  // 3: good, applied.
+  ASSERT_TRUE((*stream)->Send(good(3, t0 + 2'000'000'000)).ok());
+  // 3 again: a duplicate.
+  ASSERT_TRUE((*stream)->Send(good(3, t0 + 2'000'000'000)).ok());
+  ASSERT_TRUE((*stream)->Close().ok());
+
+  ASSERT_EQ(updates.size(), 7u);
+  EXPECT_FALSE(updates[0].has_problem());
+  EXPECT_EQ(updates[0].samples().dropped(), 4);  // NaN, 1e6 m/s^2, Inf gyro, bad NMEA
+  EXPECT_EQ(updates[0].samples().applied(), 48);
+  std::string reasons;
+  for (const auto& r : updates[0].drop_reasons()) reasons += r + "\n";
+  EXPECT_NE(reasons.find("accel_mps2[3]"), std::string::npos) << reasons;
+  EXPECT_NE(reasons.find("gyro_radps[0]"), std::string::npos) << reasons;
+  EXPECT_NE(reasons.find("exceeds the limit"), std::string::npos) << reasons;
+  EXPECT_NE(reasons.find("nmea[0]: checksum"), std::string::npos) << reasons;
+
+  ASSERT_TRUE(updates[1].has_problem());
+  EXPECT_EQ(updates[1].problem().code(), static_cast<int>(grpc::StatusCode::INVALID_ARGUMENT));
+  EXPECT_NE(updates[1].problem().message().find("accel_mps2"), std::string::npos);
+
+  ASSERT_TRUE(updates[2].has_problem());
+  EXPECT_NE(updates[2].problem().message().find("limit 20000"), std::string::npos)
+      << updates[2].problem().message();
+
+  EXPECT_FALSE(updates[3].has_problem());
+  EXPECT_EQ(updates[3].samples().dropped(), 50);
+  EXPECT_NE(updates[3].drop_reasons(0).find("back in time"), std::string::npos);
+
+  ASSERT_TRUE(updates[4].has_problem());
+  EXPECT_EQ(updates[4].problem().code(), static_cast<int>(grpc::StatusCode::FAILED_PRECONDITION));
+  EXPECT_NE(updates[4].problem().message().find("expected 3"), std::string::npos);
+
+  EXPECT_FALSE(updates[5].has_problem());
+  EXPECT_EQ(updates[5].samples().applied(), 50);
+  EXPECT_TRUE(updates[6].duplicate());
+
+  auto stored = client::GetTrack(channel_, [&] {
+    v1::GetTrackRequest r;
+    r.set_session_id((*stream)->session_id());
+    return r;
+  }());
+  ASSERT_TRUE(stored.ok());
+  v1::ListSessionsResponse list;
+  grpc::ClientContext context;
+  v1::ListSessionsRequest lr;
+  lr.set_device_id("phone-e");
+  ASSERT_TRUE(v1::Tracks::NewStub(channel_)->ListSessions(&context, lr, &list).ok());
+  ASSERT_EQ(list.sessions_size(), 1);
+  EXPECT_EQ(list.sessions(0).last_sequence(), 3u);
+}
+
+TEST_F(Service, DoorTextStartsTheWalkAtTheDoor) {
+  v1::OpenSession open;
+  open.set_device_id("phone-f");
+  open.set_building_id("building-a");
+  auto stream = client::SessionStream::Open(channel_, open);
+  ASSERT_TRUE(stream.ok());
+  std::vector<v1::BatchUpdate> updates;
+  (*stream)->set_on_update([&](const v1::BatchUpdate& u) { updates.push_back(u); });
+  v1::SensorBatch b;
+  b.set_sequence(1);
+  b.set_t0_ns(1'000'000'000);
+  auto* d = b.add_doors();
+  d->set_t_ns(1'000'000'000);
+  d->set_text("Room 1-03");
+  ASSERT_TRUE((*stream)->Send(b).ok());
+  ASSERT_TRUE((*stream)->Close().ok());
+  ASSERT_EQ(updates.size(), 1u);
+  ASSERT_EQ(updates[0].doors_size(), 1);
+  const auto& m = updates[0].doors(0);
+  EXPECT_TRUE(m.applied()) << m.message();
+  EXPECT_EQ(m.door_text(), "103");
+  EXPECT_GT(m.score(), 0.8);
+}
+
+TEST(ServiceLimits, SessionsPastTheLimitAreRefused) {
+  const std::string dir = TempDir("limits");
+  ServerProcess server;
+  ASSERT_TRUE(server.Start(dir + "/s.db", 0, {"--no-ocr", "--max-sessions", "1"}))
+      << server.error();
+  auto channel = client::Connect(server.address());
+  v1::OpenSession open;
+  open.set_device_id("one");
+  auto first = client::SessionStream::Open(channel, open);
+  ASSERT_TRUE(first.ok());
+  open.set_device_id("two");
+  auto second = client::SessionStream::Open(channel, open);
+  ASSERT_FALSE(second.ok());
+  EXPECT_NE(second.status().message().find("RESOURCE_EXHAUSTED"), std::string::npos)
+      << second.status().message();
+  EXPECT_EQ(server.Terminate(), 0);  // SIGTERM drains cleanly with a session open
+}
+
+// ------------------------------------------------------ a recorded log
+
+TEST(ServiceData, IpinLogThroughTheServerEqualsOffline) {
+  SEAMNAV_REQUIRE_DATA("ipin2023");
+  std::filesystem::path log;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(data_dir)) {
+    if (e.path().filename().string().find("Trial51") != std::string::npos &&
+        e.path().extension() == ".txt") {
+      log = e.path();
+      break;
+    }
+  }
+  if (log.empty()) GTEST_SKIP() << "no Trial51 log under " << data_dir;
+  const std::string dir = TempDir("ipin");
+  ServerProcess server;
+  ASSERT_TRUE(server.Start(dir + "/s.db", 0, {"--no-ocr"})) << server.error();
+  client::ReplayOptions options;
+  options.input = log;
+  options.start_from_first_posi = true;
+  ASSERT_TRUE(client::ReplayOfflineToCsv(options, dir + "/offline.csv").ok());
+  client::RemoteReplayOptions remote;
+  remote.server = server.address();
+  ASSERT_EQ(client::ReplayToServer(options, remote, dir + "/server.csv"), 0);
+  auto read = [](const std::string& p) {
+    std::ifstream in(p);
+    std::stringstream s;
+    s << in.rdbuf();
+    return s.str();
+  };
+  const std::string offline = read(dir + "/offline.csv"), served = read(dir + "/server.csv");
+  EXPECT_GT(offline.size(), 10'000u);
+  EXPECT_EQ(offline, served);  // same rows; positions identical, within 1 mm a fortiori
+}
+
+}  // namespace
+}  // namespace seamnav
