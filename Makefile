@@ -9,8 +9,11 @@ export BUILD_DIR
 build:
 	scripts/bootstrap
 
+# The service with its embedded defaults: ./var/seamnav.db (created, the demo
+# campus map imported on first start), 127.0.0.1:50051, in the foreground.
 run: build
-	$(BUILD_DIR)/server/seamnav-server --listen $(SEAMNAV_LISTEN)
+	mkdir -p var
+	$(BUILD_DIR)/server/seamnav-server --listen $(SEAMNAV_LISTEN) --db var/seamnav.db
 
 test: build
 	ctest --test-dir $(BUILD_DIR) --output-on-failure -j 2

@@ -2,10 +2,12 @@
 // real gRPC over loopback, the client library; walks from the simulator (and
 // an IPIN log when ../shared is present).
 #include <filesystem>
+#include <thread>
 #include <fstream>
 #include <sstream>
 
 #include <gtest/gtest.h>
+#include <leptonica/allheaders.h>
 
 #include "client/client.h"
 #include "client/remote.h"
@@ -424,6 +426,112 @@ TEST_F(Service, DoorTextStartsTheWalkAtTheDoor) {
   EXPECT_TRUE(m.applied()) << m.message();
   EXPECT_EQ(m.door_text(), "103");
   EXPECT_GT(m.score(), 0.8);
+}
+
+// A photo of a door sign: Leptonica's built-in font, scaled up, slightly
+// rotated, JPEG-encoded (as a phone camera would deliver it).
+std::string DoorPhoto(const std::string& text) {
+  L_BMF* bmf = bmfCreate(nullptr, 20);
+  Pix* canvas = pixCreate(600, 120, 32);
+  pixSetAllArbitrary(canvas, 0xF2F0E600);
+  l_int32 width = 0, overflow = 0;
+  pixSetTextline(canvas, bmf, text.c_str(), 0x19191E00, 24, 70, &width, &overflow);
+  bmfDestroy(&bmf);
+  BOX* box = boxCreate(0, 0, width + 48, 110);
+  Pix* plate = pixClipRectangle(canvas, box, nullptr);
+  boxDestroy(&box);
+  Pix* big = pixScale(plate, 2.5f, 2.5f);
+  Pix* rotated = pixRotate(big, 0.04f, L_ROTATE_AREA_MAP, L_BRING_IN_WHITE, 0, 0);
+  l_uint8* data = nullptr;
+  size_t size = 0;
+  pixWriteMem(&data, &size, rotated, IFF_JFIF_JPEG);
+  std::string bytes(reinterpret_cast<const char*>(data), size);
+  lept_free(data);
+  pixDestroy(&canvas);
+  pixDestroy(&plate);
+  pixDestroy(&big);
+  pixDestroy(&rotated);
+  return bytes;
+}
+
+TEST(ServiceOcr, DoorPhotoIsReadMatchedAndStartsTheWalk) {
+  const std::string dir = TempDir("ocr");
+  ServerProcess server;
+  ASSERT_TRUE(server.Start(dir + "/s.db")) << server.error();
+  v1::OpenSession open;
+  open.set_device_id("phone-ocr");
+  open.set_building_id("building-a");
+  auto stream = client::SessionStream::Open(client::Connect(server.address()), open);
+  ASSERT_TRUE(stream.ok());
+  std::vector<v1::BatchUpdate> updates;
+  (*stream)->set_on_update([&](const v1::BatchUpdate& u) { updates.push_back(u); });
+  v1::SensorBatch b;
+  b.set_sequence(1);
+  b.set_t0_ns(1'000'000'000);
+  auto* d = b.add_doors();
+  d->set_t_ns(1'000'000'000);
+  d->set_image(DoorPhoto("Room 114"));
+  ASSERT_TRUE((*stream)->Send(b).ok());
+  ASSERT_TRUE((*stream)->Close().ok());
+  ASSERT_EQ(updates.size(), 1u);
+  ASSERT_EQ(updates[0].doors_size(), 1);
+  const auto& m = updates[0].doors(0);
+  if (m.message().find("no OCR") != std::string::npos) GTEST_SKIP() << m.message();
+  EXPECT_TRUE(m.applied()) << m.ShortDebugString();
+  EXPECT_EQ(m.door_text(), "114") << m.ShortDebugString();
+  EXPECT_GT(m.ocr_confidence(), 0.5);
+  EXPECT_GT(m.score(), 0.8);
+}
+
+TEST(ServiceDevices, WhatADeviceLearnedIsReusedByItsNextSession) {
+  const std::string dir = TempDir("devices");
+  ServerProcess server;
+  ASSERT_TRUE(server.Start(dir + "/s.db", 0, {"--no-ocr"})) << server.error();
+  auto channel = client::Connect(server.address());
+  auto walk = client::SimulateWalk("outdoor_loop", 5, 1'000'000'000);
+  ASSERT_TRUE(walk.ok());
+  v1::OpenSession open = OpenFor(*walk, "phone-learns");
+  open.set_fresh_device(false);
+  {
+    auto stream = client::SessionStream::Open(channel, open);
+    ASSERT_TRUE(stream.ok());
+    EXPECT_FALSE((*stream)->opened().has_step_length_m());
+    for (const auto& batch : walk->batches) ASSERT_TRUE((*stream)->Send(batch).ok());
+    ASSERT_TRUE((*stream)->Close().ok());
+  }
+  // The device row is written when the stream detaches; give it a moment.
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  auto again = client::SessionStream::Open(channel, open);
+  ASSERT_TRUE(again.ok());
+  EXPECT_TRUE((*again)->opened().has_step_length_m());
+  EXPECT_NEAR((*again)->opened().step_length_m(), 0.72, 0.15);
+  EXPECT_NE((*again)->opened().mag_calibration(), "none");
+  (*again)->Abandon();
+}
+
+TEST(ServiceIdle, IdleSessionsAreClosedAndCanBeResumed) {
+  const std::string dir = TempDir("idle");
+  ServerProcess server;
+  ASSERT_TRUE(server.Start(dir + "/s.db", 0, {"--no-ocr", "--idle-timeout-s", "1"}))
+      << server.error();
+  auto channel = client::Connect(server.address());
+  auto stub = v1::Navigation::NewStub(channel);
+  grpc::ClientContext context;
+  auto raw = stub->Navigate(&context);
+  v1::NavigateRequest first;
+  first.mutable_open()->set_device_id("phone-idle");
+  ASSERT_TRUE(raw->Write(first));
+  v1::NavigateResponse opened;
+  ASSERT_TRUE(raw->Read(&opened));
+  const std::string session = opened.opened().session_id();
+  v1::NavigateResponse more;
+  EXPECT_FALSE(raw->Read(&more));  // the server ends the silent stream
+  const grpc::Status s = raw->Finish();
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << s.error_message();
+  auto resumed = client::SessionStream::Resume(channel, session);
+  ASSERT_TRUE(resumed.ok()) << resumed.status().ToString();
+  EXPECT_EQ((*resumed)->opened().last_sequence(), 0u);
+  (*resumed)->Abandon();
 }
 
 TEST(ServiceLimits, SessionsPastTheLimitAreRefused) {
