@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <cstdlib>
 #include <filesystem>
 #include <mutex>
 #include <numbers>
@@ -669,12 +670,14 @@ StatusOr<std::unique_ptr<DoorOcr>> DoorOcr::Create(const DoorOcrOptions& options
     if (options.silence_library_output) api->SetVariable("debug_file", "/dev/null");
     const char* datapath = options.tessdata_dir.empty() ? nullptr : options.tessdata_dir.c_str();
     if (api->Init(datapath, options.language.c_str(), tesseract::OEM_LSTM_ONLY) != 0) {
-      const std::string where =
-          options.tessdata_dir.empty()
-              ? "Tesseract's default tessdata directory (TESSDATA_PREFIX, else the compiled-in "
-                "path; Debian: /usr/share/tesseract-ocr/5/tessdata from tesseract-ocr-" +
-                    languages.front() + ")"
-              : "'" + options.tessdata_dir + "'";
+      std::string where = "'" + options.tessdata_dir + "'";
+      if (options.tessdata_dir.empty()) {
+        const char* prefix = std::getenv("TESSDATA_PREFIX");
+        where = prefix != nullptr ? "TESSDATA_PREFIX='" + std::string(prefix) + "'"
+                                  : "Tesseract's compiled-in tessdata directory (Debian: "
+                                    "/usr/share/tesseract-ocr/5/tessdata from tesseract-ocr-" +
+                                        languages.front() + ")";
+      }
       return core::FailedPrecondition("Tesseract could not load language '" + options.language +
                                       "' (LSTM model) from " + where);
     }
