@@ -7,8 +7,9 @@ seamnav_target_settings(seamnav_logs)
 
 add_subdirectory(sim)
 
-# Offline replay: a log through the navigator into the track CSV.
-add_library(seamnav_replay STATIC replay.cc track_csv.cc eval.cc)
+# Offline replay: a log through the navigator into the track CSV; scoring
+# tracks against ground truth (eval, `seamnav eval`).
+add_library(seamnav_replay STATIC replay.cc track_csv.cc eval.cc eval_cli.cc)
 target_include_directories(seamnav_replay PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(seamnav_replay PUBLIC seamnav_logs seamnav_core seamnav_wire)
 seamnav_target_settings(seamnav_replay)
@@ -21,7 +22,7 @@ seamnav_target_settings(seamnav_experiment)
 
 # The client library: a resuming Navigate stream, Tracks/Maps/health helpers
 # and the commands that talk to a server.
-add_library(seamnav_client STATIC client.cc remote.cc sim_batches.cc)
+add_library(seamnav_client STATIC client.cc remote.cc sim_batches.cc simulate.cc)
 target_include_directories(seamnav_client PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(seamnav_client PUBLIC seamnav_replay seamnav_sim seamnav_wire seamnav_proto gRPC::grpc++)
 seamnav_target_settings(seamnav_client)
@@ -29,4 +30,10 @@ seamnav_target_settings(seamnav_client)
 find_package(CLI11 CONFIG REQUIRED)
 add_executable(seamnav seamnav_main.cc)
 target_link_libraries(seamnav PRIVATE seamnav_client seamnav_replay seamnav_experiment CLI11::CLI11)
+# Indoor maps from GeoJSON files (`replay --map`) when the server's formats
+# module is built (SEAMNAV_BUILD_SERVER).
+if(TARGET seamnav_formats)
+  target_link_libraries(seamnav PRIVATE seamnav_formats)
+  target_compile_definitions(seamnav PRIVATE SEAMNAV_HAVE_MAP_GEOJSON=1)
+endif()
 seamnav_target_settings(seamnav)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 
 #include "core/geo/wgs84.h"
 
@@ -42,7 +43,8 @@ core::StatusOr<PositionScore> ScoreTrack(const std::vector<TrackPoint>& track,
       lon = a.lon_deg + f * (b.lon_deg - a.lon_deg);
     }
     score.errors_m.push_back(core::geo::HaversineDistanceM(lat, lon, p.lat_deg, p.lon_deg));
-    const TrackPoint& nearest = (std::llabs(p.t_ns - a.t_ns) <= std::llabs(b.t_ns - p.t_ns)) ? a : b;
+    const TrackPoint& nearest =
+        (std::llabs(p.t_ns - a.t_ns) <= std::llabs(b.t_ns - p.t_ns)) ? a : b;
     if (p.floor && nearest.floor) {
       ++score.floor_points;
       score.floor_hits += *p.floor == *nearest.floor;
@@ -57,8 +59,197 @@ core::StatusOr<PositionScore> ScoreTrack(const std::vector<TrackPoint>& track,
   score.p75_m = Percentile(score.errors_m, 75);
   score.max_m = *std::max_element(score.errors_m.begin(), score.errors_m.end());
   score.final_m = score.errors_m.back();
-  score.final_pct_of_distance = score.distance_m > 0 ? 100.0 * score.final_m / score.distance_m : 0.0;
+  score.final_pct_of_distance =
+      score.distance_m > 0 ? 100.0 * score.final_m / score.distance_m : 0.0;
   return score;
+}
+
+namespace {
+
+using core::detect::Mode;
+
+// Index of the latest row at or before t_ns, or -1.
+template <typename Row>
+long HeldIndex(const std::vector<Row>& rows, int64_t t_ns) {
+  const auto it = std::upper_bound(rows.begin(), rows.end(), t_ns,
+                                   [](int64_t t, const Row& r) { return t < r.t_ns; });
+  return static_cast<long>(it - rows.begin()) - 1;
+}
+
+template <typename Row>
+bool Sorted(const std::vector<Row>& rows) {
+  for (size_t i = 1; i < rows.size(); ++i) {
+    if (rows[i].t_ns < rows[i - 1].t_ns) return false;
+  }
+  return true;
+}
+
+// The track's mode at t_ns (latest row with a mode at or before it).
+std::optional<Mode> TrackModeAt(const std::vector<EvalTrackPoint>& track, int64_t t_ns) {
+  for (long i = HeldIndex(track, t_ns); i >= 0; --i) {
+    if (track[static_cast<size_t>(i)].mode) return track[static_cast<size_t>(i)].mode;
+  }
+  return std::nullopt;
+}
+
+std::optional<bool> TruthIndoorAt(const std::vector<EvalTruthPoint>& truth, int64_t t_ns) {
+  for (long i = HeldIndex(truth, t_ns); i >= 0; --i) {
+    if (truth[static_cast<size_t>(i)].indoor) return truth[static_cast<size_t>(i)].indoor;
+  }
+  return std::nullopt;
+}
+
+ModeScore ScoreModes(const std::vector<EvalTrackPoint>& track,
+                     const std::vector<EvalTruthPoint>& truth, int64_t from_ns, int64_t to_ns) {
+  ModeScore m;
+  for (int64_t t = from_ns; t <= to_ns; t += 1'000'000'000) {
+    const auto want = TruthIndoorAt(truth, t);
+    const auto got = TrackModeAt(track, t);
+    if (!want || !got) continue;
+    ++m.seconds;
+    (*want ? m.truth_indoor_seconds : m.truth_outdoor_seconds) += 1;
+    if (*got == Mode::kUnknown) {
+      ++m.unknown;
+    } else if ((*got == Mode::kIndoor) == *want) {
+      ++m.correct;
+    } else if (*want) {
+      ++m.indoor_as_outdoor;
+    } else {
+      ++m.outdoor_as_indoor;
+    }
+  }
+  return m;
+}
+
+std::vector<ModeTransition> ScoreTransitions(const std::vector<EvalTrackPoint>& track,
+                                             const std::vector<EvalTruthPoint>& truth) {
+  // The true changes of mode.
+  std::vector<ModeTransition> out;
+  std::optional<bool> current;
+  for (const auto& r : truth) {
+    if (!r.indoor) continue;
+    if (current && *r.indoor != *current) out.push_back({r.t_ns, *r.indoor, std::nullopt});
+    current = r.indoor;
+  }
+  const int64_t track_begin = track.front().t_ns, track_end = track.back().t_ns;
+  for (size_t k = 0; k < out.size(); ++k) {
+    ModeTransition& tr = out[k];
+    if (tr.t_ns < track_begin || tr.t_ns > track_end) continue;  // outside the track: missed
+    const Mode want = tr.to_indoor ? Mode::kIndoor : Mode::kOutdoor;
+    const int64_t window_begin = k > 0 ? out[k - 1].t_ns : track_begin;
+    const int64_t window_end = k + 1 < out.size() ? out[k + 1].t_ns : INT64_MAX;
+    long i = HeldIndex(track, tr.t_ns);
+    if (i >= 0 && track[static_cast<size_t>(i)].mode == want) {
+      // Already switched: back to the start of the run in the new mode.
+      while (i > 0) {
+        const auto& prev = track[static_cast<size_t>(i - 1)];
+        if (prev.t_ns <= window_begin || (prev.mode && *prev.mode != want)) break;
+        --i;
+      }
+      tr.latency_ns = std::max(track[static_cast<size_t>(i)].t_ns, window_begin) - tr.t_ns;
+      continue;
+    }
+    for (size_t j = static_cast<size_t>(i + 1); j < track.size(); ++j) {
+      if (track[j].t_ns >= window_end) break;
+      if (track[j].mode == want) {
+        tr.latency_ns = track[j].t_ns - tr.t_ns;
+        break;
+      }
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+EvalTruthPoint TruthAt(const std::vector<EvalTruthPoint>& truth, int64_t t_ns) {
+  const long i = HeldIndex(truth, t_ns);
+  if (i < 0) return truth.front();
+  const EvalTruthPoint& a = truth[static_cast<size_t>(i)];
+  if (static_cast<size_t>(i) + 1 >= truth.size() || a.t_ns == t_ns) return a;
+  const EvalTruthPoint& b = truth[static_cast<size_t>(i) + 1];
+  EvalTruthPoint p = a;
+  p.t_ns = t_ns;
+  if (b.t_ns > a.t_ns) {
+    const double f = static_cast<double>(t_ns - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);
+    p.lat_deg = a.lat_deg + f * (b.lat_deg - a.lat_deg);
+    p.lon_deg = a.lon_deg + f * (b.lon_deg - a.lon_deg);
+    if (a.distance_m && b.distance_m)
+      p.distance_m = *a.distance_m + f * (*b.distance_m - *a.distance_m);
+  }
+  return p;
+}
+
+core::StatusOr<Evaluation> Evaluate(const std::vector<EvalTrackPoint>& track,
+                                    const std::vector<EvalTruthPoint>& truth) {
+  if (track.empty()) return core::FailedPrecondition("the track has no rows");
+  if (truth.empty()) return core::FailedPrecondition("the truth has no rows");
+  if (!Sorted(track)) return core::InvalidArgument("track not sorted by time");
+  if (!Sorted(truth)) return core::InvalidArgument("truth not sorted by time");
+  Evaluation e;
+  e.track_rows = static_cast<int>(track.size());
+  e.truth_rows = static_cast<int>(truth.size());
+
+  std::vector<TrackPoint> geo;
+  for (const auto& p : track) {
+    if (p.lat_deg && p.lon_deg) geo.push_back({p.t_ns, *p.lat_deg, *p.lon_deg, p.floor});
+  }
+  if (!geo.empty()) {
+    std::vector<TruthPoint> points;
+    bool all_distance = true;
+    const EvalTruthPoint* last_scored = nullptr;
+    for (const auto& r : truth) {
+      all_distance = all_distance && r.distance_m.has_value();
+      if (!r.score_position) continue;
+      points.push_back({r.t_ns, r.lat_deg, r.lon_deg, r.floor});
+      if (r.t_ns >= geo.front().t_ns && r.t_ns <= geo.back().t_ns) last_scored = &r;
+    }
+    auto score = ScoreTrack(geo, points);
+    if (!score.ok()) return score.status();
+    if (all_distance && last_scored != nullptr) {
+      score->distance_m = *last_scored->distance_m - *truth.front().distance_m;
+      score->final_pct_of_distance =
+          score->distance_m > 0 ? 100.0 * score->final_m / score->distance_m : 0.0;
+    }
+    e.position = std::move(*score);
+  }
+
+  const bool truth_has_mode =
+      std::any_of(truth.begin(), truth.end(), [](const auto& r) { return r.indoor.has_value(); });
+  const bool track_has_mode =
+      std::any_of(track.begin(), track.end(), [](const auto& p) { return p.mode.has_value(); });
+  if (truth_has_mode && track_has_mode) {
+    const int64_t from = std::max(track.front().t_ns, truth.front().t_ns);
+    const int64_t to = std::min(track.back().t_ns, truth.back().t_ns);
+    e.mode = ScoreModes(track, truth, from, to);
+    e.transitions = ScoreTransitions(track, truth);
+    double sum_s = 0.0;
+    int n = 0;
+    for (const auto& t : e.transitions) {
+      if (!t.latency_ns) {
+        ++e.missed_transitions;
+        continue;
+      }
+      sum_s += std::abs(static_cast<double>(*t.latency_ns)) * 1e-9;
+      ++n;
+    }
+    if (n > 0) e.mean_abs_latency_s = sum_s / n;
+  }
+
+  // Steps: the track's last count against the truth's at that time.
+  const EvalTrackPoint* last_steps = nullptr;
+  for (const auto& p : track) {
+    if (p.step_count) last_steps = &p;
+  }
+  if (last_steps != nullptr) {
+    for (long i = HeldIndex(truth, last_steps->t_ns); i >= 0; --i) {
+      const auto& r = truth[static_cast<size_t>(i)];
+      if (!r.step_count) continue;
+      e.steps = StepScore{*r.step_count, *last_steps->step_count};
+      break;
+    }
+  }
+  return e;
 }
 
 }  // namespace seamnav::client

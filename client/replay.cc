@@ -5,6 +5,8 @@
 #include <cstdio>
 #include <fstream>
 
+#include <google/protobuf/util/json_util.h>
+
 #include "client/logs/ipin_log.h"
 #include "client/track_csv.h"
 #include "proto/wire/batch_codec.h"
@@ -37,7 +39,8 @@ core::StatusOr<std::optional<logs::TruthPoint>> FirstTruthPoint(const std::files
 
 core::StatusOr<LogFormat> ParseLogFormat(const std::string& name) {
   if (name == "ipin") return LogFormat::kIpin;
-  return core::InvalidArgument("--format must be one of: ipin; got '" + name + "'");
+  if (name == "native") return LogFormat::kNative;
+  return core::InvalidArgument("--format must be one of: ipin, native; got '" + name + "'");
 }
 
 core::StatusOr<core::StartPose> ParseStart(const std::string& text) {
@@ -81,8 +84,65 @@ core::StatusOr<core::StartPose> ParseStart(const std::string& text) {
   return s;
 }
 
+namespace {
+
+core::StatusOr<ReplaySummary> ReadNativeBatches(
+    const ReplayOptions& options, const std::function<core::Status(v1::SensorBatch)>& sink) {
+  if (options.start_from_first_posi) {
+    return core::InvalidArgument(
+        "--start-from-first-posi needs POSI lines (ipin logs); a native recording carries its "
+        "start in its batches");
+  }
+  std::ifstream in(options.input);
+  if (!in) return core::NotFound("cannot read " + options.input.string());
+  ReplaySummary summary;
+  constexpr size_t kMaxWarnings = 20;
+  auto warn = [&](int64_t line, const std::string& what) {
+    if (summary.warnings.size() < kMaxWarnings) {
+      summary.warnings.push_back("line " + std::to_string(line) + ": " + what);
+    }
+  };
+  // One batch is held back: only the last one ends the walk.
+  std::optional<v1::SensorBatch> held;
+  uint64_t sequence = 0;
+  auto emit = [&](bool last) -> core::Status {
+    if (!held) return core::Status::Ok();
+    held->set_sequence(++sequence);
+    held->set_end_of_walk(last);
+    ++summary.batches;
+    v1::SensorBatch b = std::move(*held);
+    held.reset();
+    return sink(std::move(b));
+  };
+  std::string line;
+  int64_t n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    const size_t first = line.find_first_not_of(" \t\r");
+    if (first == std::string::npos || line[first] == '#') continue;
+    v1::SensorBatch batch;
+    const auto parsed = google::protobuf::util::JsonStringToMessage(line, &batch);
+    if (!parsed.ok()) {
+      const auto why = parsed.message();
+      warn(n, "not a SensorBatch: " + std::string(why.data(), why.size()));
+      continue;
+    }
+    ++summary.records;
+    if (auto s = emit(false); !s.ok()) return s;
+    held = std::move(batch);
+  }
+  if (in.bad())
+    return core::Status(core::StatusCode::kDataLoss, "read error on " + options.input.string());
+  if (!held) return core::FailedPrecondition(options.input.string() + " holds no SensorBatch");
+  if (auto s = emit(true); !s.ok()) return s;
+  return summary;
+}
+
+}  // namespace
+
 core::StatusOr<ReplaySummary> ReadLogBatches(
     const ReplayOptions& options, const std::function<core::Status(v1::SensorBatch)>& sink) {
+  if (options.format == LogFormat::kNative) return ReadNativeBatches(options, sink);
   if (options.start && options.start_from_first_posi) {
     return core::InvalidArgument("--start and --start-from-first-posi are mutually exclusive");
   }
@@ -162,6 +222,8 @@ core::StatusOr<ReplaySummary> ReplayOffline(
   wire::SessionParams params;
   params.navigator = options.navigator;
   params.start = options.start;
+  params.map = options.map;
+  params.building_id = options.building_id;
   ReplaySummary counts;
   params.on_update = [&](const core::NavUpdate& u) {
     ++counts.updates;
@@ -183,11 +245,20 @@ core::StatusOr<ReplaySummary> ReplayOffline(
   auto engine = wire::SessionEngine::Create(std::move(params));
   if (!engine.ok()) return engine.status();
   v1::BatchUpdate update;
+  std::vector<std::string> door_warnings;
   auto summary = ReadLogBatches(options, [&](v1::SensorBatch batch) {
     update.Clear();
-    return (*engine)->Apply(batch, &update);
+    auto s = (*engine)->Apply(batch, &update);
+    for (const auto& d : update.doors()) {
+      if (!d.applied()) {
+        door_warnings.push_back("batch " + std::to_string(batch.sequence()) + ": door '" +
+                                d.read_text() + "' not applied: " + d.message());
+      }
+    }
+    return s;
   });
   if (!summary.ok()) return summary.status();
+  for (auto& w : door_warnings) summary->warnings.push_back(std::move(w));
   summary->updates = counts.updates;
   summary->indoor_seconds = counts.indoor_seconds;
   summary->outdoor_seconds = counts.outdoor_seconds;

@@ -1,20 +1,33 @@
 // Offline replay: runs a recorded log through the navigator and writes the
 // track CSV (see track_csv.h).
+//
+// Log formats:
+//   ipin    GetSensorData (IPIN competition) logs, client/logs/ipin_log.h.
+//   native  the project's own recording (`seamnav simulate --record`): one
+//           seamnav.v1.SensorBatch per line in proto3 JSON (the canonical
+//           JSON mapping, google::protobuf::util::MessageToJsonString, one
+//           line per message), in the order the batches were sent. Blank
+//           lines and lines starting with '#' are skipped. The batches are
+//           replayed as recorded (batch_period_ns does not apply), re-sequenced
+//           1, 2, ... and only the last keeps end_of_walk (it is set there if
+//           the recording was cut short). Times are the phone's t_ns.
 #pragma once
 
 #include <filesystem>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "core/map/indoor_map.h"
 #include "core/navigator.h"
 #include "core/status.h"
 #include "seamnav/v1/navigation.pb.h"
 
 namespace seamnav::client {
 
-enum class LogFormat { kIpin };
+enum class LogFormat { kIpin, kNative };
 
 core::StatusOr<LogFormat> ParseLogFormat(const std::string& name);
 
@@ -28,8 +41,14 @@ struct ReplayOptions {
   // Anchor at the log's first ground-truth point (IPIN POSI), at its time.
   bool start_from_first_posi = false;
   core::NavigatorOptions navigator;
-  // The log is cut into batches of this much log time, as a phone sends them.
+  // The log is cut into batches of this much log time, as a phone sends them
+  // (ipin; a native recording keeps its own batches).
   int64_t batch_period_ns = 1'000'000'000;
+  // Resolves the door observations of a native recording offline (the
+  // server uses its own maps); may be null: doors are then not applied and
+  // a warning says so.
+  std::shared_ptr<const core::map::IndoorMap> map;
+  std::optional<std::string> building_id;  // door lookup hint, as OpenSession's
 };
 
 struct ReplaySummary {
@@ -47,6 +66,9 @@ struct ReplaySummary {
 // ...; the last one has end_of_walk; the --start-from-first-posi anchor rides
 // in the batch at its time) and hands each to `sink`; a sink error stops the
 // replay. --start is not in the batches: it belongs to the session's opening.
+// Native recordings: a line that is not a SensorBatch is skipped with a
+// warning naming the line (records counts the batches read);
+// start_from_first_posi is INVALID_ARGUMENT (they have no POSI lines).
 core::StatusOr<ReplaySummary> ReadLogBatches(
     const ReplayOptions& options, const std::function<core::Status(v1::SensorBatch)>& sink);
 

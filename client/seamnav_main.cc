@@ -1,24 +1,57 @@
 // seamnav: the command line.
-//   seamnav replay (--offline | --server HOST:PORT) --format ipin --input LOG --out TRACK.csv
+//   seamnav replay (--offline | --server HOST:PORT) --format ipin|native --input LOG --out
+//   TRACK.csv
 //                  [--start LAT,LON[,FLOOR[,HEADING_DEG]]] [--start-from-first-posi]
+//                  [--map GEOJSON] [--building ID]
+//   seamnav simulate --server HOST:PORT --route NAME [--seed N] [--rate HZ] [--speed X | --fast]
+//                  [--record FILE] [--out TRACK.csv]
+//   seamnav eval --track TRACK.csv (--ipin LOG | --truth TRUTH.csv | --reference REF.csv) [--json]
 //   seamnav tracks list|get|export --server HOST:PORT ...
 //   seamnav maps import|list|find-door --server HOST:PORT ...
 //   seamnav health --server HOST:PORT
 //   seamnav experiment paper-tables [--seeds N] [--seed S]
 #include <cstdio>
+#include <fstream>
+#include <sstream>
 #include <string>
 
 #include <CLI/CLI.hpp>
 
+#include "client/eval_cli.h"
 #include "client/experiment.h"
 #include "client/remote.h"
 #include "client/replay.h"
+#include "client/sim/route.h"
+#include "client/simulate.h"
+#ifdef SEAMNAV_HAVE_MAP_GEOJSON
+#include "server/formats/map_geojson.h"
+#endif
 
 namespace {
 
+// An indoor map from a GeoJSON file (docs/map-schema.md).
+seamnav::core::StatusOr<std::shared_ptr<const seamnav::core::map::IndoorMap>> LoadMap(
+    const std::string& path) {
+#ifdef SEAMNAV_HAVE_MAP_GEOJSON
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return seamnav::core::NotFound("cannot read " + path);
+  std::stringstream text;
+  text << in.rdbuf();
+  auto map = seamnav::formats::ParseMapGeoJson(text.str());
+  if (!map.ok()) return map.status();
+  auto indoor = seamnav::core::map::IndoorMap::Create(std::move(*map));
+  if (!indoor.ok()) return indoor.status();
+  return std::make_shared<const seamnav::core::map::IndoorMap>(std::move(*indoor));
+#else
+  return seamnav::core::FailedPrecondition("--map " + path +
+                                           ": this build has no GeoJSON map reader (built "
+                                           "without the server's formats module)");
+#endif
+}
+
 int RunReplay(bool offline, const std::string& server, const std::string& format,
               const std::string& input, const std::string& out, const std::string& start,
-              bool first_posi) {
+              bool first_posi, const std::string& map_file, const std::string& building) {
   using seamnav::client::ReplayOptions;
   if (offline == !server.empty()) {
     std::fprintf(stderr, "seamnav replay: give exactly one of --offline and --server\n");
@@ -41,10 +74,24 @@ int RunReplay(bool offline, const std::string& server, const std::string& format
     o.start = *s;
   }
   o.start_from_first_posi = first_posi;
+  if (!building.empty()) o.building_id = building;
   if (!server.empty()) {
+    if (!map_file.empty()) {
+      std::fprintf(stderr, "seamnav replay: --map is for --offline (the server has its maps)\n");
+      return 2;
+    }
     seamnav::client::RemoteReplayOptions remote;
     remote.server = server;
+    if (!building.empty()) remote.building_id = building;
     return seamnav::client::ReplayToServer(o, remote, out);
+  }
+  if (!map_file.empty()) {
+    auto map = LoadMap(map_file);
+    if (!map.ok()) {
+      std::fprintf(stderr, "seamnav replay: %s\n", map.status().message().c_str());
+      return 1;
+    }
+    o.map = *map;
   }
   auto summary = seamnav::client::ReplayOfflineToCsv(o, out);
   if (!summary.ok()) {
@@ -74,7 +121,10 @@ int main(int argc, char** argv) {
   std::string format = "ipin", input, out, start, replay_server;
   replay->add_flag("--offline", offline, "run the navigator in this process (no server)");
   replay->add_option("--server", replay_server, "stream to a seamnav server at HOST:PORT");
-  replay->add_option("--format", format, "log format: ipin")->capture_default_str();
+  replay
+      ->add_option("--format", format,
+                   "log format: ipin (GetSensorData), native (seamnav simulate --record)")
+      ->capture_default_str();
   replay->add_option("--input", input, "the recorded log")->required()->check(CLI::ExistingFile);
   replay->add_option("--out", out, "the track CSV to write")->required();
   auto* start_opt =
@@ -83,6 +133,56 @@ int main(int argc, char** argv) {
       ->add_flag("--start-from-first-posi", first_posi,
                  "anchor at the log's first ground-truth point (IPIN POSI)")
       ->excludes(start_opt);
+  std::string replay_map, replay_building;
+  replay->add_option("--map", replay_map,
+                     "indoor map GeoJSON for door observations (--offline; e.g. "
+                     "maps/demo_campus.geojson)");
+  replay->add_option("--building", replay_building, "building id hint for door lookup");
+
+  auto* simulate =
+      app.add_subcommand("simulate", "stream a simulated walk through a server and score it live");
+  seamnav::client::SimulateOptions sim;
+  bool fast = false;
+  std::string record, sim_out;
+  simulate->add_option("--server", sim.server, "the seamnav server, HOST:PORT")
+      ->capture_default_str();
+  simulate->add_option("--route", sim.route, "demo route")
+      ->required()
+      ->check(CLI::IsMember(seamnav::sim::DemoRouteNames()));
+  simulate->add_option("--seed", sim.seed, "simulation seed")->capture_default_str();
+  simulate->add_option("--rate", sim.imu_rate_hz, "IMU (accelerometer, gyroscope) rate, Hz")
+      ->capture_default_str()
+      ->check(CLI::Range(10.0, 1000.0));
+  auto* speed_opt =
+      simulate
+          ->add_option("--speed", sim.speed, "pace at this multiple of real time (1: real time)")
+          ->check(CLI::PositiveNumber);
+  simulate->add_flag("--fast", fast, "send as fast as the server answers (default)")
+      ->excludes(speed_opt);
+  simulate->add_option("--record", record,
+                       "write the stream (SensorBatch JSON lines) to FILE and its truth to "
+                       "FILE.truth.csv");
+  simulate->add_option("--out", sim_out, "write the stored track CSV here");
+  simulate->add_flag("!--no-door-start", sim.door_start,
+                     "indoor_corridor: start from a start fix, not from door 103");
+
+  auto* eval = app.add_subcommand("eval", "score a track CSV against ground truth");
+  seamnav::client::EvalCommandOptions eval_options;
+  std::string eval_track, eval_ipin, eval_truth, eval_reference;
+  eval->add_option("--track", eval_track, "the track CSV (seamnav replay / simulate --out)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  auto* ipin_opt = eval->add_option("--ipin", eval_ipin, "an IPIN log: its POSI lines")
+                       ->check(CLI::ExistingFile);
+  auto* truth_opt =
+      eval->add_option("--truth", eval_truth, "a simulator truth file (simulate --record)")
+          ->check(CLI::ExistingFile);
+  auto* reference_opt = eval->add_option("--reference", eval_reference,
+                                         "reference points t_s,lat_deg,lon_deg[,floor]")
+                            ->check(CLI::ExistingFile);
+  ipin_opt->excludes(truth_opt)->excludes(reference_opt);
+  truth_opt->excludes(reference_opt);
+  eval->add_flag("--json", eval_options.json, "one JSON object instead of text");
 
   auto* experiment = app.add_subcommand("experiment", "regenerate the paper's experiments");
   experiment->require_subcommand(1);
@@ -149,7 +249,21 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   namespace c = seamnav::client;
   if (replay->parsed()) {
-    return RunReplay(offline, replay_server, format, input, out, start, first_posi);
+    return RunReplay(offline, replay_server, format, input, out, start, first_posi, replay_map,
+                     replay_building);
+  }
+  if (simulate->parsed()) {
+    sim.record = record;
+    sim.out_csv = sim_out;
+    if (fast) sim.speed = 0.0;
+    return c::RunSimulate(sim);
+  }
+  if (eval->parsed()) {
+    eval_options.track = eval_track;
+    if (ipin_opt->count()) eval_options.ipin = eval_ipin;
+    if (truth_opt->count()) eval_options.truth = eval_truth;
+    if (reference_opt->count()) eval_options.reference = eval_reference;
+    return c::RunEval(eval_options);
   }
   if (tracks_list->parsed()) return c::TracksList(server, device, limit);
   if (tracks_get->parsed()) {

@@ -2,4 +2,3 @@
 seamnav_test(service_test SOURCES server/service_test.cc LIBS seamnav_client seamnav_wire PkgConfig::LEPTONICA)
 target_compile_definitions(service_test PRIVATE SEAMNAV_SERVER_BIN="$<TARGET_FILE:seamnav-server>")
 add_dependencies(service_test seamnav-server)
-set_tests_properties(${service_test_TESTS} PROPERTIES RUN_SERIAL TRUE)
