@@ -109,7 +109,11 @@ void Navigator::SetStart(const StartPose& start) {
     heading_absolute_ = true;
   }
   if (ekf_.initialised()) {
-    SeedEkf(last_t_ns_, 0.0, 0.0, start.accuracy_m, CurrentHeadingRad(), geo::DegToRad(10.0));
+    // With the start's heading when it has one: the filter's own may be
+    // anything from before the walk began.
+    SeedEkf(last_t_ns_, 0.0, 0.0, start.accuracy_m,
+            start.heading_deg ? geo::DegToRad(*start.heading_deg) : CurrentHeadingRad(),
+            geo::DegToRad(start.heading_deg ? 5.0 : 10.0));
   }
   detector_.SetPosition(start.lat_deg, start.lon_deg);
   UpdateFieldModel(start.lat_deg, start.lon_deg, start.alt_m);
