@@ -146,6 +146,13 @@ core::StatusOr<std::vector<v1::TrackPoint>> LoadPoints(storage::Store& store,
   return points;
 }
 
+// The sample-time span a batch covered, for the sessions table: from the
+// engine's last sample before it (or the batch's t0) to its last sample.
+std::pair<int64_t, int64_t> BatchSpan(int64_t before_ns, int64_t t0_ns, int64_t last_ns) {
+  const int64_t first = std::min(before_ns == 0 ? t0_ns : before_ns, last_ns);
+  return {first, std::max(first, last_ns)};
+}
+
 }  // namespace
 
 core::Status ServiceOptions::Validate() const {
@@ -547,14 +554,13 @@ void StreamState::ProcessBatch(uint64_t ticket, const v1::SensorBatch& batch) {
       std::vector<storage::TrackPointRow> rows;
       rows.reserve(static_cast<size_t>(update->points_size()));
       for (const auto& p : update->points()) rows.push_back(ToRow(p));
-      const int64_t last = session->engine->last_t_ns();
-      const int64_t first = std::min(before == 0 ? batch.t0_ns() : before, last);
+      const auto [first, last] = BatchSpan(before, batch.t0_ns(), session->engine->last_t_ns());
       const bool ended = session->engine->ended();
       // Queued under the session's lock, so batches reach the store in the
       // order they were applied whichever stream applied them.
       core_->store().AppendBatch(
           session->id, static_cast<int64_t>(seq), batch.SerializeAsString(), std::move(rows), first,
-          std::max(first, last),
+          last,
           [self = shared_from_this(), ticket, session, seq, ended, core = core_,
            response = std::move(response)](core::Status s) mutable {
             {
@@ -770,7 +776,7 @@ grpc::Status ServiceCore::OpenSession(const v1::OpenSession& open,
 
 core::StatusOr<std::unique_ptr<wire::SessionEngine>> ServiceCore::Rebuild(
     const storage::SessionRecord& record, const v1::NavigatorOverrides* overrides,
-    std::vector<v1::TrackPoint>* points, int64_t* batches) {
+    const BatchFn& on_batch, int64_t* batches) {
   v1::OpenSession open;
   if (!open.ParseFromString(record.open_request)) {
     return core::Status(core::StatusCode::kDataLoss,
@@ -788,7 +794,7 @@ core::StatusOr<std::unique_ptr<wire::SessionEngine>> ServiceCore::Rebuild(
     auto rows = store_->LoadBatches(record.session_id, after, 256);
     if (!rows.ok()) return rows.status();
     if (rows->empty()) break;
-    for (const auto& row : *rows) {
+    for (auto& row : *rows) {
       v1::SensorBatch batch;
       if (!batch.ParseFromString(row.payload)) {
         return core::Status(core::StatusCode::kDataLoss, "raw_batches: batch " +
@@ -796,16 +802,18 @@ core::StatusOr<std::unique_ptr<wire::SessionEngine>> ServiceCore::Rebuild(
                                                              record.session_id + " does not parse");
       }
       v1::BatchUpdate update;
+      const int64_t before = (*engine)->last_t_ns();
       if (auto s = (*engine)->Apply(batch, &update); !s.ok()) {
         // Stored batches were accepted once; refusing now means the options
         // changed the limits. Report it rather than silently skip.
         return core::FailedPrecondition("batch " + std::to_string(row.sequence) +
                                         " is refused now: " + s.message());
       }
-      if (points != nullptr) {
-        for (auto& p : *update.mutable_points()) points->push_back(std::move(p));
-      }
       after = row.sequence;
+      if (on_batch) {
+        const auto [first, last] = BatchSpan(before, batch.t0_ns(), (*engine)->last_t_ns());
+        on_batch(row, update, first, last);
+      }
       ++count;
     }
   }
@@ -867,7 +875,7 @@ grpc::Status ServiceCore::ResumeSession(const v1::ResumeSession& resume,
             "session limit reached (" + std::to_string(options_.max_sessions) + " live sessions)"};
   }
   int64_t batches = 0;
-  auto engine = Rebuild(*record, nullptr, nullptr, &batches);
+  auto engine = Rebuild(*record, nullptr, {}, &batches);
   if (!engine.ok()) return ToGrpcStatus(engine.status());
   auto fresh = std::make_shared<LiveSession>();
   fresh->id = record->session_id;
@@ -1126,11 +1134,42 @@ grpc::ServerUnaryReactor* TracksService::ReprocessSession(grpc::CallbackServerCo
     auto record = core_->store().LoadSession(request->session_id());
     if (!record.ok()) return ToGrpcStatus(record.status());
     const bool overridden = request->has_options();
+    // Stored as a new session holding the same raw batches and the new points.
+    storage::SessionRecord copy;
+    if (request->store()) {
+      copy.session_id = NewSessionId();
+      copy.device_id = record->device_id;
+      copy.building_id = record->building_id;
+      v1::OpenSession open;
+      (void)open.ParseFromString(record->open_request);
+      if (overridden) *open.mutable_options() = request->options();
+      copy.open_request = open.SerializeAsString();
+      copy.initial_state = record->initial_state;
+      copy.reprocessed_from = record->session_id;
+      if (auto s = core_->store().CreateSessionSync(copy); !s.ok()) return ToGrpcStatus(s);
+    }
     std::vector<v1::TrackPoint> points;
     int64_t batches = 0;
-    auto engine =
-        core_->Rebuild(*record, overridden ? &request->options() : nullptr, &points, &batches);
+    auto engine = core_->Rebuild(
+        *record, overridden ? &request->options() : nullptr,
+        [&](storage::BatchRow& row, v1::BatchUpdate& update, int64_t first, int64_t last) {
+          if (request->store()) {
+            std::vector<storage::TrackPointRow> rows;
+            for (const auto& p : update.points()) rows.push_back(ToRow(p));
+            core_->store().AppendBatch(copy.session_id, row.sequence, std::move(row.payload),
+                                       std::move(rows), first, last, nullptr);
+          }
+          for (auto& p : *update.mutable_points()) points.push_back(std::move(p));
+        },
+        &batches);
     if (!engine.ok()) return ToGrpcStatus(engine.status());
+    if (request->store()) {
+      if (record->closed_unix_ms) {
+        core_->store().CloseSession(copy.session_id, NowUnixMs(), nullptr);
+      }
+      if (auto s = core_->store().Flush(); !s.ok()) return ToGrpcStatus(s);
+      response->set_new_session_id(copy.session_id);
+    }
     response->set_batches(batches);
     response->set_point_count(static_cast<int64_t>(points.size()));
 
@@ -1151,49 +1190,6 @@ grpc::ServerUnaryReactor* TracksService::ReprocessSession(grpc::CallbackServerCo
     response->set_identical_to_stored(identical);
     response->set_max_position_difference_m(max_diff);
 
-    if (request->store()) {
-      // A new session holding the same raw batches and the new points.
-      storage::SessionRecord copy;
-      copy.session_id = NewSessionId();
-      copy.device_id = record->device_id;
-      copy.building_id = record->building_id;
-      v1::OpenSession open;
-      (void)open.ParseFromString(record->open_request);
-      if (overridden) *open.mutable_options() = request->options();
-      copy.open_request = open.SerializeAsString();
-      copy.initial_state = record->initial_state;
-      copy.reprocessed_from = record->session_id;
-      if (auto s = core_->store().CreateSessionSync(copy); !s.ok()) return ToGrpcStatus(s);
-      // Re-run batch by batch so each batch keeps its own points.
-      auto params_engine =
-          core_->Rebuild(copy, nullptr, nullptr, nullptr);  // empty: no batches yet
-      if (!params_engine.ok()) return ToGrpcStatus(params_engine.status());
-      auto& fresh = *params_engine;
-      int64_t after = 0;
-      while (true) {
-        auto rows = core_->store().LoadBatches(record->session_id, after, 256);
-        if (!rows.ok()) return ToGrpcStatus(rows.status());
-        if (rows->empty()) break;
-        for (auto& row : *rows) {
-          v1::SensorBatch batch;
-          (void)batch.ParseFromString(row.payload);
-          v1::BatchUpdate update;
-          const int64_t before = fresh->last_t_ns();
-          if (auto s = fresh->Apply(batch, &update); !s.ok()) return ToGrpcStatus(s);
-          std::vector<storage::TrackPointRow> out;
-          for (const auto& p : update.points()) out.push_back(ToRow(p));
-          const int64_t last = fresh->last_t_ns();
-          const int64_t first = std::min(before == 0 ? batch.t0_ns() : before, last);
-          core_->store().AppendBatch(copy.session_id, row.sequence, std::move(row.payload),
-                                     std::move(out), first, std::max(first, last), nullptr);
-          after = row.sequence;
-        }
-      }
-      if (record->closed_unix_ms)
-        core_->store().CloseSession(copy.session_id, NowUnixMs(), nullptr);
-      if (auto s = core_->store().Flush(); !s.ok()) return ToGrpcStatus(s);
-      response->set_new_session_id(copy.session_id);
-    }
     if (request->return_points()) {
       for (auto& p : points) *response->add_points() = std::move(p);
     }

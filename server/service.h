@@ -25,6 +25,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -103,11 +104,13 @@ class ServiceCore {
   void Detach(const std::shared_ptr<LiveSession>& session, const StreamState* stream);
 
   // Builds the engine of a stored session and runs its batches through it
-  // (resume after a restart, ReprocessSession). points: the track points the
-  // batches produce, if wanted.
+  // (resume after a restart, ReprocessSession); on_batch (may be empty) sees
+  // each stored batch with its update and the sample-time span it covered.
+  using BatchFn = std::function<void(storage::BatchRow& row, v1::BatchUpdate& update,
+                                     int64_t first_t_ns, int64_t last_t_ns)>;
   core::StatusOr<std::unique_ptr<wire::SessionEngine>> Rebuild(
       const storage::SessionRecord& record, const v1::NavigatorOverrides* overrides,
-      std::vector<v1::TrackPoint>* points, int64_t* batches);
+      const BatchFn& on_batch, int64_t* batches);
 
   ThreadPool& pool() { return *pool_; }
   Timer& timer() { return *timer_; }
