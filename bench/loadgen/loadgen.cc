@@ -18,6 +18,7 @@
 
 #include <grpcpp/grpcpp.h>
 
+#include "client/eval.h"
 #include "client/sim_batches.h"
 #include "seamnav/v1/navigation.grpc.pb.h"
 
@@ -198,14 +199,6 @@ class Phone final : public grpc::ClientBidiReactor<v1::NavigateRequest, v1::Navi
   std::atomic<bool> opened_{false};
   uint64_t next_ = 0;
 };
-
-double Percentile(std::vector<double>& v, double p) {
-  if (v.empty()) return 0.0;
-  const size_t k =
-      std::min(v.size() - 1, static_cast<size_t>(p / 100.0 * static_cast<double>(v.size())));
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-  return v[k];
-}
 
 }  // namespace
 
