@@ -24,10 +24,14 @@ Status Prefixed(const Status& s, const char* prefix) {
 
 const char* FusionLevelName(FusionLevel level) {
   switch (level) {
-    case FusionLevel::kPdr: return "pdr";
-    case FusionLevel::kPdrMagnetic: return "pdr+magnetometer";
-    case FusionLevel::kHeadingKf: return "heading-kf";
-    case FusionLevel::kFull: return "gnss+magnetometer+pdr";
+    case FusionLevel::kPdr:
+      return "pdr";
+    case FusionLevel::kPdrMagnetic:
+      return "pdr+magnetometer";
+    case FusionLevel::kHeadingKf:
+      return "heading-kf";
+    case FusionLevel::kFull:
+      return "gnss+magnetometer+pdr";
   }
   return "unknown";
 }
@@ -54,7 +58,8 @@ Status NavigatorOptions::Validate() const {
   if (declination_deg && !(std::abs(*declination_deg) <= 180)) {
     return bad("declination_deg", "in [-180, 180]", *declination_deg);
   }
-  if (!(gnss_uere_m > 0 && gnss_uere_m <= 100)) return bad("gnss_uere_m", "in (0, 100]", gnss_uere_m);
+  if (!(gnss_uere_m > 0 && gnss_uere_m <= 100))
+    return bad("gnss_uere_m", "in (0, 100]", gnss_uere_m);
   if (gnss_reseed_after_gated < 1 || gnss_reseed_after_gated > 1000) {
     return bad("gnss_reseed_after_gated", "in [1, 1000]", gnss_reseed_after_gated);
   }
@@ -107,6 +112,10 @@ void Navigator::SetStart(const StartPose& start) {
   // Fixes taken before the start are superseded by it.
   pending_fixes_.clear();
   dr_.Reset(0.0, 0.0);
+  dr_stepped_ = false;
+  // The walker is at the start now: steps taken before it (still inside the
+  // step detector) are not dead-reckoned from it.
+  dr_anchor_t_ns_ = last_t_ns_;
   anchor_sigma_m_ = start.accuracy_m;
   distance_at_anchor_m_ = dr_.distance_m();
   if (start.floor) (void)floor_.SetFloor(*start.floor);
@@ -211,23 +220,36 @@ double Navigator::CurrentHeadingRad() const {
     case FusionLevel::kFull:
       // Indoors the magnetometer is disturbed: the gated gyro heading carries
       // on from the last filtered heading (paper section III).
-      if ((outdoor || !have_gyro_) && heading_kf_.initialised()) return heading_kf_.heading_rad();
+      if ((outdoor || !have_gyro_) && heading_kf_.initialised()) return HeadingKfNowRad();
       break;
   }
   if (!have_gyro_ && have_mag_heading_) return last_mag_heading_rad_;
   return heading_.heading_rad();
 }
 
-void Navigator::SetGyroHeading(double heading_rad) {
+double Navigator::HeadingKfNowRad() const {
+  // The filter is predicted at the steps' reports: the gyro has turned since.
+  const double since = have_gyro_ && have_integrated_
+                           ? geo::WrapPi(heading_.heading_rad() - last_integrated_rad_)
+                           : 0.0;
+  return heading_kf_.heading_rad() + since;
+}
+
+void Navigator::SetGyroHeading(double heading_rad, bool carry_turn) {
   // Keep the turn accumulated since the last step in the filters' control
   // input across the jump.
   const double pending =
       have_integrated_ ? geo::WrapPi(heading_.heading_rad() - last_integrated_rad_) : 0.0;
   const double before = heading_.heading_rad();
-  heading_.SetHeading(heading_rad);
+  if (carry_turn) {
+    heading_.ShiftHeadingTo(heading_rad);
+  } else {
+    heading_.SetHeading(heading_rad);
+  }
   if (have_integrated_) last_integrated_rad_ = heading_.heading_rad() - pending;
   // The history moves with the heading: so does the EKF's reference in it.
   if (have_ekf_gyro_) ekf_gyro_rad_ += geo::WrapPi(heading_.heading_rad() - before);
+  if (dr_stepped_) dr_gyro_rad_ += geo::WrapPi(heading_.heading_rad() - before);
 }
 
 void Navigator::SetAllHeadings(double heading_rad, double sigma_rad, int64_t t_ns) {
@@ -242,10 +264,10 @@ void Navigator::SeedEkf(int64_t t_ns, double east_m, double north_m, double sigm
                         double heading_rad, double heading_sigma_rad) {
   const double sl = step_length_.step_length_m();
   const double sl_sigma = std::max(0.02, sl * step_length_.relative_sigma());
-  const Status s = ekf_.Initialise(
-      t_ns, east_m, north_m, sl, heading_rad,
-      filter::OutdoorEkf::DiagonalCovariance(std::max(sigma_m, 0.5), std::max(sigma_m, 0.5), sl_sigma,
-                                             std::max(heading_sigma_rad, geo::DegToRad(2.0))));
+  const Status s = ekf_.Initialise(t_ns, east_m, north_m, sl, heading_rad,
+                                   filter::OutdoorEkf::DiagonalCovariance(
+                                       std::max(sigma_m, 0.5), std::max(sigma_m, 0.5), sl_sigma,
+                                       std::max(heading_sigma_rad, geo::DegToRad(2.0))));
   if (!s.ok()) ++stats_.filter_failures;
   gnss_gated_in_row_ = 0;
   // Steps taken before t_ns are in the seed's position already.
@@ -268,12 +290,21 @@ void Navigator::OnModeChange(detect::Mode from, detect::Mode to, int64_t t_ns) {
       // longer believed.
       pending_fixes_.clear();
       dr_.Reset(ekf_.east_m(), ekf_.north_m());
+      // With the filter's last step as dead reckoning's: the output carried
+      // forward from there goes on as it was.
+      dr_stepped_ =
+          ekf_stepped_ && ekf_.t_ns() == ekf_last_step_t_ns_ && (!have_gyro_ || have_ekf_gyro_);
+      dr_last_step_t_ns_ = ekf_last_step_t_ns_;
+      dr_step_interval_ns_ = ekf_step_interval_ns_;
+      dr_step_length_m_ = ekf_.step_length_m();
+      dr_heading_rad_ = ekf_.heading_rad();
+      dr_gyro_rad_ = ekf_gyro_rad_;
       anchor_sigma_m_ = ekf_.position_sigma_m();
       distance_at_anchor_m_ = 0.0;
-      SetGyroHeading(ekf_.heading_rad() + GyroSinceEkfStepRad());
+      SetGyroHeading(ekf_.heading_rad() + GyroSinceEkfStepRad(), /*carry_turn=*/true);
       ekf_.Clear();
     } else if (heading_kf_.initialised()) {
-      SetGyroHeading(heading_kf_.heading_rad());
+      SetGyroHeading(HeadingKfNowRad(), /*carry_turn=*/true);
     }
   } else if (!was_outdoor && is_outdoor) {
     if (options_.fusion == FusionLevel::kFull && frame_ && heading_known_) {
@@ -292,6 +323,20 @@ void Navigator::OnModeChange(detect::Mode from, detect::Mode to, int64_t t_ns) {
 void Navigator::OnStep(const pdr::StepEvent& e) {
   const int64_t t = std::max(e.t_ns, last_t_ns_);
   step_length_.OnStep(e.t_ns);
+  if (have_step_) {
+    // The cadence the output is carried forward at: single intervals jitter
+    // by a good fraction of a step (the detector times the extremum of a
+    // noisy swing), so a short average of the walking ones.
+    const int64_t interval = e.t_ns - last_step_t_ns_;
+    if (interval > 0 && interval <= options_.ekf.max_step_interval_ns) {
+      const int64_t min_ns = std::llround(2.0 * options_.steps.min_half_cycle_s * 1e9);
+      const double x = static_cast<double>(std::max(interval, min_ns));
+      cadence_ns_ = cadence_ns_ > 0 ? std::llround(0.7 * static_cast<double>(cadence_ns_) + 0.3 * x)
+                                    : static_cast<int64_t>(x);
+    } else {
+      cadence_ns_ = 0;  // the walker had stopped
+    }
+  }
   have_step_ = true;
   last_step_t_ns_ = e.t_ns;
   // The gyro's heading change since the previous step, through the eq. (7)
@@ -329,9 +374,32 @@ void Navigator::OnStep(const pdr::StepEvent& e) {
   if (UsingEkf()) {
     EkfStep(e.t_ns);
   } else if (heading_known_) {
-    dr_.Step(step_length_.step_length_m(), CurrentHeadingRad());
+    DrStep(e.t_ns);
   }
   Emit(t, NavUpdate::Trigger::kStep);
+}
+
+void Navigator::DrStep(int64_t step_t_ns) {
+  if (options_.compensate_step_latency && step_t_ns < dr_anchor_t_ns_) return;
+  // The heading the walker had at the step: a heading carried by the gyro
+  // (gated, or the heading filter's, whose control input it is) less the
+  // rotation since; the magnetic heading alone has no history.
+  const bool from_gyro =
+      have_gyro_ && !(options_.fusion == FusionLevel::kPdrMagnetic && have_mag_heading_);
+  const bool timed = options_.compensate_step_latency && from_gyro;
+  const double heading_rad = CurrentHeadingRad() - (timed ? GyroSinceRad(step_t_ns) : 0.0);
+  const double length_m = step_length_.step_length_m();
+  dr_.Step(length_m, heading_rad);
+  if (dr_stepped_) {
+    const int64_t interval = step_t_ns - dr_last_step_t_ns_;
+    dr_step_interval_ns_ =
+        interval > 0 && interval <= options_.ekf.max_step_interval_ns ? interval : 0;
+  }
+  dr_stepped_ = timed;
+  dr_last_step_t_ns_ = step_t_ns;
+  dr_step_length_m_ = length_m;
+  dr_heading_rad_ = heading_rad;
+  if (timed) dr_gyro_rad_ = heading_.HeadingAt(step_t_ns);
 }
 
 void Navigator::EkfStep(int64_t step_t_ns) {
@@ -502,13 +570,16 @@ void Navigator::Add(const MagSample& s) {
   } else {
     if (!calibrator_) {
       calib::MagCalibratorOptions o = options_.mag_calibration;
-      if (mag_reference_.dip_deg && !o.reference_dip_deg) o.reference_dip_deg = mag_reference_.dip_deg;
-      if (mag_reference_.field_uT && !o.reference_field_uT) o.reference_field_uT = mag_reference_.field_uT;
+      if (mag_reference_.dip_deg && !o.reference_dip_deg)
+        o.reference_dip_deg = mag_reference_.dip_deg;
+      if (mag_reference_.field_uT && !o.reference_field_uT)
+        o.reference_field_uT = mag_reference_.field_uT;
       auto c = calib::MagCalibrator::Create(o);
       if (c.ok()) calibrator_.emplace(std::move(c).value());
     }
     if (calibrator_) {
-      auto fitted = calibrator_->Add(s, gravity_ready ? std::optional<Eigen::Vector3d>(up) : std::nullopt);
+      auto fitted =
+          calibrator_->Add(s, gravity_ready ? std::optional<Eigen::Vector3d>(up) : std::nullopt);
       if (fitted.ok() && *fitted && calibrator_->calibration()) {
         device_calibration_ = calibrator_->calibration();
         ++stats_.mag_fits;
@@ -528,9 +599,10 @@ void Navigator::Add(const MagSample& s) {
     // the phone's frame it also measures the phone's own rotation (every turn
     // would look like an indoor disturbance). Expressed in the navigation
     // frame through the gyro attitude it measures the field alone.
-    calibrated.mag_uT = heading_.attitude_initialized()
-                            ? Eigen::Vector3d(heading_.attitude().C_b_n() * pdr::AndroidToBody(*field))
-                            : *field;
+    calibrated.mag_uT =
+        heading_.attitude_initialized()
+            ? Eigen::Vector3d(heading_.attitude().C_b_n() * pdr::AndroidToBody(*field))
+            : *field;
     detector_.AddMag(calibrated);
   } else {
     // Raw field: its variance still votes, its magnitude means nothing.
@@ -540,7 +612,8 @@ void Navigator::Add(const MagSample& s) {
     return;
   }
   if (!gravity_ready || options_.fusion == FusionLevel::kPdr) return;
-  const calib::MagHeading h = calib::ComputeMagHeading(up, *field, mag_reference_, options_.mag_heading);
+  const calib::MagHeading h =
+      calib::ComputeMagHeading(up, *field, mag_reference_, options_.mag_heading);
   if (!h.valid) return;
   last_mag_heading_rad_ = h.heading_rad;
   have_mag_heading_ = true;
@@ -643,7 +716,8 @@ void Navigator::Add(const GnssFix& s) {
   } else {
     step_length_.OnGnssLost();
   }
-  if (options_.fusion != FusionLevel::kFull || !outdoor || !heading_known_ || cov.trace() <= 0) return;
+  if (options_.fusion != FusionLevel::kFull || !outdoor || !heading_known_ || cov.trace() <= 0)
+    return;
   if (!ekf_.initialised()) {
     SeedEkf(s.t_ns, p.east_m, p.north_m, fix_sigma_m, CurrentHeadingRad() - GyroSinceRad(s.t_ns),
             geo::DegToRad(20.0));
@@ -671,8 +745,8 @@ void Navigator::Emit(int64_t t_ns, NavUpdate::Trigger trigger) {
     Eigen::Vector2d p(ekf_.east_m(), ekf_.north_m());
     // Only from a step: after Hold the walker stood.
     if (ekf_stepped_ && (!have_gyro_ || have_ekf_gyro_) && ekf_.t_ns() == ekf_last_step_t_ns_) {
-      p = CarriedForward(t_ns, ekf_.t_ns(), ekf_step_interval_ns_, ekf_.step_length_m(),
-                         ekf_.heading_rad(), ekf_gyro_rad_, p);
+      p = CarriedForward(t_ns, ekf_.t_ns(), ekf_step_interval_ns_ > 0 ? cadence_ns_ : 0,
+                         ekf_.step_length_m(), ekf_.heading_rad(), ekf_gyro_rad_, p);
     }
     u.east_m = p.x();
     u.north_m = p.y();
@@ -680,13 +754,18 @@ void Navigator::Emit(int64_t t_ns, NavUpdate::Trigger trigger) {
     u.accuracy_m = ekf_.position_sigma_m();
     u.source = PositionSource::kFused;
   } else if (heading_known_) {
-    u.east_m = dr_.east_m();
-    u.north_m = dr_.north_m();
+    Eigen::Vector2d p(dr_.east_m(), dr_.north_m());
+    if (dr_stepped_) {
+      p = CarriedForward(t_ns, dr_last_step_t_ns_, dr_step_interval_ns_ > 0 ? cadence_ns_ : 0,
+                         dr_step_length_m_, dr_heading_rad_, dr_gyro_rad_, p);
+    }
+    u.east_m = p.x();
+    u.north_m = p.y();
     u.heading_deg = geo::Wrap360(geo::RadToDeg(CurrentHeadingRad()));
     u.source = PositionSource::kDeadReckoning;
     if (frame_) {
-      u.accuracy_m =
-          anchor_sigma_m_ + options_.accuracy_growth_per_m * (dr_.distance_m() - distance_at_anchor_m_);
+      u.accuracy_m = anchor_sigma_m_ +
+                     options_.accuracy_growth_per_m * (dr_.distance_m() - distance_at_anchor_m_);
     }
   }
   u.heading_absolute = heading_absolute_;

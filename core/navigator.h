@@ -37,8 +37,11 @@
 // the gyro heading at the walker's cadence, for as long as the accelerometer
 // still shows walking (compensate_step_latency), so it neither lags the
 // walker by the detector's delay nor overshoots where the walker stopped.
-// Dead reckoning is unchanged: its position is that of the last reported
-// step.
+// Dead reckoning runs on the steps' times the same way: a step takes the
+// heading the walker had when it was taken (the present heading less the gyro's
+// rotation since), and the output is carried forward from the last step.
+// Handed over from the EKF, dead reckoning starts from the filter's last step
+// with its cadence, so the output goes on without a jump.
 //
 // Updates are emitted on every step and on every whole second of sample time.
 // Missing sensors degrade the output instead of failing it: without a
@@ -51,6 +54,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -75,10 +79,10 @@ namespace seamnav::core {
 
 // How much of the method runs: the rungs of the paper's Table III.
 enum class FusionLevel {
-  kPdr,             // gyro heading only, no magnetometer or GNSS position
-  kPdrMagnetic,     // heading = calibrated magnetic heading
-  kHeadingKf,       // heading = gyro + magnetometer Kalman filter (eqs. 15-17)
-  kFull,            // + the outdoor EKF with GNSS (eqs. 18-22): the default
+  kPdr,          // gyro heading only, no magnetometer or GNSS position
+  kPdrMagnetic,  // heading = calibrated magnetic heading
+  kHeadingKf,    // heading = gyro + magnetometer Kalman filter (eqs. 15-17)
+  kFull,         // + the outdoor EKF with GNSS (eqs. 18-22): the default
 };
 const char* FusionLevelName(FusionLevel level);
 
@@ -224,11 +228,19 @@ class Navigator {
                double heading_sigma_rad);
   bool UsingEkf() const;
   double CurrentHeadingRad() const;
+  // The heading filter's heading with the gyro's rotation since its last
+  // prediction (at a step's report) added: the present heading.
+  double HeadingKfNowRad() const;
   void SetAllHeadings(double heading_rad, double sigma_rad, int64_t t_ns);
-  void SetGyroHeading(double heading_rad);
+  // Sets the gated gyro heading: a measured heading restarts its block
+  // (GyroHeading::SetHeading); a propagated one (carry_turn) lets a turn under
+  // way carry on (GyroHeading::ShiftHeadingTo).
+  void SetGyroHeading(double heading_rad, bool carry_turn = false);
   void SetFrame(const geo::Geodetic& origin);
   // The EKF at a step's own time (see "Step latency").
   void EkfStep(int64_t step_t_ns);
+  // A dead-reckoning step at its own time (see "Step latency").
+  void DrStep(int64_t step_t_ns);
   // A good GNSS fix for the EKF, in the local frame.
   struct PendingFix {
     int64_t t_ns = 0;
@@ -306,8 +318,21 @@ class Navigator {
   int64_t last_step_t_ns_ = 0;
   bool have_step_ = false;
   int64_t ekf_step_interval_ns_ = 0;
+  // Average interval of the recent walking steps (0: unknown, after a stop).
+  int64_t cadence_ns_ = 0;
   bool ekf_stepped_ = false;
   std::vector<PendingFix> pending_fixes_;
+  // Dead reckoning on the steps' times: its last step's time, the interval
+  // before it (0: unknown), its length, heading and the gated gyro heading
+  // there (the carry-forward's base).
+  int64_t dr_last_step_t_ns_ = 0;
+  int64_t dr_step_interval_ns_ = 0;
+  double dr_step_length_m_ = 0.0;
+  double dr_heading_rad_ = 0.0;
+  double dr_gyro_rad_ = 0.0;
+  bool dr_stepped_ = false;
+  int64_t dr_anchor_t_ns_ =
+      std::numeric_limits<int64_t>::min();  // steps before it are in the start
   // The last time the accelerometer showed walking.
   int64_t last_motion_t_ns_ = 0;
   bool have_motion_ = false;

@@ -87,6 +87,16 @@ void GyroHeading::SetHeading(double heading_rad) {
   if (attitude_initialized_) attitude_.SetHeading(heading_rad_);
 }
 
+void GyroHeading::ShiftHeadingTo(double heading_rad) {
+  if (!Finite(heading_rad)) {
+    ++invalid_count_;
+    return;
+  }
+  heading_rad_ = WrapTwoPi(heading_rad);
+  integrated_heading_rad_ = heading_rad_;
+  if (attitude_initialized_) attitude_.SetHeading(heading_rad_);
+}
+
 void GyroHeading::StartBlock() {
   block_ccw_rad_ = 0.0;
   block_covered_ns_ = 0;

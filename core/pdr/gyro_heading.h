@@ -127,6 +127,11 @@ class GyroHeading {
   // walking direction, as the paper holds it). The running block is
   // restarted. A non-finite value is ignored and counted in invalid_count().
   void SetHeading(double heading_rad);
+  // The same for a heading propagated from the gated one (a filter's state
+  // plus the applied rotation since): the block in progress and the turn
+  // state carry on, so a turn under way when the heading is handed over (at a
+  // doorway, say) is still applied in full when its block ends.
+  void ShiftHeadingTo(double heading_rad);
 
   // One gyro sample: gyro_radps in Android body axes, rad/s. up_unit_body:
   // the up direction (gravity reaction) in the same axes, e.g.

@@ -346,6 +346,36 @@ TEST(GyroHeading, SetHeadingWrapsAndRestartsBlock) {
   EXPECT_LT(h.heading_rad(), 2 * kPi);
 }
 
+TEST(GyroHeading, ShiftHeadingToKeepsATurnUnderWay) {
+  // A 90 deg turn at 1 rad/s (clockwise seen from above: negative about up)
+  // whose first 0.8 s fall in a block that has not ended when the heading is
+  // handed over. SetHeading drops that part; ShiftHeadingTo keeps it.
+  for (bool shift : {false, true}) {
+    GyroHeading h;
+    Feeder f(&h, 200, 0.0, 7);
+    f.Run(2.2, [](double) { return Eigen::Vector3d::Zero(); });
+    const double turn_s = (kPi / 2) / 1.0;
+    f.Run(0.8, [](double) { return Eigen::Vector3d(0, 0, -1.0); });
+    const double applied = h.heading_rad();
+    if (shift) {
+      h.ShiftHeadingTo(applied + DegToRad(5));
+    } else {
+      h.SetHeading(applied + DegToRad(5));
+    }
+    f.Run(turn_s - 0.8, [](double) { return Eigen::Vector3d(0, 0, -1.0); });
+    f.Run(3.0, [](double) { return Eigen::Vector3d::Zero(); });
+    const double expected = DegToRad(90 + 5);
+    if (shift) {
+      EXPECT_LT(AngleDiffDeg(h.heading_rad(), expected), 2.0) << RadToDeg(h.heading_rad());
+    } else {
+      EXPECT_GT(AngleDiffDeg(h.heading_rad(), expected), 20.0) << RadToDeg(h.heading_rad());
+    }
+  }
+  GyroHeading h;
+  h.ShiftHeadingTo(NAN);
+  EXPECT_EQ(h.invalid_count(), 1);
+}
+
 TEST(GyroHeading, AttitudeReportsTiltAndFollowsFlatYaw) {
   const Attitude truth = Attitude::FromEuler(0.0, DegToRad(20), DegToRad(-10));
   const Eigen::Vector3d up_android = BodyToAndroid(truth.up_body());

@@ -235,6 +235,116 @@ TEST(Navigator, StepsAndFixesInTimeOrderNeitherLagNorOvershoot) {
   EXPECT_NEAR(*last->north_m, w.NorthAt(w.walk_s), 0.5);
 }
 
+// A walk north with GNSS that goes indoors: from 20 s the receiver reports
+// no fix and the magnetometer is gone (disturbed), a right turn of 90 deg
+// over 1.5 s starts at 20.4 s and is under way when the GNSS vote turns
+// indoor (the first no-fix report, 20.5 s, at the tick of 21 s), then east
+// until 36 s and standing to 42 s. Returns every update and the true
+// position at each sample time.
+struct IndoorHandover {
+  double from_s = 2.0, fixes_until_s = 20.0, turn_at_s = 20.4, turn_s = 1.5, walk_s = 36.0,
+         end_s = 42.0, speed_mps = 1.3, step_hz = 1.8;
+
+  std::vector<NavUpdate> Run(std::vector<std::pair<int64_t, Eigen::Vector2d>>* truth) const {
+    NavigatorOptions o;
+    o.declination_deg = 0.0;
+    Navigator nav(o);
+    const geo::LocalFrame frame({32.0, 118.0, 10.0});
+    StartPose start;
+    start.lat_deg = 32.0;
+    start.lon_deg = 118.0;
+    start.heading_deg = 0.0;
+    start.accuracy_m = 0.5;
+    nav.SetStart(start);
+    std::mt19937 rng(4);
+    std::normal_distribution<double> n(0, 1);
+    std::vector<NavUpdate> updates;
+    Eigen::Vector2d p(0.0, 0.0);
+    double psi = 0.0;
+    const double dt = 1.0 / 50.0;
+    for (int k = 0; k < static_cast<int>(end_s * 50); ++k) {
+      const double t = k * dt;
+      const int64_t t_ns = static_cast<int64_t>(std::llround(t * 1e9));
+      const bool walking = t >= from_s && t < walk_s;
+      const bool turning = t >= turn_at_s && t < turn_at_s + turn_s;
+      const double wz = turning ? -(kPi / 2) / turn_s : 0.0;  // right turn
+      if (walking) p += speed_mps * dt * Eigen::Vector2d(std::sin(psi), std::cos(psi));
+      psi -= wz * dt;
+      truth->push_back({t_ns, p});
+      const double vert = walking ? 2.0 * std::sin(2 * kPi * step_hz * t) : 0.0;
+      nav.Add(AccelSample{t_ns, {0.05 * n(rng), 0.05 * n(rng), 9.81 + vert + 0.05 * n(rng)}});
+      nav.Add(GyroSample{t_ns + 1'000'000, {0.01 * n(rng), 0.01 * n(rng), wz + 0.01 * n(rng)}});
+      // Indoors the field is disturbed: no magnetometer there, so only the
+      // gyro can follow the turn.
+      if (t < fixes_until_s) {
+        nav.Add(MagSample{t_ns + 2'000'000,
+                          {-20.0 * std::sin(psi) + 0.2 * n(rng),
+                           20.0 * std::cos(psi) + 0.2 * n(rng), -44.0 + 0.2 * n(rng)},
+                          std::nullopt});
+      }
+      if (k % 50 == 25) {
+        GnssFix f;
+        f.t_ns = t_ns + 3'000'000;
+        f.valid = t < fixes_until_s;
+        const geo::Geodetic g = frame.ToGeodetic({p.x(), p.y(), 0.0});
+        f.lat_deg = g.lat_deg;
+        f.lon_deg = g.lon_deg;
+        f.hdop = 0.8;
+        f.satellites_used = 10;
+        nav.Add(f);
+      }
+    }
+    nav.Flush(truth->back().first);
+    nav.TakeUpdates(&updates);
+    return updates;
+  }
+};
+
+TEST(Navigator, IndoorHandoverKeepsTheOutputAndATurnUnderWay) {
+  const IndoorHandover w;
+  std::vector<std::pair<int64_t, Eigen::Vector2d>> truth;
+  const std::vector<NavUpdate> updates = w.Run(&truth);
+  auto truth_at = [&](int64_t t_ns) {
+    auto it = std::lower_bound(truth.begin(), truth.end(), t_ns,
+                               [](const auto& a, int64_t t) { return a.first < t; });
+    return it == truth.end() ? truth.back().second : it->second;
+  };
+  bool went_indoor = false;
+  double worst_jump_m = 0.0, worst_indoor_m = 0.0;
+  std::optional<Eigen::Vector2d> prev;
+  int64_t prev_t = 0;
+  for (const NavUpdate& u : updates) {
+    if (!u.east_m) continue;
+    const Eigen::Vector2d q(*u.east_m, *u.north_m);
+    // Once walking (the first steps are known only after the detector's
+    // latency, and the output then catches up with the walker).
+    if (prev && u.t_ns > 8'000'000'000) {
+      // Beyond the walk since the previous update.
+      const double walked = w.speed_mps * static_cast<double>(u.t_ns - prev_t) * 1e-9;
+      worst_jump_m = std::max(worst_jump_m, (q - *prev).norm() - walked);
+    }
+    prev = q;
+    prev_t = u.t_ns;
+    if (u.mode == detect::Mode::kIndoor) {
+      went_indoor = true;
+      worst_indoor_m = std::max(worst_indoor_m, (q - truth_at(u.t_ns)).norm());
+    }
+  }
+  ASSERT_TRUE(went_indoor);
+  const NavUpdate& last = updates.back();
+  EXPECT_EQ(last.mode, detect::Mode::kIndoor);
+  EXPECT_EQ(last.source, PositionSource::kDeadReckoning);
+  // The hand-over from the EKF to dead reckoning does not jump back by the
+  // steps still inside the step detector, and dead reckoning does not lag.
+  EXPECT_LT(worst_jump_m, 0.8);
+  EXPECT_LT(worst_indoor_m, 2.0);
+  // The turn under way at the hand-over is applied in full: the walker
+  // heads east and ends where the truth does.
+  ASSERT_TRUE(last.heading_deg.has_value());
+  EXPECT_NEAR(*last.heading_deg, 90.0, 6.0);
+  EXPECT_LT((Eigen::Vector2d(*last.east_m, *last.north_m) - truth.back().second).norm(), 1.5);
+}
+
 TEST(Navigator, OptionsValidateNamesTheField) {
   NavigatorOptions o;
   o.steps.thr_min_mps2 = -1;
