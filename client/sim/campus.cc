@@ -326,17 +326,27 @@ Campus DemoCampus() {
   c.zones.push_back(
       MakeZone("Wing B", indoor, Rectangle(52.0, 36.0, 88.0, 56.0), DeepIndoorSky(), 0.0, 250.0));
 
-  // The covered passage: a roof above 35 deg, Building A at its south end,
-  // Wing B along the east side of its northern half; open west and north.
+  // The covered passage, modelled on the paper's semi-open area (section VI:
+  // "the GNSS signal is weak and the position error can be up to 10 m", and the
+  // comprehensive detection reads it as indoors): a roof above 35 deg,
+  // Building A at its south end, Wing B along the east side of its northern
+  // half; open west and north. Signals reflected off the two buildings' walls,
+  // a few metres away, lose only a few dB, so the receiver keeps a fix with a
+  // plausible HDOP; their errors (non-line-of-sight ranges, which HDOP does not
+  // show) wander slowly, as the reflecting geometry changes slowly along the
+  // walls, so successive fixes stay consistent with walking (the GNSS vote's
+  // criterion 3). Light: daylight through the open sides (2%) and roof lamps.
   GnssSky passage;
   passage.max_elevation_deg = 35.0;
   passage.blocked.push_back({120.0, 240.0, 90.0});  // Building A
   passage.blocked.push_back({30.0, 150.0, 90.0});   // Wing B
   passage.cn0_loss_db = 4.0;
   passage.nlos_probability = 0.6;
-  passage.multipath_sigma_m = 8.0;  // reflected (NLOS) signals under the roof: biases HDOP does not show
+  passage.nlos_loss_db = 5.0;
+  passage.multipath_sigma_m = 5.0;
+  passage.multipath_tau_s = 60.0;
   c.zones.push_back(MakeZone("Covered passage", EnvironmentClass::kSemiOpen,
-                             Rectangle(44.0, 24.0, 52.0, 60.0), passage, 0.1, 0.0));
+                             Rectangle(44.0, 24.0, 52.0, 60.0), passage, 0.02, 80.0));
 
   AddNearBuildingStrips("Building A", 0.0, 0.0, kAEast, kANorth, &c.zones);
   AddNearBuildingStrips("Wing B", 52.0, 36.0, 88.0, 56.0, &c.zones);

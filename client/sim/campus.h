@@ -40,7 +40,8 @@
 // Wing B: footprint [52,88] x [36,56], one level, rooms B01..B08 on a
 //   corridor along y=46, door "Wing B" (52,46) from the passage.
 // Covered passage: [44,52] x [24,60], roofed, open to the west and north
-//   (semi-open: GNSS degraded but present, daylight ~1000 lux).
+//   (semi-open: a fix nearly always, HDOP ~1.2, but reflected signals with
+//   slowly wandering errors of ~5 m per axis; ~280 lux under the roof).
 // Zones (first match wins): entrance halls (indoor, a little GNSS through the
 //   door), the two building footprints (indoor), the passage (semi-open),
 //   10 m strips around each building (near building: half the sky blocked,
@@ -53,6 +54,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -172,7 +174,12 @@ struct GnssSky {
   std::vector<SkySector> blocked;
   double cn0_loss_db = 0.0;
   double nlos_probability = 0.0;
+  // Extra C/N0 loss of a reflected signal here; default GnssOptions::nlos_loss_db.
+  // Near-specular reflections off walls a few metres away lose only a few dB.
+  std::optional<double> nlos_loss_db;
   double multipath_sigma_m = 0.0;  // per-axis stddev of the slow multipath position error
+  // Its time constant here; default GnssOptions::multipath_tau_s.
+  std::optional<double> multipath_tau_s;
 };
 
 // A region with uniform environment, sky and light.

@@ -144,7 +144,7 @@ GnssEpoch GnssReceiver::Update(int64_t t_meas_ns, double utc_s, const Eigen::Vec
       s.cn0_dbhz = 0.0;
     } else {
       s.cn0_dbhz = 30.0 + 15.0 * std::sin(sat.elevation_deg * kDeg) - sky.cn0_loss_db -
-                   (s.los ? 0.0 : options_.nlos_loss_db) + noise;
+                   (s.los ? 0.0 : sky.nlos_loss_db.value_or(options_.nlos_loss_db)) + noise;
     }
     s.tracked = s.cn0_dbhz >= options_.track_cn0_dbhz;
     s.used = s.tracked && s.cn0_dbhz >= options_.use_cn0_dbhz &&
@@ -179,7 +179,7 @@ GnssEpoch GnssReceiver::Update(int64_t t_meas_ns, double utc_s, const Eigen::Vec
   const double v_sigma = std::min(45.0, options_.uere_m * std::min(vdop, 20.0));
   for (int c = 0; c < 3; ++c) {
     base_[c].Step(dt, rng_);
-    multipath_[c].Step(dt, rng_);
+    multipath_[c].Step(dt, sky.multipath_tau_s.value_or(options_.multipath_tau_s), rng_);
     const double bs = c < 2 ? h_sigma : v_sigma;
     const double ms = c < 2 ? mp : 1.5 * mp;
     e.error_m[c] = bs * base_[c].value() + ms * multipath_[c].value();

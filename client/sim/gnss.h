@@ -7,9 +7,9 @@
 // (LOS) if unmasked, else tracked by reflection (NLOS) with the zone's
 // nlos_probability; each satellite's NLOS state is a two-state Markov chain
 // re-drawn on average every nlos_dwell_s.
-// Signal: C/N0 = 30 + 15 sin(elevation) dB-Hz - zone loss (- nlos_loss_db if
-// NLOS) + N(0, cn0_noise_db). Tracked (in view, GSV) if >= track_cn0_dbhz,
-// used in the fix (GSA) if >= use_cn0_dbhz.
+// Signal: C/N0 = 30 + 15 sin(elevation) dB-Hz - zone loss (- the zone's or the
+// default nlos_loss_db if NLOS) + N(0, cn0_noise_db). Tracked (in view, GSV)
+// if >= track_cn0_dbhz, used in the fix (GSA) if >= use_cn0_dbhz.
 // Geometry: HDOP/VDOP/PDOP from the used satellites' line-of-sight vectors
 // (G = [-u_e -u_n -u_u 1], Q = (G^T G)^-1, HDOP = sqrt(Q_ee + Q_nn)).
 // Fix: valid with >= 4 used satellites and HDOP <= max_hdop_for_fix; after an
@@ -21,7 +21,8 @@
 //   base:      sigma_h = uere_m * HDOP / sqrt(2) per horizontal axis,
 //              sigma_v = uere_m * VDOP, time constant base_tau_s;
 //   multipath: sigma = zone.multipath_sigma_m per horizontal axis (1.5x
-//              vertical), time constant multipath_tau_s.
+//              vertical), time constant the zone's multipath_tau_s or
+//              GnssOptions::multipath_tau_s.
 // Velocity: truth + white N(0, velocity_noise_mps * (1 + multipath_sigma/2))
 // per axis; course only above 0.5 m/s. Reported accuracy_m = uere_m * HDOP
 // (what the receiver believes; it does not know its multipath).
@@ -70,7 +71,8 @@ struct GnssOptions {
   double latency_s = 0.0;           // device time of the samples after the epoch
   std::string talker = "GP";
   std::vector<SatelliteSky> satellites = DefaultSatellites();
-  double uere_m = 2.0;  // user equivalent range error (1 sigma): a current dual-frequency phone in open sky
+  double uere_m =
+      2.0;  // user equivalent range error (1 sigma): a current dual-frequency phone in open sky
   double base_tau_s = 30.0;
   double multipath_tau_s = 15.0;
   double velocity_noise_mps = 0.15;

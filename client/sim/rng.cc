@@ -37,9 +37,9 @@ double Rng::ClippedNormal(double limit) {
   return x > limit ? limit : (x < -limit ? -limit : x);
 }
 
-double GaussMarkov::Step(double dt_s, Rng& rng) {
+double GaussMarkov::Step(double dt_s, double tau_s, Rng& rng) {
   if (dt_s <= 0.0) return x_;
-  const double phi = std::exp(-dt_s / tau_s_);
+  const double phi = std::exp(-dt_s / tau_s);
   x_ = phi * x_ + std::sqrt(1.0 - phi * phi) * rng.Normal();
   return x_;
 }

@@ -64,7 +64,10 @@ class GaussMarkov {
  public:
   GaussMarkov() = default;
   GaussMarkov(double tau_s, Rng& rng) : tau_s_(tau_s), x_(rng.Normal()) {}
-  double Step(double dt_s, Rng& rng);
+  double Step(double dt_s, Rng& rng) { return Step(dt_s, tau_s_, rng); }
+  // With another time constant for this step (the process moved into a
+  // region where the error wanders faster or slower).
+  double Step(double dt_s, double tau_s, Rng& rng);
   double value() const { return x_; }
 
  private:

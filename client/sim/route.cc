@@ -228,6 +228,22 @@ Route MixedRoute() {
   r.name = "mixed";
   r.turn_radius_m = 1.5;
   r.waypoints = {
+      W(-60.0, -40.0),  // the playground's south side, heading east
+      W(-30.0, -40.0),
+      W(-30.0, 62.0),                       // up its east side and on north
+      W(48.0, 62.0),                        // north of the passage (near Wing B)
+      W(48.0, 24.0),                        // through the covered passage to the Passage door
+      Radius(W(48.0, kWestbound), 1.0),     // right turn into the main corridor
+      Pause(W(kDoor103, kWestbound), 3.0),  // west to door 104, stop there
+  };
+  return r;
+}
+
+Route CampusTourRoute() {
+  Route r;
+  r.name = "campus_tour";
+  r.turn_radius_m = 1.5;
+  r.waypoints = {
       W(-30.0, 20.0),  // east side of the playground, heading north
       W(-30.0, 62.0),
       W(48.0, 62.0),                        // north of the passage (near Wing B)
@@ -273,11 +289,12 @@ core::StatusOr<Route> DemoRoute(std::string_view name) {
   if (name == "indoor_corridor") return IndoorCorridorRoute();
   if (name == "mixed") return MixedRoute();
   if (name == "two_floor") return TwoFloorRoute();
+  if (name == "campus_tour") return CampusTourRoute();
   return core::NotFound("no demo route named '" + std::string(name) + "'");
 }
 
 std::vector<std::string> DemoRouteNames() {
-  return {"outdoor_loop", "indoor_corridor", "mixed", "two_floor"};
+  return {"outdoor_loop", "indoor_corridor", "mixed", "two_floor", "campus_tour"};
 }
 
 }  // namespace seamnav::sim

@@ -8,9 +8,9 @@
 // arcs of that radius, and turns on the spot (a pivot, no steps) where the
 // direction reverses (> 150 deg), after a pause, or where a lift is entered.
 //
-// The four demo routes on DemoCampus() (polyline length / walked length with
+// The five demo routes on DemoCampus() (polyline length / walked length with
 // rounded corners / duration at the default walker, 1.30 m/s, including 5 s
-// of standstills):
+// of standstills where the route has them):
 //   outdoor_loop    the paper's Table III walk: around the playground, 120 x 80
 //                   m, counter-clockwise from the middle of the south side, 4
 //                   left turns (r = 2 m), back to the start: 400.0 / 396.6 m,
@@ -21,20 +21,27 @@
 //                   south into the South Entrance hall, U-turn, back north and
 //                   west along the main corridor to door 104: 152.3 / 150.0 m,
 //                   121 s, all indoors (right-hand traffic, 0.6 m off centre).
-//   mixed           the paper's Table IV walk: from the playground's east side
-//                   north and east (open, then near Wing B), south through the
-//                   36 m covered passage (semi-open), in by the Passage door,
-//                   cross corridor, west along the main corridor to door 104
-//                   (3 s pause, turn on the spot), east and out of the East
-//                   Entrance, outdoors along Building A's east and south sides
-//                   (6-8 m off the walls) back to the start: 444.8 / 441.1 m,
-//                   352 s; 108 m indoor, 36 m semi-open, 139 m near building,
-//                   159 m open.
+//   mixed           the paper's Table IV walk ("indoor positioning results"
+//                   after a semi-open area, scored by the last position): from
+//                   the playground's south side, north up its east side and
+//                   east along the north path (open, briefly near Wing B),
+//                   south through the 36 m covered passage (semi-open), in by
+//                   the Passage door, cross corridor, west along the main
+//                   corridor to door 104, where the walker stops (3 s):
+//                   287.8 / 285.4 m, 229 s; 39 m indoor, 36 m semi-open, 7 m
+//                   near building, 203 m open (the paper's walk: 295.5 m).
 //   two_floor       from door 116 west along the ground-floor main corridor,
 //                   up the switch-back stairs (two 2 m flights, 0.3 m treads),
 //                   east along the first-floor corridor and back, into the
 //                   lift (turn round, 4 m down), out and east: 232.6 / 229.9 m,
 //                   208 s, all indoors.
+//   campus_tour     from the playground's east side the mixed route's way to
+//                   door 104 (3 s pause, turn on the spot), then east and out
+//                   of the East Entrance, outdoors
+//                   along Building A's east and south sides (6-8 m off the
+//                   walls) back to the playground's east side: both
+//                   transitions in one walk, 444.8 / 441.1 m, 352 s; 108 m
+//                   indoor, 36 m semi-open, 139 m near building, 159 m open.
 #pragma once
 
 #include <optional>
@@ -157,7 +164,9 @@ Route OutdoorLoopRoute();
 Route IndoorCorridorRoute();
 Route MixedRoute();
 Route TwoFloorRoute();
-// "outdoor_loop", "indoor_corridor", "mixed", "two_floor"; NOT_FOUND otherwise.
+Route CampusTourRoute();
+// "outdoor_loop", "indoor_corridor", "mixed", "two_floor", "campus_tour";
+// NOT_FOUND otherwise.
 core::StatusOr<Route> DemoRoute(std::string_view name);
 std::vector<std::string> DemoRouteNames();
 

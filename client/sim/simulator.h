@@ -53,7 +53,7 @@
 //                  sky log-normal GM (15 %, tau 30 s), first-       noise 3 % + 1 lux;
 //                  order sensor lag, mult. + additive noise;        lag 0.3 s; open 10000,
 //                  in a pocket ~0.5 lux                             near bldg 2500-7000,
-//                                                                   passage 1000, indoor 250-400
+//                                                                   passage 280, indoor 250-400
 //   proximity      far = 5 cm in the hand, near = 0 in a pocket;    on change (once at start)
 //                  Android semantics: emitted on change
 //   barometer      p = p0(t) (1 - 2.25577e-5 h_msl)^5.25588 + n;    10 Hz; n 0.03 hPa;
@@ -61,8 +61,9 @@
 //                                                                   0.002 hPa/sqrt(s)
 //   GNSS           see gnss.h: sky per zone, C/N0, DOP from         1 Hz; UERE 2 m (open HDOP
 //                  geometry, GM errors base (UERE x DOP, tau 30     ~0.7 -> ~1.4 m rms); multipath
-//                  s) + multipath (zone sigma, tau 15 s), no fix    0.3 open, 1.5 near bldg, 8
-//                  indoors, reacquisition 3 s after >= 5 s out;     passage, 8 entrance halls;
+//                  s) + multipath (zone sigma and tau, default 15   0.3 open, 1.5 near bldg, 5
+//                  s), no fix indoors, reacquisition 3 s after      passage (tau 60 s), 8
+//                  >= 5 s out;                                      entrance halls;
 //                  GnssFix + NMEA GGA/RMC/GSA/GSV                   latency 0
 //
 // Thread safety: a Simulator is immutable after construction; Run() is const

@@ -12,29 +12,33 @@ namespace seamnav::logs {
 namespace {
 
 std::filesystem::path WriteTemp(const std::string& name, const std::string& text) {
-  const auto p = std::filesystem::temp_directory_path() / ("seamnav_" + name + "_" + std::to_string(::getpid()));
+  const auto p = std::filesystem::temp_directory_path() /
+                 ("seamnav_" + name + "_" + std::to_string(::getpid()));
   std::ofstream(p) << text;
   return p;
 }
 
 TEST(IpinLog, ParsesEveryKnownLineType) {
-  const auto p = WriteTemp("all",
-                           "% comment\n"
-                           "ACCE;0.0542;65093.5471;-1.01514;8.26000;6.21535;3\n"
-                           "ACCE;0.0580;65093.5672;0.22505;8.30788;8.50420;3\n"
-                           "GYRO;0.0536;65093.5461;-0.78496;-0.53878;0.09835;3\n"
-                           "MAGN;0.0527;65093.5402;-2.10000;-34.14000;-45.42000;0\n"
-                           "PRES;0.1198;65093.6620;976.2273;3\n"
-                           "LIGH;0.1220;65093.6677;349.0;3\n"
-                           "PROX;0.1300;65093.7000;8.0;3\n"
-                           "AHRS;0.0547;65093.5471;49.975651;11.576796;-16.530445;0.429;0.030;-0.087;3\n"
-                           "GNSS;0.9633;1686729678.0000;49.461269;11.111049;346.000;79.500;9.0;0.1;22;19\n"
-                           "GNSS;0.9732;1686729678.0000;49.461269;11.111049;346.000;79.500;9.0;0.1;22;19\n"
-                           "WIFI;1.0;2.0;ssid;00:11;2412;-70\n"
-                           "POSI;61.4235;1;49.461316433032;11.110964442580;0;100\n");
+  const auto p =
+      WriteTemp("all",
+                "% comment\n"
+                "ACCE;0.0542;65093.5471;-1.01514;8.26000;6.21535;3\n"
+                "ACCE;0.0580;65093.5672;0.22505;8.30788;8.50420;3\n"
+                "GYRO;0.0536;65093.5461;-0.78496;-0.53878;0.09835;3\n"
+                "MAGN;0.0527;65093.5402;-2.10000;-34.14000;-45.42000;0\n"
+                "PRES;0.1198;65093.6620;976.2273;3\n"
+                "LIGH;0.1220;65093.6677;349.0;3\n"
+                "PROX;0.1300;65093.7000;8.0;3\n"
+                "AHRS;0.0547;65093.5471;49.975651;11.576796;-16.530445;0.429;0.030;-0.087;3\n"
+                "GNSS;0.9633;1686729678.0000;49.461269;11.111049;346.000;79.500;9.0;0.1;22;19\n"
+                "GNSS;0.9732;1686729678.0000;49.461269;11.111049;346.000;79.500;9.0;0.1;22;19\n"
+                "WIFI;1.0;2.0;ssid;00:11;2412;-70\n"
+                "POSI;61.4235;1;49.461316433032;11.110964442580;0;100\n");
   std::vector<LogRecord> recs;
   IpinReadStats stats;
-  ASSERT_TRUE(ReadIpinFile(p, [&](const LogRecord& r) { recs.push_back(r); }, &stats).ok());
+  ASSERT_TRUE(ReadIpinFile(
+                  p, [&](const LogRecord& r) { recs.push_back(r); }, &stats)
+                  .ok());
   ASSERT_EQ(recs.size(), 10u);
   const auto& a0 = std::get<core::AccelSample>(recs[0]);
   const auto& a1 = std::get<core::AccelSample>(recs[1]);
@@ -74,7 +78,9 @@ TEST(IpinLog, MalformedLinesNameTheLineAndField) {
   std::vector<LogRecord> recs;
   IpinReadStats stats;
   std::vector<LogWarning> warnings;
-  ASSERT_TRUE(ReadIpinFile(p, [&](const LogRecord& r) { recs.push_back(r); }, &stats, &warnings).ok());
+  ASSERT_TRUE(ReadIpinFile(
+                  p, [&](const LogRecord& r) { recs.push_back(r); }, &stats, &warnings)
+                  .ok());
   EXPECT_EQ(recs.size(), 2u);
   EXPECT_EQ(stats.malformed_lines, 2);
   ASSERT_EQ(warnings.size(), 2u);
@@ -86,7 +92,8 @@ TEST(IpinLog, MalformedLinesNameTheLineAndField) {
   // Strict: the first one is the error.
   IpinReaderOptions strict;
   strict.strict = true;
-  const core::Status s = ReadIpinFile(p, [](const LogRecord&) {}, nullptr, nullptr, strict);
+  const core::Status s = ReadIpinFile(
+      p, [](const LogRecord&) {}, nullptr, nullptr, strict);
   ASSERT_FALSE(s.ok());
   EXPECT_NE(s.message().find("line 2"), std::string::npos);
   std::filesystem::remove(p);
@@ -113,7 +120,8 @@ TEST(IpinLog, NumbersParseExactlyAsStrtod) {
     std::snprintf(x, sizeof x, "%.5f", u(rng));
     std::snprintf(y, sizeof y, "%.1f", u(rng) * 1e3);
     std::snprintf(z, sizeof z, "%.3e", u(rng));  // exponent form: the slow path
-    const std::string line = std::string("MAGN;1.5;") + std::to_string(100 + i) + ";" + x + ";" + y + ";" + z + ";3";
+    const std::string line =
+        std::string("MAGN;1.5;") + std::to_string(100 + i) + ";" + x + ";" + y + ";" + z + ";3";
     LogRecord rec;
     auto ok = reader->ParseLine(line, &rec);
     ASSERT_TRUE(ok.ok() && *ok) << line;

@@ -24,15 +24,18 @@ TEST(PaperTables, LadderImprovesAtEveryRungAndDetectionHelps) {
   // still inside the step detector when the walker stops do not overshoot.
   EXPECT_LT(t->table3[3].mean_error_m, t->table3[2].mean_error_m);
   EXPECT_LE(t->table3[3].final_pct, 0.5);
-  // Table IV: the two detections are level, at the end and over the walk.
-  // In the simulated passage light (~1100 lux) and the field (~1.6 uT^2) both
-  // read outdoor, so Table I reduces to the GNSS vote there, and that vote
-  // already fails in most passage seconds (the multipath moves the fixes
-  // beyond walking reach): both detections dead-reckon through ~87% of it.
-  // The walk also ends outdoors on GNSS. Over seeds 1-40 the final errors
-  // differ by ~1 cm either way.
-  EXPECT_LE(t->table4[1].final_error_m, 1.05 * t->table4[0].final_error_m);
-  EXPECT_LE(t->table4[1].mean_error_m, 1.05 * t->table4[0].mean_error_m);
+  // Table IV, the paper's claim: on the walk that ends indoors after the
+  // semi-open passage, comprehensive detection has at most 60% of the
+  // GNSS-only error at the last position (the paper: 3.16 vs 6.96 m, 45%),
+  // and over the covered (semi-open and indoor) points as well. In the
+  // passage light reads indoor while the reflected fixes still pass the GNSS
+  // vote, so GNSS-only follows their slowly wandering errors into the
+  // building, where dead reckoning carries them to the end.
+  const WalkScore& gnss_only = t->table4[0];
+  const WalkScore& comprehensive = t->table4[1];
+  EXPECT_LE(comprehensive.final_error_m, 0.6 * gnss_only.final_error_m);
+  EXPECT_LE(comprehensive.covered_mean_error_m, 0.6 * gnss_only.covered_mean_error_m);
+  EXPECT_LT(comprehensive.mean_error_m, gnss_only.mean_error_m);
 }
 
 TEST(PaperTables, SeededRunsAreReproducible) {

@@ -94,7 +94,12 @@ TEST(SimCampus, EnvironmentClasses) {
   EXPECT_GT(c.ZoneAt(Vec2(48.0, 2.0)).sky.max_elevation_deg, 0.0);
   // Light: shade on the north side of a building, less in the passage.
   EXPECT_LT(c.ZoneAt(Vec2(30.0, 28.0)).daylight_factor, c.ZoneAt(Vec2(30.0, -5.0)).daylight_factor);
-  EXPECT_DOUBLE_EQ(c.ZoneAt(Vec2(48.0, 40.0)).daylight_factor, 0.1);
+  // The passage under its roof: daylight from the open sides and roof lamps,
+  // below the paper's 500 lux outdoor threshold under a 10000 lux sky.
+  const Zone& passage = c.ZoneAt(Vec2(48.0, 40.0));
+  EXPECT_LT(passage.daylight_factor, c.ZoneAt(Vec2(30.0, 28.0)).daylight_factor);
+  EXPECT_LT(10000.0 * passage.daylight_factor + passage.artificial_lux, 500.0);
+  EXPECT_GT(10000.0 * passage.daylight_factor + passage.artificial_lux, 150.0);
 }
 
 TEST(SimCampus, PlaygroundLoopIs400m) {

@@ -162,9 +162,12 @@ TEST(SimGnssReceiver, SemiOpenPassageIsDegradedButPresent) {
     }
   }
   EXPECT_EQ(open_fixes, n);
-  EXPECT_GT(passage_fixes, n / 2);  // present most of the time...
-  EXPECT_LT(passage_fixes, n);      // ...but not always
-  EXPECT_GT(passage_hdop / passage_fixes, 2.0 * open_hdop / open_fixes);
+  // Reflections off the walls keep a fix nearly always, with a geometry a
+  // little worse that still passes the GNSS vote's HDOP test (< 3), and with
+  // errors the HDOP does not show: the paper's semi-open area (section VI).
+  EXPECT_GT(passage_fixes, 9 * n / 10);
+  EXPECT_GT(passage_hdop / passage_fixes, 1.3 * open_hdop / open_fixes);
+  EXPECT_LT(passage_hdop / passage_fixes, 3.0);
   EXPECT_LT(passage_used / passage_fixes, open_used / open_fixes - 4);
   EXPECT_GT(std::sqrt(passage_e2 / passage_fixes), 2.5 * std::sqrt(open_e2 / open_fixes));
 }

@@ -428,7 +428,7 @@ TEST(SimSimulator, CalibrationDanceCoversTheSphere) {
 TEST(SimSimulator, MagneticVarianceSeparatesIndoorFromOutdoor) {
   // The paper's II-B: total variance per second < 3 outdoors, > 5 indoors
   // (threshold 4 uT^2). Straight walking only (turns rotate the field).
-  const Simulator sim(DemoCampus(), MixedRoute(), SimOptions{}, 13);
+  const Simulator sim(DemoCampus(), CampusTourRoute(), SimOptions{}, 13);
   const Recording rec = sim.Record();
   const auto cal = Of<MagSample>(rec, SampleKind::kMagCalibrated);
   std::map<EnvironmentClass, std::vector<double>> by_env;
@@ -486,7 +486,7 @@ TEST(SimSimulator, AnomaliesAreStrongerIndoorsAndRepeatable) {
 TEST(SimSimulator, GnssAbsentIndoorsDegradedInThePassage) {
   SimOptions o;
   o.gnss.emit_invalid_fixes = true;
-  const Simulator sim(DemoCampus(), MixedRoute(), o, 14);
+  const Simulator sim(DemoCampus(), CampusTourRoute(), o, 14);
   const Recording rec = sim.Record();
   const core::geo::LocalFrame frame(DemoCampus().origin);
   std::map<std::string, int> epochs, valid;
@@ -516,7 +516,7 @@ TEST(SimSimulator, GnssAbsentIndoorsDegradedInThePassage) {
   EXPECT_EQ(valid["open"], epochs["open"]);
   EXPECT_GT(valid["semi_open"], epochs["semi_open"] / 2);
   EXPECT_LT(median(hdop["open"]), 1.0);
-  EXPECT_GT(median(hdop["semi_open"]), 1.5 * median(hdop["open"]));
+  EXPECT_GT(median(hdop["semi_open"]), 1.2 * median(hdop["open"]));
   EXPECT_LT(median(err["open"]), 3.0);
   EXPECT_GT(median(err["semi_open"]), 2.0 * median(err["open"]));
   // Fixes come back within seconds outdoors after the building.
@@ -539,7 +539,7 @@ TEST(SimSimulator, NmeaStreamMatchesTheFixes) {
 }
 
 TEST(SimSimulator, LightAndProximityByEnvironment) {
-  const Simulator sim(DemoCampus(), MixedRoute(), SimOptions{}, 16);
+  const Simulator sim(DemoCampus(), CampusTourRoute(), SimOptions{}, 16);
   const Recording rec = sim.Record();
   std::map<EnvironmentClass, std::vector<double>> lux;
   for (const LightSample& l : Of<LightSample>(rec, SampleKind::kLight)) {
@@ -552,8 +552,9 @@ TEST(SimSimulator, LightAndProximityByEnvironment) {
   EXPECT_GT(median(lux[EnvironmentClass::kOpen]), 2000.0);
   EXPECT_LT(median(lux[EnvironmentClass::kOpen]), 20000.0);
   EXPECT_GT(median(lux[EnvironmentClass::kNearBuilding]), 1000.0);
-  EXPECT_GT(median(lux[EnvironmentClass::kSemiOpen]), 500.0);
-  EXPECT_LT(median(lux[EnvironmentClass::kSemiOpen]), 2000.0);
+  // Under the passage's roof: below the paper's 500 lux outdoor threshold.
+  EXPECT_GT(median(lux[EnvironmentClass::kSemiOpen]), 150.0);
+  EXPECT_LT(median(lux[EnvironmentClass::kSemiOpen]), 500.0);
   EXPECT_GT(median(lux[EnvironmentClass::kIndoor]), 100.0);
   EXPECT_LT(median(lux[EnvironmentClass::kIndoor]), 400.0);
   const auto prox = Of<ProximitySample>(rec, SampleKind::kProximity);
@@ -563,7 +564,7 @@ TEST(SimSimulator, LightAndProximityByEnvironment) {
   SimOptions pocket;
   pocket.motion.carry = Carry::kPocket;
   pocket.proximity.period_s = 10.0;
-  const Simulator psim(DemoCampus(), MixedRoute(), pocket, 16);
+  const Simulator psim(DemoCampus(), CampusTourRoute(), pocket, 16);
   const Recording prec = psim.Record();
   for (const LightSample& l : Of<LightSample>(prec, SampleKind::kLight)) EXPECT_LT(l.lux, 5.0);
   const auto pprox = Of<ProximitySample>(prec, SampleKind::kProximity);

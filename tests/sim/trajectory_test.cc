@@ -31,8 +31,9 @@ TEST(SimRoutes, AllValidateWithTheirLengths) {
   EXPECT_FALSE(DemoRoute("nowhere").ok());
   EXPECT_DOUBLE_EQ(OutdoorLoopRoute().PolylineLengthM(), 400.0);
   EXPECT_NEAR(IndoorCorridorRoute().PolylineLengthM(), 150.0, 5.0);
-  EXPECT_GE(MixedRoute().PolylineLengthM(), 400.0);
-  EXPECT_LE(MixedRoute().PolylineLengthM(), 500.0);
+  EXPECT_NEAR(MixedRoute().PolylineLengthM(), 288.0, 1.0);
+  EXPECT_GE(CampusTourRoute().PolylineLengthM(), 400.0);
+  EXPECT_LE(CampusTourRoute().PolylineLengthM(), 500.0);
   EXPECT_GT(TwoFloorRoute().PolylineLengthM(), 150.0);
 }
 
@@ -134,9 +135,32 @@ TEST(SimTrajectory, TruthIsContinuous) {
   }
 }
 
-TEST(SimTrajectory, MixedRouteCrossesAllEnvironments) {
+TEST(SimTrajectory, MixedRouteEndsIndoorsAfterThePassage) {
   const Campus c = DemoCampus();
   const Trajectory t = Build(MixedRoute());
+  std::vector<EnvironmentClass> sequence;
+  double semi_open_m = 0.0, indoor_m = 0.0, prev_d = 0.0;
+  for (int64_t ns = t.start_t_ns(); ns <= t.end_t_ns(); ns += 50'000'000) {
+    const Kinematics k = t.At(ns);
+    const EnvironmentClass env = c.EnvironmentAt(k.position_m.head<2>());
+    if (sequence.empty() || sequence.back() != env) sequence.push_back(env);
+    if (env == EnvironmentClass::kSemiOpen) semi_open_m += k.distance_m - prev_d;
+    if (env == EnvironmentClass::kIndoor) indoor_m += k.distance_m - prev_d;
+    prev_d = k.distance_m;
+  }
+  using E = EnvironmentClass;
+  EXPECT_EQ(sequence, (std::vector<E>{E::kOpen, E::kNearBuilding, E::kSemiOpen, E::kIndoor}));
+  EXPECT_NEAR(semi_open_m, 36.0, 1.0);
+  EXPECT_GT(indoor_m, 35.0);
+  EXPECT_LT(indoor_m, 50.0);
+  EXPECT_GT(t.length_m(), 280.0);
+  EXPECT_LT(t.length_m(), 295.0);
+  EXPECT_EQ(t.At(t.end_t_ns()).activity, Activity::kStanding);  // at door 104
+}
+
+TEST(SimTrajectory, CampusTourCrossesAllEnvironments) {
+  const Campus c = DemoCampus();
+  const Trajectory t = Build(CampusTourRoute());
   std::vector<EnvironmentClass> sequence;
   double semi_open_m = 0.0, indoor_m = 0.0, prev_d = 0.0;
   for (int64_t ns = t.start_t_ns(); ns <= t.end_t_ns(); ns += 50'000'000) {
@@ -202,7 +226,7 @@ TEST(SimTrajectory, TwoFloorClimbsStairsAndRidesTheLiftDown) {
 }
 
 TEST(SimTrajectory, PauseAndPivotStopTheSteps) {
-  const Trajectory t = Build(MixedRoute());
+  const Trajectory t = Build(CampusTourRoute());
   bool pivot = false, standing_mid = false;
   for (int64_t ns = t.start_t_ns() + 5'000'000'000; ns < t.end_t_ns() - 3'000'000'000;
        ns += 50'000'000) {
