@@ -4,11 +4,12 @@
 // Table III: the ~400 m outdoor loop walked with the phone held flat (50 Hz
 // IMU and magnetometer, 1 Hz GNSS), navigated four ways: pure PDR, PDR with
 // the calibrated magnetic heading, the heading Kalman filter, and GNSS +
-// magnetometer + PDR (the EKF). Table IV: the mixed route in and out of the
-// building through the semi-open passage, with GNSS-only detection versus
-// the comprehensive (Table I) detection. Errors are the final position error
-// and its share of the distance walked, averaged over seeded runs; the
-// simulator's raw magnetometer is calibrated online by the navigator.
+// magnetometer + PDR (the EKF). Table IV: the mixed route through the
+// semi-open passage into the building, ending indoors, with GNSS-only
+// detection versus the comprehensive (Table I) detection; beside the final
+// error, the mean over the covered (semi-open and indoor) points. Errors are the final position
+// error and its share of the distance walked, averaged over seeded runs; the simulator's raw
+// magnetometer is calibrated online by the navigator.
 #pragma once
 
 #include <cstdint>
@@ -22,15 +23,15 @@ namespace seamnav::client {
 
 struct WalkScore {
   std::string label;
-  double distance_m = 0.0;      // walked (truth)
-  double final_error_m = 0.0;   // mean over seeds
-  double final_pct = 0.0;       // final error / distance, %
-  double mean_error_m = 0.0;    // mean over the walk and the seeds
-  double p75_error_m = 0.0;     // 75th percentile over the walk, mean over seeds
+  double distance_m = 0.0;     // walked (truth)
+  double final_error_m = 0.0;  // mean over seeds
+  double final_pct = 0.0;      // final error / distance, %
+  double mean_error_m = 0.0;   // mean over the walk and the seeds
+  double p75_error_m = 0.0;    // 75th percentile over the walk, mean over seeds
   // Mean error at the truth points under cover (semi-open and indoor): where
   // the indoor/outdoor decision matters.
   double covered_mean_error_m = 0.0;
-  double paper_error_m = 0.0;   // the paper's figure, for comparison
+  double paper_error_m = 0.0;  // the paper's figure, for comparison
   double paper_pct = 0.0;
 };
 

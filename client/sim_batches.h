@@ -19,8 +19,8 @@ struct SimulatedWalk {
   v1::StartFix start;  // the walker's pose at the first sample (a door fix)
 };
 
-// route: a DemoRoute name ("outdoor_loop", "indoor_corridor", "mixed",
-// "two_floor"); batches cover batch_period_ns of walk time each.
+// route: a DemoRoute name (sim::DemoRouteNames()); batches cover
+// batch_period_ns of walk time each.
 core::StatusOr<SimulatedWalk> SimulateWalk(const std::string& route, uint64_t seed,
                                            int64_t batch_period_ns,
                                            const sim::SimOptions& options = {});
