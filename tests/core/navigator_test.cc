@@ -149,6 +149,16 @@ TEST(Navigator, DeterministicAndRejectsNonFinite) {
   EXPECT_EQ(nav.stats().rejected, 3);
 }
 
+// Facing north at 32 N 118 E, known to 0.5 m.
+StartPose NorthFacingStart() {
+  StartPose start;
+  start.lat_deg = 32.0;
+  start.lon_deg = 118.0;
+  start.heading_deg = 0.0;
+  start.accuracy_m = 0.5;
+  return start;
+}
+
 // A phone held flat walking north at 1.3 m/s (1.8 steps/s) for 40 s after 4 s
 // standing, then standing 8 s, with exact GNSS fixes at 1 Hz (HDOP 0.8) and
 // the Earth's field: the outdoor EKF runs. The step detector reports each
@@ -165,12 +175,7 @@ struct NorthWalk {
            int64_t* gnss_applied) const {
     Navigator nav(o);
     const geo::LocalFrame frame({32.0, 118.0, 10.0});
-    StartPose start;
-    start.lat_deg = 32.0;
-    start.lon_deg = 118.0;
-    start.heading_deg = 0.0;
-    start.accuracy_m = 0.5;
-    nav.SetStart(start);
+    nav.SetStart(NorthFacingStart());
     std::mt19937 rng(3);
     std::normal_distribution<double> n(0, 1);
     std::vector<NavUpdate> updates;
@@ -250,12 +255,7 @@ struct IndoorHandover {
     o.declination_deg = 0.0;
     Navigator nav(o);
     const geo::LocalFrame frame({32.0, 118.0, 10.0});
-    StartPose start;
-    start.lat_deg = 32.0;
-    start.lon_deg = 118.0;
-    start.heading_deg = 0.0;
-    start.accuracy_m = 0.5;
-    nav.SetStart(start);
+    nav.SetStart(NorthFacingStart());
     std::mt19937 rng(4);
     std::normal_distribution<double> n(0, 1);
     std::vector<NavUpdate> updates;

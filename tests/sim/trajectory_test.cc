@@ -135,19 +135,31 @@ TEST(SimTrajectory, TruthIsContinuous) {
   }
 }
 
-TEST(SimTrajectory, MixedRouteEndsIndoorsAfterThePassage) {
-  const Campus c = DemoCampus();
-  const Trajectory t = Build(MixedRoute());
+// The environments a trajectory passes through, in order, and the distance
+// walked in the semi-open and indoor ones.
+struct Environments {
   std::vector<EnvironmentClass> sequence;
-  double semi_open_m = 0.0, indoor_m = 0.0, prev_d = 0.0;
+  double semi_open_m = 0.0, indoor_m = 0.0;
+};
+
+Environments EnvironmentsAlong(const Trajectory& t) {
+  const Campus c = DemoCampus();
+  Environments e;
+  double prev_d = 0.0;
   for (int64_t ns = t.start_t_ns(); ns <= t.end_t_ns(); ns += 50'000'000) {
     const Kinematics k = t.At(ns);
     const EnvironmentClass env = c.EnvironmentAt(k.position_m.head<2>());
-    if (sequence.empty() || sequence.back() != env) sequence.push_back(env);
-    if (env == EnvironmentClass::kSemiOpen) semi_open_m += k.distance_m - prev_d;
-    if (env == EnvironmentClass::kIndoor) indoor_m += k.distance_m - prev_d;
+    if (e.sequence.empty() || e.sequence.back() != env) e.sequence.push_back(env);
+    if (env == EnvironmentClass::kSemiOpen) e.semi_open_m += k.distance_m - prev_d;
+    if (env == EnvironmentClass::kIndoor) e.indoor_m += k.distance_m - prev_d;
     prev_d = k.distance_m;
   }
+  return e;
+}
+
+TEST(SimTrajectory, MixedRouteEndsIndoorsAfterThePassage) {
+  const Trajectory t = Build(MixedRoute());
+  const auto [sequence, semi_open_m, indoor_m] = EnvironmentsAlong(t);
   using E = EnvironmentClass;
   EXPECT_EQ(sequence, (std::vector<E>{E::kOpen, E::kNearBuilding, E::kSemiOpen, E::kIndoor}));
   EXPECT_NEAR(semi_open_m, 36.0, 1.0);
@@ -159,18 +171,8 @@ TEST(SimTrajectory, MixedRouteEndsIndoorsAfterThePassage) {
 }
 
 TEST(SimTrajectory, CampusTourCrossesAllEnvironments) {
-  const Campus c = DemoCampus();
   const Trajectory t = Build(CampusTourRoute());
-  std::vector<EnvironmentClass> sequence;
-  double semi_open_m = 0.0, indoor_m = 0.0, prev_d = 0.0;
-  for (int64_t ns = t.start_t_ns(); ns <= t.end_t_ns(); ns += 50'000'000) {
-    const Kinematics k = t.At(ns);
-    const EnvironmentClass env = c.EnvironmentAt(k.position_m.head<2>());
-    if (sequence.empty() || sequence.back() != env) sequence.push_back(env);
-    if (env == EnvironmentClass::kSemiOpen) semi_open_m += k.distance_m - prev_d;
-    if (env == EnvironmentClass::kIndoor) indoor_m += k.distance_m - prev_d;
-    prev_d = k.distance_m;
-  }
+  const auto [sequence, semi_open_m, indoor_m] = EnvironmentsAlong(t);
   using E = EnvironmentClass;
   EXPECT_EQ(sequence, (std::vector<E>{E::kOpen, E::kNearBuilding, E::kSemiOpen, E::kIndoor,
                                       E::kNearBuilding, E::kOpen}));
