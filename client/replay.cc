@@ -169,6 +169,21 @@ class BatchWindows {
     Flush(true);
     return sink_status_;
   }
+  // Reads every record of `reader` (Next(Record*) -> StatusOr<bool>, records
+  // a variant of types with t_ns), handing each to `add` in its window, then
+  // Finish(): the read error or the sink's first error.
+  template <typename Record, typename Reader, typename Add>
+  core::Status Pump(Reader& reader, Add&& add) {
+    Record rec;
+    while (ok()) {
+      auto more = reader.Next(&rec);
+      if (!more.ok()) return more.status();
+      if (!*more) break;
+      At(std::visit([](const auto& r) { return r.t_ns; }, rec));
+      std::visit(add, rec);
+    }
+    return Finish();
+  }
 
  private:
   void Flush(bool end_of_walk) {
@@ -201,24 +216,15 @@ core::StatusOr<ReplaySummary> ReadGnssLoggerBatches(
   if (!reader.ok()) return reader.status();
   ReplaySummary summary;
   BatchWindows windows(options.batch_period_ns, sink, &summary);
-  logs::GnssLoggerRecord rec;
-  while (windows.ok()) {
-    auto more = reader->Next(&rec);
-    if (!more.ok()) return more.status();
-    if (!*more) break;
-    windows.At(std::visit([](const auto& r) { return r.t_ns; }, rec));
-    std::visit(
-        [&](auto& r) {
-          using T = std::decay_t<decltype(r)>;
-          if constexpr (std::is_same_v<T, logs::NmeaRecord>) {
-            windows.builder().AddNmea(r.t_ns, std::move(r.sentence));
-          } else {
-            windows.builder().Add(r);
-          }
-        },
-        rec);
-  }
-  if (auto s = windows.Finish(); !s.ok()) return s;
+  const core::Status pumped = windows.Pump<logs::GnssLoggerRecord>(*reader, [&](auto& r) {
+    using T = std::decay_t<decltype(r)>;
+    if constexpr (std::is_same_v<T, logs::NmeaRecord>) {
+      windows.builder().AddNmea(r.t_ns, std::move(r.sentence));
+    } else {
+      windows.builder().Add(r);
+    }
+  });
+  if (!pumped.ok()) return pumped;
   const auto& stats = reader->stats();
   std::string detail = "lines";
   for (size_t k = 0; k < logs::kGnssLoggerKindCount; ++k) {
@@ -279,32 +285,23 @@ core::StatusOr<ReplaySummary> ReadLogBatches(
   wire::BatchBuilder& builder = windows.builder();
   auto reader = logs::IpinReader::Open(options.input);
   if (!reader.ok()) return reader.status();
-  logs::LogRecord rec;
-  while (windows.ok()) {
-    auto more = reader->Next(&rec);
-    if (!more.ok()) return more.status();
-    if (!*more) break;
-    windows.At(std::visit([](const auto& r) { return r.t_ns; }, rec));
-    std::visit(
-        [&](const auto& r) {
-          using T = std::decay_t<decltype(r)>;
-          if constexpr (std::is_same_v<T, logs::TruthPoint>) {
-            // Ground truth is not a sensor: only the --start-from-first-posi anchor uses it.
-            if (posi_pending && r.t_ns == posi.t_ns) {
-              core::StartPose s;
-              s.lat_deg = r.lat_deg;
-              s.lon_deg = r.lon_deg;
-              s.floor = r.floor;
-              builder.AddAnchor(r.t_ns, wire::ToProto(s));
-              posi_pending = false;
-            }
-          } else {
-            builder.Add(r);
-          }
-        },
-        rec);
-  }
-  if (auto s = windows.Finish(); !s.ok()) return s;
+  const core::Status pumped = windows.Pump<logs::LogRecord>(*reader, [&](const auto& r) {
+    using T = std::decay_t<decltype(r)>;
+    if constexpr (std::is_same_v<T, logs::TruthPoint>) {
+      // Ground truth is not a sensor: only the --start-from-first-posi anchor uses it.
+      if (posi_pending && r.t_ns == posi.t_ns) {
+        core::StartPose s;
+        s.lat_deg = r.lat_deg;
+        s.lon_deg = r.lon_deg;
+        s.floor = r.floor;
+        builder.AddAnchor(r.t_ns, wire::ToProto(s));
+        posi_pending = false;
+      }
+    } else {
+      builder.Add(r);
+    }
+  });
+  if (!pumped.ok()) return pumped;
   for (const auto& w : reader->warnings()) summary.warnings.push_back(w.message);
   return summary;
 }
