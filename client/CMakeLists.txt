@@ -1,6 +1,6 @@
 add_subdirectory(logs)
 # Recorded-log readers (pure C++: no gRPC), usable by tools and tests.
-add_library(seamnav_logs STATIC logs/ipin_log.cc logs/gnsslogger_log.cc)
+add_library(seamnav_logs STATIC logs/line_reader.cc logs/ipin_log.cc logs/gnsslogger_log.cc)
 target_include_directories(seamnav_logs PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(seamnav_logs PUBLIC seamnav_core_base Eigen3::Eigen)
 seamnav_target_settings(seamnav_logs)

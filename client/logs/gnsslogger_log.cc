@@ -185,70 +185,6 @@ const char* GnssLoggerKindName(GnssLoggerKind kind) {
   return kKindNames[static_cast<size_t>(kind)];
 }
 
-// Lines of a file, read in bounded chunks; without the newline, and without
-// a leading UTF-8 byte order mark.
-class GnssLoggerReader::Lines {
- public:
-  static std::unique_ptr<Lines> Open(const std::filesystem::path& path) {
-    std::FILE* f = std::fopen(path.c_str(), "rb");
-    if (f == nullptr) return nullptr;
-    auto lines = std::make_unique<Lines>();
-    lines->file_ = f;
-    return lines;
-  }
-  ~Lines() {
-    if (file_ != nullptr) std::fclose(file_);
-  }
-
-  bool Next(std::string_view* line) {
-    if (!ReadLine(line)) return false;
-    if (first_) {
-      first_ = false;
-      if (line->substr(0, 3) == "\xEF\xBB\xBF") line->remove_prefix(3);
-    }
-    return true;
-  }
-  bool error() const { return error_; }
-
- private:
-  bool ReadLine(std::string_view* line) {
-    constexpr size_t kChunk = 1 << 20;
-    while (true) {
-      const char* begin = buffer_.data() + pos_;
-      const size_t avail = buffer_.size() - pos_;
-      if (const void* nl = std::memchr(begin, '\n', avail); nl != nullptr) {
-        const size_t len = static_cast<size_t>(static_cast<const char*>(nl) - begin);
-        *line = std::string_view(begin, len);
-        pos_ += len + 1;
-        return true;
-      }
-      if (eof_) {
-        if (avail == 0) return false;
-        *line = std::string_view(begin, avail);  // last line without a newline
-        pos_ = buffer_.size();
-        return true;
-      }
-      buffer_.erase(0, pos_);
-      pos_ = 0;
-      const size_t old = buffer_.size();
-      buffer_.resize(old + kChunk);
-      const size_t got = std::fread(buffer_.data() + old, 1, kChunk, file_);
-      buffer_.resize(old + got);
-      if (got < kChunk) {
-        eof_ = true;
-        error_ = std::ferror(file_) != 0;
-      }
-    }
-  }
-
-  std::FILE* file_ = nullptr;
-  std::string buffer_;
-  size_t pos_ = 0;
-  bool eof_ = false;
-  bool error_ = false;
-  bool first_ = true;
-};
-
 GnssLoggerReader::GnssLoggerReader() = default;
 GnssLoggerReader::GnssLoggerReader(GnssLoggerReader&&) noexcept = default;
 GnssLoggerReader& GnssLoggerReader::operator=(GnssLoggerReader&&) noexcept = default;
@@ -300,7 +236,7 @@ core::StatusOr<GnssLoggerReader> GnssLoggerReader::Open(const std::filesystem::p
   GnssLoggerReader r;
   r.path_ = path;
   r.options_ = options;
-  r.lines_ = Lines::Open(path);
+  r.lines_ = LineReader::Open(path, /*strip_bom=*/true);
   if (r.lines_ == nullptr) return core::NotFound("cannot open log file " + path.string());
   r.Scan();
   r.layouts_ = DefaultLayouts();
@@ -334,7 +270,7 @@ bool GnssLoggerReader::ParseComment(std::string_view line, Layouts* layouts, int
 }
 
 void GnssLoggerReader::Scan() {
-  auto scan = Lines::Open(path_);
+  auto scan = LineReader::Open(path_, /*strip_bom=*/true);
   if (scan == nullptr) return;
   Layouts layouts = DefaultLayouts();
   bool uncal[3] = {false, false, false};

@@ -178,7 +178,6 @@ class GnssLoggerReader {
   const GnssLoggerStreams& streams() const { return streams_; }
 
  private:
-  class Lines;
   struct Layout {
     bool usable = true;
     std::string problem;             // why not usable
@@ -201,7 +200,7 @@ class GnssLoggerReader {
   void Warn(int64_t line, std::string message);
 
   std::filesystem::path path_;
-  std::unique_ptr<Lines> lines_;
+  std::unique_ptr<LineReader> lines_;
   GnssLoggerReaderOptions options_;
   GnssLoggerReadStats stats_;
   GnssLoggerStreams streams_;

@@ -30,7 +30,8 @@ size_t Split(std::string_view line, std::string_view (&fields)[N]) {
 // from_chars'). Anything else (exponents, long mantissas) goes to from_chars.
 bool ParseDouble(std::string_view s, double* out) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r'))
+    s.remove_suffix(1);
   if (s.empty()) return false;
   static constexpr double kPow10[] = {1e0, 1e1, 1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
                                       1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15};
@@ -77,51 +78,21 @@ int64_t IpinReader::Clock::ToNs(double app_s, double sensor_s) {
 core::StatusOr<IpinReader> IpinReader::Open(const std::filesystem::path& path,
                                             const IpinReaderOptions& options) {
   IpinReader r;
-  r.file_.reset(std::fopen(path.c_str(), "rb"));
-  if (r.file_ == nullptr) return core::NotFound("cannot open log file " + path.string());
+  r.lines_ = LineReader::Open(path);
+  if (r.lines_ == nullptr) return core::NotFound("cannot open log file " + path.string());
   r.options_ = options;
   return r;
 }
 
-bool IpinReader::ReadLine(std::string_view* line) {
-  constexpr size_t kChunk = 1 << 20;
-  while (true) {
-    const char* begin = buffer_.data() + buffer_pos_;
-    const size_t avail = buffer_.size() - buffer_pos_;
-    if (const void* nl = std::memchr(begin, '\n', avail); nl != nullptr) {
-      const size_t len = static_cast<const char*>(nl) - begin;
-      *line = std::string_view(begin, len);
-      buffer_pos_ += len + 1;
-      return true;
-    }
-    if (eof_) {
-      if (avail == 0) return false;
-      *line = std::string_view(begin, avail);  // last line without a newline
-      buffer_pos_ = buffer_.size();
-      return true;
-    }
-    // Keep the partial line, read the next chunk after it.
-    buffer_.erase(0, buffer_pos_);
-    buffer_pos_ = 0;
-    const size_t old = buffer_.size();
-    buffer_.resize(old + kChunk);
-    const size_t got = std::fread(buffer_.data() + old, 1, kChunk, file_.get());
-    buffer_.resize(old + got);
-    if (got < kChunk) {
-      eof_ = true;
-      read_error_ = std::ferror(file_.get()) != 0;
-    }
-  }
-}
-
 core::StatusOr<bool> IpinReader::Next(LogRecord* out) {
   std::string_view line;
-  while (ReadLine(&line)) {
+  while (lines_->Next(&line)) {
     ++stats_.lines;
     auto parsed = ParseLine(line, out);
     if (!parsed.ok()) {
       ++stats_.malformed_lines;
-      const std::string msg = "line " + std::to_string(stats_.lines) + ": " + parsed.status().message();
+      const std::string msg =
+          "line " + std::to_string(stats_.lines) + ": " + parsed.status().message();
       if (options_.strict) return core::InvalidArgument(msg);
       if (warnings_.size() < options_.max_warnings) warnings_.push_back({stats_.lines, msg});
       continue;
@@ -131,7 +102,7 @@ core::StatusOr<bool> IpinReader::Next(LogRecord* out) {
       return true;
     }
   }
-  if (read_error_) return core::Status(core::StatusCode::kDataLoss, "read error");
+  if (lines_->error()) return core::Status(core::StatusCode::kDataLoss, "read error");
   return false;
 }
 
@@ -159,10 +130,9 @@ core::StatusOr<bool> IpinReader::ParseLine(std::string_view line, LogRecord* out
     }
     return core::Status::Ok();
   };
-#define SEAMNAV_TRY(expr)                   \
-  do {                                      \
-    if (core::Status s_ = (expr); !s_.ok()) \
-      return s_;                            \
+#define SEAMNAV_TRY(expr)                              \
+  do {                                                 \
+    if (core::Status s_ = (expr); !s_.ok()) return s_; \
   } while (0)
 
   double app = 0, sensor = 0;

@@ -13,13 +13,13 @@
 
 #include <cstdint>
 #include <filesystem>
-#include <cstdio>
-#include <memory>
 #include <functional>
+#include <memory>
 #include <string>
 #include <variant>
 #include <vector>
 
+#include "client/logs/line_reader.h"
 #include "core/samples.h"
 #include "core/status.h"
 
@@ -34,10 +34,9 @@ struct TruthPoint {
   int building = 0;
 };
 
-using LogRecord =
-    std::variant<core::AccelSample, core::GyroSample, core::MagSample, core::LightSample,
-                 core::ProximitySample, core::PressureSample, core::AttitudeSample, core::GnssFix,
-                 TruthPoint>;
+using LogRecord = std::variant<core::AccelSample, core::GyroSample, core::MagSample,
+                               core::LightSample, core::ProximitySample, core::PressureSample,
+                               core::AttitudeSample, core::GnssFix, TruthPoint>;
 
 struct LogWarning {
   int64_t line = 0;
@@ -48,9 +47,9 @@ struct IpinReadStats {
   int64_t lines = 0;
   int64_t records = 0;
   int64_t comments = 0;
-  int64_t unknown_lines = 0;     // WIFI, BLE4, SOUN, ... : skipped
-  int64_t gnss_duplicates = 0;   // repeated or older fixes: dropped
-  int64_t malformed_lines = 0;   // skipped in lenient mode (see warnings)
+  int64_t unknown_lines = 0;    // WIFI, BLE4, SOUN, ... : skipped
+  int64_t gnss_duplicates = 0;  // repeated or older fixes: dropped
+  int64_t malformed_lines = 0;  // skipped in lenient mode (see warnings)
 };
 
 struct IpinReaderOptions {
@@ -85,17 +84,7 @@ class IpinReader {
     int64_t ToNs(double app_s, double sensor_s);
   };
 
-  // Next line of the file, without its newline; false at the end.
-  bool ReadLine(std::string_view* line);
-
-  struct FileCloser {
-    void operator()(std::FILE* f) const { std::fclose(f); }
-  };
-  std::unique_ptr<std::FILE, FileCloser> file_;
-  std::string buffer_;      // bounded chunk of the file
-  size_t buffer_pos_ = 0;   // start of the unread part of buffer_
-  bool eof_ = false;
-  bool read_error_ = false;
+  std::unique_ptr<LineReader> lines_;
   IpinReaderOptions options_;
   IpinReadStats stats_;
   std::vector<LogWarning> warnings_;
