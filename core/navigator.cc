@@ -274,7 +274,7 @@ void Navigator::SeedEkf(int64_t t_ns, double east_m, double north_m, double sigm
   ekf_anchor_t_ns_ = t_ns;
   ekf_last_step_t_ns_ = t_ns;
   ekf_stepped_ = false;
-  ekf_step_interval_ns_ = 0;
+  ekf_walking_ = false;
   have_ekf_gyro_ = have_gyro_;
   if (have_gyro_) ekf_gyro_rad_ = heading_.HeadingAt(t_ns);
 }
@@ -295,7 +295,7 @@ void Navigator::OnModeChange(detect::Mode from, detect::Mode to, int64_t t_ns) {
       dr_stepped_ =
           ekf_stepped_ && ekf_.t_ns() == ekf_last_step_t_ns_ && (!have_gyro_ || have_ekf_gyro_);
       dr_last_step_t_ns_ = ekf_last_step_t_ns_;
-      dr_step_interval_ns_ = ekf_step_interval_ns_;
+      dr_walking_ = ekf_walking_;
       dr_step_length_m_ = ekf_.step_length_m();
       dr_heading_rad_ = ekf_.heading_rad();
       dr_gyro_rad_ = ekf_gyro_rad_;
@@ -392,8 +392,7 @@ void Navigator::DrStep(int64_t step_t_ns) {
   dr_.Step(length_m, heading_rad);
   if (dr_stepped_) {
     const int64_t interval = step_t_ns - dr_last_step_t_ns_;
-    dr_step_interval_ns_ =
-        interval > 0 && interval <= options_.ekf.max_step_interval_ns ? interval : 0;
+    dr_walking_ = interval > 0 && interval <= options_.ekf.max_step_interval_ns;
   }
   dr_stepped_ = timed;
   dr_last_step_t_ns_ = step_t_ns;
@@ -418,7 +417,7 @@ void Navigator::EkfStep(int64_t step_t_ns) {
   if (ekf_stepped_) {
     const int64_t interval = t - ekf_last_step_t_ns_;
     // Longer than a slow step: the walker had stopped, the cadence is unknown.
-    ekf_step_interval_ns_ = interval <= options_.ekf.max_step_interval_ns ? interval : 0;
+    ekf_walking_ = interval > 0 && interval <= options_.ekf.max_step_interval_ns;
   }
   if (!ekf_.Predict(t, u).ok()) ++stats_.filter_failures;
   ekf_stepped_ = true;
@@ -745,8 +744,8 @@ void Navigator::Emit(int64_t t_ns, NavUpdate::Trigger trigger) {
     Eigen::Vector2d p(ekf_.east_m(), ekf_.north_m());
     // Only from a step: after Hold the walker stood.
     if (ekf_stepped_ && (!have_gyro_ || have_ekf_gyro_) && ekf_.t_ns() == ekf_last_step_t_ns_) {
-      p = CarriedForward(t_ns, ekf_.t_ns(), ekf_step_interval_ns_ > 0 ? cadence_ns_ : 0,
-                         ekf_.step_length_m(), ekf_.heading_rad(), ekf_gyro_rad_, p);
+      p = CarriedForward(t_ns, ekf_.t_ns(), ekf_walking_ ? cadence_ns_ : 0, ekf_.step_length_m(),
+                         ekf_.heading_rad(), ekf_gyro_rad_, p);
     }
     u.east_m = p.x();
     u.north_m = p.y();
@@ -756,8 +755,8 @@ void Navigator::Emit(int64_t t_ns, NavUpdate::Trigger trigger) {
   } else if (heading_known_) {
     Eigen::Vector2d p(dr_.east_m(), dr_.north_m());
     if (dr_stepped_) {
-      p = CarriedForward(t_ns, dr_last_step_t_ns_, dr_step_interval_ns_ > 0 ? cadence_ns_ : 0,
-                         dr_step_length_m_, dr_heading_rad_, dr_gyro_rad_, p);
+      p = CarriedForward(t_ns, dr_last_step_t_ns_, dr_walking_ ? cadence_ns_ : 0, dr_step_length_m_,
+                         dr_heading_rad_, dr_gyro_rad_, p);
     }
     u.east_m = p.x();
     u.north_m = p.y();

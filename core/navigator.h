@@ -258,7 +258,7 @@ class Navigator {
   double GyroSinceRad(int64_t t_ns) const;
   double GyroSinceEkfStepRad() const;
   // Position p at the step at base_ns carried forward to t_ns (see "Step
-  // latency"): interval_ns is the step interval before it (0: unknown),
+  // latency"): interval_ns is the walker's step interval (0: unknown),
   // heading_rad the heading and base_gyro_rad the gated gyro heading there.
   Eigen::Vector2d CarriedForward(int64_t t_ns, int64_t base_ns, int64_t interval_ns,
                                  double step_length_m, double heading_rad, double base_gyro_rad,
@@ -307,8 +307,8 @@ class Navigator {
   int gnss_gated_in_row_ = 0;
   std::optional<GnssFix> last_good_fix_;
 
-  // The EKF on the steps' times: the gated gyro heading at its last step, the
-  // interval before it (0: unknown), the fixes waiting for the step after them.
+  // The EKF on the steps' times: the gated gyro heading at its last step,
+  // whether it is walking, the fixes waiting for the step after them.
   static constexpr size_t kMaxPendingFixes = 32;  // the latency's worth at 10 Hz
   double ekf_gyro_rad_ = 0.0;
   bool have_ekf_gyro_ = false;
@@ -317,16 +317,18 @@ class Navigator {
   // The last step reported, at its own time.
   int64_t last_step_t_ns_ = 0;
   bool have_step_ = false;
-  int64_t ekf_step_interval_ns_ = 0;
+  // The filter's last two steps were a walking step apart: its output is
+  // carried forward at the cadence.
+  bool ekf_walking_ = false;
   // Average interval of the recent walking steps (0: unknown, after a stop).
   int64_t cadence_ns_ = 0;
   bool ekf_stepped_ = false;
   std::vector<PendingFix> pending_fixes_;
-  // Dead reckoning on the steps' times: its last step's time, the interval
-  // before it (0: unknown), its length, heading and the gated gyro heading
-  // there (the carry-forward's base).
+  // Dead reckoning on the steps' times: its last step's time, whether the
+  // step before was a walking step earlier, its length, heading and the gated
+  // gyro heading there (the carry-forward's base).
   int64_t dr_last_step_t_ns_ = 0;
-  int64_t dr_step_interval_ns_ = 0;
+  bool dr_walking_ = false;
   double dr_step_length_m_ = 0.0;
   double dr_heading_rad_ = 0.0;
   double dr_gyro_rad_ = 0.0;
