@@ -18,6 +18,9 @@ constexpr const char* kKindNames[kGnssLoggerKindCount] = {
 
 // Field roles of the parsed kinds (indices into Layout::column).
 enum SensorField { kUtcMs, kSensorElapsedNs, kX, kY, kZ, kBiasX, kBiasY, kBiasZ, kSensorFields };
+// OrientationDeg: the sensor lines' two times (kUtcMs, kSensorElapsedNs), then
+// the angles.
+enum OrientationField { kYaw = kSensorElapsedNs + 1, kPitch, kRoll, kOrientationFields };
 enum FixField {
   kProvider,
   kLat,
@@ -46,10 +49,13 @@ constexpr const char* kDefaultHeaders[] = {
     "UncalMag,utcTimeMillis,elapsedRealtimeNanos,UncalMagXMicroT,UncalMagYMicroT,UncalMagZMicroT,"
     "BiasXMicroT,BiasYMicroT,BiasZMicroT",
     "Mag,utcTimeMillis,elapsedRealtimeNanos,MagXMicroT,MagYMicroT,MagZMicroT",
+    "OrientationDeg,utcTimeMillis,elapsedRealtimeNanos,yawDeg,rollDeg,pitchDeg",
 };
 
 bool IsSensor(Kind k) { return k >= Kind::kUncalAccel && k <= Kind::kMag; }
-bool HasLayout(Kind k) { return k == Kind::kFix || IsSensor(k); }
+// Lines with utcTimeMillis and elapsedRealtimeNanos (the UTC offset).
+bool HasSensorClock(Kind k) { return IsSensor(k) || k == Kind::kOrientationDeg; }
+bool HasLayout(Kind k) { return k == Kind::kFix || HasSensorClock(k); }
 
 Kind KindOf(std::string_view name) {
   for (size_t i = 0; i < kGnssLoggerKindCount - 1; ++i) {
@@ -163,6 +169,15 @@ std::vector<FieldSpec> SpecsOf(Kind k) {
     s[kUnixMs] = {{"UnixTimeMillis", "(UTC)TimeInMs", "UtcTimeMillis"}, false};
     s[kFixElapsedNs] = {{"elapsedRealtimeNanos"}, false};
     s[kMock] = {{"MockLocation"}, false};
+    return s;
+  }
+  if (k == Kind::kOrientationDeg) {
+    std::vector<FieldSpec> s(kOrientationFields);
+    s[kUtcMs] = {{"utcTimeMillis"}, false};
+    s[kSensorElapsedNs] = {{"elapsedRealtimeNanos"}, true};
+    s[kYaw] = {{"yawDeg"}, true};
+    s[kPitch] = {{"pitchDeg"}, true};
+    s[kRoll] = {{"rollDeg"}, true};
     return s;
   }
   const SensorNames n = NamesOf(k);
@@ -289,7 +304,7 @@ void GnssLoggerReader::Scan() {
     if (kind == Kind::kUncalAccel && l.usable) uncal[0] = true;
     if (kind == Kind::kUncalGyro && l.usable) uncal[1] = true;
     if (kind == Kind::kUncalMag && l.usable) uncal[2] = true;
-    if (IsSensor(kind) && !have_offset_ && l.usable) {
+    if (HasSensorClock(kind) && !have_offset_ && l.usable) {
       Split(line, &fields_);
       auto at = [&](int f) {
         const int c = l.column[static_cast<size_t>(f)];
@@ -448,6 +463,7 @@ core::StatusOr<bool> GnssLoggerReader::ParseLine(std::string_view line, GnssLogg
     case Kind::kGyro:
     case Kind::kUncalMag:
     case Kind::kMag:
+    case Kind::kOrientationDeg:
       break;
     default:
       ++stats_.unused_lines;
@@ -470,7 +486,9 @@ core::StatusOr<bool> GnssLoggerReader::ParseLine(std::string_view line, GnssLogg
     return false;
   }
   Split(line, &fields_);
-  return kind == Kind::kFix ? ParseFix(out) : ParseSensor(kind, out);
+  if (kind == Kind::kFix) return ParseFix(out);
+  if (kind == Kind::kOrientationDeg) return ParseOrientation(out);
+  return ParseSensor(kind, out);
 }
 
 core::StatusOr<bool> GnssLoggerReader::ParseSensor(GnssLoggerKind kind, GnssLoggerRecord* out) {
@@ -515,6 +533,32 @@ core::StatusOr<bool> GnssLoggerReader::ParseSensor(GnssLoggerKind kind, GnssLogg
     m.bias_uT = b;
   }
   *out = m;
+  return true;
+}
+
+core::StatusOr<bool> GnssLoggerReader::ParseOrientation(GnssLoggerRecord* out) {
+  const Layout& l = layouts_[static_cast<size_t>(Kind::kOrientationDeg)];
+  const Fields f(Kind::kOrientationDeg, fields_, l.names, l.column);
+  int64_t t_ns;
+  std::optional<int64_t> utc_ms;
+  double yaw, pitch, roll;
+  SEAMNAV_TRY(f.Integer(kSensorElapsedNs, &t_ns));
+  SEAMNAV_TRY(f.Integer(kUtcMs, &utc_ms));
+  SEAMNAV_TRY(f.Number(kYaw, &yaw));
+  SEAMNAV_TRY(f.Number(kPitch, &pitch));
+  SEAMNAV_TRY(f.Number(kRoll, &roll));
+  if (std::abs(yaw) > 360) return f.Error(kYaw, "is outside [-360, 360] degrees");
+  if (std::abs(pitch) > 180) return f.Error(kPitch, "is outside [-180, 180] degrees");
+  if (std::abs(roll) > 180) return f.Error(kRoll, "is outside [-180, 180] degrees");
+  int64_t utc_ns = 0;
+  if (utc_ms && !MillisToNs(*utc_ms, &utc_ns)) return f.Error(kUtcMs, "is out of range");
+  if (utc_ms) {
+    have_offset_ = true;
+    utc_minus_elapsed_ns_ = utc_ns - t_ns;
+  }
+  // yawDeg is Android's azimuth (the top edge's heading, clockwise from
+  // magnetic north): AttitudeSample's yaw as it is; pitch and roll as logged.
+  *out = core::AttitudeSample{t_ns, yaw, pitch, roll};
   return true;
 }
 

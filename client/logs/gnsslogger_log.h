@@ -32,12 +32,15 @@
 //   Gyro,utcTimeMillis,elapsedRealtimeNanos,Gyro[XYZ]RadPerSec
 //   UncalMag,utcTimeMillis,elapsedRealtimeNanos,UncalMag[XYZ]MicroT,Bias[XYZ]MicroT
 //   Mag,utcTimeMillis,elapsedRealtimeNanos,Mag[XYZ]MicroT
+//   OrientationDeg,utcTimeMillis,elapsedRealtimeNanos,yawDeg,rollDeg,pitchDeg
+//       (roll before pitch; later versions may add CalibrationAccuracy)
 //   Fix,Provider,LatitudeDegrees,LongitudeDegrees,AltitudeMeters,SpeedMps,
 //       AccuracyMeters,BearingDegrees,UnixTimeMillis,SpeedAccuracyMps,
 //       BearingAccuracyDegrees,elapsedRealtimeNanos,VerticalAccuracyMeters,
 //       MockLocation,NumberOfUsedSignals,VerticalSpeedAccuracyMps,SolutionType
 //   NMEA,<sentence with its commas>,<UTC ms>   (no header in any version)
-// The column names carry the units, which are the core's: m/s^2, rad/s, uT.
+// The column names carry the units, which are the core's: m/s^2, rad/s, uT,
+// degrees.
 // A header that lacks a needed column (e.g. another unit) makes that kind
 // unusable: its lines are skipped and counted, with one warning (an unusable
 // Uncal* kind leaves its sensor to the calibrated copy).
@@ -45,7 +48,8 @@
 // Time base: t_ns is elapsedRealtimeNanos, the phone's monotonic clock.
 // Fix lines without it (v1, v2) and NMEA lines carry UTC milliseconds; they
 // are mapped through the offset utcTimeMillis - elapsedRealtimeNanos of the
-// latest sensor line (before the first one: of the file's first sensor line).
+// latest sensor line (UncalAccel ... Mag, OrientationDeg; before the first
+// one: of the file's first sensor line).
 // A log without sensor lines keeps UTC (ms since the Unix epoch, in ns) as
 // its time base.
 //
@@ -65,8 +69,20 @@
 //   - NMEA lines become NmeaRecord only when the log has no GPS Fix line:
 //     both describe the same receiver epochs (the batch decoder likewise uses
 //     NMEA only while a session has sent no GnssFix).
-//   - Raw, Status, Nav, OrientationDeg, Agc, GnssAntennaInfo and unknown
-//     kinds: counted, skipped.
+//   - OrientationDeg lines become AttitudeSample (yaw_deg = yawDeg,
+//     pitch_deg = pitchDeg, roll_deg = rollDeg, as logged). LOGGING_FORMAT.md:
+//     the angles of SensorManager.getOrientation() (of the rotation vector),
+//     in degrees; yawDeg is the azimuth, "the angle between the device's y
+//     axis and the magnetic north pole", rotation about -z, i.e. the top
+//     edge's heading clockwise from magnetic north (written 0..360; -180..180
+//     would mean the same), already the core's convention. Pitch is about x,
+//     roll about y, with Android's signs (pitch -90 with the top edge
+//     straight up, |roll| 90 on the side). Caveat from the same page: with
+//     the app's screen in landscape yawDeg is the azimuth plus the screen
+//     rotation (90 or 270), and the line does not say so; the reader cannot
+//     undo it. Angles beyond +-360 (yaw) or +-180 (pitch, roll) are malformed.
+//   - Raw, Status, Nav, Agc, GnssAntennaInfo and unknown kinds: counted,
+//     skipped.
 // Lines may end in CR LF; blank lines are skipped; a file may start with a
 // UTF-8 byte order mark.
 //
@@ -94,8 +110,8 @@ struct NmeaRecord {
   std::string sentence;
 };
 
-using GnssLoggerRecord =
-    std::variant<core::AccelSample, core::GyroSample, core::MagSample, core::GnssFix, NmeaRecord>;
+using GnssLoggerRecord = std::variant<core::AccelSample, core::GyroSample, core::MagSample,
+                                      core::AttitudeSample, core::GnssFix, NmeaRecord>;
 
 enum class GnssLoggerKind : uint8_t {
   kFix,
@@ -195,6 +211,7 @@ class GnssLoggerReader {
   void Scan();
   core::StatusOr<bool> ParseLine(std::string_view line, GnssLoggerRecord* out);
   core::StatusOr<bool> ParseSensor(GnssLoggerKind kind, GnssLoggerRecord* out);
+  core::StatusOr<bool> ParseOrientation(GnssLoggerRecord* out);
   core::StatusOr<bool> ParseFix(GnssLoggerRecord* out);
   core::StatusOr<bool> ParseNmea(std::string_view line, GnssLoggerRecord* out);
   void Warn(int64_t line, std::string message);

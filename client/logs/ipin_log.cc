@@ -176,7 +176,11 @@ core::StatusOr<bool> IpinReader::ParseLine(std::string_view line, LogRecord* out
     SEAMNAV_TRY(num(3, "PitchX", &pitch));
     SEAMNAV_TRY(num(4, "RollY", &roll));
     SEAMNAV_TRY(num(5, "YawZ", &yaw));
-    *out = core::AttitudeSample{ahrs_clock_.ToNs(app, sensor), yaw, pitch, roll};
+    // GetSensorData's YawZ is the rotation about the vertical, counter-clockwise
+    // positive, from magnetic north (Android's azimuth negated; checked against
+    // the tilt-compensated MAGN heading of the same logs): the top edge's
+    // heading is its negation.
+    *out = core::AttitudeSample{ahrs_clock_.ToNs(app, sensor), -yaw, pitch, roll};
     return true;
   }
   if (type == "GNSS") {

@@ -1,9 +1,9 @@
 // `seamnav replay --format gnsslogger`: the GnssLogger reader on excerpts of
 // real logs (tests/fixtures/gnsslogger), header-driven columns, malformed
-// lines, NMEA, and a simulated walk written as a GnssLogger log and replayed
-// through the same path as `seamnav replay` (in process and with the
-// command), scored against the simulator's truth beside the same walk
-// replayed from its native recording. Nothing here needs ../shared.
+// lines, OrientationDeg, NMEA, and a simulated walk written as a GnssLogger
+// log and replayed through the same path as `seamnav replay` (in process and
+// with the command), scored against the simulator's truth beside the same
+// walk replayed from its native recording. Nothing here needs ../shared.
 #include "client/logs/gnsslogger_log.h"
 
 #include <algorithm>
@@ -127,6 +127,10 @@ std::string Describe(const GnssLoggerRecord& rec) {
           std::string s = v3(r.uncalibrated ? "mag_uncal" : "mag", r.t_ns, r.mag_uT);
           if (r.bias_uT) s += " bias " + v3("", 0, *r.bias_uT);
           return s;
+        } else if constexpr (std::is_same_v<T, core::AttitudeSample>) {
+          std::snprintf(buf, sizeof buf, "attitude %lld %.17g %.17g %.17g",
+                        static_cast<long long>(r.t_ns), r.yaw_deg, r.pitch_deg, r.roll_deg);
+          return buf;
         } else if constexpr (std::is_same_v<T, core::GnssFix>) {
           std::snprintf(buf, sizeof buf, "fix %lld %d %.17g %.17g %.17g %.17g %.17g %.17g %.17g",
                         static_cast<long long>(r.t_ns), r.valid, r.lat_deg, r.lon_deg,
@@ -158,8 +162,8 @@ TEST(GnssLoggerLog, ReadsAV3LogWithUncalibratedSensorsAndGpsFixes) {
   EXPECT_TRUE(r.streams.uncalibrated_mag);
   EXPECT_TRUE(r.streams.gps_fixes);
   EXPECT_TRUE(r.streams.sensor_clock);
-  // UncalMag, UncalGyro, UncalAccel, five GPS fixes, UncalMag.
-  ASSERT_EQ(r.records.size(), 9u);
+  // UncalMag, UncalGyro, UncalAccel, OrientationDeg, five GPS fixes, UncalMag.
+  ASSERT_EQ(r.records.size(), 10u);
 
   const auto& mag = std::get<core::MagSample>(r.records[0]);
   EXPECT_EQ(mag.t_ns, 16118834125931);  // elapsedRealtimeNanos, exactly
@@ -179,7 +183,14 @@ TEST(GnssLoggerLog, ReadsAV3LogWithUncalibratedSensorsAndGpsFixes) {
   EXPECT_DOUBLE_EQ(accel.accel_mps2.z(), 9.886545);
   EXPECT_NEAR(accel.accel_mps2.norm(), 9.8, 0.2);  // m/s^2: gravity at rest
 
-  const auto& fix = std::get<core::GnssFix>(r.records[3]);
+  // "OrientationDeg,1699400576750,16118836475732,245.0,0.0,-2.0": yaw, roll, pitch.
+  const auto& att = std::get<core::AttitudeSample>(r.records[3]);
+  EXPECT_EQ(att.t_ns, 16118836475732);
+  EXPECT_DOUBLE_EQ(att.yaw_deg, 245.0);
+  EXPECT_DOUBLE_EQ(att.roll_deg, 0.0);
+  EXPECT_DOUBLE_EQ(att.pitch_deg, -2.0);
+
+  const auto& fix = std::get<core::GnssFix>(r.records[4]);
   EXPECT_TRUE(fix.valid);
   EXPECT_EQ(fix.t_ns, 16124559129000);
   EXPECT_DOUBLE_EQ(fix.lat_deg, 37.4265079783);
@@ -191,14 +202,14 @@ TEST(GnssLoggerLog, ReadsAV3LogWithUncalibratedSensorsAndGpsFixes) {
   EXPECT_DOUBLE_EQ(*fix.utc_s, 1699400582.0);
   EXPECT_FALSE(fix.hdop.has_value());
   EXPECT_FALSE(fix.satellites_used.has_value());
-  EXPECT_FALSE(std::get<core::GnssFix>(r.records[5]).course_deg.has_value());
-  EXPECT_DOUBLE_EQ(*std::get<core::GnssFix>(r.records[6]).course_deg, 201.09357);
-  EXPECT_EQ(std::get<core::GnssFix>(r.records[7]).t_ns, 16148559499000);
-  EXPECT_EQ(std::get<core::MagSample>(r.records[8]).t_ns, 16151674020836);
+  EXPECT_FALSE(std::get<core::GnssFix>(r.records[6]).course_deg.has_value());
+  EXPECT_DOUBLE_EQ(*std::get<core::GnssFix>(r.records[7]).course_deg, 201.09357);
+  EXPECT_EQ(std::get<core::GnssFix>(r.records[8]).t_ns, 16148559499000);
+  EXPECT_EQ(std::get<core::MagSample>(r.records[9]).t_ns, 16151674020836);
 
   const auto& s = r.stats;
-  EXPECT_EQ(s.records, 9);
-  EXPECT_EQ(s.headers, 7);  // Fix and the six sensors set columns
+  EXPECT_EQ(s.records, 10);
+  EXPECT_EQ(s.headers, 8);  // Fix, the six sensors and OrientationDeg set columns
   EXPECT_EQ(s.malformed_lines, 0);
   EXPECT_EQ(s.blank_lines, 1);
   EXPECT_EQ(s.other_copy_skipped, 3);  // Accel, Gyro, Mag: never both copies
@@ -207,7 +218,7 @@ TEST(GnssLoggerLog, ReadsAV3LogWithUncalibratedSensorsAndGpsFixes) {
   EXPECT_EQ(s.fixes_utc_mapped, 0);
   EXPECT_EQ(s.lines_of(GnssLoggerKind::kRaw), 2);
   EXPECT_EQ(s.lines_of(GnssLoggerKind::kOrientationDeg), 1);
-  EXPECT_EQ(s.unused_lines, 3);
+  EXPECT_EQ(s.unused_lines, 2);  // the Raw lines
   EXPECT_EQ(s.lines_of(GnssLoggerKind::kUncalMag), 2);
 }
 
@@ -246,7 +257,7 @@ TEST(GnssLoggerLog, ReadsAV2LogWithCalibratedSensorsAndFixesOnTheUtcClock) {
 // its header and in its lines.
 std::string ReverseColumns(const std::string& text) {
   const std::vector<std::string> kinds = {"Fix",  "UncalAccel", "Accel", "UncalGyro",
-                                          "Gyro", "UncalMag",   "Mag"};
+                                          "Gyro", "UncalMag",   "Mag",   "OrientationDeg"};
   std::map<std::string, size_t> width;
   std::string out;
   for (const std::string& line : SplitLines(text)) {
@@ -276,7 +287,8 @@ TEST(GnssLoggerLog, ColumnsComeFromTheHeader) {
   const Read got = ReadFile(WriteText("reversed.txt", reversed));
   EXPECT_TRUE(got.warnings.empty()) << got.warnings.front().message;
   EXPECT_EQ(Describe(got.records), Describe(want.records));
-  ASSERT_EQ(got.records.size(), 9u);
+  ASSERT_EQ(got.records.size(), 10u);
+  ASSERT_NE(reversed.find("# OrientationDeg,pitchDeg,rollDeg,yawDeg"), std::string::npos);
 
   // Without the header the columns are the newest version's.
   std::string no_header;
@@ -333,7 +345,7 @@ TEST(GnssLoggerLog, AHeaderWithoutTheNeededColumnLeavesTheSensorToItsOtherCopy) 
                                        "column"),
             std::string::npos)
       << r.warnings[0].message;
-  ASSERT_EQ(r.records.size(), 9u);
+  ASSERT_EQ(r.records.size(), 10u);
   const auto& gyro = std::get<core::GyroSample>(r.records[2]);  // the Gyro line instead
   EXPECT_DOUBLE_EQ(gyro.gyro_radps.z(), 0.036651913);
 }
@@ -355,7 +367,7 @@ TEST(GnssLoggerLog, MalformedLinesAreReportedWithTheirLineAndFieldAndSkipped) {
   const auto path = WriteText("bad.txt", text);
 
   const Read r = ReadFile(path);
-  ASSERT_EQ(r.records.size(), 7u);  // the two bad records are skipped, reading goes on
+  ASSERT_EQ(r.records.size(), 8u);  // the two bad records are skipped, reading goes on
   EXPECT_EQ(r.stats.malformed_lines, 3);
   ASSERT_EQ(r.warnings.size(), 3u);
   EXPECT_EQ(r.warnings[0].line, 32);
@@ -382,12 +394,130 @@ TEST(GnssLoggerLog, MalformedLinesAreReportedWithTheirLineAndFieldAndSkipped) {
   o.input = path;
   auto s = client::ReplayOffline(o, [](const core::NavUpdate&) {});
   ASSERT_TRUE(s.ok()) << s.status().ToString();
-  EXPECT_EQ(s->records, 7);
+  EXPECT_EQ(s->records, 8);
   ASSERT_GE(s->warnings.size(), 3u);
   EXPECT_EQ(s->warnings[0], r.warnings[0].message);
 
   EXPECT_EQ(logs::GnssLoggerReader::Open(Temp("absent.txt")).status().code(),
             core::StatusCode::kNotFound);
+}
+
+// -------------------------------------------------------- OrientationDeg
+
+// GnssLogger v3's header line for it (LOGGING_FORMAT.md): yaw, roll, pitch.
+constexpr const char* kOrientationHeader =
+    "# OrientationDeg,utcTimeMillis,elapsedRealtimeNanos,yawDeg,rollDeg,pitchDeg\n";
+
+TEST(GnssLoggerLog, OrientationDegLinesBecomeAttitudeSamples) {
+  // The first line is LOGGING_FORMAT.md's sample.
+  const std::string text = std::string("#\n") + kOrientationHeader +
+                           "#\n"
+                           "OrientationDeg,1663164669209,65972073175160,201.0,-5.0,-52.0\n"
+                           "OrientationDeg,1663164669259,65972123180000,359.5,12.25,-88.0\n";
+  const Read r = ReadFile(WriteText("orientation.txt", text));
+  EXPECT_TRUE(r.warnings.empty()) << r.warnings.front().message;
+  ASSERT_EQ(r.records.size(), 2u);
+  const auto& a = std::get<core::AttitudeSample>(r.records[0]);
+  EXPECT_EQ(a.t_ns, 65972073175160);   // elapsedRealtimeNanos, exactly
+  EXPECT_DOUBLE_EQ(a.yaw_deg, 201.0);  // Android's azimuth: clockwise from magnetic north
+  EXPECT_DOUBLE_EQ(a.pitch_deg, -52.0);
+  EXPECT_DOUBLE_EQ(a.roll_deg, -5.0);
+  const auto& b = std::get<core::AttitudeSample>(r.records[1]);
+  EXPECT_EQ(b.t_ns, 65972123180000);
+  EXPECT_DOUBLE_EQ(b.yaw_deg, 359.5);
+  EXPECT_DOUBLE_EQ(b.pitch_deg, -88.0);
+  EXPECT_DOUBLE_EQ(b.roll_deg, 12.25);
+  EXPECT_EQ(r.stats.records, 2);
+  EXPECT_EQ(r.stats.headers, 1);
+  EXPECT_EQ(r.stats.lines_of(GnssLoggerKind::kOrientationDeg), 2);
+  EXPECT_EQ(r.stats.unused_lines, 0);  // read, not skipped
+  EXPECT_EQ(r.stats.malformed_lines, 0);
+  EXPECT_TRUE(r.streams.sensor_clock);
+
+  // Columns by name: another order and an extra column read the same.
+  const Read reordered = ReadFile(
+      WriteText("orientation_reordered.txt",
+                "# OrientationDeg,utcTimeMillis,elapsedRealtimeNanos,pitchDeg,rollDeg,yawDeg,"
+                "CalibrationAccuracy\n"
+                "OrientationDeg,1663164669209,65972073175160,-52.0,-5.0,201.0,3\n"));
+  ASSERT_EQ(reordered.records.size(), 1u);
+  EXPECT_EQ(Describe(reordered.records[0]), Describe(r.records[0]));
+
+  // Like the other sensor lines, they give the UTC offset NMEA times go through
+  // (the latest line's: 1663164669259 ms at 65972123180000 ns).
+  const Read nmea = ReadFile(WriteText(
+      "orientation_nmea.txt",
+      text + "NMEA,$GPGGA,175553.00,2207.263271,S,05124.533248,W,1,12,0.8,438.0,M,0.0,M,,*5A,"
+             "1663164669309\n"));
+  ASSERT_EQ(nmea.records.size(), 3u);
+  EXPECT_EQ(std::get<logs::NmeaRecord>(nmea.records[2]).t_ns, 65972123180000 + 50'000'000);
+
+  // Through the replay: the angles in the batches' attitude series.
+  client::ReplayOptions o;
+  o.format = client::LogFormat::kGnssLogger;
+  o.input = Temp("orientation.txt");
+  std::vector<float> yaw;
+  auto s = client::ReadLogBatches(o, [&](v1::SensorBatch batch) {
+    for (float y : batch.attitude_deg().yaw_deg()) yaw.push_back(y);
+    return core::Status::Ok();
+  });
+  ASSERT_TRUE(s.ok()) << s.status().ToString();
+  EXPECT_EQ(s->records, 2);
+  EXPECT_EQ(yaw, (std::vector<float>{201.0f, 359.5f}));
+}
+
+TEST(GnssLoggerLog, MalformedOrientationDegLinesNameTheField) {
+  const std::string text =
+      std::string(kOrientationHeader) +
+      "OrientationDeg,1663164669209,65972073175160,201.0,-5.0,-52.0\n"   // line 2
+      "OrientationDeg,1663164669259,65972123180000,north,-5.0,-52.0\n"   // line 3
+      "OrientationDeg,1663164669309,65972173180000,201.0,-5.0\n"         // line 4
+      "OrientationDeg,1663164669359,65972223180000,201.0,-5.0,-252.0\n"  // line 5
+      "OrientationDeg,1663164669409,,201.0,-5.0,-52.0\n"                 // line 6
+      "OrientationDeg,1663164669459,65972323180000,202.0,-4.0,-51.0\n";  // line 7
+  const auto path = WriteText("orientation_bad.txt", text);
+  const Read r = ReadFile(path);
+  ASSERT_EQ(r.records.size(), 2u);  // the bad lines are skipped, reading goes on
+  EXPECT_EQ(std::get<core::AttitudeSample>(r.records[1]).t_ns, 65972323180000);
+  EXPECT_EQ(r.stats.malformed_lines, 4);
+  EXPECT_EQ(r.stats.lines_of(GnssLoggerKind::kOrientationDeg), 6);
+  ASSERT_EQ(r.warnings.size(), 4u);
+  EXPECT_EQ(r.warnings[0].line, 3);
+  EXPECT_EQ(r.warnings[0].message,
+            "line 3: OrientationDeg field 3 (yawDeg) is not a finite number: 'north'");
+  EXPECT_EQ(r.warnings[1].message,
+            "line 4: OrientationDeg field 5 (pitchDeg) is missing: the line has 5 fields");
+  EXPECT_EQ(r.warnings[2].message,
+            "line 5: OrientationDeg field 5 (pitchDeg) is outside [-180, 180] degrees");
+  EXPECT_EQ(r.warnings[3].message,
+            "line 6: OrientationDeg field 2 (elapsedRealtimeNanos) is empty");
+
+  // Strict: the first one is the error.
+  logs::GnssLoggerReaderOptions strict;
+  strict.strict = true;
+  auto reader = logs::GnssLoggerReader::Open(path, strict);
+  ASSERT_TRUE(reader.ok());
+  GnssLoggerRecord rec;
+  core::StatusOr<bool> more = true;
+  while (more.ok() && *more) more = reader->Next(&rec);
+  ASSERT_FALSE(more.ok());
+  EXPECT_EQ(more.status().code(), core::StatusCode::kInvalidArgument);
+  EXPECT_EQ(more.status().message(),
+            "line 3: OrientationDeg field 3 (yawDeg) is not a finite number: 'north'");
+
+  // A header without one of the angles makes the kind unusable: one warning,
+  // its lines skipped and counted.
+  const Read no_pitch =
+      ReadFile(WriteText("orientation_no_pitch.txt",
+                         "# OrientationDeg,utcTimeMillis,elapsedRealtimeNanos,yawDeg,rollDeg\n"
+                         "OrientationDeg,1663164669209,65972073175160,201.0,-5.0\n"
+                         "OrientationDeg,1663164669259,65972123180000,202.0,-5.0\n"));
+  EXPECT_TRUE(no_pitch.records.empty());
+  EXPECT_EQ(no_pitch.stats.unused_lines, 2);
+  EXPECT_EQ(no_pitch.stats.malformed_lines, 0);
+  ASSERT_EQ(no_pitch.warnings.size(), 1u);
+  EXPECT_EQ(no_pitch.warnings[0].message,
+            "line 1: OrientationDeg header has no pitchDeg column; its lines are skipped");
 }
 
 // ------------------------------------------------------------------ NMEA

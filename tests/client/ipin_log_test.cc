@@ -50,7 +50,7 @@ TEST(IpinLog, ParsesEveryKnownLineType) {
   EXPECT_DOUBLE_EQ(std::get<core::PressureSample>(recs[4]).pressure_hPa, 976.2273);
   EXPECT_DOUBLE_EQ(std::get<core::LightSample>(recs[5]).lux, 349.0);
   EXPECT_DOUBLE_EQ(std::get<core::ProximitySample>(recs[6]).distance_cm, 8.0);
-  EXPECT_DOUBLE_EQ(std::get<core::AttitudeSample>(recs[7]).yaw_deg, -16.530445);
+  EXPECT_DOUBLE_EQ(std::get<core::AttitudeSample>(recs[7]).yaw_deg, 16.530445);
   const auto& fix = std::get<core::GnssFix>(recs[8]);
   EXPECT_TRUE(fix.valid);
   EXPECT_EQ(fix.t_ns, 963'300'000);
