@@ -58,6 +58,7 @@ core::StatusOr<PositionScore> ScoreTrack(const std::vector<TrackPoint>& track,
     if (track[i].t_ns < track[i - 1].t_ns) return core::InvalidArgument("track not sorted by time");
   }
   size_t j = 0;
+  double accuracy_sum_m = 0.0;
   const TruthPoint* prev_truth = nullptr;
   for (const TruthPoint& p : truth) {
     if (prev_truth != nullptr) {
@@ -70,12 +71,24 @@ core::StatusOr<PositionScore> ScoreTrack(const std::vector<TrackPoint>& track,
     const TrackPoint& a = track[j];
     const TrackPoint& b = track[std::min(j + 1, track.size() - 1)];
     double lat = a.lat_deg, lon = a.lon_deg;
+    std::optional<double> accuracy = a.accuracy_m;
     if (b.t_ns > a.t_ns && p.t_ns >= a.t_ns) {
       const double f = static_cast<double>(p.t_ns - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);
       lat = a.lat_deg + f * (b.lat_deg - a.lat_deg);
       lon = a.lon_deg + f * (b.lon_deg - a.lon_deg);
+      // Both ends or none: one end alone would be a different estimate from
+      // the interpolated position it is compared with.
+      accuracy = a.accuracy_m && b.accuracy_m
+                     ? std::optional(*a.accuracy_m + f * (*b.accuracy_m - *a.accuracy_m))
+                     : std::nullopt;
     }
-    score.errors_m.push_back(core::geo::HaversineDistanceM(lat, lon, p.lat_deg, p.lon_deg));
+    const double error_m = core::geo::HaversineDistanceM(lat, lon, p.lat_deg, p.lon_deg);
+    score.errors_m.push_back(error_m);
+    if (accuracy) {
+      ++score.accuracy_points;
+      score.within_accuracy += error_m <= *accuracy;
+      accuracy_sum_m += *accuracy;
+    }
     const TrackPoint& nearest =
         (std::llabs(p.t_ns - a.t_ns) <= std::llabs(b.t_ns - p.t_ns)) ? a : b;
     if (p.floor && nearest.floor) {
@@ -86,6 +99,9 @@ core::StatusOr<PositionScore> ScoreTrack(const std::vector<TrackPoint>& track,
   score.points = static_cast<int>(score.errors_m.size());
   if (score.points == 0) return score;
   SummariseErrors(&score);
+  if (score.accuracy_points > 0) {
+    score.mean_reported_accuracy_m = accuracy_sum_m / score.accuracy_points;
+  }
   score.final_m = score.errors_m.back();
   score.final_pct_of_distance =
       score.distance_m > 0 ? 100.0 * score.final_m / score.distance_m : 0.0;
@@ -220,7 +236,9 @@ core::StatusOr<Evaluation> Evaluate(const std::vector<EvalTrackPoint>& track,
 
   std::vector<TrackPoint> geo;
   for (const auto& p : track) {
-    if (p.lat_deg && p.lon_deg) geo.push_back({p.t_ns, *p.lat_deg, *p.lon_deg, p.floor});
+    if (p.lat_deg && p.lon_deg) {
+      geo.push_back({p.t_ns, *p.lat_deg, *p.lon_deg, p.floor, p.accuracy_m});
+    }
   }
   if (!geo.empty()) {
     std::vector<TruthPoint> points;
@@ -275,6 +293,7 @@ Evaluation PoolEvaluations(const std::vector<Evaluation>& walks) {
   PositionScore pos;
   int with_position = 0;
   double final_sum = 0.0, final_pct_sum = 0.0;
+  double accuracy_sum_m = 0.0;  // reported accuracy summed over all accuracy points
   ModeScore mode;
   bool have_mode = false;
   StepScore steps;
@@ -289,6 +308,9 @@ Evaluation PoolEvaluations(const std::vector<Evaluation>& walks) {
       pos.distance_m += p.distance_m;
       pos.floor_points += p.floor_points;
       pos.floor_hits += p.floor_hits;
+      pos.accuracy_points += p.accuracy_points;
+      pos.within_accuracy += p.within_accuracy;
+      accuracy_sum_m += p.mean_reported_accuracy_m * p.accuracy_points;
       final_sum += p.final_m;
       final_pct_sum += p.final_pct_of_distance;
     }
@@ -313,6 +335,9 @@ Evaluation PoolEvaluations(const std::vector<Evaluation>& walks) {
     SummariseErrors(&pos);
     pos.final_m = final_sum / with_position;
     pos.final_pct_of_distance = final_pct_sum / with_position;
+    if (pos.accuracy_points > 0) {
+      pos.mean_reported_accuracy_m = accuracy_sum_m / pos.accuracy_points;
+    }
     all.position = std::move(pos);
   }
   if (have_mode) all.mode = mode;

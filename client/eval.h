@@ -1,6 +1,7 @@
 // Scoring a track against ground truth (DESIGN.md section 6): the error at
 // each ground-truth point, its mean, median, 75th percentile (the IPIN/EvAAL
-// metric), maximum and final value, and the floor hit rate; with richer
+// metric), maximum and final value, the floor hit rate and how often the
+// error is within the track's reported accuracy; with richer
 // truth (Evaluate below) also the indoor/outdoor mode per second, the latency
 // of mode transitions and the step-count error.
 //
@@ -24,6 +25,10 @@ struct TrackPoint {
   double lat_deg = 0.0;
   double lon_deg = 0.0;
   std::optional<int> floor;
+  // The navigator's reported 1-sigma horizontal radius (DRMS), m. The default
+  // initializer keeps brace-initialised {t, lat, lon, floor} points free of
+  // -Wmissing-field-initializers.
+  std::optional<double> accuracy_m = std::nullopt;
 };
 
 struct TruthPoint {
@@ -47,12 +52,24 @@ struct PositionScore {
   double floor_hit_rate() const {
     return floor_points > 0 ? double(floor_hits) / floor_points : 0.0;
   }
+  // Calibration of the reported accuracy: of the scored points where the
+  // track reports one, those whose error is at most that radius. For a
+  // circular Gaussian error a true DRMS radius holds 1 - 1/e (63 %) of them;
+  // well above means the navigator is pessimistic, well below overconfident.
+  int accuracy_points = 0;                // scored points with a reported accuracy
+  int within_accuracy = 0;                // of those, error <= reported accuracy
+  double mean_reported_accuracy_m = 0.0;  // over the accuracy_points
+  double within_accuracy_share() const {
+    return accuracy_points > 0 ? double(within_accuracy) / accuracy_points : 0.0;
+  }
   std::vector<double> errors_m;  // per scored truth point, in time order
 };
 
 // The track is linearly interpolated (in lat/lon) at each truth time; truth
 // points before the track's first point or after its last are not scored.
-// Floors are compared with the track point nearest in time.
+// Floors are compared with the track point nearest in time. The reported
+// accuracy is interpolated like the position; a point whose two track points
+// do not both have one is left out of the accuracy figures only.
 // Precondition: both sequences sorted by time.
 core::StatusOr<PositionScore> ScoreTrack(const std::vector<TrackPoint>& track,
                                          const std::vector<TruthPoint>& truth);
@@ -73,6 +90,7 @@ struct EvalTrackPoint {
   std::optional<int> floor;
   std::optional<core::detect::Mode> mode;  // kUnknown: the navigator did not know
   std::optional<int64_t> step_count;       // steps since the start of the walk
+  std::optional<double> accuracy_m;        // reported 1-sigma horizontal radius, m
 };
 
 // One ground-truth row. `indoor`, `step_count` and `distance_m` come from
@@ -146,7 +164,8 @@ core::StatusOr<Evaluation> Evaluate(const std::vector<EvalTrackPoint>& track,
 // Several walks scored as one set (the IPIN/EvAAL way: errors pooled over
 // every scored point of every walk). Position: mean, median, 75th percentile
 // and max over all points; final_m and final_pct_of_distance the means of the
-// walks' figures, distance_m their sum; floors summed. Mode seconds, step
+// walks' figures, distance_m their sum; floors and accuracy points summed
+// (the mean reported accuracy over all points). Mode seconds, step
 // counts (so signed errors of different walks may cancel: the per-walk
 // figures show each) and transitions are summed; the mean latency is over
 // all transitions.

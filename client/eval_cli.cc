@@ -203,6 +203,7 @@ core::StatusOr<std::vector<EvalTrackPoint>> ReadTrackCsv(const std::filesystem::
     p.lon_deg = row.Double("lon_deg");
     if (const auto f = row.Int("floor")) p.floor = static_cast<int>(*f);
     p.step_count = row.Int("step_count");
+    p.accuracy_m = row.Double("accuracy_m");
     const auto mode = row.Cell("mode");
     if (mode == "indoor") {
       p.mode = Mode::kIndoor;
@@ -333,6 +334,14 @@ std::string FormatEvaluationText(const Evaluation& e) {
     } else {
       line("floor", "not scored (no floors on one side)");
     }
+    if (p.accuracy_points > 0) {
+      line("accuracy", Fmt("%.1f", 100.0 * p.within_accuracy_share()) + "% of " +
+                           std::to_string(p.accuracy_points) +
+                           " points within the reported 1-sigma radius (mean reported " +
+                           Fmt("%.1f", p.mean_reported_accuracy_m) + " m)");
+    } else {
+      line("accuracy", "not scored (no accuracy_m in the track at the scored points)");
+    }
   } else {
     line("position", "not scored (no geographic track points inside the truth's span)");
   }
@@ -389,12 +398,20 @@ std::string FormatEvaluationJson(const Evaluation& e) {
     } else {
       j.Null("floor");
     }
+    if (p.accuracy_points > 0) {
+      j.Num("within_accuracy_share", p.within_accuracy_share())
+          .Int("accuracy_points", p.accuracy_points)
+          .Num("mean_reported_accuracy_m", p.mean_reported_accuracy_m);
+    } else {
+      j.Null("within_accuracy_share").Int("accuracy_points", 0).Null("mean_reported_accuracy_m");
+    }
   } else {
     j.Int("points", 0);
     for (const char* k : {"mean_m", "median_m", "p75_m", "max_m", "final_m", "distance_m",
                           "final_pct_of_distance", "floor"}) {
       j.Null(k);
     }
+    j.Null("within_accuracy_share").Int("accuracy_points", 0).Null("mean_reported_accuracy_m");
   }
   if (e.mode) {
     const auto& m = *e.mode;
@@ -503,19 +520,23 @@ int RunEval(const EvalCommandOptions& options) {
     a.pop_back();
     out += "],\"all\":" + a + "}\n";
   } else {
-    out += Fmt("%-40s %6s %8s %8s %8s %8s %7s\n", "track", "points", "mean_m", "median_m", "p75_m",
-               "final_m", "floor");
+    out += Fmt("%-40s %6s %8s %8s %8s %8s %7s %7s\n", "track", "points", "mean_m", "median_m",
+               "p75_m", "final_m", "floor", "in_acc");
     for (size_t i = 0; i < walks.size(); ++i) {
       const auto& w = walks[i];
       const std::string name = options.tracks[i].filename().string();
       if (!w.position || w.position->points == 0) {
-        out += Fmt("%-40s %6d %8s %8s %8s %8s %7s\n", name.c_str(), 0, "-", "-", "-", "-", "-");
+        out += Fmt("%-40s %6d %8s %8s %8s %8s %7s %7s\n", name.c_str(), 0, "-", "-", "-", "-", "-",
+                   "-");
         continue;
       }
       const auto& p = *w.position;
-      out += Fmt("%-40s %6d %8.2f %8.2f %8.2f %8.2f %7s\n", name.c_str(), p.points, p.mean_m,
-                 p.median_m, p.p75_m, p.final_m,
-                 p.floor_points > 0 ? Fmt("%.0f%%", 100.0 * p.floor_hit_rate()).c_str() : "-");
+      const std::string floor =
+          p.floor_points > 0 ? Fmt("%.0f%%", 100.0 * p.floor_hit_rate()) : "-";
+      const std::string in_acc =
+          p.accuracy_points > 0 ? Fmt("%.0f%%", 100.0 * p.within_accuracy_share()) : "-";
+      out += Fmt("%-40s %6d %8.2f %8.2f %8.2f %8.2f %7s %7s\n", name.c_str(), p.points, p.mean_m,
+                 p.median_m, p.p75_m, p.final_m, floor.c_str(), in_acc.c_str());
     }
     out += "\nall " + std::to_string(walks.size()) + " walks\n" + FormatEvaluationText(all);
   }

@@ -9,7 +9,7 @@
 //   track      the `seamnav replay` CSV (track_csv.h); columns are found by
 //              their header names, so the shorter `seamnav tracks get` CSV
 //              reads too. Used: t_s, lat_deg, lon_deg, floor, mode,
-//              step_count; empty cells are "not known".
+//              step_count, accuracy_m; empty cells are "not known".
 //   --ipin     a GetSensorData (IPIN) log: its POSI lines (position, floor).
 //   --truth    the simulator truth file `seamnav simulate --record FILE`
 //              writes beside the recording (FILE.truth.csv, kTruthCsvHeader).
