@@ -69,6 +69,9 @@ Status NavigatorOptions::Validate() const {
   if (!(accuracy_growth_per_m >= 0 && accuracy_growth_per_m <= 1)) {
     return bad("accuracy_growth_per_m", "in [0, 1]", accuracy_growth_per_m);
   }
+  if (!(handover_sigma_growth_per_m >= 0 && handover_sigma_growth_per_m <= 1)) {
+    return bad("handover_sigma_growth_per_m", "in [0, 1]", handover_sigma_growth_per_m);
+  }
   if (!(motion_accel_threshold_mps2 > 0 && motion_accel_threshold_mps2 < 50)) {
     return bad("motion_accel_threshold_mps2", "in (0, 50)", motion_accel_threshold_mps2);
   }
@@ -78,20 +81,29 @@ Status NavigatorOptions::Validate() const {
   if (initial_heading_samples < 1 || initial_heading_samples > 10000) {
     return bad("initial_heading_samples", "in [1, 10000]", initial_heading_samples);
   }
+  if (!(offset_mag_step_sigma_deg > 0 && offset_mag_step_sigma_deg <= 180)) {
+    return bad("offset_mag_step_sigma_deg", "in (0, 180]", offset_mag_step_sigma_deg);
+  }
+  if (!(offset_attitude_step_sigma_deg > 0 && offset_attitude_step_sigma_deg <= 180)) {
+    return bad("offset_attitude_step_sigma_deg", "in (0, 180]", offset_attitude_step_sigma_deg);
+  }
+  if (!(offset_drift_deg_per_step >= 0 && offset_drift_deg_per_step <= 10)) {
+    return bad("offset_drift_deg_per_step", "in [0, 10]", offset_drift_deg_per_step);
+  }
   return Status::Ok();
 }
 
 Navigator::Navigator(const NavigatorOptions& options)
     : options_(options),
-      steps_(options.steps),
-      heading_(options.heading),
-      step_length_(options.step_length),
-      detector_(options.detect),
-      heading_kf_(options.heading_kf),
-      ekf_(options.ekf),
-      floor_(*floor::FloorTracker::Create(options.floor, 0)) {
-  if (options.declination_deg) {
-    mag_reference_ = calib::MagneticReference::FixedDeclination(*options.declination_deg);
+      steps_(options_.steps),
+      heading_(options_.heading),
+      step_length_(options_.step_length),
+      detector_(options_.detect),
+      heading_kf_(options_.heading_kf),
+      ekf_(options_.ekf),
+      floor_(*floor::FloorTracker::Create(options_.floor, 0)) {
+  if (options_.declination_deg) {
+    mag_reference_ = calib::MagneticReference::FixedDeclination(*options_.declination_deg);
   }
 }
 
@@ -112,6 +124,7 @@ void Navigator::SetStart(const StartPose& start) {
   // Fixes taken before the start are superseded by it.
   pending_fixes_.clear();
   dr_.Reset(0.0, 0.0);
+  dr_anchor_enu_.setZero();
   dr_stepped_ = false;
   // The walker is at the start now: steps taken before it (still inside the
   // step detector) are not dead-reckoned from it.
@@ -122,6 +135,7 @@ void Navigator::SetStart(const StartPose& start) {
   if (start.heading_deg) {
     SetAllHeadings(geo::DegToRad(*start.heading_deg), geo::DegToRad(5.0), last_t_ns_);
     heading_absolute_ = true;
+    ResetOffset(geo::DegToRad(5.0));
   }
   if (ekf_.initialised()) {
     // With the start's heading when it has one: the filter's own may be
@@ -260,6 +274,94 @@ void Navigator::SetAllHeadings(double heading_rad, double sigma_rad, int64_t t_n
   heading_known_ = true;
 }
 
+namespace {
+constexpr double kMinOffsetSigmaRad = 5.0 * 3.14159265358979323846 / 180.0;
+}  // namespace
+
+double Navigator::DrAccuracyM(const Eigen::Vector2d& p) const {
+  // The anchor's own uncertainty; the displacement since it turned by the
+  // offset's uncertainty (across) and stretched by the step length's (along);
+  // what neither explains (heading drift within the walk, missed or false
+  // steps) grows with the distance walked.
+  const double d = (p - dr_anchor_enu_).norm();
+  const double walked = std::max(0.0, dr_.distance_m() - distance_at_anchor_m_);
+  // The offset's own sigma, but never below what a walk's magnetic evidence
+  // can give: its errors are the building's, correlated over the whole walk.
+  const double theta = offset_.known() ? std::clamp(offset_.sigma_rad(), kMinOffsetSigmaRad, 1.0)
+                       : heading_absolute_ ? geo::DegToRad(10.0)
+                                           : 1.0;
+  const double across = d * theta;
+  const double along = d * step_length_.relative_sigma();
+  const double rest = options_.accuracy_growth_per_m * walked;
+  return std::sqrt(anchor_sigma_m_ * anchor_sigma_m_ + across * across + along * along +
+                   rest * rest);
+}
+
+double Navigator::StepLengthNowM() const {
+  return step_length_.step_length_at_cadence_m(
+      cadence_ns_ > 0 ? 1e9 / static_cast<double>(cadence_ns_) : 0.0);
+}
+
+bool Navigator::OffsetLearning() const {
+  // Only where dead reckoning runs on the gated gyro (CurrentHeadingRad).
+  return options_.learn_heading_offset && options_.fusion >= FusionLevel::kHeadingKf &&
+         have_gyro_ && !UsingEkf() &&
+         !(decision_.mode == detect::Mode::kOutdoor && heading_kf_.initialised());
+}
+
+double Navigator::GyroFrameHeadingNowRad() const {
+  // The gated heading with the running block's rotation (which the magnetic
+  // heading already shows), less the offset already applied to it.
+  return heading_.heading_rad() + heading_.pending_rotation_rad() - offset_applied_rad_;
+}
+
+void Navigator::ResetOffset(std::optional<double> sigma_rad) {
+  // The gyro heading is the anchor's: the frame's offset is 0 (known to
+  // sigma_rad), and the path turns about the anchor from now on.
+  offset_.Reset(sigma_rad ? std::optional<double>(0.0) : std::nullopt, sigma_rad.value_or(0.0));
+  offset_applied_rad_ = 0.0;
+  off_mag_sin_ = off_mag_cos_ = off_mag_w_ = 0.0;
+  off_mag_n_ = 0;
+  off_att_sin_ = off_att_cos_ = 0.0;
+  off_att_n_ = 0;
+}
+
+void Navigator::LearnOffsetAtStep() {
+  const bool learning = heading_absolute_ && OffsetLearning();
+  if (learning && (off_mag_n_ > 0 || off_att_n_ > 0)) {
+    const double drift = geo::DegToRad(options_.offset_drift_deg_per_step);
+    offset_.Predict(drift * drift);
+    if (off_mag_n_ > 0 && off_mag_w_ > 1e-3 * off_mag_n_) {
+      // Quality: the samples' mean weight, and how steady the implied offset
+      // stayed over the step (a field that turns with the phone, against the
+      // gyro, is no compass: quasi-static field detection).
+      const double r = std::clamp(std::hypot(off_mag_sin_, off_mag_cos_) / off_mag_w_, 1e-9, 1.0);
+      const double q = off_mag_w_ / off_mag_n_;
+      const double base = geo::DegToRad(options_.offset_mag_step_sigma_deg);
+      const double sigma = std::sqrt(base * base / q - 2.0 * std::log(r));
+      offset_.Add(std::atan2(off_mag_sin_, off_mag_cos_), sigma);
+    }
+    if (off_att_n_ > 0) {
+      const double r = std::clamp(std::hypot(off_att_sin_, off_att_cos_) / off_att_n_, 1e-9, 1.0);
+      const double base = geo::DegToRad(options_.offset_attitude_step_sigma_deg);
+      offset_.Add(std::atan2(off_att_sin_, off_att_cos_),
+                  std::sqrt(base * base - 2.0 * std::log(r)));
+    }
+    const double delta = geo::WrapPi(offset_.offset_rad() - offset_applied_rad_);
+    if (delta != 0.0) {
+      // The whole path since the anchor turns with the estimate.
+      dr_.RotateAbout(dr_anchor_enu_.x(), dr_anchor_enu_.y(), delta);
+      dr_heading_rad_ += delta;
+      SetGyroHeading(heading_.heading_rad() + delta, /*carry_turn=*/true);
+      offset_applied_rad_ += delta;
+    }
+  }
+  off_mag_sin_ = off_mag_cos_ = off_mag_w_ = 0.0;
+  off_mag_n_ = 0;
+  off_att_sin_ = off_att_cos_ = 0.0;
+  off_att_n_ = 0;
+}
+
 void Navigator::SeedEkf(int64_t t_ns, double east_m, double north_m, double sigma_m,
                         double heading_rad, double heading_sigma_rad) {
   const double sl = step_length_.step_length_m();
@@ -290,6 +392,7 @@ void Navigator::OnModeChange(detect::Mode from, detect::Mode to, int64_t t_ns) {
       // longer believed.
       pending_fixes_.clear();
       dr_.Reset(ekf_.east_m(), ekf_.north_m());
+      dr_anchor_enu_ = Eigen::Vector2d(ekf_.east_m(), ekf_.north_m());
       // With the filter's last step as dead reckoning's: the output carried
       // forward from there goes on as it was.
       dr_stepped_ =
@@ -302,13 +405,17 @@ void Navigator::OnModeChange(detect::Mode from, detect::Mode to, int64_t t_ns) {
       anchor_sigma_m_ = ekf_.position_sigma_m();
       distance_at_anchor_m_ = 0.0;
       SetGyroHeading(ekf_.heading_rad() + GyroSinceEkfStepRad(), /*carry_turn=*/true);
+      // The filter's heading and its uncertainty are the offset's prior.
+      ResetOffset(std::sqrt(std::max(ekf_.covariance()(filter::kHeading, filter::kHeading), 1e-6)));
       ekf_.Clear();
     } else if (heading_kf_.initialised()) {
       SetGyroHeading(HeadingKfNowRad(), /*carry_turn=*/true);
+      dr_anchor_enu_ = Eigen::Vector2d(dr_.east_m(), dr_.north_m());
+      ResetOffset(heading_kf_.sigma_rad());
     }
   } else if (!was_outdoor && is_outdoor) {
     if (options_.fusion == FusionLevel::kFull && frame_ && heading_known_) {
-      const double sigma = anchor_sigma_m_ + options_.accuracy_growth_per_m *
+      const double sigma = anchor_sigma_m_ + options_.handover_sigma_growth_per_m *
                                                  (dr_.distance_m() - distance_at_anchor_m_);
       // Where the dead-reckoned position is: at the last reported step, or
       // (the walker stood) the earliest time a step may still be reported.
@@ -370,6 +477,7 @@ void Navigator::OnStep(const pdr::StepEvent& e) {
   }
   mag_sin_ = mag_cos_ = 0.0;
   mag_n_ = 0;
+  LearnOffsetAtStep();
 
   if (UsingEkf()) {
     EkfStep(e.t_ns);
@@ -388,7 +496,7 @@ void Navigator::DrStep(int64_t step_t_ns) {
       have_gyro_ && !(options_.fusion == FusionLevel::kPdrMagnetic && have_mag_heading_);
   const bool timed = options_.compensate_step_latency && from_gyro;
   const double heading_rad = CurrentHeadingRad() - (timed ? GyroSinceRad(step_t_ns) : 0.0);
-  const double length_m = step_length_.step_length_m();
+  const double length_m = StepLengthNowM();
   dr_.Step(length_m, heading_rad);
   if (dr_stepped_) {
     const int64_t interval = step_t_ns - dr_last_step_t_ns_;
@@ -616,6 +724,26 @@ void Navigator::Add(const MagSample& s) {
   if (!h.valid) return;
   last_mag_heading_rad_ = h.heading_rad;
   have_mag_heading_ = true;
+  if (heading_absolute_ && OffsetLearning()) {
+    // The offset this sample implies, weighted by how plausible the field is:
+    // its magnitude and dip against the model's.
+    double q = 1.0;
+    if (mag_reference_.field_uT && *mag_reference_.field_uT > 0) {
+      const double e = (h.magnitude_uT - *mag_reference_.field_uT) /
+                       (options_.mag_heading.magnitude_tolerance * *mag_reference_.field_uT);
+      q *= std::exp(-0.5 * e * e);
+    }
+    if (mag_reference_.dip_deg) {
+      const double e =
+          (h.dip_deg - *mag_reference_.dip_deg) / options_.mag_heading.dip_tolerance_deg;
+      q *= std::exp(-0.5 * e * e);
+    }
+    const double z = h.heading_rad - GyroFrameHeadingNowRad();
+    off_mag_sin_ += q * std::sin(z);
+    off_mag_cos_ += q * std::cos(z);
+    off_mag_w_ += q;
+    ++off_mag_n_;
+  }
   if (h.trusted()) {
     mag_sin_ += std::sin(h.heading_rad);
     mag_cos_ += std::cos(h.heading_rad);
@@ -629,6 +757,8 @@ void Navigator::Add(const MagSample& s) {
       SetAllHeadings(CircularMean(init_sin_, init_cos_), geo::DegToRad(h.trusted() ? 10.0 : 25.0),
                      s.t_ns);
       heading_absolute_ = true;
+      // As good as one step's evidence: the walk's steps refine it.
+      ResetOffset(geo::DegToRad(options_.offset_mag_step_sigma_deg));
     }
   }
 }
@@ -664,8 +794,25 @@ void Navigator::Add(const PressureSample& s) {
 }
 
 void Navigator::Add(const AttitudeSample& s) {
+  if (!std::isfinite(s.yaw_deg) || !std::isfinite(s.pitch_deg) || !std::isfinite(s.roll_deg)) {
+    ++stats_.rejected;
+    return;
+  }
   ++stats_.attitude;
   Advance(s.t_ns);
+  // The phone's yaw is its top edge's heading from magnetic north; with the
+  // phone upright (as steep as the magnetic heading's own limit) or on its
+  // side that axis has no stable horizontal direction.
+  const double max_deg = options_.mag_heading.max_top_edge_elevation_deg;
+  if (!have_gyro_ || !heading_absolute_ || !OffsetLearning() || std::abs(s.pitch_deg) > max_deg ||
+      std::abs(s.roll_deg) > max_deg) {
+    return;
+  }
+  const double z =
+      geo::DegToRad(s.yaw_deg + mag_reference_.declination_deg) - GyroFrameHeadingNowRad();
+  off_att_sin_ += std::sin(z);
+  off_att_cos_ += std::cos(z);
+  ++off_att_n_;
 }
 
 void Navigator::Add(const GnssFix& s) {
@@ -706,6 +853,7 @@ void Navigator::Add(const GnssFix& s) {
     // is re-anchored there.
     SetFrame({s.lat_deg, s.lon_deg, 0.0});
     dr_.Reset(0.0, 0.0);
+    dr_anchor_enu_.setZero();
     anchor_sigma_m_ = fix_sigma_m;
     distance_at_anchor_m_ = 0.0;
   }
@@ -762,10 +910,7 @@ void Navigator::Emit(int64_t t_ns, NavUpdate::Trigger trigger) {
     u.north_m = p.y();
     u.heading_deg = geo::Wrap360(geo::RadToDeg(CurrentHeadingRad()));
     u.source = PositionSource::kDeadReckoning;
-    if (frame_) {
-      u.accuracy_m = anchor_sigma_m_ +
-                     options_.accuracy_growth_per_m * (dr_.distance_m() - distance_at_anchor_m_);
-    }
+    if (frame_) u.accuracy_m = DrAccuracyM(p);
   }
   u.heading_absolute = heading_absolute_;
   if (frame_ && u.east_m) {
@@ -779,7 +924,7 @@ void Navigator::Emit(int64_t t_ns, NavUpdate::Trigger trigger) {
   u.mode = decision_.mode;
   u.decision = decision_;
   u.step_count = steps_.step_count();
-  u.step_length_m = UsingEkf() ? ekf_.step_length_m() : step_length_.step_length_m();
+  u.step_length_m = UsingEkf() ? ekf_.step_length_m() : StepLengthNowM();
   u.step_length_confidence = step_length_.confidence();
   if (phone_calibrated_mag_) {
     u.mag_calibration = "phone";

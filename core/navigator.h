@@ -43,6 +43,38 @@
 // Handed over from the EKF, dead reckoning starts from the filter's last step
 // with its cadence, so the output goes on without a jump.
 //
+// Heading offset (beyond the paper). Indoors the paper carries the anchor's
+// heading (a door, the outdoor filter's, the first magnetic headings) with the
+// gated gyro and never revisits it; one wrong degree there turns the whole
+// walk about its anchor. Dead reckoning instead keeps an estimate of the
+// offset between the gyro's frame and true north since the anchor, with its
+// uncertainty (pdr::HeadingOffsetEstimator): the anchor's heading is its prior
+// (5 deg for a start heading, the filter's own sigma at a hand-over, one
+// step's worth for the first magnetic headings); at every step it takes the
+// circular mean of (tilt-compensated magnetic heading - gyro-frame heading)
+// over the step's samples, each weighted by the field's plausibility
+// (magnitude and dip against the WMM), the step's piece counting less the more
+// that difference wandered within the step (a field that does not stay put in
+// the navigation frame while the gyro turns is no compass); the phone's own
+// fused yaw (AttitudeSample: IPIN AHRS, GnssLogger OrientationDeg) is a second
+// piece of evidence with its own trust. When the estimate moves, the gyro
+// heading and the whole path since the anchor turn with it, so the live
+// position is the best from everything seen so far. Old evidence fades at
+// offset_drift_deg_per_step (slow bends the turn gate holds, bias).
+// learn_heading_offset = false gives the paper's fixed heading. The offset is
+// the same for any carrying position (magnetometer and gyro both see the
+// phone); the angle between the phone's top edge and the walking direction is
+// not estimated (see README: limits).
+//
+// Step length indoors: GNSS-calibrated or learned as in Table II; before any
+// calibration it follows the cadence by the walk ratio
+// (StepLengthEstimator::step_length_at_cadence_m).
+//
+// Accuracy (dead reckoning): the 1-sigma radius (DRMS) is the root sum of
+// squares of the anchor's sigma, the displacement from the anchor times the
+// offset's sigma (across) and the step length's relative sigma (along), and
+// accuracy_growth_per_m of the distance walked (drift, false steps).
+//
 // Updates are emitted on every step and on every whole second of sample time.
 // Missing sensors degrade the output instead of failing it: without a
 // gyroscope or magnetometer there is no heading and hence no position, without
@@ -70,6 +102,7 @@
 #include "core/geo/wgs84.h"
 #include "core/pdr/dead_reckoning.h"
 #include "core/pdr/gyro_heading.h"
+#include "core/pdr/heading_offset.h"
 #include "core/pdr/step_detector.h"
 #include "core/pdr/step_length.h"
 #include "core/samples.h"
@@ -109,13 +142,33 @@ struct NavigatorOptions {
   double gnss_uere_m = 4.0;
   // GNSS fixes gated in a row after which the EKF is re-seeded on GNSS.
   int gnss_reseed_after_gated = 5;
-  // Dead-reckoning accuracy model (1-sigma radius): the start's uncertainty
-  // plus a share of the distance walked since.
+  // Dead-reckoning accuracy model (1-sigma radius, see "Accuracy"): the
+  // start's uncertainty, and the share of the distance walked that neither
+  // the heading offset nor the step length explains.
   double start_accuracy_m = 2.0;
-  double accuracy_growth_per_m = 0.05;
+  // 0.07: on the IPIN 2023 logs ~2/3 of the ground-truth points then lie
+  // within the reported radius, as a DRMS radius should hold.
+  double accuracy_growth_per_m = 0.07;
+  // The outdoor filter seeded from dead reckoning (indoor -> outdoor) takes
+  // the start's uncertainty plus this share of the distance walked since as
+  // its position sigma: it sets how far the first fixes may pull it.
+  double handover_sigma_growth_per_m = 0.05;
   // Without a start heading, the first magnetic headings (averaged over this
   // many samples) give the initial heading.
   int initial_heading_samples = 50;
+  // The walk-level heading offset of dead reckoning (see "Heading offset"
+  // in the header comment; false: the paper's, fixed at the anchor).
+  bool learn_heading_offset = true;
+  // One step's magnetic evidence of the offset, 1 sigma, degrees: the
+  // field indoors is bent by tens of degrees over metres (steel, cables), and
+  // neighbouring steps see the same bend, so a step counts for little.
+  double offset_mag_step_sigma_deg = 40.0;
+  // The same for the phone's own fused orientation (AttitudeSample): it
+  // rests on the same field, smoothed by the phone's gyro.
+  double offset_attitude_step_sigma_deg = 40.0;
+  // How far the gyro frame may turn per step (held slow bends, bias), 1
+  // sigma, degrees: old evidence fades at this rate.
+  double offset_drift_deg_per_step = 0.3;
   // Trusted magnetic headings gated in a row (outdoors) after which the
   // heading filter restarts on them.
   int heading_kf_restart_after_gated = 20;
@@ -296,6 +349,27 @@ class Navigator {
   bool have_mag_heading_ = false;
   double init_sin_ = 0.0, init_cos_ = 0.0;
   int init_n_ = 0;
+
+  // Heading offset (see "Heading offset"): the estimate, the part of it
+  // already turned into the gyro heading and the path, the point the path
+  // turns about (where dead reckoning was last anchored), and the evidence
+  // gathered since the last step (circular sums of the offset each sample
+  // implies, weighted by the field's quality).
+  bool OffsetLearning() const;
+  // Dead reckoning's step length at the walker's cadence (StepLengthEstimator).
+  double StepLengthNowM() const;
+  // Dead reckoning's 1-sigma radius at p (see "Accuracy").
+  double DrAccuracyM(const Eigen::Vector2d& p) const;
+  void ResetOffset(std::optional<double> sigma_rad);
+  void LearnOffsetAtStep();
+  double GyroFrameHeadingNowRad() const;
+  pdr::HeadingOffsetEstimator offset_;
+  double offset_applied_rad_ = 0.0;
+  Eigen::Vector2d dr_anchor_enu_ = Eigen::Vector2d::Zero();
+  double off_mag_sin_ = 0.0, off_mag_cos_ = 0.0, off_mag_w_ = 0.0;
+  int off_mag_n_ = 0;
+  double off_att_sin_ = 0.0, off_att_cos_ = 0.0;
+  int off_att_n_ = 0;
 
   // Gated gyro heading at the last step: the filters' control input.
   double last_integrated_rad_ = 0.0;

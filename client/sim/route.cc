@@ -140,8 +140,12 @@ core::Status WalkerProfile::Validate() const {
 WalkerProfile RandomWalker(uint64_t seed) {
   Rng rng(DeriveSeed(seed, 0x57414C4BULL));  // "WALK"
   WalkerProfile w;
-  w.step_length_m = rng.Uniform(0.65, 0.80);
+  // Step length and cadence are not independent: a person's walk ratio
+  // (step length / step rate) is nearly constant, 0.0055-0.0075 m per step/min
+  // across adults (Sekiya & Nagasaki, Gait & Posture 1998).
+  const double walk_ratio_m_per_spm = rng.Uniform(0.0060, 0.0070);
   w.step_frequency_hz = rng.Uniform(1.6, 2.0);
+  w.step_length_m = walk_ratio_m_per_spm * 60.0 * w.step_frequency_hz;
   w.stairs_step_frequency_hz = rng.Uniform(1.4, 1.8);
   w.vertical_amplitude_mps2 = rng.Uniform(1.5, 3.0);
   w.second_harmonic_ratio = rng.Uniform(0.15, 0.4);

@@ -154,8 +154,9 @@ struct WalkerProfile {
   core::Status Validate() const;
 };
 
-// A plausible individual: step length U(0.65, 0.80) m, step frequency
-// U(1.6, 2.0) Hz, vertical amplitude U(1.5, 3.0) m/s^2, sway and hold angles
+// A plausible individual: step frequency U(1.6, 2.0) Hz and a walk ratio
+// (step length / step rate) U(0.0060, 0.0070) m per step/min, i.e. step
+// length 0.58-0.84 m growing with the cadence as people's does, vertical amplitude U(1.5, 3.0) m/s^2, sway and hold angles
 // varied around the defaults. Deterministic in `seed`.
 WalkerProfile RandomWalker(uint64_t seed);
 

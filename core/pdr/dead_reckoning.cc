@@ -26,4 +26,17 @@ void DeadReckoning::Step(double length_m, double heading_rad) {
   ++step_count_;
 }
 
+void DeadReckoning::RotateAbout(double east_m, double north_m, double angle_rad, double scale) {
+  if (!std::isfinite(east_m) || !std::isfinite(north_m) || !std::isfinite(angle_rad) ||
+      !std::isfinite(scale)) {
+    ++rejected_count_;
+    return;
+  }
+  // Clockwise by angle_rad: a heading h becomes h + angle_rad.
+  const double c = std::cos(angle_rad), s = std::sin(angle_rad);
+  const double de = east_m_ - east_m, dn = north_m_ - north_m;
+  east_m_ = east_m + scale * (c * de + s * dn);
+  north_m_ = north_m + scale * (-s * de + c * dn);
+}
+
 }  // namespace seamnav::core::pdr

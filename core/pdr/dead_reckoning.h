@@ -31,6 +31,13 @@ class DeadReckoning {
   // rejected_count().
   void Step(double length_m, double heading_rad);
 
+  // Turns the position about (east_m, north_m) by angle_rad (clockwise, the
+  // heading convention) and scales its distance from there by scale: the
+  // path since an anchor re-expressed with a better heading offset and step
+  // scale. Distance and step count are kept. Non-finite input is ignored and
+  // counted in rejected_count().
+  void RotateAbout(double east_m, double north_m, double angle_rad, double scale = 1.0);
+
   double east_m() const { return east_m_; }
   double north_m() const { return north_m_; }
   // Sum of the applied step lengths since Reset, m (path length, not displacement).

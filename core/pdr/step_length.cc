@@ -17,6 +17,14 @@ Status StepLengthOptions::Validate() const {
     return InvalidArgument(
         "StepLengthOptions: need 0 < min_length_m <= default_length_m <= max_length_m");
   }
+  if (!Finite(walk_ratio_m_per_spm) || walk_ratio_m_per_spm < 0.0 || walk_ratio_m_per_spm > 0.02) {
+    return InvalidArgument("StepLengthOptions: walk_ratio_m_per_spm must be in [0, 0.02]");
+  }
+  if (!Finite(min_model_cadence_hz) || !Finite(max_model_cadence_hz) ||
+      !(min_model_cadence_hz > 0.0) || !(min_model_cadence_hz <= max_model_cadence_hz)) {
+    return InvalidArgument(
+        "StepLengthOptions: need 0 < min_model_cadence_hz <= max_model_cadence_hz");
+  }
   if (!Finite(default_relative_sigma) || !(default_relative_sigma > 0.0)) {
     return InvalidArgument("StepLengthOptions: default_relative_sigma must be > 0");
   }
@@ -269,6 +277,17 @@ StepLengthEstimator::Estimate StepLengthEstimator::Combined() const {
 
 double StepLengthEstimator::step_length_m() const {
   return std::clamp(Combined().length_m, options_.min_length_m, options_.max_length_m);
+}
+
+double StepLengthEstimator::step_length_at_cadence_m(double step_hz) const {
+  if (calibrated() || options_.walk_ratio_m_per_spm <= 0 || !(step_hz > 0) ||
+      !std::isfinite(step_hz)) {
+    return step_length_m();
+  }
+  const double f =
+      std::clamp(step_hz, options_.min_model_cadence_hz, options_.max_model_cadence_hz);
+  return std::clamp(options_.walk_ratio_m_per_spm * 60.0 * f, options_.min_length_m,
+                    options_.max_length_m);
 }
 
 double StepLengthEstimator::relative_sigma() const { return Combined().relative_sigma; }

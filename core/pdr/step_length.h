@@ -106,6 +106,17 @@ struct StepLengthOptions {
   double pace_relative_spread = 0.03;
   // relative_sigma() at which confidence() reaches 0.
   double zero_confidence_relative_sigma = 0.10;
+  // Before any calibration (no GNSS span, nothing learned) the length
+  // follows the cadence: the walk ratio, step length / step rate, is nearly
+  // constant for a person over their range of comfortable speeds (Sekiya &
+  // Nagasaki, Gait & Posture 1998: ~0.0064 m per step/min in young adults;
+  // Rota et al., Gait & Posture 2011), so a slow visitor at 1.5 steps/s makes
+  // ~0.59 m steps and a commuter at 2.0 steps/s ~0.78 m. 0.0065 gives 0.70 m
+  // at 1.8 steps/s, the constant default's cadence. 0: the constant default.
+  double walk_ratio_m_per_spm = 0.0065;
+  // Cadences the walk ratio is applied over, steps/s (outside: clamped).
+  double min_model_cadence_hz = 1.2;
+  double max_model_cadence_hz = 2.4;
 
   Status Validate() const;
 };
@@ -127,6 +138,9 @@ class StepLengthEstimator {
 
   // The step length to use, m, within [min_length_m, max_length_m].
   double step_length_m() const;
+  // The same at the walker's present cadence (steps/s; <= 0: unknown): the
+  // walk-ratio model while nothing is calibrated, else step_length_m().
+  double step_length_at_cadence_m(double step_hz) const;
   // See the header comment: in [0, 1].
   double confidence() const;
   // 1-sigma uncertainty of step_length_m(), fraction of it.

@@ -110,5 +110,32 @@ TEST(DeadReckoning, SquareWalkWithGatedGyroHeadingCloses) {
   EXPECT_LT(closure_m, 2.0);  // 2.5% of the distance
 }
 
+TEST(DeadReckoning, RotateAboutTurnsThePathLikeAHeadingOffset) {
+  // A path walked 30 deg too far anticlockwise, turned by +30 deg about its
+  // start, ends where the path walked with the right heading ends.
+  DeadReckoning wrong, right;
+  wrong.Reset(5.0, -3.0);
+  right.Reset(5.0, -3.0);
+  const double headings[] = {0.0, 0.5, 1.6, 3.0};
+  for (double h : headings) {
+    wrong.Step(0.7, h - DegToRad(30.0));
+    right.Step(0.7, h);
+  }
+  wrong.RotateAbout(5.0, -3.0, DegToRad(30.0));
+  EXPECT_NEAR(wrong.east_m(), right.east_m(), 1e-12);
+  EXPECT_NEAR(wrong.north_m(), right.north_m(), 1e-12);
+  EXPECT_DOUBLE_EQ(wrong.distance_m(), right.distance_m());
+  EXPECT_EQ(wrong.step_count(), 4);
+  // Scaling stretches the displacement from the pivot.
+  DeadReckoning d;
+  d.Step(2.0, kPi / 2);                   // (2, 0)
+  d.RotateAbout(0.0, 0.0, kPi / 2, 1.5);  // east -> south, x1.5
+  EXPECT_NEAR(d.east_m(), 0.0, 1e-12);
+  EXPECT_NEAR(d.north_m(), -3.0, 1e-12);
+  d.RotateAbout(NAN, 0.0, 0.1);
+  EXPECT_EQ(d.rejected_count(), 1);
+  EXPECT_NEAR(d.north_m(), -3.0, 1e-12);
+}
+
 }  // namespace
 }  // namespace seamnav::core::pdr

@@ -23,6 +23,12 @@ struct SquareWalk {
   bool with_gyro = true;
   bool with_mag = true;
   unsigned seed = 5;
+  // Until this time the field the phone sees is turned by disturbance_deg
+  // (steel at the start of the walk, as in a museum's entrance hall).
+  double disturbed_until_s = 0.0;
+  double disturbance_deg = 0.0;
+  // A light sensor at 5 Hz reading this (lamps indoors); unset: none.
+  std::optional<double> light_lux;
 
   double duration_s() const { return legs * (leg_s + turn_s) + 5; }
 
@@ -44,6 +50,9 @@ struct SquareWalk {
       // Right turn (clockwise from above) = negative rate about the screen normal.
       const double wz = turning ? -(kPi / 2) / turn_s : 0.0;
       psi -= wz / rate_hz;
+      if (light_lux && k % static_cast<int>(rate_hz / 5) == 0) {
+        f(LightSample{t_ns + 3'000'000, *light_lux});
+      }
       if (with_gyro) {
         f(GyroSample{t_ns + 1'000'000, {0.02 * n(rng), 0.02 * n(rng), wz + 0.01 + 0.02 * n(rng)}});
       }
@@ -51,8 +60,9 @@ struct SquareWalk {
         // The Earth's field (20 uT north, 44 uT down) seen by a flat phone
         // whose top edge points along psi.
         const double bn = 20.0, bd = 44.0;
+        const double seen = psi + (t < disturbed_until_s ? disturbance_deg * kPi / 180 : 0.0);
         f(MagSample{t_ns + 2'000'000,
-                    {-bn * std::sin(psi) + 0.3 * n(rng), bn * std::cos(psi) + 0.3 * n(rng),
+                    {-bn * std::sin(seen) + 0.3 * n(rng), bn * std::cos(seen) + 0.3 * n(rng),
                      -bd + 0.3 * n(rng)},
                     std::nullopt});
       }
@@ -60,8 +70,8 @@ struct SquareWalk {
   }
 };
 
-std::vector<NavUpdate> RunWalk(const SquareWalk& w, std::optional<StartPose> start) {
-  NavigatorOptions o;
+std::vector<NavUpdate> RunWalk(const SquareWalk& w, std::optional<StartPose> start,
+                               NavigatorOptions o = {}) {
   o.declination_deg = 0.0;  // the synthetic field has none
   Navigator nav(o);
   if (start) nav.SetStart(*start);
@@ -99,6 +109,55 @@ TEST(Navigator, SquareWalkClosesWithGatedGyroHeading) {
     if (u.east_m && *u.east_m > 15 && std::abs(*u.north_m - 25) < 8) saw_east_leg = true;
   }
   EXPECT_TRUE(saw_east_leg);
+}
+
+// The update nearest to t_s.
+const NavUpdate& At(const std::vector<NavUpdate>& updates, double t_s) {
+  const int64_t t_ns = static_cast<int64_t>(t_s * 1e9);
+  return *std::min_element(updates.begin(), updates.end(), [&](const auto& a, const auto& b) {
+    return std::llabs(a.t_ns - t_ns) < std::llabs(b.t_ns - t_ns);
+  });
+}
+
+TEST(Navigator, HeadingOffsetLearnedOverTheWalkTurnsThePathBack) {
+  // No start heading, and the first seconds' field is turned by 100 deg: the
+  // initial magnetic heading is 100 deg wrong. The clean field of the rest of
+  // the walk moves the offset back, and the whole path since the start turns
+  // with it.
+  SquareWalk w;
+  w.disturbed_until_s = 3.0;
+  w.disturbance_deg = 100.0;
+  w.light_lux = 150.0;  // indoors
+  const StartPose start{49.46, 11.11, 0.0, 0, std::nullopt};
+  const auto learned = RunWalk(w, start);
+  NavigatorOptions fixed;
+  fixed.learn_heading_offset = false;
+  const auto paper = RunWalk(w, start, fixed);
+  // The corners of the square (legs of ~25 m: north, east, south, west).
+  const double corners[][3] = {{21.0, 0.0, 25.2}, {42.5, 25.2, 25.2}, {64.0, 25.2, 0.0}};
+  for (const auto& c : corners) {
+    const NavUpdate& u = At(learned, c[0]);
+    const NavUpdate& p = At(paper, c[0]);
+    ASSERT_TRUE(u.east_m && p.east_m);
+    // Past the first leg the offset is learned: within a few metres (the
+    // synthetic gyro has a bias and each turn its error).
+    if (c[0] > 30) {
+      EXPECT_LT(std::hypot(*u.east_m - c[1], *u.north_m - c[2]), 7.0) << "t " << c[0];
+    }
+    // The paper's heading, fixed at the start, keeps the whole walk turned.
+    EXPECT_GT(std::hypot(*p.east_m - c[1], *p.north_m - c[2]), 20.0) << "t " << c[0];
+  }
+  const NavUpdate& end = learned.back();
+  EXPECT_EQ(end.mode, detect::Mode::kIndoor);
+  ASSERT_TRUE(end.heading_deg && end.heading_absolute);
+  EXPECT_LT(std::min(*end.heading_deg, 360 - *end.heading_deg), 10.0);
+  // Its accuracy says how well the offset is known: tighter at the end of the
+  // walk than after its first steps, relative to the distance from the start.
+  const NavUpdate& early = At(learned, 6.0);
+  ASSERT_TRUE(early.accuracy_m && end.accuracy_m && early.north_m);
+  const double early_d = std::hypot(*early.east_m, *early.north_m);
+  const double far_d = std::hypot(*At(learned, 42.5).east_m, *At(learned, 42.5).north_m);
+  EXPECT_LT(*At(learned, 42.5).accuracy_m / far_d, *early.accuracy_m / early_d);
 }
 
 TEST(Navigator, UpdatesEverySecondAndEveryStepInTimeOrder) {

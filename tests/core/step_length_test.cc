@@ -148,6 +148,32 @@ TEST(StepLength, DefaultUntilCalibrated) {
   EXPECT_DOUBLE_EQ(e.relative_sigma(), 0.2);
 }
 
+TEST(StepLength, UncalibratedLengthFollowsTheCadence) {
+  StepLengthEstimator e;
+  // Walk ratio 0.0065 m per step/min: 1.5 steps/s -> 0.585 m, 2.0 -> 0.78 m.
+  EXPECT_NEAR(e.step_length_at_cadence_m(1.5), 0.585, 1e-9);
+  EXPECT_NEAR(e.step_length_at_cadence_m(2.0), 0.78, 1e-9);
+  EXPECT_NEAR(e.step_length_at_cadence_m(1.8), 0.702, 1e-9);
+  // Outside the modelled cadences: clamped; unknown: the default.
+  EXPECT_NEAR(e.step_length_at_cadence_m(0.5), 0.0065 * 60 * 1.2, 1e-9);
+  EXPECT_NEAR(e.step_length_at_cadence_m(4.0), 0.0065 * 60 * 2.4, 1e-9);
+  EXPECT_DOUBLE_EQ(e.step_length_at_cadence_m(0.0), e.options().default_length_m);
+  EXPECT_DOUBLE_EQ(e.step_length_at_cadence_m(NAN), e.options().default_length_m);
+  // A learned length is this walker's: the cadence no longer overrides it.
+  e.SetLearned(0.62, 0.5);
+  EXPECT_DOUBLE_EQ(e.step_length_at_cadence_m(2.0), e.step_length_m());
+  EXPECT_NEAR(e.step_length_m(), 0.62, 1e-9);
+  // Walk ratio 0: the constant default, as the paper has it.
+  StepLengthOptions o;
+  o.walk_ratio_m_per_spm = 0.0;
+  EXPECT_DOUBLE_EQ(StepLengthEstimator(o).step_length_at_cadence_m(1.5), o.default_length_m);
+  o.walk_ratio_m_per_spm = -0.001;
+  EXPECT_FALSE(o.Validate().ok());
+  o.walk_ratio_m_per_spm = 0.0065;
+  o.min_model_cadence_hz = 3.0;
+  EXPECT_FALSE(o.Validate().ok());
+}
+
 TEST(StepLength, StraightWalkWithGnssNoise) {
   // Table II's experiment: about 1000 m with good GNSS, here with 2.5 m of
   // white noise per axis and a minute of standing at both ends.
