@@ -87,6 +87,9 @@ Status NavigatorOptions::Validate() const {
   if (!(offset_attitude_step_sigma_deg > 0 && offset_attitude_step_sigma_deg <= 180)) {
     return bad("offset_attitude_step_sigma_deg", "in (0, 180]", offset_attitude_step_sigma_deg);
   }
+  if (!(offset_evidence_floor_deg >= 0 && offset_evidence_floor_deg <= 90)) {
+    return bad("offset_evidence_floor_deg", "in [0, 90]", offset_evidence_floor_deg);
+  }
   if (!(offset_drift_deg_per_step >= 0 && offset_drift_deg_per_step <= 10)) {
     return bad("offset_drift_deg_per_step", "in [0, 10]", offset_drift_deg_per_step);
   }
@@ -135,7 +138,9 @@ void Navigator::SetStart(const StartPose& start) {
   if (start.heading_deg) {
     SetAllHeadings(geo::DegToRad(*start.heading_deg), geo::DegToRad(5.0), last_t_ns_);
     heading_absolute_ = true;
-    ResetOffset(geo::DegToRad(5.0));
+    // A heading from outside the field (a door's corridor, the user): the
+    // building's magnetic bias moves it only within the evidence floor.
+    ResetOffset(geo::DegToRad(5.0), geo::DegToRad(options_.offset_evidence_floor_deg));
   }
   if (ekf_.initialised()) {
     // With the start's heading when it has one: the filter's own may be
@@ -298,6 +303,10 @@ double Navigator::DrAccuracyM(const Eigen::Vector2d& p) const {
 }
 
 double Navigator::StepLengthNowM() const {
+  // Outdoors GNSS is about to calibrate the step (Table II) and the paper's
+  // constant stands in until then; indoors nothing may ever calibrate it and
+  // the cadence is the best evidence there is.
+  if (decision_.mode == detect::Mode::kOutdoor) return step_length_.step_length_m();
   return step_length_.step_length_at_cadence_m(
       cadence_ns_ > 0 ? 1e9 / static_cast<double>(cadence_ns_) : 0.0);
 }
@@ -315,10 +324,11 @@ double Navigator::GyroFrameHeadingNowRad() const {
   return heading_.heading_rad() + heading_.pending_rotation_rad() - offset_applied_rad_;
 }
 
-void Navigator::ResetOffset(std::optional<double> sigma_rad) {
+void Navigator::ResetOffset(std::optional<double> sigma_rad, double evidence_floor_rad) {
   // The gyro heading is the anchor's: the frame's offset is 0 (known to
   // sigma_rad), and the path turns about the anchor from now on.
-  offset_.Reset(sigma_rad ? std::optional<double>(0.0) : std::nullopt, sigma_rad.value_or(0.0));
+  offset_.Reset(sigma_rad ? std::optional<double>(0.0) : std::nullopt, sigma_rad.value_or(0.0),
+                evidence_floor_rad);
   offset_applied_rad_ = 0.0;
   off_mag_sin_ = off_mag_cos_ = off_mag_w_ = 0.0;
   off_mag_n_ = 0;
@@ -757,8 +767,10 @@ void Navigator::Add(const MagSample& s) {
       SetAllHeadings(CircularMean(init_sin_, init_cos_), geo::DegToRad(h.trusted() ? 10.0 : 25.0),
                      s.t_ns);
       heading_absolute_ = true;
-      // As good as one step's evidence: the walk's steps refine it.
-      ResetOffset(geo::DegToRad(options_.offset_mag_step_sigma_deg));
+      // Not an anchor's heading but the first piece of magnetic evidence,
+      // as good as one step's: the walk's steps refine it.
+      ResetOffset(std::nullopt);
+      offset_.Add(0.0, geo::DegToRad(options_.offset_mag_step_sigma_deg));
     }
   }
 }

@@ -166,6 +166,15 @@ struct NavigatorOptions {
   // The same for the phone's own fused orientation (AttitudeSample): it
   // rests on the same field, smoothed by the phone's gyro.
   double offset_attitude_step_sigma_deg = 40.0;
+  // Against a start heading from outside the field (a door's corridor, the
+  // user's), the magnetic evidence of a whole walk counts as no better than
+  // this, 1 sigma, degrees: its errors are the building's, bent the same way
+  // over long stretches, and do not average away over the walk
+  // (pdr::HeadingOffsetEstimator's evidence floor), so it moves a door's
+  // heading (5 deg) only part of the way. Other anchors' headings (the first
+  // magnetic headings, the outdoor filter's) are of the same field and the
+  // evidence is not floored against them.
+  double offset_evidence_floor_deg = 15.0;
   // How far the gyro frame may turn per step (held slow bends, bias), 1
   // sigma, degrees: old evidence fades at this rate.
   double offset_drift_deg_per_step = 0.3;
@@ -360,7 +369,7 @@ class Navigator {
   double StepLengthNowM() const;
   // Dead reckoning's 1-sigma radius at p (see "Accuracy").
   double DrAccuracyM(const Eigen::Vector2d& p) const;
-  void ResetOffset(std::optional<double> sigma_rad);
+  void ResetOffset(std::optional<double> sigma_rad, double evidence_floor_rad = 0.0);
   void LearnOffsetAtStep();
   double GyroFrameHeadingNowRad() const;
   pdr::HeadingOffsetEstimator offset_;

@@ -25,10 +25,22 @@
 // process noise q (rad^2) by scaling the sums, I <- I / (1 + q I), as a Kalman
 // filter's prediction would, so old evidence fades at that rate.
 //
-// Uncertainty: sigma^2 = 1 / I, inflated when the evidence scatters more than
-// its own sigmas say: the weighted circular variance of the evidence about the
-// mean, -2 ln(R) (R the mean resultant length), against the average evidence
-// variance N / I (N the number of pieces, faded likewise).
+// The evidence's errors are not independent: a building bends the field the
+// same way along a corridor, so averaging a whole walk of magnetic headings
+// does not average the building's bias away. The evidence as a whole is
+// therefore one measurement of the offset, its direction the evidence's
+// circular mean and its variance 1 / I_e, but never below floor^2
+// (evidence_floor_rad, the building's residual bias), combined with the
+// prior (an anchor's heading) by inverse variance:
+//
+//   offset = atan2(I_p sin p + I_e' sin m, I_p cos p + I_e' cos m),
+//   I_e' = min(I_e, 1 / floor^2)
+//
+// Uncertainty: sigma^2 = 1 / (I_p + I_e'), inflated when the evidence scatters
+// more than its own sigmas say: the weighted circular variance of the
+// evidence about its mean, -2 ln(R) (R the mean resultant length), against
+// the average evidence variance N / I_e (N the number of pieces, faded
+// likewise).
 //
 // Thread safety: a value type; not synchronised.
 #pragma once
@@ -45,7 +57,9 @@ class HeadingOffsetEstimator {
 
   // Starts anew from a prior offset with 1-sigma sigma_rad (> 0), or (no
   // prior) with nothing known. Non-finite or non-positive values: no prior.
-  void Reset(std::optional<double> prior_rad, double sigma_rad);
+  // evidence_floor_rad: see the header comment (0: none, the evidence
+  // averages down without limit; negative or non-finite: 0).
+  void Reset(std::optional<double> prior_rad, double sigma_rad, double evidence_floor_rad = 0.0);
 
   // One piece of evidence: z_rad the offset it implies, sigma_rad > 0 its
   // 1-sigma. Non-finite or non-positive values are ignored (returns false).
@@ -55,7 +69,7 @@ class HeadingOffsetEstimator {
   void Predict(double q_rad2);
 
   // Something is known (a prior or evidence).
-  bool known() const { return info_ > 0.0; }
+  bool known() const { return prior_info_ > 0.0 || info_ > 0.0; }
   // The offset in (-pi, pi]; 0 when nothing is known.
   double offset_rad() const;
   // 1-sigma uncertainty of offset_rad(); +inf when nothing is known.
@@ -64,10 +78,16 @@ class HeadingOffsetEstimator {
   long evidence_count() const { return count_; }
 
  private:
-  double sum_sin_ = 0.0;  // sum w sin z (faded)
-  double sum_cos_ = 0.0;  // sum w cos z (faded)
-  double info_ = 0.0;     // sum w (faded)
-  double n_ = 0.0;        // pieces, prior included (faded)
+  // The evidence's information after the floor (I_e').
+  double EvidenceInfo() const;
+
+  double floor_rad_ = 0.0;
+  double prior_rad_ = 0.0;
+  double prior_info_ = 0.0;  // I_p (faded)
+  double sum_sin_ = 0.0;     // sum w sin z (faded)
+  double sum_cos_ = 0.0;     // sum w cos z (faded)
+  double info_ = 0.0;        // I_e = sum w (faded)
+  double n_ = 0.0;           // pieces (faded)
   long count_ = 0;
 };
 

@@ -64,6 +64,34 @@ TEST(HeadingOffset, SigmaShrinksWithConsistentEvidenceAndGrowsWithScatter) {
   EXPECT_GT(f.sigma_rad(), 2.4 * kDeg);
 }
 
+TEST(HeadingOffset, EvidenceFloorKeepsAnIndependentPriorInPlay) {
+  // A door's heading (5 deg) against a walk's worth of magnetic evidence all
+  // bent 20 deg the same way by the building.
+  HeadingOffsetEstimator floored, unfloored;
+  floored.Reset(0.0, 5 * kDeg, 15 * kDeg);
+  unfloored.Reset(0.0, 5 * kDeg);
+  for (int i = 0; i < 400; ++i) {
+    floored.Add(20 * kDeg, 40 * kDeg);
+    unfloored.Add(20 * kDeg, 40 * kDeg);
+  }
+  // Unfloored, 400 pieces at 40 deg outweigh the door 4:1 (16 deg); floored,
+  // the evidence counts as one 15 deg measurement: 1/10 of the way.
+  EXPECT_GT(unfloored.offset_rad(), 14 * kDeg);
+  EXPECT_NEAR(floored.offset_rad(), 2.0 * kDeg, 0.3 * kDeg);
+  EXPECT_NEAR(floored.sigma_rad(),
+              1.0 / std::sqrt(1 / std::pow(5 * kDeg, 2) + 1 / std::pow(15 * kDeg, 2)), 1e-9);
+  // Without a prior the floor changes nothing but the sigma.
+  HeadingOffsetEstimator alone;
+  alone.Reset(std::nullopt, 0.0, 15 * kDeg);
+  for (int i = 0; i < 400; ++i) alone.Add(20 * kDeg, 40 * kDeg);
+  EXPECT_NEAR(alone.offset_rad(), 20 * kDeg, 1e-9);
+  EXPECT_NEAR(alone.sigma_rad(), 15 * kDeg, 1e-9);
+  // A new Reset without a floor drops it.
+  alone.Reset(0.0, 5 * kDeg);
+  for (int i = 0; i < 400; ++i) alone.Add(20 * kDeg, 40 * kDeg);
+  EXPECT_GT(alone.offset_rad(), 14 * kDeg);
+}
+
 TEST(HeadingOffset, PredictFadesOldEvidence) {
   HeadingOffsetEstimator e;
   for (int i = 0; i < 200; ++i) e.Add(0.0, 20 * kDeg);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -158,6 +159,37 @@ TEST(Navigator, HeadingOffsetLearnedOverTheWalkTurnsThePathBack) {
   const double early_d = std::hypot(*early.east_m, *early.north_m);
   const double far_d = std::hypot(*At(learned, 42.5).east_m, *At(learned, 42.5).north_m);
   EXPECT_LT(*At(learned, 42.5).accuracy_m / far_d, *early.accuracy_m / early_d);
+}
+
+TEST(Navigator, AStartHeadingHoldsAgainstABuildingsBentField) {
+  // A door start with the right heading, in a building whose field is bent
+  // 20 deg the same way along the whole walk: the walk's magnetic evidence
+  // moves the heading only a little (the evidence floor); without the floor
+  // it would take the field's word over the door's.
+  SquareWalk w;
+  w.disturbed_until_s = 1e9;
+  w.disturbance_deg = 20.0;
+  w.light_lux = 150.0;
+  const StartPose door{49.46, 11.11, 0.0, 0, 0.0};
+  const auto floored = RunWalk(w, door);
+  NavigatorOptions o;
+  o.offset_evidence_floor_deg = 0.0;
+  const auto unfloored = RunWalk(w, door, o);
+  // The far corner, (25, 25) m from the start, once most of the walk's
+  // evidence is in.
+  const NavUpdate& f = At(floored, 85.0 - 21.5 - 21.5 + 0.5);
+  const NavUpdate& u = At(unfloored, 85.0 - 21.5 - 21.5 + 0.5);
+  ASSERT_TRUE(f.east_m && u.east_m);
+  std::printf("far corner: floored (%.1f, %.1f), unfloored (%.1f, %.1f)\n", *f.east_m, *f.north_m,
+              *u.east_m, *u.north_m);
+  EXPECT_LT(std::hypot(*f.east_m - 25.2, *f.north_m - 25.2), 5.0);
+  EXPECT_GT(std::hypot(*u.east_m - 25.2, *u.north_m - 25.2), 8.0);
+  const auto heading_error = [](const NavUpdate& x) {
+    const double h = *x.heading_deg;
+    return std::min(h, 360 - h);
+  };
+  EXPECT_LT(heading_error(floored.back()), 6.0);
+  EXPECT_GT(heading_error(unfloored.back()), 8.0);
 }
 
 TEST(Navigator, UpdatesEverySecondAndEveryStepInTimeOrder) {
