@@ -2,3 +2,5 @@
 seamnav_test(service_test SOURCES server/service_test.cc LIBS seamnav_client seamnav_wire PkgConfig::LEPTONICA)
 target_compile_definitions(service_test PRIVATE SEAMNAV_SERVER_BIN="$<TARGET_FILE:seamnav-server>")
 add_dependencies(service_test seamnav-server)
+# proto/wire's batch codec: BatchBuilder -> SensorBatch -> BatchDecoder per series.
+seamnav_test(batch_codec_roundtrip_test SOURCES proto/batch_codec_roundtrip_test.cc LIBS seamnav_wire)
