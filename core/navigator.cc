@@ -87,6 +87,13 @@ Status NavigatorOptions::Validate() const {
   if (!(offset_attitude_step_sigma_deg > 0 && offset_attitude_step_sigma_deg <= 180)) {
     return bad("offset_attitude_step_sigma_deg", "in (0, 180]", offset_attitude_step_sigma_deg);
   }
+  if (dr_min_bout_steps < 1 || dr_min_bout_steps > 8) {
+    return bad("dr_min_bout_steps", "in [1, 8]", dr_min_bout_steps);
+  }
+  if (dr_bout_max_interval_ns < 100'000'000 || dr_bout_max_interval_ns > 5'000'000'000) {
+    return bad("dr_bout_max_interval_ns", "in [1e8, 5e9]",
+               static_cast<double>(dr_bout_max_interval_ns));
+  }
   if (!(offset_evidence_floor_deg >= 0 && offset_evidence_floor_deg <= 90)) {
     return bad("offset_evidence_floor_deg", "in [0, 90]", offset_evidence_floor_deg);
   }
@@ -492,9 +499,36 @@ void Navigator::OnStep(const pdr::StepEvent& e) {
   if (UsingEkf()) {
     EkfStep(e.t_ns);
   } else if (heading_known_) {
-    DrStep(e.t_ns);
+    DrStepInBout(e.t_ns);
   }
   Emit(t, NavUpdate::Trigger::kStep);
+}
+
+void Navigator::DrStepInBout(int64_t step_t_ns) {
+  const int min_steps = options_.dr_min_bout_steps;
+  if (min_steps <= 1) {
+    DrStep(step_t_ns);
+    return;
+  }
+  // A step far from the one before starts a new bout; the steps of a bout
+  // that never reached min_steps (a visitor shifting on the spot, the phone
+  // handled at an exhibit) are not walked.
+  const bool continues = bout_len_ > 0 && step_t_ns > bout_last_t_ns_ &&
+                         step_t_ns - bout_last_t_ns_ <= options_.dr_bout_max_interval_ns;
+  if (!continues) {
+    bout_len_ = 0;
+    bout_pending_n_ = 0;
+  }
+  bout_last_t_ns_ = step_t_ns;
+  ++bout_len_;
+  if (bout_len_ < min_steps) {
+    bout_pending_t_ns_[bout_pending_n_++] = step_t_ns;
+    return;
+  }
+  // The bout is walking: its held steps first, at their own times.
+  for (size_t i = 0; i < bout_pending_n_; ++i) DrStep(bout_pending_t_ns_[i]);
+  bout_pending_n_ = 0;
+  DrStep(step_t_ns);
 }
 
 void Navigator::DrStep(int64_t step_t_ns) {

@@ -85,6 +85,7 @@
 // Not thread-safe: one instance per session, driven by one thread at a time.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <limits>
 #include <optional>
@@ -181,6 +182,11 @@ struct NavigatorOptions {
   // Trusted magnetic headings gated in a row (outdoors) after which the
   // heading filter restarts on them.
   int heading_kf_restart_after_gated = 20;
+  // Dead reckoning walks a step only once it is part of a bout of this many
+  // steps, each within dr_bout_max_interval_ns of the one before (the held
+  // steps are then walked at their own times); 1: every step, as the paper.
+  int dr_min_bout_steps = 3;
+  int64_t dr_bout_max_interval_ns = 1'000'000'000;
   // Carry the fused output forward over the step detector's latency (see the
   // header comment); false: the output is the EKF's state at the last step.
   bool compensate_step_latency = true;
@@ -303,6 +309,12 @@ class Navigator {
   void EkfStep(int64_t step_t_ns);
   // A dead-reckoning step at its own time (see "Step latency").
   void DrStep(int64_t step_t_ns);
+  // DrStep for the steps of a walking bout (dr_min_bout_steps).
+  void DrStepInBout(int64_t step_t_ns);
+  std::array<int64_t, 8> bout_pending_t_ns_{};  // dr_min_bout_steps <= 8
+  size_t bout_pending_n_ = 0;
+  int bout_len_ = 0;
+  int64_t bout_last_t_ns_ = 0;
   // A good GNSS fix for the EKF, in the local frame.
   struct PendingFix {
     int64_t t_ns = 0;

@@ -192,6 +192,56 @@ TEST(Navigator, AStartHeadingHoldsAgainstABuildingsBentField) {
   EXPECT_GT(heading_error(unfloored.back()), 8.0);
 }
 
+// A visitor standing at an exhibit, handling the phone: one step-like swing
+// (a single cycle at 1.8 Hz) every 2.5 s for 40 s, then 20 s of walking north.
+std::vector<NavUpdate> RunStandingThenWalking(const NavigatorOptions& o) {
+  Navigator nav(o);
+  nav.SetStart(StartPose{49.46, 11.11, 0.0, 0, 0.0});
+  std::mt19937 rng(11);
+  std::normal_distribution<double> n(0, 1);
+  const double rate = 50, f = 1.8;
+  int64_t last = 0;
+  for (int k = 0; k < static_cast<int>(60 * rate); ++k) {
+    const double t = k / rate;
+    const int64_t t_ns = static_cast<int64_t>(std::llround(t * 1e9));
+    double vert = 0.0;
+    if (t < 40) {
+      const double in = std::fmod(t, 2.5);
+      if (t > 5 && in < 1.0 / f) vert = 2.0 * std::sin(2 * kPi * f * in);
+    } else {
+      vert = 2.0 * std::sin(2 * kPi * f * t);
+    }
+    nav.Add(AccelSample{t_ns, {0.1 * n(rng), 0.1 * n(rng), 9.81 + vert + 0.1 * n(rng)}});
+    nav.Add(GyroSample{t_ns + 1'000'000, {0.01 * n(rng), 0.01 * n(rng), 0.01 * n(rng)}});
+    last = t_ns + 1'000'000;
+  }
+  nav.Flush(last);
+  std::vector<NavUpdate> out;
+  nav.TakeUpdates(&out);
+  return out;
+}
+
+TEST(Navigator, StepsOutsideAWalkingBoutAreNotWalked) {
+  const auto gated = RunStandingThenWalking(NavigatorOptions{});
+  NavigatorOptions every;
+  every.dr_min_bout_steps = 1;
+  const auto paper = RunStandingThenWalking(every);
+  const NavUpdate& g = At(gated, 39.5);
+  const NavUpdate& p = At(paper, 39.5);
+  ASSERT_TRUE(g.north_m && p.north_m);
+  // The swings are counted as steps either way...
+  EXPECT_GE(g.step_count, 10);
+  EXPECT_EQ(g.step_count, p.step_count);
+  // ...but only the paper's dead reckoning walks them.
+  EXPECT_LT(std::hypot(*g.east_m, *g.north_m), 0.5);
+  EXPECT_GT(std::hypot(*p.east_m, *p.north_m), 5.0);
+  // The walk afterwards is walked in full: 20 s x 1.8 steps/s x ~0.7 m.
+  const NavUpdate& ge = gated.back();
+  const NavUpdate& pe = paper.back();
+  EXPECT_NEAR(*ge.north_m, *pe.north_m - *p.north_m, 1.5);
+  EXPECT_GT(*ge.north_m, 20.0);
+}
+
 TEST(Navigator, UpdatesEverySecondAndEveryStepInTimeOrder) {
   SquareWalk w;
   const auto updates = RunWalk(w, std::nullopt);
