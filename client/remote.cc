@@ -99,7 +99,8 @@ int TracksList(const std::string& server, const std::string& device_id, int limi
 }
 
 int TracksGet(const std::string& server, const std::string& session_id,
-              std::optional<int64_t> from_t_ns, std::optional<int64_t> to_t_ns, double speed) {
+              std::optional<int64_t> from_t_ns, std::optional<int64_t> to_t_ns, double speed,
+              bool smoothed) {
   auto stub = v1::Tracks::NewStub(Connect(server));
   grpc::ClientContext context;
   v1::GetTrackRequest request;
@@ -107,6 +108,7 @@ int TracksGet(const std::string& server, const std::string& session_id,
   if (from_t_ns) request.set_from_t_ns(*from_t_ns);
   if (to_t_ns) request.set_to_t_ns(*to_t_ns);
   request.set_playback_speed(speed);
+  request.set_smoothed(smoothed);
   auto reader = stub->GetTrack(&context, request);
   v1::TrackChunk chunk;
   std::printf("t_s,lat_deg,lon_deg,floor,heading_deg,mode,step_count,accuracy_m\n");
@@ -132,9 +134,10 @@ int TracksGet(const std::string& server, const std::string& session_id,
 }
 
 int TracksExport(const std::string& server, const std::string& session_id,
-                 const std::string& format, const std::string& out) {
+                 const std::string& format, const std::string& out, bool smoothed) {
   v1::ExportTrackRequest request;
   request.set_session_id(session_id);
+  request.set_smoothed(smoothed);
   if (format == "gpx") {
     request.set_format(v1::ExportTrackRequest::FORMAT_GPX);
   } else if (format == "geojson") {

@@ -24,10 +24,12 @@ int ReplayToServer(const ReplayOptions& options, const RemoteReplayOptions& remo
                    const std::string& out_csv);
 
 int TracksList(const std::string& server, const std::string& device_id, int limit);
+// smoothed: the stored track smoothed (GetTrackRequest.smoothed).
 int TracksGet(const std::string& server, const std::string& session_id,
-              std::optional<int64_t> from_t_ns, std::optional<int64_t> to_t_ns, double speed);
+              std::optional<int64_t> from_t_ns, std::optional<int64_t> to_t_ns, double speed,
+              bool smoothed = false);
 int TracksExport(const std::string& server, const std::string& session_id,
-                 const std::string& format, const std::string& out);
+                 const std::string& format, const std::string& out, bool smoothed = false);
 int MapsImport(const std::string& server, const std::string& file);
 int MapsList(const std::string& server);
 int MapsFindDoor(const std::string& server, const std::string& text,

@@ -361,11 +361,23 @@ core::StatusOr<ReplaySummary> ReplayOfflineToCsv(const ReplayOptions& options,
   std::FILE* f = std::fopen(out_csv.c_str(), "w");
   if (f == nullptr) return core::FailedPrecondition("cannot write " + out_csv.string());
   std::fprintf(f, "%s\n", kTrackCsvHeader);
-  auto summary = ReplayOffline(options, [&](const core::NavUpdate& u) {
+  const auto write = [f](const core::NavUpdate& u) {
     const std::string row = FormatTrackRow(u);
     std::fwrite(row.data(), 1, row.size(), f);
     std::fputc('\n', f);
+  };
+  std::vector<core::NavUpdate> walk;  // --smoothed: the whole walk first
+  auto summary = ReplayOffline(options, [&](const core::NavUpdate& u) {
+    if (options.smoothed) {
+      walk.push_back(u);
+    } else {
+      write(u);
+    }
   });
+  if (options.smoothed) {
+    core::SmoothUpdates(&walk);
+    for (const core::NavUpdate& u : walk) write(u);
+  }
   const bool write_ok = std::ferror(f) == 0;
   std::fclose(f);
   if (summary.ok() && !write_ok)

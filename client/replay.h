@@ -54,6 +54,9 @@ struct ReplayOptions {
   // a warning says so.
   std::shared_ptr<const core::map::IndoorMap> map;
   std::optional<std::string> building_id;  // door lookup hint, as OpenSession's
+  // Write the smoothed track (core::SmoothUpdates: the heading offset known at
+  // the end applied to the whole walk) instead of the live one (--offline).
+  bool smoothed = false;
 };
 
 struct ReplaySummary {

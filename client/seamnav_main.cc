@@ -56,7 +56,8 @@ seamnav::core::StatusOr<std::shared_ptr<const seamnav::core::map::IndoorMap>> Lo
 
 int RunReplay(bool offline, const std::string& server, const std::string& format,
               const std::string& input, const std::string& out, const std::string& start,
-              bool first_posi, const std::string& map_file, const std::string& building) {
+              bool first_posi, const std::string& map_file, const std::string& building,
+              bool smoothed) {
   using seamnav::client::ReplayOptions;
   if (offline == !server.empty()) {
     std::fprintf(stderr, "seamnav replay: give exactly one of --offline and --server\n");
@@ -79,8 +80,15 @@ int RunReplay(bool offline, const std::string& server, const std::string& format
     o.start = *s;
   }
   o.start_from_first_posi = first_posi;
+  o.smoothed = smoothed;
   if (!building.empty()) o.building_id = building;
   if (!server.empty()) {
+    if (smoothed) {
+      std::fprintf(stderr,
+                   "seamnav replay: --smoothed is for --offline (with a server: seamnav tracks "
+                   "get --smoothed)\n");
+      return 2;
+    }
     if (!map_file.empty()) {
       std::fprintf(stderr, "seamnav replay: --map is for --offline (the server has its maps)\n");
       return 2;
@@ -147,6 +155,10 @@ int main(int argc, char** argv) {
                      "indoor map GeoJSON for door observations (--offline; e.g. "
                      "maps/demo_campus.geojson)");
   replay->add_option("--building", replay_building, "building id hint for door lookup");
+  bool replay_smoothed = false;
+  replay->add_flag("--smoothed", replay_smoothed,
+                   "write the smoothed track: the heading offset learned by the end applied to "
+                   "the whole walk (--offline; default: the live track)");
 
   auto* simulate =
       app.add_subcommand("simulate", "stream a simulated walk through a server and score it live");
@@ -229,6 +241,10 @@ int main(int argc, char** argv) {
   auto* from_opt = tracks_get->add_option("--from-t-ns", from_t_ns, "window start (device clock)");
   auto* to_opt = tracks_get->add_option("--to-t-ns", to_t_ns, "window end (device clock)");
   tracks_get->add_option("--speed", speed, "replay at this multiple of real time (0: at once)");
+  bool tracks_smoothed = false;
+  tracks_get->add_flag("--smoothed", tracks_smoothed,
+                       "the smoothed track (the offset learned by the end applied to the whole "
+                       "walk); default: the live track");
   auto* tracks_export = tracks->add_subcommand("export", "export a track as GPX, GeoJSON or CSV");
   std::string export_format = "gpx", export_out;
   add_server(tracks_export);
@@ -236,6 +252,7 @@ int main(int argc, char** argv) {
   tracks_export->add_option("--format", export_format, "gpx, geojson or csv")
       ->capture_default_str();
   tracks_export->add_option("--out", export_out, "file to write")->required();
+  tracks_export->add_flag("--smoothed", tracks_smoothed, "the smoothed track (as tracks get)");
 
   auto* maps = app.add_subcommand("maps", "indoor maps");
   maps->require_subcommand(1);
@@ -283,7 +300,7 @@ int main(int argc, char** argv) {
   namespace c = seamnav::client;
   if (replay->parsed()) {
     return RunReplay(offline, replay_server, format, input, out, start, first_posi, replay_map,
-                     replay_building);
+                     replay_building, replay_smoothed);
   }
   if (simulate->parsed()) {
     sim.record = record;
@@ -300,11 +317,13 @@ int main(int argc, char** argv) {
   }
   if (tracks_list->parsed()) return c::TracksList(server, device, limit);
   if (tracks_get->parsed()) {
-    return c::TracksGet(server, session,
-                        from_opt->count() ? std::optional<int64_t>(from_t_ns) : std::nullopt,
-                        to_opt->count() ? std::optional<int64_t>(to_t_ns) : std::nullopt, speed);
+    return c::TracksGet(
+        server, session, from_opt->count() ? std::optional<int64_t>(from_t_ns) : std::nullopt,
+        to_opt->count() ? std::optional<int64_t>(to_t_ns) : std::nullopt, speed, tracks_smoothed);
   }
-  if (tracks_export->parsed()) return c::TracksExport(server, session, export_format, export_out);
+  if (tracks_export->parsed()) {
+    return c::TracksExport(server, session, export_format, export_out, tracks_smoothed);
+  }
   if (maps_import->parsed()) return c::MapsImport(server, map_file);
   if (maps_list->parsed()) return c::MapsList(server);
   if (maps_find->parsed()) {

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <unordered_map>
 
 #include "core/geo/wmm.h"
 
@@ -21,6 +22,48 @@ Status Prefixed(const Status& s, const char* prefix) {
 }
 
 }  // namespace
+
+TurnedPoint TurnAboutAnchor(double anchor_east_m, double anchor_north_m, double turn_rad,
+                            double east_m, double north_m, std::optional<double> lat_deg,
+                            std::optional<double> lon_deg) {
+  const double c = std::cos(turn_rad), s = std::sin(turn_rad);
+  const double de = east_m - anchor_east_m, dn = north_m - anchor_north_m;
+  TurnedPoint out;
+  out.east_m = anchor_east_m + c * de + s * dn;
+  out.north_m = anchor_north_m - s * de + c * dn;
+  if (lat_deg && lon_deg) {
+    const geo::LocalFrame here({*lat_deg, *lon_deg, 0.0});
+    const geo::Geodetic g = here.ToGeodetic({out.east_m - east_m, out.north_m - north_m, 0.0});
+    out.lat_deg = g.lat_deg;
+    out.lon_deg = g.lon_deg;
+  }
+  return out;
+}
+
+void SmoothUpdates(std::vector<NavUpdate>* updates) {
+  std::unordered_map<int64_t, double> final_rad;
+  for (const NavUpdate& u : *updates) {
+    if (u.dr_anchor) final_rad[u.dr_anchor->id] = u.dr_anchor->offset_rad;
+  }
+  for (NavUpdate& u : *updates) {
+    if (!u.dr_anchor || !u.east_m || !u.north_m) continue;
+    const NavUpdate::DrAnchor& a = *u.dr_anchor;
+    const double turn = geo::WrapPi(final_rad[a.id] - a.offset_rad);
+    if (turn == 0.0) continue;
+    const TurnedPoint p =
+        TurnAboutAnchor(a.east_m, a.north_m, turn, *u.east_m, *u.north_m, u.lat_deg, u.lon_deg);
+    u.east_m = p.east_m;
+    u.north_m = p.north_m;
+    if (p.lat_deg) {
+      u.lat_deg = p.lat_deg;
+      u.lon_deg = p.lon_deg;
+    }
+    if (u.heading_deg && u.heading_absolute) {
+      u.heading_deg = geo::Wrap360(*u.heading_deg + geo::RadToDeg(turn));
+    }
+    u.dr_anchor->offset_rad = final_rad[a.id];
+  }
+}
 
 const char* FusionLevelName(FusionLevel level) {
   switch (level) {
@@ -134,7 +177,7 @@ void Navigator::SetStart(const StartPose& start) {
   // Fixes taken before the start are superseded by it.
   pending_fixes_.clear();
   dr_.Reset(0.0, 0.0);
-  dr_anchor_enu_.setZero();
+  SetDrAnchor(Eigen::Vector2d::Zero());
   dr_stepped_ = false;
   // The walker is at the start now: steps taken before it (still inside the
   // step detector) are not dead-reckoned from it.
@@ -331,12 +374,18 @@ double Navigator::GyroFrameHeadingNowRad() const {
   return heading_.heading_rad() + heading_.pending_rotation_rad() - offset_applied_rad_;
 }
 
+void Navigator::SetDrAnchor(const Eigen::Vector2d& enu_m) {
+  dr_anchor_enu_ = enu_m;
+  ++dr_anchor_id_;
+}
+
 void Navigator::ResetOffset(std::optional<double> sigma_rad, double evidence_floor_rad) {
   // The gyro heading is the anchor's: the frame's offset is 0 (known to
   // sigma_rad), and the path turns about the anchor from now on.
   offset_.Reset(sigma_rad ? std::optional<double>(0.0) : std::nullopt, sigma_rad.value_or(0.0),
                 evidence_floor_rad);
   offset_applied_rad_ = 0.0;
+  ++dr_anchor_id_;
   off_mag_sin_ = off_mag_cos_ = off_mag_w_ = 0.0;
   off_mag_n_ = 0;
   off_att_sin_ = off_att_cos_ = 0.0;
@@ -409,7 +458,7 @@ void Navigator::OnModeChange(detect::Mode from, detect::Mode to, int64_t t_ns) {
       // longer believed.
       pending_fixes_.clear();
       dr_.Reset(ekf_.east_m(), ekf_.north_m());
-      dr_anchor_enu_ = Eigen::Vector2d(ekf_.east_m(), ekf_.north_m());
+      SetDrAnchor(Eigen::Vector2d(ekf_.east_m(), ekf_.north_m()));
       // With the filter's last step as dead reckoning's: the output carried
       // forward from there goes on as it was.
       dr_stepped_ =
@@ -427,7 +476,7 @@ void Navigator::OnModeChange(detect::Mode from, detect::Mode to, int64_t t_ns) {
       ekf_.Clear();
     } else if (heading_kf_.initialised()) {
       SetGyroHeading(HeadingKfNowRad(), /*carry_turn=*/true);
-      dr_anchor_enu_ = Eigen::Vector2d(dr_.east_m(), dr_.north_m());
+      SetDrAnchor(Eigen::Vector2d(dr_.east_m(), dr_.north_m()));
       ResetOffset(heading_kf_.sigma_rad());
     }
   } else if (!was_outdoor && is_outdoor) {
@@ -899,7 +948,7 @@ void Navigator::Add(const GnssFix& s) {
     // is re-anchored there.
     SetFrame({s.lat_deg, s.lon_deg, 0.0});
     dr_.Reset(0.0, 0.0);
-    dr_anchor_enu_.setZero();
+    SetDrAnchor(Eigen::Vector2d::Zero());
     anchor_sigma_m_ = fix_sigma_m;
     distance_at_anchor_m_ = 0.0;
   }
@@ -957,6 +1006,10 @@ void Navigator::Emit(int64_t t_ns, NavUpdate::Trigger trigger) {
     u.heading_deg = geo::Wrap360(geo::RadToDeg(CurrentHeadingRad()));
     u.source = PositionSource::kDeadReckoning;
     if (frame_) u.accuracy_m = DrAccuracyM(p);
+    if (options_.learn_heading_offset && have_gyro_ && heading_absolute_) {
+      u.dr_anchor = NavUpdate::DrAnchor{dr_anchor_id_, dr_anchor_enu_.x(), dr_anchor_enu_.y(),
+                                        offset_applied_rad_};
+    }
   }
   u.heading_absolute = heading_absolute_;
   if (frame_ && u.east_m) {

@@ -239,7 +239,37 @@ struct NavUpdate {
   std::optional<double> accuracy_m;  // 1-sigma horizontal radius; only with a frame
   // Magnetometer calibration: "none", "phone", "2d", "3d".
   const char* mag_calibration = "none";
+  // Dead-reckoned updates: the anchor the path turns about, its id (one per
+  // anchor) and the heading offset already applied (see "Heading offset").
+  // The last update of an anchor holds its best offset: an earlier update
+  // turned about the anchor by (that - its own) is the smoothed track.
+  struct DrAnchor {
+    int64_t id = 0;
+    double east_m = 0.0;
+    double north_m = 0.0;
+    double offset_rad = 0.0;
+  };
+  std::optional<DrAnchor> dr_anchor;
 };
+
+// The smoothed track's geometry (see NavUpdate::DrAnchor): a dead-reckoned
+// position turned clockwise by turn_rad about the anchor; lat/lon, when
+// given, moved by the same shift (in a tangent plane at the point: exact to
+// well under a millimetre for shifts of tens of metres).
+struct TurnedPoint {
+  double east_m = 0.0;
+  double north_m = 0.0;
+  std::optional<double> lat_deg;
+  std::optional<double> lon_deg;
+};
+TurnedPoint TurnAboutAnchor(double anchor_east_m, double anchor_north_m, double turn_rad,
+                            double east_m, double north_m, std::optional<double> lat_deg,
+                            std::optional<double> lon_deg);
+
+// The smoothed track of a whole walk's updates, in place: each dead-reckoned
+// update turned about its anchor by (its anchor's last offset - its own);
+// position, lat/lon and an absolute heading move, the rest stays.
+void SmoothUpdates(std::vector<NavUpdate>* updates);
 
 struct NavigatorStats {
   int64_t accel = 0, gyro = 0, mag = 0, light = 0, proximity = 0, pressure = 0, gnss = 0,
@@ -387,6 +417,8 @@ class Navigator {
   pdr::HeadingOffsetEstimator offset_;
   double offset_applied_rad_ = 0.0;
   Eigen::Vector2d dr_anchor_enu_ = Eigen::Vector2d::Zero();
+  int64_t dr_anchor_id_ = 0;  // NavUpdate::DrAnchor::id
+  void SetDrAnchor(const Eigen::Vector2d& enu_m);
   double off_mag_sin_ = 0.0, off_mag_cos_ = 0.0, off_mag_w_ = 0.0;
   int off_mag_n_ = 0;
   double off_att_sin_ = 0.0, off_att_cos_ = 0.0;

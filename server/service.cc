@@ -146,6 +146,26 @@ core::StatusOr<std::vector<v1::TrackPoint>> LoadPoints(storage::Store& store,
   return points;
 }
 
+// The track in [from_ns, to_ns], smoothed (wire::SmoothTrack) when asked: then
+// the whole track is smoothed first, since an anchor's final offset may lie
+// after the window.
+core::StatusOr<std::vector<v1::TrackPoint>> LoadTrack(storage::Store& store,
+                                                      const std::string& session_id,
+                                                      std::optional<int64_t> from_ns,
+                                                      std::optional<int64_t> to_ns, bool smoothed) {
+  if (!smoothed) return LoadPoints(store, session_id, from_ns, to_ns);
+  auto all = LoadPoints(store, session_id, std::nullopt, std::nullopt);
+  if (!all.ok()) return all.status();
+  wire::SmoothTrack(&*all);
+  std::vector<v1::TrackPoint> window;
+  window.reserve(all->size());
+  for (v1::TrackPoint& p : *all) {
+    if ((from_ns && p.t_ns() < *from_ns) || (to_ns && p.t_ns() > *to_ns)) continue;
+    window.push_back(std::move(p));
+  }
+  return window;
+}
+
 // The sample-time span a batch covered, for the sessions table: from the
 // engine's last sample before it (or the batch's t0) to its last sample.
 std::pair<int64_t, int64_t> BatchSpan(int64_t before_ns, int64_t t0_ns, int64_t last_ns) {
@@ -1024,7 +1044,7 @@ class GetTrackReactor final : public grpc::ServerWriteReactor<v1::TrackChunk> {
       std::optional<int64_t> from, to;
       if (request_.has_from_t_ns()) from = request_.from_t_ns();
       if (request_.has_to_t_ns()) to = request_.to_t_ns();
-      auto points = LoadPoints(core_->store(), request_.session_id(), from, to);
+      auto points = LoadTrack(core_->store(), request_.session_id(), from, to, request_.smoothed());
       if (!points.ok()) {
         Finish(ToGrpcStatus(points.status()));
         return;
@@ -1091,7 +1111,7 @@ grpc::ServerUnaryReactor* TracksService::ExportTrack(grpc::CallbackServerContext
     std::optional<int64_t> from, to;
     if (request->has_from_t_ns()) from = request->from_t_ns();
     if (request->has_to_t_ns()) to = request->to_t_ns();
-    auto points = LoadPoints(core_->store(), request->session_id(), from, to);
+    auto points = LoadTrack(core_->store(), request->session_id(), from, to, request->smoothed());
     if (!points.ok()) return ToGrpcStatus(points.status());
     formats::ExportMeta meta;
     meta.session_id = record->session_id;

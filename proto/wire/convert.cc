@@ -2,6 +2,9 @@
 
 #include <cmath>
 #include <string>
+#include <unordered_map>
+
+#include "core/geo/wgs84.h"
 
 namespace seamnav::wire {
 
@@ -73,6 +76,45 @@ void ToTrackPoint(const core::NavUpdate& u, v1::TrackPoint* p) {
   p->set_gnss_vote(VoteToProto(u.decision.gnss));
   p->set_light_vote(VoteToProto(u.decision.light));
   p->set_mag_vote(VoteToProto(u.decision.mag));
+  if (u.dr_anchor) {
+    v1::DrAnchor* a = p->mutable_dr_anchor();
+    a->set_id(u.dr_anchor->id);
+    a->set_east_m(u.dr_anchor->east_m);
+    a->set_north_m(u.dr_anchor->north_m);
+    a->set_offset_deg(core::geo::RadToDeg(u.dr_anchor->offset_rad));
+  }
+}
+
+void SmoothTrack(std::vector<v1::TrackPoint>* points) {
+  // The offset each anchor ended with: its last point's.
+  std::unordered_map<int64_t, double> final_deg;
+  for (const v1::TrackPoint& p : *points) {
+    if (p.has_dr_anchor()) final_deg[p.dr_anchor().id()] = p.dr_anchor().offset_deg();
+  }
+  for (v1::TrackPoint& p : *points) {
+    if (!p.has_dr_anchor() || !p.has_east_m() || !p.has_north_m()) continue;
+    const v1::DrAnchor& a = p.dr_anchor();
+    const double last_deg = final_deg[a.id()];
+    const double turn = core::geo::WrapPi(core::geo::DegToRad(last_deg - a.offset_deg()));
+    if (turn == 0.0) continue;
+    std::optional<double> lat, lon;
+    if (p.has_lat_deg() && p.has_lon_deg()) {
+      lat = p.lat_deg();
+      lon = p.lon_deg();
+    }
+    const core::TurnedPoint t =
+        core::TurnAboutAnchor(a.east_m(), a.north_m(), turn, p.east_m(), p.north_m(), lat, lon);
+    p.set_east_m(t.east_m);
+    p.set_north_m(t.north_m);
+    if (t.lat_deg) {
+      p.set_lat_deg(*t.lat_deg);
+      p.set_lon_deg(*t.lon_deg);
+    }
+    if (p.has_heading_deg() && p.heading_absolute()) {
+      p.set_heading_deg(core::geo::Wrap360(p.heading_deg() + core::geo::RadToDeg(turn)));
+    }
+    p.mutable_dr_anchor()->set_offset_deg(last_deg);
+  }
 }
 
 void ToEvidence(const core::detect::Decision& d, v1::ModeEvidence* e) {

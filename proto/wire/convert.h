@@ -2,6 +2,8 @@
 // ModeEvidence, start fixes, and per-session option overrides.
 #pragma once
 
+#include <vector>
+
 #include "core/navigator.h"
 #include "core/status.h"
 #include "seamnav/v1/common.pb.h"
@@ -16,6 +18,12 @@ v1::Mode VoteToProto(core::detect::Vote vote);
 v1::PositionSource ToProto(core::PositionSource source);
 
 void ToTrackPoint(const core::NavUpdate& u, v1::TrackPoint* out);
+// The smoothed track (Tracks `smoothed`): every dead-reckoned point turned
+// about its anchor by the offset its anchor ended with less its own (see
+// v1::DrAnchor); position, lat/lon and an absolute heading move, the rest
+// stays. Needs the whole of each anchor's stretch: smooth before cutting a
+// time window.
+void SmoothTrack(std::vector<v1::TrackPoint>* points);
 void ToEvidence(const core::detect::Decision& d, v1::ModeEvidence* out);
 
 // INVALID_ARGUMENT naming the field when out of range (lat/lon, floor,

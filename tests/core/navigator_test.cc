@@ -242,6 +242,65 @@ TEST(Navigator, StepsOutsideAWalkingBoutAreNotWalked) {
   EXPECT_GT(*ge.north_m, 20.0);
 }
 
+TEST(Navigator, SmoothUpdatesTurnsEachAnchorsPathByItsLastOffset) {
+  // Anchor 1 at (0, 0): a point 10 m north with no offset applied yet, then
+  // the anchor's last point with 90 deg applied. Anchor 2 at (5, 5) ends
+  // where it started. A fused point has no anchor.
+  auto dr = [](int64_t id, double ae, double an, double off_deg, double e, double n) {
+    NavUpdate u;
+    u.east_m = e;
+    u.north_m = n;
+    u.lat_deg = 49.46;
+    u.lon_deg = 11.11;
+    u.heading_deg = 0.0;
+    u.heading_absolute = true;
+    u.dr_anchor = NavUpdate::DrAnchor{id, ae, an, off_deg * kPi / 180};
+    return u;
+  };
+  std::vector<NavUpdate> walk = {dr(1, 0, 0, 0, 0, 10), dr(1, 0, 0, 90, 20, 0),
+                                 dr(2, 5, 5, 30, 5, 8), dr(2, 5, 5, 30, 6, 9)};
+  NavUpdate fused;
+  fused.east_m = 3.0;
+  fused.north_m = 4.0;
+  walk.push_back(fused);
+  SmoothUpdates(&walk);
+  // (0, 10) turned 90 deg clockwise about the anchor: (10, 0), heading east.
+  EXPECT_NEAR(*walk[0].east_m, 10.0, 1e-9);
+  EXPECT_NEAR(*walk[0].north_m, 0.0, 1e-9);
+  EXPECT_NEAR(*walk[0].heading_deg, 90.0, 1e-9);
+  // lat/lon moved by the same shift: 10 m east, 10 m south.
+  EXPECT_NEAR((*walk[0].lon_deg - 11.11) * 111320 * std::cos(49.46 * kPi / 180), 10.0, 0.05);
+  EXPECT_NEAR((*walk[0].lat_deg - 49.46) * 111200, -10.0, 0.1);
+  EXPECT_NEAR(walk[0].dr_anchor->offset_rad, kPi / 2, 1e-12);
+  // Points already at their anchor's last offset, and fused points, stay.
+  EXPECT_EQ(*walk[1].east_m, 20.0);
+  EXPECT_EQ(*walk[2].east_m, 5.0);
+  EXPECT_EQ(*walk[3].north_m, 9.0);
+  EXPECT_EQ(*walk[4].east_m, 3.0);
+  // Smoothing a smoothed track changes nothing.
+  const auto once = walk;
+  SmoothUpdates(&walk);
+  EXPECT_EQ(*walk[0].east_m, *once[0].east_m);
+}
+
+TEST(Navigator, DeadReckonedUpdatesCarryTheirAnchor) {
+  SquareWalk w;
+  w.disturbed_until_s = 3.0;
+  w.disturbance_deg = 100.0;
+  w.light_lux = 150.0;
+  const auto updates = RunWalk(w, StartPose{49.46, 11.11, 0.0, 0, std::nullopt});
+  int with_anchor = 0;
+  for (const auto& u : updates) with_anchor += u.dr_anchor.has_value();
+  EXPECT_GT(with_anchor, static_cast<int>(updates.size()) / 2);
+  // The offset learned over the walk is what the first leg is smoothed with:
+  // its end, ~25 m north, comes out within a few metres.
+  auto smoothed = updates;
+  SmoothUpdates(&smoothed);
+  const NavUpdate& leg = At(smoothed, 21.0);
+  ASSERT_TRUE(leg.east_m);
+  EXPECT_LT(std::hypot(*leg.east_m - 0.0, *leg.north_m - 25.2), 7.0);
+}
+
 TEST(Navigator, UpdatesEverySecondAndEveryStepInTimeOrder) {
   SquareWalk w;
   const auto updates = RunWalk(w, std::nullopt);
