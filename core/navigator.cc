@@ -480,6 +480,11 @@ void Navigator::OnModeChange(detect::Mode from, detect::Mode to, int64_t t_ns) {
       ResetOffset(heading_kf_.sigma_rad());
     }
   } else if (!was_outdoor && is_outdoor) {
+    // The outdoor filter takes every step (it has GNSS to keep it honest):
+    // the steps of a bout still held are walked before it starts from here.
+    for (size_t i = 0; i < bout_pending_n_; ++i) DrStep(bout_pending_t_ns_[i]);
+    bout_pending_n_ = 0;
+    bout_len_ = 0;
     if (options_.fusion == FusionLevel::kFull && frame_ && heading_known_) {
       const double sigma = anchor_sigma_m_ + options_.handover_sigma_growth_per_m *
                                                  (dr_.distance_m() - distance_at_anchor_m_);

@@ -175,7 +175,7 @@ struct NavigatorOptions {
   // heading (5 deg) only part of the way. Other anchors' headings (the first
   // magnetic headings, the outdoor filter's) are of the same field and the
   // evidence is not floored against them.
-  double offset_evidence_floor_deg = 15.0;
+  double offset_evidence_floor_deg = 25.0;
   // How far the gyro frame may turn per step (held slow bends, bias), 1
   // sigma, degrees: old evidence fades at this rate.
   double offset_drift_deg_per_step = 0.3;
