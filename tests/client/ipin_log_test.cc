@@ -51,21 +51,76 @@ TEST(IpinLog, ParsesEveryKnownLineType) {
   EXPECT_DOUBLE_EQ(std::get<core::LightSample>(recs[5]).lux, 349.0);
   EXPECT_DOUBLE_EQ(std::get<core::ProximitySample>(recs[6]).distance_cm, 8.0);
   EXPECT_DOUBLE_EQ(std::get<core::AttitudeSample>(recs[7]).yaw_deg, 16.530445);
+  // GNSS;App;UTC;Lat;Lon;Alt;Bearing;Accuracy;Speed;SatInView;SatInUse: every
+  // field decoded, each from its own column (the values are all distinct).
   const auto& fix = std::get<core::GnssFix>(recs[8]);
   EXPECT_TRUE(fix.valid);
   EXPECT_EQ(fix.t_ns, 963'300'000);
+  EXPECT_DOUBLE_EQ(fix.lat_deg, 49.461269);
+  EXPECT_DOUBLE_EQ(fix.lon_deg, 11.111049);
+  ASSERT_TRUE(fix.alt_m.has_value());
+  EXPECT_DOUBLE_EQ(*fix.alt_m, 346.0);
+  ASSERT_TRUE(fix.course_deg.has_value());
+  EXPECT_DOUBLE_EQ(*fix.course_deg, 79.5);
+  ASSERT_TRUE(fix.accuracy_m.has_value());
   EXPECT_DOUBLE_EQ(*fix.accuracy_m, 9.0);
-  EXPECT_EQ(*fix.satellites_used, 19);
+  ASSERT_TRUE(fix.speed_mps.has_value());
+  EXPECT_DOUBLE_EQ(*fix.speed_mps, 0.1);
+  ASSERT_TRUE(fix.satellites_visible.has_value());
   EXPECT_EQ(*fix.satellites_visible, 22);
+  ASSERT_TRUE(fix.satellites_used.has_value());
+  EXPECT_EQ(*fix.satellites_used, 19);
+  ASSERT_TRUE(fix.utc_s.has_value());
   EXPECT_DOUBLE_EQ(*fix.utc_s, 1686729678.0);
   EXPECT_FALSE(fix.hdop.has_value());
+  // POSI;Timestamp;Counter;Lat;Lon;Floor;Building (the counter is not kept).
   const auto& truth = std::get<TruthPoint>(recs[9]);
   EXPECT_EQ(truth.t_ns, 61'423'500'000);
+  EXPECT_DOUBLE_EQ(truth.lat_deg, 49.461316433032);
+  EXPECT_DOUBLE_EQ(truth.lon_deg, 11.110964442580);
+  EXPECT_EQ(truth.floor, 0);
   EXPECT_EQ(truth.building, 100);
   EXPECT_EQ(stats.gnss_duplicates, 1);
   EXPECT_EQ(stats.unknown_lines, 1);
   EXPECT_EQ(stats.comments, 1);
   std::filesystem::remove(p);
+}
+
+TEST(IpinLog, PosiAndGnssFieldsComeFromTheirOwnColumns) {
+  // Every numeric column distinct, so a field read from its neighbour's
+  // column shows; floor and building non-zero; a POSI without a building.
+  auto reader = IpinReader::Open("/dev/null");
+  ASSERT_TRUE(reader.ok());
+  LogRecord rec;
+  auto ok = reader->ParseLine("POSI;12.5;7;40.312345;-3.712345;-2;4", &rec);
+  ASSERT_TRUE(ok.ok() && *ok);
+  const auto& t = std::get<TruthPoint>(rec);
+  EXPECT_EQ(t.t_ns, 12'500'000'000);
+  EXPECT_DOUBLE_EQ(t.lat_deg, 40.312345);
+  EXPECT_DOUBLE_EQ(t.lon_deg, -3.712345);
+  EXPECT_EQ(t.floor, -2);
+  EXPECT_EQ(t.building, 4);
+  ok = reader->ParseLine("POSI;13.25;8;40.3;-3.7;3", &rec);
+  ASSERT_TRUE(ok.ok() && *ok);
+  EXPECT_EQ(std::get<TruthPoint>(rec).t_ns, 13'250'000'000);
+  EXPECT_EQ(std::get<TruthPoint>(rec).floor, 3);
+  EXPECT_EQ(std::get<TruthPoint>(rec).building, 0);
+
+  ok = reader->ParseLine("GNSS;2.75;1686729700.5;-33.5;151.25;12.5;271.5;4.5;1.25;30;11", &rec);
+  ASSERT_TRUE(ok.ok() && *ok);
+  const auto& fix = std::get<core::GnssFix>(rec);
+  EXPECT_TRUE(fix.valid);
+  EXPECT_EQ(fix.t_ns, 2'750'000'000);
+  EXPECT_DOUBLE_EQ(fix.lat_deg, -33.5);
+  EXPECT_DOUBLE_EQ(fix.lon_deg, 151.25);
+  EXPECT_EQ(fix.alt_m, 12.5);
+  EXPECT_EQ(fix.course_deg, 271.5);
+  EXPECT_EQ(fix.accuracy_m, 4.5);
+  EXPECT_EQ(fix.speed_mps, 1.25);
+  EXPECT_EQ(fix.satellites_visible, 30);
+  EXPECT_EQ(fix.satellites_used, 11);
+  EXPECT_EQ(fix.utc_s, 1686729700.5);
+  EXPECT_FALSE(fix.hdop.has_value());
 }
 
 TEST(IpinLog, MalformedLinesNameTheLineAndField) {

@@ -719,11 +719,58 @@ TEST(Detector, AllThreeOutdoorGivesOutdoor) {
 // Fusion strategies: Table I and the paper's GNSS-only baseline (Table IV).
 
 TEST(Fusion, ComprehensiveIsTableI) {
-  for (Vote g : {U, I, O}) {
-    for (Vote l : {U, I, O}) {
-      for (Vote m : {U, I, O}) {
-        EXPECT_EQ(Fuse(Fusion::kComprehensive, g, l, m), FuseTableI(g, l, m));
-      }
+  // Every combination of the G, L and M votes, written out: outdoor iff every
+  // usable vote says outdoor; unknown iff no vote is usable (detectors.h).
+  constexpr Mode kIn = Mode::kIndoor, kOut = Mode::kOutdoor, kUnk = Mode::kUnknown;
+  struct Row {
+    Vote g, l, m;
+    Mode want;
+  };
+  const Row rows[] = {
+      // Satellite and light available (Table I rows 1-2, and the M-less AND).
+      {O, O, O, kOut},
+      {O, O, I, kIn},
+      {O, I, O, kIn},
+      {O, I, I, kIn},
+      {I, O, O, kIn},
+      {I, O, I, kIn},
+      {I, I, O, kIn},
+      {I, I, I, kIn},
+      {O, O, U, kOut},
+      {O, I, U, kIn},
+      {I, O, U, kIn},
+      {I, I, U, kIn},
+      // Satellite only (rows 3-4).
+      {O, U, O, kOut},
+      {O, U, I, kIn},
+      {I, U, O, kIn},
+      {I, U, I, kIn},
+      {O, U, U, kOut},
+      {I, U, U, kIn},
+      // Light only (rows 5-6).
+      {U, O, O, kOut},
+      {U, O, I, kIn},
+      {U, I, O, kIn},
+      {U, I, I, kIn},
+      {U, O, U, kOut},
+      {U, I, U, kIn},
+      // Neither (rows 7-8).
+      {U, U, O, kOut},
+      {U, U, I, kIn},
+      // No usable vote at all.
+      {U, U, U, kUnk},
+  };
+  ASSERT_EQ(std::size(rows), 27u);
+  for (const Row& r : rows) {
+    SCOPED_TRACE(std::string("G=") + VoteName(r.g) + " L=" + VoteName(r.l) + " M=" + VoteName(r.m));
+    EXPECT_EQ(FuseTableI(r.g, r.l, r.m), r.want);
+    EXPECT_EQ(Fuse(Fusion::kComprehensive, r.g, r.l, r.m), r.want);
+  }
+  // The 27 rows are all distinct, so they are every combination.
+  for (size_t i = 0; i < std::size(rows); ++i) {
+    for (size_t j = i + 1; j < std::size(rows); ++j) {
+      EXPECT_FALSE(rows[i].g == rows[j].g && rows[i].l == rows[j].l && rows[i].m == rows[j].m)
+          << "rows " << i << " and " << j << " repeat a combination";
     }
   }
 }

@@ -41,6 +41,40 @@ TEST(LocalFrame, AxesPointEastNorthUp) {
   EXPECT_NEAR(east.north_m, 0.0, 1e-3);
 }
 
+TEST(LocalFrame, UpAxisFollowsTheEllipsoidNormal) {
+  // The round trip cannot see the up row (ToGeodetic uses the same matrix
+  // transposed), so check it directly at origins in both hemispheres.
+  for (const Geodetic& o : {Geodetic{49.4613, 11.1110, 346.0}, Geodetic{-33.8688, 151.2093, 20.0},
+                            Geodetic{32.0263, 118.7847, 20.0}, Geodetic{64.1466, -21.9426, 0.0}}) {
+    const LocalFrame f(o);
+    // 100 m straight up, along the ellipsoid normal.
+    const Enu above = f.ToEnu({o.lat_deg, o.lon_deg, o.alt_m + 100.0});
+    EXPECT_NEAR(above.up_m, 100.0, 1e-6) << o.lat_deg;
+    EXPECT_NEAR(above.east_m, 0.0, 1e-6) << o.lat_deg;
+    EXPECT_NEAR(above.north_m, 0.0, 1e-6) << o.lat_deg;
+    // 100 m straight down.
+    const Enu below = f.ToEnu({o.lat_deg, o.lon_deg, o.alt_m - 100.0});
+    EXPECT_NEAR(below.up_m, -100.0, 1e-6) << o.lat_deg;
+
+    // ~1 km north or east at the same ellipsoidal height lies below the
+    // tangent plane by d^2 / (2 R), R the radius of curvature along that
+    // direction (meridian M northward, prime vertical N eastward): ~ -0.078 m.
+    const double s = std::sin(DegToRad(o.lat_deg));
+    const double w = std::sqrt(1.0 - kWgs84E2 * s * s);
+    const double m = kWgs84A * (1.0 - kWgs84E2) / (w * w * w) + o.alt_m;
+    const double n = kWgs84A / w + o.alt_m;
+    const Enu north = f.ToEnu({o.lat_deg + RadToDeg(1000.0 / m), o.lon_deg, o.alt_m});
+    EXPECT_NEAR(north.north_m, 1000.0, 0.01) << o.lat_deg;
+    EXPECT_NEAR(north.up_m, -north.north_m * north.north_m / (2.0 * m), 1e-4) << o.lat_deg;
+    EXPECT_LT(north.up_m, -0.07) << o.lat_deg;
+    const Enu east = f.ToEnu(
+        {o.lat_deg, o.lon_deg + RadToDeg(1000.0 / (n * std::cos(DegToRad(o.lat_deg)))), o.alt_m});
+    EXPECT_NEAR(east.east_m, 1000.0, 0.01) << o.lat_deg;
+    EXPECT_NEAR(east.up_m, -east.east_m * east.east_m / (2.0 * n), 1e-4) << o.lat_deg;
+    EXPECT_LT(east.up_m, -0.07) << o.lat_deg;
+  }
+}
+
 TEST(LocalFrame, RoundTripUnderOneMillimetreAtTenKilometres) {
   const LocalFrame f({32.0263, 118.7847, 20.0});  // Nanjing, where the paper was measured
   for (int i = 0; i < 36; ++i) {

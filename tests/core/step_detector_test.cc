@@ -1,6 +1,7 @@
 #include "core/pdr/step_detector.h"
 
 #include <cmath>
+#include <functional>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -23,6 +24,9 @@ struct GaitSim {
   double jitter = 0.2;  // share of the period
   Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
   unsigned seed = 1;
+  // Optional handling events: maps (t, gait vertical) to the vertical specific
+  // force minus gravity actually sensed.
+  std::function<double(double, double)> handling;
 
   template <typename F>
   void Run(double seconds, F&& f) const {
@@ -35,7 +39,8 @@ struct GaitSim {
     for (int k = 0; k < n; ++k) {
       const double t = (k + jit(rng)) / rate_hz;
       const double ph = 2 * kPi * step_hz * t;
-      const double vert = amp_mps2 * (std::sin(ph) + harmonic * std::sin(2 * ph + 0.7));
+      double vert = amp_mps2 * (std::sin(ph) + harmonic * std::sin(2 * ph + 0.7));
+      if (handling) vert = handling(t, vert);
       const Eigen::Vector3d a = u * (9.81 + vert) + side * (0.8 * std::sin(ph / 2)) +
                                 Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
       f(AccelSample{static_cast<int64_t>(t * 1e9), a});
@@ -119,6 +124,59 @@ TEST(StepDetector, ValidateNamesTheField) {
   o.max_half_cycle_s = 0.05;
   EXPECT_FALSE(StepDetector::Create(o).ok());
   EXPECT_TRUE(StepDetector::Create({}).ok());
+}
+
+TEST(StepDetector, SwingAboveThrMaxIsNotAStep) {
+  // A 20 m/s^2 oscillation at a walking rate (phone flat): 40 m/s^2 peak to
+  // valley, above thr_max (30), so eq. (2) rejects every half-cycle.
+  GaitSim violent;
+  violent.amp_mps2 = 20.0;
+  violent.harmonic = 0.0;
+  EXPECT_EQ(Count(violent, 30.0), 0);
+  StepDetectorOptions z;
+  z.axis = VerticalAxis::kPhoneZ;
+  EXPECT_EQ(Count(violent, 30.0, z), 0);
+  // Control: the same oscillation at half the amplitude (20 m/s^2 peak to
+  // valley, inside the band) is counted, so only the upper bound rejected it.
+  GaitSim strong = violent;
+  strong.amp_mps2 = 10.0;
+  EXPECT_NEAR(Count(strong, 30.0), 54 - 1.8 * 3, 3);
+}
+
+TEST(StepDetector, KnocksAndADropDoNotChangeTheCount) {
+  // A normal walk (30 s at 1.8 steps/s) with three knocks and one drop. The
+  // knocks land at the fundamental's rising zero crossing, halfway between a
+  // valley and a peak (gait phase 0), where no extremum is completed. The
+  // drop is 0.25 s of free fall (the gait is not sensed) ending in an impact
+  // that stops the fall, starting at the falling zero crossing (phase 0.5).
+  // Placed like this, the count is exactly that of the clean walk; other
+  // placements can move it by one step.
+  constexpr double kStepHz = 1.8;
+  struct Knock {
+    double cycle, accel_mps2, duration_s;
+  };
+  const Knock knocks[] = {{8, 40, 0.02}, {16, 50, 0.04}, {24, 60, 0.06}, {44, 60, 0.03}};
+  constexpr double kFallS = 0.25;
+  constexpr double kImpactMps2 = 100.0;
+  constexpr double kImpactS = 9.81 * kFallS / kImpactMps2 * 1.2;  // stops the fall
+  const double drop_t0 = 33.5 / kStepHz;
+  for (unsigned seed = 1; seed <= 8; ++seed) {
+    GaitSim clean;
+    clean.seed = seed;
+    const int64_t expected = Count(clean, 30.0);
+    ASSERT_NEAR(expected, 54 - 1.8 * 3, 3) << "seed " << seed;
+    GaitSim handled = clean;
+    handled.handling = [&](double t, double vert) {
+      for (const Knock& k : knocks) {
+        const double t0 = k.cycle / kStepHz;
+        if (t >= t0 && t < t0 + k.duration_s) return vert + k.accel_mps2;
+      }
+      if (t >= drop_t0 && t < drop_t0 + kFallS) return -9.81;  // free fall: specific force ~0
+      if (t >= drop_t0 + kFallS && t < drop_t0 + kFallS + kImpactS) return kImpactMps2;
+      return vert;
+    };
+    EXPECT_EQ(Count(handled, 30.0), expected) << "seed " << seed;
+  }
 }
 
 }  // namespace

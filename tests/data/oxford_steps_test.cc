@@ -1,6 +1,7 @@
 // Step counts on the Oxford step-counter walks (Salvi et al., CC BY 4.0)
 // against the foot-pressure-pad truth: each 0->1 transition of a foot column
 // of stepcounter.csv is one step.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -67,7 +68,8 @@ std::vector<WalkResult> RunAll(const std::filesystem::path& root,
   for (const auto& d : dirs) {
     core::pdr::StepDetector det(options);
     for (const auto& s : ReadAccel(d / "accelerometer.csv")) det.Add(s, [](const auto&) {});
-    results.push_back({d.filename().string(), CountPadSteps(d / "stepcounter.csv"), det.step_count()});
+    results.push_back(
+        {d.filename().string(), CountPadSteps(d / "stepcounter.csv"), det.step_count()});
   }
   return results;
 }
@@ -94,15 +96,31 @@ TEST(OxfordSteps, PaperZAxisModeReported) {
   core::pdr::StepDetectorOptions o;
   o.axis = core::pdr::VerticalAxis::kPhoneZ;
   const auto results = RunAll(data_dir, o);
-  double sum = 0;
+  ASSERT_EQ(results.size(), 14u);
+  double sum = 0, worst = 0;
   for (const auto& r : results) {
     std::printf("  %-36s truth %4d counted %4lld error %5.2f%%\n", r.name.c_str(), r.truth,
                 static_cast<long long>(r.counted), 100 * r.error());
     sum += r.error();
+    worst = std::max(worst, r.error());
   }
-  // The paper's mode assumes a flat phone; it is reported, not required, off-hand.
-  std::printf("  phone-Z mode mean absolute error %.2f%%\n", 100 * sum / results.size());
-  EXPECT_EQ(results.size(), 14u);
+  const double mean = sum / results.size();
+  // The default (gravity-projected) mode on the same walks.
+  const auto projected = RunAll(data_dir, {});
+  ASSERT_EQ(projected.size(), results.size());
+  double projected_sum = 0;
+  for (const auto& r : projected) projected_sum += r.error();
+  const double projected_mean = projected_sum / projected.size();
+  // The paper's mode assumes a flat phone; off-hand it does worse, but it must
+  // not regress beyond what it measures. Measured: mean 2.62%, worst 14.44%
+  // (Samsung_Carmelo_Hard_FrontPocket_1); the default mode's mean 1.56%.
+  std::printf(
+      "  phone-Z mode mean absolute error %.2f%%, worst %.2f%% (bounds 3.50%%, 18.00%%); "
+      "default mode mean %.2f%%\n",
+      100 * mean, 100 * worst, 100 * projected_mean);
+  EXPECT_LE(mean, 0.035);           // measured 2.62% + 0.88 points
+  EXPECT_LE(worst, 0.18);           // measured 14.44% + 3.5 points
+  EXPECT_LT(projected_mean, mean);  // the default mode beats the paper's
 }
 
 }  // namespace
