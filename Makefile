@@ -4,7 +4,7 @@ BUILD_DIR ?= build
 SEAMNAV_LISTEN ?= 127.0.0.1:50051
 export BUILD_DIR
 
-.PHONY: run test build bench asan format clean demo
+.PHONY: run test build bench asan format clean demo mutants
 
 build:
 	scripts/bootstrap
@@ -23,6 +23,12 @@ test: build
 # var/demo/ (scripts/demo says what is where).
 demo: build
 	scripts/demo
+
+# The mutation check (tests/mutants/README.md): each listed one-line bug is
+# applied, its module rebuilt and its tests run; the killed/survived table and
+# the score. Takes minutes; MUTANTS_ARGS passes options (--only ID, --full).
+mutants: build
+	scripts/mutants $(MUTANTS_ARGS)
 
 bench: build
 	$(BUILD_DIR)/bench/seamnav_core_bench
