@@ -375,13 +375,15 @@ TEST_F(Service, BadBatchesAreAnsweredAndTheStreamGoesOn) {
   ASSERT_TRUE((*stream)->Send(b4).ok());
   // 5: a gap (3 and 4 missing).
   ASSERT_TRUE((*stream)->Send(good(5, t0 + 3'000'000'000)).ok());
+  // 4: a gap of exactly one batch (3 missing).
+  ASSERT_TRUE((*stream)->Send(good(4, t0 + 3'000'000'000)).ok());
   // 3: good, applied.
   ASSERT_TRUE((*stream)->Send(good(3, t0 + 2'000'000'000)).ok());
   // 3 again: a duplicate.
   ASSERT_TRUE((*stream)->Send(good(3, t0 + 2'000'000'000)).ok());
   ASSERT_TRUE((*stream)->Close().ok());
 
-  ASSERT_EQ(updates.size(), 7u);
+  ASSERT_EQ(updates.size(), 8u);
   EXPECT_FALSE(updates[0].has_problem());
   EXPECT_EQ(updates[0].samples().dropped(), 4);  // NaN, 1e6 m/s^2, Inf gyro, bad NMEA
   EXPECT_EQ(updates[0].samples().applied(), 48);
@@ -407,10 +409,13 @@ TEST_F(Service, BadBatchesAreAnsweredAndTheStreamGoesOn) {
   ASSERT_TRUE(updates[4].has_problem());
   EXPECT_EQ(updates[4].problem().code(), static_cast<int>(grpc::StatusCode::FAILED_PRECONDITION));
   EXPECT_NE(updates[4].problem().message().find("expected 3"), std::string::npos);
+  ASSERT_TRUE(updates[5].has_problem());
+  EXPECT_EQ(updates[5].problem().code(), static_cast<int>(grpc::StatusCode::FAILED_PRECONDITION));
+  EXPECT_NE(updates[5].problem().message().find("expected 3"), std::string::npos);
 
-  EXPECT_FALSE(updates[5].has_problem());
-  EXPECT_EQ(updates[5].samples().applied(), 50);
-  EXPECT_TRUE(updates[6].duplicate());
+  EXPECT_FALSE(updates[6].has_problem());
+  EXPECT_EQ(updates[6].samples().applied(), 50);
+  EXPECT_TRUE(updates[7].duplicate());
 
   auto stored = client::GetTrack(channel_, [&] {
     v1::GetTrackRequest r;
