@@ -329,10 +329,6 @@ void Navigator::SetAllHeadings(double heading_rad, double sigma_rad, int64_t t_n
   heading_known_ = true;
 }
 
-namespace {
-constexpr double kMinOffsetSigmaRad = 5.0 * 3.14159265358979323846 / 180.0;
-}  // namespace
-
 double Navigator::DrAccuracyM(const Eigen::Vector2d& p) const {
   // The anchor's own uncertainty; the displacement since it turned by the
   // offset's uncertainty (across) and stretched by the step length's (along);
@@ -342,7 +338,7 @@ double Navigator::DrAccuracyM(const Eigen::Vector2d& p) const {
   const double walked = std::max(0.0, dr_.distance_m() - distance_at_anchor_m_);
   // The offset's own sigma, but never below what a walk's magnetic evidence
   // can give: its errors are the building's, correlated over the whole walk.
-  const double theta = offset_.known() ? std::clamp(offset_.sigma_rad(), kMinOffsetSigmaRad, 1.0)
+  const double theta = offset_.known() ? std::clamp(offset_.sigma_rad(), geo::DegToRad(5.0), 1.0)
                        : heading_absolute_ ? geo::DegToRad(10.0)
                                            : 1.0;
   const double across = d * theta;

@@ -2,7 +2,6 @@
 
 #include <cmath>
 #include <string>
-#include <unordered_map>
 
 #include "core/geo/wgs84.h"
 
@@ -86,34 +85,37 @@ void ToTrackPoint(const core::NavUpdate& u, v1::TrackPoint* p) {
 }
 
 void SmoothTrack(std::vector<v1::TrackPoint>* points) {
-  // The offset each anchor ended with: its last point's.
-  std::unordered_map<int64_t, double> final_deg;
-  for (const v1::TrackPoint& p : *points) {
-    if (p.has_dr_anchor()) final_deg[p.dr_anchor().id()] = p.dr_anchor().offset_deg();
+  // The stored points as the navigator's updates (the fields smoothing reads
+  // and moves), smoothed by core::SmoothUpdates, and written back.
+  std::vector<core::NavUpdate> updates(points->size());
+  for (size_t i = 0; i < points->size(); ++i) {
+    const v1::TrackPoint& p = (*points)[i];
+    core::NavUpdate& u = updates[i];
+    if (p.has_east_m()) u.east_m = p.east_m();
+    if (p.has_north_m()) u.north_m = p.north_m();
+    if (p.has_lat_deg()) u.lat_deg = p.lat_deg();
+    if (p.has_lon_deg()) u.lon_deg = p.lon_deg();
+    if (p.has_heading_deg()) u.heading_deg = p.heading_deg();
+    u.heading_absolute = p.heading_absolute();
+    if (p.has_dr_anchor()) {
+      const v1::DrAnchor& a = p.dr_anchor();
+      u.dr_anchor = core::NavUpdate::DrAnchor{a.id(), a.east_m(), a.north_m(),
+                                              core::geo::DegToRad(a.offset_deg())};
+    }
   }
-  for (v1::TrackPoint& p : *points) {
-    if (!p.has_dr_anchor() || !p.has_east_m() || !p.has_north_m()) continue;
-    const v1::DrAnchor& a = p.dr_anchor();
-    const double last_deg = final_deg[a.id()];
-    const double turn = core::geo::WrapPi(core::geo::DegToRad(last_deg - a.offset_deg()));
-    if (turn == 0.0) continue;
-    std::optional<double> lat, lon;
-    if (p.has_lat_deg() && p.has_lon_deg()) {
-      lat = p.lat_deg();
-      lon = p.lon_deg();
+  core::SmoothUpdates(&updates);
+  for (size_t i = 0; i < points->size(); ++i) {
+    v1::TrackPoint& p = (*points)[i];
+    const core::NavUpdate& u = updates[i];
+    if (!u.dr_anchor || !u.east_m || !u.north_m) continue;
+    p.set_east_m(*u.east_m);
+    p.set_north_m(*u.north_m);
+    if (u.lat_deg && u.lon_deg) {
+      p.set_lat_deg(*u.lat_deg);
+      p.set_lon_deg(*u.lon_deg);
     }
-    const core::TurnedPoint t =
-        core::TurnAboutAnchor(a.east_m(), a.north_m(), turn, p.east_m(), p.north_m(), lat, lon);
-    p.set_east_m(t.east_m);
-    p.set_north_m(t.north_m);
-    if (t.lat_deg) {
-      p.set_lat_deg(*t.lat_deg);
-      p.set_lon_deg(*t.lon_deg);
-    }
-    if (p.has_heading_deg() && p.heading_absolute()) {
-      p.set_heading_deg(core::geo::Wrap360(p.heading_deg() + core::geo::RadToDeg(turn)));
-    }
-    p.mutable_dr_anchor()->set_offset_deg(last_deg);
+    if (u.heading_deg) p.set_heading_deg(*u.heading_deg);
+    p.mutable_dr_anchor()->set_offset_deg(core::geo::RadToDeg(u.dr_anchor->offset_rad));
   }
 }
 
