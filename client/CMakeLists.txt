@@ -11,7 +11,7 @@ add_subdirectory(sim)
 # tracks against ground truth (eval, `seamnav eval`).
 add_library(seamnav_replay STATIC replay.cc track_csv.cc eval.cc eval_cli.cc)
 target_include_directories(seamnav_replay PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(seamnav_replay PUBLIC seamnav_logs seamnav_core seamnav_wire)
+target_link_libraries(seamnav_replay PUBLIC seamnav_logs seamnav_ilc_log seamnav_core seamnav_wire)
 seamnav_target_settings(seamnav_replay)
 
 # The paper's experiments on simulated walks.

@@ -1,11 +1,13 @@
 #include "client/eval_cli.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cinttypes>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <optional>
 
 #include "client/logs/ipin_log.h"
 
@@ -244,6 +246,29 @@ core::StatusOr<std::vector<EvalTruthPoint>> ReadIpinTruth(const std::filesystem:
   return truth;
 }
 
+core::StatusOr<std::vector<EvalTruthPoint>> ReadIlcTruth(const std::filesystem::path& path,
+                                                         const logs::IlcGeoref& georef) {
+  logs::IlcReadOptions read;
+  read.skip_malformed = true;
+  auto log = logs::ReadIlcLog(path, read);
+  if (!log.ok()) return log.status();
+  std::vector<EvalTruthPoint> truth;
+  for (const logs::IlcWaypoint& w : log->waypoints) {
+    const core::geo::Geodetic g = georef.ToGeodetic(w.x_m, w.y_m);
+    EvalTruthPoint p;
+    p.t_ns = w.t_ns;
+    p.lat_deg = g.lat_deg;
+    p.lon_deg = g.lon_deg;
+    p.indoor = true;
+    truth.push_back(p);
+  }
+  if (truth.empty()) return core::FailedPrecondition(path.string() + " has no TYPE_WAYPOINT lines");
+  std::stable_sort(
+      truth.begin(), truth.end(),
+      [](const EvalTruthPoint& a, const EvalTruthPoint& b) { return a.t_ns < b.t_ns; });
+  return truth;
+}
+
 core::StatusOr<std::vector<EvalTruthPoint>> ReadTruthCsv(const std::filesystem::path& path,
                                                          bool require_header) {
   std::ifstream in(path);
@@ -462,12 +487,30 @@ std::string FormatEvaluationJson(const Evaluation& e) {
 }
 
 int RunEval(const EvalCommandOptions& options) {
-  const int sources = !options.ipin.empty() + !options.truth.empty() + !options.reference.empty();
+  const int sources = !options.ipin.empty() + !options.truth.empty() + !options.reference.empty() +
+                      !options.ilc.empty();
   if (sources != 1) {
-    std::fprintf(stderr, "seamnav eval: give exactly one of --ipin, --truth and --reference\n");
+    std::fprintf(stderr,
+                 "seamnav eval: give exactly one of --ipin, --ilc, --truth and --reference\n");
     return 2;
   }
+  std::optional<logs::IlcGeoref> georef;
+  if (!options.ilc.empty()) {
+    if (options.ilc_map.empty() || options.ilc_floor_info.empty()) {
+      std::fprintf(stderr,
+                   "seamnav eval: --ilc needs the floor's --map geojson_map.json and "
+                   "--floor-info floor_info.json\n");
+      return 2;
+    }
+    auto g = logs::ReadIlcGeoref(options.ilc_map, options.ilc_floor_info);
+    if (!g.ok()) {
+      std::fprintf(stderr, "seamnav eval: %s\n", g.status().message().c_str());
+      return 1;
+    }
+    georef = *g;
+  }
   const auto& truths = !options.ipin.empty()    ? options.ipin
+                       : !options.ilc.empty()   ? options.ilc
                        : !options.truth.empty() ? options.truth
                                                 : options.reference;
   if (options.tracks.empty() || truths.size() != options.tracks.size()) {
@@ -486,6 +529,7 @@ int RunEval(const EvalCommandOptions& options) {
       return 1;
     }
     auto truth = !options.ipin.empty()    ? ReadIpinTruth(truths[i])
+                 : georef                 ? ReadIlcTruth(truths[i], *georef)
                  : !options.truth.empty() ? ReadTruthCsv(truths[i], /*require_header=*/true)
                                           : ReadTruthCsv(truths[i], /*require_header=*/false);
     if (!truth.ok()) {

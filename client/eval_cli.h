@@ -11,6 +11,12 @@
 //              reads too. Used: t_s, lat_deg, lon_deg, floor, mode,
 //              step_count, accuracy_m; empty cells are "not known".
 //   --ipin     a GetSensorData (IPIN) log: its POSI lines (position, floor).
+//   --ilc      an Indoor Location Competition 2.0 path file: its
+//              TYPE_WAYPOINT lines, placed on the earth by the floor's
+//              --map geojson_map.json and --floor-info floor_info.json
+//              (client/logs/ilc_log.h IlcGeoref); every second of an ILC walk
+//              is indoors (the walks are inside a mall), so the mode is scored
+//              too. The first waypoint, the replay's start, is scored as well.
 //   --truth    the simulator truth file `seamnav simulate --record FILE`
 //              writes beside the recording (FILE.truth.csv, kTruthCsvHeader).
 //   --reference a CSV of reference points t_s,lat_deg,lon_deg[,floor], with
@@ -42,6 +48,7 @@
 #include <vector>
 
 #include "client/eval.h"
+#include "client/logs/ilc_log.h"
 #include "core/status.h"
 
 namespace seamnav::client {
@@ -56,6 +63,10 @@ core::StatusOr<std::vector<EvalTrackPoint>> ReadTrackCsv(const std::filesystem::
 
 // The POSI lines of an IPIN log (position and floor, nothing else).
 core::StatusOr<std::vector<EvalTruthPoint>> ReadIpinTruth(const std::filesystem::path& path);
+
+// The waypoints of an ILC path file as truth (indoor, no floor).
+core::StatusOr<std::vector<EvalTruthPoint>> ReadIlcTruth(const std::filesystem::path& path,
+                                                         const logs::IlcGeoref& georef);
 
 // A truth file or a reference CSV. require_header: the first line must be a
 // header naming t_s, lat_deg and lon_deg (the --truth file); otherwise a
@@ -73,7 +84,9 @@ struct EvalCommandOptions {
   // One or more tracks, each with its truth: exactly one of ipin, truth and
   // reference is given, with as many files as tracks, paired in order.
   std::vector<std::filesystem::path> tracks;
-  std::vector<std::filesystem::path> ipin, truth, reference;
+  std::vector<std::filesystem::path> ipin, truth, reference, ilc;
+  // For ilc: the floor's geojson_map.json and floor_info.json.
+  std::filesystem::path ilc_map, ilc_floor_info;
   bool json = false;
 };
 

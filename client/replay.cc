@@ -1,9 +1,11 @@
 #include "client/replay.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <variant>
 
 #include <google/protobuf/util/json_util.h>
 
@@ -42,8 +44,9 @@ core::StatusOr<LogFormat> ParseLogFormat(const std::string& name) {
   if (name == "ipin") return LogFormat::kIpin;
   if (name == "native") return LogFormat::kNative;
   if (name == "gnsslogger") return LogFormat::kGnssLogger;
-  return core::InvalidArgument("--format must be one of: ipin, native, gnsslogger; got '" + name +
-                               "'");
+  if (name == "ilc") return LogFormat::kIlc;
+  return core::InvalidArgument("--format must be one of: ipin, native, gnsslogger, ilc; got '" +
+                               name + "'");
 }
 
 core::StatusOr<core::StartPose> ParseStart(const std::string& text) {
@@ -256,6 +259,91 @@ core::StatusOr<ReplaySummary> ReadGnssLoggerBatches(
   return summary;
 }
 
+// Android's rotation vector (the vector part of the unit quaternion turning
+// the body frame into East-North-Up) as the phone's orientation angles, the
+// way SensorManager.getOrientation gives them: the top edge's heading
+// clockwise from (magnetic) north, pitch and roll.
+core::AttitudeSample AttitudeFromRotationVector(const logs::IlcRotationVector& r) {
+  const double x = r.xyz.x(), y = r.xyz.y(), z = r.xyz.z();
+  const double w = std::sqrt(std::max(0.0, 1.0 - x * x - y * y - z * z));
+  const double r01 = 2 * (x * y - z * w), r11 = 1 - 2 * (x * x + z * z);
+  const double r20 = 2 * (x * z - y * w), r21 = 2 * (y * z + x * w), r22 = 1 - 2 * (x * x + y * y);
+  constexpr double kDeg = 180.0 / 3.14159265358979323846;
+  core::AttitudeSample a;
+  a.t_ns = r.t_ns;
+  a.yaw_deg = std::atan2(r01, r11) * kDeg;
+  a.pitch_deg = std::asin(std::clamp(-r21, -1.0, 1.0)) * kDeg;
+  a.roll_deg = std::atan2(-r20, r22) * kDeg;
+  return a;
+}
+
+// An ILC path file cut into batches of batch_period_ns of its time.
+core::StatusOr<ReplaySummary> ReadIlcBatches(
+    const ReplayOptions& options, const std::function<core::Status(v1::SensorBatch)>& sink) {
+  if (options.start_from_first_posi && !options.ilc_georef) {
+    return core::InvalidArgument(
+        "--start-from-first-posi on an ILC log needs the floor's georeference (--map "
+        "FLOOR/geojson_map.json and --floor-info FLOOR/floor_info.json)");
+  }
+  logs::IlcReadOptions read;
+  read.skip_malformed = true;
+  auto log = logs::ReadIlcLog(options.input, read);
+  if (!log.ok()) return log.status();
+  using Record = std::variant<core::AccelSample, core::GyroSample, core::MagSample,
+                              core::AttitudeSample, logs::IlcWaypoint>;
+  std::vector<Record> records;
+  records.reserve(log->accel.size() + log->gyro.size() + log->mag.size() +
+                  log->rotation_vector.size() + 1);
+  for (const auto& a : log->accel) records.emplace_back(a);
+  for (const auto& g : log->gyro) records.emplace_back(g);
+  for (const auto& m : log->mag) records.emplace_back(m);
+  for (const auto& r : log->rotation_vector) records.emplace_back(AttitudeFromRotationVector(r));
+  if (options.start_from_first_posi) {
+    if (log->waypoints.empty()) {
+      return core::FailedPrecondition("--start-from-first-posi: the log has no TYPE_WAYPOINT line");
+    }
+    records.emplace_back(log->waypoints.front());
+  }
+  // One clock (Unix ms) for all; the sensors interleave in time in the file.
+  std::stable_sort(records.begin(), records.end(), [](const Record& a, const Record& b) {
+    return std::visit([](const auto& r) { return r.t_ns; }, a) <
+           std::visit([](const auto& r) { return r.t_ns; }, b);
+  });
+  struct VectorReader {
+    const std::vector<Record>* records;
+    size_t next = 0;
+    core::StatusOr<bool> Next(Record* out) {
+      if (next >= records->size()) return false;
+      *out = (*records)[next++];
+      return true;
+    }
+  } reader{&records};
+  ReplaySummary summary;
+  BatchWindows windows(options.batch_period_ns, sink, &summary);
+  const core::Status pumped = windows.Pump<Record>(reader, [&](const auto& r) {
+    using T = std::decay_t<decltype(r)>;
+    if constexpr (std::is_same_v<T, logs::IlcWaypoint>) {
+      const core::geo::Geodetic g = options.ilc_georef->ToGeodetic(r.x_m, r.y_m);
+      core::StartPose s;
+      s.lat_deg = g.lat_deg;
+      s.lon_deg = g.lon_deg;
+      windows.builder().AddAnchor(r.t_ns, wire::ToProto(s));
+    } else {
+      windows.builder().Add(r);
+    }
+  });
+  if (!pumped.ok()) return pumped;
+  summary.input_detail = "ILC " + log->header.site_id + " " + log->header.floor_name + ": " +
+                         std::to_string(log->accel.size()) + " accelerometer, " +
+                         std::to_string(log->gyro.size()) + " gyroscope, " +
+                         std::to_string(log->mag.size()) + " magnetometer, " +
+                         std::to_string(log->rotation_vector.size()) + " rotation vector, " +
+                         std::to_string(log->waypoints.size()) + " waypoints; " +
+                         std::to_string(log->stats.unknown_lines) + " other lines skipped";
+  for (const auto& w : log->warnings) summary.warnings.push_back(w);
+  return summary;
+}
+
 }  // namespace
 
 core::StatusOr<ReplaySummary> ReadLogBatches(
@@ -266,6 +354,7 @@ core::StatusOr<ReplaySummary> ReadLogBatches(
   }
   if (options.batch_period_ns <= 0) return core::InvalidArgument("batch period must be > 0");
   if (options.format == LogFormat::kGnssLogger) return ReadGnssLoggerBatches(options, sink);
+  if (options.format == LogFormat::kIlc) return ReadIlcBatches(options, sink);
   // The anchor waits for its time in the log (a plain flag: GCC 12 warns
   // spuriously about an optional here).
   bool posi_pending = false;

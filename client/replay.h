@@ -16,6 +16,12 @@
 //           Accel/Gyro/Mag), GPS-provider Fix lines, NMEA lines when the log
 //           has no GPS Fix. Times are elapsedRealtimeNanos (the phone's
 //           monotonic clock); the track's t_s is in that base.
+//   ilc     Microsoft Indoor Location Competition 2.0 path files,
+//           client/logs/ilc_log.h: accelerometer, gyroscope, Android's
+//           calibrated magnetic field and its rotation vector (as the phone's
+//           yaw, pitch and roll). --start-from-first-posi anchors at the first
+//           TYPE_WAYPOINT, placed on the earth by ilc_georef. Times are the
+//           log's Unix milliseconds; the track's t_s is Unix seconds.
 #pragma once
 
 #include <filesystem>
@@ -25,6 +31,7 @@
 #include <string>
 #include <vector>
 
+#include "client/logs/ilc_log.h"
 #include "core/map/indoor_map.h"
 #include "core/navigator.h"
 #include "core/status.h"
@@ -32,7 +39,7 @@
 
 namespace seamnav::client {
 
-enum class LogFormat { kIpin, kNative, kGnssLogger };
+enum class LogFormat { kIpin, kNative, kGnssLogger, kIlc };
 
 core::StatusOr<LogFormat> ParseLogFormat(const std::string& name);
 
@@ -54,6 +61,9 @@ struct ReplayOptions {
   // a warning says so.
   std::shared_ptr<const core::map::IndoorMap> map;
   std::optional<std::string> building_id;  // door lookup hint, as OpenSession's
+  // ILC logs: where the floor is (its waypoints as WGS84), for
+  // --start-from-first-posi.
+  std::optional<logs::IlcGeoref> ilc_georef;
   // Write the smoothed track (core::SmoothUpdates: the heading offset known at
   // the end applied to the whole walk) instead of the live one (--offline).
   bool smoothed = false;

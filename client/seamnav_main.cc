@@ -1,7 +1,8 @@
 // seamnav: the command line.
-//   seamnav replay (--offline | --server HOST:PORT) --format ipin|native|gnsslogger
+//   seamnav replay (--offline | --server HOST:PORT) --format ipin|native|gnsslogger|ilc
 //                  --input LOG --out TRACK.csv [--start LAT,LON[,FLOOR[,HEADING_DEG]]]
 //                  [--start-from-first-posi] [--map GEOJSON] [--building ID]
+//                  [--floor-info FLOOR_INFO.json] [--no-map-matching]
 //   seamnav simulate --server HOST:PORT --route NAME [--seed N] [--rate HZ] [--speed X | --fast]
 //                  [--record FILE] [--out TRACK.csv]
 //   seamnav eval --track TRACK.csv (--ipin LOG | --truth TRUTH.csv | --reference REF.csv) [--json]
@@ -29,20 +30,32 @@
 #include "client/sim/route.h"
 #include "client/simulate.h"
 #ifdef SEAMNAV_HAVE_MAP_GEOJSON
+#include "server/formats/floor_plan_geojson.h"
 #include "server/formats/map_geojson.h"
 #endif
 
 namespace {
 
-// An indoor map from a GeoJSON file (docs/map-schema.md).
+// An indoor map from a GeoJSON file: the project's schema (docs/map-schema.md),
+// or with `floor_plan` a plain GeoJSON floor plan (the ILC maps) of level 0
+// of building `building_id`.
 seamnav::core::StatusOr<std::shared_ptr<const seamnav::core::map::IndoorMap>> LoadMap(
-    const std::string& path) {
+    const std::string& path, bool floor_plan = false, const std::string& building_id = "") {
 #ifdef SEAMNAV_HAVE_MAP_GEOJSON
   std::ifstream in(path, std::ios::binary);
   if (!in) return seamnav::core::NotFound("cannot read " + path);
   std::stringstream text;
   text << in.rdbuf();
-  auto map = seamnav::formats::ParseMapGeoJson(text.str());
+  seamnav::core::StatusOr<seamnav::core::map::Map> map = seamnav::core::Status::Ok();
+  if (floor_plan) {
+    seamnav::formats::FloorPlanImport import;
+    import.building_id = building_id.empty() ? "floor-plan" : building_id;
+    auto plan = seamnav::formats::ParseFloorPlanGeoJson(text.str(), import);
+    if (!plan.ok()) return plan.status();
+    map = std::move(plan->map);
+  } else {
+    map = seamnav::formats::ParseMapGeoJson(text.str());
+  }
   if (!map.ok()) return map.status();
   auto indoor = seamnav::core::map::IndoorMap::Create(std::move(*map));
   if (!indoor.ok()) return indoor.status();
@@ -57,7 +70,7 @@ seamnav::core::StatusOr<std::shared_ptr<const seamnav::core::map::IndoorMap>> Lo
 int RunReplay(bool offline, const std::string& server, const std::string& format,
               const std::string& input, const std::string& out, const std::string& start,
               bool first_posi, const std::string& map_file, const std::string& building,
-              bool smoothed) {
+              bool smoothed, const std::string& floor_info, bool no_map_matching) {
   using seamnav::client::ReplayOptions;
   if (offline == !server.empty()) {
     std::fprintf(stderr, "seamnav replay: give exactly one of --offline and --server\n");
@@ -81,6 +94,21 @@ int RunReplay(bool offline, const std::string& server, const std::string& format
   }
   o.start_from_first_posi = first_posi;
   o.smoothed = smoothed;
+  o.navigator.map_matching = !no_map_matching;
+  const bool ilc = o.format == seamnav::client::LogFormat::kIlc;
+  if (!floor_info.empty()) {
+    if (!ilc || map_file.empty()) {
+      std::fprintf(stderr,
+                   "seamnav replay: --floor-info is for --format ilc, with the floor's --map\n");
+      return 2;
+    }
+    auto georef = seamnav::logs::ReadIlcGeoref(map_file, floor_info);
+    if (!georef.ok()) {
+      std::fprintf(stderr, "seamnav replay: %s\n", georef.status().message().c_str());
+      return 1;
+    }
+    o.ilc_georef = *georef;
+  }
   if (!building.empty()) o.building_id = building;
   if (!server.empty()) {
     if (smoothed) {
@@ -99,7 +127,7 @@ int RunReplay(bool offline, const std::string& server, const std::string& format
     return seamnav::client::ReplayToServer(o, remote, out);
   }
   if (!map_file.empty()) {
-    auto map = LoadMap(map_file);
+    auto map = LoadMap(map_file, /*floor_plan=*/ilc, building);
     if (!map.ok()) {
       std::fprintf(stderr, "seamnav replay: %s\n", map.status().message().c_str());
       return 1;
@@ -140,7 +168,8 @@ int main(int argc, char** argv) {
   replay
       ->add_option("--format", format,
                    "log format: ipin (GetSensorData), native (seamnav simulate --record), "
-                   "gnsslogger (Google GnssLogger gnss_log_*.txt)")
+                   "gnsslogger (Google GnssLogger gnss_log_*.txt), ilc (Indoor Location "
+                   "Competition 2.0 path files)")
       ->capture_default_str();
   replay->add_option("--input", input, "the recorded log")->required()->check(CLI::ExistingFile);
   replay->add_option("--out", out, "the track CSV to write")->required();
@@ -155,6 +184,13 @@ int main(int argc, char** argv) {
                      "indoor map GeoJSON for door observations (--offline; e.g. "
                      "maps/demo_campus.geojson)");
   replay->add_option("--building", replay_building, "building id hint for door lookup");
+  std::string replay_floor_info;
+  bool no_map_matching = false;
+  replay->add_option("--floor-info", replay_floor_info,
+                     "ILC floor_info.json: with --format ilc, --map is the floor's plain GeoJSON "
+                     "plan (geojson_map.json) and places the log's waypoints on the earth");
+  replay->add_flag("--no-map-matching", no_map_matching,
+                   "dead reckoning only, even where the map has a floor plan");
   bool replay_smoothed = false;
   replay->add_flag("--smoothed", replay_smoothed,
                    "write the smoothed track: the heading offset learned by the end applied to "
@@ -204,8 +240,18 @@ int main(int argc, char** argv) {
       eval->add_option("--reference", eval_reference,
                        "reference points t_s,lat_deg,lon_deg[,floor] (one per --track)")
           ->check(CLI::ExistingFile);
-  ipin_opt->excludes(truth_opt)->excludes(reference_opt);
-  truth_opt->excludes(reference_opt);
+  std::vector<std::string> eval_ilc;
+  std::string eval_ilc_map, eval_ilc_floor_info;
+  auto* ilc_opt =
+      eval->add_option("--ilc", eval_ilc, "an ILC 2.0 path file: its waypoints (one per --track)")
+          ->check(CLI::ExistingFile);
+  eval->add_option("--map", eval_ilc_map, "with --ilc: the floor's geojson_map.json")
+      ->check(CLI::ExistingFile);
+  eval->add_option("--floor-info", eval_ilc_floor_info, "with --ilc: the floor's floor_info.json")
+      ->check(CLI::ExistingFile);
+  ipin_opt->excludes(truth_opt)->excludes(reference_opt)->excludes(ilc_opt);
+  truth_opt->excludes(reference_opt)->excludes(ilc_opt);
+  reference_opt->excludes(ilc_opt);
   eval->add_flag("--json", eval_options.json, "one JSON object instead of text");
 
   auto* experiment = app.add_subcommand("experiment", "regenerate the paper's experiments");
@@ -300,7 +346,7 @@ int main(int argc, char** argv) {
   namespace c = seamnav::client;
   if (replay->parsed()) {
     return RunReplay(offline, replay_server, format, input, out, start, first_posi, replay_map,
-                     replay_building, replay_smoothed);
+                     replay_building, replay_smoothed, replay_floor_info, no_map_matching);
   }
   if (simulate->parsed()) {
     sim.record = record;
@@ -313,6 +359,9 @@ int main(int argc, char** argv) {
     eval_options.ipin.assign(eval_ipin.begin(), eval_ipin.end());
     eval_options.truth.assign(eval_truth.begin(), eval_truth.end());
     eval_options.reference.assign(eval_reference.begin(), eval_reference.end());
+    eval_options.ilc.assign(eval_ilc.begin(), eval_ilc.end());
+    eval_options.ilc_map = eval_ilc_map;
+    eval_options.ilc_floor_info = eval_ilc_floor_info;
     return c::RunEval(eval_options);
   }
   if (tracks_list->parsed()) return c::TracksList(server, device, limit);
@@ -333,7 +382,8 @@ int main(int argc, char** argv) {
         floor_opt->count() ? std::optional<int>(floor) : std::nullopt);
   }
   if (health->parsed()) return c::Health(server);
-  if (plot->parsed()) return c::RunPlot(plot_options, LoadMap);
+  if (plot->parsed())
+    return c::RunPlot(plot_options, [](const std::string& p) { return LoadMap(p); });
   if (loadgen->parsed()) {
     auto report = c::RunLoadgen(load);
     if (!report.ok()) {

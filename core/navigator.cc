@@ -203,6 +203,44 @@ void Navigator::SetStart(const StartPose& start) {
   }
   detector_.SetPosition(start.lat_deg, start.lon_deg);
   UpdateFieldModel(start.lat_deg, start.lon_deg, start.alt_m);
+  matcher_heading_sigma_rad_ =
+      geo::DegToRad(start.heading_deg ? options_.matcher_anchor_heading_sigma_deg
+                                      : options_.matcher_heading_sigma_deg);
+  LocateOnPlan(Eigen::Vector2d::Zero());
+}
+
+void Navigator::SetIndoorMap(std::shared_ptr<const map::IndoorMap> indoor_map) {
+  indoor_map_ = std::move(indoor_map);
+}
+
+void Navigator::LocateOnPlan(const Eigen::Vector2d& enu_m) {
+  matcher_.reset();
+  plan_grid_.reset();
+  if (!indoor_map_ || !options_.map_matching || !frame_) return;
+  const geo::Geodetic here = frame_->ToGeodetic({enu_m.x(), enu_m.y(), 0.0});
+  const floor::FloorEstimate& fe = floor_.estimate();
+  const std::optional<int> level = fe.initialised || (start_ && start_->floor)
+                                       ? std::optional<int>(floor_.floor())
+                                       : std::nullopt;
+  const auto placed = indoor_map_->LocateOnPlan(here, level);
+  if (!placed) return;
+  plan_grid_ = indoor_map_->WalkableOf(*placed->building, placed->level);
+  if (!plan_grid_ || plan_grid_->empty()) return;
+  plan_level_ = placed->level;
+  plan_offset_m_ = Eigen::Vector2d(placed->position.east_m, placed->position.north_m) - enu_m;
+  matcher_.emplace(plan_grid_.get(), options_.matcher);
+  // Seeded at the first step from here, with the heading known by then.
+}
+
+void Navigator::MatchStep(const Eigen::Vector2d& before_enu_m, double length_m,
+                          double heading_rad) {
+  if (!matcher_) return;
+  if (!matcher_->active()) {
+    const Eigen::Vector2d b = before_enu_m + plan_offset_m_;
+    const double sigma = std::max(0.3, DrAccuracyM(before_enu_m));
+    matcher_->Reset({b.x(), b.y()}, sigma, matcher_heading_sigma_rad_);
+  }
+  matcher_->Step(length_m, heading_rad);
 }
 
 void Navigator::SetMagCalibration(const calib::MagCalibration& calibration) {
@@ -264,8 +302,38 @@ double Navigator::GyroSinceEkfStepRad() const {
   return have_ekf_gyro_ ? geo::WrapPi(heading_.heading_rad() - ekf_gyro_rad_) : 0.0;
 }
 
+void Navigator::UpdatePlaceVote() {
+  if (!indoor_map_ || !options_.place_vote || !frame_) {
+    detector_.SetPlace(detect::Vote::kUnusable, std::numeric_limits<double>::quiet_NaN());
+    return;
+  }
+  Eigen::Vector2d p(dr_.east_m(), dr_.north_m());
+  if (UsingEkf()) {
+    p = Eigen::Vector2d(ekf_.east_m(), ekf_.north_m());
+  } else if (matcher_ && matcher_->active()) {
+    p = Eigen::Vector2d(matcher_->Mean().east_m, matcher_->Mean().north_m) - plan_offset_m_;
+  }
+  const floor::FloorEstimate& fe = floor_.estimate();
+  const std::optional<int> level = fe.initialised || (start_ && start_->floor)
+                                       ? std::optional<int>(floor_.floor())
+                                       : std::nullopt;
+  const auto placed = indoor_map_->LocateOnPlan(frame_->ToGeodetic({p.x(), p.y(), 0.0}), level);
+  const auto grid = placed ? indoor_map_->WalkableOf(*placed->building, placed->level) : nullptr;
+  if (!grid) {
+    place_entered_ = false;
+    detector_.SetPlace(detect::Vote::kUnusable, std::numeric_limits<double>::quiet_NaN());
+    return;
+  }
+  const double depth = grid->FootprintDepthM(placed->position.east_m, placed->position.north_m);
+  // Entered once deep inside; near the walls (entrances) it says indoor only
+  // for a walker who came from inside.
+  if (depth >= options_.place_indoor_depth_m) place_entered_ = true;
+  detector_.SetPlace(place_entered_ ? detect::Vote::kIndoor : detect::Vote::kUnusable, depth);
+}
+
 void Navigator::OnTick(int64_t t_ns) {
   const detect::Mode before = decision_.mode;
+  UpdatePlaceVote();
   decision_ = detector_.Evaluate(t_ns);
   if (decision_.mode != before) OnModeChange(before, decision_.mode, t_ns);
   Emit(t_ns, NavUpdate::Trigger::kTick);
@@ -469,6 +537,8 @@ void Navigator::OnModeChange(detect::Mode from, detect::Mode to, int64_t t_ns) {
       SetGyroHeading(ekf_.heading_rad() + GyroSinceEkfStepRad(), /*carry_turn=*/true);
       // The filter's heading and its uncertainty are the offset's prior.
       ResetOffset(std::sqrt(std::max(ekf_.covariance()(filter::kHeading, filter::kHeading), 1e-6)));
+      matcher_heading_sigma_rad_ = geo::DegToRad(options_.matcher_anchor_heading_sigma_deg);
+      LocateOnPlan(Eigen::Vector2d(ekf_.east_m(), ekf_.north_m()));
       ekf_.Clear();
     } else if (heading_kf_.initialised()) {
       SetGyroHeading(HeadingKfNowRad(), /*carry_turn=*/true);
@@ -488,7 +558,11 @@ void Navigator::OnModeChange(detect::Mode from, detect::Mode to, int64_t t_ns) {
       // (the walker stood) the earliest time a step may still be reported.
       const int64_t at_ns =
           have_step_ ? std::clamp(last_step_t_ns_, t_ns - StepLatencyNs(), t_ns) : t_ns;
-      SeedEkf(at_ns, dr_.east_m(), dr_.north_m(), sigma, CurrentHeadingRad() - GyroSinceRad(at_ns),
+      Eigen::Vector2d p(dr_.east_m(), dr_.north_m());
+      if (matcher_ && matcher_->active()) {
+        p = Eigen::Vector2d(matcher_->Mean().east_m, matcher_->Mean().north_m) - plan_offset_m_;
+      }
+      SeedEkf(at_ns, p.x(), p.y(), sigma, CurrentHeadingRad() - GyroSinceRad(at_ns),
               geo::DegToRad(15.0));
     }
   }
@@ -591,7 +665,9 @@ void Navigator::DrStep(int64_t step_t_ns) {
   const bool timed = options_.compensate_step_latency && from_gyro;
   const double heading_rad = CurrentHeadingRad() - (timed ? GyroSinceRad(step_t_ns) : 0.0);
   const double length_m = StepLengthNowM();
+  const Eigen::Vector2d before(dr_.east_m(), dr_.north_m());
   dr_.Step(length_m, heading_rad);
+  MatchStep(before, length_m, heading_rad);
   if (dr_stepped_) {
     const int64_t interval = step_t_ns - dr_last_step_t_ns_;
     dr_walking_ = interval > 0 && interval <= options_.ekf.max_step_interval_ns;
@@ -1002,12 +1078,23 @@ void Navigator::Emit(int64_t t_ns, NavUpdate::Trigger trigger) {
       p = CarriedForward(t_ns, dr_last_step_t_ns_, dr_walking_ ? cadence_ns_ : 0, dr_step_length_m_,
                          dr_heading_rad_, dr_gyro_rad_, p);
     }
+    if (matcher_ && matcher_->active()) {
+      // The plan's posterior, carried forward as dead reckoning is.
+      const map::Point2 m = matcher_->Mean();
+      const Eigen::Vector2d carried = p - Eigen::Vector2d(dr_.east_m(), dr_.north_m());
+      p = Eigen::Vector2d(m.east_m, m.north_m) - plan_offset_m_ + carried;
+    }
     u.east_m = p.x();
     u.north_m = p.y();
     u.heading_deg = geo::Wrap360(geo::RadToDeg(CurrentHeadingRad()));
     u.source = PositionSource::kDeadReckoning;
-    if (frame_) u.accuracy_m = DrAccuracyM(p);
-    if (options_.learn_heading_offset && have_gyro_ && heading_absolute_) {
+    if (matcher_ && matcher_->active()) {
+      u.accuracy_m = std::hypot(matcher_->DrmsM(), 0.5);
+    } else if (frame_) {
+      u.accuracy_m = DrAccuracyM(p);
+    }
+    if (options_.learn_heading_offset && have_gyro_ && heading_absolute_ &&
+        !(matcher_ && matcher_->active())) {
       u.dr_anchor = NavUpdate::DrAnchor{dr_anchor_id_, dr_anchor_enu_.x(), dr_anchor_enu_.y(),
                                         offset_applied_rad_};
     }

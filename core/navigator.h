@@ -75,6 +75,15 @@
 // offset's sigma (across) and the step length's relative sigma (along), and
 // accuracy_growth_per_m of the distance walked (drift, false steps).
 //
+// Map matching: with an indoor map whose building has a floor plan where the
+// walk is anchored (SetIndoorMap, then a start or door on the plan), the
+// dead-reckoned steps drive a particle filter over the plan's walkable grid
+// (map/map_matcher.h): its particles follow the dead-reckoned heading with a
+// correction and a step-length scale of their own, and die where a step
+// would cross a wall or enter a shop. The indoor position is then the
+// filter's mean and its accuracy the filter's spread. Without a map, or where
+// the walk is not on a plan, nothing changes.
+//
 // Updates are emitted on every step and on every whole second of sample time.
 // Missing sensors degrade the output instead of failing it: without a
 // gyroscope or magnetometer there is no heading and hence no position, without
@@ -88,6 +97,7 @@
 #include <array>
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -101,6 +111,8 @@
 #include "core/filter/outdoor_ekf.h"
 #include "core/floor/floor_tracker.h"
 #include "core/geo/wgs84.h"
+#include "core/map/indoor_map.h"
+#include "core/map/map_matcher.h"
 #include "core/pdr/dead_reckoning.h"
 #include "core/pdr/gyro_heading.h"
 #include "core/pdr/heading_offset.h"
@@ -195,6 +207,19 @@ struct NavigatorOptions {
   // pocket; a phone held still reads ~0.1-0.3), m/s^2. It bounds the
   // carrying forward to the time the walker was last seen moving.
   double motion_accel_threshold_mps2 = 0.7;
+  // Map matching where an indoor map with a floor plan is set (SetIndoorMap).
+  bool map_matching = true;
+  map::MapMatcherOptions matcher;
+  // The particles' heading spread at an anchor without a heading of its own
+  // (the first magnetic headings, the learned offset), and with one.
+  double matcher_heading_sigma_deg = 20.0;
+  double matcher_anchor_heading_sigma_deg = 10.0;
+  // The place vote (detect::Fuse with P): a walker who has been at least
+  // place_indoor_depth_m inside a floor plan's footprint is indoors while
+  // inside it (where neither GNSS nor light can say; see Fuse). Needs an
+  // indoor map with floor plans (SetIndoorMap), not map matching.
+  bool place_vote = true;
+  double place_indoor_depth_m = 3.0;
 
   Status Validate() const;
 };
@@ -293,6 +318,11 @@ class Navigator {
   void SetMagCalibration(const calib::MagCalibration& calibration);
   // A step length learned earlier for this walker (Table II), with its confidence.
   void SetLearnedStepLength(double length_m, double confidence);
+  // The buildings' floor plans for map matching (see the header comment);
+  // takes effect at the next anchor (SetStart, a door). May be null.
+  void SetIndoorMap(std::shared_ptr<const map::IndoorMap> indoor_map);
+  // The map matcher, while the walk is on a floor plan (else null).
+  const map::MapMatcher* map_matcher() const { return matcher_ ? &*matcher_ : nullptr; }
 
   void Add(const AccelSample& s);
   void Add(const GyroSample& s);
@@ -416,6 +446,19 @@ class Navigator {
   double GyroFrameHeadingNowRad() const;
   pdr::HeadingOffsetEstimator offset_;
   double offset_applied_rad_ = 0.0;
+
+  // Map matching: the plan under the walk, its grid, and the navigator
+  // frame's origin in the building's frame (building = navigator + offset).
+  void LocateOnPlan(const Eigen::Vector2d& enu_m);
+  void UpdatePlaceVote();
+  bool place_entered_ = false;
+  void MatchStep(const Eigen::Vector2d& before_enu_m, double length_m, double heading_rad);
+  std::shared_ptr<const map::IndoorMap> indoor_map_;
+  std::shared_ptr<const map::WalkableGrid> plan_grid_;
+  std::optional<map::MapMatcher> matcher_;
+  Eigen::Vector2d plan_offset_m_ = Eigen::Vector2d::Zero();
+  int plan_level_ = 0;
+  double matcher_heading_sigma_rad_ = 1.0;
   Eigen::Vector2d dr_anchor_enu_ = Eigen::Vector2d::Zero();
   int64_t dr_anchor_id_ = 0;  // NavUpdate::DrAnchor::id
   void SetDrAnchor(const Eigen::Vector2d& enu_m);

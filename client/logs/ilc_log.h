@@ -28,6 +28,7 @@
 
 #include <Eigen/Core>
 
+#include "core/geo/wgs84.h"
 #include "core/samples.h"
 #include "core/status.h"
 
@@ -87,6 +88,24 @@ struct IlcLog {
   IlcReadStats stats;
   std::vector<std::string> warnings;  // "line N: ..." for skipped malformed lines
 };
+
+// Where an ILC floor is on the earth. Waypoints are metres east and north of
+// the south-west corner of the bounding box of every coordinate of the
+// floor's geojson_map.json, and floor_info.json's map_info.width/height are
+// that box's size in metres (checked on the ILC 2020 sample floors: every
+// waypoint inside the outline, none in a shop). So
+//   lon = lon_min + x / width * (lon_max - lon_min), and lat likewise with y.
+struct IlcGeoref {
+  double lon_min = 0.0, lat_min = 0.0, lon_max = 0.0, lat_max = 0.0;  // degrees
+  double width_m = 0.0, height_m = 0.0;
+  core::geo::Geodetic ToGeodetic(double x_m, double y_m) const;
+};
+// From the two files' text. INVALID_ARGUMENT naming the file and the field.
+core::StatusOr<IlcGeoref> ParseIlcGeoref(std::string_view geojson_map,
+                                         std::string_view floor_info);
+// From the two files (NotFound when one cannot be read).
+core::StatusOr<IlcGeoref> ReadIlcGeoref(const std::filesystem::path& geojson_map,
+                                        const std::filesystem::path& floor_info);
 
 // Parses a whole path file. Errors: NotFound (cannot open), DataLoss (read
 // error), InvalidArgument "line N: ..." for a malformed line (unless skipped).

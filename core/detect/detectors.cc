@@ -267,6 +267,13 @@ Mode Fuse(Fusion fusion, Vote g, Vote l, Vote m) {
   return FuseTableI(g, l, m);
 }
 
+Mode Fuse(Fusion fusion, Vote g, Vote l, Vote m, Vote p) {
+  if (fusion == Fusion::kComprehensive && !IsUsable(g) && !IsUsable(l) && p == Vote::kIndoor) {
+    return Mode::kIndoor;
+  }
+  return Fuse(fusion, g, l, m);
+}
+
 LightCheck CheckLight(const LightInput& input, const DetectorOptions& options) {
   if (!input.lux.has_value() || !std::isfinite(*input.lux)) {
     return {Vote::kUnusable, LightReason::kNoReading};
@@ -585,6 +592,11 @@ GnssCheck EnvironmentDetector::GnssAt(int64_t t_ns) const {
   return gnss_check_;
 }
 
+void EnvironmentDetector::SetPlace(Vote place, double depth_m) {
+  place_ = place == Vote::kOutdoor ? Vote::kUnusable : place;
+  place_depth_m_ = depth_m;
+}
+
 Decision EnvironmentDetector::Evaluate(int64_t t_ns) {
   if (has_evaluated_ && t_ns < last_decision_.t_ns) {
     ++stats_.out_of_order;
@@ -631,7 +643,9 @@ Decision EnvironmentDetector::Evaluate(int64_t t_ns) {
   d.gnss_usable = IsUsable(d.gnss);
   d.light_usable = IsUsable(d.light);
   d.mag_usable = IsUsable(d.mag);
-  d.raw = Fuse(options_.fusion, d.gnss, d.light, d.mag);
+  d.place = place_;
+  d.place_depth_m = place_depth_m_;
+  d.raw = Fuse(options_.fusion, d.gnss, d.light, d.mag, d.place);
   d.mode = hysteresis_.Update(t_ns, d.raw);
 
   has_evaluated_ = true;

@@ -196,6 +196,14 @@ Mode FuseTableI(Vote g, Vote l, Vote m);
 // kComprehensive; for kGnssOnly the G vote alone (kUnknown if unusable).
 Mode Fuse(Fusion fusion, Vote g, Vote l, Vote m);
 
+// Table I with the place vote P (the building's footprint from an imported
+// floor plan: indoor deep inside it, unusable elsewhere; it never says
+// outdoor). Where G or L is usable (rows 1-6) P is ignored: the paper's
+// decision stands. Where neither is (rows 7-8, a phone with GNSS off and no
+// light sensor), the paper leaves M alone to decide, and a quiet field in a
+// mall calls it outdoor; P indoor overrides that: indoor. kGnssOnly ignores P.
+Mode Fuse(Fusion fusion, Vote g, Vote l, Vote m, Vote p);
+
 // ----------------------------------------------------------------------------
 // Light, section II-A.
 
@@ -391,6 +399,9 @@ struct Decision {
   double mag_reference_uT = std::numeric_limits<double>::quiet_NaN();  // NaN if unknown
   double lux = std::numeric_limits<double>::quiet_NaN();  // latest reading; NaN if none
   double sun_elevation_deg = std::numeric_limits<double>::quiet_NaN();  // NaN if unknown
+  // The place vote (SetPlace): indoor deep inside a floor plan's footprint.
+  Vote place = Vote::kUnusable;
+  double place_depth_m = std::numeric_limits<double>::quiet_NaN();  // NaN: not on a plan
   Mode raw = Mode::kUnknown;   // Fuse(options.fusion, ...) this second
   Mode mode = Mode::kUnknown;  // after hysteresis
 };
@@ -456,6 +467,10 @@ class EnvironmentDetector {
   // The current reference, uT; nullopt if none.
   std::optional<double> reference_field_uT() const;
 
+  // The place vote for the next evaluations (Fuse with P): the caller's, who
+  // knows where the walker is on which floor plan; depth_m is reported.
+  void SetPlace(Vote place, double depth_m);
+
   // Evaluates all detectors at t_ns. An evaluation earlier than the previous
   // one is counted as out of order and returns the previous Decision.
   Decision Evaluate(int64_t t_ns);
@@ -497,6 +512,9 @@ class EnvironmentDetector {
   bool has_position_ = false;
   double lat_deg_ = 0.0;
   double lon_deg_ = 0.0;
+
+  Vote place_ = Vote::kUnusable;
+  double place_depth_m_ = std::numeric_limits<double>::quiet_NaN();
 
   ModeHysteresis hysteresis_;
   bool has_evaluated_ = false;

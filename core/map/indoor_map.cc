@@ -191,6 +191,39 @@ void ValidateBuilding(Errors& errors, const Building& b, size_t bi, double defau
     }
   }
 
+  // Floor plans.
+  std::map<int, size_t> plan_levels;
+  size_t plan_vertices = 0;
+  for (size_t i = 0; i < b.floor_plans.size(); ++i) {
+    const FloorPlan& fp = b.floor_plans[i];
+    const std::string fw =
+        where + ": floor_plans[" + std::to_string(i) + "] (level " + std::to_string(fp.level) + ")";
+    CheckLevelRef(errors, fw, b, fp.level);
+    auto [it, inserted] = plan_levels.emplace(fp.level, i);
+    if (!inserted) {
+      errors.Add(fw,
+                 "second plan of the level (also floor_plans[" + std::to_string(it->second) + "])");
+    }
+    if (fp.outlines.empty()) errors.Add(fw, "has no outline");
+    for (const char* kind : {"outlines", "obstacles"}) {
+      const auto& rings = std::string_view(kind) == "outlines" ? fp.outlines : fp.obstacles;
+      for (size_t k = 0; k < rings.size(); ++k) {
+        const std::string rw = fw + ": " + kind + "[" + std::to_string(k) + "]";
+        plan_vertices += rings[k].size();
+        if (rings[k].size() > kMaxRingVertices) {
+          errors.Add(rw, "has " + std::to_string(rings[k].size()) + " vertices (at most " +
+                             std::to_string(kMaxRingVertices) + ")");
+          continue;
+        }
+        CheckPolygon(errors, rw, rings[k]);
+      }
+    }
+  }
+  if (plan_vertices > kMaxPlanVertices) {
+    errors.Add(where, "floor plans have " + std::to_string(plan_vertices) +
+                          " vertices in all (at most " + std::to_string(kMaxPlanVertices) + ")");
+  }
+
   // Corridors.
   CheckIds(errors, where, "corridors", b.corridors);
   for (size_t i = 0; i < b.corridors.size(); ++i) {
@@ -292,11 +325,20 @@ std::optional<int> LevelIndexForFloorNumber(int floor_number, FloorNumbering num
 IndoorMap::IndoorMap(Map map) : map_(std::move(map)) {
   index_.reserve(map_.buildings.size());
   for (const Building& b : map_.buildings) {
-    BuildingIndex idx{geo::LocalFrame(b.origin), {}, {}};
+    BuildingIndex idx{geo::LocalFrame(b.origin), {}, {}, {}};
     auto elevations = LevelElevations(b, map_.default_floor_height_m);
     if (elevations.ok()) idx.elevations = std::move(elevations).value();
     idx.door_keys.reserve(b.doors.size());
     for (const Door& d : b.doors) idx.door_keys.push_back(NormaliseDoorText(d.text));
+    for (const FloorPlan& fp : b.floor_plans) {
+      LevelPlan plan;
+      plan.outlines = fp.outlines;
+      plan.obstacles = fp.obstacles;
+      idx.grids.emplace_back(fp.level,
+                             std::make_shared<const WalkableGrid>(WalkableGrid::Build(plan)));
+    }
+    std::sort(idx.grids.begin(), idx.grids.end(),
+              [](const auto& a, const auto& b) { return a.first < b.first; });
     index_.push_back(std::move(idx));
   }
 }
@@ -482,6 +524,30 @@ std::optional<Placement> IndoorMap::Locate(const geo::Geodetic& point,
     if (!lv || FindLevel(b, *lv) == nullptr) continue;
     const Point2 p{enu.east_m, enu.north_m};
     if (const Room* r = RoomAt(b, *lv, p)) return Placement{&b, *lv, r, p};
+  }
+  return std::nullopt;
+}
+
+std::shared_ptr<const WalkableGrid> IndoorMap::WalkableOf(const Building& building,
+                                                          int level) const {
+  const size_t bi = IndexOf(building);
+  if (bi >= index_.size()) return nullptr;
+  for (const auto& [lv, grid] : index_[bi].grids) {
+    if (lv == level) return grid;
+  }
+  return nullptr;
+}
+
+std::optional<Placement> IndoorMap::LocateOnPlan(const geo::Geodetic& point,
+                                                 std::optional<int> level) const {
+  for (size_t bi = 0; bi < map_.buildings.size(); ++bi) {
+    const geo::Enu enu = index_[bi].frame.ToEnu(point);
+    for (const auto& [lv, grid] : index_[bi].grids) {
+      if (level && lv != *level) continue;
+      if (grid->InFootprint(enu.east_m, enu.north_m)) {
+        return Placement{&map_.buildings[bi], lv, nullptr, Point2{enu.east_m, enu.north_m}};
+      }
+    }
   }
   return std::nullopt;
 }

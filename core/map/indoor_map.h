@@ -24,6 +24,7 @@
 #pragma once
 
 #include <cstddef>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -33,6 +34,7 @@
 #include "core/map/door_text.h"
 #include "core/map/geometry.h"
 #include "core/map/start_pose.h"
+#include "core/map/walkable.h"
 #include "core/status.h"
 
 namespace seamnav::core::map {
@@ -73,6 +75,21 @@ struct Corridor {
   std::vector<Point2> polyline;  // >= 2 vertices
 };
 
+// The floor plan of one level, for map matching (map_matcher.h): where a
+// walker can be. Imported from a plain GeoJSON floor plan (a floor outline
+// and obstacle polygons, e.g. the ILC 2020 maps), IMDF or an image.
+struct FloorPlan {
+  int level = 0;  // a Level::index of the building, at most one plan per level
+  // Walkable areas' outer rings (>= 3 vertices, simple); walkers are inside one.
+  std::vector<std::vector<Point2>> outlines;
+  // Not walkable inside: shops, pillars, atria, holes of the outline.
+  std::vector<std::vector<Point2>> obstacles;
+};
+
+// Limits on a floor plan (validation): vertices per ring and in all.
+inline constexpr size_t kMaxRingVertices = 20'000;
+inline constexpr size_t kMaxPlanVertices = 1'000'000;
+
 struct Building {
   std::string id;  // unique in the map, non-empty
   std::string name;
@@ -81,6 +98,7 @@ struct Building {
   std::vector<Room> rooms;
   std::vector<Door> doors;
   std::vector<Corridor> corridors;
+  std::vector<FloorPlan> floor_plans;
   // Overrides Map::traffic for this building.
   std::optional<Traffic> traffic;
 };
@@ -195,6 +213,15 @@ class IndoorMap {
   std::optional<Placement> Locate(const geo::Geodetic& point,
                                   std::optional<int> level = std::nullopt) const;
 
+  // The walkable grid of a level's floor plan, derived once at Create() and
+  // shared (nullptr: the level has no floor plan).
+  std::shared_ptr<const WalkableGrid> WalkableOf(const Building& building, int level) const;
+  // The first building (map order) with a floor plan whose footprint holds
+  // the point, on `level` if given, else on any level (the lowest first);
+  // Placement::room is not looked up (nullptr).
+  std::optional<Placement> LocateOnPlan(const geo::Geodetic& point,
+                                        std::optional<int> level = std::nullopt) const;
+
  private:
   explicit IndoorMap(Map map);
 
@@ -202,6 +229,8 @@ class IndoorMap {
     geo::LocalFrame frame;
     std::vector<LevelElevation> elevations;
     std::vector<DoorKey> door_keys;  // parallel to Building::doors
+    // Floor plans' grids by level index, ascending.
+    std::vector<std::pair<int, std::shared_ptr<const WalkableGrid>>> grids;
   };
   size_t IndexOf(const Building& building) const;
 

@@ -42,6 +42,8 @@ core::StatusOr<std::unique_ptr<SessionEngine>> SessionEngine::Create(SessionPara
   if (p.step_length_m) {
     e->navigator_->SetLearnedStepLength(*p.step_length_m, p.step_length_confidence);
   }
+  // Floor plans of the map, for map matching from the first anchor on.
+  e->navigator_->SetIndoorMap(p.map);
   if (p.start) e->navigator_->SetStart(*p.start);
   return e;
 }

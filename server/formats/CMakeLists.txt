@@ -4,7 +4,7 @@
 # model and the proto TrackPoint; no I/O, no gRPC calls.
 find_package(nlohmann_json 3 REQUIRED)
 
-add_library(seamnav_formats STATIC map_geojson.cc track_export.cc)
+add_library(seamnav_formats STATIC map_geojson.cc floor_plan_geojson.cc track_export.cc)
 target_include_directories(seamnav_formats PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(seamnav_formats PUBLIC seamnav_core seamnav_proto
                                       PRIVATE nlohmann_json::nlohmann_json)

@@ -1116,5 +1116,55 @@ TEST(Sun, SolarNoonFollowsTheEquationOfTime) {
   EXPECT_NEAR((east.second - 1707652800.0) / 60.0, 14.2 - 60.0, 0.5);
 }
 
+// --------------------------------------------------------------------------
+// The place vote P (a floor plan's footprint) beside Table I.
+
+TEST(PlaceVote, IgnoredWhereGnssOrLightIsUsable) {
+  // Rows 1-6: the paper's decision whatever P says.
+  for (Vote g : {U, I, O}) {
+    for (Vote l : {U, I, O}) {
+      if (!IsUsable(g) && !IsUsable(l)) continue;
+      for (Vote m : {U, I, O}) {
+        for (Vote p : {U, I}) {
+          EXPECT_EQ(Fuse(Fusion::kComprehensive, g, l, m, p), FuseTableI(g, l, m))
+              << VoteName(g) << " " << VoteName(l) << " " << VoteName(m) << " " << VoteName(p);
+        }
+      }
+    }
+  }
+}
+
+TEST(PlaceVote, DecidesIndoorWhereOnlyTheMagnetometerCouldSpeak) {
+  // Rows 7-8: the quiet field of a mall says outdoor; inside the footprint
+  // the place says indoor and wins.
+  EXPECT_EQ(Fuse(Fusion::kComprehensive, U, U, O, I), Mode::kIndoor);
+  EXPECT_EQ(Fuse(Fusion::kComprehensive, U, U, I, I), Mode::kIndoor);
+  EXPECT_EQ(Fuse(Fusion::kComprehensive, U, U, U, I), Mode::kIndoor);
+  // Near an entrance or off the plan it argues nothing: Table I.
+  EXPECT_EQ(Fuse(Fusion::kComprehensive, U, U, O, U), Mode::kOutdoor);
+  EXPECT_EQ(Fuse(Fusion::kComprehensive, U, U, U, U), Mode::kUnknown);
+  // GNSS-only fusion is the G vote alone.
+  EXPECT_EQ(Fuse(Fusion::kGnssOnly, U, U, O, I), Mode::kUnknown);
+}
+
+TEST(PlaceVote, DetectorReportsAndUsesIt) {
+  EnvironmentDetector d;
+  // A quiet, Earth-like field and nothing else: outdoor by Table I row 8.
+  for (int i = 0; i < 100; ++i) {
+    MagSample m;
+    m.t_ns = i * 10'000'000LL;
+    m.mag_uT = Eigen::Vector3d(20, 0, -40);
+    d.AddMag(m);
+  }
+  d.SetPlace(Vote::kIndoor, 12.5);
+  const Decision a = d.Evaluate(1'000'000'000);
+  EXPECT_EQ(a.place, Vote::kIndoor);
+  EXPECT_DOUBLE_EQ(a.place_depth_m, 12.5);
+  EXPECT_EQ(a.raw, Mode::kIndoor);
+  d.SetPlace(Vote::kOutdoor, 0.0);  // the place never says outdoor: unusable
+  const Decision b = d.Evaluate(2'000'000'000);
+  EXPECT_EQ(b.place, Vote::kUnusable);
+}
+
 }  // namespace
 }  // namespace seamnav::core::detect

@@ -1,0 +1,203 @@
+#include "core/map/map_matcher.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace seamnav::core::map {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+double WrapPi(double a) { return std::remainder(a, 2 * kPi); }
+
+}  // namespace
+
+MapMatcher::MapMatcher(const WalkableGrid* grid, const MapMatcherOptions& options)
+    : grid_(grid), options_(options), rng_(options.seed) {
+  options_.max_particles = std::max<size_t>(options_.max_particles, 1);
+  options_.min_particles = std::clamp<size_t>(options_.min_particles, 1, options_.max_particles);
+}
+
+// splitmix64: small, fast, and the same numbers on every platform.
+double MapMatcher::Uniform() {
+  uint64_t z = (rng_ += 0x9e3779b97f4a7c15ULL);
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  z ^= z >> 31;
+  return static_cast<double>(z >> 11) * 0x1.0p-53;
+}
+
+double MapMatcher::Gaussian() {
+  // Box-Muller; one of the pair is dropped (simplicity over speed).
+  const double u1 = std::max(Uniform(), 1e-300);
+  const double u2 = Uniform();
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2 * kPi * u2);
+}
+
+void MapMatcher::Reset(const Point2& start, double sigma_m, double heading_sigma_rad) {
+  const size_t n = options_.max_particles;
+  particles_.clear();
+  particles_.reserve(n);
+  const bool uniform = !(heading_sigma_rad < kPi);
+  for (size_t i = 0; i < n; ++i) {
+    Particle p{};
+    // Rejection: a few tries for a walkable position, then the start itself.
+    double x = start.east_m, y = start.north_m;
+    for (int tries = 0; tries < 20; ++tries) {
+      const double cx = start.east_m + sigma_m * Gaussian();
+      const double cy = start.north_m + sigma_m * Gaussian();
+      if (grid_ == nullptr || grid_->Walkable(cx, cy)) {
+        x = cx;
+        y = cy;
+        break;
+      }
+    }
+    p.x = static_cast<float>(x);
+    p.y = static_cast<float>(y);
+    p.dh = static_cast<float>(uniform ? (2 * Uniform() - 1) * kPi
+                                      : WrapPi(heading_sigma_rad * Gaussian()));
+    p.scale = static_cast<float>(std::clamp(1.0 + options_.scale_sigma * Gaussian(),
+                                            options_.scale_min, options_.scale_max));
+    particles_.push_back(p);
+  }
+  weights_.assign(n, 1.0 / static_cast<double>(n));
+  Estimate();
+}
+
+void MapMatcher::Step(double length_m, double heading_rad) {
+  if (particles_.empty()) return;
+  ++steps_;
+  const double walk = options_.heading_walk_deg * kPi / 180.0;
+  const Point2 before = mean_;
+  const double dh_before = mean_dh_rad_;
+  double total = 0.0;
+  const size_t n = particles_.size();
+  for (size_t i = 0; i < n; ++i) {
+    Particle& p = particles_[i];
+    p.dh = static_cast<float>(WrapPi(p.dh + walk * Gaussian()));
+    p.scale = static_cast<float>(std::clamp(p.scale + options_.scale_walk * Gaussian(),
+                                            options_.scale_min, options_.scale_max));
+    const double h = heading_rad + p.dh;
+    const double l = length_m * p.scale;
+    const double nx = p.x + l * std::sin(h) + options_.step_noise_m * Gaussian();
+    const double ny = p.y + l * std::cos(h) + options_.step_noise_m * Gaussian();
+    if (grid_ != nullptr && !grid_->StepClear(p.x, p.y, nx, ny)) {
+      weights_[i] *= options_.blocked_weight;
+    }
+    p.x = static_cast<float>(nx);
+    p.y = static_cast<float>(ny);
+    total += weights_[i];
+  }
+  if (!(total > 0.0) || !std::isfinite(total)) {
+    // Every hypothesis hit a wall: start again around where the walk was
+    // going, rather than freeze or keep walking through walls.
+    ++reseeds_;
+    const Point2 moved{before.east_m + length_m * std::sin(heading_rad + dh_before),
+                       before.north_m + length_m * std::cos(heading_rad + dh_before)};
+    Reseed(moved, dh_before);
+    return;
+  }
+  for (double& w : weights_) w /= total;
+  double sum_sq = 0.0;
+  for (const double w : weights_) sum_sq += w * w;
+  const double n_eff = 1.0 / sum_sq;
+  Estimate();
+  if (n_eff < options_.resample_ratio * static_cast<double>(n)) Resample();
+}
+
+void MapMatcher::Reseed(const Point2& centre, double heading_centre_rad) {
+  const size_t n = options_.max_particles;
+  const double sigma_h = options_.reseed_heading_sigma_deg * kPi / 180.0;
+  const double r = options_.reseed_radius_m;
+  particles_.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    Particle& p = particles_[i];
+    double x = centre.east_m, y = centre.north_m;
+    for (int tries = 0; tries < 20; ++tries) {
+      const double rho = r * std::sqrt(Uniform());
+      const double phi = 2 * kPi * Uniform();
+      const double cx = centre.east_m + rho * std::sin(phi);
+      const double cy = centre.north_m + rho * std::cos(phi);
+      if (grid_ == nullptr || grid_->Walkable(cx, cy)) {
+        x = cx;
+        y = cy;
+        break;
+      }
+    }
+    p.x = static_cast<float>(x);
+    p.y = static_cast<float>(y);
+    p.dh = static_cast<float>(WrapPi(heading_centre_rad + sigma_h * Gaussian()));
+    p.scale = static_cast<float>(std::clamp(mean_scale_ + options_.scale_sigma * Gaussian(),
+                                            options_.scale_min, options_.scale_max));
+  }
+  weights_.assign(n, 1.0 / static_cast<double>(n));
+  Estimate();
+}
+
+void MapMatcher::Estimate() {
+  double sx = 0, sy = 0, ss = 0, sc = 0, sn = 0;
+  for (size_t i = 0; i < particles_.size(); ++i) {
+    const double w = weights_[i];
+    sx += w * particles_[i].x;
+    sy += w * particles_[i].y;
+    ss += w * particles_[i].scale;
+    sn += w * std::sin(particles_[i].dh);
+    sc += w * std::cos(particles_[i].dh);
+  }
+  double vx = 0, vy = 0;
+  for (size_t i = 0; i < particles_.size(); ++i) {
+    const double dx = particles_[i].x - sx, dy = particles_[i].y - sy;
+    vx += weights_[i] * dx * dx;
+    vy += weights_[i] * dy * dy;
+  }
+  mean_ = {sx, sy};
+  drms_m_ = std::sqrt(vx + vy);
+  mean_scale_ = ss;
+  mean_dh_rad_ = std::atan2(sn, sc);
+}
+
+// How many particles the current spread needs (KLD sampling, Fox 2003): k
+// occupied bins -> (k-1)/(2 eps) * (1 - 2/(9(k-1)) + sqrt(2/(9(k-1))) z)^3.
+size_t MapMatcher::KldCount() const {
+  std::vector<int64_t> keys;
+  keys.reserve(particles_.size());
+  const double bin_h = options_.kld_bin_deg * kPi / 180.0;
+  for (const Particle& p : particles_) {
+    const int64_t bx = static_cast<int64_t>(std::floor(p.x / options_.kld_bin_m));
+    const int64_t by = static_cast<int64_t>(std::floor(p.y / options_.kld_bin_m));
+    const int64_t bh = static_cast<int64_t>(std::floor((p.dh + kPi) / bin_h));
+    keys.push_back((bx & 0xFFFFF) | ((by & 0xFFFFF) << 20) | ((bh & 0xFFFF) << 40));
+  }
+  std::sort(keys.begin(), keys.end());
+  const size_t k = static_cast<size_t>(std::unique(keys.begin(), keys.end()) - keys.begin());
+  if (k <= 1) return options_.min_particles;
+  const double km1 = static_cast<double>(k - 1);
+  const double a = 2.0 / (9.0 * km1);
+  const double c = 1.0 - a + std::sqrt(a) * options_.kld_z;
+  const double n = km1 / (2.0 * options_.kld_epsilon) * c * c * c;
+  return std::clamp(static_cast<size_t>(std::ceil(n)), options_.min_particles,
+                    options_.max_particles);
+}
+
+void MapMatcher::Resample() {
+  ++resamples_;
+  const size_t m = KldCount();
+  scratch_.clear();
+  scratch_.reserve(m);
+  // Systematic resampling: one uniform offset, m equally spaced pointers.
+  const double step = 1.0 / static_cast<double>(m);
+  double u = Uniform() * step;
+  double c = weights_[0];
+  size_t i = 0;
+  for (size_t j = 0; j < m; ++j) {
+    while (u > c && i + 1 < particles_.size()) c += weights_[++i];
+    scratch_.push_back(particles_[i]);
+    u += step;
+  }
+  particles_.swap(scratch_);
+  weights_.assign(m, step);
+  Estimate();
+}
+
+}  // namespace seamnav::core::map

@@ -1,0 +1,265 @@
+#include "core/map/walkable.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace seamnav::core::map {
+namespace {
+
+struct Box {
+  double x0 = std::numeric_limits<double>::infinity();
+  double y0 = std::numeric_limits<double>::infinity();
+  double x1 = -std::numeric_limits<double>::infinity();
+  double y1 = -std::numeric_limits<double>::infinity();
+  void Add(const Point2& p) {
+    if (!std::isfinite(p.east_m) || !std::isfinite(p.north_m)) return;
+    x0 = std::min(x0, p.east_m);
+    y0 = std::min(y0, p.north_m);
+    x1 = std::max(x1, p.east_m);
+    y1 = std::max(y1, p.north_m);
+  }
+  bool valid() const { return x0 <= x1 && y0 <= y1; }
+};
+
+// Calls f(ix, iy) for every cell the segment from (gx, gy) to (hx, hy) (grid
+// units) passes through, in order (Amanatides & Woo 1987); stops when f
+// returns false. Returns false if it stopped.
+template <typename F>
+bool TraverseCells(double gx, double gy, double hx, double hy, F&& f) {
+  int ix = static_cast<int>(std::floor(gx));
+  int iy = static_cast<int>(std::floor(gy));
+  const int jx = static_cast<int>(std::floor(hx));
+  const int jy = static_cast<int>(std::floor(hy));
+  if (!f(ix, iy)) return false;
+  const double dx = hx - gx;
+  const double dy = hy - gy;
+  const int sx = dx > 0 ? 1 : -1;
+  const int sy = dy > 0 ? 1 : -1;
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  double tx = dx != 0 ? (sx > 0 ? (ix + 1 - gx) : (gx - ix)) / std::abs(dx) : kInf;
+  double ty = dy != 0 ? (sy > 0 ? (iy + 1 - gy) : (gy - iy)) / std::abs(dy) : kInf;
+  const double ddx = dx != 0 ? 1.0 / std::abs(dx) : kInf;
+  const double ddy = dy != 0 ? 1.0 / std::abs(dy) : kInf;
+  const int n = std::abs(jx - ix) + std::abs(jy - iy);
+  for (int k = 0; k < n; ++k) {
+    if (tx < ty) {
+      ix += sx;
+      tx += ddx;
+    } else {
+      iy += sy;
+      ty += ddy;
+    }
+    if (!f(ix, iy)) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+void WalkableGrid::Mark(int ix, int iy, uint8_t bit) {
+  if (ix < 0 || iy < 0 || ix >= width_ || iy >= height_) return;
+  cells_[static_cast<size_t>(iy) * width_ + ix] |= bit;
+}
+
+// Even-odd scanline fill of one ring at the cell centres: sets (or clears)
+// `bit` of every cell whose centre is inside.
+void WalkableGrid::FillRing(std::span<const Point2> ring_in, uint8_t bit, bool set) {
+  const std::span<const Point2> ring = OpenRing(ring_in);
+  const size_t n = ring.size();
+  if (n < 3) return;
+  double ymin = ring[0].north_m, ymax = ring[0].north_m;
+  for (const Point2& p : ring) {
+    ymin = std::min(ymin, p.north_m);
+    ymax = std::max(ymax, p.north_m);
+  }
+  const int iy0 = std::max(0, static_cast<int>(std::floor((ymin - y0_) / cell_m_)));
+  const int iy1 = std::min(height_ - 1, static_cast<int>(std::floor((ymax - y0_) / cell_m_)));
+  std::vector<double> xs;
+  for (int iy = iy0; iy <= iy1; ++iy) {
+    const double y = y0_ + (iy + 0.5) * cell_m_;
+    xs.clear();
+    for (size_t i = 0; i < n; ++i) {
+      const Point2& a = ring[i];
+      const Point2& b = ring[(i + 1) % n];
+      if ((a.north_m > y) == (b.north_m > y)) continue;
+      xs.push_back(a.east_m + (y - a.north_m) / (b.north_m - a.north_m) * (b.east_m - a.east_m));
+    }
+    std::sort(xs.begin(), xs.end());
+    for (size_t k = 0; k + 1 < xs.size(); k += 2) {
+      // Cells whose centre x0 + (ix + 0.5) cell lies in [xs[k], xs[k+1]].
+      const int ix0 = std::max(0, static_cast<int>(std::ceil((xs[k] - x0_) / cell_m_ - 0.5)));
+      const int ix1 =
+          std::min(width_ - 1, static_cast<int>(std::floor((xs[k + 1] - x0_) / cell_m_ - 0.5)));
+      uint8_t* row = cells_.data() + static_cast<size_t>(iy) * width_;
+      for (int ix = ix0; ix <= ix1; ++ix) {
+        if (set) {
+          row[ix] |= bit;
+        } else {
+          row[ix] &= static_cast<uint8_t>(~bit);
+        }
+      }
+    }
+  }
+}
+
+void WalkableGrid::DrawSegment(const Point2& a, const Point2& b) {
+  TraverseCells((a.east_m - x0_) / cell_m_, (a.north_m - y0_) / cell_m_, (b.east_m - x0_) / cell_m_,
+                (b.north_m - y0_) / cell_m_, [&](int ix, int iy) {
+                  Mark(ix, iy, kBlocked);
+                  return true;
+                });
+}
+
+WalkableGrid WalkableGrid::Build(const LevelPlan& plan, const WalkableOptions& options) {
+  WalkableGrid g;
+  Box box;
+  for (const auto* rings : {&plan.outlines, &plan.obstacles, &plan.walled_rooms}) {
+    for (const auto& ring : *rings) {
+      for (const Point2& p : ring) box.Add(p);
+    }
+  }
+  for (const Point2& p : plan.passages) box.Add(p);
+  if (!box.valid() || !(options.cell_m > 0)) return g;
+  const double margin = plan.outlines.empty() ? std::max(0.0, plan.margin_m) : options.cell_m;
+  g.cell_m_ = options.cell_m;
+  g.x0_ = box.x0 - margin;
+  g.y0_ = box.y0 - margin;
+  const double w = std::ceil((box.x1 - box.x0 + 2 * margin) / g.cell_m_) + 1;
+  const double h = std::ceil((box.y1 - box.y0 + 2 * margin) / g.cell_m_) + 1;
+  if (!(w * h <= static_cast<double>(options.max_cells))) return g;
+  g.width_ = static_cast<int>(w);
+  g.height_ = static_cast<int>(h);
+  g.cells_.assign(static_cast<size_t>(g.width_) * g.height_, 0);
+
+  if (plan.outlines.empty()) {
+    for (uint8_t& c : g.cells_) c = kInside;
+  } else {
+    for (const auto& ring : plan.outlines) g.FillRing(ring, kInside, true);
+    for (uint8_t& c : g.cells_) {
+      if ((c & kInside) == 0) c |= kBlocked;
+    }
+  }
+  for (const auto& ring : plan.obstacles) g.FillRing(ring, kBlocked, true);
+  auto draw_ring = [&](std::span<const Point2> ring_in) {
+    const std::span<const Point2> ring = OpenRing(ring_in);
+    for (size_t i = 0; i < ring.size() && ring.size() >= 2; ++i) {
+      g.DrawSegment(ring[i], ring[(i + 1) % ring.size()]);
+    }
+  };
+  for (const auto& ring : plan.outlines) draw_ring(ring);
+  for (const auto& ring : plan.obstacles) draw_ring(ring);
+  // Room walls, cut open at the doors near them.
+  for (const auto& ring_in : plan.walled_rooms) {
+    const std::span<const Point2> ring = OpenRing(ring_in);
+    const size_t n = ring.size();
+    for (size_t i = 0; i < n && n >= 2; ++i) {
+      const Point2& a = ring[i];
+      const Point2& b = ring[(i + 1) % n];
+      const double ex = b.east_m - a.east_m, ey = b.north_m - a.north_m;
+      const double len = std::hypot(ex, ey);
+      if (!(len > 0)) continue;
+      // Gaps along the edge, as [s0, s1] in metres from a.
+      std::vector<std::pair<double, double>> gaps;
+      for (const Point2& d : plan.passages) {
+        if (PointSegmentDistance(d, a, b) > options.door_max_distance_m) continue;
+        const double s = ((d.east_m - a.east_m) * ex + (d.north_m - a.north_m) * ey) / len;
+        gaps.emplace_back(s - options.door_half_width_m, s + options.door_half_width_m);
+      }
+      std::sort(gaps.begin(), gaps.end());
+      double s = 0.0;
+      auto at = [&](double t) { return Point2{a.east_m + ex * t / len, a.north_m + ey * t / len}; };
+      for (const auto& [g0, g1] : gaps) {
+        if (g0 > s) g.DrawSegment(at(s), at(std::min(g0, len)));
+        s = std::max(s, g1);
+        if (s >= len) break;
+      }
+      if (s < len) g.DrawSegment(at(s), b);
+    }
+  }
+  for (const uint8_t c : g.cells_) g.blocked_ += (c & kBlocked) != 0;
+  if (!plan.outlines.empty()) {
+    // Chamfer distance (3-4 weights, two passes) to the nearest cell outside
+    // the outlines, in thirds of a cell, then in whole cells.
+    const int w = g.width_, h = g.height_;
+    std::vector<uint16_t> d(g.cells_.size());
+    constexpr uint16_t kFar = 3 * 255;
+    for (size_t i = 0; i < d.size(); ++i) d[i] = (g.cells_[i] & kInside) != 0 ? kFar : 0;
+    auto at = [&](int x, int y) -> uint16_t& { return d[static_cast<size_t>(y) * w + x]; };
+    auto relax = [&](int x, int y, int nx, int ny, uint16_t cost) {
+      // Beyond the grid is outside the footprint.
+      const uint16_t n = (nx < 0 || ny < 0 || nx >= w || ny >= h) ? 0 : at(nx, ny);
+      at(x, y) = std::min<uint16_t>(at(x, y), static_cast<uint16_t>(std::min(n + cost, int{kFar})));
+    };
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        if (at(x, y) == 0) continue;
+        relax(x, y, x - 1, y, 3);
+        relax(x, y, x, y - 1, 3);
+        relax(x, y, x - 1, y - 1, 4);
+        relax(x, y, x + 1, y - 1, 4);
+      }
+    }
+    for (int y = h - 1; y >= 0; --y) {
+      for (int x = w - 1; x >= 0; --x) {
+        if (at(x, y) == 0) continue;
+        relax(x, y, x + 1, y, 3);
+        relax(x, y, x, y + 1, 3);
+        relax(x, y, x + 1, y + 1, 4);
+        relax(x, y, x - 1, y + 1, 4);
+      }
+    }
+    g.depth_.resize(d.size());
+    for (size_t i = 0; i < d.size(); ++i) g.depth_[i] = static_cast<uint8_t>(d[i] / 3);
+  }
+  return g;
+}
+
+bool WalkableGrid::Walkable(double east_m, double north_m) const {
+  if (cells_.empty()) return true;
+  const double gx = std::floor((east_m - x0_) / cell_m_);
+  const double gy = std::floor((north_m - y0_) / cell_m_);
+  if (!(gx >= 0 && gy >= 0 && gx < width_ && gy < height_)) return false;
+  return !CellBlocked(static_cast<int>(gx), static_cast<int>(gy));
+}
+
+bool WalkableGrid::InFootprint(double east_m, double north_m) const {
+  if (cells_.empty()) return false;
+  const double gx = std::floor((east_m - x0_) / cell_m_);
+  const double gy = std::floor((north_m - y0_) / cell_m_);
+  if (!(gx >= 0 && gy >= 0 && gx < width_ && gy < height_)) return false;
+  return (cells_[static_cast<size_t>(gy) * width_ + static_cast<size_t>(gx)] & kInside) != 0;
+}
+
+double WalkableGrid::FootprintDepthM(double east_m, double north_m) const {
+  if (depth_.empty()) return 0.0;
+  const double gx = std::floor((east_m - x0_) / cell_m_);
+  const double gy = std::floor((north_m - y0_) / cell_m_);
+  if (!(gx >= 0 && gy >= 0 && gx < width_ && gy < height_)) return 0.0;
+  return depth_[static_cast<size_t>(gy) * width_ + static_cast<size_t>(gx)] * cell_m_;
+}
+
+bool WalkableGrid::StepClear(double ax, double ay, double bx, double by) const {
+  if (cells_.empty()) return true;
+  const double gx = (ax - x0_) / cell_m_, gy = (ay - y0_) / cell_m_;
+  const double hx = (bx - x0_) / cell_m_, hy = (by - y0_) / cell_m_;
+  if (!std::isfinite(gx) || !std::isfinite(gy) || !std::isfinite(hx) || !std::isfinite(hy)) {
+    return false;
+  }
+  // Far outside the grid: not walkable (and no long traversal).
+  constexpr double kSlack = 4.0;
+  auto far = [&](double x, double y) {
+    return x < -kSlack || y < -kSlack || x > width_ + kSlack || y > height_ + kSlack;
+  };
+  if (far(gx, gy) || far(hx, hy)) return false;
+  bool first = true;
+  return TraverseCells(gx, gy, hx, hy, [&](int ix, int iy) {
+    if (first) {
+      first = false;
+      return true;
+    }
+    return !CellBlocked(ix, iy);
+  });
+}
+
+}  // namespace seamnav::core::map

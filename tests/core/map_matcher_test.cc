@@ -1,0 +1,202 @@
+// The walkable grid (core/map/walkable.h) and the map-matching particle
+// filter (core/map/map_matcher.h).
+#include <cmath>
+#include <numbers>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "core/map/indoor_map.h"
+#include "core/map/map_matcher.h"
+#include "core/map/walkable.h"
+
+namespace seamnav::core::map {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+std::vector<Point2> Rect(double x0, double y0, double x1, double y1) {
+  return {{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}};
+}
+
+// An L-shaped corridor, 2 m wide: north from (0, 0) to (0, 30), then east to
+// (30, 30); everything else is a wall.
+LevelPlan LCorridor() {
+  LevelPlan plan;
+  plan.outlines.push_back({{-1, -1}, {1, -1}, {1, 29}, {31, 29}, {31, 31}, {-1, 31}});
+  return plan;
+}
+
+TEST(WalkableGrid, OutlineAndObstacles) {
+  LevelPlan plan;
+  plan.outlines.push_back(Rect(0, 0, 20, 10));
+  plan.obstacles.push_back(Rect(5, 2, 8, 8));
+  const WalkableGrid g = WalkableGrid::Build(plan);
+  ASSERT_FALSE(g.empty());
+  EXPECT_TRUE(g.Walkable(2, 5));
+  EXPECT_FALSE(g.Walkable(6.5, 5));    // inside the obstacle
+  EXPECT_FALSE(g.Walkable(25, 5));     // outside the outline
+  EXPECT_FALSE(g.Walkable(-0.1, 5));   // on the outline's wall
+  EXPECT_TRUE(g.InFootprint(6.5, 5));  // the obstacle is inside the footprint
+  EXPECT_FALSE(g.InFootprint(25, 5));
+  EXPECT_TRUE(g.StepClear(2, 5, 2.6, 5.4));
+  EXPECT_FALSE(g.StepClear(4, 5, 9, 5));  // through the obstacle
+  EXPECT_TRUE(g.StepClear(4, 9, 9, 9));   // along the corridor north of it
+  EXPECT_FALSE(g.StepClear(19, 5, 21, 5));
+}
+
+TEST(WalkableGrid, ThinWallsCannotBeJumpedDiagonally) {
+  // A room whose walls are lines only (no thickness): a step of any angle
+  // across a wall is refused, a step through the door's gap is not.
+  LevelPlan plan;
+  plan.walled_rooms.push_back(Rect(0, 0, 10, 10));
+  plan.passages.push_back({5, 10.5});  // a door in the north wall
+  const WalkableGrid g = WalkableGrid::Build(plan);
+  for (int k = 0; k < 36; ++k) {
+    const double a = k * 10.0 * kPi / 180.0;
+    // From inside near the east wall (away from the door) to outside.
+    const double sx = 9.6, sy = 3.0;
+    const double ex = sx + 0.8 * std::sin(a), ey = sy + 0.8 * std::cos(a);
+    if (ex > 10.05) {
+      EXPECT_FALSE(g.StepClear(sx, sy, ex, ey)) << "angle " << k * 10;
+    }
+  }
+  EXPECT_TRUE(g.StepClear(5, 9.5, 5, 10.6));   // through the door
+  EXPECT_FALSE(g.StepClear(2, 9.5, 2, 10.6));  // beside it
+}
+
+TEST(WalkableGrid, EmptyPlanIsEverywhereWalkableAndHugePlansAreRefused) {
+  const WalkableGrid none = WalkableGrid::Build(LevelPlan{});
+  EXPECT_TRUE(none.empty());
+  EXPECT_TRUE(none.StepClear(0, 0, 100, 100));
+  LevelPlan huge;
+  huge.outlines.push_back(Rect(0, 0, 100000, 100000));
+  EXPECT_TRUE(WalkableGrid::Build(huge).empty());  // above max_cells
+}
+
+// Walks the L corridor by dead reckoning with a heading `bias` wrong: the
+// matcher's estimate against the truth at the end.
+struct LWalk {
+  double dr_error_m = 0.0;
+  double matched_error_m = 0.0;
+  double final_drms_m = 0.0;
+  int64_t reseeds = 0;
+  size_t particles = 0;
+};
+LWalk WalkL(double bias_deg, double heading_sigma_deg, double length_scale) {
+  const WalkableGrid g = WalkableGrid::Build(LCorridor());
+  MapMatcherOptions o;
+  MapMatcher m(&g, o);
+  m.Reset({0, 0}, 0.3, heading_sigma_deg * kPi / 180.0);
+  const double bias = bias_deg * kPi / 180.0;
+  double tx = 0, ty = 0, dx = 0, dy = 0;
+  auto walk = [&](double heading, int steps) {
+    for (int i = 0; i < steps; ++i) {
+      tx += 0.7 * std::sin(heading);
+      ty += 0.7 * std::cos(heading);
+      const double h = heading + bias;
+      const double l = 0.7 * length_scale;
+      dx += l * std::sin(h);
+      dy += l * std::cos(h);
+      m.Step(l, h);
+    }
+  };
+  walk(0.0, 42);      // 29.4 m north
+  walk(kPi / 2, 40);  // 28 m east
+  LWalk r;
+  r.dr_error_m = std::hypot(dx - tx, dy - ty);
+  r.matched_error_m = std::hypot(m.Mean().east_m - tx, m.Mean().north_m - ty);
+  r.final_drms_m = m.DrmsM();
+  r.reseeds = m.reseeds();
+  r.particles = m.size();
+  return r;
+}
+
+TEST(MapMatcher, WrongHeadingDiesAtTheCorner) {
+  // 20 deg off: dead reckoning ends ~14 m away; the corridor keeps the
+  // survivors on the truth.
+  const LWalk w = WalkL(20.0, 30.0, 1.0);
+  EXPECT_GT(w.dr_error_m, 12.0);
+  EXPECT_LT(w.matched_error_m, 2.0);
+  EXPECT_LT(w.final_drms_m, 3.0);
+  EXPECT_EQ(w.reseeds, 0);
+}
+
+TEST(MapMatcher, LongStepsAreScaledBack) {
+  // Steps 20 % long: without the map the walk overshoots the corner by 6 m.
+  const LWalk w = WalkL(0.0, 10.0, 1.2);
+  EXPECT_GT(w.dr_error_m, 6.0);
+  EXPECT_LT(w.matched_error_m, 3.0);
+}
+
+TEST(MapMatcher, ConvergedFilterShrinksToFewParticles) {
+  const LWalk w = WalkL(0.0, 5.0, 1.0);
+  EXPECT_LT(w.matched_error_m, 1.5);
+  EXPECT_LT(w.particles, MapMatcherOptions{}.max_particles);
+}
+
+TEST(MapMatcher, ReseedsWhenEveryParticleDiesAndNeverFreezes) {
+  LevelPlan plan;
+  plan.outlines.push_back(Rect(-1, -1, 1, 10));  // a dead end 10 m north
+  const WalkableGrid g = WalkableGrid::Build(plan);
+  MapMatcher m(&g);
+  m.Reset({0, 0}, 0.2, 0.05);
+  for (int i = 0; i < 30; ++i) m.Step(0.7, 0.0);  // walks 21 m into the wall
+  EXPECT_GT(m.reseeds(), 0);
+  EXPECT_TRUE(m.active());
+  EXPECT_TRUE(std::isfinite(m.Mean().east_m) && std::isfinite(m.Mean().north_m));
+  EXPECT_LT(m.Mean().north_m, 12.0);
+}
+
+TEST(MapMatcher, DeterministicForASeed) {
+  const LWalk a = WalkL(15.0, 30.0, 1.0);
+  const LWalk b = WalkL(15.0, 30.0, 1.0);
+  EXPECT_EQ(a.matched_error_m, b.matched_error_m);
+  EXPECT_EQ(a.particles, b.particles);
+}
+
+TEST(IndoorMapFloorPlan, GridsAreDerivedAndLocated) {
+  Map map;
+  Building b;
+  b.id = "mall";
+  b.origin = {30.0, 120.0, 0.0};
+  b.levels.push_back({0, "F1", std::nullopt, std::nullopt});
+  FloorPlan fp;
+  fp.level = 0;
+  fp.outlines.push_back(Rect(-50, -50, 50, 50));
+  fp.obstacles.push_back(Rect(10, 10, 20, 20));
+  b.floor_plans.push_back(fp);
+  map.buildings.push_back(b);
+  auto indoor = IndoorMap::Create(map);
+  ASSERT_TRUE(indoor.ok()) << indoor.status().message();
+  const Building& mall = indoor->map().buildings[0];
+  auto grid = indoor->WalkableOf(mall, 0);
+  ASSERT_NE(grid, nullptr);
+  EXPECT_FALSE(grid->Walkable(15, 15));
+  EXPECT_EQ(indoor->WalkableOf(mall, 1), nullptr);
+  const auto at = indoor->LocateOnPlan({30.0, 120.0, 0.0});
+  ASSERT_TRUE(at.has_value());
+  EXPECT_EQ(at->building, &mall);
+  EXPECT_FALSE(indoor->LocateOnPlan({30.01, 120.0, 0.0}).has_value());  // 1.1 km north
+}
+
+TEST(IndoorMapFloorPlan, ValidationNamesThePlanAndTheRing) {
+  Map map;
+  Building b;
+  b.id = "mall";
+  b.levels.push_back({0, "", std::nullopt, std::nullopt});
+  FloorPlan fp;
+  fp.level = 3;                                                 // no such level
+  fp.outlines.push_back({{0, 0}, {10, 10}, {10, 0}, {0, 10}});  // a bow tie
+  b.floor_plans.push_back(fp);
+  map.buildings.push_back(b);
+  const auto errors = ValidationErrors(map);
+  ASSERT_GE(errors.size(), 2u);
+  std::string all;
+  for (const auto& e : errors) all += e + "\n";
+  EXPECT_NE(all.find("floor_plans[0] (level 3): level 3 is not a level"), std::string::npos) << all;
+  EXPECT_NE(all.find("outlines[0]: polygon self-intersects"), std::string::npos) << all;
+}
+
+}  // namespace
+}  // namespace seamnav::core::map
