@@ -207,6 +207,7 @@ void Navigator::SetStart(const StartPose& start) {
       geo::DegToRad(start.heading_deg ? options_.matcher_anchor_heading_sigma_deg
                                       : options_.matcher_heading_sigma_deg);
   LocateOnPlan(Eigen::Vector2d::Zero());
+  place_anchored_ = true;
 }
 
 void Navigator::SetIndoorMap(std::shared_ptr<const map::IndoorMap> indoor_map) {
@@ -326,8 +327,12 @@ void Navigator::UpdatePlaceVote() {
   }
   const double depth = grid->FootprintDepthM(placed->position.east_m, placed->position.north_m);
   // Entered once deep inside; near the walls (entrances) it says indoor only
-  // for a walker who came from inside.
-  if (depth >= options_.place_indoor_depth_m) place_entered_ = true;
+  // for a walker who came from inside or was anchored there.
+  // An anchor on the plan (a door, a surveyed start) puts the walker inside.
+  if (depth >= options_.place_indoor_depth_m || (place_anchored_ && depth > 0.0)) {
+    place_entered_ = true;
+  }
+  place_anchored_ = false;
   detector_.SetPlace(place_entered_ ? detect::Vote::kIndoor : detect::Vote::kUnusable, depth);
 }
 

@@ -215,8 +215,8 @@ struct NavigatorOptions {
   double matcher_heading_sigma_deg = 20.0;
   double matcher_anchor_heading_sigma_deg = 10.0;
   // The place vote (detect::Fuse with P): a walker who has been at least
-  // place_indoor_depth_m inside a floor plan's footprint is indoors while
-  // inside it (where neither GNSS nor light can say; see Fuse). Needs an
+  // place_indoor_depth_m inside a floor plan's footprint, or was anchored
+  // (SetStart, a door) inside it, is indoors while inside it (where neither GNSS nor light can say; see Fuse). Needs an
   // indoor map with floor plans (SetIndoorMap), not map matching.
   bool place_vote = true;
   double place_indoor_depth_m = 3.0;
@@ -452,6 +452,7 @@ class Navigator {
   void LocateOnPlan(const Eigen::Vector2d& enu_m);
   void UpdatePlaceVote();
   bool place_entered_ = false;
+  bool place_anchored_ = false;  // SetStart since the last place vote
   void MatchStep(const Eigen::Vector2d& before_enu_m, double length_m, double heading_rad);
   std::shared_ptr<const map::IndoorMap> indoor_map_;
   std::shared_ptr<const map::WalkableGrid> plan_grid_;

@@ -103,6 +103,45 @@ void WalkableGrid::FillRing(std::span<const Point2> ring_in, uint8_t bit, bool s
   }
 }
 
+// Box dilation then erosion of the kInside mask by r cells (separable: rows,
+// then columns); beyond the grid counts as outside.
+void WalkableGrid::CloseInside(int r) {
+  if (r <= 0) return;
+  const int w = width_, h = height_;
+  std::vector<uint8_t> m(cells_.size()), t(cells_.size());
+  for (size_t i = 0; i < cells_.size(); ++i) m[i] = (cells_[i] & kInside) != 0;
+  auto pass = [&](bool dilate) {
+    // Rows into t, then columns back into m.
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        uint8_t v = dilate ? 0 : 1;
+        for (int k = -r; k <= r; ++k) {
+          const int xx = x + k;
+          const uint8_t c = (xx < 0 || xx >= w) ? 0 : m[static_cast<size_t>(y) * w + xx];
+          v = dilate ? (v | c) : (v & c);
+        }
+        t[static_cast<size_t>(y) * w + x] = v;
+      }
+    }
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        uint8_t v = dilate ? 0 : 1;
+        for (int k = -r; k <= r; ++k) {
+          const int yy = y + k;
+          const uint8_t c = (yy < 0 || yy >= h) ? 0 : t[static_cast<size_t>(yy) * w + x];
+          v = dilate ? (v | c) : (v & c);
+        }
+        m[static_cast<size_t>(y) * w + x] = v;
+      }
+    }
+  };
+  pass(true);
+  pass(false);
+  for (size_t i = 0; i < cells_.size(); ++i) {
+    if (m[i] != 0) cells_[i] |= kInside;
+  }
+}
+
 void WalkableGrid::DrawSegment(const Point2& a, const Point2& b) {
   TraverseCells((a.east_m - x0_) / cell_m_, (a.north_m - y0_) / cell_m_, (b.east_m - x0_) / cell_m_,
                 (b.north_m - y0_) / cell_m_, [&](int ix, int iy) {
@@ -136,6 +175,10 @@ WalkableGrid WalkableGrid::Build(const LevelPlan& plan, const WalkableOptions& o
     for (uint8_t& c : g.cells_) c = kInside;
   } else {
     for (const auto& ring : plan.outlines) g.FillRing(ring, kInside, true);
+    // Outlines drawn as several polygons that touch (the wings of a mall)
+    // leave slivers between them: a closing (dilate, then erode) of the
+    // footprint by outline_closing_m joins them.
+    g.CloseInside(static_cast<int>(std::lround(options.outline_closing_m / g.cell_m_)));
     for (uint8_t& c : g.cells_) {
       if ((c & kInside) == 0) c |= kBlocked;
     }
@@ -147,7 +190,6 @@ WalkableGrid WalkableGrid::Build(const LevelPlan& plan, const WalkableOptions& o
       g.DrawSegment(ring[i], ring[(i + 1) % ring.size()]);
     }
   };
-  for (const auto& ring : plan.outlines) draw_ring(ring);
   for (const auto& ring : plan.obstacles) draw_ring(ring);
   // Room walls, cut open at the doors near them.
   for (const auto& ring_in : plan.walled_rooms) {

@@ -4,9 +4,10 @@
 // step from p to q stays on walkable ground.
 //
 // Frame: the building's local ENU metres (geometry.h). Cells are squares of
-// `cell_m`; a cell is blocked when its centre lies outside every outline, or
-// inside an obstacle, or when a wall (an outline or obstacle edge, a room
-// edge outside its doors' gaps) passes through it. Walls are drawn one cell
+// `cell_m`; a cell is blocked when its centre lies outside every outline
+// (after closing slivers between touching outline polygons), or inside an
+// obstacle, or when a wall (an obstacle edge, a room edge outside its doors'
+// gaps) passes through it. Walls are drawn one cell
 // thick along their whole length (a supercover line), so no step sampled at
 // half a cell can jump over one.
 //
@@ -30,6 +31,9 @@ struct WalkableOptions {
   // the door's foot point.
   double door_half_width_m = 0.6;
   double door_max_distance_m = 2.0;
+  // Slivers narrower than about twice this between outline polygons that
+  // touch are closed (morphological closing of the footprint).
+  double outline_closing_m = 0.5;
   // Refused above this many cells (a 1 km x 1 km level at 0.25 m is 16 M).
   size_t max_cells = size_t{24} << 20;
 };
@@ -86,6 +90,7 @@ class WalkableGrid {
   void Mark(int ix, int iy, uint8_t bit);
   void FillRing(std::span<const Point2> ring, uint8_t bit, bool set);
   void DrawSegment(const Point2& a, const Point2& b);
+  void CloseInside(int r);
 
   static constexpr uint8_t kBlocked = 1;
   static constexpr uint8_t kInside = 2;  // inside an outline
