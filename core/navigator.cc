@@ -489,6 +489,7 @@ void Navigator::LearnOffsetAtStep() {
       dr_heading_rad_ += delta;
       SetGyroHeading(heading_.heading_rad() + delta, /*carry_turn=*/true);
       offset_applied_rad_ += delta;
+      if (matcher_ && matcher_->active()) matcher_->HeadingTurned(delta);
     }
   }
   off_mag_sin_ = off_mag_cos_ = off_mag_w_ = 0.0;

@@ -65,6 +65,11 @@ void MapMatcher::Reset(const Point2& start, double sigma_m, double heading_sigma
   Estimate();
 }
 
+void MapMatcher::HeadingTurned(double delta_rad) {
+  for (Particle& p : particles_) p.dh = static_cast<float>(WrapPi(p.dh - delta_rad));
+  mean_dh_rad_ = WrapPi(mean_dh_rad_ - delta_rad);
+}
+
 void MapMatcher::Step(double length_m, double heading_rad) {
   if (particles_.empty()) return;
   ++steps_;

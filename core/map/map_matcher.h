@@ -74,6 +74,10 @@ class MapMatcher {
   // One step of the dead-reckoned walk: its length and absolute heading.
   void Step(double length_m, double heading_rad);
 
+  // The dead-reckoned heading turned by delta_rad (the walk-level heading
+  // offset moved): each particle keeps its own absolute heading.
+  void HeadingTurned(double delta_rad);
+
   // Posterior mean position and its 1-sigma horizontal radius (DRMS).
   Point2 Mean() const { return mean_; }
   double DrmsM() const { return drms_m_; }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -543,6 +544,111 @@ TEST(Navigator, IndoorHandoverKeepsTheOutputAndATurnUnderWay) {
   ASSERT_TRUE(last.heading_deg.has_value());
   EXPECT_NEAR(*last.heading_deg, 90.0, 6.0);
   EXPECT_LT((Eigen::Vector2d(*last.east_m, *last.north_m) - truth.back().second).norm(), 1.5);
+}
+
+// A building whose floor plan is a ring corridor 6 m wide around the square
+// walk (legs of ~25 m: north, east, south, west from the start), its origin
+// at the start.
+std::shared_ptr<const map::IndoorMap> RingCorridor(const StartPose& at) {
+  map::Map m;
+  map::Building b;
+  b.id = "ring";
+  b.origin = {at.lat_deg, at.lon_deg, 0.0};
+  b.levels.push_back({0, "", std::nullopt, std::nullopt});
+  map::FloorPlan fp;
+  fp.level = 0;
+  fp.outlines.push_back({{-3, -3}, {29, -3}, {29, 29}, {-3, 29}});
+  fp.obstacles.push_back({{3, 3}, {23, 3}, {23, 23}, {3, 23}});
+  b.floor_plans.push_back(fp);
+  m.buildings.push_back(b);
+  auto indoor = map::IndoorMap::Create(m);
+  EXPECT_TRUE(indoor.ok()) << indoor.status().message();
+  return std::make_shared<const map::IndoorMap>(std::move(*indoor));
+}
+
+std::vector<NavUpdate> RunWalkOnMap(const SquareWalk& w, const StartPose& start,
+                                    std::shared_ptr<const map::IndoorMap> indoor,
+                                    NavigatorOptions o = {}) {
+  o.declination_deg = 0.0;
+  Navigator nav(o);
+  nav.SetIndoorMap(std::move(indoor));
+  nav.SetStart(start);
+  int64_t last = 0;
+  w.Run([&](const auto& s) {
+    nav.Add(s);
+    last = s.t_ns;
+  });
+  nav.Flush(last);
+  EXPECT_TRUE(!o.map_matching || nav.map_matcher() != nullptr);
+  std::vector<NavUpdate> out;
+  nav.TakeUpdates(&out);
+  return out;
+}
+
+TEST(Navigator, InsideAFloorPlansFootprintWithoutGnssOrLightIsIndoors) {
+  // The clean, Earth-like field of the synthetic walk: Table I row 8 (only
+  // M) calls it outdoor. On the plan the place vote says indoor.
+  SquareWalk w;
+  const StartPose start{49.46, 11.11, 0.0, std::nullopt, 0.0};
+  auto count_indoor = [](const std::vector<NavUpdate>& us) {
+    int indoor = 0, ticks = 0;
+    for (const auto& u : us) {
+      if (u.trigger != NavUpdate::Trigger::kTick) continue;
+      ++ticks;
+      indoor += u.mode == detect::Mode::kIndoor;
+    }
+    return std::pair{indoor, ticks};
+  };
+  const auto [off_indoor, off_ticks] = count_indoor(RunWalk(w, start));
+  EXPECT_LT(off_indoor, off_ticks / 4);
+  const auto on = RunWalkOnMap(w, start, RingCorridor(start));
+  const auto [on_indoor, on_ticks] = count_indoor(on);
+  EXPECT_GE(on_indoor, on_ticks - 1);
+  EXPECT_EQ(on.back().decision.place, detect::Vote::kIndoor);
+  EXPECT_GT(on.back().decision.place_depth_m, 0.5);
+  // Switched off: the paper's decision again.
+  NavigatorOptions o;
+  o.place_vote = false;
+  EXPECT_EQ(count_indoor(RunWalkOnMap(w, start, RingCorridor(start), o)).first, off_indoor);
+}
+
+TEST(Navigator, MapMatchingHoldsAWrongStartHeadingInTheCorridor) {
+  // No magnetometer, a start heading 25 deg wrong: dead reckoning walks the
+  // square turned by 25 deg, through the inner block; the corridor keeps the
+  // matched walk on the truth.
+  SquareWalk w;
+  w.with_mag = false;
+  const StartPose start{49.46, 11.11, 0.0, std::nullopt, 25.0};
+  // The truth at the end of the second leg: the far corner (~25, ~25).
+  const double t_corner = 2 * (w.leg_s + w.turn_s) - w.turn_s / 2;
+  NavigatorOptions no_matching;
+  no_matching.map_matching = false;  // the place vote still calls it indoor
+  const auto unmatched = RunWalkOnMap(w, start, RingCorridor(start), no_matching);
+  const NavUpdate& dr = At(unmatched, t_corner);
+  const auto matched = RunWalkOnMap(w, start, RingCorridor(start));
+  const NavUpdate& mm = At(matched, t_corner);
+  ASSERT_TRUE(dr.east_m && mm.east_m);
+  EXPECT_EQ(dr.mode, detect::Mode::kIndoor);
+  const double dr_err = std::hypot(*dr.east_m - 26, *dr.north_m - 26);
+  const double mm_err = std::hypot(*mm.east_m - 26, *mm.north_m - 26);
+  std::printf("  corner error: dead reckoning %.1f m, map matched %.1f m\n", dr_err, mm_err);
+  EXPECT_GT(dr_err, 8.0);
+  EXPECT_LT(mm_err, 0.4 * dr_err);
+  // The matched walk never enters the inner block.
+  for (const auto& u : matched) {
+    if (!u.east_m) continue;
+    EXPECT_FALSE(*u.east_m > 4 && *u.east_m < 22 && *u.north_m > 4 && *u.north_m < 22)
+        << "at t " << u.t_ns * 1e-9 << ": " << *u.east_m << ", " << *u.north_m;
+  }
+  // With neither map matching nor the place vote, a map changes nothing.
+  no_matching.place_vote = false;
+  const auto plain = RunWalk(w, start);
+  const auto off = RunWalkOnMap(w, start, RingCorridor(start), no_matching);
+  ASSERT_EQ(off.size(), plain.size());
+  for (size_t i = 0; i < off.size(); ++i) {
+    EXPECT_EQ(off[i].east_m, plain[i].east_m);
+    EXPECT_EQ(off[i].mode, plain[i].mode);
+  }
 }
 
 TEST(Navigator, OptionsValidateNamesTheField) {
