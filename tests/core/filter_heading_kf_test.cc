@@ -243,6 +243,46 @@ TEST(HeadingKfTest, GatesMagneticDisturbancesAndRecovers) {
   EXPECT_LT(std::abs(AngleErrDeg(kf.heading_rad(), new_truth_rad)), 3.0);
 }
 
+// The gate sits exactly at gate_chi2: with P + R = (5 deg)^2 the default
+// 99.9% gate is 3.29 sigma = 16.5 deg. A reading inside it is applied; one
+// just outside it, or a few times the gate out (a moderate disturbance, not
+// only a gross one), is gated and leaves the state alone.
+TEST(HeadingKfTest, GateIsAtGateChi2NotBeyond) {
+  const double truth_rad = DegToRad(30.0);
+  const double p_rad2 = DegToRad(3.0) * DegToRad(3.0);
+  const double sigma_rad = DegToRad(4.0);  // P + R = (5 deg)^2
+  const double s_rad = DegToRad(5.0);
+  for (const double d2_over_gate : {0.9, 1.1, 2.0, 3.5}) {
+    SCOPED_TRACE(d2_over_gate);
+    const double off_rad = s_rad * std::sqrt(d2_over_gate * kChi2Dof1P999);
+    for (const double sign : {1.0, -1.0}) {
+      HeadingKf kf;
+      ASSERT_TRUE(kf.Initialise(0, truth_rad, p_rad2).ok());
+      const UpdateResult r = kf.Update(Mag(0, truth_rad + sign * off_rad, sigma_rad));
+      EXPECT_NEAR(r.mahalanobis_sq, d2_over_gate * kChi2Dof1P999, 1e-9);
+      if (d2_over_gate < 1.0) {
+        EXPECT_TRUE(r.applied());
+        EXPECT_GT(std::abs(AngleErrDeg(kf.heading_rad(), truth_rad)), 1.0);
+      } else {
+        EXPECT_EQ(r.outcome, UpdateOutcome::kGated);
+        EXPECT_EQ(r.reason, UpdateReason::kMahalanobisGate);
+        EXPECT_EQ(kf.heading_rad(), truth_rad);
+        EXPECT_EQ(kf.variance_rad2(), p_rad2);
+        EXPECT_EQ(kf.gated_count(), 1);
+        EXPECT_EQ(kf.consecutive_gated(), 1);
+      }
+    }
+  }
+  // A tighter gate of the caller's (2 sigma) is honoured the same way.
+  HeadingKf kf;
+  ASSERT_TRUE(kf.Initialise(0, truth_rad, p_rad2).ok());
+  ScalarMeasurement m = Mag(0, truth_rad + 2.5 * s_rad, sigma_rad);
+  m.gate_chi2 = 4.0;
+  EXPECT_EQ(kf.Update(m).outcome, UpdateOutcome::kGated);
+  m.value = truth_rad + 1.5 * s_rad;
+  EXPECT_TRUE(kf.Update(m).applied());
+}
+
 TEST(HeadingKfTest, RejectsBadInputAtTheBoundary) {
   HeadingKf kf;
   // Before Initialise.

@@ -417,6 +417,51 @@ TEST(FloorTracker, ResumeAfterLongGapKeepsTheFloor) {
   EXPECT_EQ(r.floor_changes, 2);
 }
 
+// What the tracker reports as height is the walker's height above the start
+// floor, the weather taken out: 25 minutes on the ground floor while the
+// pressure falls 3 hPa/h (about 10 m of apparent climb), then one 4 m storey
+// up. Noise-free samples at the tracker's own temperature, so the heights
+// are exact up to the smoothing.
+TEST(FloorTracker, ReportedHeightHasTheWeatherDriftRemoved) {
+  auto t = FloorTracker::Create({}, 0);
+  ASSERT_TRUE(t.ok());
+  const double scale_height_m = kDryAirGasConstant * (20.0 + 273.15) / kStandardGravity;
+  const double start_hPa = 1000.0;
+  const double drift_hPa_per_s = -3.0 / 3600.0;
+  auto pressure = [&](double t_s, double z_m) {
+    return (start_hPa + drift_hPa_per_s * t_s) * std::exp(-z_m / scale_height_m);
+  };
+  const double stay_s = 1500.0, climb_s = 20.0, end_s = 1600.0;
+  auto true_height = [&](double t_s) {
+    return t_s < stay_s ? 0.0 : std::min(4.0, 4.0 * (t_s - stay_s) / climb_s);
+  };
+  for (int i = 0; i <= static_cast<int>(end_s * 10); ++i) {
+    const double t_s = 0.1 * i;
+    ASSERT_EQ(
+        t->Update({1'000'000'000 + int64_t{100'000'000} * i, pressure(t_s, true_height(t_s))}),
+        PressureOutcome::kApplied);
+    if (i == static_cast<int>(stay_s * 10) - 1) {
+      // Before the stairs: the raw height has risen with the weather, the
+      // reported one has not.
+      const FloorEstimate& e = t->estimate();
+      const double weather_m = PressureHeightM(pressure(t_s, 0.0), start_hPa, 20.0);
+      EXPECT_GT(weather_m, 9.0);
+      EXPECT_NEAR(e.raw_height_m, weather_m, 0.1);
+      EXPECT_NEAR(e.drift_m, weather_m, 0.6);
+      EXPECT_NEAR(e.height_m, 0.0, 0.6);
+      EXPECT_EQ(e.floor, 0);
+    }
+  }
+  const FloorEstimate& e = t->estimate();
+  EXPECT_EQ(e.floor, 1);
+  EXPECT_FALSE(e.in_transition);
+  // Within a metre: the weather since the last re-anchoring on the ground
+  // floor and during the climb is absorbed into floor 1's anchor, not into
+  // drift_m (see FloorEstimate).
+  EXPECT_NEAR(e.height_m, 4.0, 1.0);
+  EXPECT_NEAR(e.height_m, e.raw_height_m - e.drift_m, 1e-9);
+}
+
 TEST(FloorTracker, SetFloorReanchors) {
   auto t = FloorTracker::Create({}, 0);
   ASSERT_TRUE(t.ok());

@@ -304,6 +304,36 @@ TEST(GyroHeading, GapIsNotIntegrated) {
   EXPECT_LT(AngleDiffDeg(h.integrated_heading_rad(), 0.7), 1.0);
 }
 
+// A stall only a little longer than max_sample_gap_s (default 0.25 s; a
+// sensor callback delayed by a busy UI thread) is a gap like a long one: the
+// rate across it is unknown, so the rotation the midpoint rule would bridge
+// it with (here 1 rad/s on both sides) is not integrated.
+TEST(GyroHeading, ShortStallJustOverTheMaxGapIsAGap) {
+  for (double stall_s : {0.3, 0.5, 0.9}) {
+    SCOPED_TRACE(stall_s);
+    GyroHeading h;
+    Feeder f(&h, 100, 0.0);
+    f.Run(2.0, [](double) { return Eigen::Vector3d::Zero(); });
+    f.Run(0.7, [](double) { return Eigen::Vector3d(0, 0, -1.0); });  // turning clockwise
+    f.Skip(stall_s);
+    f.Run(0.7, [](double) { return Eigen::Vector3d(0, 0, -1.0); });  // still turning
+    f.Run(3.0, [](double) { return Eigen::Vector3d::Zero(); });
+    EXPECT_EQ(h.gap_count(), 1);
+    // The measured turn only (2 x 0.69 s between the turn's samples, half a
+    // sample at either end), in the ungated and in the gated heading.
+    EXPECT_LT(AngleDiffDeg(h.integrated_heading_rad(), 1.39), 0.5)
+        << RadToDeg(h.integrated_heading_rad());
+    EXPECT_LT(AngleDiffDeg(h.heading_rad(), 1.39), 0.5) << RadToDeg(h.heading_rad());
+  }
+  // At the limit itself (a 4 Hz stream) the samples are integrated.
+  GyroHeading h;
+  Feeder f(&h, 4, 0.0);
+  f.Run(5.0, [](double) { return Eigen::Vector3d(0, 0, -1.0); });
+  EXPECT_EQ(h.gap_count(), 0);
+  EXPECT_LT(AngleDiffDeg(h.integrated_heading_rad(), 4.75), 1.0)
+      << RadToDeg(h.integrated_heading_rad());
+}
+
 TEST(GyroHeading, OutOfOrderAndInvalidSamplesIgnored) {
   GyroHeading h;
   Feeder f(&h, 100, 0.0);

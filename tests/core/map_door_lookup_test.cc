@@ -110,6 +110,38 @@ TEST(DoorText, ScoresFollowTheTable) {
   EXPECT_DOUBLE_EQ(score("12", "13"), 0.0);  // too short for edit distance
 }
 
+// Long labels (six characters and more) tolerate two edits, never three:
+// two misread characters of a long label still bring up its door as a weak
+// candidate, three make it another door.
+TEST(DoorText, LongLabelsAllowTwoEditsButNotThree) {
+  auto match = [](const char* q, const char* d) {
+    return MatchDoorText(NormaliseDoorText(q), NormaliseDoorText(d));
+  };
+  // Six characters, one and two substitutions: weak candidates.
+  auto one = match("123456", "123459");
+  ASSERT_TRUE(one.has_value());
+  EXPECT_EQ(one->kind, MatchKind::kEditDistance);
+  EXPECT_DOUBLE_EQ(one->score, 0.75 * (1.0 - 1.0 / 6.0));
+  auto two = match("123456", "129459");
+  ASSERT_TRUE(two.has_value());
+  EXPECT_EQ(two->kind, MatchKind::kEditDistance);
+  EXPECT_DOUBLE_EQ(two->score, 0.5);
+  EXPECT_NE(two->reason.find("2 edits"), std::string::npos) << two->reason;
+  // Three edits: another door, no match at all.
+  EXPECT_EQ(EditDistance("123456", "183759"), 3);
+  EXPECT_FALSE(match("123456", "183759").has_value());
+  // Through the map: a seven-character wing label, read with two digits
+  // wrong, finds its door weakly; three wrong finds nothing.
+  Building b = Cae();
+  b.doors.push_back(MakeDoor("dB20413", "B2.0413", 2, 90.0, 5.0));
+  const IndoorMap map = MakeMap({b});
+  const auto near = Find(map, "B2.0718");
+  ASSERT_FALSE(near.empty());
+  EXPECT_EQ(near[0].door->id, "dB20413");
+  EXPECT_LT(near[0].score, kAcceptScore);
+  EXPECT_TRUE(Find(map, "B5.0718").empty());
+}
+
 TEST(DoorLookup, FindsFiveTwelveFromItsSpellings) {
   const IndoorMap map = MakeMap({Cae()});
   for (const char* text :
