@@ -197,13 +197,24 @@ TEST(GnssLoggerLog, ReadsAV3LogWithUncalibratedSensorsAndGpsFixes) {
   EXPECT_DOUBLE_EQ(fix.lon_deg, -122.1737079613);
   EXPECT_DOUBLE_EQ(*fix.alt_m, 23.67296474531974);
   EXPECT_DOUBLE_EQ(*fix.accuracy_m, 4.2366138);
+  ASSERT_TRUE(fix.speed_mps.has_value());  // SpeedMps "0.0": standing, and said so
   EXPECT_DOUBLE_EQ(*fix.speed_mps, 0.0);
   EXPECT_FALSE(fix.course_deg.has_value());  // empty BearingDegrees
   EXPECT_DOUBLE_EQ(*fix.utc_s, 1699400582.0);
   EXPECT_FALSE(fix.hdop.has_value());
   EXPECT_FALSE(fix.satellites_used.has_value());
   EXPECT_FALSE(std::get<core::GnssFix>(r.records[6]).course_deg.has_value());
-  EXPECT_DOUBLE_EQ(*std::get<core::GnssFix>(r.records[7]).course_deg, 201.09357);
+  // Walking: speed and bearing each from its own column (SpeedMps 0.8924806,
+  // BearingDegrees 201.09357; then 0.9455695 and 213.37006).
+  const auto& walking = std::get<core::GnssFix>(r.records[7]);
+  ASSERT_TRUE(walking.speed_mps.has_value());
+  EXPECT_DOUBLE_EQ(*walking.speed_mps, 0.8924806);
+  EXPECT_DOUBLE_EQ(*walking.course_deg, 201.09357);
+  const auto& later = std::get<core::GnssFix>(r.records[8]);
+  ASSERT_TRUE(later.speed_mps.has_value());
+  ASSERT_TRUE(later.course_deg.has_value());
+  EXPECT_DOUBLE_EQ(*later.speed_mps, 0.9455695);
+  EXPECT_DOUBLE_EQ(*later.course_deg, 213.37006);
   EXPECT_EQ(std::get<core::GnssFix>(r.records[8]).t_ns, 16148559499000);
   EXPECT_EQ(std::get<core::MagSample>(r.records[9]).t_ns, 16151674020836);
 
@@ -326,6 +337,9 @@ TEST(GnssLoggerLog, ColumnsComeFromTheHeader) {
   const auto& fix = std::get<core::GnssFix>(v1.records[0]);
   EXPECT_EQ(fix.t_ns, 1'500'000'001'000'000'000);
   EXPECT_DOUBLE_EQ(*fix.accuracy_m, 9.0);
+  ASSERT_TRUE(fix.speed_mps.has_value());  // "Speed"
+  EXPECT_DOUBLE_EQ(*fix.speed_mps, 0.1);
+  EXPECT_FALSE(fix.course_deg.has_value());  // no bearing column in v1
   EXPECT_FALSE(v1.streams.sensor_clock);
   EXPECT_EQ(v1.stats.fixes_duplicate, 1);
   EXPECT_EQ(v1.stats.fixes_other_provider, 1);

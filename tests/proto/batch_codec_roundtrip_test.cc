@@ -3,7 +3,8 @@
 // values (as float32, what the wire stores), and a bad sample in the middle
 // of a series is dropped alone, named by field and index, without shifting
 // the times of the samples after it (each series' times are a running sum of
-// dt_ns, which must advance over dropped samples too).
+// dt_ns, which must advance over dropped samples too). BatchDecoderLimits: the
+// batch-level limits (sample count, time span), at and one past each.
 #include "proto/wire/batch_codec.h"
 
 #include <algorithm>
@@ -811,6 +812,116 @@ TEST(BatchCodecRoundTrip, AllSeriesInOneBatch) {
     ExpectVecNear(AccelValue(i), accel[i].accel_mps2, At(i));
     ExpectFloatNear(YawValue(i), att[i].yaw_deg, At(i));
   }
+}
+
+// ------------------------------------------------------------ batch-level limits
+
+// A batch over a limit is refused as a whole, before the decoder's state is
+// touched: the per-stream times a refused batch carries do not make the next
+// good batch's samples look as if they went back in time.
+v1::SensorBatch AccelGyroBatch(int accel, int gyro, int64_t t0_ns) {
+  BatchBuilder b;
+  for (int i = 0; i < accel; ++i) {
+    b.Add(core::AccelSample{t0_ns + i * 10'000'000, Eigen::Vector3d(0.1, 0.2, 9.8)});
+  }
+  for (int i = 0; i < gyro; ++i) {
+    b.Add(core::GyroSample{t0_ns + i * 10'000'000, Eigen::Vector3d(0.01, -0.02, 0.3)});
+  }
+  return b.Take(1);
+}
+
+TEST(BatchDecoderLimits, SampleLimitCountsAllSeriesTogether) {
+  DecodeLimits limits;
+  limits.max_samples = 12;
+  BatchDecoder decoder(limits);
+  DecodedBatch out;
+  // One over the limit (7 + 6): refused, named, nothing decoded.
+  v1::SensorBatch over = AccelGyroBatch(7, 6, kT0 + 60'000'000'000);
+  core::Status s = decoder.Decode(over, &out);
+  EXPECT_EQ(s.code(), core::StatusCode::kInvalidArgument);
+  EXPECT_EQ(s.message(), "batch holds 13 series samples, limit 12");
+  EXPECT_TRUE(out.samples.empty());
+  // Exactly at the limit (6 + 6), earlier than the refused batch: all decoded.
+  s = decoder.Decode(AccelGyroBatch(6, 6, kT0), &out);
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  EXPECT_EQ(out.samples.size(), 12u);
+  EXPECT_EQ(out.dropped, 0);
+  // Any kind counts: one pressure sample on top is one too many.
+  BatchBuilder b;
+  for (int i = 0; i < 6; ++i) b.Add(core::AccelSample{kTimes[i], AccelValue(i)});
+  for (int i = 0; i < 6; ++i) b.Add(core::GyroSample{kTimes[i], GyroValue(i)});
+  b.Add(core::PressureSample{kTimes[5], PressureValue(0)});
+  EXPECT_EQ(decoder.Decode(b.Take(2), &out).message(), "batch holds 13 series samples, limit 12");
+
+  // The default limit, 20000 per batch.
+  BatchDecoder defaults;
+  EXPECT_TRUE(defaults.Decode(AccelGyroBatch(10'000, 10'000, kT0), &out).ok());
+  EXPECT_EQ(out.samples.size(), 20'000u);
+  s = defaults.Decode(AccelGyroBatch(10'001, 10'000, kT0 + 3'600'000'000'000), &out);
+  EXPECT_EQ(s.code(), core::StatusCode::kInvalidArgument);
+  EXPECT_EQ(s.message(), "batch holds 20001 series samples, limit 20000");
+}
+
+TEST(BatchDecoderLimits, SpanLimitHoldsBeforeT0AsAfterIt) {
+  DecodeLimits limits;
+  limits.max_span_ns = 10'000'000'000;  // 10 s
+  constexpr int64_t kSecond = 1'000'000'000;
+  auto batch_with_dts = [](const std::vector<int64_t>& dts) {
+    v1::SensorBatch batch;
+    batch.set_sequence(1);
+    batch.set_t0_ns(kT0);
+    auto* p = batch.mutable_pressure_hpa();
+    for (int64_t dt : dts) {
+      p->add_dt_ns(dt);
+      p->add_value(1000.0f);
+    }
+    return batch;
+  };
+  struct Case {
+    std::vector<int64_t> dts;
+    const char* refusal;  // nullptr: accepted
+  };
+  const std::vector<Case> cases = {
+      // Each delta within the limit, their sum past it: after t0 and before it.
+      {{0, 6 * kSecond, 6 * kSecond}, "pressure_hPa[2]: time is more than 10000000000 ns"},
+      {{0, -6 * kSecond, -6 * kSecond}, "pressure_hPa[2]: time is more than 10000000000 ns"},
+      {{-3 * kSecond, -3 * kSecond, -3 * kSecond, -3 * kSecond},
+       "pressure_hPa[3]: time is more than 10000000000 ns"},
+      // One delta past it.
+      {{-11 * kSecond}, "pressure_hPa[0].dt_ns: -11000000000 exceeds the batch span limit"},
+      // At the limit either side of t0: accepted.
+      {{-10 * kSecond}, nullptr},
+      {{10 * kSecond}, nullptr},
+      {{-10 * kSecond, 10 * kSecond, 9 * kSecond}, nullptr},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(::testing::PrintToString(c.dts));
+    BatchDecoder decoder(limits);
+    DecodedBatch out;
+    const core::Status s = decoder.Decode(batch_with_dts(c.dts), &out);
+    if (c.refusal == nullptr) {
+      EXPECT_TRUE(s.ok()) << s.ToString();
+      EXPECT_EQ(out.samples.size(), c.dts.size());
+    } else {
+      EXPECT_EQ(s.code(), core::StatusCode::kInvalidArgument);
+      EXPECT_EQ(s.message().rfind(c.refusal, 0), 0u) << s.message();
+      EXPECT_TRUE(out.samples.empty());
+    }
+  }
+
+  // A phone clock stepping back by 40 minutes twice within one batch, under
+  // the default one-hour span: refused, not decoded as samples 80 minutes old.
+  BatchBuilder b;
+  const int64_t minute = 60 * kSecond;
+  b.Add(core::GyroSample{kT0, GyroValue(0)});
+  b.Add(core::GyroSample{kT0 - 40 * minute, GyroValue(1)});
+  b.Add(core::GyroSample{kT0 - 80 * minute, GyroValue(2)});
+  BatchDecoder decoder;
+  DecodedBatch out;
+  const core::Status s = decoder.Decode(b.Take(1), &out);
+  EXPECT_EQ(s.code(), core::StatusCode::kInvalidArgument);
+  EXPECT_EQ(s.message(),
+            "gyro_radps[2]: time is more than 3600000000000 ns from the batch's t0_ns");
 }
 
 }  // namespace

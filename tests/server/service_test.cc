@@ -244,6 +244,54 @@ TEST(SessionEngine, FusionOverridesChangeTheTrack) {
   EXPECT_GT(differ, 100);
 }
 
+// Start fixes and in-walk anchors are checked on the way in: a longitude past
+// +-180 (a sign or unit mix-up on the phone, say 200 for -160) is refused
+// with the field named, not wrapped or passed to the navigator.
+TEST(SessionEngine, CoordinatesOutOfRangeAreRefusedByField) {
+  auto open_at = [](double lat, double lon) {
+    v1::OpenSession open;
+    open.set_device_id("x");
+    open.mutable_start()->set_lat_deg(lat);
+    open.mutable_start()->set_lon_deg(lon);
+    return open;
+  };
+  struct Case {
+    double lat, lon;
+    const char* field;  // nullptr: accepted
+  };
+  for (const Case& c : {Case{32.0, 200.0, "start.lon_deg"}, Case{32.0, -200.0, "start.lon_deg"},
+                        Case{32.0, 180.5, "start.lon_deg"}, Case{95.0, 118.0, "start.lat_deg"},
+                        Case{32.0, 180.0, nullptr}, Case{-90.0, -180.0, nullptr}}) {
+    SCOPED_TRACE(std::to_string(c.lat) + ", " + std::to_string(c.lon));
+    wire::SessionParams params;
+    const core::Status s = wire::ParamsFromOpen(open_at(c.lat, c.lon), &params);
+    if (c.field == nullptr) {
+      EXPECT_TRUE(s.ok()) << s.ToString();
+      ASSERT_TRUE(params.start.has_value());
+      EXPECT_EQ(params.start->lon_deg, c.lon);
+      continue;
+    }
+    EXPECT_EQ(s.code(), core::StatusCode::kInvalidArgument);
+    EXPECT_EQ(s.message().rfind(c.field, 0), 0u) << s.message();
+    EXPECT_FALSE(params.start.has_value());
+  }
+
+  // An anchor in a batch: the batch is refused, naming the anchor.
+  wire::SessionParams params;
+  ASSERT_TRUE(wire::ParamsFromOpen(open_at(32.0, 118.8), &params).ok());
+  auto engine = wire::SessionEngine::Create(std::move(params));
+  ASSERT_TRUE(engine.ok()) << engine.status().ToString();
+  v1::StartFix fix;
+  fix.set_lat_deg(32.0);
+  fix.set_lon_deg(200.0);
+  wire::BatchBuilder builder;
+  builder.AddAnchor(2'000'000'000, fix);
+  v1::BatchUpdate update;
+  const core::Status s = (*engine)->Apply(builder.Take(1), &update);
+  EXPECT_EQ(s.code(), core::StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("anchors[0].fix.lon_deg"), std::string::npos) << s.message();
+}
+
 TEST(SessionEngine, NmeaOnlyPhonesAreFusedLikePhonesWithFixes) {
   sim::SimOptions options;
   options.gnss.emit_fix = false;
@@ -309,6 +357,14 @@ TEST_F(Service, StreamLevelErrorsHavePreciseCodes) {
   s = FirstRequestStatus(channel_, bad_start);
   EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_NE(s.error_message().find("start.lat_deg"), std::string::npos);
+
+  v1::NavigateRequest bad_lon;
+  bad_lon.mutable_open()->set_device_id("x");
+  bad_lon.mutable_open()->mutable_start()->set_lat_deg(32.0);
+  bad_lon.mutable_open()->mutable_start()->set_lon_deg(200);
+  s = FirstRequestStatus(channel_, bad_lon);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(s.error_message().find("start.lon_deg"), std::string::npos) << s.error_message();
 
   auto maps = v1::Maps::NewStub(channel_);
   grpc::ClientContext context;
