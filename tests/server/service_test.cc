@@ -542,6 +542,15 @@ TEST(ServiceOcr, DoorPhotoIsReadMatchedAndStartsTheWalk) {
   const std::string dir = TempDir("ocr");
   ServerProcess server;
   ASSERT_TRUE(server.Start(dir + "/s.db")) << server.error();
+  // The server says at start whether its door OCR is on; off when the engine
+  // could not start, in practice for want of Tesseract's language data (the
+  // server logs why).
+  if (server.banner().find("door OCR: off") != std::string::npos) {
+    GTEST_SKIP() << "seamnav-server runs without door OCR (Tesseract's English language data, "
+                    "Debian: tesseract-ocr-eng, not found?); see its log. "
+                 << server.banner();
+  }
+  ASSERT_NE(server.banner().find("door OCR: on"), std::string::npos) << server.banner();
   v1::OpenSession open;
   open.set_device_id("phone-ocr");
   open.set_building_id("building-a");
@@ -560,7 +569,6 @@ TEST(ServiceOcr, DoorPhotoIsReadMatchedAndStartsTheWalk) {
   ASSERT_EQ(updates.size(), 1u);
   ASSERT_EQ(updates[0].doors_size(), 1);
   const auto& m = updates[0].doors(0);
-  if (m.message().find("no OCR") != std::string::npos) GTEST_SKIP() << m.message();
   EXPECT_TRUE(m.applied()) << m.ShortDebugString();
   EXPECT_EQ(m.door_text(), "114") << m.ShortDebugString();
   EXPECT_GT(m.ocr_confidence(), 0.5);

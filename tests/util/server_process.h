@@ -45,6 +45,7 @@ class ServerProcess {
     out_ = fdopen(out[0], "r");
     char line[1024] = {0};
     if (fgets(line, sizeof line, out_) == nullptr) return Error("server printed nothing");
+    banner_ = line;
     const char* p = std::strstr(line, "(port ");
     if (p == nullptr) return Error(std::string("unexpected first line: ") + line);
     port_ = std::atoi(p + 6);
@@ -67,6 +68,8 @@ class ServerProcess {
   int pid() const { return static_cast<int>(pid_); }
   const std::string& address() const { return address_; }
   const std::string& error() const { return error_; }
+  // The server's first line ("seamnav-server listening on ...; door OCR: on").
+  const std::string& banner() const { return banner_; }
 
  private:
   bool Error(std::string e) {
@@ -91,6 +94,7 @@ class ServerProcess {
   int port_ = 0;
   std::string address_;
   std::string error_;
+  std::string banner_;
 };
 
 // A fresh temporary directory (not removed: tests inspect files on failure).

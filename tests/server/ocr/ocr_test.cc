@@ -220,7 +220,8 @@ class DoorOcrTest : public ::testing::Test {
       // Only a missing language pack is a reason to skip; anything else is a failure.
       ASSERT_EQ(create_status_->code(), core::StatusCode::kFailedPrecondition)
           << create_status_->ToString();
-      GTEST_SKIP() << create_status_->ToString();
+      GTEST_SKIP() << "door OCR unavailable, Tesseract's language data not found: "
+                   << create_status_->ToString();
     }
   }
 
