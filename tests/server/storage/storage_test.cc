@@ -713,6 +713,46 @@ TEST_F(TempDirTest, SessionErrors) {
   EXPECT_GT(store->LoadSession("s6")->created_unix_ms, 1600000000000);
 }
 
+// Stored points are positions on the globe: a latitude past +-90 or a
+// longitude past +-180 is refused with the point's index (the whole batch,
+// nothing stored), the poles and the antimeridian are accepted.
+TEST_F(TempDirTest, PointsOffTheGlobeAreRefusedByIndex) {
+  std::unique_ptr<Store> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  ASSERT_OK(store->CreateSessionSync(NewSession("s1")));
+  auto with = [](std::optional<double> lat, std::optional<double> lon) {
+    std::vector<TrackPointRow> points = Points(1, 3);
+    points[1].lat_deg = lat;
+    points[1].lon_deg = lon;
+    return points;
+  };
+  struct Case {
+    std::optional<double> lat, lon;
+    const char* refusal;
+  };
+  for (const Case& c :
+       {Case{49.4, 200.0, "points[1].lon_deg"}, Case{49.4, -180.5, "points[1].lon_deg"},
+        Case{-90.5, 11.0, "points[1].lat_deg"}, Case{49.4, std::nan(""), "points[1].lon_deg"}}) {
+    SCOPED_TRACE(c.refusal);
+    const Status s = store->AppendBatchSync("s1", 1, "b", with(c.lat, c.lon), 0, 20'000'000);
+    EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+    EXPECT_NE(s.message().find(c.refusal), std::string::npos) << s.message();
+  }
+  EXPECT_EQ(store->LoadSession("s1")->last_sequence, 0);
+  EXPECT_EQ(store->LoadTrack("s1")->size(), 0u);
+
+  int64_t seq = 0;
+  for (const auto& [lat, lon] : std::vector<std::pair<double, double>>{
+           {90.0, 180.0}, {-90.0, -180.0}, {0.0, 179.99999999}}) {
+    ASSERT_OK(store->AppendBatchSync("s1", ++seq, "b", with(lat, lon), 0, 20'000'000));
+  }
+  const auto track = store->LoadTrack("s1");
+  ASSERT_TRUE(track.ok());
+  ASSERT_EQ(track->size(), 9u);
+  EXPECT_EQ((*track)[1].lon_deg, std::optional<double>(180.0));
+  EXPECT_EQ((*track)[4].lat_deg, std::optional<double>(-90.0));
+}
+
 TEST_F(TempDirTest, ClosedSessionTakesNoBatches) {
   std::unique_ptr<Store> store = OpenStore();
   ASSERT_NE(store, nullptr);
@@ -837,6 +877,24 @@ TEST_F(TempDirTest, Devices) {
   bad.device_id = "phone-2";
   bad.step_length_m = -1.0;
   EXPECT_EQ(store->SaveDeviceSync(bad).code(), StatusCode::kInvalidArgument);
+  // The step length's confidence is a fraction: [0, 1], both ends included.
+  bad.step_length_m = 0.7;
+  for (double confidence : {1.5, 1.0000001, -0.1, std::nan("")}) {
+    bad.step_length_confidence = confidence;
+    const Status s = store->SaveDeviceSync(bad);
+    EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << confidence;
+    EXPECT_NE(s.message().find("step_length_confidence"), std::string::npos) << s.message();
+  }
+  for (double confidence : {0.0, 1.0}) {
+    DeviceRecord edge;
+    edge.device_id = "phone-3";
+    edge.step_length_m = 0.7;
+    edge.step_length_confidence = confidence;
+    ASSERT_OK(store->SaveDeviceSync(edge));
+    EXPECT_EQ((*store->LoadDevice("phone-3"))->step_length_confidence,
+              std::optional<double>(confidence));
+  }
+  bad.step_length_confidence.reset();
   bad.step_length_m.reset();
   bad.mag_calibration = core::calib::MagCalibration();  // field_uT = 0
   EXPECT_EQ(store->SaveDeviceSync(bad).code(), StatusCode::kInvalidArgument);
