@@ -182,7 +182,11 @@ void BM_NavigatorIpinLog(benchmark::State& state) {
     for (const auto& r : records) {
       std::visit(
           [&](const auto& s) {
-            if constexpr (!std::is_same_v<std::decay_t<decltype(s)>, logs::TruthPoint>) nav.Add(s);
+            using T = std::decay_t<decltype(s)>;
+            if constexpr (!std::is_same_v<T, logs::TruthPoint> &&
+                          !std::is_same_v<T, logs::WifiReading>) {
+              nav.Add(s);
+            }
           },
           r);
     }

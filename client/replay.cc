@@ -290,7 +290,7 @@ core::StatusOr<ReplaySummary> ReadIlcBatches(
   auto log = logs::ReadIlcLog(options.input, read);
   if (!log.ok()) return log.status();
   using Record = std::variant<core::AccelSample, core::GyroSample, core::MagSample,
-                              core::AttitudeSample, logs::IlcWaypoint>;
+                              core::AttitudeSample, logs::IlcWaypoint, logs::IlcWifiReading>;
   std::vector<Record> records;
   records.reserve(log->accel.size() + log->gyro.size() + log->mag.size() +
                   log->rotation_vector.size() + 1);
@@ -298,6 +298,12 @@ core::StatusOr<ReplaySummary> ReadIlcBatches(
   for (const auto& g : log->gyro) records.emplace_back(g);
   for (const auto& m : log->mag) records.emplace_back(m);
   for (const auto& r : log->rotation_vector) records.emplace_back(AttitudeFromRotationVector(r));
+  // A scan lists what the phone heard in the last seconds too; what it heard
+  // more than kWifiMaxSeenAgeNs before the scan is not part of this one.
+  constexpr int64_t kWifiMaxSeenAgeNs = 5'000'000'000;
+  for (const auto& w : log->wifi) {
+    if (w.t_ns - w.last_seen_ns <= kWifiMaxSeenAgeNs) records.emplace_back(w);
+  }
   if (options.start_from_first_posi) {
     if (log->waypoints.empty()) {
       return core::FailedPrecondition("--start-from-first-posi: the log has no TYPE_WAYPOINT line");
@@ -322,7 +328,11 @@ core::StatusOr<ReplaySummary> ReadIlcBatches(
   BatchWindows windows(options.batch_period_ns, sink, &summary);
   const core::Status pumped = windows.Pump<Record>(reader, [&](const auto& r) {
     using T = std::decay_t<decltype(r)>;
-    if constexpr (std::is_same_v<T, logs::IlcWaypoint>) {
+    if constexpr (std::is_same_v<T, logs::IlcWifiReading>) {
+      if (options.wifi) {
+        windows.builder().AddWifiReading(r.t_ns, r.bssid, r.rssi_dbm, r.frequency_mhz);
+      }
+    } else if constexpr (std::is_same_v<T, logs::IlcWaypoint>) {
       const core::geo::Geodetic g = options.ilc_georef->ToGeodetic(r.x_m, r.y_m);
       core::StartPose s;
       s.lat_deg = g.lat_deg;
@@ -333,13 +343,13 @@ core::StatusOr<ReplaySummary> ReadIlcBatches(
     }
   });
   if (!pumped.ok()) return pumped;
-  summary.input_detail = "ILC " + log->header.site_id + " " + log->header.floor_name + ": " +
-                         std::to_string(log->accel.size()) + " accelerometer, " +
-                         std::to_string(log->gyro.size()) + " gyroscope, " +
-                         std::to_string(log->mag.size()) + " magnetometer, " +
-                         std::to_string(log->rotation_vector.size()) + " rotation vector, " +
-                         std::to_string(log->waypoints.size()) + " waypoints; " +
-                         std::to_string(log->stats.unknown_lines) + " other lines skipped";
+  summary.input_detail =
+      "ILC " + log->header.site_id + " " + log->header.floor_name + ": " +
+      std::to_string(log->accel.size()) + " accelerometer, " + std::to_string(log->gyro.size()) +
+      " gyroscope, " + std::to_string(log->mag.size()) + " magnetometer, " +
+      std::to_string(log->rotation_vector.size()) + " rotation vector, " +
+      std::to_string(log->waypoints.size()) + " waypoints, " + std::to_string(log->wifi.size()) +
+      " Wi-Fi readings; " + std::to_string(log->stats.unknown_lines) + " other lines skipped";
   for (const auto& w : log->warnings) summary.warnings.push_back(w);
   return summary;
 }
@@ -386,6 +396,8 @@ core::StatusOr<ReplaySummary> ReadLogBatches(
         builder.AddAnchor(r.t_ns, wire::ToProto(s));
         posi_pending = false;
       }
+    } else if constexpr (std::is_same_v<T, logs::WifiReading>) {
+      if (options.wifi) builder.AddWifiReading(r.t_ns, r.bssid, r.rssi_dbm, r.frequency_mhz);
     } else {
       builder.Add(r);
     }

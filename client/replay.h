@@ -64,6 +64,9 @@ struct ReplayOptions {
   // ILC logs: where the floor is (its waypoints as WGS84), for
   // --start-from-first-posi.
   std::optional<logs::IlcGeoref> ilc_georef;
+  // Send the logs' Wi-Fi scans (ipin WIFI, ilc TYPE_WIFI lines; BSSIDs
+  // hashed, no SSID); false: as if the phone logged none.
+  bool wifi = true;
   // Write the smoothed track (core::SmoothUpdates: the heading offset known at
   // the end applied to the whole walk) instead of the live one (--offline).
   bool smoothed = false;

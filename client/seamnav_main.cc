@@ -70,7 +70,8 @@ seamnav::core::StatusOr<std::shared_ptr<const seamnav::core::map::IndoorMap>> Lo
 int RunReplay(bool offline, const std::string& server, const std::string& format,
               const std::string& input, const std::string& out, const std::string& start,
               bool first_posi, const std::string& map_file, const std::string& building,
-              bool smoothed, const std::string& floor_info, bool no_map_matching) {
+              bool smoothed, const std::string& floor_info, bool no_map_matching, bool no_wifi,
+              bool no_place_vote) {
   using seamnav::client::ReplayOptions;
   if (offline == !server.empty()) {
     std::fprintf(stderr, "seamnav replay: give exactly one of --offline and --server\n");
@@ -95,6 +96,8 @@ int RunReplay(bool offline, const std::string& server, const std::string& format
   o.start_from_first_posi = first_posi;
   o.smoothed = smoothed;
   o.navigator.map_matching = !no_map_matching;
+  o.wifi = !no_wifi;
+  o.navigator.place_vote = !no_place_vote;
   const bool ilc = o.format == seamnav::client::LogFormat::kIlc;
   if (!floor_info.empty()) {
     if (!ilc || map_file.empty()) {
@@ -191,6 +194,10 @@ int main(int argc, char** argv) {
                      "plan (geojson_map.json) and places the log's waypoints on the earth");
   replay->add_flag("--no-map-matching", no_map_matching,
                    "dead reckoning only, even where the map has a floor plan");
+  bool no_wifi = false, no_place_vote = false;
+  replay->add_flag("--no-place-vote", no_place_vote,
+                   "do not count being inside a floor plan's footprint as indoor evidence");
+  replay->add_flag("--no-wifi", no_wifi, "leave the log's Wi-Fi scans out (as if it had none)");
   bool replay_smoothed = false;
   replay->add_flag("--smoothed", replay_smoothed,
                    "write the smoothed track: the heading offset learned by the end applied to "
@@ -346,7 +353,8 @@ int main(int argc, char** argv) {
   namespace c = seamnav::client;
   if (replay->parsed()) {
     return RunReplay(offline, replay_server, format, input, out, start, first_posi, replay_map,
-                     replay_building, replay_smoothed, replay_floor_info, no_map_matching);
+                     replay_building, replay_smoothed, replay_floor_info, no_map_matching, no_wifi,
+                     no_place_vote);
   }
   if (simulate->parsed()) {
     sim.record = record;

@@ -971,6 +971,12 @@ void Navigator::Add(const PressureSample& s) {
   floor_.Update(s);
 }
 
+void Navigator::Add(const WifiScan& s) {
+  ++stats_.wifi;
+  Advance(s.t_ns);
+  detector_.AddWifi(s);
+}
+
 void Navigator::Add(const AttitudeSample& s) {
   if (!std::isfinite(s.yaw_deg) || !std::isfinite(s.pitch_deg) || !std::isfinite(s.roll_deg)) {
     ++stats_.rejected;

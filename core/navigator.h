@@ -216,8 +216,8 @@ struct NavigatorOptions {
   double matcher_anchor_heading_sigma_deg = 10.0;
   // The place vote (detect::Fuse with P): a walker who has been at least
   // place_indoor_depth_m inside a floor plan's footprint, or was anchored
-  // (SetStart, a door) inside it, is indoors while inside it (where neither GNSS nor light can say; see Fuse). Needs an
-  // indoor map with floor plans (SetIndoorMap), not map matching.
+  // (SetStart, a door) inside it, is indoors while inside it (where neither GNSS nor light can say;
+  // see Fuse). Needs an indoor map with floor plans (SetIndoorMap), not map matching.
   bool place_vote = true;
   double place_indoor_depth_m = 3.0;
 
@@ -298,7 +298,7 @@ void SmoothUpdates(std::vector<NavUpdate>* updates);
 
 struct NavigatorStats {
   int64_t accel = 0, gyro = 0, mag = 0, light = 0, proximity = 0, pressure = 0, gnss = 0,
-          attitude = 0;
+          attitude = 0, wifi = 0;
   int64_t rejected = 0;  // non-finite or impossible values
   int64_t gnss_applied = 0, gnss_gated = 0, ekf_reseeds = 0, filter_failures = 0;
   int64_t mag_fits = 0;
@@ -332,6 +332,7 @@ class Navigator {
   void Add(const PressureSample& s);
   void Add(const AttitudeSample& s);
   void Add(const GnssFix& s);
+  void Add(const WifiScan& s);
 
   // Moves the updates produced since the last call into *out (appended).
   void TakeUpdates(std::vector<NavUpdate>* out);

@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -56,6 +57,19 @@ struct AttitudeSample {
   double yaw_deg = 0.0;
   double pitch_deg = 0.0;
   double roll_deg = 0.0;
+};
+
+// One Wi-Fi scan: the access points a phone saw, without identifiers (each
+// BSSID only as a salted hash made on the phone; no SSID), their signal and
+// channel. t_ns: when the scan completed.
+struct WifiAccessPoint {
+  uint64_t bssid_hash = 0;
+  double rssi_dbm = 0.0;
+  int32_t frequency_mhz = 0;
+};
+struct WifiScan {
+  int64_t t_ns = 0;
+  std::vector<WifiAccessPoint> access_points;
 };
 
 // One GNSS position fix, from NMEA or an Android Location. Quality fields are

@@ -73,6 +73,24 @@ core::StatusOr<bool> ParseRecord(std::string_view line, IlcLog* log) {
   if (n < 2)
     return core::InvalidArgument("expected 'unix_ms<TAB>TYPE...', got '" + std::string(line) + "'");
   const std::string_view type = Trim(f[1]);
+  if (type == "TYPE_WIFI") {
+    int64_t t_ms = 0, seen_ms = 0;
+    double rssi = 0.0, freq = 0.0;
+    if (n < 7) {
+      return core::InvalidArgument("TYPE_WIFI needs ssid, bssid, rssi, frequency, last_seen; got " +
+                                   std::to_string(n - 2) + " fields");
+    }
+    if (!ParseInt(f[0], &t_ms) || !ParseInt(Trim(f[6]), &seen_ms)) {
+      return core::InvalidArgument("TYPE_WIFI: time or last_seen is not Unix milliseconds");
+    }
+    if (!ParseDouble(Trim(f[4]), &rssi) || !ParseDouble(Trim(f[5]), &freq)) {
+      return core::InvalidArgument("TYPE_WIFI: rssi or frequency is not a finite number");
+    }
+    if (Trim(f[3]).empty()) return core::InvalidArgument("TYPE_WIFI: bssid is empty");
+    log->wifi.push_back({t_ms * 1'000'000, std::string(Trim(f[3])), rssi,
+                         static_cast<int32_t>(std::lround(freq)), seen_ms * 1'000'000});
+    return true;
+  }
   enum class Kind { kAccel, kGyro, kMag, kMagUncal, kRotation, kWaypoint, kOther };
   struct TypeInfo {
     std::string_view name;

@@ -7,11 +7,14 @@
 //   t_ms  TYPE_ACCELEROMETER               x y z accuracy          (m/s^2)
 //   t_ms  TYPE_GYROSCOPE                   x y z accuracy          (rad/s)
 //   t_ms  TYPE_MAGNETIC_FIELD              x y z accuracy          (uT, Android-calibrated)
-//   t_ms  TYPE_MAGNETIC_FIELD_UNCALIBRATED x y z bx by bz accuracy (uT, raw + Android's hard-iron
-//   bias) t_ms  TYPE_ROTATION_VECTOR             x y z accuracy          (unit-quaternion vector
-//   part) t_ms  TYPE_WAYPOINT                    x y                     (m, floor-plan frame)
+//   t_ms  TYPE_MAGNETIC_FIELD_UNCALIBRATED x y z bx by bz accuracy
+//                                          (uT, raw + Android's hard-iron bias)
+//   t_ms  TYPE_ROTATION_VECTOR             x y z accuracy  (unit-quaternion vector part)
+//   t_ms  TYPE_WAYPOINT                    x y             (m, floor-plan frame)
+//   t_ms  TYPE_WIFI  ssid bssid rssi frequency last_seen_ms (dBm, MHz; the SSID
+//                                          is not read)
 // Header and footer lines start with '#' ("#\tstartTime:...", "#\tBrand:...").
-// Other types (TYPE_WIFI, TYPE_BEACON, TYPE_*_UNCALIBRATED of the inertial
+// Other types (TYPE_BEACON, TYPE_*_UNCALIBRATED of the inertial
 // sensors, ...) are counted and skipped. The body frame is Android's (x right,
 // y up the screen, z out of the screen), the same as core/samples.h.
 //
@@ -39,6 +42,18 @@ struct IlcWaypoint {
   int64_t t_ns = 0;
   double x_m = 0.0;
   double y_m = 0.0;
+};
+
+// One access point of a Wi-Fi scan (TYPE_WIFI; the lines of one scan share
+// their time). last_seen_ns: when the phone last heard it (Android's
+// ScanResult timestamp, on the same Unix clock); a scan lists APs it heard
+// earlier too. The BSSID is handed on to be hashed on the client.
+struct IlcWifiReading {
+  int64_t t_ns = 0;
+  std::string bssid;
+  double rssi_dbm = 0.0;
+  int32_t frequency_mhz = 0;
+  int64_t last_seen_ns = 0;
 };
 
 // Android's rotation vector: the vector part of the unit quaternion that
@@ -85,6 +100,7 @@ struct IlcLog {
   std::vector<core::MagSample> mag_uncalibrated;
   std::vector<IlcRotationVector> rotation_vector;
   std::vector<IlcWaypoint> waypoints;
+  std::vector<IlcWifiReading> wifi;
   IlcReadStats stats;
   std::vector<std::string> warnings;  // "line N: ..." for skipped malformed lines
 };
@@ -101,8 +117,7 @@ struct IlcGeoref {
   core::geo::Geodetic ToGeodetic(double x_m, double y_m) const;
 };
 // From the two files' text. INVALID_ARGUMENT naming the file and the field.
-core::StatusOr<IlcGeoref> ParseIlcGeoref(std::string_view geojson_map,
-                                         std::string_view floor_info);
+core::StatusOr<IlcGeoref> ParseIlcGeoref(std::string_view geojson_map, std::string_view floor_info);
 // From the two files (NotFound when one cannot be read).
 core::StatusOr<IlcGeoref> ReadIlcGeoref(const std::filesystem::path& geojson_map,
                                         const std::filesystem::path& floor_info);

@@ -220,6 +220,17 @@ core::StatusOr<bool> IpinReader::ParseLine(std::string_view line, LogRecord* out
     *out = fix;
     return true;
   }
+  if (type == "WIFI") {
+    SEAMNAV_TRY(need(7, "AppTimestamp;SensorTimeStamp;Name_SSID;MAC_BSSID;Frequency;RSS"));
+    double freq, rss;
+    SEAMNAV_TRY(num(1, "AppTimestamp", &app));
+    SEAMNAV_TRY(num(5, "Frequency", &freq));
+    SEAMNAV_TRY(num(6, "RSS", &rss));
+    if (f[4].empty()) return core::InvalidArgument("WIFI field 4 (MAC_BSSID) is empty");
+    *out = WifiReading{static_cast<int64_t>(std::llround(app * 1e9)), std::string(f[4]),
+                       static_cast<int32_t>(std::lround(freq)), rss};
+    return true;
+  }
   if (type == "POSI") {
     SEAMNAV_TRY(need(6, "Timestamp;Counter;Latitude;Longitude;Floor;Building"));
     double lat, lon, floor, building = 0;

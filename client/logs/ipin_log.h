@@ -34,9 +34,19 @@ struct TruthPoint {
   int building = 0;
 };
 
+// One access point of a Wi-Fi scan (WIFI line; the lines of one scan share
+// their AppTimestamp). The BSSID is handed on to be hashed before it leaves
+// the client (wire::BatchBuilder::AddWifiReading); the SSID is not read.
+struct WifiReading {
+  int64_t t_ns = 0;
+  std::string bssid;
+  int32_t frequency_mhz = 0;
+  double rssi_dbm = 0.0;
+};
+
 using LogRecord = std::variant<core::AccelSample, core::GyroSample, core::MagSample,
                                core::LightSample, core::ProximitySample, core::PressureSample,
-                               core::AttitudeSample, core::GnssFix, TruthPoint>;
+                               core::AttitudeSample, core::GnssFix, TruthPoint, WifiReading>;
 
 struct LogWarning {
   int64_t line = 0;
@@ -47,7 +57,7 @@ struct IpinReadStats {
   int64_t lines = 0;
   int64_t records = 0;
   int64_t comments = 0;
-  int64_t unknown_lines = 0;    // WIFI, BLE4, SOUN, ... : skipped
+  int64_t unknown_lines = 0;    // BLE4, SOUN, ... : skipped
   int64_t gnss_duplicates = 0;  // repeated or older fixes: dropped
   int64_t malformed_lines = 0;  // skipped in lenient mode (see warnings)
 };

@@ -188,6 +188,18 @@ Status DetectorOptions::Validate() const {
   if (light_max_age_ns <= 0) {
     return Bad("light_max_age_ns", "> 0", std::to_string(light_max_age_ns));
   }
+  if (!std::isfinite(wifi_strong_dbm) || wifi_strong_dbm < -150.0 || wifi_strong_dbm > 20.0) {
+    return Bad("wifi_strong_dbm", "in [-150, 20]", Fmt(wifi_strong_dbm));
+  }
+  if (wifi_indoor_strong_aps < 1) {
+    return Bad("wifi_indoor_strong_aps", ">= 1", std::to_string(wifi_indoor_strong_aps));
+  }
+  if (!std::isfinite(wifi_outdoor_max_dbm) || wifi_outdoor_max_dbm > wifi_strong_dbm) {
+    return Bad("wifi_outdoor_max_dbm", "finite and <= wifi_strong_dbm", Fmt(wifi_outdoor_max_dbm));
+  }
+  if (wifi_max_age_ns <= 0) {
+    return Bad("wifi_max_age_ns", "> 0", std::to_string(wifi_max_age_ns));
+  }
   if (!std::isfinite(light_min_sun_elevation_deg) || light_min_sun_elevation_deg < -90.0 ||
       light_min_sun_elevation_deg > 90.0) {
     return Bad("light_min_sun_elevation_deg", "in [-90, 90]", Fmt(light_min_sun_elevation_deg));
@@ -267,11 +279,46 @@ Mode Fuse(Fusion fusion, Vote g, Vote l, Vote m) {
   return FuseTableI(g, l, m);
 }
 
-Mode Fuse(Fusion fusion, Vote g, Vote l, Vote m, Vote p) {
-  if (fusion == Fusion::kComprehensive && !IsUsable(g) && !IsUsable(l) && p == Vote::kIndoor) {
-    return Mode::kIndoor;
+Mode Fuse(Fusion fusion, Vote g, Vote l, Vote m, Vote w, Vote p) {
+  if (fusion != Fusion::kComprehensive || IsUsable(g) || IsUsable(l)) return Fuse(fusion, g, l, m);
+  // Rows 7-8, widened: the AND of whichever of M, W and P are usable.
+  bool any_usable = false;
+  bool all_outdoor = true;
+  for (Vote v : {m, w, p}) {
+    if (!IsUsable(v)) continue;
+    any_usable = true;
+    all_outdoor = all_outdoor && v == Vote::kOutdoor;
   }
-  return Fuse(fusion, g, l, m);
+  if (!any_usable) return Mode::kUnknown;
+  return all_outdoor ? Mode::kOutdoor : Mode::kIndoor;
+}
+
+const char* WifiReasonName(WifiReason reason) {
+  switch (reason) {
+    case WifiReason::kNoScan:
+      return "no_scan";
+    case WifiReason::kStale:
+      return "stale";
+    case WifiReason::kStrong:
+      return "strong";
+    case WifiReason::kWeak:
+      return "weak";
+    case WifiReason::kBetween:
+      return "between";
+  }
+  return "unknown";
+}
+
+WifiCheck CheckWifi(const std::optional<WifiInput>& input, const DetectorOptions& options) {
+  if (!input) return {Vote::kUnusable, WifiReason::kNoScan};
+  if (input->age_ns > options.wifi_max_age_ns) return {Vote::kUnusable, WifiReason::kStale};
+  if (input->strong_access_points >= options.wifi_indoor_strong_aps) {
+    return {Vote::kIndoor, WifiReason::kStrong};
+  }
+  if (!(input->strongest_dbm >= options.wifi_outdoor_max_dbm)) {
+    return {Vote::kOutdoor, WifiReason::kWeak};
+  }
+  return {Vote::kUnusable, WifiReason::kBetween};
 }
 
 LightCheck CheckLight(const LightInput& input, const DetectorOptions& options) {
@@ -592,6 +639,23 @@ GnssCheck EnvironmentDetector::GnssAt(int64_t t_ns) const {
   return gnss_check_;
 }
 
+void EnvironmentDetector::AddWifi(const WifiScan& scan) {
+  if (has_wifi_ && scan.t_ns < wifi_t_ns_) {
+    ++stats_.out_of_order;
+    return;
+  }
+  WifiInput w;
+  for (const WifiAccessPoint& ap : scan.access_points) {
+    if (!std::isfinite(ap.rssi_dbm)) continue;
+    ++w.access_points;
+    w.strong_access_points += ap.rssi_dbm >= options_.wifi_strong_dbm;
+    w.strongest_dbm = std::max(w.strongest_dbm, ap.rssi_dbm);
+  }
+  has_wifi_ = true;
+  wifi_t_ns_ = scan.t_ns;
+  wifi_ = w;
+}
+
 void EnvironmentDetector::SetPlace(Vote place, double depth_m) {
   place_ = place == Vote::kOutdoor ? Vote::kUnusable : place;
   place_depth_m_ = depth_m;
@@ -643,9 +707,19 @@ Decision EnvironmentDetector::Evaluate(int64_t t_ns) {
   d.gnss_usable = IsUsable(d.gnss);
   d.light_usable = IsUsable(d.light);
   d.mag_usable = IsUsable(d.mag);
+  std::optional<WifiInput> wifi;
+  if (has_wifi_) {
+    wifi = wifi_;
+    wifi->age_ns = std::max<int64_t>(SatSub(t_ns, wifi_t_ns_), 0);
+    d.wifi_access_points = wifi_.access_points;
+    d.wifi_strong_access_points = wifi_.strong_access_points;
+  }
+  const WifiCheck wc = CheckWifi(wifi, options_);
+  d.wifi = wc.vote;
+  d.wifi_reason = wc.reason;
   d.place = place_;
   d.place_depth_m = place_depth_m_;
-  d.raw = Fuse(options_.fusion, d.gnss, d.light, d.mag, d.place);
+  d.raw = Fuse(options_.fusion, d.gnss, d.light, d.mag, d.wifi, d.place);
   d.mode = hysteresis_.Update(t_ns, d.raw);
 
   has_evaluated_ = true;

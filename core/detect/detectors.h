@@ -122,6 +122,23 @@ struct DetectorOptions {
   // calibrated magnetometer. Range (0, 1].
   double mag_field_tolerance_fraction = 0.25;
 
+  // --- Wi-Fi (beyond the paper) ---------------------------------------------
+  // W = indoor when the latest scan sees at least wifi_indoor_strong_aps
+  // access points at wifi_strong_dbm or stronger; W = outdoor when its
+  // strongest is below wifi_outdoor_max_dbm (or it saw none); else unusable.
+  // From the shared recordings: on the ILC 2020 mall walks (indoors, 793
+  // scans) 99 % of scans see >= 2-3 APs at >= -70 dBm (median 49-78); in the
+  // IPIN 2023 museum (834 scans) the median is 2 and the strongest AP is
+  // above -79 dBm in 99 % of scans, so the outdoor rule never fires indoors
+  // there. Outdoors a street of shops can show strong APs too: W counts only
+  // where neither GNSS nor light is usable (see Fuse).
+  double wifi_strong_dbm = -70.0;
+  int wifi_indoor_strong_aps = 3;
+  double wifi_outdoor_max_dbm = -85.0;
+  // A scan older than this is unusable (Android throttles scans to a few a
+  // minute in the background; the ILC phone scanned every 2 s).
+  int64_t wifi_max_age_ns = 10 * kNsPerSecond;
+
   // --- GNSS, section II-C ----------------------------------------------------
   // Criterion (2): HDOP < gnss_max_hdop (strict, paper: 3).
   double gnss_max_hdop = 3.0;
@@ -196,13 +213,15 @@ Mode FuseTableI(Vote g, Vote l, Vote m);
 // kComprehensive; for kGnssOnly the G vote alone (kUnknown if unusable).
 Mode Fuse(Fusion fusion, Vote g, Vote l, Vote m);
 
-// Table I with the place vote P (the building's footprint from an imported
-// floor plan: indoor deep inside it, unusable elsewhere; it never says
-// outdoor). Where G or L is usable (rows 1-6) P is ignored: the paper's
-// decision stands. Where neither is (rows 7-8, a phone with GNSS off and no
-// light sensor), the paper leaves M alone to decide, and a quiet field in a
-// mall calls it outdoor; P indoor overrides that: indoor. kGnssOnly ignores P.
-Mode Fuse(Fusion fusion, Vote g, Vote l, Vote m, Vote p);
+// Table I with the Wi-Fi vote W and the place vote P (the building's
+// footprint from an imported floor plan: indoor inside it, unusable
+// elsewhere; it never says outdoor). Where G or L is usable (rows 1-6) W and
+// P are ignored: the paper's decision stands. Where neither is (rows 7-8, a
+// phone with GNSS off and no light sensor), the paper leaves M alone to
+// decide, and a quiet field in a mall calls it outdoor; here the AND runs
+// over the usable ones of M, W and P instead: outdoor only if every one of
+// them says outdoor. kGnssOnly ignores W and P.
+Mode Fuse(Fusion fusion, Vote g, Vote l, Vote m, Vote w, Vote p);
 
 // ----------------------------------------------------------------------------
 // Light, section II-A.
@@ -250,6 +269,27 @@ double SunElevationDeg(double unix_time_s, double lat_deg, double lon_deg);
 
 // ----------------------------------------------------------------------------
 // Magnetic, section II-B.
+
+enum class WifiReason : uint8_t {
+  kNoScan,   // unusable: no scan this session
+  kStale,    // unusable: latest scan older than wifi_max_age_ns
+  kStrong,   // indoor: >= wifi_indoor_strong_aps at >= wifi_strong_dbm
+  kWeak,     // outdoor: the strongest below wifi_outdoor_max_dbm (or none)
+  kBetween,  // unusable: neither
+};
+const char* WifiReasonName(WifiReason reason);
+
+struct WifiInput {
+  int access_points = 0;
+  int strong_access_points = 0;  // at >= wifi_strong_dbm
+  double strongest_dbm = -std::numeric_limits<double>::infinity();
+  int64_t age_ns = 0;
+};
+struct WifiCheck {
+  Vote vote = Vote::kUnusable;
+  WifiReason reason = WifiReason::kNoScan;
+};
+WifiCheck CheckWifi(const std::optional<WifiInput>& input, const DetectorOptions& options);
 
 enum class MagReason : uint8_t {
   kOk,          // outdoor: variance below threshold, magnitude matches (or no reference)
@@ -399,6 +439,11 @@ struct Decision {
   double mag_reference_uT = std::numeric_limits<double>::quiet_NaN();  // NaN if unknown
   double lux = std::numeric_limits<double>::quiet_NaN();  // latest reading; NaN if none
   double sun_elevation_deg = std::numeric_limits<double>::quiet_NaN();  // NaN if unknown
+  // The Wi-Fi vote and the latest scan's figures (0 / -inf without a scan).
+  Vote wifi = Vote::kUnusable;
+  WifiReason wifi_reason = WifiReason::kNoScan;
+  int wifi_access_points = 0;
+  int wifi_strong_access_points = 0;
   // The place vote (SetPlace): indoor deep inside a floor plan's footprint.
   Vote place = Vote::kUnusable;
   double place_depth_m = std::numeric_limits<double>::quiet_NaN();  // NaN: not on a plan
@@ -440,6 +485,8 @@ class EnvironmentDetector {
   // A fix with valid == false is a no-fix report: it makes GNSS available
   // and votes indoor.
   void AddGnss(const GnssFix& fix);
+  // A Wi-Fi scan: only its counts are kept (no identifiers).
+  void AddWifi(const WifiScan& scan);
 
   // Optional, for the daylight rule: the session clock reads t_ns at UTC
   // unix_time_s. The latest call wins.
@@ -513,6 +560,9 @@ class EnvironmentDetector {
   double lat_deg_ = 0.0;
   double lon_deg_ = 0.0;
 
+  bool has_wifi_ = false;
+  int64_t wifi_t_ns_ = 0;
+  WifiInput wifi_;
   Vote place_ = Vote::kUnusable;
   double place_depth_m_ = std::numeric_limits<double>::quiet_NaN();
 

@@ -1,7 +1,9 @@
 #include "proto/wire/batch_codec.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <random>
 #include <string_view>
 
 namespace seamnav::wire {
@@ -13,7 +15,7 @@ const char* StreamField(int stream) {
   static const char* kNames[] = {
       "accel_mps2", "gyro_radps",   "mag_uT",       "mag_uncalibrated_uT",
       "light_lux",  "proximity_cm", "pressure_hPa", "attitude_deg",
-      "gnss",       "nmea"};
+      "gnss",       "nmea",         "wifi"};
   return kNames[stream];
 }
 
@@ -170,6 +172,58 @@ void BatchBuilder::Add(const core::GnssFix& s) {
   if (s.utc_s) f->set_utc_s(*s.utc_s);
 }
 
+uint64_t BssidHash(uint64_t salt, std::string_view bssid) {
+  // FNV-1a over the salt and the BSSID's hex digits, lower case, then the
+  // splitmix64 finaliser to spread the bits.
+  uint64_t h = 0xcbf29ce484222325ULL;
+  auto mix = [&](unsigned char c) {
+    h ^= c;
+    h *= 0x100000001b3ULL;
+  };
+  for (int i = 0; i < 8; ++i) mix(static_cast<unsigned char>(salt >> (8 * i)));
+  for (const char c : bssid) {
+    if (std::isxdigit(static_cast<unsigned char>(c)) != 0) {
+      mix(static_cast<unsigned char>(std::tolower(static_cast<unsigned char>(c))));
+    }
+  }
+  h = (h ^ (h >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  h = (h ^ (h >> 27)) * 0x94d049bb133111ebULL;
+  return h ^ (h >> 31);
+}
+
+void BatchBuilder::Add(const core::WifiScan& s) {
+  Touch(s.t_ns);
+  auto* scan = batch_.add_wifi();
+  scan->set_t_ns(s.t_ns);
+  for (const core::WifiAccessPoint& ap : s.access_points) {
+    auto* a = scan->add_access_points();
+    a->set_bssid_hash(ap.bssid_hash);
+    a->set_rssi_dbm(static_cast<float>(ap.rssi_dbm));
+    a->set_frequency_mhz(ap.frequency_mhz);
+  }
+}
+
+void BatchBuilder::AddWifiReading(int64_t t_ns, std::string_view bssid, double rssi_dbm,
+                                  int32_t frequency_mhz) {
+  if (!have_salt_) {
+    std::random_device rd;
+    bssid_salt_ = (static_cast<uint64_t>(rd()) << 32) ^ rd();
+    have_salt_ = true;
+  }
+  v1::WifiScan* scan = nullptr;
+  if (batch_.wifi_size() > 0 && batch_.wifi(batch_.wifi_size() - 1).t_ns() == t_ns) {
+    scan = batch_.mutable_wifi(batch_.wifi_size() - 1);
+  } else {
+    Touch(t_ns);
+    scan = batch_.add_wifi();
+    scan->set_t_ns(t_ns);
+  }
+  auto* a = scan->add_access_points();
+  a->set_bssid_hash(BssidHash(bssid_salt_, bssid));
+  a->set_rssi_dbm(static_cast<float>(rssi_dbm));
+  a->set_frequency_mhz(frequency_mhz);
+}
+
 void BatchBuilder::AddNmea(int64_t t_ns, std::string sentence) {
   Touch(t_ns);
   auto* n = batch_.add_nmea();
@@ -269,6 +323,17 @@ core::Status BatchDecoder::CheckShape(const v1::SensorBatch& b) const {
   if (static_cast<size_t>(b.doors_size()) > limits_.max_doors) {
     return core::InvalidArgument("doors: " + std::to_string(b.doors_size()) +
                                  " observations, limit " + std::to_string(limits_.max_doors));
+  }
+  if (static_cast<size_t>(b.wifi_size()) > limits_.max_wifi_scans) {
+    return core::InvalidArgument("wifi: " + std::to_string(b.wifi_size()) + " scans, limit " +
+                                 std::to_string(limits_.max_wifi_scans));
+  }
+  for (int i = 0; i < b.wifi_size(); ++i) {
+    if (static_cast<size_t>(b.wifi(i).access_points_size()) > limits_.max_wifi_access_points) {
+      return core::InvalidArgument(
+          Where("wifi", i) + ".access_points: " + std::to_string(b.wifi(i).access_points_size()) +
+          ", limit " + std::to_string(limits_.max_wifi_access_points));
+    }
   }
   if (static_cast<size_t>(b.anchors_size()) > limits_.max_anchors) {
     return core::InvalidArgument("anchors: " + std::to_string(b.anchors_size()) + ", limit " +
@@ -557,6 +622,32 @@ core::Status BatchDecoder::Decode(const v1::SensorBatch& b, DecodedBatch* out) {
     // Phones that send their own fixes and the receiver's NMEA describe the
     // same epochs twice: the fixes win, NMEA is decoded (and checked) only.
     if (epoch && !seen_[kGnss]) samples.push_back(epoch->fix);
+  }
+
+  for (int i = 0; i < b.wifi_size(); ++i) {
+    const auto& w = b.wifi(i);
+    std::string problem;
+    core::WifiScan scan;
+    scan.t_ns = w.t_ns();
+    scan.access_points.reserve(static_cast<size_t>(w.access_points_size()));
+    for (int k = 0; k < w.access_points_size() && problem.empty(); ++k) {
+      const auto& a = w.access_points(k);
+      if (!Finite(a.rssi_dbm()) || a.rssi_dbm() < -150 || a.rssi_dbm() > 20) {
+        problem = ".access_points[" + std::to_string(k) + "].rssi_dBm " + Num(a.rssi_dbm()) +
+                  " outside [-150, 20]";
+      } else if (a.frequency_mhz() < 0 || a.frequency_mhz() > 100'000) {
+        problem = ".access_points[" + std::to_string(k) + "].frequency_MHz " +
+                  std::to_string(a.frequency_mhz()) + " outside [0, 100000]";
+      } else {
+        scan.access_points.push_back({a.bssid_hash(), a.rssi_dbm(), a.frequency_mhz()});
+      }
+    }
+    if (!problem.empty()) {
+      Drop(out, Where("wifi", i) + problem);
+      continue;
+    }
+    if (!AcceptTime(kWifi, "wifi", i, scan.t_ns, out)) continue;
+    samples.push_back(std::move(scan));
   }
 
   std::stable_sort(samples.begin(), samples.end(), [](const Sample& a, const Sample& b) {

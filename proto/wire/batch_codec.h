@@ -56,6 +56,18 @@ class BatchBuilder {
   void AddDoorText(int64_t t_ns, std::string text);
   void AddDoorImage(int64_t t_ns, std::string image_bytes);
   void AddAnchor(int64_t t_ns, const v1::StartFix& fix);
+  // A scan whose BSSIDs are already hashed.
+  void Add(const core::WifiScan& s);
+  // One access point of a scan completed at t_ns (readings with the same
+  // t_ns in a row form one scan). The BSSID is hashed here with the
+  // builder's salt (BssidHash) and not kept; no SSID is taken at all.
+  void AddWifiReading(int64_t t_ns, std::string_view bssid, double rssi_dbm, int32_t frequency_mhz);
+  // The salt of BssidHash; without one, a random salt is drawn at the first
+  // reading (so hashes differ between runs and cannot be looked up).
+  void set_bssid_salt(uint64_t salt) {
+    bssid_salt_ = salt;
+    have_salt_ = true;
+  }
 
   size_t sample_count() const { return count_; }
   bool empty() const { return count_ == 0; }
@@ -75,7 +87,14 @@ class BatchBuilder {
   bool have_t0_ = false;
   size_t count_ = 0;
   Series accel_, gyro_, mag_, mag_uncal_, light_, proximity_, pressure_, attitude_;
+  uint64_t bssid_salt_ = 0;
+  bool have_salt_ = false;
 };
+
+// A salted 64-bit hash of a BSSID (case and separators ignored: "A8:0C:CA:03:9D:D7",
+// "a8-0c-ca-03-9d-d7" and "a80cca039dd7" hash alike). It hides identifiers
+// from the store; it is not a MAC against an attacker who knows the salt.
+uint64_t BssidHash(uint64_t salt, std::string_view bssid);
 
 struct DecodeLimits {
   size_t max_samples = 20'000;       // all series together, per batch
@@ -86,6 +105,8 @@ struct DecodeLimits {
   size_t max_image_bytes = 8 << 20;  // per door image
   size_t max_door_text_bytes = 256;
   size_t max_anchors = 16;
+  size_t max_wifi_scans = 32;             // per batch
+  size_t max_wifi_access_points = 1'024;  // per scan
   // Physical limits of phone sensors; beyond them a sample is impossible.
   double max_accel_mps2 = 200.0;    // ~20 g (phones saturate at 8-16 g)
   double max_gyro_radps = 50.0;     // ~2900 deg/s (phones: 2000 deg/s)
@@ -100,9 +121,9 @@ struct DecodeLimits {
 };
 
 // One decoded sample in time order.
-using Sample =
-    std::variant<core::AccelSample, core::GyroSample, core::MagSample, core::LightSample,
-                 core::ProximitySample, core::PressureSample, core::AttitudeSample, core::GnssFix>;
+using Sample = std::variant<core::AccelSample, core::GyroSample, core::MagSample, core::LightSample,
+                            core::ProximitySample, core::PressureSample, core::AttitudeSample,
+                            core::GnssFix, core::WifiScan>;
 
 int64_t SampleTimeNs(const Sample& s);
 
@@ -137,6 +158,7 @@ class BatchDecoder {
     kAttitude,
     kGnss,
     kNmea,
+    kWifi,
     kStreamCount
   };
   core::Status CheckShape(const v1::SensorBatch& batch) const;

@@ -134,6 +134,15 @@ void ToEvidence(const core::detect::Decision& d, v1::ModeEvidence* e) {
   add("light", d.light, core::detect::LightReasonName(d.light_reason));
   add("magnetic", d.mag, core::detect::MagReasonName(d.mag_reason));
   add("gnss", d.gnss, core::detect::GnssReasonName(d.gnss_reason));
+  if (d.wifi_reason != core::detect::WifiReason::kNoScan) {
+    add("wifi", d.wifi, core::detect::WifiReasonName(d.wifi_reason));
+    e->set_wifi_access_points(d.wifi_access_points);
+    e->set_wifi_strong_access_points(d.wifi_strong_access_points);
+  }
+  if (std::isfinite(d.place_depth_m)) {
+    add("place", d.place, d.place == core::detect::Vote::kIndoor ? "inside" : "near_the_walls");
+    e->set_place_depth_m(d.place_depth_m);
+  }
   if (std::isfinite(d.lux)) e->set_lux(d.lux);
   if (std::isfinite(d.mag_variance_uT2)) e->set_mag_variance_ut2(d.mag_variance_uT2);
   if (std::isfinite(d.mag_field_uT)) e->set_mag_field_ut(d.mag_field_uT);

@@ -39,7 +39,7 @@ TEST(IpinLog, ParsesEveryKnownLineType) {
   ASSERT_TRUE(ReadIpinFile(
                   p, [&](const LogRecord& r) { recs.push_back(r); }, &stats)
                   .ok());
-  ASSERT_EQ(recs.size(), 10u);
+  ASSERT_EQ(recs.size(), 11u);
   const auto& a0 = std::get<core::AccelSample>(recs[0]);
   const auto& a1 = std::get<core::AccelSample>(recs[1]);
   EXPECT_EQ(a0.t_ns, 54'200'000);
@@ -74,14 +74,20 @@ TEST(IpinLog, ParsesEveryKnownLineType) {
   EXPECT_DOUBLE_EQ(*fix.utc_s, 1686729678.0);
   EXPECT_FALSE(fix.hdop.has_value());
   // POSI;Timestamp;Counter;Lat;Lon;Floor;Building (the counter is not kept).
-  const auto& truth = std::get<TruthPoint>(recs[9]);
+  // WIFI;App;Sensor;SSID;BSSID;Frequency;RSS: the SSID is not read.
+  const auto& wifi = std::get<WifiReading>(recs[9]);
+  EXPECT_EQ(wifi.t_ns, 1'000'000'000);
+  EXPECT_EQ(wifi.bssid, "00:11");
+  EXPECT_EQ(wifi.frequency_mhz, 2412);
+  EXPECT_DOUBLE_EQ(wifi.rssi_dbm, -70.0);
+  const auto& truth = std::get<TruthPoint>(recs[10]);
   EXPECT_EQ(truth.t_ns, 61'423'500'000);
   EXPECT_DOUBLE_EQ(truth.lat_deg, 49.461316433032);
   EXPECT_DOUBLE_EQ(truth.lon_deg, 11.110964442580);
   EXPECT_EQ(truth.floor, 0);
   EXPECT_EQ(truth.building, 100);
   EXPECT_EQ(stats.gnss_duplicates, 1);
-  EXPECT_EQ(stats.unknown_lines, 1);
+  EXPECT_EQ(stats.unknown_lines, 0);
   EXPECT_EQ(stats.comments, 1);
   std::filesystem::remove(p);
 }

@@ -1120,14 +1120,16 @@ TEST(Sun, SolarNoonFollowsTheEquationOfTime) {
 // The place vote P (a floor plan's footprint) beside Table I.
 
 TEST(PlaceVote, IgnoredWhereGnssOrLightIsUsable) {
-  // Rows 1-6: the paper's decision whatever P says.
+  // Rows 1-6: the paper's decision whatever W and P say.
   for (Vote g : {U, I, O}) {
     for (Vote l : {U, I, O}) {
       if (!IsUsable(g) && !IsUsable(l)) continue;
       for (Vote m : {U, I, O}) {
         for (Vote p : {U, I}) {
-          EXPECT_EQ(Fuse(Fusion::kComprehensive, g, l, m, p), FuseTableI(g, l, m))
-              << VoteName(g) << " " << VoteName(l) << " " << VoteName(m) << " " << VoteName(p);
+          for (Vote w : {U, I, O}) {
+            EXPECT_EQ(Fuse(Fusion::kComprehensive, g, l, m, w, p), FuseTableI(g, l, m))
+                << VoteName(g) << " " << VoteName(l) << " " << VoteName(m) << " " << VoteName(p);
+          }
         }
       }
     }
@@ -1137,14 +1139,14 @@ TEST(PlaceVote, IgnoredWhereGnssOrLightIsUsable) {
 TEST(PlaceVote, DecidesIndoorWhereOnlyTheMagnetometerCouldSpeak) {
   // Rows 7-8: the quiet field of a mall says outdoor; inside the footprint
   // the place says indoor and wins.
-  EXPECT_EQ(Fuse(Fusion::kComprehensive, U, U, O, I), Mode::kIndoor);
-  EXPECT_EQ(Fuse(Fusion::kComprehensive, U, U, I, I), Mode::kIndoor);
-  EXPECT_EQ(Fuse(Fusion::kComprehensive, U, U, U, I), Mode::kIndoor);
+  EXPECT_EQ(Fuse(Fusion::kComprehensive, U, U, O, U, I), Mode::kIndoor);
+  EXPECT_EQ(Fuse(Fusion::kComprehensive, U, U, I, U, I), Mode::kIndoor);
+  EXPECT_EQ(Fuse(Fusion::kComprehensive, U, U, U, U, I), Mode::kIndoor);
   // Near an entrance or off the plan it argues nothing: Table I.
-  EXPECT_EQ(Fuse(Fusion::kComprehensive, U, U, O, U), Mode::kOutdoor);
-  EXPECT_EQ(Fuse(Fusion::kComprehensive, U, U, U, U), Mode::kUnknown);
+  EXPECT_EQ(Fuse(Fusion::kComprehensive, U, U, O, U, U), Mode::kOutdoor);
+  EXPECT_EQ(Fuse(Fusion::kComprehensive, U, U, U, U, U), Mode::kUnknown);
   // GNSS-only fusion is the G vote alone.
-  EXPECT_EQ(Fuse(Fusion::kGnssOnly, U, U, O, I), Mode::kUnknown);
+  EXPECT_EQ(Fuse(Fusion::kGnssOnly, U, U, O, I, I), Mode::kUnknown);
 }
 
 TEST(PlaceVote, DetectorReportsAndUsesIt) {
@@ -1164,6 +1166,65 @@ TEST(PlaceVote, DetectorReportsAndUsesIt) {
   d.SetPlace(Vote::kOutdoor, 0.0);  // the place never says outdoor: unusable
   const Decision b = d.Evaluate(2'000'000'000);
   EXPECT_EQ(b.place, Vote::kUnusable);
+}
+
+TEST(WifiVote, StrongWeakBetweenAndStale) {
+  DetectorOptions o;
+  std::optional<WifiInput> none;
+  EXPECT_EQ(CheckWifi(none, o).reason, WifiReason::kNoScan);
+  WifiInput w;
+  w.access_points = 40;
+  w.strong_access_points = 3;
+  w.strongest_dbm = -50;
+  EXPECT_EQ(CheckWifi(w, o).vote, Vote::kIndoor);
+  w.strong_access_points = 2;  // one short of wifi_indoor_strong_aps
+  EXPECT_EQ(CheckWifi(w, o).reason, WifiReason::kBetween);
+  w.strongest_dbm = -85.5;
+  w.strong_access_points = 0;
+  EXPECT_EQ(CheckWifi(w, o).vote, Vote::kOutdoor);
+  w.strongest_dbm = -85.0;  // at the bound: not weak
+  EXPECT_EQ(CheckWifi(w, o).vote, Vote::kUnusable);
+  WifiInput empty;  // a scan that saw nothing
+  EXPECT_EQ(CheckWifi(empty, o).reason, WifiReason::kWeak);
+  w.strong_access_points = 5;
+  w.age_ns = o.wifi_max_age_ns + 1;
+  EXPECT_EQ(CheckWifi(w, o).reason, WifiReason::kStale);
+  w.age_ns = o.wifi_max_age_ns;
+  EXPECT_EQ(CheckWifi(w, o).reason, WifiReason::kStrong);
+}
+
+TEST(WifiVote, JoinsTheAndOfRows7And8Only) {
+  // Strong APs indoors overrule a quiet field when only M could speak.
+  EXPECT_EQ(Fuse(Fusion::kComprehensive, U, U, O, I, U), Mode::kIndoor);
+  // Weak Wi-Fi and a quiet field: outdoor; weak Wi-Fi alone: outdoor.
+  EXPECT_EQ(Fuse(Fusion::kComprehensive, U, U, O, O, U), Mode::kOutdoor);
+  EXPECT_EQ(Fuse(Fusion::kComprehensive, U, U, U, O, U), Mode::kOutdoor);
+  // Inside a footprint weak Wi-Fi does not make it outdoor.
+  EXPECT_EQ(Fuse(Fusion::kComprehensive, U, U, O, O, I), Mode::kIndoor);
+  // With GNSS usable, Table I as it is: strong Wi-Fi does not veto outdoor.
+  EXPECT_EQ(Fuse(Fusion::kComprehensive, O, U, O, I, U), Mode::kOutdoor);
+}
+
+TEST(WifiVote, DetectorCountsTheLatestScan) {
+  EnvironmentDetector d;
+  WifiScan scan;
+  scan.t_ns = 500'000'000;
+  for (double rssi : {-45.0, -60.0, -69.9, -70.0, -80.0, std::nan("")}) {
+    scan.access_points.push_back({0x1234, rssi, 2412});
+  }
+  d.AddWifi(scan);
+  const Decision a = d.Evaluate(1'000'000'000);
+  EXPECT_EQ(a.wifi_access_points, 5);  // the NaN is not counted
+  EXPECT_EQ(a.wifi_strong_access_points, 4);
+  EXPECT_EQ(a.wifi, Vote::kIndoor);
+  EXPECT_EQ(a.raw, Mode::kIndoor);                // only W is usable
+  const Decision b = d.Evaluate(11'000'000'000);  // 10.5 s later: stale
+  EXPECT_EQ(b.wifi_reason, WifiReason::kStale);
+  // An older scan than the latest is dropped.
+  WifiScan old;
+  old.t_ns = 100'000'000;
+  d.AddWifi(old);
+  EXPECT_EQ(d.stats().out_of_order, 1);
 }
 
 }  // namespace

@@ -92,8 +92,15 @@ TEST(IlcLog, ParsesKnownLinesAndSkipsOthers) {
   EXPECT_EQ(log->waypoints[0].t_ns, 1574559495263'000'000);
   EXPECT_DOUBLE_EQ(log->waypoints[0].y_m, 93.31349);
   EXPECT_EQ(log->stats.comments, 4);
-  EXPECT_EQ(log->stats.unknown_lines, 3);  // accuracy change, uncalibrated gyro, wifi
-  EXPECT_EQ(log->stats.records, 7);
+  // TYPE_WIFI: ssid, bssid, rssi, frequency, last seen; the SSID is not kept.
+  ASSERT_EQ(log->wifi.size(), 1u);
+  EXPECT_EQ(log->wifi[0].t_ns, 1574559495433'000'000);
+  EXPECT_EQ(log->wifi[0].bssid, "0e:74:9c:a7:b2:e4");
+  EXPECT_DOUBLE_EQ(log->wifi[0].rssi_dbm, -43.0);
+  EXPECT_EQ(log->wifi[0].frequency_mhz, 5805);
+  EXPECT_EQ(log->wifi[0].last_seen_ns, 1574659532305'000'000);
+  EXPECT_EQ(log->stats.unknown_lines, 2);  // accuracy change, uncalibrated gyro
+  EXPECT_EQ(log->stats.records, 8);
 }
 
 TEST(IlcLog, MalformedLinesNameTheirLineNumber) {

@@ -35,7 +35,13 @@ struct FloorScore {
   double worst_walk_indoor_share = 1.0;
 };
 
-FloorScore ScoreFloor(const std::filesystem::path& floor, bool map_matching) {
+struct Evidence {
+  bool map_matching = true;
+  bool place_vote = true;
+  bool wifi = true;
+};
+
+FloorScore ScoreFloor(const std::filesystem::path& floor, const Evidence& evidence) {
   FloorScore out;
   std::ifstream in(floor / "geojson_map.json");
   std::stringstream text;
@@ -67,7 +73,9 @@ FloorScore ScoreFloor(const std::filesystem::path& floor, bool map_matching) {
     o.start_from_first_posi = true;
     o.ilc_georef = *georef;
     o.map = map;
-    o.navigator.map_matching = map_matching;
+    o.navigator.map_matching = evidence.map_matching;
+    o.navigator.place_vote = evidence.place_vote;
+    o.wifi = evidence.wifi;
     std::vector<client::EvalTrackPoint> track;
     auto s = client::ReplayOffline(o, [&](const core::NavUpdate& u) {
       client::EvalTrackPoint p;
@@ -109,8 +117,8 @@ TEST(IlcPosition, MapMatchingBeatsDeadReckoningOnBothFloors) {
     const auto floor = data_dir / f;
     if (!std::filesystem::exists(floor / "geojson_map.json")) continue;
     ++floors;
-    const FloorScore dr = ScoreFloor(floor, /*map_matching=*/false);
-    const FloorScore mm = ScoreFloor(floor, /*map_matching=*/true);
+    const FloorScore dr = ScoreFloor(floor, {.map_matching = false});
+    const FloorScore mm = ScoreFloor(floor, {});
     std::printf(
         "  %-9s dead reckoning p75 %.2f m (median %.2f), map matching p75 %.2f m "
         "(median %.2f); indoor %lld of %lld s, worst walk %.1f%%\n",
@@ -121,6 +129,35 @@ TEST(IlcPosition, MapMatchingBeatsDeadReckoningOnBothFloors) {
     EXPECT_GE(static_cast<double>(mm.indoor_s), 0.98 * static_cast<double>(mm.seconds)) << f;
   }
   EXPECT_GT(floors, 0);
+}
+
+// The logs have neither GNSS nor light: Table I alone leaves it to the
+// magnetometer, whose quiet mall field calls many seconds outdoor. Each of
+// Wi-Fi and the floor plan alone calls them indoors.
+TEST(IlcMode, WifiAloneAndTheFloorPlanAloneCallTheWalksIndoors) {
+  SEAMNAV_REQUIRE_DATA("ilc2020");
+  for (const char* f : {"site1/F1", "site2/F1"}) {
+    const auto floor = data_dir / f;
+    if (!std::filesystem::exists(floor / "geojson_map.json")) continue;
+    const FloorScore neither =
+        ScoreFloor(floor, {.map_matching = false, .place_vote = false, .wifi = false});
+    const FloorScore wifi = ScoreFloor(floor, {.map_matching = false, .place_vote = false});
+    const FloorScore plan = ScoreFloor(floor, {.wifi = false});
+    auto share = [](const FloorScore& s) {
+      return s.seconds > 0 ? static_cast<double>(s.indoor_s) / s.seconds : 0.0;
+    };
+    std::printf(
+        "  %-9s indoor share: Table I alone %.3f (worst walk %.3f), Wi-Fi %.3f (worst "
+        "%.3f), floor plan %.3f (worst %.3f)\n",
+        f, share(neither), neither.worst_walk_indoor_share, share(wifi),
+        wifi.worst_walk_indoor_share, share(plan), plan.worst_walk_indoor_share);
+    EXPECT_LT(share(neither), 0.95) << f;
+    EXPECT_GE(share(wifi), 0.99) << f;
+    // One walk's first second comes before its first scan.
+    EXPECT_GE(wifi.worst_walk_indoor_share, 0.95) << f;
+    EXPECT_GE(share(plan), 0.99) << f;
+    EXPECT_GE(plan.worst_walk_indoor_share, 0.99) << f;
+  }
 }
 
 }  // namespace

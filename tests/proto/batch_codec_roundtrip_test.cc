@@ -27,12 +27,7 @@ constexpr float kInf = std::numeric_limits<float>::infinity();
 // moved by any one interval lands on a wrong time, never on a neighbour's.
 constexpr int64_t kT0 = 86'400'000'000'123;
 const std::vector<int64_t> kTimes = {
-    kT0,
-    kT0 + 4'999'871,
-    kT0 + 15'000'002,
-    kT0 + 15'000'009,
-    kT0 + 38'123'456,
-    kT0 + 39'000'000,
+    kT0, kT0 + 4'999'871, kT0 + 15'000'002, kT0 + 15'000'009, kT0 + 38'123'456, kT0 + 39'000'000,
 };
 constexpr int kBad = 2;  // the middle sample the bad-sample cases spoil
 
@@ -496,8 +491,7 @@ TEST(BatchCodecRoundTrip, ProximityNaNInTheMiddleIsDroppedAlone) {
   ASSERT_EQ(got.size(), 5u);
   EXPECT_EQ(TimesOf(got), TimesWithout(kBad));
   for (int j = 0; j < 5; ++j) {
-    ExpectFloatNear(ProximityValue(Original(j, kBad)), got[j].distance_cm,
-                    At(Original(j, kBad)));
+    ExpectFloatNear(ProximityValue(Original(j, kBad)), got[j].distance_cm, At(Original(j, kBad)));
   }
 }
 
@@ -535,8 +529,7 @@ TEST(BatchCodecRoundTrip, PressureNaNInTheMiddleIsDroppedAlone) {
   ASSERT_EQ(got.size(), 5u);
   EXPECT_EQ(TimesOf(got), TimesWithout(kBad));
   for (int j = 0; j < 5; ++j) {
-    ExpectFloatNear(PressureValue(Original(j, kBad)), got[j].pressure_hPa,
-                    At(Original(j, kBad)));
+    ExpectFloatNear(PressureValue(Original(j, kBad)), got[j].pressure_hPa, At(Original(j, kBad)));
   }
 }
 
@@ -656,6 +649,62 @@ TEST(BatchCodecRoundTrip, GnssFixImpossibleLatitudeInTheMiddleIsDroppedAlone) {
 // The wire is not only written by BatchBuilder: a batch whose series start
 // at a non-zero first delta, with a NaN in the middle of every series at
 // once, built field by field.
+// Wi-Fi: readings of one time form one scan, BSSIDs only as salted hashes
+// (one spelling or another, the same hash; another salt, another hash).
+TEST(BatchCodecRoundTrip, WifiReadingsBecomeScansOfHashedAccessPoints) {
+  BatchBuilder b;
+  b.set_bssid_salt(42);
+  b.AddWifiReading(1'000, "A8:0C:CA:03:9D:D7", -48.0, 2412);
+  b.AddWifiReading(1'000, "74:ee:2a:cd:eb:43", -71.5, 5785);
+  b.AddWifiReading(3'000, "a8-0c-ca-03-9d-d7", -52.0, 2412);
+  const v1::SensorBatch batch = b.Take(1);
+  ASSERT_EQ(batch.wifi_size(), 2);
+  EXPECT_EQ(batch.wifi(0).access_points_size(), 2);
+  EXPECT_EQ(batch.wifi(0).access_points(0).bssid_hash(), BssidHash(42, "a80cca039dd7"));
+  EXPECT_EQ(batch.wifi(1).access_points(0).bssid_hash(),
+            batch.wifi(0).access_points(0).bssid_hash());
+  EXPECT_NE(BssidHash(43, "a80cca039dd7"), BssidHash(42, "a80cca039dd7"));
+  EXPECT_NE(batch.wifi(0).access_points(1).bssid_hash(),
+            batch.wifi(0).access_points(0).bssid_hash());
+  EXPECT_EQ(batch.SerializeAsString().find("a8:0c"), std::string::npos);
+  const DecodedBatch d = DecodeOk(batch);
+  const auto scans = Of<core::WifiScan>(d);
+  ASSERT_EQ(scans.size(), 2u);
+  EXPECT_EQ(scans[0].t_ns, 1'000);
+  EXPECT_EQ(scans[1].t_ns, 3'000);
+  ASSERT_EQ(scans[0].access_points.size(), 2u);
+  EXPECT_DOUBLE_EQ(scans[0].access_points[1].rssi_dbm, -71.5);
+  EXPECT_EQ(scans[0].access_points[1].frequency_mhz, 5785);
+  EXPECT_EQ(d.dropped, 0);
+}
+
+TEST(BatchCodecRoundTrip, WifiScanWithAnImpossibleRssiIsDroppedAlone) {
+  BatchBuilder b;
+  core::WifiScan good, bad, later;
+  good.t_ns = 100;
+  good.access_points = {{1, -60.0, 2412}};
+  bad.t_ns = 200;
+  bad.access_points = {{2, -60.0, 2412}, {3, 35.0, 2412}};
+  later.t_ns = 300;
+  later.access_points = {{4, -90.0, 0}};
+  b.Add(good);
+  b.Add(bad);
+  b.Add(later);
+  const DecodedBatch d = DecodeOk(b.Take(1));
+  ExpectOneDrop(d, "wifi[1].access_points[1].rssi_dBm 35 outside [-150, 20]");
+  const auto scans = Of<core::WifiScan>(d);
+  ASSERT_EQ(scans.size(), 2u);
+  EXPECT_EQ(scans[0].t_ns, 100);
+  EXPECT_EQ(scans[1].t_ns, 300);
+  // Too many access points in one scan: the whole batch is refused, by name.
+  v1::SensorBatch many;
+  auto* scan = many.add_wifi();
+  for (int i = 0; i < 1025; ++i) scan->add_access_points()->set_rssi_dbm(-50);
+  BatchDecoder decoder;
+  DecodedBatch out;
+  EXPECT_EQ(decoder.Decode(many, &out).message(), "wifi[0].access_points: 1025, limit 1024");
+}
+
 TEST(BatchCodecRoundTrip, HandBuiltBatchWithNaNInEverySeries) {
   v1::SensorBatch batch;
   batch.set_sequence(3);

@@ -646,6 +646,77 @@ TEST(ServiceLimits, SessionsPastTheLimitAreRefused) {
 
 // ------------------------------------------------------ a recorded log
 
+// A log with Wi-Fi scans through the server: the scans count as mode
+// evidence, and the database never holds a BSSID or an SSID (hashed on the
+// client, SSID never read), in any spelling.
+TEST(ServiceData, WifiScansReachTheNavigatorButNoIdentifierIsStored) {
+  const std::string dir = TempDir("wifi");
+  const std::string log = dir + "/wifi.txt";
+  {
+    std::ofstream out(log);
+    // 12 s at 50 Hz: a phone lying still, a quiet field (Table I row 8 says
+    // outdoor), and a scan every 2 s of four strong access points.
+    for (int k = 0; k < 600; ++k) {
+      const double t = k * 0.02;
+      char line[160];
+      std::snprintf(line, sizeof line, "ACCE;%.3f;%.3f;0.0;0.0;9.81;3\n", t, 1000 + t);
+      out << line;
+      std::snprintf(line, sizeof line, "MAGN;%.3f;%.3f;0.0;20.0;-44.0;3\n", t, 1000 + t);
+      out << line;
+      if (k % 100 == 50) {
+        const char* aps[] = {"A8:0C:CA:03:9D:D7", "a8:0c:ca:83:9d:d7", "74:ee:2a:cd:eb:43",
+                             "0e:74:9c:a7:b2:e4"};
+        for (int i = 0; i < 4; ++i) {
+          std::snprintf(line, sizeof line, "WIFI;%.3f;%.3f;MySecretHomeNetwork;%s;2412;%d\n", t,
+                        1000 + t, aps[i], -50 - i);
+          out << line;
+        }
+      }
+    }
+  }
+  ServerProcess server;
+  ASSERT_TRUE(server.Start(dir + "/s.db", 0, {"--no-ocr"})) << server.error();
+  client::ReplayOptions options;
+  options.input = log;
+  client::RemoteReplayOptions remote;
+  remote.server = server.address();
+  ASSERT_EQ(client::ReplayToServer(options, remote, dir + "/server.csv"), 0);
+  // The same walk without its scans: the quiet field alone calls it outdoor.
+  options.wifi = false;
+  int indoor_with = 0, indoor_without = 0;
+  ASSERT_TRUE(client::ReplayOffline(options, [&](const core::NavUpdate& u) {
+                indoor_without += u.mode == core::detect::Mode::kIndoor;
+              }).ok());
+  options.wifi = true;
+  ASSERT_TRUE(client::ReplayOffline(options, [&](const core::NavUpdate& u) {
+                indoor_with += u.mode == core::detect::Mode::kIndoor;
+              }).ok());
+  EXPECT_EQ(indoor_without, 0);
+  EXPECT_GT(indoor_with, 5);
+  std::ifstream served(dir + "/server.csv");
+  std::stringstream rows;
+  rows << served.rdbuf();
+  EXPECT_NE(rows.str().find(",indoor,"), std::string::npos);
+  EXPECT_EQ(server.Terminate(), 0);
+  // Every byte the server wrote (database, WAL, shared memory).
+  std::string bytes;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    if (e.path().filename().string().rfind("s.db", 0) != 0) continue;
+    std::ifstream in(e.path(), std::ios::binary);
+    std::stringstream b;
+    b << in.rdbuf();
+    bytes += b.str();
+  }
+  ASSERT_GT(bytes.size(), 1000u);
+  for (const char* secret : {"MySecretHomeNetwork", "A8:0C:CA:03:9D:D7", "a8:0c:ca:03:9d:d7",
+                             "a80cca039dd7", "A80CCA039DD7", "74:ee:2a:cd:eb:43", "74ee2acdeb43"}) {
+    EXPECT_EQ(bytes.find(secret), std::string::npos) << secret << " is in the database";
+  }
+  // Nor as the 6 raw bytes of a MAC address.
+  const std::string raw_mac("\xa8\x0c\xca\x03\x9d\xd7", 6);
+  EXPECT_EQ(bytes.find(raw_mac), std::string::npos);
+}
+
 TEST(ServiceData, IpinLogThroughTheServerEqualsOffline) {
   SEAMNAV_REQUIRE_DATA("ipin2023");
   std::filesystem::path log;
