@@ -183,6 +183,49 @@ TEST(OutdoorEkfTest, GnssBetweenStepsIsModelledAtItsFractionOfAStep) {
   EXPECT_GT(paper.east_m(), 1.5 + 1e-4);
 }
 
+// Eq. (22) through the filter: an uncertain heading makes the walked position
+// uncertain across the track, not along it, and a fix beside the track turns
+// the heading towards it (both need the signs of the Jacobian's heading
+// column: a step along phi moves by P (cos phi, -sin phi) per radian).
+TEST(OutdoorEkfTest, HeadingUncertaintySpreadsThePositionAcrossTheTrack) {
+  OutdoorEkf ekf;
+  const double heading0 = DegToRad(45.0);  // walking north-east
+  const double step_m = 0.7;
+  const OutdoorCovariance p0 = OutdoorEkf::DiagonalCovariance(0.01, 0.01, 0.001, DegToRad(20.0));
+  ASSERT_TRUE(ekf.Initialise(0, 0.0, 0.0, step_m, heading0, p0).ok());
+  constexpr int kSteps = 10;
+  for (int k = 1; k <= kSteps; ++k) ASSERT_TRUE(ekf.Predict(k * 500 * kMsNs, 0.0).ok());
+  const Eigen::Vector2d along(std::sin(heading0), std::cos(heading0));
+  const Eigen::Vector2d right(std::cos(heading0), -std::sin(heading0));  // clockwise of along
+  const Eigen::Vector2d walked = kSteps * step_m * along;
+  EXPECT_NEAR(ekf.east_m(), walked.x(), 1e-9);
+  EXPECT_NEAR(ekf.north_m(), walked.y(), 1e-9);
+
+  const Eigen::Matrix2d pos = ekf.covariance().topLeftCorner<2, 2>();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(pos);
+  const Eigen::Vector2d major = es.eigenvectors().col(1);  // largest eigenvalue
+  // ~7 m walked with a 20 deg heading sigma: ~2.4 m across the track, while
+  // along it only the small position and step-length noise adds up.
+  EXPECT_GT(std::sqrt(es.eigenvalues()(1)), 2.0);
+  EXPECT_LT(std::sqrt(es.eigenvalues()(0)), 0.3);
+  EXPECT_GT(std::abs(major.dot(right)), 0.999);
+  EXPECT_LT(std::sqrt(along.dot(pos * along)), 0.3);
+  EXPECT_LT(pos(0, 1), 0.0);  // across a north-east track: east and north anti-correlated
+
+  // A fix 2 m to the right of the walked position: the heading turns
+  // clockwise, but not past the bearing of the fix from the start.
+  const Eigen::Vector2d fix = walked + 2.0 * right;
+  const UpdateResult r = ekf.UpdateGnss(Gnss(kSteps * 500 * kMsNs, fix.x(), fix.y(), 1.0));
+  ASSERT_TRUE(r.applied());
+  const double bearing = std::atan2(fix.x(), fix.y());
+  EXPECT_GT(ekf.heading_rad(), heading0 + DegToRad(5.0));
+  EXPECT_LT(ekf.heading_rad(), bearing);
+  // The position moves towards the fix across the track, hardly along it.
+  const Eigen::Vector2d moved = Eigen::Vector2d(ekf.east_m(), ekf.north_m()) - walked;
+  EXPECT_GT(moved.dot(right), 1.0);
+  EXPECT_LT(std::abs(moved.dot(along)), 0.2);
+}
+
 TEST(OutdoorEkfTest, HoldStandsAtTheLastStepAndTheCallerMayGiveTheFraction) {
   OutdoorEkf ekf;
   const OutdoorCovariance p0 = OutdoorEkf::DiagonalCovariance(0.01, 0.01, 0.001, 0.001);
