@@ -16,6 +16,8 @@
 #include "client/sim/route.h"
 #include "client/sim/simulator.h"
 #include "core/detect/detectors.h"
+#include "core/map/map_matcher.h"
+#include "core/map/walkable.h"
 #include "core/navigator.h"
 #include "core/pdr/gyro_heading.h"
 #include "core/pdr/step_detector.h"
@@ -196,6 +198,45 @@ void BM_NavigatorIpinLog(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * imu);
 }
 BENCHMARK(BM_NavigatorIpinLog)->Unit(benchmark::kMillisecond);
+
+// Map matching: one step of the particle filter on a mall-like floor plan
+// (200 m x 150 m, a grid of 8 x 6 shop blocks of 19 m x 19 m with 6 m
+// corridors between them), walking loops around a block with a heading
+// 10 deg off; timed once converged (after 200 steps). Reports the particle
+// count and the filter's memory.
+void BM_MapMatcherStep(benchmark::State& state) {
+  using core::map::Point2;
+  static const core::map::WalkableGrid grid = [] {
+    core::map::LevelPlan plan;
+    plan.outlines.push_back({{0, 0}, {200, 0}, {200, 150}, {0, 150}});
+    for (int i = 0; i < 8; ++i) {
+      for (int j = 0; j < 6; ++j) {
+        const double x = 6 + i * 25.0, y = 6 + j * 25.0;
+        plan.obstacles.push_back({{x, y}, {x + 19, y}, {x + 19, y + 19}, {x, y + 19}});
+      }
+    }
+    return core::map::WalkableGrid::Build(plan);
+  }();
+  core::map::MapMatcher m(&grid);
+  // A loop around the block at (31..50, 31..50), on the corridors' centre
+  // lines (x, y = 28 and 53): 25 m legs of 36 steps of 0.7 m.
+  m.Reset({28, 28}, 0.5, 15.0 * 3.14159265358979 / 180.0);
+  const double bias = 10.0 * 3.14159265358979 / 180.0;
+  int64_t k = 0;
+  auto step = [&] {
+    const int leg = static_cast<int>((k / 36) % 4);
+    ++k;
+    m.Step(0.7, leg * 3.14159265358979 / 2 + bias);
+  };
+  for (int i = 0; i < 200; ++i) step();
+  for (auto _ : state) step();
+  state.SetItemsProcessed(state.iterations());
+  state.counters["particles"] = static_cast<double>(m.size());
+  state.counters["reseeds"] = static_cast<double>(m.reseeds());
+  state.counters["state_bytes"] = static_cast<double>(m.state_bytes());
+  state.counters["grid_bytes"] = static_cast<double>(grid.bytes());
+}
+BENCHMARK(BM_MapMatcherStep);
 
 // Parsing plus navigation: the whole `seamnav replay --offline` minus the CSV.
 void BM_ReplayIpinFile(benchmark::State& state) {

@@ -1101,7 +1101,7 @@ void Navigator::Emit(int64_t t_ns, NavUpdate::Trigger trigger) {
     u.heading_deg = geo::Wrap360(geo::RadToDeg(CurrentHeadingRad()));
     u.source = PositionSource::kDeadReckoning;
     if (matcher_ && matcher_->active()) {
-      u.accuracy_m = std::hypot(matcher_->DrmsM(), 0.5);
+      u.accuracy_m = std::hypot(matcher_->DrmsM(), options_.matcher_accuracy_floor_m);
     } else if (frame_) {
       u.accuracy_m = DrAccuracyM(p);
     }

@@ -214,6 +214,11 @@ struct NavigatorOptions {
   // (the first magnetic headings, the learned offset), and with one.
   double matcher_heading_sigma_deg = 20.0;
   double matcher_anchor_heading_sigma_deg = 10.0;
+  // Added (root sum of squares) to the particles' spread in the reported
+  // accuracy: the cloud inside a corridor understates the error of a walk
+  // whose steps and map are both imperfect (on the ILC 2020 walks the spread
+  // alone held 42 % of the errors instead of a DRMS radius's 63 %).
+  double matcher_accuracy_floor_m = 2.0;
   // The place vote (detect::Fuse with P): a walker who has been at least
   // place_indoor_depth_m inside a floor plan's footprint, or was anchored
   // (SetStart, a door) inside it, is indoors while inside it (where neither GNSS nor light can say;

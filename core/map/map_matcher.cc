@@ -1,6 +1,7 @@
 #include "core/map/map_matcher.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 
@@ -28,11 +29,56 @@ double MapMatcher::Uniform() {
   return static_cast<double>(z >> 11) * 0x1.0p-53;
 }
 
+namespace {
+
+// Inverse of the standard normal CDF (Acklam's rational approximation,
+// relative error < 1.2e-9).
+double NormalQuantile(double p) {
+  static constexpr double a[] = {-3.969683028665376e+01, 2.209460984245205e+02,
+                                 -2.759285104469687e+02, 1.383577518672690e+02,
+                                 -3.066479806614716e+01, 2.506628277459239e+00};
+  static constexpr double b[] = {-5.447609879822406e+01, 1.615858368580409e+02,
+                                 -1.556989798598866e+02, 6.680131188771972e+01,
+                                 -1.328068155288572e+01};
+  static constexpr double c[] = {-7.784894002430293e-03, -3.223964580411365e-01,
+                                 -2.400758277161838e+00, -2.549732539343734e+00,
+                                 4.374664141464968e+00,  2.938163982698783e+00};
+  static constexpr double d[] = {7.784695709041462e-03, 3.224671290700398e-01,
+                                 2.445134137142996e+00, 3.754408661907416e+00};
+  if (p < 0.02425) {
+    const double q = std::sqrt(-2 * std::log(p));
+    return (((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) /
+           ((((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1);
+  }
+  if (p > 1 - 0.02425) return -NormalQuantile(1 - p);
+  const double q = p - 0.5, r = q * q;
+  return (((((a[0] * r + a[1]) * r + a[2]) * r + a[3]) * r + a[4]) * r + a[5]) * q /
+         (((((b[0] * r + b[1]) * r + b[2]) * r + b[3]) * r + b[4]) * r + 1);
+}
+
+constexpr int kGaussTableBits = 12;
+
+const std::array<float, 1 << kGaussTableBits>& GaussTable() {
+  static const auto table = [] {
+    std::array<float, 1 << kGaussTableBits> t{};
+    for (size_t i = 0; i < t.size(); ++i) {
+      t[i] = static_cast<float>(NormalQuantile((static_cast<double>(i) + 0.5) / t.size()));
+    }
+    return t;
+  }();
+  return table;
+}
+
+}  // namespace
+
 double MapMatcher::Gaussian() {
-  // Box-Muller; one of the pair is dropped (simplicity over speed).
-  const double u1 = std::max(Uniform(), 1e-300);
-  const double u2 = Uniform();
-  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2 * kPi * u2);
+  // A random quantile of 4096 equally likely ones: the noise of a particle
+  // filter needs the shape, not the far tails (|x| <= 3.5).
+  uint64_t z = (rng_ += 0x9e3779b97f4a7c15ULL);
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  z ^= z >> 31;
+  return GaussTable()[z >> (64 - kGaussTableBits)];
 }
 
 void MapMatcher::Reset(const Point2& start, double sigma_m, double heading_sigma_rad) {
@@ -108,7 +154,12 @@ void MapMatcher::Step(double length_m, double heading_rad) {
   for (const double w : weights_) sum_sq += w * w;
   const double n_eff = 1.0 / sum_sq;
   Estimate();
-  if (n_eff < options_.resample_ratio * static_cast<double>(n)) Resample();
+  if (n_eff < options_.resample_ratio * static_cast<double>(n)) {
+    Resample();
+  } else if (options_.kld_check_steps > 0 && steps_ % options_.kld_check_steps == 0 &&
+             static_cast<double>(KldCount()) < options_.kld_shrink_ratio * static_cast<double>(n)) {
+    Resample();
+  }
 }
 
 void MapMatcher::Reseed(const Point2& centre, double heading_centre_rad) {

@@ -35,7 +35,7 @@ struct MapMatcherOptions {
   // KLD sampling: with probability kld_z's quantile the sampled distribution
   // is within kld_epsilon (KL divergence) of the true one, over bins of
   // kld_bin_m x kld_bin_m x kld_bin_deg.
-  double kld_epsilon = 0.05;
+  double kld_epsilon = 0.15;
   double kld_z = 2.33;  // upper 1 % quantile of the standard normal
   double kld_bin_m = 1.5;
   double kld_bin_deg = 15.0;
@@ -50,8 +50,12 @@ struct MapMatcherOptions {
   double scale_max = 1.5;
   // Weight factor of a particle whose step leaves walkable ground.
   double blocked_weight = 0.0;
-  // Resample when N_eff < resample_ratio * N.
+  // Resample when N_eff < resample_ratio * N, and every kld_check_steps
+  // steps when KLD sampling asks for fewer than kld_shrink_ratio * N (a
+  // filter whose particles all live still converges to fewer of them).
   double resample_ratio = 0.5;
+  int kld_check_steps = 5;
+  double kld_shrink_ratio = 0.8;
   // Re-seed after every particle died: around the last estimate moved by
   // this step, within reseed_radius_m, heading correction spread
   // reseed_heading_sigma_deg around its last mean.
@@ -87,6 +91,12 @@ class MapMatcher {
   int64_t reseeds() const { return reseeds_; }
   int64_t resamples() const { return resamples_; }
   int64_t steps() const { return steps_; }
+  // The filter's own memory (particles, weights, the resampling buffer),
+  // bytes; the grid is shared and not counted.
+  size_t state_bytes() const {
+    return sizeof(*this) + (particles_.capacity() + scratch_.capacity()) * sizeof(Particle) +
+           weights_.capacity() * sizeof(double);
+  }
 
  private:
   struct Particle {
@@ -95,7 +105,7 @@ class MapMatcher {
     float scale;  // step-length scale
   };
   double Uniform();   // [0, 1)
-  double Gaussian();  // N(0, 1)
+  double Gaussian();  // N(0, 1), from a table of 4096 quantiles (fast, deterministic)
   void Estimate();
   void Resample();
   size_t KldCount() const;
