@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <initializer_list>
 #include <sstream>
 #include <string>
 #include <utility>
@@ -259,10 +260,13 @@ Status DetectorOptions::Validate() const {
 // only enumerates which of G and L are usable, with M always present. Folding
 // the usable votes with AND therefore reproduces all eight rows and extends
 // them naturally to a missing magnetometer.
-Mode FuseTableI(Vote g, Vote l, Vote m) {
+namespace {
+
+// Outdoor iff every usable vote is outdoor; kUnknown if none is usable.
+Mode AndOfUsable(std::initializer_list<Vote> votes) {
   bool any_usable = false;
   bool all_outdoor = true;
-  for (Vote v : {g, l, m}) {
+  for (Vote v : votes) {
     if (!IsUsable(v)) continue;
     any_usable = true;
     all_outdoor = all_outdoor && v == Vote::kOutdoor;
@@ -270,6 +274,10 @@ Mode FuseTableI(Vote g, Vote l, Vote m) {
   if (!any_usable) return Mode::kUnknown;
   return all_outdoor ? Mode::kOutdoor : Mode::kIndoor;
 }
+
+}  // namespace
+
+Mode FuseTableI(Vote g, Vote l, Vote m) { return AndOfUsable({g, l, m}); }
 
 Mode Fuse(Fusion fusion, Vote g, Vote l, Vote m) {
   if (fusion == Fusion::kGnssOnly) {
@@ -282,15 +290,7 @@ Mode Fuse(Fusion fusion, Vote g, Vote l, Vote m) {
 Mode Fuse(Fusion fusion, Vote g, Vote l, Vote m, Vote w, Vote p) {
   if (fusion != Fusion::kComprehensive || IsUsable(g) || IsUsable(l)) return Fuse(fusion, g, l, m);
   // Rows 7-8, widened: the AND of whichever of M, W and P are usable.
-  bool any_usable = false;
-  bool all_outdoor = true;
-  for (Vote v : {m, w, p}) {
-    if (!IsUsable(v)) continue;
-    any_usable = true;
-    all_outdoor = all_outdoor && v == Vote::kOutdoor;
-  }
-  if (!any_usable) return Mode::kUnknown;
-  return all_outdoor ? Mode::kOutdoor : Mode::kIndoor;
+  return AndOfUsable({m, w, p});
 }
 
 const char* WifiReasonName(WifiReason reason) {
