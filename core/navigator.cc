@@ -5,6 +5,7 @@
 #include <limits>
 #include <string>
 #include <unordered_map>
+#include <utility>
 
 #include "core/geo/wmm.h"
 
@@ -92,6 +93,45 @@ Status NavigatorOptions::Validate() const {
   auto bad = [](const char* field, const char* limit, double v) {
     return InvalidArgument(std::string(field) + " must be " + limit + ", got " + std::to_string(v));
   };
+  const map::MapMatcherOptions& mm = matcher;
+  if (mm.max_particles < 1 || mm.max_particles > 100'000) {
+    return bad("matcher.max_particles", "in [1, 100000]", static_cast<double>(mm.max_particles));
+  }
+  if (mm.min_particles < 1 || mm.min_particles > mm.max_particles) {
+    return bad("matcher.min_particles", "in [1, max_particles]",
+               static_cast<double>(mm.min_particles));
+  }
+  if (!(mm.kld_epsilon > 0 && mm.kld_epsilon <= 1)) {
+    return bad("matcher.kld_epsilon", "in (0, 1]", mm.kld_epsilon);
+  }
+  if (!(mm.kld_bin_m > 0.01 && mm.kld_bin_m <= 100)) {
+    return bad("matcher.kld_bin_m", "in (0.01, 100]", mm.kld_bin_m);
+  }
+  if (!(mm.kld_bin_deg > 0.1 && mm.kld_bin_deg <= 360)) {
+    return bad("matcher.kld_bin_deg", "in (0.1, 360]", mm.kld_bin_deg);
+  }
+  for (auto [field, v] :
+       {std::pair{"matcher.heading_walk_deg", mm.heading_walk_deg},
+        std::pair{"matcher.scale_walk", mm.scale_walk},
+        std::pair{"matcher.step_noise_m", mm.step_noise_m},
+        std::pair{"matcher.scale_sigma", mm.scale_sigma},
+        std::pair{"matcher.reseed_radius_m", mm.reseed_radius_m},
+        std::pair{"matcher.reseed_heading_sigma_deg", mm.reseed_heading_sigma_deg},
+        std::pair{"matcher_heading_sigma_deg", matcher_heading_sigma_deg},
+        std::pair{"matcher_anchor_heading_sigma_deg", matcher_anchor_heading_sigma_deg},
+        std::pair{"matcher_accuracy_floor_m", matcher_accuracy_floor_m},
+        std::pair{"place_indoor_depth_m", place_indoor_depth_m}}) {
+    if (!(v >= 0 && v <= 1e4)) return bad(field, "in [0, 1e4]", v);
+  }
+  if (!(mm.scale_min > 0 && mm.scale_min <= 1 && mm.scale_max >= 1 && mm.scale_max <= 10)) {
+    return bad("matcher.scale_min", "in (0, 1] with scale_max in [1, 10]", mm.scale_min);
+  }
+  if (!(mm.blocked_weight >= 0 && mm.blocked_weight <= 1)) {
+    return bad("matcher.blocked_weight", "in [0, 1]", mm.blocked_weight);
+  }
+  if (!(mm.resample_ratio >= 0 && mm.resample_ratio <= 1)) {
+    return bad("matcher.resample_ratio", "in [0, 1]", mm.resample_ratio);
+  }
   if (update_period_ns < 10'000'000 || update_period_ns > 60'000'000'000) {
     return bad("update_period_ns", "in [1e7, 6e10]", static_cast<double>(update_period_ns));
   }

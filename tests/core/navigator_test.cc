@@ -660,6 +660,14 @@ TEST(Navigator, OptionsValidateNamesTheField) {
   o = {};
   o.update_period_ns = 0;
   EXPECT_FALSE(Navigator::Create(o).ok());
+  o = {};
+  o.matcher.kld_bin_m = 0;  // would divide by zero in KLD sampling
+  n = Navigator::Create(o);
+  ASSERT_FALSE(n.ok());
+  EXPECT_NE(n.status().message().find("matcher.kld_bin_m"), std::string::npos);
+  o = {};
+  o.place_indoor_depth_m = -1;
+  EXPECT_FALSE(Navigator::Create(o).ok());
 }
 
 }  // namespace
