@@ -30,12 +30,8 @@ seamnav_target_settings(seamnav_client)
 find_package(CLI11 CONFIG REQUIRED)
 add_executable(seamnav seamnav_main.cc)
 target_link_libraries(seamnav PRIVATE seamnav_client seamnav_replay seamnav_experiment CLI11::CLI11)
-# Indoor maps from GeoJSON files (`replay --map`) when the server's formats
-# module is built (SEAMNAV_BUILD_SERVER).
-if(TARGET seamnav_formats)
-  target_link_libraries(seamnav PRIVATE seamnav_formats)
-  target_compile_definitions(seamnav PRIVATE SEAMNAV_HAVE_MAP_GEOJSON=1)
-endif()
+# Indoor maps from GeoJSON files (`replay --map`, `plot --map`).
+target_link_libraries(seamnav PRIVATE seamnav_mapformats)
 seamnav_target_settings(seamnav)
 
 # Pictures of tracks (`seamnav plot`): the track, its truth and the indoor

@@ -28,7 +28,7 @@
 // Inputs are the rows `seamnav eval` reads (eval.h, eval_cli.h): the track's
 // t_ns, lat/lon, floor and mode; the truth's position, floor and, from
 // simulator truth, indoor/outdoor. The map is core::map's model (e.g. parsed
-// from GeoJSON, server/formats/map_geojson.h). Outdoor paths are not part of
+// from GeoJSON, mapformats/map_geojson.h). Outdoor paths are not part of
 // the map schema (docs/map-schema.md), so outdoors the plan shows only the
 // track and the truth.
 //

@@ -29,10 +29,8 @@
 #include "client/replay.h"
 #include "client/sim/route.h"
 #include "client/simulate.h"
-#ifdef SEAMNAV_HAVE_MAP_GEOJSON
-#include "server/formats/floor_plan_geojson.h"
-#include "server/formats/map_geojson.h"
-#endif
+#include "mapformats/floor_plan_geojson.h"
+#include "mapformats/map_geojson.h"
 
 namespace {
 
@@ -41,7 +39,6 @@ namespace {
 // of building `building_id`.
 seamnav::core::StatusOr<std::shared_ptr<const seamnav::core::map::IndoorMap>> LoadMap(
     const std::string& path, bool floor_plan = false, const std::string& building_id = "") {
-#ifdef SEAMNAV_HAVE_MAP_GEOJSON
   std::ifstream in(path, std::ios::binary);
   if (!in) return seamnav::core::NotFound("cannot read " + path);
   std::stringstream text;
@@ -60,11 +57,6 @@ seamnav::core::StatusOr<std::shared_ptr<const seamnav::core::map::IndoorMap>> Lo
   auto indoor = seamnav::core::map::IndoorMap::Create(std::move(*map));
   if (!indoor.ok()) return indoor.status();
   return std::make_shared<const seamnav::core::map::IndoorMap>(std::move(*indoor));
-#else
-  return seamnav::core::FailedPrecondition("--map " + path +
-                                           ": this build has no GeoJSON map reader (built "
-                                           "without the server's formats module)");
-#endif
 }
 
 int RunReplay(bool offline, const std::string& server, const std::string& format,

@@ -10,7 +10,7 @@
 #include <sstream>
 
 #include "proto/wire/convert.h"
-#include "server/formats/map_geojson.h"
+#include "mapformats/map_geojson.h"
 #include "server/formats/track_export.h"
 
 namespace seamnav::server {

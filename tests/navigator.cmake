@@ -5,4 +5,4 @@ seamnav_test(ipin_detection_data_test SOURCES data/ipin_detection_test.cc LIBS s
 seamnav_test(eval_test SOURCES client/eval_test.cc LIBS seamnav_replay)
 seamnav_test(ipin_position_data_test SOURCES data/ipin_position_test.cc LIBS seamnav_replay)
 seamnav_test(paper_tables_test SOURCES client/paper_tables_test.cc LIBS seamnav_experiment)
-seamnav_test(ilc_position_data_test SOURCES data/ilc_position_test.cc LIBS seamnav_replay seamnav_formats)
+seamnav_test(ilc_position_data_test SOURCES data/ilc_position_test.cc LIBS seamnav_replay seamnav_mapformats)

@@ -2,8 +2,6 @@
 // floor_info.json's size of it in metres.
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
-#include <memory>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -42,22 +40,6 @@ core::StatusOr<Json> Parse(std::string_view text, const char* what) {
   } catch (const Json::exception& e) {
     return core::InvalidArgument(std::string(what) + " is not valid JSON: " + e.what());
   }
-}
-
-core::StatusOr<std::string> Slurp(const std::filesystem::path& path) {
-  struct Closer {
-    void operator()(std::FILE* f) const { std::fclose(f); }
-  };
-  std::unique_ptr<std::FILE, Closer> file(std::fopen(path.c_str(), "rb"));
-  if (file == nullptr) return core::NotFound("cannot open " + path.string());
-  std::string text;
-  char chunk[1 << 16];
-  size_t got = 0;
-  while ((got = std::fread(chunk, 1, sizeof(chunk), file.get())) > 0) text.append(chunk, got);
-  if (std::ferror(file.get()) != 0) {
-    return core::Status(core::StatusCode::kDataLoss, "read error in " + path.string());
-  }
-  return text;
 }
 
 }  // namespace
@@ -107,9 +89,9 @@ core::StatusOr<IlcGeoref> ParseIlcGeoref(std::string_view geojson_map,
 
 core::StatusOr<IlcGeoref> ReadIlcGeoref(const std::filesystem::path& geojson_map,
                                         const std::filesystem::path& floor_info) {
-  auto map = Slurp(geojson_map);
+  auto map = ReadWholeFile(geojson_map);
   if (!map.ok()) return map.status();
-  auto info = Slurp(floor_info);
+  auto info = ReadWholeFile(floor_info);
   if (!info.ok()) return info.status();
   return ParseIlcGeoref(*map, *info);
 }

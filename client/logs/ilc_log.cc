@@ -196,13 +196,13 @@ core::StatusOr<IlcLog> ParseIlcLog(std::string_view text, const IlcReadOptions& 
   return log;
 }
 
-core::StatusOr<IlcLog> ReadIlcLog(const std::filesystem::path& path,
-                                  const IlcReadOptions& options) {
+core::StatusOr<std::string> ReadWholeFile(const std::filesystem::path& path,
+                                          std::string_view what) {
   struct Closer {
     void operator()(std::FILE* f) const { std::fclose(f); }
   };
   std::unique_ptr<std::FILE, Closer> file(std::fopen(path.c_str(), "rb"));
-  if (file == nullptr) return core::NotFound("cannot open ILC path file " + path.string());
+  if (file == nullptr) return core::NotFound("cannot open " + std::string(what) + path.string());
   std::string text;
   char chunk[1 << 16];
   size_t got = 0;
@@ -210,7 +210,14 @@ core::StatusOr<IlcLog> ReadIlcLog(const std::filesystem::path& path,
   if (std::ferror(file.get()) != 0) {
     return core::Status(core::StatusCode::kDataLoss, "read error in " + path.string());
   }
-  auto log = ParseIlcLog(text, options);
+  return text;
+}
+
+core::StatusOr<IlcLog> ReadIlcLog(const std::filesystem::path& path,
+                                  const IlcReadOptions& options) {
+  auto text = ReadWholeFile(path, "ILC path file ");
+  if (!text.ok()) return text.status();
+  auto log = ParseIlcLog(*text, options);
   if (!log.ok())
     return core::InvalidArgument(path.filename().string() + ": " + log.status().message());
   return log;

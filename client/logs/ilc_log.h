@@ -122,6 +122,11 @@ core::StatusOr<IlcGeoref> ParseIlcGeoref(std::string_view geojson_map, std::stri
 core::StatusOr<IlcGeoref> ReadIlcGeoref(const std::filesystem::path& geojson_map,
                                         const std::filesystem::path& floor_info);
 
+// A whole file's bytes. NotFound "cannot open <what><path>", DataLoss on a
+// read error.
+core::StatusOr<std::string> ReadWholeFile(const std::filesystem::path& path,
+                                          std::string_view what = "");
+
 // Parses a whole path file. Errors: NotFound (cannot open), DataLoss (read
 // error), InvalidArgument "line N: ..." for a malformed line (unless skipped).
 core::StatusOr<IlcLog> ReadIlcLog(const std::filesystem::path& path,

@@ -81,6 +81,16 @@ double MapMatcher::Gaussian() {
   return GaussTable()[z >> (64 - kGaussTableBits)];
 }
 
+template <typename Draw>
+Point2 MapMatcher::WalkableDraw(const Point2& fallback, Draw&& draw) {
+  // Rejection: a few tries for a walkable position, then the fallback itself.
+  for (int tries = 0; tries < 20; ++tries) {
+    const Point2 c = draw();
+    if (grid_ == nullptr || grid_->Walkable(c.east_m, c.north_m)) return c;
+  }
+  return fallback;
+}
+
 void MapMatcher::Reset(const Point2& start, double sigma_m, double heading_sigma_rad) {
   const size_t n = options_.max_particles;
   particles_.clear();
@@ -88,19 +98,11 @@ void MapMatcher::Reset(const Point2& start, double sigma_m, double heading_sigma
   const bool uniform = !(heading_sigma_rad < kPi);
   for (size_t i = 0; i < n; ++i) {
     Particle p{};
-    // Rejection: a few tries for a walkable position, then the start itself.
-    double x = start.east_m, y = start.north_m;
-    for (int tries = 0; tries < 20; ++tries) {
-      const double cx = start.east_m + sigma_m * Gaussian();
-      const double cy = start.north_m + sigma_m * Gaussian();
-      if (grid_ == nullptr || grid_->Walkable(cx, cy)) {
-        x = cx;
-        y = cy;
-        break;
-      }
-    }
-    p.x = static_cast<float>(x);
-    p.y = static_cast<float>(y);
+    const Point2 at = WalkableDraw(start, [&] {
+      return Point2{start.east_m + sigma_m * Gaussian(), start.north_m + sigma_m * Gaussian()};
+    });
+    p.x = static_cast<float>(at.east_m);
+    p.y = static_cast<float>(at.north_m);
     p.dh = static_cast<float>(uniform ? (2 * Uniform() - 1) * kPi
                                       : WrapPi(heading_sigma_rad * Gaussian()));
     p.scale = static_cast<float>(std::clamp(1.0 + options_.scale_sigma * Gaussian(),
@@ -169,20 +171,13 @@ void MapMatcher::Reseed(const Point2& centre, double heading_centre_rad) {
   particles_.resize(n);
   for (size_t i = 0; i < n; ++i) {
     Particle& p = particles_[i];
-    double x = centre.east_m, y = centre.north_m;
-    for (int tries = 0; tries < 20; ++tries) {
+    const Point2 at = WalkableDraw(centre, [&] {
       const double rho = r * std::sqrt(Uniform());
       const double phi = 2 * kPi * Uniform();
-      const double cx = centre.east_m + rho * std::sin(phi);
-      const double cy = centre.north_m + rho * std::cos(phi);
-      if (grid_ == nullptr || grid_->Walkable(cx, cy)) {
-        x = cx;
-        y = cy;
-        break;
-      }
-    }
-    p.x = static_cast<float>(x);
-    p.y = static_cast<float>(y);
+      return Point2{centre.east_m + rho * std::sin(phi), centre.north_m + rho * std::cos(phi)};
+    });
+    p.x = static_cast<float>(at.east_m);
+    p.y = static_cast<float>(at.north_m);
     p.dh = static_cast<float>(WrapPi(heading_centre_rad + sigma_h * Gaussian()));
     p.scale = static_cast<float>(std::clamp(mean_scale_ + options_.scale_sigma * Gaussian(),
                                             options_.scale_min, options_.scale_max));

@@ -106,6 +106,9 @@ class MapMatcher {
   };
   double Uniform();   // [0, 1)
   double Gaussian();  // N(0, 1), from a table of 4096 quantiles (fast, deterministic)
+  // A draw() position that is walkable (20 tries), else `fallback`.
+  template <typename Draw>
+  Point2 WalkableDraw(const Point2& fallback, Draw&& draw);
   void Estimate();
   void Resample();
   size_t KldCount() const;

@@ -28,7 +28,7 @@
 #include "core/navigator.h"
 #include "proto/wire/convert.h"
 #include "proto/wire/session_engine.h"
-#include "server/formats/map_geojson.h"
+#include "mapformats/map_geojson.h"
 #include "tests/util/files.h"
 #include "tests/util/server_process.h"
 #include "tests/util/track_points.h"

@@ -21,7 +21,7 @@
 #include "client/eval_cli.h"
 #include "client/logs/ilc_log.h"
 #include "client/replay.h"
-#include "server/formats/floor_plan_geojson.h"
+#include "mapformats/floor_plan_geojson.h"
 #include "tests/util/test_data.h"
 
 namespace seamnav {

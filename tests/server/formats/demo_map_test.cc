@@ -1,7 +1,7 @@
 // maps/demo_campus.geojson: parses, validates, equals the conversion of the
 // simulator's DemoCampus() (so the two cannot drift apart), and answers the
 // door lookups and start poses the simulator's routes assume.
-#include "server/formats/demo_map.h"
+#include "client/sim/demo_map.h"
 
 #include <fstream>
 #include <sstream>
@@ -12,7 +12,7 @@
 #include "client/sim/campus.h"
 #include "core/map/indoor_map.h"
 #include "core/map/start_pose.h"
-#include "server/formats/map_geojson.h"
+#include "mapformats/map_geojson.h"
 #include "tests/server/formats/map_compare.h"
 
 namespace seamnav::formats {

@@ -1,11 +1,11 @@
-// Plain GeoJSON floor plans (server/formats/floor_plan_geojson.h): an outline
+// Plain GeoJSON floor plans (mapformats/floor_plan_geojson.h): an outline
 // and obstacle polygons, as the ILC 2020 maps are.
 #include <string>
 
 #include <gtest/gtest.h>
 
 #include "core/map/indoor_map.h"
-#include "server/formats/floor_plan_geojson.h"
+#include "mapformats/floor_plan_geojson.h"
 
 namespace seamnav::formats {
 namespace {

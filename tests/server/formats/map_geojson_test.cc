@@ -1,6 +1,6 @@
 // Map GeoJSON: the documented example, round trips, frames, door sides from
 // corridors, and one test per kind of structural error and limit.
-#include "server/formats/map_geojson.h"
+#include "mapformats/map_geojson.h"
 
 #include <cmath>
 #include <fstream>

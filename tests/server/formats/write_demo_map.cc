@@ -6,8 +6,8 @@
 
 #include "client/sim/campus.h"
 #include "core/map/indoor_map.h"
-#include "server/formats/demo_map.h"
-#include "server/formats/map_geojson.h"
+#include "client/sim/demo_map.h"
+#include "mapformats/map_geojson.h"
 
 int main() {
   const seamnav::core::map::Map map = seamnav::formats::CampusToMap(seamnav::sim::DemoCampus());

@@ -1,4 +1,4 @@
-#include "server/formats/demo_map.h"
+#include "client/sim/demo_map.h"
 
 #include <cctype>
 #include <string>

@@ -59,6 +59,11 @@ inline constexpr std::string_view kMapSchemaVersion = "seamnav.map/1";
 // else the nearest corridor on the door's level.
 core::StatusOr<core::map::Map> ParseMapGeoJson(std::string_view text);
 
+// The point of `frame`'s tangent plane (up = 0) with this latitude and
+// longitude: how every map format here turns WGS84 into building metres.
+core::map::Point2 TangentPlanePoint(const core::geo::LocalFrame& frame, double lat_deg,
+                                    double lon_deg);
+
 // Writes `map` in the same schema: one building feature (Point geometry at the
 // origin, and properties.origin) followed by its levels, units, openings and
 // corridors, one feature per line. Coordinates are rounded to 1e-12 degrees

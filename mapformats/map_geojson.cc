@@ -1,4 +1,4 @@
-#include "server/formats/map_geojson.h"
+#include "mapformats/map_geojson.h"
 
 #include <algorithm>
 #include <cmath>
@@ -370,17 +370,9 @@ class FeatureReader {
   bool ok_ = true;
 };
 
-// The point of the frame's tangent plane (up = 0) with this latitude and
-// longitude. Newton on the height: the up axis at the point differs from the
-// origin's by only distance / earth radius, so two or three steps suffice.
+// A position in the building's frame (TangentPlanePoint).
 Point2 ToLocal(const LocalFrame& frame, const LonLat& p) {
-  Geodetic g{p.lat_deg, p.lon_deg, frame.origin().alt_m};
-  core::geo::Enu e = frame.ToEnu(g);
-  for (int k = 0; k < 5 && std::abs(e.up_m) > 1e-9; ++k) {
-    g.alt_m -= e.up_m;
-    e = frame.ToEnu(g);
-  }
-  return {e.east_m, e.north_m};
+  return TangentPlanePoint(frame, p.lat_deg, p.lon_deg);
 }
 
 std::vector<Point2> ToLocal(const LocalFrame& frame, const std::vector<LonLat>& points) {
@@ -772,6 +764,18 @@ void AppendFeature(const OrderedJson& feature, bool* first, std::string* out) {
 }
 
 }  // namespace
+
+Point2 TangentPlanePoint(const LocalFrame& frame, double lat_deg, double lon_deg) {
+  // Newton on the height: the up axis at the point differs from the origin's
+  // by only distance / earth radius, so two or three steps suffice.
+  Geodetic g{lat_deg, lon_deg, frame.origin().alt_m};
+  core::geo::Enu e = frame.ToEnu(g);
+  for (int k = 0; k < 5 && std::abs(e.up_m) > 1e-9; ++k) {
+    g.alt_m -= e.up_m;
+    e = frame.ToEnu(g);
+  }
+  return {e.east_m, e.north_m};
+}
 
 core::StatusOr<Map> ParseMapGeoJson(std::string_view text) {
   if (text.size() > kMaxMapDocumentBytes) {

@@ -1,4 +1,4 @@
-#include "server/formats/floor_plan_geojson.h"
+#include "mapformats/floor_plan_geojson.h"
 
 #include <algorithm>
 #include <cmath>
@@ -10,7 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/map/geometry.h"
-#include "server/formats/map_geojson.h"
+#include "mapformats/map_geojson.h"
 
 namespace seamnav::formats {
 namespace {
@@ -172,18 +172,6 @@ std::optional<GeoBox> Bounds(const Json& features) {
   return box;
 }
 
-// The point of the frame's tangent plane (up = 0) with this latitude and
-// longitude (as map_geojson.cc's ToLocal: Newton on the height).
-Point2 ToLocal(const core::geo::LocalFrame& frame, const LonLat& p) {
-  core::geo::Geodetic g{p.lat, p.lon, frame.origin().alt_m};
-  core::geo::Enu e = frame.ToEnu(g);
-  for (int k = 0; k < 5 && std::abs(e.up_m) > 1e-9; ++k) {
-    g.alt_m -= e.up_m;
-    e = frame.ToEnu(g);
-  }
-  return {e.east_m, e.north_m};
-}
-
 }  // namespace
 
 core::StatusOr<FloorPlanDocument> ParseFloorPlanGeoJson(std::string_view text,
@@ -226,7 +214,7 @@ core::StatusOr<FloorPlanDocument> ParseFloorPlanGeoJson(std::string_view text,
     std::vector<Point2> out_ring;
     out_ring.reserve(ring.size());
     for (const LonLat& p : ring) {
-      const Point2 q = ToLocal(frame, p);
+      const Point2 q = TangentPlanePoint(frame, p.lat, p.lon);
       if (!out_ring.empty() &&
           std::hypot(q.east_m - out_ring.back().east_m, q.north_m - out_ring.back().north_m) <=
               core::map::kGeometryEpsilonM) {
