@@ -2,7 +2,7 @@
 //   build/bench/seamnav_service_bench
 //
 // BM_SessionEngineMemory: heap held by one session's navigation state (a
-//   wire::SessionEngine: the navigator, its filters and detectors, the batch
+//   session::SessionEngine: the navigator, its filters and detectors, the batch
 //   decoder) after a minute of 50 Hz batches; the counter is KiB per
 //   session, measured with mallinfo2 over 200 sessions.
 // BM_SessionEngineBatch: one 1 s batch (50 Hz accelerometer, gyroscope and
@@ -23,7 +23,7 @@
 
 #include "client/client.h"
 #include "client/sim_batches.h"
-#include "proto/wire/session_engine.h"
+#include "session/session_engine.h"
 #include "server/server.h"
 
 namespace seamnav {
@@ -40,13 +40,13 @@ const client::SimulatedWalk& Walk() {
 
 size_t HeapInUse() { return mallinfo2().uordblks; }
 
-std::unique_ptr<wire::SessionEngine> NewEngine() {
-  wire::SessionParams params;
+std::unique_ptr<session::SessionEngine> NewEngine() {
+  session::SessionParams params;
   v1::OpenSession open;
   open.set_device_id("bench");
   *open.mutable_start() = Walk().start;
-  if (!wire::ParamsFromOpen(open, &params).ok()) std::abort();
-  auto engine = wire::SessionEngine::Create(std::move(params));
+  if (!session::ParamsFromOpen(open, &params).ok()) std::abort();
+  auto engine = session::SessionEngine::Create(std::move(params));
   if (!engine.ok()) std::abort();
   return std::move(engine).value();
 }
@@ -58,7 +58,7 @@ void BM_SessionEngineMemory(benchmark::State& state) {
   Walk();  // the shared walk is not a session's
   for (auto _ : state) {
     const size_t before = HeapInUse();
-    std::vector<std::unique_ptr<wire::SessionEngine>> engines;
+    std::vector<std::unique_ptr<session::SessionEngine>> engines;
     engines.reserve(sessions);
     v1::BatchUpdate update;
     for (int i = 0; i < sessions; ++i) {

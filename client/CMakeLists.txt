@@ -11,7 +11,7 @@ add_subdirectory(sim)
 # tracks against ground truth (eval, `seamnav eval`).
 add_library(seamnav_replay STATIC replay.cc track_csv.cc eval.cc eval_cli.cc)
 target_include_directories(seamnav_replay PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(seamnav_replay PUBLIC seamnav_logs seamnav_ilc_log seamnav_core seamnav_wire)
+target_link_libraries(seamnav_replay PUBLIC seamnav_logs seamnav_ilc_log seamnav_core seamnav_session)
 seamnav_target_settings(seamnav_replay)
 
 # The paper's experiments on simulated walks.
@@ -24,7 +24,7 @@ seamnav_target_settings(seamnav_experiment)
 # and the commands that talk to a server (including the load generator).
 add_library(seamnav_client STATIC client.cc remote.cc sim_batches.cc simulate.cc loadgen.cc)
 target_include_directories(seamnav_client PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(seamnav_client PUBLIC seamnav_replay seamnav_sim seamnav_wire seamnav_proto gRPC::grpc++)
+target_link_libraries(seamnav_client PUBLIC seamnav_replay seamnav_sim seamnav_wire seamnav_grpc gRPC::grpc++)
 seamnav_target_settings(seamnav_client)
 
 find_package(CLI11 CONFIG REQUIRED)

@@ -14,7 +14,7 @@
 #include "client/track_csv.h"
 #include "proto/wire/batch_codec.h"
 #include "proto/wire/convert.h"
-#include "proto/wire/session_engine.h"
+#include "session/session_engine.h"
 
 namespace seamnav::client {
 namespace {
@@ -409,7 +409,7 @@ core::StatusOr<ReplaySummary> ReadLogBatches(
 
 core::StatusOr<ReplaySummary> ReplayOffline(
     const ReplayOptions& options, const std::function<void(const core::NavUpdate&)>& on_update) {
-  wire::SessionParams params;
+  session::SessionParams params;
   params.navigator = options.navigator;
   params.start = options.start;
   params.map = options.map;
@@ -432,7 +432,7 @@ core::StatusOr<ReplaySummary> ReplayOffline(
     }
     on_update(u);
   };
-  auto engine = wire::SessionEngine::Create(std::move(params));
+  auto engine = session::SessionEngine::Create(std::move(params));
   if (!engine.ok()) return engine.status();
   v1::BatchUpdate update;
   std::vector<std::string> door_warnings;

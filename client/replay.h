@@ -100,7 +100,7 @@ core::StatusOr<ReplaySummary> ReadLogBatches(
     const ReplayOptions& options, const std::function<core::Status(v1::SensorBatch)>& sink);
 
 // Replays the log through the same path the service uses (batches into a
-// wire::SessionEngine), calling on_update for every update in time order.
+// session::SessionEngine), calling on_update for every update in time order.
 core::StatusOr<ReplaySummary> ReplayOffline(
     const ReplayOptions& options, const std::function<void(const core::NavUpdate&)>& on_update);
 

@@ -1,9 +1,19 @@
 # Server-side modules, each its own target.
 add_subdirectory(storage)  # seamnav_storage: SQLite persistence
-add_subdirectory(formats)  # seamnav_formats: map GeoJSON, track export (GPX/GeoJSON/CSV)
+add_subdirectory(formats)  # seamnav_formats: track export (GPX/GeoJSON/CSV)
 add_subdirectory(ocr)      # seamnav_ocr: door-number OCR (Tesseract)
 
 find_package(spdlog REQUIRED)
+
+# seamnav_sessions: the session layer without the transport (sessions, the
+# Tracks and Maps logic, the executors); core::Status and the API's messages,
+# no gRPC.
+add_library(seamnav_sessions STATIC sessions/session_manager.cc sessions/map_catalog.cc
+                                    sessions/tracks.cc sessions/executor.cc)
+target_include_directories(seamnav_sessions PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(seamnav_sessions PUBLIC seamnav_session seamnav_storage seamnav_formats
+                                              seamnav_mapformats spdlog::spdlog Threads::Threads)
+seamnav_target_settings(seamnav_sessions)
 
 # The demo campus map, compiled in (imported into an empty database).
 set(demo_map_src ${PROJECT_SOURCE_DIR}/maps/demo_campus.geojson)
@@ -15,9 +25,10 @@ add_custom_command(
   DEPENDS ${demo_map_src} ${PROJECT_SOURCE_DIR}/cmake/EmbedFile.cmake
   COMMENT "embedding maps/demo_campus.geojson")
 
-add_library(seamnav_server STATIC server.cc service.cc executor.cc ${demo_map_cc})
+add_library(seamnav_server STATIC server.cc navigation_service.cc tracks_service.cc
+                                  maps_service.cc grpc_status.cc ${demo_map_cc})
 target_include_directories(seamnav_server PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(seamnav_server PUBLIC seamnav_core seamnav_proto seamnav_wire seamnav_storage
+target_link_libraries(seamnav_server PUBLIC seamnav_core seamnav_grpc seamnav_sessions seamnav_storage
                                             seamnav_formats seamnav_ocr gRPC::grpc++
                                             gRPC::grpc++_reflection spdlog::spdlog Threads::Threads)
 seamnav_target_settings(seamnav_server)

@@ -56,7 +56,7 @@ core::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& optio
   if (!store.ok()) return store.status();
   self->store_ = std::move(*store);
 
-  wire::DoorReader reader;
+  session::DoorReader reader;
   if (options.ocr) {
     ocr::DoorOcrOptions ocr_options;
     ocr_options.tessdata_dir = options.tessdata_dir;
@@ -65,10 +65,10 @@ core::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& optio
       std::shared_ptr<ocr::DoorOcr> shared(std::move(*engine));
       self->ocr_ = shared;
       self->ocr_available_ = true;
-      reader = [shared](std::string_view image) -> core::StatusOr<std::vector<wire::ReadText>> {
+      reader = [shared](std::string_view image) -> core::StatusOr<std::vector<session::ReadText>> {
         auto result = shared->Read(image);
         if (!result.ok()) return result.status();
-        std::vector<wire::ReadText> texts;
+        std::vector<session::ReadText> texts;
         for (const auto& c : result->candidates) texts.push_back({c.text, c.confidence});
         return texts;
       };
@@ -77,14 +77,16 @@ core::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& optio
     }
   }
 
-  self->core_ = std::make_unique<ServiceCore>(options.service, self->store_.get(), reader);
+  self->map_catalog_ = std::make_unique<MapCatalog>(self->store_.get());
+  self->sessions_ = std::make_unique<SessionManager>(options.service, self->store_.get(),
+                                                     self->map_catalog_.get(), reader);
   if (options.demo_map) {
     auto existing = self->store_->ListBuildings();
     if (!existing.ok()) return existing.status();
     if (existing->empty()) {
       const std::string demo(reinterpret_cast<const char*>(kDemoCampusGeoJson),
                              kDemoCampusGeoJson_size);
-      auto imported = self->core_->ImportMap(demo);
+      auto imported = self->map_catalog_->Import(demo);
       if (!imported.ok()) {
         return core::FailedPrecondition("importing the demo map: " + imported.status().message());
       }
@@ -92,11 +94,11 @@ core::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& optio
                 imported->building_ids_size(), imported->doors());
     }
   }
-  if (auto s = self->core_->LoadMap(); !s.ok()) return s;
+  if (auto s = self->map_catalog_->Load(); !s.ok()) return s;
 
-  self->navigation_ = std::make_unique<NavigationService>(self->core_.get());
-  self->tracks_ = std::make_unique<TracksService>(self->core_.get());
-  self->maps_ = std::make_unique<MapsService>(self->core_.get());
+  self->navigation_ = std::make_unique<NavigationService>(self->sessions_.get());
+  self->tracks_ = std::make_unique<TracksService>(self->sessions_.get());
+  self->maps_ = std::make_unique<MapsService>(self->sessions_.get(), self->map_catalog_.get());
 
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
@@ -120,10 +122,10 @@ void Server::Shutdown() {
   if (shut_down_ || server_ == nullptr) return;
   shut_down_ = true;
   server_->GetHealthCheckService()->SetServingStatus(false);
-  core_->BeginDrain();
+  sessions_->BeginDrain();
   server_->Shutdown(std::chrono::system_clock::now() + options_.shutdown_grace);
   server_->Wait();
-  core_->SaveAndDropAll();
+  sessions_->SaveAndDropAll();
 }
 
 void Server::Wait() {

@@ -57,14 +57,15 @@ class Server {
   void Shutdown();
   void Wait();
 
-  ServiceCore& core() { return *core_; }
+  SessionManager& sessions() { return *sessions_; }
   bool ocr_available() const { return ocr_available_; }
 
  private:
   Server() = default;
   ServerOptions options_;
   std::unique_ptr<storage::Store> store_;
-  std::unique_ptr<ServiceCore> core_;
+  std::unique_ptr<MapCatalog> map_catalog_;
+  std::unique_ptr<SessionManager> sessions_;
   std::unique_ptr<NavigationService> navigation_;
   std::unique_ptr<TracksService> tracks_;
   std::unique_ptr<MapsService> maps_;

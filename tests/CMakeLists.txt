@@ -35,3 +35,8 @@ if(SEAMNAV_BUILD_SERVER)
   include(service.cmake)
   include(simulate.cmake)
 endif()
+
+# The include side of the layering (cmake/CheckLayering.cmake); the link side
+# is checked when CMake configures (seamnav_check_links).
+add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -P
+                               ${PROJECT_SOURCE_DIR}/cmake/CheckLayering.cmake)

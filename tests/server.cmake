@@ -1,3 +1,5 @@
 seamnav_test(server_test SOURCES server/server_test.cc LIBS seamnav_server seamnav_proto)
 target_compile_definitions(server_test PRIVATE SEAMNAV_SERVER_BIN="$<TARGET_FILE:seamnav-server>")
 add_dependencies(server_test seamnav-server)
+# The session layer alone (no gRPC): a real SQLite file, plain stream objects.
+seamnav_test(session_manager_test SOURCES server/session_manager_test.cc LIBS seamnav_sessions)

@@ -2,7 +2,7 @@
 # tracks). The only target that links SQLite.
 find_package(SQLite3 REQUIRED)
 
-add_library(seamnav_storage STATIC sqlite.cc schema.cc tables.cc store.cc)
+add_library(seamnav_storage STATIC sqlite.cc schema.cc tables.cc store.cc sqlite_store.cc)
 target_include_directories(seamnav_storage PUBLIC ${PROJECT_SOURCE_DIR})
 # The core modules the records use (Building, MagCalibration, Status).
 target_link_libraries(seamnav_storage

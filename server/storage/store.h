@@ -1,6 +1,7 @@
 // seamnav's persistent store: indoor maps, per-device calibration, sessions,
-// their raw sensor batches and estimated tracks, in one SQLite file (schema
-// and units: schema.h, schema.cc, records.h).
+// their raw sensor batches and estimated tracks. `Store` is the interface;
+// SqliteStore (sqlite_store.h) keeps them in one SQLite file (schema and
+// units: schema.h, schema.cc, records.h).
 //
 // Threads. A Store is thread-safe: every method may be called from any
 // thread concurrently.
@@ -35,19 +36,14 @@
 // corrupt file. Messages name the table and operation and carry SQLite's text.
 #pragma once
 
-#include <atomic>
 #include <chrono>
-#include <condition_variable>
 #include <cstddef>
 #include <cstdint>
-#include <deque>
 #include <functional>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <string_view>
-#include <thread>
 #include <vector>
 
 #include "core/map/indoor_map.h"
@@ -55,8 +51,6 @@
 #include "server/storage/records.h"
 
 namespace seamnav::storage {
-
-class Database;
 
 // Called once with the outcome of a queued write (see the file comment).
 using Callback = std::function<void(core::Status)>;
@@ -105,52 +99,60 @@ struct StoreStats {
   size_t queued = 0;             // operations waiting now
 };
 
+// The store's interface: what the service needs from persistence, whatever
+// the database behind it. Store::Open picks the implementation (SQLite for
+// a file path or ":memory:"). Every implementation keeps the contract of the
+// file comment: thread-safe; reads on the calling thread; writes queued,
+// applied in queue order and grouped into transactions; `done` once per
+// write, after its commit, never inline in the queuing call.
 class Store {
  public:
-  // Opens (creating and migrating) the database and starts the writer
-  // thread. INVALID_ARGUMENT for bad options; the SQLite error otherwise.
+  // Opens (creating and migrating) the database named by options.path.
+  // INVALID_ARGUMENT for bad options; the database's error otherwise.
   static core::StatusOr<std::unique_ptr<Store>> Open(const StoreOptions& options);
 
+  Store() = default;
   Store(const Store&) = delete;
   Store& operator=(const Store&) = delete;
-  // Applies everything still queued (calling its callbacks), stops the
-  // writer and closes the connections. No method may be called concurrently
-  // with or after the destructor.
-  ~Store();
+  // Applies everything still queued (calling its callbacks) and closes. No
+  // method may be called concurrently with or after the destructor.
+  virtual ~Store() = default;
 
   // ---- Reads (blocking, on the calling thread) -----------------------------
 
   // NOT_FOUND if absent.
-  core::StatusOr<SessionRecord> LoadSession(std::string_view session_id) const;
+  virtual core::StatusOr<SessionRecord> LoadSession(std::string_view session_id) const = 0;
   // Newest first; see SessionFilter.
-  core::StatusOr<std::vector<SessionRecord>> ListSessions(const SessionFilter& filter) const;
+  virtual core::StatusOr<std::vector<SessionRecord>> ListSessions(
+      const SessionFilter& filter) const = 0;
   // Raw batches with sequence > after_sequence in sequence order, at most
   // `limit` (0 = all). NOT_FOUND for an unknown session.
-  core::StatusOr<std::vector<BatchRow>> LoadBatches(std::string_view session_id,
-                                                    int64_t after_sequence = 0,
-                                                    size_t limit = 0) const;
+  virtual core::StatusOr<std::vector<BatchRow>> LoadBatches(std::string_view session_id,
+                                                            int64_t after_sequence = 0,
+                                                            size_t limit = 0) const = 0;
   // Track points with t_ns in [t_from_ns, t_to_ns) (a missing bound is
   // open), in seq order, seq and batch_sequence filled. NOT_FOUND for an
   // unknown session.
-  core::StatusOr<std::vector<TrackPointRow>> LoadTrack(
+  virtual core::StatusOr<std::vector<TrackPointRow>> LoadTrack(
       std::string_view session_id, std::optional<int64_t> t_from_ns = std::nullopt,
-      std::optional<int64_t> t_to_ns = std::nullopt) const;
+      std::optional<int64_t> t_to_ns = std::nullopt) const = 0;
   // nullopt when the device has no row.
-  core::StatusOr<std::optional<DeviceRecord>> LoadDevice(std::string_view device_id) const;
+  virtual core::StatusOr<std::optional<DeviceRecord>> LoadDevice(
+      std::string_view device_id) const = 0;
   // Every building, id ascending (e.g. to build the core::map::Map at
   // start). source_geojson only when asked for (it can be large).
-  core::StatusOr<std::vector<StoredBuilding>> LoadBuildings(
-      bool include_source_geojson = false) const;
+  virtual core::StatusOr<std::vector<StoredBuilding>> LoadBuildings(
+      bool include_source_geojson = false) const = 0;
   // One building with its source GeoJSON; NOT_FOUND if absent.
-  core::StatusOr<StoredBuilding> LoadBuilding(std::string_view building_id) const;
+  virtual core::StatusOr<StoredBuilding> LoadBuilding(std::string_view building_id) const = 0;
   // Id, name, origin and element counts of every building, id ascending.
-  core::StatusOr<std::vector<BuildingSummary>> ListBuildings() const;
+  virtual core::StatusOr<std::vector<BuildingSummary>> ListBuildings() const = 0;
 
   // ---- Writes (queued; `done` as in the file comment; may be empty) --------
 
   // Inserts the session (see SessionRecord for the fields it takes).
   // FAILED_PRECONDITION if the id exists.
-  void CreateSession(SessionRecord session, Callback done);
+  virtual void CreateSession(SessionRecord session, Callback done) = 0;
   // Atomically: the raw batch, its points (seq continuing from the session's
   // point_count) and the session's last_sequence = sequence, point_count,
   // first_t_ns (if unset) and last_t_ns = last_t_ns. A sequence <= the
@@ -159,21 +161,22 @@ class Store {
   // thread, in sequence order (writes apply in queue order). NOT_FOUND for an
   // unknown session, FAILED_PRECONDITION for a closed one. first_t_ns <=
   // last_t_ns; lat/lon finite when present.
-  void AppendBatch(std::string session_id, int64_t sequence, std::string payload,
-                   std::vector<TrackPointRow> points, int64_t first_t_ns, int64_t last_t_ns,
-                   Callback done);
+  virtual void AppendBatch(std::string session_id, int64_t sequence, std::string payload,
+                           std::vector<TrackPointRow> points, int64_t first_t_ns, int64_t last_t_ns,
+                           Callback done) = 0;
   // Sets closed_unix_ms (closing again keeps the first time). A closed
   // session takes no more batches. NOT_FOUND for an unknown session.
-  void CloseSession(std::string session_id, int64_t closed_unix_ms, Callback done);
+  virtual void CloseSession(std::string session_id, int64_t closed_unix_ms, Callback done) = 0;
   // Inserts or replaces the device's row.
-  void SaveDevice(DeviceRecord device, Callback done);
+  virtual void SaveDevice(DeviceRecord device, Callback done) = 0;
   // Validates (core::map::ValidateMap) and inserts the building, replacing
   // one with the same id (all its levels, rooms, doors and corridors).
   // imported_unix_ms is the store's clock at the call.
-  void SaveBuilding(core::map::Building building, std::string source_geojson, Callback done);
+  virtual void SaveBuilding(core::map::Building building, std::string source_geojson,
+                            Callback done) = 0;
 
   // Synchronous forms: queue, then wait for the callback's status. For
-  // tests and tools; not on the writer thread (FAILED_PRECONDITION there).
+  // tests and tools; not from a write callback (FAILED_PRECONDITION there).
   core::Status CreateSessionSync(SessionRecord session);
   core::Status AppendBatchSync(std::string session_id, int64_t sequence, std::string payload,
                                std::vector<TrackPointRow> points, int64_t first_t_ns,
@@ -183,64 +186,19 @@ class Store {
   core::Status SaveBuildingSync(core::map::Building building, std::string source_geojson);
 
   // Waits until every write queued before the call has committed (or failed)
-  // and its callback returned. FAILED_PRECONDITION on the writer thread.
-  core::Status Flush();
+  // and its callback returned. FAILED_PRECONDITION from a write callback.
+  virtual core::Status Flush() = 0;
 
-  StoreStats stats() const;
-  const StoreOptions& options() const { return options_; }
+  virtual StoreStats stats() const = 0;
+  virtual const StoreOptions& options() const = 0;
+
+ protected:
+  // True on the thread that runs the write callbacks (where waiting for a
+  // write would wait for itself).
+  virtual bool OnCallbackThread() const = 0;
 
  private:
-  struct Connection;
-  class ReadPool;
-  // A queued write.
-  struct Op {
-    size_t rows = 1;
-    core::Status precheck;  // not OK: reported as is, nothing is applied
-    std::function<core::Status(Database&)> apply;
-    Callback done;
-  };
-
-  explicit Store(const StoreOptions& options);
-
-  int64_t NowUnixMs() const;
-  bool OnWriterThread() const;
-  void Enqueue(Op op);
   core::Status Wait(const std::function<void(Callback)>& submit);
-  void WriterLoop();
-  // Runs one write transaction over ops taken from the queue (at least one);
-  // fills `ops` and their outcomes, callbacks not yet called.
-  void RunTransaction(std::vector<Op>& ops, std::vector<core::Status>& results);
-  // The next queued op if it still belongs in the transaction being built.
-  bool TakeNext(Op& op, size_t rows_so_far, std::chrono::steady_clock::time_point deadline,
-                bool first);
-  core::Status ApplyInSavepoint(Database& db, Op& op);
-  core::Status ApplyAlone(Database& db, Op& op);
-
-  // Runs fn(Database&) -> StatusOr<T> in a read snapshot on a pooled connection.
-  template <typename T, typename Fn>
-  core::StatusOr<T> Read(Fn&& fn) const;
-
-  StoreOptions options_;
-  std::unique_ptr<Connection> writer_;
-  std::unique_ptr<ReadPool> readers_;
-
-  mutable std::mutex queue_mu_;
-  std::condition_variable queue_cv_;  // writer: work or stop
-  std::condition_variable done_cv_;   // Flush: progress
-  std::deque<Op> queue_;
-  uint64_t enqueued_count_ = 0;   // ops ever queued
-  uint64_t completed_count_ = 0;  // ops ever reported (they complete in queue order)
-  bool stop_ = false;
-
-  std::thread writer_thread_;
-  std::atomic<std::thread::id> writer_thread_id_;
-
-  std::atomic<uint64_t> stat_transactions_{0};
-  std::atomic<uint64_t> stat_ops_ok_{0};
-  std::atomic<uint64_t> stat_ops_failed_{0};
-  std::atomic<uint64_t> stat_rows_{0};
-  std::atomic<uint64_t> stat_max_ops_{0};
-  std::atomic<uint64_t> stat_retried_{0};
 };
 
 }  // namespace seamnav::storage

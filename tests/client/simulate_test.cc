@@ -3,7 +3,7 @@
 // Integration: every demo route is streamed through a real seamnav-server
 // process (loopback gRPC, its own SQLite file); the live track must equal the
 // offline replay of the recording made at the same time (the same batches
-// through wire::SessionEngine, the demo campus map resolving the door start),
+// through session::SessionEngine, the demo campus map resolving the door start),
 // point for point and in the exported CSV; its figures must equal, within 1%,
 // those of the same walk run straight through core::Navigator in process; and
 // its accuracy must be sane.
@@ -27,7 +27,7 @@
 #include "client/track_csv.h"
 #include "core/navigator.h"
 #include "proto/wire/convert.h"
-#include "proto/wire/session_engine.h"
+#include "session/session_engine.h"
 #include "mapformats/map_geojson.h"
 #include "tests/util/files.h"
 #include "tests/util/server_process.h"
@@ -86,8 +86,8 @@ client::Evaluation DirectEvaluation(const std::string& route, uint64_t seed) {
   v1::OpenSession open;
   open.set_device_id("direct");
   open.set_fresh_device(true);
-  wire::SessionParams params;
-  EXPECT_TRUE(wire::ParamsFromOpen(open, &params).ok());
+  session::SessionParams params;
+  EXPECT_TRUE(session::ParamsFromOpen(open, &params).ok());
   auto nav = core::Navigator::Create(params.navigator);
   EXPECT_TRUE(nav.ok()) << nav.status().ToString();
   if (!nav.ok()) return none;
@@ -101,7 +101,7 @@ client::Evaluation DirectEvaluation(const std::string& route, uint64_t seed) {
     auto pose = DemoMap()->StartPoseFromText(q);
     EXPECT_TRUE(pose.ok()) << pose.status().ToString();
     if (!pose.ok()) return none;
-    start = wire::DoorStartPose(*pose, params.door_start_accuracy_m);
+    start = session::DoorStartPose(*pose, params.door_start_accuracy_m);
   } else {
     const sim::GroundTruth g0 = simulator->TruthAt(simulator->start_t_ns());
     start.lat_deg = g0.lat_deg;

@@ -14,7 +14,7 @@
 #include "client/remote.h"
 #include "client/replay.h"
 #include "client/sim_batches.h"
-#include "proto/wire/session_engine.h"
+#include "session/session_engine.h"
 #include "tests/util/server_process.h"
 #include "tests/util/test_data.h"
 #include "tests/util/track_points.h"
@@ -46,9 +46,9 @@ const client::SimulatedWalk& Walk() {
 // The same batches through a local engine with the server's defaults.
 std::vector<v1::TrackPoint> LocalTrack(const client::SimulatedWalk& walk,
                                        const v1::OpenSession& open) {
-  wire::SessionParams params;
-  EXPECT_TRUE(wire::ParamsFromOpen(open, &params).ok());
-  auto engine = wire::SessionEngine::Create(std::move(params));
+  session::SessionParams params;
+  EXPECT_TRUE(session::ParamsFromOpen(open, &params).ok());
+  auto engine = session::SessionEngine::Create(std::move(params));
   EXPECT_TRUE(engine.ok());
   std::vector<v1::TrackPoint> points;
   for (const auto& b : walk.batches) {
@@ -263,8 +263,8 @@ TEST(SessionEngine, CoordinatesOutOfRangeAreRefusedByField) {
                         Case{32.0, 180.5, "start.lon_deg"}, Case{95.0, 118.0, "start.lat_deg"},
                         Case{32.0, 180.0, nullptr}, Case{-90.0, -180.0, nullptr}}) {
     SCOPED_TRACE(std::to_string(c.lat) + ", " + std::to_string(c.lon));
-    wire::SessionParams params;
-    const core::Status s = wire::ParamsFromOpen(open_at(c.lat, c.lon), &params);
+    session::SessionParams params;
+    const core::Status s = session::ParamsFromOpen(open_at(c.lat, c.lon), &params);
     if (c.field == nullptr) {
       EXPECT_TRUE(s.ok()) << s.ToString();
       ASSERT_TRUE(params.start.has_value());
@@ -277,9 +277,9 @@ TEST(SessionEngine, CoordinatesOutOfRangeAreRefusedByField) {
   }
 
   // An anchor in a batch: the batch is refused, naming the anchor.
-  wire::SessionParams params;
-  ASSERT_TRUE(wire::ParamsFromOpen(open_at(32.0, 118.8), &params).ok());
-  auto engine = wire::SessionEngine::Create(std::move(params));
+  session::SessionParams params;
+  ASSERT_TRUE(session::ParamsFromOpen(open_at(32.0, 118.8), &params).ok());
+  auto engine = session::SessionEngine::Create(std::move(params));
   ASSERT_TRUE(engine.ok()) << engine.status().ToString();
   v1::StartFix fix;
   fix.set_lat_deg(32.0);

@@ -1,11 +1,19 @@
-#include "proto/wire/session_engine.h"
+#include "session/session_engine.h"
 
 #include <algorithm>
 #include <cmath>
 
 #include "proto/wire/convert.h"
 
-namespace seamnav::wire {
+namespace seamnav::session {
+
+using wire::ApplyOverrides;
+using wire::DecodedBatch;
+using wire::FromProto;
+using wire::Sample;
+using wire::SampleTimeNs;
+using wire::ToEvidence;
+using wire::ToTrackPoint;
 
 core::Status ParamsFromOpen(const v1::OpenSession& open, SessionParams* params) {
   if (open.device_id().empty() || open.device_id().size() > 128) {
@@ -211,4 +219,4 @@ core::Status SessionEngine::Apply(const v1::SensorBatch& batch, v1::BatchUpdate*
   return core::Status::Ok();
 }
 
-}  // namespace seamnav::wire
+}  // namespace seamnav::session

@@ -24,7 +24,7 @@
 #include "proto/wire/batch_codec.h"
 #include "seamnav/v1/navigation.pb.h"
 
-namespace seamnav::wire {
+namespace seamnav::session {
 
 // Text read from a door image, candidates best first, confidence in [0, 1].
 struct ReadText {
@@ -35,7 +35,7 @@ using DoorReader = std::function<core::StatusOr<std::vector<ReadText>>(std::stri
 
 struct SessionParams {
   core::NavigatorOptions navigator;  // defaults with the session's overrides applied
-  DecodeLimits limits;
+  wire::DecodeLimits limits;
   std::optional<core::StartPose> start;
   std::optional<std::string> building_id;  // door lookup hint
   // What the device learned in earlier sessions.
@@ -81,15 +81,15 @@ class SessionEngine {
  private:
   explicit SessionEngine(SessionParams params);
   void ResolveDoor(const v1::DoorObservation& door, v1::DoorMatch* match);
-  void Feed(const Sample& s);
+  void Feed(const wire::Sample& s);
 
   SessionParams params_;
   std::unique_ptr<core::Navigator> navigator_;
-  BatchDecoder decoder_;
+  wire::BatchDecoder decoder_;
   v1::TrackPoint latest_;
   bool have_latest_ = false;
   bool ended_ = false;
   int64_t last_t_ns_ = 0;
 };
 
-}  // namespace seamnav::wire
+}  // namespace seamnav::session

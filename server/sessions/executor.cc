@@ -1,4 +1,4 @@
-#include "server/executor.h"
+#include "server/sessions/executor.h"
 
 namespace seamnav::server {
 

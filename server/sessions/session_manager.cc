@@ -1,0 +1,510 @@
+#include "server/sessions/session_manager.h"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <random>
+#include <sstream>
+#include <vector>
+
+#include "server/sessions/canonical_code.h"
+#include "server/sessions/tracks.h"
+
+namespace seamnav::server {
+
+using Clock = std::chrono::steady_clock;
+
+// ------------------------------------------------------------------ helpers
+
+namespace {
+
+std::shared_ptr<spdlog::logger> Log() {
+  static auto logger = [] {
+    auto l = spdlog::get("service");
+    if (!l) l = spdlog::default_logger()->clone("service");
+    return l;
+  }();
+  return logger;
+}
+
+// The device state a session starts from, stored with the session so that a
+// rebuild starts from the same state: "key=value" lines.
+struct InitialState {
+  std::optional<std::string> mag_calibration;
+  std::optional<double> step_length_m;
+  double step_length_confidence = 0.0;
+
+  std::string Encode() const {
+    std::string out;
+    if (mag_calibration) out += "mag_calibration=" + *mag_calibration + "\n";
+    if (step_length_m) {
+      char buf[96];
+      std::snprintf(buf, sizeof buf, "step_length_m=%.17g\nstep_length_confidence=%.17g\n",
+                    *step_length_m, step_length_confidence);
+      out += buf;
+    }
+    return out;
+  }
+  static InitialState Decode(const std::string& text) {
+    InitialState s;
+    std::istringstream in(text);
+    std::string line;
+    while (std::getline(in, line)) {
+      const auto eq = line.find('=');
+      if (eq == std::string::npos) continue;
+      const std::string key = line.substr(0, eq), value = line.substr(eq + 1);
+      if (key == "mag_calibration") s.mag_calibration = value;
+      if (key == "step_length_m") s.step_length_m = std::strtod(value.c_str(), nullptr);
+      if (key == "step_length_confidence") {
+        s.step_length_confidence = std::strtod(value.c_str(), nullptr);
+      }
+    }
+    return s;
+  }
+};
+
+// The sample-time span a batch covered, for the sessions table: from the
+// engine's last sample before it (or the batch's t0) to its last sample.
+std::pair<int64_t, int64_t> BatchSpan(int64_t before_ns, int64_t t0_ns, int64_t last_ns) {
+  const int64_t first = std::min(before_ns == 0 ? t0_ns : before_ns, last_ns);
+  return {first, std::max(first, last_ns)};
+}
+
+}  // namespace
+
+std::string NewSessionId() {
+  static std::mutex mu;
+  static std::mt19937_64 rng{std::random_device{}()};
+  std::lock_guard<std::mutex> lock(mu);
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%016llx%016llx", static_cast<unsigned long long>(rng()),
+                static_cast<unsigned long long>(rng()));
+  return buf;
+}
+
+int64_t NowUnixMs() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+core::Status ServiceOptions::Validate() const {
+  if (workers < 1 || workers > 256) return core::InvalidArgument("workers must be in [1, 256]");
+  if (max_sessions < 1) return core::InvalidArgument("max_sessions must be >= 1");
+  if (max_inflight_batches < 1 || max_inflight_batches > 1024) {
+    return core::InvalidArgument("max_inflight_batches must be in [1, 1024]");
+  }
+  if (idle_timeout.count() < 1) return core::InvalidArgument("idle_timeout must be >= 1 s");
+  if (track_chunk_points < 1) return core::InvalidArgument("track_chunk_points must be >= 1");
+  if (auto s = navigator.Validate(); !s.ok())
+    return core::InvalidArgument("navigator: " + s.message());
+  if (auto s = limits.Validate(); !s.ok()) return core::InvalidArgument("limits: " + s.message());
+  return core::Status::Ok();
+}
+
+// ------------------------------------------------------------ live sessions
+
+class LiveSession {
+ public:
+  std::string id;
+  v1::OpenSession open;
+
+  std::mutex mu;  // guards everything below
+  std::unique_ptr<session::SessionEngine> engine;
+  uint64_t applied_seq = 0;  // applied to the engine and queued to the store
+  uint64_t durable_seq = 0;  // committed
+  bool broken = false;       // a write failed after apply: rebuild from storage
+  bool closed = false;
+  std::weak_ptr<StreamOwner> stream;
+  Clock::time_point last_activity = Clock::now();
+};
+
+// ------------------------------------------------------------ the manager
+
+SessionManager::SessionManager(const ServiceOptions& options, storage::Store* store,
+                               MapCatalog* maps, session::DoorReader door_reader)
+    : options_(options),
+      store_(store),
+      maps_(maps),
+      door_reader_(std::move(door_reader)),
+      pool_(std::make_unique<ThreadPool>(options.workers)),
+      timer_(std::make_unique<Timer>()) {
+  timer_->After(std::chrono::seconds(1), [this] { Reap(); });
+}
+
+SessionManager::~SessionManager() {
+  stopping_ = true;
+  timer_.reset();  // joins: no Reap runs any more
+  pool_.reset();   // finishes the queued work while the sessions still exist
+}
+
+int SessionManager::live_sessions() const {
+  std::lock_guard<std::mutex> lock(sessions_mu_);
+  return static_cast<int>(sessions_.size());
+}
+
+void SessionManager::BeginDrain() { draining_ = true; }
+
+void SessionManager::SaveAndDropAll() {
+  std::map<std::string, std::shared_ptr<LiveSession>> sessions;
+  {
+    std::lock_guard<std::mutex> lock(sessions_mu_);
+    sessions.swap(sessions_);
+  }
+  for (auto& [id, s] : sessions) {
+    std::lock_guard<std::mutex> lock(s->mu);
+    SaveDevice(*s);
+  }
+  (void)store_->Flush();
+}
+
+void SessionManager::SaveDevice(LiveSession& session) {
+  // Precondition: session.mu held.
+  if (session.engine == nullptr || session.broken || session.open.fresh_device()) return;
+  storage::DeviceRecord device;
+  device.device_id = session.open.device_id();
+  if (auto text = session.engine->ExportMagCalibration()) {
+    auto cal = core::calib::MagCalibration::Import(*text);
+    if (cal.ok()) device.mag_calibration = *cal;
+  }
+  if (session.engine->step_length_confidence() > 0) {
+    device.step_length_m = session.engine->step_length_m();
+    device.step_length_confidence = session.engine->step_length_confidence();
+  }
+  if (!device.mag_calibration && !device.step_length_m) return;
+  store_->SaveDevice(std::move(device), nullptr);
+}
+
+core::StatusOr<session::SessionParams> SessionManager::ParamsFor(
+    const v1::OpenSession& open, const std::string& initial_state) const {
+  session::SessionParams params;
+  params.navigator = options_.navigator;
+  params.limits = options_.limits;
+  if (auto s = session::ParamsFromOpen(open, &params); !s.ok()) return s;
+  const InitialState state = InitialState::Decode(initial_state);
+  params.mag_calibration = state.mag_calibration;
+  params.step_length_m = state.step_length_m;
+  params.step_length_confidence = state.step_length_confidence;
+  params.map = maps_->map();
+  params.door_reader = door_reader_;
+  return params;
+}
+
+core::Status SessionManager::Open(const v1::OpenSession& open,
+                                  const std::shared_ptr<StreamOwner>& stream,
+                                  std::shared_ptr<LiveSession>* out, v1::SessionOpened* reply) {
+  if (draining_) return core::Unavailable("the server is shutting down");
+  if (live_sessions() >= options_.max_sessions) {
+    return core::ResourceExhausted("session limit reached (" +
+                                   std::to_string(options_.max_sessions) + " live sessions)");
+  }
+  InitialState state;
+  if (!open.device_id().empty() && !open.fresh_device()) {
+    auto device = store_->LoadDevice(open.device_id());
+    if (!device.ok()) return device.status();
+    if (*device) {
+      const auto& d = **device;
+      if (d.mag_calibration) state.mag_calibration = d.mag_calibration->Export();
+      if (d.step_length_m) {
+        state.step_length_m = d.step_length_m;
+        state.step_length_confidence = d.step_length_confidence.value_or(0.0);
+      }
+    }
+  }
+  const std::string initial_state = state.Encode();
+  auto params = ParamsFor(open, initial_state);
+  if (!params.ok()) return params.status();
+  auto engine = session::SessionEngine::Create(std::move(*params));
+  if (!engine.ok()) return engine.status();
+
+  auto live = std::make_shared<LiveSession>();
+  live->id = NewSessionId();
+  live->open = open;
+  live->engine = std::move(*engine);
+  live->stream = stream;
+
+  storage::SessionRecord record;
+  record.session_id = live->id;
+  record.device_id = open.device_id();
+  if (open.has_building_id()) record.building_id = open.building_id();
+  record.open_request = open.SerializeAsString();
+  record.initial_state = initial_state;
+  if (auto s = store_->CreateSessionSync(std::move(record)); !s.ok()) return s;
+  {
+    std::lock_guard<std::mutex> lock(sessions_mu_);
+    sessions_[live->id] = live;
+  }
+  counters_.sessions_opened++;
+  reply->set_session_id(live->id);
+  reply->set_resumed(false);
+  reply->set_last_sequence(0);
+  reply->set_mag_calibration(state.mag_calibration ? "stored" : "none");
+  if (state.step_length_m) reply->set_step_length_m(*state.step_length_m);
+  reply->set_building_id(open.building_id());
+  *out = std::move(live);
+  return core::Status::Ok();
+}
+
+core::StatusOr<std::unique_ptr<session::SessionEngine>> SessionManager::Rebuild(
+    const storage::SessionRecord& record, const v1::NavigatorOverrides* overrides,
+    const BatchFn& on_batch, int64_t* batches) {
+  v1::OpenSession open;
+  if (!open.ParseFromString(record.open_request)) {
+    return core::Status(core::StatusCode::kDataLoss,
+                        "sessions: open request of " + record.session_id + " does not parse");
+  }
+  if (overrides != nullptr) *open.mutable_options() = *overrides;
+  auto params = ParamsFor(open, record.initial_state);
+  if (!params.ok()) return params.status();
+  auto engine = session::SessionEngine::Create(std::move(*params));
+  if (!engine.ok()) return engine.status();
+  // In pages, so a long session does not hold every raw batch at once.
+  int64_t after = 0;
+  int64_t count = 0;
+  while (true) {
+    auto rows = store_->LoadBatches(record.session_id, after, 256);
+    if (!rows.ok()) return rows.status();
+    if (rows->empty()) break;
+    for (auto& row : *rows) {
+      v1::SensorBatch batch;
+      if (!batch.ParseFromString(row.payload)) {
+        return core::Status(core::StatusCode::kDataLoss, "raw_batches: batch " +
+                                                             std::to_string(row.sequence) + " of " +
+                                                             record.session_id + " does not parse");
+      }
+      v1::BatchUpdate update;
+      const int64_t before = (*engine)->last_t_ns();
+      if (auto s = (*engine)->Apply(batch, &update); !s.ok()) {
+        // Stored batches were accepted once; refusing now means the options
+        // changed the limits. Report it rather than silently skip.
+        return core::FailedPrecondition("batch " + std::to_string(row.sequence) +
+                                        " is refused now: " + s.message());
+      }
+      after = row.sequence;
+      if (on_batch) {
+        const auto [first, last] = BatchSpan(before, batch.t0_ns(), (*engine)->last_t_ns());
+        on_batch(row, update, first, last);
+      }
+      ++count;
+    }
+  }
+  if (batches != nullptr) *batches = count;
+  return std::move(*engine);
+}
+
+core::Status SessionManager::Resume(const v1::ResumeSession& resume,
+                                    const std::shared_ptr<StreamOwner>& stream,
+                                    std::shared_ptr<LiveSession>* out, v1::SessionOpened* reply) {
+  if (draining_) return core::Unavailable("the server is shutting down");
+  if (resume.session_id().empty()) {
+    return core::InvalidArgument("resume.session_id must not be empty");
+  }
+  std::shared_ptr<LiveSession> live;
+  {
+    std::lock_guard<std::mutex> lock(sessions_mu_);
+    auto it = sessions_.find(resume.session_id());
+    if (it != sessions_.end()) live = it->second;
+  }
+  if (live) {
+    {
+      // From here on the previous stream applies nothing more...
+      std::lock_guard<std::mutex> lock(live->mu);
+      if (auto old = live->stream.lock(); old && old.get() != stream.get()) {
+        old->Abort(core::Aborted("session resumed on another stream"));
+      }
+      live->stream = stream;
+    }
+    // ...and what it applied commits now, so last_sequence is exact.
+    (void)store_->Flush();
+    std::lock_guard<std::mutex> lock(live->mu);
+    if (live->closed) {
+      return core::FailedPrecondition("session " + live->id +
+                                      " ended (end_of_walk); open a new one");
+    }
+    if (live->broken) live->engine.reset();
+    if (live->engine != nullptr) {
+      live->last_activity = Clock::now();
+      counters_.sessions_resumed++;
+      reply->set_session_id(live->id);
+      reply->set_resumed(true);
+      reply->set_last_sequence(live->durable_seq);
+      reply->set_building_id(live->open.building_id());
+      *out = live;
+      return core::Status::Ok();
+    }
+  }
+  // Not in memory (restart, eviction, or a failed write): rebuild from storage.
+  auto record = store_->LoadSession(resume.session_id());
+  if (!record.ok()) return record.status();
+  if (record->closed_unix_ms) {
+    return core::FailedPrecondition("session " + record->session_id +
+                                    " ended (end_of_walk); open a new one");
+  }
+  if (!live && live_sessions() >= options_.max_sessions) {
+    return core::ResourceExhausted("session limit reached (" +
+                                   std::to_string(options_.max_sessions) + " live sessions)");
+  }
+  int64_t batches = 0;
+  auto engine = Rebuild(*record, nullptr, {}, &batches);
+  if (!engine.ok()) return engine.status();
+  auto fresh = std::make_shared<LiveSession>();
+  fresh->id = record->session_id;
+  (void)fresh->open.ParseFromString(record->open_request);
+  fresh->engine = std::move(*engine);
+  fresh->applied_seq = fresh->durable_seq = static_cast<uint64_t>(record->last_sequence);
+  fresh->stream = stream;
+  {
+    std::lock_guard<std::mutex> lock(sessions_mu_);
+    sessions_[fresh->id] = fresh;  // replaces a broken one
+  }
+  counters_.sessions_rebuilt++;
+  Log()->info("session {} rebuilt from {} stored batches", fresh->id, batches);
+  reply->set_session_id(fresh->id);
+  reply->set_resumed(true);
+  reply->set_last_sequence(fresh->durable_seq);
+  reply->set_building_id(fresh->open.building_id());
+  *out = std::move(fresh);
+  return core::Status::Ok();
+}
+
+void SessionManager::Detach(const std::shared_ptr<LiveSession>& live, const StreamOwner* stream) {
+  bool drop = false;
+  {
+    std::lock_guard<std::mutex> lock(live->mu);
+    if (live->stream.lock().get() == stream || live->stream.expired()) {
+      live->stream.reset();
+      live->last_activity = Clock::now();
+      SaveDevice(*live);
+      drop = live->closed;
+    }
+  }
+  if (drop) {
+    std::lock_guard<std::mutex> lock(sessions_mu_);
+    auto it = sessions_.find(live->id);
+    if (it != sessions_.end() && it->second == live) sessions_.erase(it);
+  }
+}
+
+void SessionManager::ApplyBatch(const std::shared_ptr<LiveSession>& live, const StreamOwner* stream,
+                                const v1::SensorBatch& batch, BatchDone done) {
+  v1::BatchUpdate update;
+  update.set_sequence(batch.sequence());
+  std::unique_lock<std::mutex> lock(live->mu);
+  if (live->stream.lock().get() != stream) {
+    lock.unlock();
+    done(core::Aborted("session " + live->id + " was resumed on another stream"));
+    return;
+  }
+  live->last_activity = Clock::now();
+  if (live->broken || live->engine == nullptr) {
+    lock.unlock();
+    done(core::Unavailable("session " + live->id + " lost a write; resume it to continue"));
+    return;
+  }
+  auto refuse = [&](core::StatusCode code, const std::string& message) {
+    counters_.refused_batches++;
+    update.mutable_problem()->set_code(CanonicalCode(code));
+    update.mutable_problem()->set_message(message);
+  };
+  const uint64_t seq = batch.sequence();
+  if (seq == 0) {
+    refuse(core::StatusCode::kInvalidArgument, "batch.sequence must be >= 1");
+  } else if (seq <= live->applied_seq) {
+    counters_.duplicates++;
+    update.set_duplicate(true);
+  } else if (seq != live->applied_seq + 1) {
+    refuse(core::StatusCode::kFailedPrecondition, "batch.sequence " + std::to_string(seq) +
+                                                      " leaves a gap: expected " +
+                                                      std::to_string(live->applied_seq + 1));
+  } else if (live->engine->ended()) {
+    refuse(core::StatusCode::kFailedPrecondition, "the walk ended at batch " +
+                                                      std::to_string(live->applied_seq) +
+                                                      " (end_of_walk); open a new session");
+  } else {
+    const int64_t before = live->engine->last_t_ns();
+    core::Status applied = live->engine->Apply(batch, &update);
+    if (!applied.ok()) {
+      update.Clear();
+      update.set_sequence(seq);
+      refuse(applied.code(), applied.message());
+    } else {
+      counters_.batches++;
+      counters_.dropped_samples += update.samples().dropped();
+      live->applied_seq = seq;
+      std::vector<storage::TrackPointRow> rows;
+      rows.reserve(static_cast<size_t>(update.points_size()));
+      for (const auto& p : update.points()) rows.push_back(ToRow(p));
+      const auto [first, last] = BatchSpan(before, batch.t0_ns(), live->engine->last_t_ns());
+      const bool ended = live->engine->ended();
+      // Queued under the session's lock, so batches reach the store in the
+      // order they were applied whichever stream applied them.
+      store_->AppendBatch(live->id, static_cast<int64_t>(seq), batch.SerializeAsString(),
+                          std::move(rows), first, last,
+                          [this, live, seq, ended, done = std::move(done),
+                           update = std::move(update)](core::Status s) mutable {
+                            {
+                              std::lock_guard<std::mutex> l(live->mu);
+                              if (s.ok()) {
+                                live->durable_seq = std::max(live->durable_seq, seq);
+                              } else {
+                                live->broken = true;
+                              }
+                            }
+                            if (!s.ok()) {
+                              Log()->error("session {}: storing batch {} failed: {}", live->id, seq,
+                                           s.ToString());
+                              done(core::Unavailable("storing batch " + std::to_string(seq) +
+                                                     " failed: " + s.message()));
+                              return;
+                            }
+                            if (ended) {
+                              // The walk is over: keep what the device learned, close the session.
+                              pool_->Post([this, live] {
+                                std::lock_guard<std::mutex> l(live->mu);
+                                if (live->closed) return;
+                                live->closed = true;
+                                store_->CloseSession(live->id, NowUnixMs(), nullptr);
+                              });
+                            }
+                            done(std::move(update));
+                          });
+      lock.unlock();
+      return;
+    }
+  }
+  lock.unlock();
+  done(std::move(update));
+}
+
+void SessionManager::Reap() {
+  if (stopping_) return;
+  const auto now = Clock::now();
+  std::vector<std::shared_ptr<LiveSession>> idle;
+  {
+    std::lock_guard<std::mutex> lock(sessions_mu_);
+    for (auto it = sessions_.begin(); it != sessions_.end();) {
+      auto& s = it->second;
+      std::unique_lock<std::mutex> l(s->mu, std::try_to_lock);
+      if (l.owns_lock() && now - s->last_activity > options_.idle_timeout) {
+        idle.push_back(s);
+        it = sessions_.erase(it);
+      } else {
+        ++it;
+      }
+    }
+  }
+  for (auto& s : idle) {
+    std::lock_guard<std::mutex> l(s->mu);
+    if (auto stream = s->stream.lock()) {
+      stream->Abort(core::DeadlineExceeded("session " + s->id + " idle for more than " +
+                                           std::to_string(options_.idle_timeout.count()) + " s"));
+    }
+    SaveDevice(*s);
+    s->engine.reset();
+    counters_.sessions_evicted++;
+  }
+  if (!stopping_) timer_->After(std::chrono::seconds(1), [this] { Reap(); });
+}
+
+}  // namespace seamnav::server

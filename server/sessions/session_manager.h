@@ -1,0 +1,149 @@
+// The service's sessions without the transport: opening, resuming (from
+// memory or rebuilt from storage), applying a batch and making it durable,
+// idle eviction and draining. Speaks core::Status and the API's messages;
+// no gRPC (the gRPC edge, server/navigation_service.cc, converts the status
+// once, with ToGrpcStatus).
+//
+// Threads. Everything here is thread-safe. Batches of one session must come
+// from one thread at a time (the stream's strand); a batch's answer is
+// given once it is committed, from the store's writer thread.
+//
+// Sessions. A live session (engine in memory) is attached to at most one
+// stream (StreamOwner). When its stream ends without end_of_walk the session
+// stays resumable: in memory until idle_timeout, afterwards (or after a
+// restart) rebuilt from its stored raw batches, which gives the same engine
+// state because the engine is deterministic. Sessions past max_sessions are
+// refused with RESOURCE_EXHAUSTED.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include "core/navigator.h"
+#include "core/status.h"
+#include "proto/wire/batch_codec.h"
+#include "seamnav/v1/navigation.pb.h"
+#include "server/sessions/executor.h"
+#include "server/sessions/map_catalog.h"
+#include "server/storage/store.h"
+#include "session/session_engine.h"
+
+namespace seamnav::server {
+
+struct ServiceOptions {
+  int workers = 2;               // navigation pool threads
+  int max_sessions = 10'000;     // live sessions (in memory)
+  int max_inflight_batches = 8;  // per stream
+  std::chrono::seconds idle_timeout{300};
+  core::NavigatorOptions navigator;  // defaults, before per-session overrides
+  wire::DecodeLimits limits;
+  // GetTrack: points per streamed chunk.
+  int track_chunk_points = 2'000;
+
+  core::Status Validate() const;
+};
+
+struct ServiceCounters {
+  std::atomic<int64_t> streams{0};
+  std::atomic<int64_t> batches{0};
+  std::atomic<int64_t> duplicates{0};
+  std::atomic<int64_t> refused_batches{0};
+  std::atomic<int64_t> dropped_samples{0};
+  std::atomic<int64_t> sessions_opened{0};
+  std::atomic<int64_t> sessions_resumed{0};
+  std::atomic<int64_t> sessions_rebuilt{0};
+  std::atomic<int64_t> sessions_evicted{0};
+};
+
+// The stream a live session is attached to, as the session layer sees it.
+class StreamOwner {
+ public:
+  virtual ~StreamOwner() = default;
+  // Ends the stream with `status` after the answers already queued on it
+  // (the session was resumed elsewhere: ABORTED; idle: DEADLINE_EXCEEDED).
+  // Called with the session's lock held: must not call back into the manager.
+  virtual void Abort(const core::Status& status) = 0;
+};
+
+class LiveSession;
+
+// A fresh random session id (32 hex digits).
+std::string NewSessionId();
+// Wall-clock milliseconds since the Unix epoch.
+int64_t NowUnixMs();
+
+class SessionManager {
+ public:
+  SessionManager(const ServiceOptions& options, storage::Store* store, MapCatalog* maps,
+                 session::DoorReader door_reader);
+  ~SessionManager();
+
+  // Stops accepting sessions (UNAVAILABLE).
+  void BeginDrain();
+  bool draining() const { return draining_.load(); }
+  // Saves every live session's device state and drops the sessions.
+  void SaveAndDropAll();
+
+  // Opens a session attached to `stream`; fills *reply.
+  core::Status Open(const v1::OpenSession& open, const std::shared_ptr<StreamOwner>& stream,
+                    std::shared_ptr<LiveSession>* out, v1::SessionOpened* reply);
+  // Attaches a stored or live session to `stream`, aborting the stream it
+  // was attached to; fills *reply (last_sequence: the last durable batch).
+  core::Status Resume(const v1::ResumeSession& resume, const std::shared_ptr<StreamOwner>& stream,
+                      std::shared_ptr<LiveSession>* out, v1::SessionOpened* reply);
+  // The stream is gone: the session stays resumable (or is dropped when it ended).
+  void Detach(const std::shared_ptr<LiveSession>& session, const StreamOwner* stream);
+
+  // Applies one batch that arrived on `stream` and calls `done` exactly once:
+  // inline with the update for a duplicate or a refused batch (the update's
+  // `problem` says why), from the store's writer thread once an applied batch
+  // is committed, or with an error that ends the stream (ABORTED: the
+  // session was resumed on another stream; UNAVAILABLE: a write was lost).
+  using BatchDone = std::function<void(core::StatusOr<v1::BatchUpdate>)>;
+  void ApplyBatch(const std::shared_ptr<LiveSession>& session, const StreamOwner* stream,
+                  const v1::SensorBatch& batch, BatchDone done);
+
+  // Builds the engine of a stored session and runs its batches through it
+  // (resume after a restart, ReprocessSession); on_batch (may be empty) sees
+  // each stored batch with its update and the sample-time span it covered.
+  using BatchFn = std::function<void(storage::BatchRow& row, v1::BatchUpdate& update,
+                                     int64_t first_t_ns, int64_t last_t_ns)>;
+  core::StatusOr<std::unique_ptr<session::SessionEngine>> Rebuild(
+      const storage::SessionRecord& record, const v1::NavigatorOverrides* overrides,
+      const BatchFn& on_batch, int64_t* batches);
+
+  ThreadPool& pool() { return *pool_; }
+  Timer& timer() { return *timer_; }
+  storage::Store& store() { return *store_; }
+  MapCatalog& maps() { return *maps_; }
+  const ServiceOptions& options() const { return options_; }
+  ServiceCounters& counters() { return counters_; }
+  int live_sessions() const;
+
+ private:
+  void Reap();
+  core::StatusOr<session::SessionParams> ParamsFor(const v1::OpenSession& open,
+                                                   const std::string& initial_state) const;
+  void SaveDevice(LiveSession& session);
+
+  ServiceOptions options_;
+  storage::Store* store_;
+  MapCatalog* maps_;
+  session::DoorReader door_reader_;
+  std::unique_ptr<ThreadPool> pool_;
+  std::unique_ptr<Timer> timer_;
+  ServiceCounters counters_;
+  std::atomic<bool> draining_{false};
+  std::atomic<bool> stopping_{false};
+
+  mutable std::mutex sessions_mu_;
+  std::map<std::string, std::shared_ptr<LiveSession>> sessions_;
+};
+
+}  // namespace seamnav::server

@@ -1,0 +1,251 @@
+// The session layer without gRPC: a real SQLite store (a temporary file),
+// the manager, and streams that are plain objects.
+#include "server/sessions/session_manager.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <condition_variable>
+#include <filesystem>
+#include <future>
+#include <mutex>
+#include <vector>
+
+#include "proto/wire/batch_codec.h"
+#include "server/sessions/canonical_code.h"
+#include "server/sessions/map_catalog.h"
+#include "server/storage/store.h"
+
+namespace seamnav::server {
+namespace {
+
+// A stream as the session layer sees it: records why it was aborted.
+class FakeStream final : public StreamOwner {
+ public:
+  void Abort(const core::Status& status) override {
+    std::lock_guard<std::mutex> lock(mu);
+    aborts.push_back(status);
+  }
+  std::vector<core::Status> Aborts() {
+    std::lock_guard<std::mutex> lock(mu);
+    return aborts;
+  }
+
+ private:
+  std::mutex mu;
+  std::vector<core::Status> aborts;
+};
+
+// One second of a phone lying still at 50 Hz.
+v1::SensorBatch StillSecond(uint64_t sequence) {
+  wire::BatchBuilder builder;
+  const int64_t t0 = static_cast<int64_t>(sequence - 1) * 1'000'000'000;
+  for (int i = 0; i < 50; ++i) {
+    const int64_t t = t0 + i * 20'000'000;
+    builder.Add(core::AccelSample{t, Eigen::Vector3d(0, 0, 9.81)});
+    builder.Add(core::GyroSample{t, Eigen::Vector3d::Zero()});
+  }
+  return builder.Take(sequence);
+}
+
+class SessionManagerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("seamnav_session_manager_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+    storage::StoreOptions store_options;
+    store_options.path = (dir_ / "s.db").string();
+    auto store = storage::Store::Open(store_options);
+    ASSERT_TRUE(store.ok()) << store.status().ToString();
+    store_ = std::move(*store);
+    maps_ = std::make_unique<MapCatalog>(store_.get());
+    ASSERT_TRUE(maps_->Load().ok());
+    ServiceOptions options;
+    options.workers = 1;
+    options.max_sessions = 2;
+    manager_ = std::make_unique<SessionManager>(options, store_.get(), maps_.get(), nullptr);
+  }
+  void TearDown() override {
+    manager_.reset();
+    maps_.reset();
+    store_.reset();
+    std::filesystem::remove_all(dir_);
+  }
+
+  std::shared_ptr<LiveSession> Open(const std::shared_ptr<StreamOwner>& stream,
+                                    v1::SessionOpened* reply) {
+    v1::OpenSession open;
+    open.set_device_id("phone-1");
+    open.mutable_start()->set_lat_deg(51.75);
+    open.mutable_start()->set_lon_deg(-1.25);
+    open.mutable_start()->set_heading_deg(90);
+    std::shared_ptr<LiveSession> session;
+    const core::Status s = manager_->Open(open, stream, &session, reply);
+    EXPECT_TRUE(s.ok()) << s.ToString();
+    return session;
+  }
+
+  // Applies a batch and waits for its answer.
+  core::StatusOr<v1::BatchUpdate> Apply(const std::shared_ptr<LiveSession>& session,
+                                        const StreamOwner* stream, const v1::SensorBatch& batch) {
+    std::promise<core::StatusOr<v1::BatchUpdate>> answer;
+    auto got = answer.get_future();
+    manager_->ApplyBatch(session, stream, batch, [&](core::StatusOr<v1::BatchUpdate> update) {
+      answer.set_value(std::move(update));
+    });
+    return got.get();
+  }
+
+  std::filesystem::path dir_;
+  std::unique_ptr<storage::Store> store_;
+  std::unique_ptr<MapCatalog> maps_;
+  std::unique_ptr<SessionManager> manager_;
+};
+
+TEST_F(SessionManagerTest, AnAppliedBatchIsAnsweredOnceCommitted) {
+  auto stream = std::make_shared<FakeStream>();
+  v1::SessionOpened opened;
+  auto session = Open(stream, &opened);
+  ASSERT_NE(session, nullptr);
+  EXPECT_EQ(opened.session_id().size(), 32u);
+
+  int points = 0;
+  for (uint64_t seq = 1; seq <= 3; ++seq) {
+    auto update = Apply(session, stream.get(), StillSecond(seq));
+    ASSERT_TRUE(update.ok()) << update.status().ToString();
+    EXPECT_EQ(update->sequence(), seq);
+    EXPECT_FALSE(update->has_problem());
+    EXPECT_FALSE(update->duplicate());
+    points += update->points_size();
+    // Answered means durable: the store has it now.
+    auto record = store_->LoadSession(opened.session_id());
+    ASSERT_TRUE(record.ok());
+    EXPECT_EQ(record->last_sequence, static_cast<int64_t>(seq));
+    EXPECT_EQ(record->point_count, points);
+  }
+  EXPECT_GT(points, 0);
+  EXPECT_EQ(manager_->counters().batches.load(), 3);
+}
+
+TEST_F(SessionManagerTest, DuplicatesAndGapsAreAnsweredWithoutApplying) {
+  auto stream = std::make_shared<FakeStream>();
+  v1::SessionOpened opened;
+  auto session = Open(stream, &opened);
+  ASSERT_TRUE(Apply(session, stream.get(), StillSecond(1)).ok());
+
+  auto duplicate = Apply(session, stream.get(), StillSecond(1));
+  ASSERT_TRUE(duplicate.ok());
+  EXPECT_TRUE(duplicate->duplicate());
+  EXPECT_EQ(duplicate->points_size(), 0);
+
+  auto gap = Apply(session, stream.get(), StillSecond(3));
+  ASSERT_TRUE(gap.ok());
+  ASSERT_TRUE(gap->has_problem());
+  EXPECT_EQ(gap->problem().code(), CanonicalCode(core::StatusCode::kFailedPrecondition));
+  EXPECT_NE(gap->problem().message().find("expected 2"), std::string::npos)
+      << gap->problem().message();
+
+  auto zero = Apply(session, stream.get(), StillSecond(1));
+  ASSERT_TRUE(zero.ok());
+  auto batch = StillSecond(2);
+  batch.set_sequence(0);
+  auto refused = Apply(session, stream.get(), batch);
+  ASSERT_TRUE(refused.ok());
+  EXPECT_EQ(refused->problem().code(), CanonicalCode(core::StatusCode::kInvalidArgument));
+
+  auto record = store_->LoadSession(opened.session_id());
+  ASSERT_TRUE(record.ok());
+  EXPECT_EQ(record->last_sequence, 1);
+  EXPECT_EQ(manager_->counters().duplicates.load(), 2);
+  EXPECT_EQ(manager_->counters().refused_batches.load(), 2);
+}
+
+TEST_F(SessionManagerTest, ResumingElsewhereAbortsTheOldStreamAndRefusesItsBatches) {
+  auto first = std::make_shared<FakeStream>();
+  v1::SessionOpened opened;
+  auto session = Open(first, &opened);
+  ASSERT_TRUE(Apply(session, first.get(), StillSecond(1)).ok());
+
+  auto second = std::make_shared<FakeStream>();
+  v1::ResumeSession resume;
+  resume.set_session_id(opened.session_id());
+  std::shared_ptr<LiveSession> resumed;
+  v1::SessionOpened reply;
+  ASSERT_TRUE(manager_->Resume(resume, second, &resumed, &reply).ok());
+  EXPECT_TRUE(reply.resumed());
+  EXPECT_EQ(reply.last_sequence(), 1u);
+  EXPECT_EQ(resumed, session);  // the live one, not a rebuild
+
+  const auto aborts = first->Aborts();
+  ASSERT_EQ(aborts.size(), 1u);
+  EXPECT_EQ(aborts[0].code(), core::StatusCode::kAborted);
+  EXPECT_TRUE(second->Aborts().empty());
+
+  auto late = Apply(session, first.get(), StillSecond(2));
+  ASSERT_FALSE(late.ok());
+  EXPECT_EQ(late.status().code(), core::StatusCode::kAborted);
+  auto next = Apply(resumed, second.get(), StillSecond(2));
+  ASSERT_TRUE(next.ok()) << next.status().ToString();
+  EXPECT_EQ(next->sequence(), 2u);
+  EXPECT_FALSE(next->has_problem());
+}
+
+TEST_F(SessionManagerTest, LimitsAndDrainingAreRefusedWithServiceCodes) {
+  auto stream = std::make_shared<FakeStream>();
+  v1::SessionOpened reply;
+  ASSERT_NE(Open(stream, &reply), nullptr);
+  ASSERT_NE(Open(stream, &reply), nullptr);
+  v1::OpenSession open;
+  open.set_device_id("phone-3");
+  std::shared_ptr<LiveSession> session;
+  core::Status full = manager_->Open(open, stream, &session, &reply);
+  EXPECT_EQ(full.code(), core::StatusCode::kResourceExhausted) << full.ToString();
+  EXPECT_EQ(CanonicalCode(full.code()), 8);  // gRPC's RESOURCE_EXHAUSTED
+
+  manager_->BeginDrain();
+  core::Status draining = manager_->Open(open, stream, &session, &reply);
+  EXPECT_EQ(draining.code(), core::StatusCode::kUnavailable);
+  v1::ResumeSession resume;
+  resume.set_session_id("0123");
+  EXPECT_EQ(manager_->Resume(resume, stream, &session, &reply).code(),
+            core::StatusCode::kUnavailable);
+}
+
+TEST_F(SessionManagerTest, AStoredSessionIsRebuiltFromItsBatchesAfterARestart) {
+  std::string id;
+  {
+    auto stream = std::make_shared<FakeStream>();
+    v1::SessionOpened opened;
+    auto session = Open(stream, &opened);
+    id = opened.session_id();
+    for (uint64_t seq = 1; seq <= 3; ++seq) {
+      ASSERT_TRUE(Apply(session, stream.get(), StillSecond(seq)).ok());
+    }
+    manager_->Detach(session, stream.get());
+  }
+  // A new manager over the same store: nothing in memory.
+  ServiceOptions options;
+  options.workers = 1;
+  manager_ = std::make_unique<SessionManager>(options, store_.get(), maps_.get(), nullptr);
+  auto stream = std::make_shared<FakeStream>();
+  v1::ResumeSession resume;
+  resume.set_session_id(id);
+  std::shared_ptr<LiveSession> session;
+  v1::SessionOpened reply;
+  ASSERT_TRUE(manager_->Resume(resume, stream, &session, &reply).ok());
+  EXPECT_EQ(reply.last_sequence(), 3u);
+  EXPECT_EQ(manager_->counters().sessions_rebuilt.load(), 1);
+  auto duplicate = Apply(session, stream.get(), StillSecond(3));
+  ASSERT_TRUE(duplicate.ok());
+  EXPECT_TRUE(duplicate->duplicate());
+  auto next = Apply(session, stream.get(), StillSecond(4));
+  ASSERT_TRUE(next.ok());
+  EXPECT_FALSE(next->has_problem());
+}
+
+}  // namespace
+}  // namespace seamnav::server
