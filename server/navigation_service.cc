@@ -13,6 +13,13 @@ namespace seamnav::server {
 
 namespace {
 
+bool HasDoorImage(const v1::SensorBatch& batch) {
+  for (const auto& door : batch.doors()) {
+    if (door.has_image()) return true;
+  }
+  return false;
+}
+
 std::shared_ptr<spdlog::logger> Log() {
   static auto logger = [] {
     auto l = spdlog::get("service");
@@ -54,6 +61,8 @@ class StreamState final : public StreamOwner, public std::enable_shared_from_thi
 
  private:
   friend class NavigateReactor;
+  // Process with exceptions turned into an INTERNAL end of the stream.
+  void Run(uint64_t ticket, const v1::NavigateRequest& request);
   void Process(uint64_t ticket, const v1::NavigateRequest& request);
   void ProcessBatch(uint64_t ticket, const v1::SensorBatch& batch);
   // Under mu_: moves completed answers, in ticket order, to the write queue.
@@ -78,6 +87,7 @@ class StreamState final : public StreamOwner, public std::enable_shared_from_thi
   bool reads_done_ = false;
   bool finished_ = false;
   int inflight_ = 0;
+  int strand_tasks_ = 0;  // requests posted to the strand and not yet done
   std::optional<grpc::Status> finish_status_;
   uint64_t next_ticket_ = 0;   // given to the next request read
   uint64_t next_to_send_ = 0;  // the ticket whose answer is written next
@@ -88,7 +98,9 @@ class StreamState final : public StreamOwner, public std::enable_shared_from_thi
   std::map<uint64_t, Completion> completed_;
 
   std::shared_ptr<Strand> strand_;
-  std::shared_ptr<LiveSession> session_;  // touched only on the strand
+  // Touched only by the request being processed (on the strand or inline in
+  // OnRequest; never two at once, see OnRequest) and by the Detach after OnDone.
+  std::shared_ptr<LiveSession> session_;
 };
 
 class NavigateReactor final
@@ -175,28 +187,47 @@ bool StreamState::alive() {
 void StreamState::OnRequest(std::unique_ptr<v1::NavigateRequest> request) {
   Actions a;
   uint64_t ticket;
+  bool here;
   {
     std::lock_guard<std::mutex> lock(mu_);
     if (finish_status_ || finished_) return;
     ++inflight_;
     ticket = next_ticket_++;
+    // A batch is applied right here, on the reaction thread, when nothing of
+    // this stream waits on its strand (so the stream's order holds) and it
+    // carries no door photo (OCR takes long; it goes to the pool). Opening,
+    // resuming (storage reads, rebuilds) and photos run on the strand.
+    here = request->has_batch() && strand_tasks_ == 0 && !HasDoorImage(request->batch());
+    if (!here) ++strand_tasks_;
     if (inflight_ < sessions_->options().max_inflight_batches) {
       a.read = true;
     } else {
       read_paused_ = true;
     }
   }
+  if (here) {
+    // The next read starts only after the apply, so this stream's reactions
+    // never overlap and the batches are applied in their order.
+    Run(ticket, *request);
+    Act(a);
+    return;
+  }
   std::shared_ptr<const v1::NavigateRequest> shared(std::move(request));
   strand_->Post([self = shared_from_this(), shared, ticket] {
-    try {
-      self->Process(ticket, *shared);
-    } catch (const std::exception& e) {
-      Log()->error("Navigate: {}", e.what());
-      self->FailAt(ticket,
-                   ToGrpcStatus(core::Internal(std::string("internal error: ") + e.what())));
-    }
+    self->Run(ticket, *shared);
+    std::lock_guard<std::mutex> lock(self->mu_);
+    --self->strand_tasks_;
   });
   Act(a);
+}
+
+void StreamState::Run(uint64_t ticket, const v1::NavigateRequest& request) {
+  try {
+    Process(ticket, request);
+  } catch (const std::exception& e) {
+    Log()->error("Navigate: {}", e.what());
+    FailAt(ticket, ToGrpcStatus(core::Internal(std::string("internal error: ") + e.what())));
+  }
 }
 
 void StreamState::OnReadDone(bool, std::unique_ptr<v1::NavigateRequest>) {

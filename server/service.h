@@ -3,13 +3,14 @@
 // session layer (server/sessions/): requests in, core::Status out, turned
 // into a grpc::Status in one place (ToGrpcStatus).
 //
-// Threads. Reactions run on gRPC's small library pool and only move
-// messages: each stream's requests are posted to the stream's strand on the
-// navigation pool, where the session manager applies them; the batch and its
-// track points are then queued to the store's writer thread, and the update
-// is sent (from the writer's callback) once the write committed, so every
-// acknowledged batch is durable. Unary and server-streaming calls do their
-// reads on the same pool.
+// Threads. A batch is applied on the gRPC reaction thread that read it
+// (one hand-off fewer), unless the stream has work queued on its strand or
+// the batch carries a door photo; opening and resuming (storage reads,
+// rebuilds), photos (OCR) and the unary and server-streaming calls run on
+// the navigation pool, a stream's requests on its strand in order. The
+// batch and its track points are then queued to the store's writer thread,
+// and the update is sent (from the writer's callback) once the write
+// committed, so every acknowledged batch is durable.
 //
 // Flow control. At most max_inflight_batches requests per stream are being
 // processed or waiting for their commit; the next read starts only when one
