@@ -150,6 +150,7 @@ core::StatusOr<Json> ParseDocument(std::string_view text, const char* what) {
     return core::InvalidArgument(std::string(what) + " is " + std::to_string(text.size()) +
                                  " bytes (limit " + std::to_string(kMaxMapDocumentBytes) + ")");
   }
+  if (auto s = CheckJsonDepth(text, what); !s.ok()) return s;
   try {
     return Json::parse(text);
   } catch (const Json::exception& e) {

@@ -777,11 +777,40 @@ Point2 TangentPlanePoint(const LocalFrame& frame, double lat_deg, double lon_deg
   return {e.east_m, e.north_m};
 }
 
+core::Status CheckJsonDepth(std::string_view text, const char* what, size_t max_depth) {
+  size_t depth = 0;
+  bool in_string = false;
+  for (size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (in_string) {
+      if (c == '\\') {
+        ++i;  // the escaped character, whatever it is
+      } else if (c == '"') {
+        in_string = false;
+      }
+      continue;
+    }
+    if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > max_depth) {
+        return core::InvalidArgument(std::string(what) + " nests arrays/objects deeper than " +
+                                     std::to_string(max_depth) + " levels (at byte " +
+                                     std::to_string(i) + ")");
+      }
+    } else if ((c == ']' || c == '}') && depth > 0) {
+      --depth;
+    }
+  }
+  return core::Status::Ok();
+}
+
 core::StatusOr<Map> ParseMapGeoJson(std::string_view text) {
   if (text.size() > kMaxMapDocumentBytes) {
     return core::InvalidArgument("map document is " + std::to_string(text.size()) +
                                  " bytes (limit " + std::to_string(kMaxMapDocumentBytes) + ")");
   }
+  if (auto s = CheckJsonDepth(text, "map document"); !s.ok()) return s;
   Json doc;
   try {
     doc = Json::parse(text);

@@ -34,6 +34,14 @@ namespace seamnav::formats {
 // Limits of ParseMapGeoJson (the Maps.ImportMap request is <= 16 MiB too).
 inline constexpr size_t kMaxMapDocumentBytes = size_t{16} << 20;
 inline constexpr size_t kMaxMapFeatures = 100'000;
+// Deepest nesting of JSON arrays and objects (a GeoJSON MultiPolygon inside
+// a FeatureCollection needs 7); deeper documents are refused before parsing.
+inline constexpr size_t kMaxJsonDepth = 64;
+
+// INVALID_ARGUMENT ("<what> nests arrays/objects deeper than 64 ...") when
+// the JSON text nests deeper than max_depth; a linear scan, no recursion.
+core::Status CheckJsonDepth(std::string_view text, const char* what,
+                            size_t max_depth = kMaxJsonDepth);
 
 // The value of the optional top-level "schema" member; documents without it
 // are read as this version.
@@ -45,8 +53,9 @@ inline constexpr std::string_view kMapSchemaVersion = "seamnav.map/1";
 // id) and the field, e.g.
 //   features[12] (opening "d3"): properties.side must be "left" or "right"
 // Up to 10 problems are listed (separated by "; "), then "(and N more)".
-// Documents larger than kMaxMapDocumentBytes or with more than kMaxMapFeatures
-// features are rejected before any feature is read. A structurally sound map
+// Documents larger than kMaxMapDocumentBytes, nested deeper than
+// kMaxJsonDepth or with more than kMaxMapFeatures features are rejected
+// before any feature is read. A structurally sound map
 // is then checked with core::map::ValidationErrors() (duplicate ids, unknown
 // levels, self-intersecting rooms, level elevations, ...), reported the same
 // way; on success the map passes core::map::ValidateMap().

@@ -5,6 +5,8 @@
 #include <grpcpp/health_check_service_interface.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
+#include <cstdint>
 #include <filesystem>
 #include <sstream>
 
@@ -14,6 +16,7 @@ extern const unsigned char kDemoCampusGeoJson[];
 extern const std::size_t kDemoCampusGeoJson_size;
 
 namespace seamnav::server {
+
 
 core::Status ServerOptions::Validate() const {
   if (listen_address.empty()) return core::InvalidArgument("listen must not be empty");
@@ -78,7 +81,9 @@ core::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& optio
   }
 
   self->map_catalog_ = std::make_unique<MapCatalog>(self->store_.get());
-  self->sessions_ = std::make_unique<SessionManager>(options.service, self->store_.get(),
+  ServiceOptions service = options.service;
+  service.max_batch_bytes = static_cast<size_t>(options.max_message_bytes);
+  self->sessions_ = std::make_unique<SessionManager>(service, self->store_.get(),
                                                      self->map_catalog_.get(), reader);
   if (options.demo_map) {
     auto existing = self->store_->ListBuildings();
@@ -104,7 +109,12 @@ core::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& optio
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
   builder.AddListeningPort(options.listen_address, grpc::InsecureServerCredentials(), &self->port_);
-  builder.SetMaxReceiveMessageSize(options.max_message_bytes);
+  // The transport takes up to twice max_message_bytes, so a batch above the
+  // limit is refused in its update's problem and the stream goes on (the
+  // session layer checks max_message_bytes); only beyond twice the limit
+  // does gRPC itself end the stream (RESOURCE_EXHAUSTED).
+  builder.SetMaxReceiveMessageSize(static_cast<int>(
+      std::min<int64_t>(2 * static_cast<int64_t>(options.max_message_bytes), INT32_MAX)));
   builder.RegisterService(self->navigation_.get());
   builder.RegisterService(self->tracks_.get());
   builder.RegisterService(self->maps_.get());

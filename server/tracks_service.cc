@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <vector>
 
@@ -23,36 +24,65 @@ grpc::ServerUnaryReactor* TracksService::ListSessions(grpc::CallbackServerContex
 
 namespace {
 
+// Paced playback (playback_speed > 0) sends the points of each 100 ms of
+// playback at their time, at least one point per chunk. Slower than 1/1000
+// of real time is refused (and would keep a call open for years).
+constexpr double kMinPlaybackSpeed = 1e-3;
+constexpr double kMaxPlaybackSpeed = 1e6;
+
 class GetTrackReactor final : public grpc::ServerWriteReactor<v1::TrackChunk> {
  public:
   GetTrackReactor(SessionManager* sessions, const v1::GetTrackRequest& request)
-      : sessions_(sessions), request_(request), alive_(std::make_shared<std::atomic<bool>>(true)) {
+      : sessions_(sessions), request_(request), control_(std::make_shared<Control>()) {
     sessions_->pool().Post([this] { Load(); });
   }
 
   void OnWriteDone(bool ok) override {
     if (!ok) {
-      Finish(ToGrpcStatus(core::Cancelled("client went away")));
+      FinishOnce(ToGrpcStatus(core::Cancelled("client went away")));
       return;
     }
     Next();
   }
-  void OnCancel() override {}
+  // The client went away or the server is shutting down: end now rather
+  // than at the next paced chunk (which may be far off).
+  void OnCancel() override { FinishOnce(ToGrpcStatus(core::Cancelled("cancelled"))); }
   void OnDone() override {
-    alive_->store(false);
+    {
+      std::lock_guard<std::recursive_mutex> lock(control_->mu);
+      control_->done = true;
+    }
     delete this;
   }
 
  private:
+  // What a pending timer task needs to know after the reactor is gone.
+  struct Control {
+    std::recursive_mutex mu;  // reactions may run inline from StartWrite/Finish
+    bool done = false;        // OnDone ran: the reactor is deleted
+    bool finished = false;    // Finish was called
+  };
+
+  void FinishOnce(const grpc::Status& status) {
+    {
+      std::lock_guard<std::recursive_mutex> lock(control_->mu);
+      if (control_->finished || control_->done) return;
+      control_->finished = true;
+    }
+    Finish(status);
+  }
+
   void Load() {
     try {
       const double speed = request_.playback_speed();
-      if (!std::isfinite(speed) || speed < 0 || speed > 1e6) {
-        Finish(ToGrpcStatus(core::InvalidArgument("playback_speed must be in [0, 1e6]")));
+      if (!std::isfinite(speed) || speed < 0 || speed > kMaxPlaybackSpeed ||
+          (speed > 0 && speed < kMinPlaybackSpeed)) {
+        FinishOnce(ToGrpcStatus(core::InvalidArgument(
+            "playback_speed must be 0 (as fast as possible) or in [0.001, 1e6]")));
         return;
       }
       if (request_.session_id().empty()) {
-        Finish(ToGrpcStatus(core::InvalidArgument("session_id must not be empty")));
+        FinishOnce(ToGrpcStatus(core::InvalidArgument("session_id must not be empty")));
         return;
       }
       std::optional<int64_t> from, to;
@@ -61,14 +91,14 @@ class GetTrackReactor final : public grpc::ServerWriteReactor<v1::TrackChunk> {
       auto points =
           LoadTrack(sessions_->store(), request_.session_id(), from, to, request_.smoothed());
       if (!points.ok()) {
-        Finish(ToGrpcStatus(points.status()));
+        FinishOnce(ToGrpcStatus(points.status()));
         return;
       }
       points_ = std::move(*points);
       start_ = Clock::now();
       Next();
     } catch (const std::exception& e) {
-      Finish(ToGrpcStatus(core::Internal(e.what())));
+      FinishOnce(ToGrpcStatus(core::Internal(e.what())));
     }
   }
 
@@ -76,7 +106,7 @@ class GetTrackReactor final : public grpc::ServerWriteReactor<v1::TrackChunk> {
   // points of the next 100 ms of playback, at their time.
   void Next() {
     if (next_ >= points_.size()) {
-      Finish(grpc::Status::OK);
+      FinishOnce(grpc::Status::OK);
       return;
     }
     chunk_.Clear();
@@ -85,20 +115,31 @@ class GetTrackReactor final : public grpc::ServerWriteReactor<v1::TrackChunk> {
       const size_t end = std::min(
           points_.size(), next_ + static_cast<size_t>(sessions_->options().track_chunk_points));
       for (; next_ < end; ++next_) *chunk_.add_points() = points_[next_];
-      StartWrite(&chunk_);
+      Write();
       return;
     }
     const int64_t t0 = points_.front().t_ns();
     const int64_t window_end = points_[next_].t_ns() + static_cast<int64_t>(1e8 * speed);
-    while (next_ < points_.size() && points_[next_].t_ns() < window_end) {
+    do {
       *chunk_.add_points() = points_[next_++];
-    }
-    const auto due = start_ + std::chrono::nanoseconds(static_cast<int64_t>(
-                                  static_cast<double>(chunk_.points(0).t_ns() - t0) / speed));
-    auto alive = alive_;
-    sessions_->timer().At(due, [this, alive] {
-      if (alive->load()) StartWrite(&chunk_);
+    } while (next_ < points_.size() && points_[next_].t_ns() < window_end);
+    // speed >= kMinPlaybackSpeed and a track spans far less than 2^62 ns, so
+    // the delay is finite and fits the clock.
+    const double delay_ns = static_cast<double>(chunk_.points(0).t_ns() - t0) / speed;
+    const auto due =
+        start_ + std::chrono::nanoseconds(static_cast<int64_t>(std::min(delay_ns, 9.0e18)));
+    auto control = control_;
+    sessions_->timer().At(due, [this, control] {
+      std::lock_guard<std::recursive_mutex> lock(control->mu);
+      if (control->done || control->finished) return;
+      StartWrite(&chunk_);
     });
+  }
+
+  void Write() {
+    std::lock_guard<std::recursive_mutex> lock(control_->mu);
+    if (control_->done || control_->finished) return;
+    StartWrite(&chunk_);
   }
 
   SessionManager* sessions_;
@@ -107,7 +148,7 @@ class GetTrackReactor final : public grpc::ServerWriteReactor<v1::TrackChunk> {
   size_t next_ = 0;
   v1::TrackChunk chunk_;
   Clock::time_point start_;
-  std::shared_ptr<std::atomic<bool>> alive_;
+  std::shared_ptr<Control> control_;
 };
 
 }  // namespace

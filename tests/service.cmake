@@ -5,3 +5,4 @@ add_dependencies(service_test seamnav-server)
 # proto/wire's batch codec: BatchBuilder -> SensorBatch -> BatchDecoder per series.
 seamnav_test(batch_codec_roundtrip_test SOURCES proto/batch_codec_roundtrip_test.cc LIBS seamnav_wire)
 seamnav_test(track_smoothing_test SOURCES proto/track_smoothing_test.cc LIBS seamnav_wire)
+seamnav_test(session_engine_test SOURCES session/session_engine_test.cc LIBS seamnav_session)

@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
+#include <utility>
+#include <vector>
 
 #include "core/geo/wgs84.h"
 
@@ -86,25 +89,94 @@ std::optional<EdgePair> FindSelfIntersection(std::span<const Point2> ring) {
   if (n < 3) return std::nullopt;
   auto start = [&](size_t e) -> const Point2& { return ring[e]; };
   auto end = [&](size_t e) -> const Point2& { return ring[(e + 1) % n]; };
-  for (size_t i = 0; i < n; ++i) {
-    for (size_t j = i + 1; j < n; ++j) {
-      const bool j_follows_i = j == i + 1;
-      const bool i_follows_j = i == 0 && j == n - 1;
-      if (j_follows_i || i_follows_j) {
-        // Neighbours share one vertex; they are bad only if one folds back
-        // onto the other (a spike, or a collinear triangle).
-        const Point2& far_of_i = j_follows_i ? start(i) : end(i);
-        const Point2& far_of_j = j_follows_i ? end(j) : start(j);
-        if (PointSegmentDistance(far_of_j, start(i), end(i)) <= kGeometryEpsilonM ||
-            PointSegmentDistance(far_of_i, start(j), end(j)) <= kGeometryEpsilonM) {
-          return EdgePair{i, j};
-        }
-        continue;
+  // Edges i < j are bad if they meet although they are not neighbours, or
+  // are neighbours and one folds back onto the other.
+  auto bad = [&](size_t i, size_t j) {
+    const bool j_follows_i = j == i + 1;
+    const bool i_follows_j = i == 0 && j == n - 1;
+    if (j_follows_i || i_follows_j) {
+      // Neighbours share one vertex; they are bad only if one folds back
+      // onto the other (a spike, or a collinear triangle).
+      const Point2& far_of_i = j_follows_i ? start(i) : end(i);
+      const Point2& far_of_j = j_follows_i ? end(j) : start(j);
+      return PointSegmentDistance(far_of_j, start(i), end(i)) <= kGeometryEpsilonM ||
+             PointSegmentDistance(far_of_i, start(j), end(j)) <= kGeometryEpsilonM;
+    }
+    return SegmentsIntersect(start(i), end(i), start(j), end(j));
+  };
+  // The answer is the first bad pair in (i, j) order, however it is found.
+  std::optional<EdgePair> best;
+  auto consider = [&](size_t i, size_t j) {
+    if (i == j) return;
+    if (i > j) std::swap(i, j);
+    if (best && (i > best->first || (i == best->first && j >= best->second))) return;
+    if (bad(i, j)) best = EdgePair{i, j};
+  };
+
+  double min_e = ring[0].east_m, max_e = min_e, min_n = ring[0].north_m, max_n = min_n;
+  for (const Point2& p : ring) {
+    min_e = std::min(min_e, p.east_m);
+    max_e = std::max(max_e, p.east_m);
+    min_n = std::min(min_n, p.north_m);
+    max_n = std::max(max_n, p.north_m);
+  }
+  const double extent = std::max(max_e - min_e, max_n - min_n);
+  const double cell = extent / std::sqrt(static_cast<double>(n));
+  if (n <= 32 || !(cell > kGeometryEpsilonM)) {
+    for (size_t i = 0; i < n && !best; ++i) {
+      for (size_t j = i + 1; j < n && !best; ++j) consider(i, j);
+    }
+    return best;
+  }
+  // Large rings: two edges can only meet where their boxes (grown by the
+  // tolerance) overlap, so only edges sharing a cell of a grid of about n
+  // cells over the ring are tested. Edges whose box spans many cells are
+  // tested against every edge. About O(n log n) for the rings of real floor
+  // plans; never more work than testing every pair.
+  constexpr int64_t kMaxCellsPerEdge = 16;
+  const int64_t columns = static_cast<int64_t>(std::floor((max_e - min_e) / cell)) + 1;
+  auto column_of = [&](double e) {
+    return std::clamp<int64_t>(static_cast<int64_t>(std::floor((e - min_e) / cell)), 0,
+                               columns - 1);
+  };
+  const int64_t rows = static_cast<int64_t>(std::floor((max_n - min_n) / cell)) + 1;
+  auto row_of = [&](double v) {
+    return std::clamp<int64_t>(static_cast<int64_t>(std::floor((v - min_n) / cell)), 0, rows - 1);
+  };
+  std::vector<std::pair<int64_t, uint32_t>> entries;  // (cell, edge)
+  entries.reserve(2 * n);
+  std::vector<uint32_t> wide;
+  for (size_t e = 0; e < n; ++e) {
+    const Point2& a = start(e);
+    const Point2& b = end(e);
+    const int64_t c0 = column_of(std::min(a.east_m, b.east_m) - kGeometryEpsilonM);
+    const int64_t c1 = column_of(std::max(a.east_m, b.east_m) + kGeometryEpsilonM);
+    const int64_t r0 = row_of(std::min(a.north_m, b.north_m) - kGeometryEpsilonM);
+    const int64_t r1 = row_of(std::max(a.north_m, b.north_m) + kGeometryEpsilonM);
+    if ((c1 - c0 + 1) * (r1 - r0 + 1) > kMaxCellsPerEdge) {
+      wide.push_back(static_cast<uint32_t>(e));
+      continue;
+    }
+    for (int64_t r = r0; r <= r1; ++r) {
+      for (int64_t c = c0; c <= c1; ++c) {
+        entries.emplace_back(r * columns + c, static_cast<uint32_t>(e));
       }
-      if (SegmentsIntersect(start(i), end(i), start(j), end(j))) return EdgePair{i, j};
     }
   }
-  return std::nullopt;
+  std::sort(entries.begin(), entries.end());
+  for (size_t i = 0; i < n; ++i) consider(i, (i + 1) % n);  // neighbours
+  for (size_t lo = 0; lo < entries.size();) {
+    size_t hi = lo;
+    while (hi < entries.size() && entries[hi].first == entries[lo].first) ++hi;
+    for (size_t x = lo; x < hi; ++x) {
+      for (size_t y = x + 1; y < hi; ++y) consider(entries[x].second, entries[y].second);
+    }
+    lo = hi;
+  }
+  for (const uint32_t w : wide) {
+    for (size_t e = 0; e < n; ++e) consider(w, e);
+  }
+  return best;
 }
 
 double BearingDeg(const Point2& a, const Point2& b) {

@@ -41,8 +41,8 @@ double PointSegmentDistance(const Point2& p, const Point2& a, const Point2& b);
 
 // The first pair of edges (i < j; edge k runs from vertex k to vertex k+1 mod
 // n) that intersect although they are not neighbours, or neighbours that fold
-// back onto each other. Empty for a simple polygon. O(n^2): room rings are
-// small.
+// back onto each other. Empty for a simple polygon. Large rings are
+// searched through a grid (about O(n log n) for real floor plans).
 struct EdgePair {
   size_t first = 0;
   size_t second = 0;

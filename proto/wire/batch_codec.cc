@@ -270,7 +270,12 @@ core::Status DecodeLimits::Validate() const {
   if (!(min_pressure_hPa > 0) || !(max_pressure_hPa > min_pressure_hPa)) {
     return core::InvalidArgument("pressure limits must satisfy 0 < min < max");
   }
-  if (max_span_ns <= 0) return core::InvalidArgument("max_span_ns must be > 0");
+  if (max_span_ns <= 0 || max_span_ns > kMaxClockNs / 4) {
+    return core::InvalidArgument("max_span_ns must be in (0, 2^60]");
+  }
+  if (max_gap_ns <= 0 || max_gap_ns > kMaxClockNs / 4) {
+    return core::InvalidArgument("max_gap_ns must be in (0, 2^60]");
+  }
   return core::Status::Ok();
 }
 
@@ -383,6 +388,11 @@ core::Status BatchDecoder::Decode(const v1::SensorBatch& b, DecodedBatch* out) {
 
   // Span check before touching the decoder's state: every series' times.
   const int64_t t0 = b.t0_ns();
+  if (t0 > kMaxClockNs || t0 < -kMaxClockNs) {
+    return core::InvalidArgument("t0_ns: " + std::to_string(t0) +
+                                 " is outside +-2^62 ns (the device clock, ~146 years)");
+  }
+  int64_t earliest = INT64_MAX;  // the batch's first sample time
   auto span_ok = [&](const google::protobuf::RepeatedField<int64_t>& dts,
                      const char* field) -> core::Status {
     // Deltas are bounded one by one so the running sum cannot overflow.
@@ -400,7 +410,18 @@ core::Status BatchDecoder::Decode(const v1::SensorBatch& b, DecodedBatch* out) {
                                      std::to_string(limits_.max_span_ns) +
                                      " ns from the batch's t0_ns");
       }
+      earliest = std::min(earliest, t);
     }
+    return core::Status::Ok();
+  };
+  // Times given absolutely (GNSS, NMEA, Wi-Fi) keep to the same span.
+  auto time_ok = [&](int64_t t, const char* field, int i) -> core::Status {
+    if (t > t0 + limits_.max_span_ns || t < t0 - limits_.max_span_ns) {
+      return core::InvalidArgument(Where(field, i) + ".t_ns: " + std::to_string(t) +
+                                   " is more than " + std::to_string(limits_.max_span_ns) +
+                                   " ns from the batch's t0_ns");
+    }
+    earliest = std::min(earliest, t);
     return core::Status::Ok();
   };
   if (auto s = span_ok(b.accel_mps2().dt_ns(), "accel_mps2"); !s.ok()) return s;
@@ -411,6 +432,27 @@ core::Status BatchDecoder::Decode(const v1::SensorBatch& b, DecodedBatch* out) {
   if (auto s = span_ok(b.proximity_cm().dt_ns(), "proximity_cm"); !s.ok()) return s;
   if (auto s = span_ok(b.pressure_hpa().dt_ns(), "pressure_hPa"); !s.ok()) return s;
   if (auto s = span_ok(b.attitude_deg().dt_ns(), "attitude_deg"); !s.ok()) return s;
+  for (int i = 0; i < b.gnss_size(); ++i) {
+    if (auto s = time_ok(b.gnss(i).t_ns(), "gnss", i); !s.ok()) return s;
+  }
+  for (int i = 0; i < b.nmea_size(); ++i) {
+    if (auto s = time_ok(b.nmea(i).t_ns(), "nmea", i); !s.ok()) return s;
+  }
+  for (int i = 0; i < b.wifi_size(); ++i) {
+    if (auto s = time_ok(b.wifi(i).t_ns(), "wifi", i); !s.ok()) return s;
+  }
+  // The pause since the session's last sample.
+  int64_t latest = INT64_MIN;
+  for (int k = 0; k < kStreamCount; ++k) {
+    if (seen_[k]) latest = std::max(latest, last_t_ns_[k]);
+  }
+  if (latest != INT64_MIN && earliest != INT64_MAX && earliest - latest > limits_.max_gap_ns) {
+    return core::InvalidArgument("t0_ns: the batch starts " +
+                                 Num(static_cast<double>(earliest - latest) * 1e-9) +
+                                 " s after the session's last sample; the longest pause is " +
+                                 Num(static_cast<double>(limits_.max_gap_ns) * 1e-9) +
+                                 " s (open a new session after a longer one)");
+  }
 
   auto& samples = out->samples;
   samples.reserve(static_cast<size_t>(b.accel_mps2().dt_ns_size() + b.gyro_radps().dt_ns_size() +

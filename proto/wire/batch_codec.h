@@ -96,6 +96,10 @@ class BatchBuilder {
 // from the store; it is not a MAC against an attacker who knows the salt.
 uint64_t BssidHash(uint64_t salt, std::string_view bssid);
 
+// Sample times are nanoseconds on the device's clock; |t0_ns| beyond this
+// (2^62 ns, about 146 years) is refused, so no time arithmetic can overflow.
+inline constexpr int64_t kMaxClockNs = int64_t{1} << 62;
+
 struct DecodeLimits {
   size_t max_samples = 20'000;       // all series together, per batch
   size_t max_gnss = 600;             // fixes per batch
@@ -114,8 +118,13 @@ struct DecodeLimits {
   double max_lux = 300'000.0;       // direct sunlight is ~120000
   double min_pressure_hPa = 250.0;  // ~10 km altitude
   double max_pressure_hPa = 1'200.0;
-  // Maximum span of one batch's sample times (guards against t0/dt garbage).
+  // Maximum span of one batch's sample times around its t0_ns (guards
+  // against t0/dt garbage); GNSS, NMEA and Wi-Fi times included.
   int64_t max_span_ns = 3'600'000'000'000;  // one hour
+  // Longest pause between the last sample of one batch and the first of the
+  // next: past it the batch is refused (the navigator would otherwise walk
+  // the gap second by second). After a longer pause, open a new session.
+  int64_t max_gap_ns = 3'600'000'000'000;  // one hour
 
   core::Status Validate() const;
 };

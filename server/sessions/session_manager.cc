@@ -1,11 +1,15 @@
 #include "server/sessions/session_manager.h"
 
 #include <spdlog/spdlog.h>
+#include <sys/random.h>
+
+#include <cerrno>
+#include <cstring>
 
 #include <algorithm>
 #include <cstdio>
-#include <random>
 #include <sstream>
+#include <stdexcept>
 #include <vector>
 
 #include "server/sessions/canonical_code.h"
@@ -74,13 +78,25 @@ std::pair<int64_t, int64_t> BatchSpan(int64_t before_ns, int64_t t0_ns, int64_t 
 }  // namespace
 
 std::string NewSessionId() {
-  static std::mutex mu;
-  static std::mt19937_64 rng{std::random_device{}()};
-  std::lock_guard<std::mutex> lock(mu);
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%016llx%016llx", static_cast<unsigned long long>(rng()),
-                static_cast<unsigned long long>(rng()));
-  return buf;
+  // 128 bits from the kernel's CSPRNG (getrandom: never blocks once the
+  // pool is initialised, which it is long before a server starts).
+  unsigned char bytes[16];
+  size_t got = 0;
+  while (got < sizeof bytes) {
+    const ssize_t n = getrandom(bytes + got, sizeof bytes - got, 0);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      throw std::runtime_error(std::string("getrandom: ") + std::strerror(errno));
+    }
+    got += static_cast<size_t>(n);
+  }
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string id(2 * sizeof bytes, '0');
+  for (size_t i = 0; i < sizeof bytes; ++i) {
+    id[2 * i] = kHex[bytes[i] >> 4];
+    id[2 * i + 1] = kHex[bytes[i] & 0xf];
+  }
+  return id;
 }
 
 int64_t NowUnixMs() {
@@ -97,6 +113,7 @@ core::Status ServiceOptions::Validate() const {
   }
   if (idle_timeout.count() < 1) return core::InvalidArgument("idle_timeout must be >= 1 s");
   if (track_chunk_points < 1) return core::InvalidArgument("track_chunk_points must be >= 1");
+  if (max_batch_bytes < 1024) return core::InvalidArgument("max_batch_bytes must be >= 1024");
   if (auto s = navigator.Validate(); !s.ok())
     return core::InvalidArgument("navigator: " + s.message());
   if (auto s = limits.Validate(); !s.ok()) return core::InvalidArgument("limits: " + s.message());
@@ -408,7 +425,11 @@ void SessionManager::ApplyBatch(const std::shared_ptr<LiveSession>& live, const 
     update.mutable_problem()->set_message(message);
   };
   const uint64_t seq = batch.sequence();
-  if (seq == 0) {
+  if (const size_t bytes = batch.ByteSizeLong(); bytes > options_.max_batch_bytes) {
+    refuse(core::StatusCode::kInvalidArgument,
+           "batch is " + std::to_string(bytes) + " bytes; the limit is " +
+               std::to_string(options_.max_batch_bytes) + " (max_message_bytes)");
+  } else if (seq == 0) {
     refuse(core::StatusCode::kInvalidArgument, "batch.sequence must be >= 1");
   } else if (seq <= live->applied_seq) {
     counters_.duplicates++;

@@ -45,6 +45,10 @@ struct ServiceOptions {
   wire::DecodeLimits limits;
   // GetTrack: points per streamed chunk.
   int track_chunk_points = 2'000;
+  // Largest batch applied, serialized bytes; a larger one is refused in the
+  // update's problem and the stream goes on (the transport's own limit sits
+  // above this one: see ServerOptions::max_message_bytes).
+  size_t max_batch_bytes = 16 << 20;
 
   core::Status Validate() const;
 };
@@ -73,7 +77,8 @@ class StreamOwner {
 
 class LiveSession;
 
-// A fresh random session id (32 hex digits).
+// A fresh session id: 128 bits from the OS's CSPRNG (getrandom), as 32 hex
+// digits; unpredictable from any number of earlier ids.
 std::string NewSessionId();
 // Wall-clock milliseconds since the Unix epoch.
 int64_t NowUnixMs();

@@ -2,6 +2,8 @@
 // locating points, and the start-heading rule (section III.A.2).
 #include <cmath>
 #include <limits>
+#include <optional>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -115,6 +117,63 @@ TEST(Geometry, SelfIntersection) {
   EXPECT_TRUE(SegmentsIntersect({0, 0}, {2, 0}, {1, -1}, {1, 1}));
   EXPECT_TRUE(SegmentsIntersect({0, 0}, {2, 0}, {2, 0}, {3, 1}));  // touching
   EXPECT_FALSE(SegmentsIntersect({0, 0}, {2, 0}, {0, 1}, {2, 1}));
+}
+
+// Every pair, the definition FindSelfIntersection must agree with.
+std::optional<EdgePair> FirstBadPairByBruteForce(std::vector<Point2> ring) {
+  const size_t n = ring.size();
+  auto end = [&](size_t e) { return ring[(e + 1) % n]; };
+  for (size_t i = 0; i < n; ++i) {
+    for (size_t j = i + 1; j < n; ++j) {
+      const bool j_follows_i = j == i + 1;
+      const bool i_follows_j = i == 0 && j == n - 1;
+      if (j_follows_i || i_follows_j) {
+        const Point2 far_of_i = j_follows_i ? ring[i] : end(i);
+        const Point2 far_of_j = j_follows_i ? end(j) : ring[j];
+        if (PointSegmentDistance(far_of_j, ring[i], end(i)) <= kGeometryEpsilonM ||
+            PointSegmentDistance(far_of_i, ring[j], end(j)) <= kGeometryEpsilonM) {
+          return EdgePair{i, j};
+        }
+        continue;
+      }
+      if (SegmentsIntersect(ring[i], end(i), ring[j], end(j))) return EdgePair{i, j};
+    }
+  }
+  return std::nullopt;
+}
+
+TEST(Geometry, LargeRingsFindTheSameFirstIntersectionAsEveryPair) {
+  // Star-shaped rings (simple) with a few vertices moved to make crossings,
+  // spikes and long edges across the ring; the grid search must report the
+  // pair the all-pairs definition reports.
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> radius(20.0, 50.0);
+  std::uniform_int_distribution<int> count(33, 700);
+  int with_hits = 0;
+  for (int trial = 0; trial < 60; ++trial) {
+    const int n = count(rng);
+    std::vector<Point2> ring;
+    for (int k = 0; k < n; ++k) {
+      const double a = 2 * M_PI * k / n;
+      const double r = radius(rng);
+      ring.push_back({r * std::cos(a), r * std::sin(a)});
+    }
+    const int moves = trial % 4;  // 0: simple
+    for (int m = 0; m < moves; ++m) {
+      const size_t k = std::uniform_int_distribution<size_t>(0, ring.size() - 1)(rng);
+      const size_t to = std::uniform_int_distribution<size_t>(0, ring.size() - 1)(rng);
+      ring[k] = {-ring[to].east_m * 0.9, -ring[to].north_m * 0.9};  // across the ring
+    }
+    const auto expected = FirstBadPairByBruteForce(ring);
+    const auto got = FindSelfIntersection(ring);
+    ASSERT_EQ(got.has_value(), expected.has_value()) << "trial " << trial << ", n " << n;
+    if (expected) {
+      ++with_hits;
+      EXPECT_EQ(got->first, expected->first) << "trial " << trial;
+      EXPECT_EQ(got->second, expected->second) << "trial " << trial;
+    }
+  }
+  EXPECT_GT(with_hits, 30);
 }
 
 TEST(Geometry, PolylineProjectionAndBearing) {

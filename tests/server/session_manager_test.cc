@@ -10,6 +10,8 @@
 #include <filesystem>
 #include <future>
 #include <mutex>
+#include <string>
+#include <unordered_set>
 #include <vector>
 
 #include "proto/wire/batch_codec.h"
@@ -245,6 +247,23 @@ TEST_F(SessionManagerTest, AStoredSessionIsRebuiltFromItsBatchesAfterARestart) {
   auto next = Apply(session, stream.get(), StillSecond(4));
   ASSERT_TRUE(next.ok());
   EXPECT_FALSE(next->has_problem());
+}
+
+TEST(SessionIds, AMillionIdsAreDistinctHexOf128Bits) {
+  std::unordered_set<std::string> seen;
+  seen.reserve(1'000'000);
+  size_t ones = 0;  // set bits: about half of 128 per id if the bits are fair
+  for (int i = 0; i < 1'000'000; ++i) {
+    std::string id = NewSessionId();
+    ASSERT_EQ(id.size(), 32u);
+    ASSERT_EQ(id.find_first_not_of("0123456789abcdef"), std::string::npos) << id;
+    if (i < 1000) {
+      for (char c : id)
+        ones += static_cast<size_t>(__builtin_popcount(std::stoi(std::string(1, c), nullptr, 16)));
+    }
+    ASSERT_TRUE(seen.insert(std::move(id)).second) << "repeated after " << i << " ids";
+  }
+  EXPECT_NEAR(static_cast<double>(ones) / (1000.0 * 128.0), 0.5, 0.01);
 }
 
 }  // namespace

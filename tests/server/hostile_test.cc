@@ -1,0 +1,219 @@
+// Requests that used to crash, hang or bloat the server, against a real
+// seamnav-server process over loopback: each is refused by name and the
+// server goes on answering.
+#include <chrono>
+#include <string>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "client/client.h"
+#include "seamnav/v1/maps.grpc.pb.h"
+#include "seamnav/v1/navigation.grpc.pb.h"
+#include "seamnav/v1/tracks.grpc.pb.h"
+#include "tests/util/server_process.h"
+#include "tests/util/test_data.h"
+
+namespace seamnav {
+namespace {
+
+using testing::ServerProcess;
+using testing::TempDir;
+
+// A second of 50 Hz accelerometer from start_ns.
+v1::SensorBatch Second(uint64_t seq, int64_t start_ns) {
+  v1::SensorBatch b;
+  b.set_sequence(seq);
+  b.set_t0_ns(start_ns);
+  auto* a = b.mutable_accel_mps2();
+  for (int i = 0; i < 50; ++i) {
+    a->add_dt_ns(i == 0 ? 0 : 20'000'000);
+    a->add_x(0.1f);
+    a->add_y(0.2f);
+    a->add_z(9.8f);
+  }
+  return b;
+}
+
+v1::OpenSession OpenWithStart(const std::string& device) {
+  v1::OpenSession open;
+  open.set_device_id(device);
+  open.mutable_start()->set_lat_deg(51.75);
+  open.mutable_start()->set_lon_deg(-1.25);
+  open.mutable_start()->set_heading_deg(0);
+  return open;
+}
+
+// A stored session with some points; returns its id.
+std::string WalkAFewSeconds(const std::shared_ptr<grpc::Channel>& channel, int seconds) {
+  auto stream = client::SessionStream::Open(channel, OpenWithStart("phone-h"));
+  EXPECT_TRUE(stream.ok());
+  if (!stream.ok()) return "";
+  for (int s = 0; s < seconds; ++s) {
+    EXPECT_TRUE(
+        (*stream)->Send(Second(static_cast<uint64_t>(s + 1), (s + 1) * 1'000'000'000LL)).ok());
+  }
+  EXPECT_TRUE((*stream)->Close().ok());
+  return (*stream)->session_id();
+}
+
+class Hostile : public ::testing::Test {
+ protected:
+  void Start(std::vector<std::string> extra = {}) {
+    dir_ = TempDir("hostile");
+    extra.push_back("--no-ocr");
+    ASSERT_TRUE(server_.Start(dir_ + "/s.db", 0, extra)) << server_.error();
+    channel_ = client::Connect(server_.address());
+  }
+  void ExpectAlive() {
+    // The server may have closed the offending connection; a new one must
+    // be answered (within the client's reconnect backoff).
+    core::Status s;
+    for (int attempt = 0; attempt < 20; ++attempt) {
+      s = client::CheckHealth(client::Connect(server_.address()));
+      if (s.ok()) return;
+      std::this_thread::sleep_for(std::chrono::milliseconds(250));
+    }
+    ADD_FAILURE() << "the server stopped answering: " << s.ToString();
+  }
+
+  std::string dir_;
+  ServerProcess server_;
+  std::shared_ptr<grpc::Channel> channel_;
+};
+
+TEST_F(Hostile, ATinyPlaybackSpeedIsRefusedByName) {
+  Start();
+  const std::string session = WalkAFewSeconds(channel_, 3);
+  auto tracks = v1::Tracks::NewStub(channel_);
+  for (double speed : {1e-9, 1e-4, -1.0, 2e6}) {
+    grpc::ClientContext context;
+    v1::GetTrackRequest request;
+    request.set_session_id(session);
+    request.set_playback_speed(speed);
+    auto reader = tracks->GetTrack(&context, request);
+    v1::TrackChunk chunk;
+    while (reader->Read(&chunk)) {
+    }
+    const grpc::Status s = reader->Finish();
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << speed;
+    EXPECT_NE(s.error_message().find("playback_speed"), std::string::npos) << s.error_message();
+  }
+  ExpectAlive();
+  // The slowest speed accepted plays at its pace: the first chunk comes at once.
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+  v1::GetTrackRequest request;
+  request.set_session_id(session);
+  request.set_playback_speed(1e-3);
+  auto reader = tracks->GetTrack(&context, request);
+  v1::TrackChunk chunk;
+  ASSERT_TRUE(reader->Read(&chunk));
+  EXPECT_GE(chunk.points_size(), 1);
+  context.TryCancel();
+  reader->Finish();
+  ExpectAlive();
+}
+
+TEST_F(Hostile, AnAbandonedPacedPlaybackDoesNotHoldShutdownPastTheGrace) {
+  Start({"--shutdown-grace-ms", "1000"});
+  const std::string session = WalkAFewSeconds(channel_, 5);
+  auto tracks = v1::Tracks::NewStub(channel_);
+  grpc::ClientContext context;
+  v1::GetTrackRequest request;
+  request.set_session_id(session);
+  request.set_playback_speed(1e-3);  // the next chunk is hours away
+  auto reader = tracks->GetTrack(&context, request);
+  v1::TrackChunk chunk;
+  ASSERT_TRUE(reader->Read(&chunk));
+  const auto t0 = std::chrono::steady_clock::now();
+  const int status = server_.Terminate();
+  const double took_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(status, 0);
+  // The grace is 1 s; saving state and closing the store take well under 5.
+  EXPECT_LT(took_s, 6.0);
+  context.TryCancel();
+  reader->Finish();
+}
+
+TEST_F(Hostile, DeeplyNestedMapDocumentsAreRefusedBeforeParsing) {
+  Start();
+  auto maps = v1::Maps::NewStub(channel_);
+  std::string doc =
+      "{\"type\":\"FeatureCollection\",\"features\":[{\"type\":\"Feature\","
+      "\"geometry\":{\"type\":\"Point\",\"coordinates\":";
+  doc += std::string(100'000, '[') + "0" + std::string(100'000, ']') + "}}]}";
+  grpc::ClientContext context;
+  v1::ImportMapRequest request;
+  request.set_geojson(doc);
+  v1::ImportMapResponse response;
+  const grpc::Status s = maps->ImportMap(&context, request, &response);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(s.error_message().find("deeper than 64"), std::string::npos) << s.error_message();
+  ExpectAlive();
+}
+
+TEST_F(Hostile, ABatchOverTheMessageLimitIsRefusedAndTheStreamGoesOn) {
+  Start({"--max-message-bytes", "65536"});
+  auto stream = client::SessionStream::Open(channel_, OpenWithStart("phone-big"));
+  ASSERT_TRUE(stream.ok()) << stream.status().ToString();
+  std::vector<v1::BatchUpdate> updates;
+  (*stream)->set_on_update([&](const v1::BatchUpdate& u) { updates.push_back(u); });
+  ASSERT_TRUE((*stream)->Send(Second(1, 1'000'000'000)).ok());
+  v1::SensorBatch big = Second(2, 2'000'000'000);
+  auto* door = big.add_doors();
+  door->set_t_ns(2'000'000'000);
+  door->set_text(std::string(100'000, 'x'));  // ~100 KB: over 64 KiB, under twice that
+  ASSERT_TRUE((*stream)->Send(big).ok());
+  ASSERT_TRUE((*stream)->Send(Second(2, 2'000'000'000)).ok());
+  ASSERT_TRUE((*stream)->Close().ok());
+  ASSERT_EQ(updates.size(), 3u);
+  EXPECT_FALSE(updates[0].has_problem());
+  ASSERT_TRUE(updates[1].has_problem());
+  EXPECT_EQ(updates[1].sequence(), 2u);
+  EXPECT_NE(updates[1].problem().message().find("limit is 65536"), std::string::npos)
+      << updates[1].problem().message();
+  EXPECT_FALSE(updates[2].has_problem()) << updates[2].problem().message();
+  EXPECT_EQ(updates[2].sequence(), 2u);
+  ExpectAlive();
+}
+
+TEST_F(Hostile, HugeRequestHeadersAreRefusedAndTheServerGoesOn) {
+  Start();
+  auto maps = v1::Maps::NewStub(channel_);
+  for (int attempt = 0; attempt < 3; ++attempt) {
+    grpc::ClientContext context;
+    context.AddMetadata("x-filler", std::string(200'000, 'a'));
+    v1::ListBuildingsRequest request;
+    v1::ListBuildingsResponse response;
+    const grpc::Status s = maps->ListBuildings(&context, request, &response);
+    EXPECT_FALSE(s.ok());
+  }
+  ExpectAlive();
+  grpc::ClientContext context;
+  v1::ListBuildingsRequest request;
+  v1::ListBuildingsResponse response;
+  EXPECT_TRUE(maps->ListBuildings(&context, request, &response).ok());
+}
+
+TEST_F(Hostile, AJumpFarAheadInTimeIsRefusedNotWalkedSecondBySecond) {
+  Start();
+  auto stream = client::SessionStream::Open(channel_, OpenWithStart("phone-jump"));
+  ASSERT_TRUE(stream.ok());
+  std::vector<v1::BatchUpdate> updates;
+  (*stream)->set_on_update([&](const v1::BatchUpdate& u) { updates.push_back(u); });
+  ASSERT_TRUE((*stream)->Send(Second(1, 1'000'000'000)).ok());
+  ASSERT_TRUE((*stream)->Send(Second(2, 1'000'001'000'000'000)).ok());  // +1e6 s
+  ASSERT_TRUE((*stream)->Send(Second(2, 2'000'000'000)).ok());
+  ASSERT_TRUE((*stream)->Close().ok());
+  ASSERT_EQ(updates.size(), 3u);
+  ASSERT_TRUE(updates[1].has_problem());
+  EXPECT_NE(updates[1].problem().message().find("t0_ns"), std::string::npos);
+  EXPECT_EQ(updates[1].points_size(), 0);
+  EXPECT_FALSE(updates[2].has_problem());
+  EXPECT_LE(updates[2].points_size(), 3);
+}
+
+}  // namespace
+}  // namespace seamnav
