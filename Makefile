@@ -11,7 +11,9 @@ build:
 
 # The service with its embedded defaults: ./var/seamnav.db (created, the demo
 # campus map imported on first start), 127.0.0.1:50051, in the foreground.
-run: build
+# Builds only the server and the command line (not the test suite).
+run:
+	SEAMNAV_TARGETS="seamnav-server seamnav" scripts/bootstrap
 	mkdir -p var
 	$(BUILD_DIR)/server/seamnav-server --listen $(SEAMNAV_LISTEN) --db var/seamnav.db
 
