@@ -101,10 +101,12 @@ core::StatusOr<std::unique_ptr<SessionStream>> SessionStream::Open(
 
 core::StatusOr<std::unique_ptr<SessionStream>> SessionStream::Resume(
     std::shared_ptr<grpc::Channel> channel, const std::string& session_id,
-    const StreamOptions& options) {
+    const std::string& resume_secret, const StreamOptions& options) {
   std::unique_ptr<SessionStream> s(new SessionStream(std::move(channel), options));
+  s->resume_secret_ = resume_secret;
   v1::NavigateRequest first;
   first.mutable_resume()->set_session_id(session_id);
+  first.mutable_resume()->set_resume_secret(resume_secret);
   // Resuming is idempotent, so a stream that fails after connecting (the
   // connection a dead stream shared going away) is retried like a reconnect;
   // no server within connect_timeout, or its answer (NOT_FOUND, ...), is final.
@@ -143,6 +145,7 @@ core::Status SessionStream::Start(const v1::NavigateRequest& first) {
   }
   opened_ = response.opened();
   session_id_ = opened_.session_id();
+  if (!opened_.resume_secret().empty()) resume_secret_ = opened_.resume_secret();
   return core::Status::Ok();
 }
 
@@ -176,6 +179,7 @@ core::Status SessionStream::Reconnect(const core::Status& why) {
     v1::NavigateRequest first;
     first.mutable_resume()->set_session_id(session_id_);
     first.mutable_resume()->set_last_acked_sequence(last_acked_);
+    first.mutable_resume()->set_resume_secret(resume_secret_);
     if (auto s = Start(first); !s.ok()) {
       if (Retryable(last_code_)) continue;
       return s;

@@ -44,9 +44,11 @@ class SessionStream {
   static core::StatusOr<std::unique_ptr<SessionStream>> Open(std::shared_ptr<grpc::Channel> channel,
                                                              const v1::OpenSession& open,
                                                              const StreamOptions& options = {});
+  // resume_secret: SessionOpened.resume_secret of the session's opening
+  // (resume_secret() of the stream that opened it).
   static core::StatusOr<std::unique_ptr<SessionStream>> Resume(
       std::shared_ptr<grpc::Channel> channel, const std::string& session_id,
-      const StreamOptions& options = {});
+      const std::string& resume_secret, const StreamOptions& options = {});
   ~SessionStream();
 
   void set_on_update(UpdateFn fn) { on_update_ = std::move(fn); }
@@ -59,6 +61,8 @@ class SessionStream {
 
   const std::string& session_id() const { return session_id_; }
   const v1::SessionOpened& opened() const { return opened_; }
+  // What a later Resume must present (kept across reconnects).
+  const std::string& resume_secret() const { return resume_secret_; }
   uint64_t last_acked() const { return last_acked_; }
   int reconnects() const { return reconnects_; }
 
@@ -77,6 +81,7 @@ class SessionStream {
   std::unique_ptr<grpc::ClientReaderWriter<v1::NavigateRequest, v1::NavigateResponse>> stream_;
   std::string session_id_;
   v1::SessionOpened opened_;
+  std::string resume_secret_;
   std::deque<v1::SensorBatch> unacked_;
   uint64_t last_acked_ = 0;
   int reconnects_ = 0;

@@ -4,6 +4,7 @@ add_subdirectory(formats)  # seamnav_formats: track export (GPX/GeoJSON/CSV)
 add_subdirectory(ocr)      # seamnav_ocr: door-number OCR (Tesseract)
 
 find_package(spdlog REQUIRED)
+find_package(OpenSSL REQUIRED)  # SHA-256 of resume secrets (libssl-dev)
 
 # seamnav_sessions: the session layer without the transport (sessions, the
 # Tracks and Maps logic, the executors); core::Status and the API's messages,
@@ -12,7 +13,8 @@ add_library(seamnav_sessions STATIC sessions/session_manager.cc sessions/map_cat
                                     sessions/tracks.cc sessions/executor.cc)
 target_include_directories(seamnav_sessions PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(seamnav_sessions PUBLIC seamnav_session seamnav_storage seamnav_formats
-                                              seamnav_mapformats spdlog::spdlog Threads::Threads)
+                                              seamnav_mapformats spdlog::spdlog Threads::Threads
+                                       PRIVATE OpenSSL::Crypto)
 seamnav_target_settings(seamnav_sessions)
 
 # The demo campus map, compiled in (imported into an empty database).

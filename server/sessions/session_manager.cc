@@ -1,5 +1,7 @@
 #include "server/sessions/session_manager.h"
 
+#include <openssl/crypto.h>
+#include <openssl/sha.h>
 #include <spdlog/spdlog.h>
 #include <sys/random.h>
 
@@ -77,13 +79,15 @@ std::pair<int64_t, int64_t> BatchSpan(int64_t before_ns, int64_t t0_ns, int64_t 
 
 }  // namespace
 
-std::string NewSessionId() {
-  // 128 bits from the kernel's CSPRNG (getrandom: never blocks once the
-  // pool is initialised, which it is long before a server starts).
-  unsigned char bytes[16];
+namespace {
+
+// Random bytes from the kernel's CSPRNG (getrandom: never blocks once the
+// pool is initialised, which it is long before a server starts), as hex.
+std::string RandomHex(size_t bytes_wanted) {
+  std::string bytes(bytes_wanted, '\0');
   size_t got = 0;
-  while (got < sizeof bytes) {
-    const ssize_t n = getrandom(bytes + got, sizeof bytes - got, 0);
+  while (got < bytes.size()) {
+    const ssize_t n = getrandom(bytes.data() + got, bytes.size() - got, 0);
     if (n < 0) {
       if (errno == EINTR) continue;
       throw std::runtime_error(std::string("getrandom: ") + std::strerror(errno));
@@ -91,13 +95,34 @@ std::string NewSessionId() {
     got += static_cast<size_t>(n);
   }
   static constexpr char kHex[] = "0123456789abcdef";
-  std::string id(2 * sizeof bytes, '0');
-  for (size_t i = 0; i < sizeof bytes; ++i) {
-    id[2 * i] = kHex[bytes[i] >> 4];
-    id[2 * i + 1] = kHex[bytes[i] & 0xf];
+  std::string hex(2 * bytes.size(), '0');
+  for (size_t i = 0; i < bytes.size(); ++i) {
+    const auto b = static_cast<unsigned char>(bytes[i]);
+    hex[2 * i] = kHex[b >> 4];
+    hex[2 * i + 1] = kHex[b & 0xf];
   }
-  return id;
+  return hex;
 }
+
+std::string Sha256(std::string_view text) {
+  unsigned char digest[SHA256_DIGEST_LENGTH];
+  SHA256(reinterpret_cast<const unsigned char*>(text.data()), text.size(), digest);
+  return std::string(reinterpret_cast<const char*>(digest), sizeof digest);
+}
+
+// Whether the presented secret is the one whose hash is stored; the
+// comparison takes the same time wherever the hashes differ.
+bool SecretMatches(std::string_view presented, const std::string& stored_sha256) {
+  const std::string got = Sha256(presented);
+  return got.size() == stored_sha256.size() &&
+         CRYPTO_memcmp(got.data(), stored_sha256.data(), got.size()) == 0;
+}
+
+}  // namespace
+
+std::string NewSessionId() { return RandomHex(16); }
+
+std::string NewResumeSecret() { return RandomHex(32); }
 
 int64_t NowUnixMs() {
   return std::chrono::duration_cast<std::chrono::milliseconds>(
@@ -126,6 +151,7 @@ class LiveSession {
  public:
   std::string id;
   v1::OpenSession open;
+  std::optional<std::string> resume_secret_sha256;  // as stored
 
   std::mutex mu;  // guards everything below
   std::unique_ptr<session::SessionEngine> engine;
@@ -238,6 +264,8 @@ core::Status SessionManager::Open(const v1::OpenSession& open,
   auto live = std::make_shared<LiveSession>();
   live->id = NewSessionId();
   live->open = open;
+  const std::string secret = NewResumeSecret();
+  live->resume_secret_sha256 = Sha256(secret);
   live->engine = std::move(*engine);
   live->stream = stream;
 
@@ -247,6 +275,7 @@ core::Status SessionManager::Open(const v1::OpenSession& open,
   if (open.has_building_id()) record.building_id = open.building_id();
   record.open_request = open.SerializeAsString();
   record.initial_state = initial_state;
+  record.resume_secret_sha256 = live->resume_secret_sha256;
   if (auto s = store_->CreateSessionSync(std::move(record)); !s.ok()) return s;
   {
     std::lock_guard<std::mutex> lock(sessions_mu_);
@@ -259,6 +288,7 @@ core::Status SessionManager::Open(const v1::OpenSession& open,
   reply->set_mag_calibration(state.mag_calibration ? "stored" : "none");
   if (state.step_length_m) reply->set_step_length_m(*state.step_length_m);
   reply->set_building_id(open.building_id());
+  reply->set_resume_secret(secret);
   *out = std::move(live);
   return core::Status::Ok();
 }
@@ -323,7 +353,21 @@ core::Status SessionManager::Resume(const v1::ResumeSession& resume,
     auto it = sessions_.find(resume.session_id());
     if (it != sessions_.end()) live = it->second;
   }
+  auto check_secret = [&](const std::optional<std::string>& stored) -> core::Status {
+    if (!stored) return core::Status::Ok();  // stored before secrets existed
+    if (resume.resume_secret().empty()) {
+      return core::PermissionDenied("resume.resume_secret is required to resume session " +
+                                    resume.session_id());
+    }
+    if (!SecretMatches(resume.resume_secret(), *stored)) {
+      return core::PermissionDenied("resume.resume_secret does not match session " +
+                                    resume.session_id());
+    }
+    return core::Status::Ok();
+  };
   if (live) {
+    // Before anything changes: a stranger must not end the owner's stream.
+    if (auto s = check_secret(live->resume_secret_sha256); !s.ok()) return s;
     {
       // From here on the previous stream applies nothing more...
       std::lock_guard<std::mutex> lock(live->mu);
@@ -354,6 +398,7 @@ core::Status SessionManager::Resume(const v1::ResumeSession& resume,
   // Not in memory (restart, eviction, or a failed write): rebuild from storage.
   auto record = store_->LoadSession(resume.session_id());
   if (!record.ok()) return record.status();
+  if (auto s = check_secret(record->resume_secret_sha256); !s.ok()) return s;
   if (record->closed_unix_ms) {
     return core::FailedPrecondition("session " + record->session_id +
                                     " ended (end_of_walk); open a new one");
@@ -367,6 +412,7 @@ core::Status SessionManager::Resume(const v1::ResumeSession& resume,
   if (!engine.ok()) return engine.status();
   auto fresh = std::make_shared<LiveSession>();
   fresh->id = record->session_id;
+  fresh->resume_secret_sha256 = record->resume_secret_sha256;
   (void)fresh->open.ParseFromString(record->open_request);
   fresh->engine = std::move(*engine);
   fresh->applied_seq = fresh->durable_seq = static_cast<uint64_t>(record->last_sequence);

@@ -80,6 +80,8 @@ class LiveSession;
 // A fresh session id: 128 bits from the OS's CSPRNG (getrandom), as 32 hex
 // digits; unpredictable from any number of earlier ids.
 std::string NewSessionId();
+// A fresh resume secret: 256 bits from the OS's CSPRNG, 64 hex digits.
+std::string NewResumeSecret();
 // Wall-clock milliseconds since the Unix epoch.
 int64_t NowUnixMs();
 
@@ -100,6 +102,8 @@ class SessionManager {
                     std::shared_ptr<LiveSession>* out, v1::SessionOpened* reply);
   // Attaches a stored or live session to `stream`, aborting the stream it
   // was attached to; fills *reply (last_sequence: the last durable batch).
+  // PERMISSION_DENIED, with nothing changed, without the session's resume
+  // secret.
   core::Status Resume(const v1::ResumeSession& resume, const std::shared_ptr<StreamOwner>& stream,
                       std::shared_ptr<LiveSession>* out, v1::SessionOpened* reply);
   // The stream is gone: the session stays resumable (or is dropped when it ended).

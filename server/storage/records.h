@@ -46,6 +46,10 @@ struct SessionRecord {
   std::optional<int64_t> closed_unix_ms{};  // set by CloseSession
   // The session whose raw batches this one re-ran; must exist when given.
   std::optional<std::string> reprocessed_from{};
+  // SHA-256 of the secret a resume must present (never the secret itself);
+  // absent for sessions stored before secrets existed and for reprocessed
+  // copies (they are never streamed).
+  std::optional<std::string> resume_secret_sha256{};
 };
 
 // Which sessions ListSessions returns: created_unix_ms in [from, to), newest

@@ -118,8 +118,15 @@ CREATE TABLE track_points (
 CREATE INDEX track_points_by_time ON track_points (session_id, t_ns);
 )sql";
 
+// 2: a session's resume secret, as its SHA-256 (NULL for sessions opened
+// before: those resume without one).
+constexpr char kMigration2[] = R"sql(
+ALTER TABLE sessions ADD COLUMN resume_secret_sha256 BLOB;
+)sql";
+
 constexpr Migration kMigrations[] = {
     {1, kMigration1},
+    {2, kMigration2},
 };
 
 core::Status Apply(Database& db, const Migration& migration) {

@@ -81,7 +81,8 @@ int64_t ToInt64(size_t n) { return static_cast<int64_t>(n); }
 
 constexpr char kSessionColumns[] =
     "session_id, device_id, building_id, created_unix_ms, open_request, initial_state, "
-    "last_sequence, first_t_ns, last_t_ns, point_count, closed_unix_ms, reprocessed_from";
+    "last_sequence, first_t_ns, last_t_ns, point_count, closed_unix_ms, reprocessed_from, "
+    "resume_secret_sha256";
 
 SessionRecord SessionFromRow(const Statement& row) {
   SessionRecord s;
@@ -97,6 +98,7 @@ SessionRecord SessionFromRow(const Statement& row) {
   s.point_count = row.ColumnInt64(9);
   s.closed_unix_ms = row.ColumnOptionalInt64(10);
   s.reprocessed_from = row.ColumnOptionalText(11);
+  s.resume_secret_sha256 = row.ColumnOptionalBlob(12);
   return s;
 }
 
@@ -195,8 +197,8 @@ Status InsertSession(Database& db, const SessionRecord& s) {
   STORAGE_ASSIGN_OR_RETURN(
       Statement * stmt,
       db.Cached("INSERT INTO sessions (session_id, device_id, building_id, created_unix_ms, "
-                "open_request, initial_state, reprocessed_from) "
-                "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)"),
+                "open_request, initial_state, reprocessed_from, resume_secret_sha256) "
+                "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)"),
       context);
   stmt->BindText(1, s.session_id);
   stmt->BindText(2, s.device_id);
@@ -205,6 +207,7 @@ Status InsertSession(Database& db, const SessionRecord& s) {
   stmt->BindBlob(5, s.open_request);
   stmt->BindBlob(6, s.initial_state);
   stmt->BindOptionalText(7, s.reprocessed_from);
+  stmt->BindOptionalBlob(8, s.resume_secret_sha256);
   return Annotate(Run(stmt), context);
 }
 

@@ -215,5 +215,36 @@ TEST_F(Hostile, AJumpFarAheadInTimeIsRefusedNotWalkedSecondBySecond) {
   EXPECT_LE(updates[2].points_size(), 3);
 }
 
+TEST_F(Hostile, KnowingASessionIdIsNotEnoughToTakeTheSessionOver) {
+  Start();
+  auto owner = client::SessionStream::Open(channel_, OpenWithStart("phone-owner"));
+  ASSERT_TRUE(owner.ok());
+  ASSERT_TRUE((*owner)->Send(Second(1, 1'000'000'000)).ok());
+  EXPECT_EQ((*owner)->resume_secret().size(), 64u);
+  for (const std::string& guess : {std::string(), std::string(64, 'a')}) {
+    auto stub = v1::Navigation::NewStub(client::Connect(server_.address()));
+    grpc::ClientContext context;
+    auto raw = stub->Navigate(&context);
+    v1::NavigateRequest first;
+    first.mutable_resume()->set_session_id((*owner)->session_id());
+    first.mutable_resume()->set_resume_secret(guess);
+    ASSERT_TRUE(raw->Write(first));
+    raw->WritesDone();
+    v1::NavigateResponse r;
+    EXPECT_FALSE(raw->Read(&r));
+    const grpc::Status s = raw->Finish();
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::PERMISSION_DENIED) << s.error_message();
+  }
+  // The owner's stream goes on as if nothing happened.
+  std::vector<v1::BatchUpdate> updates;
+  (*owner)->set_on_update([&](const v1::BatchUpdate& u) { updates.push_back(u); });
+  for (uint64_t seq = 2; seq <= 4; ++seq) {
+    ASSERT_TRUE((*owner)->Send(Second(seq, static_cast<int64_t>(seq) * 1'000'000'000)).ok());
+  }
+  ASSERT_TRUE((*owner)->Close().ok());
+  EXPECT_EQ((*owner)->reconnects(), 0);
+  for (const auto& u : updates) EXPECT_FALSE(u.has_problem()) << u.problem().message();
+}
+
 }  // namespace
 }  // namespace seamnav

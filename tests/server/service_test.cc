@@ -104,16 +104,17 @@ TEST_F(Service, LiveUpdatesAndStoredTrackEqualTheLocalEngine) {
 TEST_F(Service, ClientKilledMidStreamResumesWithoutGapsOrDuplicates) {
   const auto& walk = Walk();
   const auto open = OpenFor(walk, "phone-b");
-  std::string session;
+  std::string session, secret;
   const size_t half = walk.batches.size() / 2;
   {
     auto stream = client::SessionStream::Open(channel_, open);
     ASSERT_TRUE(stream.ok());
     session = (*stream)->session_id();
+    secret = (*stream)->resume_secret();
     for (size_t i = 0; i < half; ++i) ASSERT_TRUE((*stream)->Send(walk.batches[i]).ok());
     (*stream)->Abandon();  // unacknowledged batches may or may not have landed
   }
-  auto resumed = client::SessionStream::Resume(channel_, session);
+  auto resumed = client::SessionStream::Resume(channel_, session, secret);
   ASSERT_TRUE(resumed.ok()) << resumed.status().ToString();
   const uint64_t held = (*resumed)->opened().last_sequence();
   EXPECT_LE(held, half);
@@ -616,11 +617,12 @@ TEST(ServiceIdle, IdleSessionsAreClosedAndCanBeResumed) {
   v1::NavigateResponse opened;
   ASSERT_TRUE(raw->Read(&opened));
   const std::string session = opened.opened().session_id();
+  const std::string secret = opened.opened().resume_secret();
   v1::NavigateResponse more;
   EXPECT_FALSE(raw->Read(&more));  // the server ends the silent stream
   const grpc::Status s = raw->Finish();
   EXPECT_EQ(s.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << s.error_message();
-  auto resumed = client::SessionStream::Resume(channel, session);
+  auto resumed = client::SessionStream::Resume(channel, session, secret);
   ASSERT_TRUE(resumed.ok()) << resumed.status().ToString();
   EXPECT_EQ((*resumed)->opened().last_sequence(), 0u);
   (*resumed)->Abandon();

@@ -175,6 +175,7 @@ TEST_F(SessionManagerTest, ResumingElsewhereAbortsTheOldStreamAndRefusesItsBatch
   auto second = std::make_shared<FakeStream>();
   v1::ResumeSession resume;
   resume.set_session_id(opened.session_id());
+  resume.set_resume_secret(opened.resume_secret());
   std::shared_ptr<LiveSession> resumed;
   v1::SessionOpened reply;
   ASSERT_TRUE(manager_->Resume(resume, second, &resumed, &reply).ok());
@@ -194,6 +195,37 @@ TEST_F(SessionManagerTest, ResumingElsewhereAbortsTheOldStreamAndRefusesItsBatch
   ASSERT_TRUE(next.ok()) << next.status().ToString();
   EXPECT_EQ(next->sequence(), 2u);
   EXPECT_FALSE(next->has_problem());
+}
+
+TEST_F(SessionManagerTest, AResumeWithoutTheSecretTakesNothingOver) {
+  auto owner = std::make_shared<FakeStream>();
+  v1::SessionOpened opened;
+  auto session = Open(owner, &opened);
+  EXPECT_EQ(opened.resume_secret().size(), 64u);
+  ASSERT_TRUE(Apply(session, owner.get(), StillSecond(1)).ok());
+
+  auto thief = std::make_shared<FakeStream>();
+  for (const std::string& guess :
+       {std::string(), std::string(64, '0'), opened.resume_secret().substr(0, 63) + "x"}) {
+    v1::ResumeSession resume;
+    resume.set_session_id(opened.session_id());
+    resume.set_resume_secret(guess);
+    std::shared_ptr<LiveSession> taken;
+    v1::SessionOpened reply;
+    const core::Status s = manager_->Resume(resume, thief, &taken, &reply);
+    EXPECT_EQ(s.code(), core::StatusCode::kPermissionDenied) << s.ToString();
+    EXPECT_NE(s.message().find("resume_secret"), std::string::npos) << s.message();
+    EXPECT_EQ(taken, nullptr);
+  }
+  // The owner's stream was not touched and goes on.
+  EXPECT_TRUE(owner->Aborts().empty());
+  auto next = Apply(session, owner.get(), StillSecond(2));
+  ASSERT_TRUE(next.ok()) << next.status().ToString();
+  EXPECT_FALSE(next->has_problem());
+  // Secrets differ per session.
+  v1::SessionOpened other;
+  ASSERT_NE(Open(owner, &other), nullptr);
+  EXPECT_NE(other.resume_secret(), opened.resume_secret());
 }
 
 TEST_F(SessionManagerTest, LimitsAndDrainingAreRefusedWithServiceCodes) {
@@ -218,12 +250,13 @@ TEST_F(SessionManagerTest, LimitsAndDrainingAreRefusedWithServiceCodes) {
 }
 
 TEST_F(SessionManagerTest, AStoredSessionIsRebuiltFromItsBatchesAfterARestart) {
-  std::string id;
+  std::string id, secret;
   {
     auto stream = std::make_shared<FakeStream>();
     v1::SessionOpened opened;
     auto session = Open(stream, &opened);
     id = opened.session_id();
+    secret = opened.resume_secret();
     for (uint64_t seq = 1; seq <= 3; ++seq) {
       ASSERT_TRUE(Apply(session, stream.get(), StillSecond(seq)).ok());
     }
@@ -238,6 +271,10 @@ TEST_F(SessionManagerTest, AStoredSessionIsRebuiltFromItsBatchesAfterARestart) {
   resume.set_session_id(id);
   std::shared_ptr<LiveSession> session;
   v1::SessionOpened reply;
+  // A stored session asks for its secret too.
+  EXPECT_EQ(manager_->Resume(resume, stream, &session, &reply).code(),
+            core::StatusCode::kPermissionDenied);
+  resume.set_resume_secret(secret);
   ASSERT_TRUE(manager_->Resume(resume, stream, &session, &reply).ok());
   EXPECT_EQ(reply.last_sequence(), 3u);
   EXPECT_EQ(manager_->counters().sessions_rebuilt.load(), 1);
