@@ -74,12 +74,16 @@ double HaversineDistanceM(double lat1_deg, double lon1_deg, double lat2_deg, dou
 }
 
 double WrapPi(double angle_rad) {
+  // In range already: remainder would return the angle unchanged (at +pi the
+  // quotient 1/2 rounds to the even 0).
+  if (angle_rad > -kPi && angle_rad <= kPi) return angle_rad;
   double a = std::remainder(angle_rad, 2.0 * kPi);  // [-pi, pi]
   if (a <= -kPi) a += 2.0 * kPi;
   return a;
 }
 
 double Wrap360(double angle_deg) {
+  if (angle_deg >= 0.0 && angle_deg < 360.0) return angle_deg;  // fmod would return it unchanged
   double a = std::fmod(angle_deg, 360.0);
   if (a < 0) a += 360.0;
   if (a >= 360.0) a -= 360.0;

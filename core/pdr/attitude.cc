@@ -9,6 +9,8 @@ namespace seamnav::core::pdr {
 
 double WrapTwoPi(double angle_rad) {
   constexpr double kTwoPi = 2.0 * geo::kPi;
+  // Most angles are in range already, and fmod would return them unchanged.
+  if (angle_rad >= 0.0 && angle_rad < kTwoPi) return angle_rad;
   double a = std::fmod(angle_rad, kTwoPi);
   if (a < 0.0) a += kTwoPi;
   if (a >= kTwoPi) a -= kTwoPi;  // fmod of a tiny negative can round up to 2*pi
