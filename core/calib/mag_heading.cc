@@ -1,5 +1,6 @@
 #include "core/calib/mag_heading.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <Eigen/Geometry>
@@ -8,6 +9,22 @@
 #include "core/geo/wmm.h"
 
 namespace seamnav::core::calib {
+namespace {
+
+// sin() of an option that is the same for every sample of a session: the
+// last argument's value is kept (per thread, so sessions on other threads
+// never share it).
+double SinOfDegrees(double deg) {
+  thread_local double last_deg = 0.0;
+  thread_local double last_sin = 0.0;
+  if (deg != last_deg) {
+    last_deg = deg;
+    last_sin = std::sin(geo::DegToRad(deg));
+  }
+  return last_sin;
+}
+
+}  // namespace
 
 MagneticReference MagneticReference::FixedDeclination(double declination_deg) {
   MagneticReference r;
@@ -65,16 +82,18 @@ MagHeading ComputeMagHeading(const Eigen::Vector3d& up_body, const Eigen::Vector
   const Eigen::Vector3d north = u.cross(east);
   Eigen::Vector3d axis = Eigen::Vector3d::UnitY();  // the top edge
   const double sin_elevation = std::abs(axis.dot(u));
-  if (sin_elevation > std::sin(geo::DegToRad(options.max_top_edge_elevation_deg))) {
+  if (sin_elevation > SinOfDegrees(options.max_top_edge_elevation_deg)) {
     axis = u.cross(Eigen::Vector3d::UnitX());
     out.used_upright_axis = true;
   }
   const double ae = axis.dot(east), an = axis.dot(north);
-  if (std::hypot(ae, an) < 1e-6) return out;  // x vertical and top edge vertical: impossible, guard
+  // x vertical and top edge vertical: impossible, guard. hypot is never below
+  // the larger component, so it is only needed when both are tiny.
+  if (std::max(std::abs(ae), std::abs(an)) < 1e-6 && std::hypot(ae, an) < 1e-6) return out;
   const double magnetic = std::atan2(ae, an);
   const double two_pi = 2.0 * geo::kPi;
   auto wrap = [&](double a) {
-    a = std::fmod(a, two_pi);
+    if (!(std::abs(a) < two_pi)) a = std::fmod(a, two_pi);  // else fmod would return a
     if (a < 0.0) a += two_pi;
     return a >= two_pi ? 0.0 : a;
   };
