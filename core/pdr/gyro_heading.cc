@@ -15,6 +15,13 @@ bool SameSign(double a, double b) { return (a > 0.0 && b > 0.0) || (a < 0.0 && b
 // Spacing of the history samples (block boundaries are always kept).
 constexpr int64_t kHistorySpacingNs = 10'000'000;
 
+// (head + i) % cap for head, i < cap, without a division: the rings are
+// indexed on every sample and in every step of HeadingAt()'s binary search.
+size_t RingIndex(size_t head, size_t i, size_t cap) {
+  const size_t j = head + i;
+  return j >= cap ? j - cap : j;
+}
+
 }  // namespace
 
 Status GyroHeadingOptions::Validate() const {
@@ -186,7 +193,7 @@ void GyroHeading::PushSample(int64_t t_ns, bool boundary) {
   const size_t cap = hist_t_ns_.size();
   if (cap == 0) return;
   if (hist_size_ > 0) {
-    const size_t newest = (hist_head_ + hist_size_ - 1) % cap;
+    const size_t newest = RingIndex(hist_head_, hist_size_ - 1, cap);
     if (t_ns <= hist_t_ns_[newest]) {
       hist_ccw_rad_[newest] = total_ccw_rad_;  // same instant (a boundary after the sample)
       return;
@@ -194,16 +201,16 @@ void GyroHeading::PushSample(int64_t t_ns, bool boundary) {
     if (!boundary && t_ns - hist_t_ns_[newest] < kHistorySpacingNs) return;
   }
   if (hist_size_ == cap) {
-    hist_head_ = (hist_head_ + 1) % cap;
+    hist_head_ = RingIndex(hist_head_, 1, cap);
     --hist_size_;
   }
-  const size_t at = (hist_head_ + hist_size_) % cap;
+  const size_t at = RingIndex(hist_head_, hist_size_, cap);
   hist_t_ns_[at] = t_ns;
   hist_ccw_rad_[at] = total_ccw_rad_;
   ++hist_size_;
   // Older than the history: dropped (the ring may hold more).
-  while (hist_size_ > 2 && hist_t_ns_[(hist_head_ + 1) % cap] < t_ns - history_ns_) {
-    hist_head_ = (hist_head_ + 1) % cap;
+  while (hist_size_ > 2 && hist_t_ns_[RingIndex(hist_head_, 1, cap)] < t_ns - history_ns_) {
+    hist_head_ = RingIndex(hist_head_, 1, cap);
     --hist_size_;
   }
 }
@@ -212,17 +219,17 @@ void GyroHeading::PushApplied(int64_t begin_t_ns, int64_t end_t_ns, double ccw_r
   const size_t cap = applied_.size();
   if (cap == 0) return;
   if (applied_size_ == cap) {
-    applied_head_ = (applied_head_ + 1) % cap;
+    applied_head_ = RingIndex(applied_head_, 1, cap);
     --applied_size_;
   }
-  applied_[(applied_head_ + applied_size_) % cap] = {begin_t_ns, end_t_ns, ccw_rad};
+  applied_[RingIndex(applied_head_, applied_size_, cap)] = {begin_t_ns, end_t_ns, ccw_rad};
   ++applied_size_;
 }
 
 double GyroHeading::CcwAt(int64_t t_ns) const {
   const size_t cap = hist_t_ns_.size();
-  auto t_at = [&](size_t i) { return hist_t_ns_[(hist_head_ + i) % cap]; };
-  auto ccw_at = [&](size_t i) { return hist_ccw_rad_[(hist_head_ + i) % cap]; };
+  auto t_at = [&](size_t i) { return hist_t_ns_[RingIndex(hist_head_, i, cap)]; };
+  auto ccw_at = [&](size_t i) { return hist_ccw_rad_[RingIndex(hist_head_, i, cap)]; };
   if (t_ns <= t_at(0)) return ccw_at(0);
   if (t_ns >= t_at(hist_size_ - 1)) return ccw_at(hist_size_ - 1);
   // The last sample at or before t_ns.
@@ -247,7 +254,7 @@ double GyroHeading::HeadingAt(int64_t t_ns) const {
   double heading_rad = heading_rad_;
   const size_t cap = applied_.size();
   for (size_t i = 0; i < applied_size_; ++i) {
-    const AppliedBlock& b = applied_[(applied_head_ + i) % cap];
+    const AppliedBlock& b = applied_[RingIndex(applied_head_, i, cap)];
     if (b.end_t_ns <= t_ns) continue;
     heading_rad += t_ns <= b.begin_t_ns ? b.ccw_rad : CcwAt(b.end_t_ns) - CcwAt(t_ns);
   }
