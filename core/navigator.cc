@@ -1,6 +1,7 @@
 #include "core/navigator.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -835,13 +836,24 @@ Eigen::Vector2d Navigator::CarriedForward(int64_t t_ns, int64_t base_ns, int64_t
   // Along the gyro heading, in pieces of at most 0.1 s.
   const int pieces = static_cast<int>(std::min<int64_t>(30, walk_ns / 100'000'000 + 1));
   const double piece_s = static_cast<double>(walk_ns) * 1e-9 / pieces;
+  // Walking straight, every piece has the same heading: its sine and cosine
+  // are computed once (same bits, so -0 and +0 are not taken for each other).
+  bool have_h = false;
+  uint64_t last_h_bits = 0;
+  double sin_h = 0.0, cos_h = 0.0;
   for (int i = 0; i < pieces; ++i) {
     const int64_t mid_ns =
         base_ns + static_cast<int64_t>((i + 0.5) * static_cast<double>(walk_ns) / pieces);
     const double h =
         heading_rad + (have_gyro_ ? geo::WrapPi(heading_.HeadingAt(mid_ns) - base_gyro_rad) : 0.0);
-    p.x() += speed_mps * piece_s * std::sin(h);
-    p.y() += speed_mps * piece_s * std::cos(h);
+    if (!have_h || std::bit_cast<uint64_t>(h) != last_h_bits) {
+      sin_h = std::sin(h);
+      cos_h = std::cos(h);
+      last_h_bits = std::bit_cast<uint64_t>(h);
+      have_h = true;
+    }
+    p.x() += speed_mps * piece_s * sin_h;
+    p.y() += speed_mps * piece_s * cos_h;
   }
   return p;
 }
