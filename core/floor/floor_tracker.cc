@@ -162,28 +162,28 @@ double FloorTracker::Band(double storey_m) const {
 }
 
 void FloorTracker::PushMedian(const Timed& s) {
-  // Drop what left the window, then the oldest if full.
-  while (ring_count_ > 0 && s.t_ns - ring_[ring_head_].t_ns > median_window_ns_) {
+  // Drop what left the window, then the oldest if full; the sorted copy loses
+  // one instance of the same value (pressures are finite: the search finds it).
+  auto drop_oldest = [&] {
+    const auto end = sorted_hPa_.begin() + ring_count_;
+    const auto at = std::lower_bound(sorted_hPa_.begin(), end, ring_[ring_head_].pressure_hPa);
+    std::copy(at + 1, end, at);
     ring_head_ = (ring_head_ + 1) % kMaxMedianSamples;
     --ring_count_;
-  }
-  if (ring_count_ == kMaxMedianSamples) {
-    ring_head_ = (ring_head_ + 1) % kMaxMedianSamples;
-    --ring_count_;
-  }
+  };
+  while (ring_count_ > 0 && s.t_ns - ring_[ring_head_].t_ns > median_window_ns_) drop_oldest();
+  if (ring_count_ == kMaxMedianSamples) drop_oldest();
   ring_[(ring_head_ + ring_count_) % kMaxMedianSamples] = s;
+  const auto end = sorted_hPa_.begin() + ring_count_;
+  const auto at = std::upper_bound(sorted_hPa_.begin(), end, s.pressure_hPa);
+  std::copy_backward(at, end, end + 1);
+  *at = s.pressure_hPa;
   ++ring_count_;
 }
 
 double FloorTracker::MedianPressure() const {
-  std::array<double, kMaxMedianSamples> v{};
-  for (int k = 0; k < ring_count_; ++k) {
-    v[k] = ring_[(ring_head_ + k) % kMaxMedianSamples].pressure_hPa;
-  }
-  const auto begin = v.begin();
-  const auto end = v.begin() + ring_count_;
-  std::sort(begin, end);
   const int mid = ring_count_ / 2;
+  const auto& v = sorted_hPa_;
   return ring_count_ % 2 == 1 ? v[mid] : 0.5 * (v[mid - 1] + v[mid]);
 }
 

@@ -228,8 +228,11 @@ class FloorTracker {
   int64_t resume_gap_ns_ = 0;
   double scale_height_m_ = 0.0;  // R_d T / g
 
-  // Median ring (oldest first from head_).
+  // Median ring (oldest first from head_), and the same ring_count_ values
+  // kept sorted, so the median is read instead of sorting the window at every
+  // sample.
   std::array<Timed, kMaxMedianSamples> ring_{};
+  std::array<double, kMaxMedianSamples> sorted_hPa_{};
   int ring_head_ = 0;
   int ring_count_ = 0;
   double median_hPa_ = 0.0;  // of the ring after the last push
