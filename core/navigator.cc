@@ -286,7 +286,10 @@ void Navigator::MatchStep(const Eigen::Vector2d& before_enu_m, double length_m,
 }
 
 void Navigator::SetMagCalibration(const calib::MagCalibration& calibration) {
-  if (calibration.Validate().ok()) device_calibration_ = calibration;
+  if (calibration.Validate().ok()) {
+    device_calibration_ = calibration;
+    device_corrector_.reset();
+  }
 }
 
 void Navigator::SetLearnedStepLength(double length_m, double confidence) {
@@ -917,11 +920,13 @@ void Navigator::Add(const MagSample& s) {
           calibrator_->Add(s, gravity_ready ? std::optional<Eigen::Vector3d>(up) : std::nullopt);
       if (fitted.ok() && *fitted && calibrator_->calibration()) {
         device_calibration_ = calibrator_->calibration();
+        device_corrector_.reset();
         ++stats_.mag_fits;
       }
     }
     if (device_calibration_) {
-      field = device_calibration_->Correct(s.mag_uT);
+      if (!device_corrector_) device_corrector_.emplace(*device_calibration_);
+      field = device_corrector_->Correct(s.mag_uT);
     } else if (s.bias_uT) {
       field = s.mag_uT - *s.bias_uT;
     }

@@ -413,6 +413,7 @@ class Navigator {
   detect::Decision decision_;
   std::optional<calib::MagCalibrator> calibrator_;
   std::optional<calib::MagCalibration> device_calibration_;  // given, or fitted
+  std::optional<calib::MagCorrector> device_corrector_;      // of device_calibration_, once used
   bool phone_calibrated_mag_ = false;
   calib::MagneticReference mag_reference_;
   filter::HeadingKf heading_kf_;

@@ -55,6 +55,7 @@
 #include <unordered_map>
 #include <vector>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Core>
 
 #include "core/samples.h"
@@ -122,6 +123,22 @@ struct MagCalibration {
   // Parses Export()'s text. Every key is required, unknown keys are errors,
   // and the result is Validate()d; InvalidArgument names the field.
   static StatusOr<MagCalibration> Import(std::string_view text);
+};
+
+// MagCalibration::Correct for a stream of samples under one calibration: K's
+// Cholesky factor is computed once instead of at every sample (the same
+// factor and the same solve, so the same results).
+class MagCorrector {
+ public:
+  explicit MagCorrector(const MagCalibration& calibration)
+      : offset_uT_(calibration.offset_uT), soft_iron_llt_(calibration.soft_iron) {}
+  Eigen::Vector3d Correct(const Eigen::Vector3d& raw_uT) const {
+    return soft_iron_llt_.solve(raw_uT - offset_uT_);
+  }
+
+ private:
+  Eigen::Vector3d offset_uT_;
+  Eigen::LLT<Eigen::Matrix3d> soft_iron_llt_;
 };
 
 struct MagCalibratorOptions {
