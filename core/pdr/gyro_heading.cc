@@ -232,16 +232,19 @@ double GyroHeading::CcwAt(int64_t t_ns) const {
   auto ccw_at = [&](size_t i) { return hist_ccw_rad_[RingIndex(hist_head_, i, cap)]; };
   if (t_ns <= t_at(0)) return ccw_at(0);
   if (t_ns >= t_at(hist_size_ - 1)) return ccw_at(hist_size_ - 1);
-  // The last sample at or before t_ns.
-  size_t lo = 0, hi = hist_size_ - 1;
-  while (hi - lo > 1) {
-    const size_t mid = lo + (hi - lo) / 2;
-    if (t_at(mid) <= t_ns) {
-      lo = mid;
-    } else {
-      hi = mid;
-    }
-  }
+  // The last sample at or before t_ns (times strictly increase, so it is
+  // unique). The samples are nearly evenly spaced: start where t_ns falls
+  // proportionally and walk the few samples to it, instead of a binary search
+  // of unpredictable branches (HeadingAt runs for every piece of a carried-
+  // forward output).
+  const size_t last = hist_size_ - 1;
+  const double span = static_cast<double>(t_at(last) - t_at(0));
+  size_t lo = static_cast<size_t>(static_cast<double>(t_ns - t_at(0)) / span *
+                                  static_cast<double>(last));
+  lo = std::min(lo, last - 1);
+  while (lo > 0 && t_at(lo) > t_ns) --lo;
+  while (lo + 1 < last && t_at(lo + 1) <= t_ns) ++lo;
+  const size_t hi = lo + 1;
   const double f = static_cast<double>(t_ns - t_at(lo)) / static_cast<double>(t_at(hi) - t_at(lo));
   return ccw_at(lo) + f * (ccw_at(hi) - ccw_at(lo));
 }
