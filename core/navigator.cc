@@ -650,6 +650,7 @@ void Navigator::OnStep(const pdr::StepEvent& e) {
   if (options_.fusion >= FusionLevel::kHeadingKf && heading_kf_.initialised()) {
     if (!heading_kf_.Predict(t, dpsi).ok()) ++stats_.filter_failures;
     if (mag_n_ > 0 && decision_.mode == detect::Mode::kOutdoor) {
+      FoldMagHeadings();
       filter::ScalarMeasurement m;
       m.t_ns = t;
       m.value = CircularMean(mag_sin_, mag_cos_);
@@ -668,6 +669,7 @@ void Navigator::OnStep(const pdr::StepEvent& e) {
   }
   mag_sin_ = mag_cos_ = 0.0;
   mag_n_ = 0;
+  mag_unfolded_n_ = 0;
   LearnOffsetAtStep();
 
   if (UsingEkf()) {
@@ -676,6 +678,14 @@ void Navigator::OnStep(const pdr::StepEvent& e) {
     DrStepInBout(e.t_ns);
   }
   Emit(t, NavUpdate::Trigger::kStep);
+}
+
+void Navigator::FoldMagHeadings() {
+  for (size_t i = 0; i < mag_unfolded_n_; ++i) {
+    mag_sin_ += std::sin(mag_unfolded_rad_[i]);
+    mag_cos_ += std::cos(mag_unfolded_rad_[i]);
+  }
+  mag_unfolded_n_ = 0;
 }
 
 void Navigator::DrStepInBout(int64_t step_t_ns) {
@@ -978,8 +988,8 @@ void Navigator::Add(const MagSample& s) {
     ++off_mag_n_;
   }
   if (h.trusted()) {
-    mag_sin_ += std::sin(h.heading_rad);
-    mag_cos_ += std::cos(h.heading_rad);
+    if (mag_unfolded_n_ == mag_unfolded_rad_.size()) FoldMagHeadings();
+    mag_unfolded_rad_[mag_unfolded_n_++] = h.heading_rad;
     ++mag_n_;
   }
   if (!heading_absolute_) {

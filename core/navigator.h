@@ -433,6 +433,12 @@ class Navigator {
   // valid) headings.
   double mag_sin_ = 0.0, mag_cos_ = 0.0;
   int mag_n_ = 0;
+  // The trusted headings not yet in the sums: the sums are read only at an
+  // outdoor step, so indoors their sines and cosines are never taken. Folded
+  // in (in order, so the sums are the same) when read or when full.
+  void FoldMagHeadings();
+  std::array<double, 64> mag_unfolded_rad_{};
+  size_t mag_unfolded_n_ = 0;
   double last_mag_heading_rad_ = 0.0;
   bool have_mag_heading_ = false;
   double init_sin_ = 0.0, init_cos_ = 0.0;
