@@ -195,7 +195,9 @@ Navigator::Navigator(const NavigatorOptions& options)
       detector_(options_.detect),
       heading_kf_(options_.heading_kf),
       ekf_(options_.ekf),
-      floor_(*floor::FloorTracker::Create(options_.floor, 0)) {
+      floor_(*floor::FloorTracker::Create(options_.floor, 0)),
+      three_half_cycles_ns_(
+          3 * static_cast<int64_t>(std::llround(options_.steps.max_half_cycle_s * 1e9))) {
   if (options_.declination_deg) {
     mag_reference_ = calib::MagneticReference::FixedDeclination(*options_.declination_deg);
   }
@@ -333,8 +335,7 @@ void Navigator::Advance(int64_t t_ns) {
 int64_t Navigator::StepLatencyNs() const {
   // The filter's group delay, the extremum's confirmation (within a
   // half-cycle) and the step after the fix (within two half-cycles).
-  return steps_.delay_ns() +
-         3 * static_cast<int64_t>(std::llround(options_.steps.max_half_cycle_s * 1e9));
+  return steps_.delay_ns() + three_half_cycles_ns_;
 }
 
 double Navigator::GyroSinceRad(int64_t t_ns) const {

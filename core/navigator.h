@@ -419,6 +419,10 @@ class Navigator {
   filter::HeadingKf heading_kf_;
   filter::OutdoorEkf ekf_;
   floor::FloorTracker floor_;
+  // StepLatencyNs()'s part that depends on the options only (three
+  // half-cycles), computed once: Advance() asks for the latency at every
+  // sample while fixes wait.
+  int64_t three_half_cycles_ns_ = 0;
 
   std::optional<StartPose> start_;
   std::optional<geo::LocalFrame> frame_;

@@ -116,13 +116,14 @@ void GyroHeading::AddGyro(const GyroSample& s, const Eigen::Vector3d& up_unit_bo
   }
   const double up_norm2 = up_unit_body.squaredNorm();
   const bool up_ok = Finite(up_norm2) && up_norm2 >= 0.25;
+  const double up_norm = up_ok ? std::sqrt(up_norm2) : 0.0;  // once for both uses below
   double vertical_radps = 0.0;  // counter-clockwise about up
   if (options_.mode == VerticalRateMode::kGravityProjected) {
     if (!up_ok) {
       ++invalid_count_;
       return;
     }
-    vertical_radps = s.gyro_radps.dot(up_unit_body) / std::sqrt(up_norm2);
+    vertical_radps = s.gyro_radps.dot(up_unit_body) / up_norm;
   } else {
     vertical_radps = s.gyro_radps.z();  // Android z: out of the screen = up when flat
   }
@@ -176,7 +177,7 @@ void GyroHeading::AddGyro(const GyroSample& s, const Eigen::Vector3d& up_unit_bo
   if (options_.tilt_correction_gain_per_s > 0.0 && up_ok) {
     // Rotates the predicted up towards the measured one; the correction is
     // perpendicular to up, so it leaves the heading alone.
-    const Eigen::Vector3d up_meas_b = AndroidToBody(up_unit_body) / std::sqrt(up_norm2);
+    const Eigen::Vector3d up_meas_b = AndroidToBody(up_unit_body) / up_norm;
     omega_mid += options_.tilt_correction_gain_per_s * up_meas_b.cross(attitude_.up_body());
   }
   attitude_.Propagate(omega_mid, dt_s);
