@@ -67,6 +67,22 @@ Eigen::Matrix<double, N, 1> Apply(const Eigen::Matrix<double, N, N>& k,
   return Eigen::LLT<Eigen::Matrix<double, N, N>>(k).solve(x - c);
 }
 
+// Apply() for many points under one K: the factor computed once (the same
+// factor and solve, so the same results).
+template <int N>
+class Applier {
+ public:
+  Applier(const Eigen::Matrix<double, N, N>& k, const Eigen::Matrix<double, N, 1>& c)
+      : llt_(k), c_(c) {}
+  Eigen::Matrix<double, N, 1> operator()(const Eigen::Matrix<double, N, 1>& x) const {
+    return llt_.solve(x - c_);
+  }
+
+ private:
+  Eigen::LLT<Eigen::Matrix<double, N, N>> llt_;
+  Eigen::Matrix<double, N, 1> c_;
+};
+
 template <int N>
 using FitOf = std::conditional_t<N == 3, EllipsoidFit, EllipseFit>;
 
@@ -116,12 +132,11 @@ StatusOr<Candidate<N>> RobustFit(std::vector<Eigen::Matrix<double, N, 1>> pts,
   std::vector<double> weights;  // empty: equal
   auto fit = fit_fn(pts, weights);
   if (!fit.ok()) return fit.status();
-  auto corrected = [&](const FitOf<N>& f, const Eigen::Matrix<double, N, 1>& x) {
-    return Apply<N>(f.soft_iron, f.center_uT, x);
-  };
+  auto corrector = [](const FitOf<N>& f) { return Applier<N>(f.soft_iron, f.center_uT); };
   for (int round = 0; round < o.outlier_rounds; ++round) {
+    const Applier<N> corrected = corrector(*fit);
     std::vector<double> r(pts.size());
-    for (size_t i = 0; i < pts.size(); ++i) r[i] = corrected(*fit, pts[i]).norm() - fit->field_uT;
+    for (size_t i = 0; i < pts.size(); ++i) r[i] = corrected(pts[i]).norm() - fit->field_uT;
     const std::vector<bool> keep = Inliers(r, o.outlier_sigma, o.outlier_floor_uT);
     if (static_cast<size_t>(std::count(keep.begin(), keep.end(), true)) >= min_points) {
       pts = Select(pts, keep);
@@ -130,7 +145,7 @@ StatusOr<Candidate<N>> RobustFit(std::vector<Eigen::Matrix<double, N, 1>> pts,
     std::vector<size_t> bin(pts.size());
     std::vector<double> bin_total(num_bins, 0.0);
     for (size_t i = 0; i < pts.size(); ++i) {
-      bin[i] = bin_fn(corrected(*fit, pts[i]));
+      bin[i] = bin_fn(corrected(pts[i]));
       bin_total[bin[i]] += static_cast<double>(counts[i]);
     }
     weights.assign(pts.size(), 0.0);
@@ -142,10 +157,11 @@ StatusOr<Candidate<N>> RobustFit(std::vector<Eigen::Matrix<double, N, 1>> pts,
     fit = std::move(refit);
   }
   Candidate<N> c{*fit, std::move(pts), std::move(counts), 0.0, 0.0, 0.0};
+  const Applier<N> corrected = corrector(c.fit);
   std::vector<int64_t> hits(num_bins, 0);
   std::vector<size_t> group(c.points.size());
   for (size_t i = 0; i < c.points.size(); ++i) {
-    const auto d = corrected(c.fit, c.points[i]);
+    const auto d = corrected(c.points[i]);
     hits[bin_fn(d)] += c.counts[i];
     group[i] = group_fn(d);
   }
@@ -163,7 +179,7 @@ StatusOr<Candidate<N>> RobustFit(std::vector<Eigen::Matrix<double, N, 1>> pts,
     using MatB = Eigen::Matrix<double, N + 1, N + 1>;
     std::vector<Eigen::Matrix<double, N, 1>> dir_sum(num_bins, Eigen::Matrix<double, N, 1>::Zero());
     for (size_t i = 0; i < c.points.size(); ++i) {
-      const auto d = corrected(c.fit, c.points[i]);
+      const auto d = corrected(c.points[i]);
       dir_sum[bin_fn(d)] += static_cast<double>(c.counts[i]) * d.normalized();
     }
     MatB info = MatB::Zero();
