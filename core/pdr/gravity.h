@@ -39,7 +39,8 @@ class GravityEstimator {
   int64_t last_t_ns_ = 0;
   int64_t count_ = 0;
   // The low-pass gain of the last interval: phones mostly repeat the same
-  // spacing, and the exp() is then the same too.
+  // spacing, and the exp() is then the same too. (The initial pair is
+  // consistent: a negative interval clamps to 0 s, whose gain is 0.)
   int64_t alpha_dt_ns_ = -1;
   double alpha_ = 0.0;
 };
