@@ -4,6 +4,8 @@
 #include <complex>
 #include <string>
 
+#include <Eigen/Core>
+
 namespace seamnav::core::signal {
 namespace {
 
@@ -89,24 +91,34 @@ double MagnitudeResponse(const std::vector<double>& taps, double freq_hz, double
 }
 
 StreamingFir::StreamingFir(std::vector<double> taps)
-    : taps_(taps.rbegin(), taps.rend()), history_(2 * taps.size(), 0.0) {}
+    : taps_(taps.rbegin(), taps.rend()), forward_(std::move(taps)), sums_(forward_.size(), 0.0) {}
 
 double StreamingFir::Process(double x) {
-  const size_t n = taps_.size();
+  const size_t n = forward_.size();
   if (n == 0) return x;
-  // Write the sample twice so [pos_, pos_ + n) is always contiguous.
-  history_[pos_] = x;
-  history_[pos_ + n] = x;
+  // The output of sample seen_ + j is at (pos_ + j) % n: two contiguous runs.
+  // Its term here is the (n - 1 - j)-th of its window, after the ones of the
+  // samples before, so every sum takes its terms oldest first.
+  // Element-wise (Eigen packs two lanes, each the same multiply and add).
+  using Span = Eigen::Map<Eigen::ArrayXd>;
+  using ConstSpan = Eigen::Map<const Eigen::ArrayXd>;
+  const auto first = static_cast<Eigen::Index>(n - pos_);
+  const auto rest = static_cast<Eigen::Index>(pos_);
+  double* sums = sums_.data();
+  const double* w = forward_.data();
+  Span(sums + pos_, first) += ConstSpan(w, first) * x;
+  Span(sums, rest) += ConstSpan(w + first, rest) * x;
+  // This sample's output is complete; its slot starts the output of sample
+  // seen_ + n, which the next sample opens.
+  const double y = sums[pos_];
+  sums[pos_] = 0.0;
   pos_ = pos_ + 1 == n ? 0 : pos_ + 1;
   ++seen_;
-  const double* h = history_.data() + pos_;
-  double acc = 0.0;
-  for (size_t i = 0; i < n; ++i) acc += taps_[i] * h[i];
-  return acc;
+  return y;
 }
 
 void StreamingFir::Reset() {
-  std::fill(history_.begin(), history_.end(), 0.0);
+  std::fill(sums_.begin(), sums_.end(), 0.0);
   pos_ = 0;
   seen_ = 0;
 }

@@ -39,8 +39,15 @@ StatusOr<std::vector<double>> DesignLowPass(double sample_rate_hz, double cutoff
 // |H(f)| of a FIR at frequency f for a given sample rate.
 double MagnitudeResponse(const std::vector<double>& taps, double freq_hz, double sample_rate_hz);
 
-// Streaming FIR: one input, one output, bounded memory (two copies of the
-// history, so the inner loop is a contiguous dot product without modulo).
+// Streaming FIR: one input, one output, bounded memory. Each output is the
+// sum over the window in time order, oldest sample first (starting from 0.0),
+// as a direct dot product would add it; but instead of one dot product per
+// sample, whose additions all wait for each other, every output still open
+// (the next taps() ones) keeps its running sum and each sample adds its term
+// to all of them: independent additions the processor overlaps, with each
+// sum's terms in the same order, so the same result to the bit. Missing
+// samples before the start count as zero, as a zero-filled window would
+// (adding +-0 to a sum that started at 0.0 leaves it unchanged).
 class StreamingFir {
  public:
   StreamingFir() = default;
@@ -54,9 +61,12 @@ class StreamingFir {
   const std::vector<double>& taps() const { return taps_; }
 
  private:
-  std::vector<double> taps_;     // reversed, so the dot product runs forward
-  std::vector<double> history_;  // 2 * taps: the window is history_[pos_, pos_ + taps)
-  size_t pos_ = 0;
+  std::vector<double> taps_;  // reversed: taps_[i] weighs the i-th oldest sample of the window
+  std::vector<double> forward_;  // as designed: forward_[j] weighs the sample j before the output's last
+  // Running sums of the outputs still open: the output of sample m is at
+  // m % taps, and sample n adds forward_[j] * x to the output of sample n + j.
+  std::vector<double> sums_;
+  size_t pos_ = 0;  // seen_ % taps: where the current sample's output is
   size_t seen_ = 0;
 };
 
