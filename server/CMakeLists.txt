@@ -5,6 +5,7 @@ add_subdirectory(ocr)      # seamnav_ocr: door-number OCR (Tesseract)
 
 find_package(spdlog REQUIRED)
 find_package(OpenSSL REQUIRED)  # SHA-256 of resume secrets (libssl-dev)
+find_package(prometheus-cpp CONFIG REQUIRED)  # /metrics (prometheus-cpp-dev)
 
 # seamnav_sessions: the session layer without the transport (sessions, the
 # Tracks and Maps logic, the executors); core::Status and the API's messages,
@@ -28,11 +29,12 @@ add_custom_command(
   COMMENT "embedding maps/demo_campus.geojson")
 
 add_library(seamnav_server STATIC server.cc navigation_service.cc tracks_service.cc
-                                  maps_service.cc grpc_status.cc ${demo_map_cc})
+                                  maps_service.cc grpc_status.cc metrics.cc ${demo_map_cc})
 target_include_directories(seamnav_server PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(seamnav_server PUBLIC seamnav_core seamnav_grpc seamnav_sessions seamnav_storage
                                             seamnav_formats seamnav_ocr gRPC::grpc++
-                                            gRPC::grpc++_reflection spdlog::spdlog Threads::Threads)
+                                            gRPC::grpc++_reflection spdlog::spdlog Threads::Threads
+                                     PRIVATE prometheus-cpp::pull)
 seamnav_target_settings(seamnav_server)
 
 find_package(CLI11 CONFIG REQUIRED)

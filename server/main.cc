@@ -53,6 +53,8 @@ int main(int argc, char** argv) {
   app.add_option("--max-message-bytes", options.max_message_bytes, "largest request accepted")
       ->capture_default_str();
   std::string log_level = "info";
+  app.add_option("--metrics-listen", options.metrics_listen,
+                 "HOST:PORT for Prometheus metrics (GET /metrics); default none");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
@@ -80,17 +82,23 @@ int main(int argc, char** argv) {
   const std::string host = options.listen_address.substr(0, options.listen_address.rfind(':'));
   const std::string address = (host == "0.0.0.0" || host == "[::]" ? "127.0.0.1" : host) + ":" +
                               std::to_string((*server)->port());
+  std::string metrics = "off";
+  if ((*server)->metrics_port() != 0) {
+    const std::string mhost = options.metrics_listen.substr(0, options.metrics_listen.rfind(':'));
+    metrics = "http://" + (mhost == "0.0.0.0" || mhost.empty() ? "127.0.0.1" : mhost) + ":" +
+              std::to_string((*server)->metrics_port()) + "/metrics";
+  }
   std::printf(
       "seamnav-server listening on %s (port %d); database %s; gRPC health: SERVING; door OCR: "
-      "%s\n"
+      "%s; metrics: %s\n"
       "  try: build/client/seamnav maps list --server %s\n"
       "       build/client/seamnav maps find-door --server %s --text \"Room 112\"\n"
       "       build/client/seamnav replay --server %s --input LOG.txt --out track.csv\n"
       "       build/client/seamnav tracks list --server %s\n"
       "  stop with Ctrl-C (SIGTERM drains)\n",
       options.listen_address.c_str(), (*server)->port(), options.db_path.c_str(),
-      (*server)->ocr_available() ? "on" : "off", address.c_str(), address.c_str(), address.c_str(),
-      address.c_str());
+      (*server)->ocr_available() ? "on" : "off", metrics.c_str(), address.c_str(), address.c_str(),
+      address.c_str(), address.c_str());
   std::fflush(stdout);
   while (sem_wait(&g_stop) != 0 && errno == EINTR) {
   }

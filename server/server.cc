@@ -10,13 +10,13 @@
 #include <filesystem>
 #include <sstream>
 
+#include "server/metrics.h"
 #include "server/ocr/door_ocr.h"
 
 extern const unsigned char kDemoCampusGeoJson[];
 extern const std::size_t kDemoCampusGeoJson_size;
 
 namespace seamnav::server {
-
 
 core::Status ServerOptions::Validate() const {
   if (listen_address.empty()) return core::InvalidArgument("listen must not be empty");
@@ -37,8 +37,8 @@ std::string ServerOptions::Describe() const {
     << " ocr=" << ocr << " workers=" << service.workers << " max_sessions=" << service.max_sessions
     << " max_inflight_batches=" << service.max_inflight_batches
     << " idle_timeout_s=" << service.idle_timeout.count()
-    << " shutdown_grace_ms=" << shutdown_grace.count()
-    << " max_message_bytes=" << max_message_bytes;
+    << " shutdown_grace_ms=" << shutdown_grace.count() << " max_message_bytes=" << max_message_bytes
+    << " metrics_listen=" << metrics_listen;
   return o.str();
 }
 
@@ -100,6 +100,12 @@ core::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& optio
     }
   }
   if (auto s = self->map_catalog_->Load(); !s.ok()) return s;
+  if (!options.metrics_listen.empty()) {
+    auto metrics =
+        MetricsEndpoint::Start(options.metrics_listen, self->sessions_.get(), self->store_.get());
+    if (!metrics.ok()) return metrics.status();
+    self->metrics_ = std::move(*metrics);
+  }
 
   self->navigation_ = std::make_unique<NavigationService>(self->sessions_.get());
   self->tracks_ = std::make_unique<TracksService>(self->sessions_.get());
@@ -127,6 +133,8 @@ core::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& optio
 }
 
 Server::~Server() { Shutdown(); }
+
+int Server::metrics_port() const { return metrics_ ? metrics_->port() : 0; }
 
 void Server::Shutdown() {
   if (shut_down_ || server_ == nullptr) return;

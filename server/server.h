@@ -24,6 +24,8 @@ class Server;
 
 namespace seamnav::server {
 
+class MetricsEndpoint;
+
 struct ServerOptions {
   std::string listen_address = "127.0.0.1:50051";
   std::string db_path = "var/seamnav.db";  // ":memory:" for a throwaway store
@@ -37,6 +39,8 @@ struct ServerOptions {
   // Receive limit per message (a batch with a door photo), bytes.
   int max_message_bytes = 16 << 20;
   ServiceOptions service;
+  // Prometheus metrics (GET /metrics) on HOST:PORT; empty: none.
+  std::string metrics_listen;
 
   core::Status Validate() const;
   // One line per option, for the start-up log.
@@ -52,6 +56,8 @@ class Server {
 
   // The port actually bound (useful with port 0).
   int port() const { return port_; }
+  // The metrics port bound (0 without metrics_listen).
+  int metrics_port() const;
   // Marks the server NOT_SERVING, lets in-flight calls finish within the
   // grace period, saves device state and stops. Idempotent.
   void Shutdown();
@@ -66,6 +72,7 @@ class Server {
   std::unique_ptr<storage::Store> store_;
   std::unique_ptr<MapCatalog> map_catalog_;
   std::unique_ptr<SessionManager> sessions_;
+  std::unique_ptr<MetricsEndpoint> metrics_;
   std::unique_ptr<NavigationService> navigation_;
   std::unique_ptr<TracksService> tracks_;
   std::unique_ptr<MapsService> maps_;

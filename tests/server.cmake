@@ -7,3 +7,6 @@ seamnav_test(session_manager_test SOURCES server/session_manager_test.cc LIBS se
 seamnav_test(hostile_test SOURCES server/hostile_test.cc LIBS seamnav_client)
 target_compile_definitions(hostile_test PRIVATE SEAMNAV_SERVER_BIN="$<TARGET_FILE:seamnav-server>")
 add_dependencies(hostile_test seamnav-server)
+seamnav_test(metrics_test SOURCES server/metrics_test.cc LIBS seamnav_client)
+target_compile_definitions(metrics_test PRIVATE SEAMNAV_SERVER_BIN="$<TARGET_FILE:seamnav-server>")
+add_dependencies(metrics_test seamnav-server)

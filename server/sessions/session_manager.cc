@@ -490,7 +490,10 @@ void SessionManager::ApplyBatch(const std::shared_ptr<LiveSession>& live, const 
                                                       " (end_of_walk); open a new session");
   } else {
     const int64_t before = live->engine->last_t_ns();
+    const auto started = Clock::now();
     core::Status applied = live->engine->Apply(batch, &update);
+    const auto navigated = Clock::now();
+    counters_.navigate.Add(navigated - started);
     if (!applied.ok()) {
       update.Clear();
       update.set_sequence(seq);
@@ -498,6 +501,8 @@ void SessionManager::ApplyBatch(const std::shared_ptr<LiveSession>& live, const 
     } else {
       counters_.batches++;
       counters_.dropped_samples += update.samples().dropped();
+      counters_.samples += update.samples().applied();
+      counters_.points += update.points_size();
       live->applied_seq = seq;
       std::vector<storage::TrackPointRow> rows;
       rows.reserve(static_cast<size_t>(update.points_size()));
@@ -508,8 +513,9 @@ void SessionManager::ApplyBatch(const std::shared_ptr<LiveSession>& live, const 
       // order they were applied whichever stream applied them.
       store_->AppendBatch(live->id, static_cast<int64_t>(seq), batch.SerializeAsString(),
                           std::move(rows), first, last,
-                          [this, live, seq, ended, done = std::move(done),
+                          [this, live, seq, ended, navigated, done = std::move(done),
                            update = std::move(update)](core::Status s) mutable {
+                            counters_.commit.Add(Clock::now() - navigated);
                             {
                               std::lock_guard<std::mutex> l(live->mu);
                               if (s.ok()) {
@@ -519,6 +525,7 @@ void SessionManager::ApplyBatch(const std::shared_ptr<LiveSession>& live, const 
                               }
                             }
                             if (!s.ok()) {
+                              counters_.storage_errors++;
                               Log()->error("session {}: storing batch {} failed: {}", live->id, seq,
                                            s.ToString());
                               done(core::Unavailable("storing batch " + std::to_string(seq) +

@@ -20,6 +20,7 @@
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <iterator>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -53,6 +54,29 @@ struct ServiceOptions {
   core::Status Validate() const;
 };
 
+// A latency histogram of fixed buckets, lock-free (for the metrics).
+class LatencyHistogram {
+ public:
+  // Upper bounds of the buckets, seconds (the last bucket is +Inf).
+  static constexpr double kBoundsS[] = {50e-6, 100e-6, 200e-6, 500e-6, 1e-3, 2e-3,
+                                        5e-3,  10e-3,  20e-3,  50e-3,  0.1,  0.5};
+  static constexpr size_t kBuckets = std::size(kBoundsS) + 1;
+
+  void Add(std::chrono::nanoseconds d) {
+    const double s = std::chrono::duration<double>(d).count();
+    size_t b = 0;
+    while (b < std::size(kBoundsS) && s > kBoundsS[b]) ++b;
+    counts_[b].fetch_add(1, std::memory_order_relaxed);
+    sum_ns_.fetch_add(d.count(), std::memory_order_relaxed);
+  }
+  uint64_t count(size_t bucket) const { return counts_[bucket].load(std::memory_order_relaxed); }
+  double sum_s() const { return static_cast<double>(sum_ns_.load()) * 1e-9; }
+
+ private:
+  std::atomic<uint64_t> counts_[kBuckets]{};
+  std::atomic<int64_t> sum_ns_{0};
+};
+
 struct ServiceCounters {
   std::atomic<int64_t> streams{0};
   std::atomic<int64_t> batches{0};
@@ -63,6 +87,11 @@ struct ServiceCounters {
   std::atomic<int64_t> sessions_resumed{0};
   std::atomic<int64_t> sessions_rebuilt{0};
   std::atomic<int64_t> sessions_evicted{0};
+  std::atomic<int64_t> samples{0};         // applied to navigators
+  std::atomic<int64_t> points{0};          // track points produced
+  std::atomic<int64_t> storage_errors{0};  // batches whose write failed
+  LatencyHistogram navigate;               // one batch through its engine
+  LatencyHistogram commit;                 // a batch's write queued -> committed
 };
 
 // The stream a live session is attached to, as the session layer sees it.

@@ -1,0 +1,120 @@
+#include "server/metrics.h"
+
+#include <prometheus/collectable.h>
+#include <prometheus/exposer.h>
+#include <prometheus/metric_family.h>
+
+#include <exception>
+#include <vector>
+
+namespace seamnav::server {
+
+// Reads the counters at scrape time.
+class ServiceCollectable final : public prometheus::Collectable {
+ public:
+  ServiceCollectable(SessionManager* sessions, storage::Store* store)
+      : sessions_(sessions), store_(store) {}
+
+  std::vector<prometheus::MetricFamily> Collect() const override {
+    std::vector<prometheus::MetricFamily> out;
+    const ServiceCounters& c = sessions_->counters();
+    auto counter = [&](const char* name, const char* help, double value) {
+      prometheus::MetricFamily f{name, help, prometheus::MetricType::Counter, {}};
+      prometheus::ClientMetric m;
+      m.counter.value = value;
+      f.metric.push_back(std::move(m));
+      out.push_back(std::move(f));
+    };
+    auto gauge = [&](const char* name, const char* help, double value) {
+      prometheus::MetricFamily f{name, help, prometheus::MetricType::Gauge, {}};
+      prometheus::ClientMetric m;
+      m.gauge.value = value;
+      f.metric.push_back(std::move(m));
+      out.push_back(std::move(f));
+    };
+    auto histogram = [&](const char* name, const char* help, const LatencyHistogram& h) {
+      prometheus::MetricFamily f{name, help, prometheus::MetricType::Histogram, {}};
+      prometheus::ClientMetric m;
+      uint64_t cumulative = 0;
+      for (size_t b = 0; b < LatencyHistogram::kBuckets; ++b) {
+        cumulative += h.count(b);
+        prometheus::ClientMetric::Bucket bucket;
+        bucket.cumulative_count = cumulative;
+        bucket.upper_bound = b < std::size(LatencyHistogram::kBoundsS)
+                                 ? LatencyHistogram::kBoundsS[b]
+                                 : std::numeric_limits<double>::infinity();
+        m.histogram.bucket.push_back(bucket);
+      }
+      m.histogram.sample_count = cumulative;
+      m.histogram.sample_sum = h.sum_s();
+      f.metric.push_back(std::move(m));
+      out.push_back(std::move(f));
+    };
+    gauge("seamnav_sessions_live", "Sessions with their navigator in memory",
+          sessions_->live_sessions());
+    counter("seamnav_streams_total", "Navigate streams started", c.streams.load());
+    counter("seamnav_sessions_opened_total", "Sessions opened", c.sessions_opened.load());
+    counter("seamnav_sessions_resumed_total", "Sessions resumed from memory",
+            c.sessions_resumed.load());
+    counter("seamnav_sessions_rebuilt_total", "Sessions rebuilt from their stored batches",
+            c.sessions_rebuilt.load());
+    counter("seamnav_sessions_evicted_total", "Sessions closed after the idle timeout",
+            c.sessions_evicted.load());
+    counter("seamnav_batches_total", "Batches applied and stored", c.batches.load());
+    counter("seamnav_batches_duplicate_total", "Batches answered as duplicates",
+            c.duplicates.load());
+    counter("seamnav_batches_refused_total",
+            "Batches refused in their update's problem (limits, gaps, ended walks)",
+            c.refused_batches.load());
+    counter("seamnav_samples_total", "Sensor samples applied to navigators", c.samples.load());
+    counter("seamnav_samples_dropped_total",
+            "Samples dropped (not finite, impossible, going back in time)",
+            c.dropped_samples.load());
+    counter("seamnav_track_points_total", "Track points produced", c.points.load());
+    counter("seamnav_storage_errors_total", "Batches whose write failed", c.storage_errors.load());
+    histogram("seamnav_batch_navigate_seconds", "Time to decode and navigate one batch",
+              c.navigate);
+    histogram("seamnav_batch_commit_seconds",
+              "Time from a batch's write being queued to its commit (its answer follows)",
+              c.commit);
+    const storage::StoreStats st = store_->stats();
+    counter("seamnav_store_transactions_total", "Committed write transactions",
+            static_cast<double>(st.transactions));
+    counter("seamnav_store_ops_total", "Write operations committed",
+            static_cast<double>(st.ops_ok));
+    counter("seamnav_store_ops_failed_total", "Write operations that failed",
+            static_cast<double>(st.ops_failed));
+    gauge("seamnav_store_queue_depth", "Write operations waiting for the writer",
+          static_cast<double>(st.queued));
+    gauge("seamnav_pool_queue_depth", "Tasks waiting for the navigation pool",
+          static_cast<double>(sessions_->pool().queued()));
+    return out;
+  }
+
+ private:
+  SessionManager* sessions_;
+  storage::Store* store_;
+};
+
+core::StatusOr<std::unique_ptr<MetricsEndpoint>> MetricsEndpoint::Start(const std::string& address,
+                                                                        SessionManager* sessions,
+                                                                        storage::Store* store) {
+  std::unique_ptr<MetricsEndpoint> endpoint(new MetricsEndpoint());
+  try {
+    endpoint->exposer_ = std::make_unique<prometheus::Exposer>(address, 1);
+  } catch (const std::exception& e) {
+    return core::FailedPrecondition("metrics: cannot listen on " + address + ": " + e.what());
+  }
+  const auto ports = endpoint->exposer_->GetListeningPorts();
+  if (ports.empty()) return core::FailedPrecondition("metrics: cannot listen on " + address);
+  endpoint->port_ = ports.front();
+  endpoint->collectable_ = std::make_shared<ServiceCollectable>(sessions, store);
+  endpoint->exposer_->RegisterCollectable(endpoint->collectable_);
+  return endpoint;
+}
+
+MetricsEndpoint::~MetricsEndpoint() {
+  exposer_.reset();  // stops serving before the collectable goes
+}
+
+}  // namespace seamnav::server
