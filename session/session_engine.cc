@@ -15,10 +15,43 @@ using wire::SampleTimeNs;
 using wire::ToEvidence;
 using wire::ToTrackPoint;
 
+namespace {
+
+// An identifier a client chooses (device, building): 1..128 bytes, and none
+// of what would let it forge log lines or hide text: control characters
+// (newlines, NUL, ESC) and the Unicode bidirectional overrides and isolates.
+core::Status CheckIdentifier(std::string_view value, const std::string& field) {
+  if (value.empty() || value.size() > 128) {
+    return core::InvalidArgument(field + " must be 1..128 bytes, got " +
+                                 std::to_string(value.size()));
+  }
+  for (size_t i = 0; i < value.size(); ++i) {
+    const auto c = static_cast<unsigned char>(value[i]);
+    if (c < 0x20 || c == 0x7f) {
+      return core::InvalidArgument(field + ": control character 0x" +
+                                   std::string(1, "0123456789abcdef"[c >> 4]) +
+                                   std::string(1, "0123456789abcdef"[c & 0xf]) + " at byte " +
+                                   std::to_string(i) + " is not allowed");
+    }
+    // U+202A..U+202E (E2 80 AA..AE) and U+2066..U+2069 (E2 81 A6..A9).
+    if (c == 0xe2 && i + 2 < value.size()) {
+      const auto b1 = static_cast<unsigned char>(value[i + 1]);
+      const auto b2 = static_cast<unsigned char>(value[i + 2]);
+      if ((b1 == 0x80 && b2 >= 0xaa && b2 <= 0xae) || (b1 == 0x81 && b2 >= 0xa6 && b2 <= 0xa9)) {
+        return core::InvalidArgument(field + ": a bidirectional text control at byte " +
+                                     std::to_string(i) + " is not allowed");
+      }
+    }
+  }
+  return core::Status::Ok();
+}
+
+}  // namespace
+
 core::Status ParamsFromOpen(const v1::OpenSession& open, SessionParams* params) {
-  if (open.device_id().empty() || open.device_id().size() > 128) {
-    return core::InvalidArgument("open.device_id must be 1..128 bytes, got " +
-                                 std::to_string(open.device_id().size()));
+  if (auto s = CheckIdentifier(open.device_id(), "open.device_id"); !s.ok()) return s;
+  if (open.has_building_id()) {
+    if (auto s = CheckIdentifier(open.building_id(), "open.building_id"); !s.ok()) return s;
   }
   if (auto s = ApplyOverrides(open.options(), &params->navigator); !s.ok()) return s;
   if (open.has_start()) {

@@ -282,6 +282,9 @@ core::Status SessionManager::Open(const v1::OpenSession& open,
     sessions_[live->id] = live;
   }
   counters_.sessions_opened++;
+  Log()->info("session {} opened: device {} building {} device state {}", live->id,
+              open.device_id(), open.has_building_id() ? open.building_id() : "-",
+              state.mag_calibration || state.step_length_m ? "stored" : "none");
   reply->set_session_id(live->id);
   reply->set_resumed(false);
   reply->set_last_sequence(0);
@@ -367,7 +370,10 @@ core::Status SessionManager::Resume(const v1::ResumeSession& resume,
   };
   if (live) {
     // Before anything changes: a stranger must not end the owner's stream.
-    if (auto s = check_secret(live->resume_secret_sha256); !s.ok()) return s;
+    if (auto s = check_secret(live->resume_secret_sha256); !s.ok()) {
+      Log()->warn("session {}: resume refused: {}", live->id, s.message());
+      return s;
+    }
     {
       // From here on the previous stream applies nothing more...
       std::lock_guard<std::mutex> lock(live->mu);
@@ -387,6 +393,7 @@ core::Status SessionManager::Resume(const v1::ResumeSession& resume,
     if (live->engine != nullptr) {
       live->last_activity = Clock::now();
       counters_.sessions_resumed++;
+      Log()->info("session {} resumed on a new stream at batch {}", live->id, live->durable_seq);
       reply->set_session_id(live->id);
       reply->set_resumed(true);
       reply->set_last_sequence(live->durable_seq);
@@ -398,7 +405,10 @@ core::Status SessionManager::Resume(const v1::ResumeSession& resume,
   // Not in memory (restart, eviction, or a failed write): rebuild from storage.
   auto record = store_->LoadSession(resume.session_id());
   if (!record.ok()) return record.status();
-  if (auto s = check_secret(record->resume_secret_sha256); !s.ok()) return s;
+  if (auto s = check_secret(record->resume_secret_sha256); !s.ok()) {
+    Log()->warn("session {}: resume refused: {}", record->session_id, s.message());
+    return s;
+  }
   if (record->closed_unix_ms) {
     return core::FailedPrecondition("session " + record->session_id +
                                     " ended (end_of_walk); open a new one");
@@ -467,6 +477,7 @@ void SessionManager::ApplyBatch(const std::shared_ptr<LiveSession>& live, const 
   }
   auto refuse = [&](core::StatusCode code, const std::string& message) {
     counters_.refused_batches++;
+    Log()->debug("session {}: batch {} refused: {}", live->id, batch.sequence(), message);
     update.mutable_problem()->set_code(CanonicalCode(code));
     update.mutable_problem()->set_message(message);
   };
@@ -511,38 +522,39 @@ void SessionManager::ApplyBatch(const std::shared_ptr<LiveSession>& live, const 
       const bool ended = live->engine->ended();
       // Queued under the session's lock, so batches reach the store in the
       // order they were applied whichever stream applied them.
-      store_->AppendBatch(live->id, static_cast<int64_t>(seq), batch.SerializeAsString(),
-                          std::move(rows), first, last,
-                          [this, live, seq, ended, navigated, done = std::move(done),
-                           update = std::move(update)](core::Status s) mutable {
-                            counters_.commit.Add(Clock::now() - navigated);
-                            {
-                              std::lock_guard<std::mutex> l(live->mu);
-                              if (s.ok()) {
-                                live->durable_seq = std::max(live->durable_seq, seq);
-                              } else {
-                                live->broken = true;
-                              }
-                            }
-                            if (!s.ok()) {
-                              counters_.storage_errors++;
-                              Log()->error("session {}: storing batch {} failed: {}", live->id, seq,
-                                           s.ToString());
-                              done(core::Unavailable("storing batch " + std::to_string(seq) +
-                                                     " failed: " + s.message()));
-                              return;
-                            }
-                            if (ended) {
-                              // The walk is over: keep what the device learned, close the session.
-                              pool_->Post([this, live] {
-                                std::lock_guard<std::mutex> l(live->mu);
-                                if (live->closed) return;
-                                live->closed = true;
-                                store_->CloseSession(live->id, NowUnixMs(), nullptr);
-                              });
-                            }
-                            done(std::move(update));
-                          });
+      store_->AppendBatch(
+          live->id, static_cast<int64_t>(seq), batch.SerializeAsString(), std::move(rows), first,
+          last,
+          [this, live, seq, ended, navigated, done = std::move(done),
+           update = std::move(update)](core::Status s) mutable {
+            counters_.commit.Add(Clock::now() - navigated);
+            {
+              std::lock_guard<std::mutex> l(live->mu);
+              if (s.ok()) {
+                live->durable_seq = std::max(live->durable_seq, seq);
+              } else {
+                live->broken = true;
+              }
+            }
+            if (!s.ok()) {
+              counters_.storage_errors++;
+              Log()->error("session {}: storing batch {} failed: {}", live->id, seq, s.ToString());
+              done(core::Unavailable("storing batch " + std::to_string(seq) +
+                                     " failed: " + s.message()));
+              return;
+            }
+            if (ended) {
+              // The walk is over: keep what the device learned, close the session.
+              pool_->Post([this, live, seq] {
+                std::lock_guard<std::mutex> l(live->mu);
+                if (live->closed) return;
+                live->closed = true;
+                Log()->info("session {} ended (end_of_walk) at batch {}", live->id, seq);
+                store_->CloseSession(live->id, NowUnixMs(), nullptr);
+              });
+            }
+            done(std::move(update));
+          });
       lock.unlock();
       return;
     }
@@ -577,6 +589,8 @@ void SessionManager::Reap() {
     SaveDevice(*s);
     s->engine.reset();
     counters_.sessions_evicted++;
+    Log()->info("session {} evicted after {} s idle (resumable)", s->id,
+                options_.idle_timeout.count());
   }
   if (!stopping_) timer_->After(std::chrono::seconds(1), [this] { Reap(); });
 }

@@ -84,5 +84,32 @@ TEST(SessionEngineHostile, AFirstBatchFarFromTheClocksStartCostsNoBacklog) {
   EXPECT_LE(update.points_size(), 3);
 }
 
+TEST(SessionParamsFromOpen, IdentifiersWithControlOrBidiCharactersAreRefusedByField) {
+  auto refused = [](const std::string& device, const std::string& building) {
+    v1::OpenSession open;
+    open.set_device_id(device);
+    if (!building.empty()) open.set_building_id(building);
+    SessionParams params;
+    return ParamsFromOpen(open, &params);
+  };
+  EXPECT_TRUE(refused("phone-1", "").ok());
+  EXPECT_TRUE(refused("t\xc3\xa9l\xc3\xa9phone", "campus").ok());  // UTF-8 is fine
+  const core::Status newline = refused("phone\n[info] forged line", "");
+  EXPECT_EQ(newline.code(), core::StatusCode::kInvalidArgument);
+  EXPECT_NE(newline.message().find("open.device_id: control character 0x0a at byte 5"),
+            std::string::npos)
+      << newline.message();
+  EXPECT_FALSE(refused(std::string("ph\0ne", 5), "").ok());
+  EXPECT_FALSE(refused("phone\x1b[31m", "").ok());
+  const core::Status bidi = refused("phone",
+                                    "campus\xe2\x80\xae"
+                                    "evil");
+  EXPECT_NE(bidi.message().find("open.building_id: a bidirectional"), std::string::npos)
+      << bidi.message();
+  EXPECT_FALSE(refused("x\xe2\x81\xa6y", "").ok());
+  EXPECT_FALSE(refused(std::string(129, 'a'), "").ok());
+  EXPECT_FALSE(refused("", "").ok());
+}
+
 }  // namespace
 }  // namespace seamnav::session
