@@ -67,6 +67,16 @@ void SmoothUpdates(std::vector<NavUpdate>* updates) {
   }
 }
 
+const char* MagCalibrationName(MagCalibrationKind kind) {
+  switch (kind) {
+    case MagCalibrationKind::kNone: return "none";
+    case MagCalibrationKind::kPhone: return "phone";
+    case MagCalibrationKind::kHorizontal2d: return "2d";
+    case MagCalibrationKind::kEllipsoid3d: return "3d";
+  }
+  return "none";
+}
+
 const char* FusionLevelName(FusionLevel level) {
   switch (level) {
     case FusionLevel::kPdr:
@@ -1194,9 +1204,11 @@ void Navigator::Emit(int64_t t_ns, NavUpdate::Trigger trigger) {
   u.step_length_m = UsingEkf() ? ekf_.step_length_m() : StepLengthNowM();
   u.step_length_confidence = step_length_.confidence();
   if (phone_calibrated_mag_) {
-    u.mag_calibration = "phone";
+    u.mag_calibration = MagCalibrationKind::kPhone;
   } else if (device_calibration_) {
-    u.mag_calibration = calib::MagModelName(device_calibration_->model);
+    u.mag_calibration = device_calibration_->model == calib::MagModel::kEllipsoid3d
+                            ? MagCalibrationKind::kEllipsoid3d
+                            : MagCalibrationKind::kHorizontal2d;
   }
   pending_.push_back(u);
 }

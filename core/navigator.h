@@ -242,6 +242,11 @@ struct StartPose {
 
 enum class PositionSource { kNone, kDeadReckoning, kFused };
 
+// The magnetometer calibration behind the headings: none yet, the phone's
+// own (calibrated field), or the server's 2-D ellipse or 3-D ellipsoid fit.
+enum class MagCalibrationKind { kNone, kPhone, kHorizontal2d, kEllipsoid3d };
+const char* MagCalibrationName(MagCalibrationKind kind);  // "none", "phone", "2d", "3d"
+
 struct NavUpdate {
   enum class Trigger { kStep, kTick };
 
@@ -267,8 +272,9 @@ struct NavUpdate {
   double step_length_m = 0.0;
   double step_length_confidence = 0.0;
   std::optional<double> accuracy_m;  // 1-sigma horizontal radius; only with a frame
-  // Magnetometer calibration: "none", "phone", "2d", "3d".
-  const char* mag_calibration = "none";
+  // Which magnetometer calibration the headings use (MagCalibrationName:
+  // "none", "phone", "2d", "3d").
+  MagCalibrationKind mag_calibration = MagCalibrationKind::kNone;
   // Dead-reckoned updates: the anchor the path turns about, its id (one per
   // anchor) and the heading offset already applied (see "Heading offset").
   // The last update of an anchor holds its best offset: an earlier update

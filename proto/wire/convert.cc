@@ -71,7 +71,7 @@ void ToTrackPoint(const core::NavUpdate& u, v1::TrackPoint* p) {
   p->set_step_length_m(u.step_length_m);
   p->set_step_length_confidence(u.step_length_confidence);
   if (u.accuracy_m) p->set_accuracy_m(*u.accuracy_m);
-  p->set_mag_calibration(u.mag_calibration);
+  p->set_mag_calibration(core::MagCalibrationName(u.mag_calibration));
   p->set_gnss_vote(VoteToProto(u.decision.gnss));
   p->set_light_vote(VoteToProto(u.decision.light));
   p->set_mag_vote(VoteToProto(u.decision.mag));
