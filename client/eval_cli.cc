@@ -10,6 +10,7 @@
 #include <optional>
 
 #include "client/logs/ipin_log.h"
+#include "core/numeric.h"
 
 namespace seamnav::client {
 namespace {
@@ -100,8 +101,6 @@ class Row {
   core::Status status_;
 };
 
-int64_t SecondsToNs(double t_s) { return std::llround(t_s * 1e9); }
-
 core::Status CheckRange(const std::optional<double>& lat, const std::optional<double>& lon,
                         int64_t line) {
   if ((lat && std::abs(*lat) > 90) || (lon && std::abs(*lon) > 180)) {
@@ -113,13 +112,6 @@ core::Status CheckRange(const std::optional<double>& lat, const std::optional<do
 // ------------------------------------------------------------ formatting
 
 // printf into a string.
-template <typename... Args>
-std::string Fmt(const char* fmt, Args... args) {
-  const int n = std::snprintf(nullptr, 0, fmt, args...);
-  std::string out(n > 0 ? static_cast<size_t>(n) : 0, '\0');
-  std::snprintf(out.data(), out.size() + 1, fmt, args...);
-  return out;
-}
 
 std::string JsonEscape(const std::string& s) {
   std::string out;
@@ -128,7 +120,7 @@ std::string JsonEscape(const std::string& s) {
       out += '\\';
       out += c;
     } else if (static_cast<unsigned char>(c) < 0x20) {
-      out += Fmt("\\u%04x", static_cast<unsigned>(c));
+      out += core::StrFormat("\\u%04x", static_cast<unsigned>(c));
     } else {
       out += c;
     }
@@ -136,7 +128,9 @@ std::string JsonEscape(const std::string& s) {
   return out;
 }
 
-std::string Seconds(int64_t t_ns) { return Fmt("%.1f", static_cast<double>(t_ns) * 1e-9); }
+std::string Seconds(int64_t t_ns) {
+  return core::StrFormat("%.1f", static_cast<double>(t_ns) * 1e-9);
+}
 
 std::string TransitionName(const ModeTransition& t) {
   return t.to_indoor ? "outdoor->indoor" : "indoor->outdoor";
@@ -155,7 +149,7 @@ class Json {
   }
   Json& Num(const char* k, double v, const char* fmt = "%.4f") {
     Key(k);
-    out_ += std::isfinite(v) ? Fmt(fmt, v) : "null";
+    out_ += std::isfinite(v) ? core::StrFormat(fmt, v) : "null";
     return *this;
   }
   Json& Int(const char* k, int64_t v) {
@@ -223,7 +217,7 @@ core::StatusOr<std::vector<EvalTrackPoint>> ReadTrackCsv(const std::filesystem::
       return core::InvalidArgument(path.string() + ": " + s.message());
     }
     if (p.lat_deg.has_value() != p.lon_deg.has_value()) p.lat_deg = p.lon_deg = std::nullopt;
-    p.t_ns = SecondsToNs(*t_s);
+    p.t_ns = core::SecondsToNs(*t_s);
     track.push_back(p);
   }
   return track;
@@ -328,7 +322,7 @@ core::StatusOr<std::vector<EvalTruthPoint>> ReadTruthCsv(const std::filesystem::
     if (auto s = CheckRange(lat, lon, n); !s.ok()) {
       return core::InvalidArgument(path.string() + ": " + s.message());
     }
-    p.t_ns = SecondsToNs(*t_s);
+    p.t_ns = core::SecondsToNs(*t_s);
     p.lat_deg = *lat;
     p.lon_deg = *lon;
     truth.push_back(p);
@@ -347,23 +341,26 @@ std::string FormatEvaluationText(const Evaluation& e) {
   line("rows", std::to_string(e.track_rows) + " track, " + std::to_string(e.truth_rows) + " truth");
   if (e.position && e.position->points > 0) {
     const auto& p = *e.position;
-    line("position", std::to_string(p.points) + " points: mean " + Fmt("%.2f", p.mean_m) +
-                         " m, median " + Fmt("%.2f", p.median_m) + " m, p75 " +
-                         Fmt("%.2f", p.p75_m) + " m, max " + Fmt("%.2f", p.max_m) + " m");
-    line("final", Fmt("%.2f", p.final_m) + " m = " + Fmt("%.2f", p.final_pct_of_distance) +
-                      "% of " + Fmt("%.1f", p.distance_m) + " m walked");
+    line("position", std::to_string(p.points) + " points: mean " +
+                         core::StrFormat("%.2f", p.mean_m) + " m, median " +
+                         core::StrFormat("%.2f", p.median_m) + " m, p75 " +
+                         core::StrFormat("%.2f", p.p75_m) + " m, max " +
+                         core::StrFormat("%.2f", p.max_m) + " m");
+    line("final", core::StrFormat("%.2f", p.final_m) +
+                      " m = " + core::StrFormat("%.2f", p.final_pct_of_distance) + "% of " +
+                      core::StrFormat("%.1f", p.distance_m) + " m walked");
     if (p.floor_points > 0) {
-      line("floor", Fmt("%.1f", 100.0 * p.floor_hit_rate()) + "% right (" +
+      line("floor", core::StrFormat("%.1f", 100.0 * p.floor_hit_rate()) + "% right (" +
                         std::to_string(p.floor_hits) + " of " + std::to_string(p.floor_points) +
                         " points)");
     } else {
       line("floor", "not scored (no floors on one side)");
     }
     if (p.accuracy_points > 0) {
-      line("accuracy", Fmt("%.1f", 100.0 * p.within_accuracy_share()) + "% of " +
+      line("accuracy", core::StrFormat("%.1f", 100.0 * p.within_accuracy_share()) + "% of " +
                            std::to_string(p.accuracy_points) +
                            " points within the reported 1-sigma radius (mean reported " +
-                           Fmt("%.1f", p.mean_reported_accuracy_m) + " m)");
+                           core::StrFormat("%.1f", p.mean_reported_accuracy_m) + " m)");
     } else {
       line("accuracy", "not scored (no accuracy_m in the track at the scored points)");
     }
@@ -372,7 +369,7 @@ std::string FormatEvaluationText(const Evaluation& e) {
   }
   if (e.mode) {
     const auto& m = *e.mode;
-    line("mode", Fmt("%.1f", 100.0 * m.accuracy()) + "% of seconds right (" +
+    line("mode", core::StrFormat("%.1f", 100.0 * m.accuracy()) + "% of seconds right (" +
                      std::to_string(m.correct) + " of " + std::to_string(m.seconds) + " s; truth " +
                      std::to_string(m.truth_indoor_seconds) + " s indoor, " +
                      std::to_string(m.truth_outdoor_seconds) + " s outdoor; " +
@@ -383,9 +380,11 @@ std::string FormatEvaluationText(const Evaluation& e) {
     for (size_t i = 0; i < e.transitions.size(); ++i) {
       const auto& t = e.transitions[i];
       tr += (i == 0 ? ": " : ", ") + TransitionName(t) + " at " + Seconds(t.t_ns) + " s ";
-      tr += t.latency_ns ? Fmt("%+.1f s", static_cast<double>(*t.latency_ns) * 1e-9) : "missed";
+      tr += t.latency_ns ? core::StrFormat("%+.1f s", static_cast<double>(*t.latency_ns) * 1e-9)
+                         : "missed";
     }
-    if (e.mean_abs_latency_s) tr += "; mean |latency| " + Fmt("%.1f", *e.mean_abs_latency_s) + " s";
+    if (e.mean_abs_latency_s)
+      tr += "; mean |latency| " + core::StrFormat("%.1f", *e.mean_abs_latency_s) + " s";
     line("transitions", tr);
   } else {
     line("mode", "not scored (no indoor/outdoor in the truth or no modes in the track)");
@@ -394,7 +393,7 @@ std::string FormatEvaluationText(const Evaluation& e) {
     line("steps", "track " + std::to_string(e.steps->track_steps) + ", truth " +
                       std::to_string(e.steps->truth_steps) + ": error " +
                       (e.steps->error() > 0 ? "+" : "") + std::to_string(e.steps->error()) + " (" +
-                      Fmt("%+.2f", e.steps->error_pct()) + "%)");
+                      core::StrFormat("%+.2f", e.steps->error_pct()) + "%)");
   } else {
     line("steps", "not scored (no step counts in the truth or the track)");
   }
@@ -564,23 +563,25 @@ int RunEval(const EvalCommandOptions& options) {
     a.pop_back();
     out += "],\"all\":" + a + "}\n";
   } else {
-    out += Fmt("%-40s %6s %8s %8s %8s %8s %7s %7s\n", "track", "points", "mean_m", "median_m",
-               "p75_m", "final_m", "floor", "in_acc");
+    out += core::StrFormat("%-40s %6s %8s %8s %8s %8s %7s %7s\n", "track", "points", "mean_m",
+                           "median_m", "p75_m", "final_m", "floor", "in_acc");
     for (size_t i = 0; i < walks.size(); ++i) {
       const auto& w = walks[i];
       const std::string name = options.tracks[i].filename().string();
       if (!w.position || w.position->points == 0) {
-        out += Fmt("%-40s %6d %8s %8s %8s %8s %7s %7s\n", name.c_str(), 0, "-", "-", "-", "-", "-",
-                   "-");
+        out += core::StrFormat("%-40s %6d %8s %8s %8s %8s %7s %7s\n", name.c_str(), 0, "-", "-",
+                               "-", "-", "-", "-");
         continue;
       }
       const auto& p = *w.position;
       const std::string floor =
-          p.floor_points > 0 ? Fmt("%.0f%%", 100.0 * p.floor_hit_rate()) : "-";
-      const std::string in_acc =
-          p.accuracy_points > 0 ? Fmt("%.0f%%", 100.0 * p.within_accuracy_share()) : "-";
-      out += Fmt("%-40s %6d %8.2f %8.2f %8.2f %8.2f %7s %7s\n", name.c_str(), p.points, p.mean_m,
-                 p.median_m, p.p75_m, p.final_m, floor.c_str(), in_acc.c_str());
+          p.floor_points > 0 ? core::StrFormat("%.0f%%", 100.0 * p.floor_hit_rate()) : "-";
+      const std::string in_acc = p.accuracy_points > 0
+                                     ? core::StrFormat("%.0f%%", 100.0 * p.within_accuracy_share())
+                                     : "-";
+      out +=
+          core::StrFormat("%-40s %6d %8.2f %8.2f %8.2f %8.2f %7s %7s\n", name.c_str(), p.points,
+                          p.mean_m, p.median_m, p.p75_m, p.final_m, floor.c_str(), in_acc.c_str());
     }
     out += "\nall " + std::to_string(walks.size()) + " walks\n" + FormatEvaluationText(all);
   }

@@ -13,6 +13,7 @@
 
 #include "core/geo/wgs84.h"
 #include "core/map/geometry.h"
+#include "core/numeric.h"
 
 namespace seamnav::client {
 namespace {
@@ -55,13 +56,7 @@ Rgb ModeRgb(Mode m) {
   return ToRgb(kPlotUnknownRgb);
 }
 
-std::string Fmt(const char* fmt, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, fmt, v);
-  return buf;
-}
-
-std::string Metres(double m) { return Fmt(m < 10 ? "%.1f m" : "%.0f m", m); }
+std::string Metres(double m) { return core::StrFormat(m < 10 ? "%.1f m" : "%.0f m", m); }
 
 std::string Duration(double s) {
   const long total = std::lround(s);
@@ -486,11 +481,12 @@ void DrawTitle(Painter& p, const Layout& l, const Figures& f) {
     const auto& pos = *sum.evaluation->position;
     sub = "error against the truth at " + std::to_string(pos.points) + " points: mean " +
           Metres(pos.mean_m) + ", 75th percentile " + Metres(pos.p75_m) + ", final " +
-          Metres(pos.final_m) + " (" + Fmt("%.2f", pos.final_pct_of_distance) + "% of " +
-          Metres(pos.distance_m) + ")";
+          Metres(pos.final_m) + " (" + core::StrFormat("%.2f", pos.final_pct_of_distance) +
+          "% of " + Metres(pos.distance_m) + ")";
     if (sum.evaluation->mode) {
-      sub += "  \u00b7  mode right in " + Fmt("%.1f", 100 * sum.evaluation->mode->accuracy()) +
-             "% of " + std::to_string(sum.evaluation->mode->seconds) + " s";
+      sub += "  \u00b7  mode right in " +
+             core::StrFormat("%.1f", 100 * sum.evaluation->mode->accuracy()) + "% of " +
+             std::to_string(sum.evaluation->mode->seconds) + " s";
     }
   } else if (sum.evaluation) {
     sub = "truth given, but no positioned track point lies inside its time span";
@@ -565,7 +561,8 @@ Box ScaleBox(Painter& p, const Layout& l, const std::vector<std::pair<double, do
   while (*bar_m * l.px_per_m > l.plan.w() / 4.0) *bar_m /= 2;
   const double bar_px = *bar_m * l.px_per_m;
   p.Font(11.5 * s);
-  const double w = std::max(bar_px, p.TextWidth("0 " + Fmt("%g", *bar_m) + " m")) + 58 * s;
+  const double w =
+      std::max(bar_px, p.TextWidth("0 " + core::StrFormat("%g", *bar_m) + " m")) + 58 * s;
   const double h = 50 * s;
   const double in = 8 * s;
   const Box corners[] = {
@@ -605,7 +602,7 @@ void DrawScale(Painter& p, const Layout& l, const Box& box, double bar_m) {
   }
   p.Font(11.5 * s);
   p.Text("0", x0, y - bh - 5 * s, kInk, 0.5);
-  p.Text(Fmt("%g", bar_m) + " m", x0 + bar_px, y - bh - 5 * s, kInk, 0.5);
+  p.Text(core::StrFormat("%g", bar_m) + " m", x0 + bar_px, y - bh - 5 * s, kInk, 0.5);
   // North arrow.
   const double ax = box.x1 - 18 * s, ay0 = box.y1 - 8 * s, ay1 = box.y0 + 20 * s;
   cairo_move_to(cr, ax, ay1);
@@ -892,14 +889,14 @@ void DrawStrip(Painter& p, const Layout& l, const Figures& f) {
   if (has_errors) {
     for (double v = 0; v <= y_max + 1e-9; v += y_step) {
       p.Line(b.x0, EY(v), b.x1, EY(v), {0.8, 0.8, 0.8}, 0.7 * s);
-      p.Text(Fmt("%g", v), b.x0 - 6 * s, EY(v) + 4 * s, kSubtleInk, 1.0);
+      p.Text(core::StrFormat("%g", v), b.x0 - 6 * s, EY(v) + 4 * s, kSubtleInk, 1.0);
     }
   }
   const double t_step = NiceStep(t_span_s, 8);
   for (double t = 0; t <= t_span_s + 1e-9; t += t_step) {
     const double x = b.x0 + t / t_span_s * b.w();
     p.Line(x, b.y1, x, b.y1 + 4 * s, kSubtleInk, 0.8 * s);
-    p.Text(Fmt("%g", t), x, l.strip_axis_y, kSubtleInk, 0.5);
+    p.Text(core::StrFormat("%g", t), x, l.strip_axis_y, kSubtleInk, 0.5);
   }
   p.Text("time since the first track point, s", b.x1, l.strip_axis_y + 15 * s, kSubtleInk, 1.0);
   if (has_errors) {
@@ -1149,8 +1146,8 @@ core::StatusOr<PlotSummary> RenderPlot(const PlotInput& input, const PlotOptions
   }
   for (const auto& m : sum.mode_switches) {
     PlotMark shown = m;
-    shown.label =
-        "\u2192 " + m.label + " " + Fmt("%.0f s", static_cast<double>(m.t_ns - f.t0_ns) * kNsToS);
+    shown.label = "\u2192 " + m.label + " " +
+                  core::StrFormat("%.0f s", static_cast<double>(m.t_ns - f.t0_ns) * kNsToS);
     marks.push_back(
         {MarkKind::kSwitch, shown, m.label == "indoor" ? Mode::kIndoor : Mode::kOutdoor});
   }

@@ -7,15 +7,10 @@
 #include "client/client.h"
 #include "client/eval_cli.h"
 #include "client/simulate.h"
+#include "core/numeric.h"
 
 namespace seamnav::client {
 namespace {
-
-std::string Fmt(const char* fmt, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, fmt, v);
-  return buf;
-}
 
 core::StatusOr<std::vector<EvalTrackPoint>> FetchTrack(const std::string& server,
                                                        const std::string& session) {
@@ -137,7 +132,7 @@ int RunPlot(const PlotCommandOptions& options, const MapLoader& load_map) {
     std::string out;
     for (const auto& m : marks) {
       out += (out.empty() ? "" : ", ") + m.label + " at " +
-             Fmt("%.0f s", static_cast<double>(m.t_ns - s.first_t_ns) * 1e-9);
+             core::StrFormat("%.0f s", static_cast<double>(m.t_ns - s.first_t_ns) * 1e-9);
     }
     return out.empty() ? std::string("none") : out;
   };

@@ -14,6 +14,7 @@
 #include "client/sim/route.h"
 #include "client/sim_batches.h"
 #include "core/geo/wgs84.h"
+#include "core/numeric.h"
 #include "proto/wire/convert.h"
 
 namespace seamnav::client {
@@ -22,12 +23,6 @@ namespace {
 // Where the demo routes' start doors are (client/sim/route.h).
 constexpr const char* kStartBuilding = "building-a";
 constexpr int kStartFloor = 0;
-
-std::string Fmt(const char* fmt, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, fmt, v);
-  return buf;
-}
 
 // The simulator's truth record in force at t_ns (the latest at or before it).
 const sim::GroundTruth& HeldTruth(const std::vector<sim::GroundTruth>& truth, int64_t t_ns) {
@@ -40,13 +35,14 @@ const sim::GroundTruth& HeldTruth(const std::vector<sim::GroundTruth>& truth, in
 std::string LiveLine(const v1::TrackPoint& p, const std::vector<EvalTruthPoint>& truth,
                      const std::vector<sim::GroundTruth>& sim_truth) {
   const EvalTruthPoint g = TruthAt(truth, p.t_ns());
-  std::string line = "  t " + Fmt("%6.1f", static_cast<double>(p.t_ns()) * 1e-9) + " s  mode ";
+  std::string line =
+      "  t " + core::StrFormat("%6.1f", static_cast<double>(p.t_ns()) * 1e-9) + " s  mode ";
   char mode[16];
   std::snprintf(mode, sizeof mode, "%-8s", core::detect::ModeName(wire::FromProto(p.mode())));
   line += mode;
   if (p.has_lat_deg() && p.has_lon_deg()) {
     const double e = core::geo::HaversineDistanceM(p.lat_deg(), p.lon_deg(), g.lat_deg, g.lon_deg);
-    line += "  error " + Fmt("%6.2f", e) + " m";
+    line += "  error " + core::StrFormat("%6.2f", e) + " m";
   } else {
     line += "  error      - (no position)";
   }
@@ -95,7 +91,7 @@ core::StatusOr<StreamOutcome> StreamOnce(const std::shared_ptr<grpc::Channel>& c
           : 0;
   int64_t next_line_ns = 0;
   if (say && period_ns > 0) {
-    say("live, every " + Fmt("%g", options.progress_period_s) +
+    say("live, every " + core::StrFormat("%g", options.progress_period_s) +
         " s of walk (t: phone clock, s, as in the track and truth CSVs):");
   }
   (*stream)->set_on_update([&](const v1::BatchUpdate& u) {
@@ -120,7 +116,7 @@ core::StatusOr<StreamOutcome> StreamOnce(const std::shared_ptr<grpc::Channel>& c
           out.door_problem = "matched door " + r.door->door_text() + " instead";
         } else if (say) {
           say("start: door " + r.door->door_text() + " (" + r.door->building_id() + ", score " +
-              Fmt("%.2f", r.door->score()) + ") applied by the server");
+              core::StrFormat("%.2f", r.door->score()) + ") applied by the server");
         }
       }
     }
@@ -370,11 +366,11 @@ int RunSimulate(const SimulateOptions& options) {
     std::fprintf(stderr, "seamnav simulate: %s\n", s.message().c_str());
     return 2;
   }
-  std::printf(
-      "seamnav simulate: route %s, seed %" PRIu64 ", IMU %.0f Hz, %s, server %s\n",
-      options.route.c_str(), options.seed, options.imu_rate_hz,
-      options.speed > 0 ? ("speed x" + Fmt("%g", options.speed)).c_str() : "as fast as possible",
-      options.server.c_str());
+  std::printf("seamnav simulate: route %s, seed %" PRIu64 ", IMU %.0f Hz, %s, server %s\n",
+              options.route.c_str(), options.seed, options.imu_rate_hz,
+              options.speed > 0 ? ("speed x" + core::StrFormat("%g", options.speed)).c_str()
+                                : "as fast as possible",
+              options.server.c_str());
   std::fflush(stdout);
   auto result = Simulate(options, [](const std::string& line) {
     std::printf("%s\n", line.c_str());

@@ -14,6 +14,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "core/calib/ellipsoid_fit.h"
+#include "core/numeric.h"
 
 namespace seamnav::core::calib {
 namespace {
@@ -26,11 +27,7 @@ std::string Percent(double fraction) {
   return buf;
 }
 
-std::string Num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%.3g", v);
-  return buf;
-}
+std::string Num(double v) { return FormatNumber(v, 3); }
 
 double Median(std::vector<double> v) {
   if (v.empty()) return 0.0;

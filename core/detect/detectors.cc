@@ -9,6 +9,7 @@
 
 #include "core/geo/wgs84.h"
 #include "core/geo/wmm.h"
+#include "core/numeric.h"
 
 namespace seamnav::core::detect {
 namespace {
@@ -39,9 +40,11 @@ int64_t SatAdd(int64_t a, int64_t b) {
   return r;
 }
 
-int64_t SecondsToNs(double s) {
+// Option spans: 0 for what Validate() refuses, so the detectors never
+// overflow whatever they are given.
+int64_t SpanNs(double s) {
   if (!std::isfinite(s) || s <= 0.0) return 0;
-  return static_cast<int64_t>(std::llround(std::min(s, 1e9) * 1e9));
+  return SecondsToNs(std::min(s, 1e9));
 }
 
 // ceil(window_s * rate) + 1, guarded against options that failed Validate().
@@ -59,12 +62,6 @@ bool Finite(const Eigen::Vector3d& v) { return v.allFinite(); }
 float ToFloat(double v) {
   constexpr double kMax = std::numeric_limits<float>::max();
   return static_cast<float>(std::clamp(v, -kMax, kMax));
-}
-
-std::string Fmt(double v) {
-  std::ostringstream s;
-  s << v;
-  return s.str();
 }
 
 Status Bad(const char* field, const std::string& limit, const std::string& got) {
@@ -176,67 +173,71 @@ Status DetectorOptions::Validate() const {
     return Bad("window_ns", "in (0, 60e9]", std::to_string(window_ns));
   }
   if (!std::isfinite(light_outdoor_lux) || light_outdoor_lux <= 0.0) {
-    return Bad("light_outdoor_lux", "finite and > 0", Fmt(light_outdoor_lux));
+    return Bad("light_outdoor_lux", "finite and > 0", FormatNumber(light_outdoor_lux));
   }
   if (!std::isfinite(proximity_far_cm) || proximity_far_cm < 0.0) {
-    return Bad("proximity_far_cm", "finite and >= 0", Fmt(proximity_far_cm));
+    return Bad("proximity_far_cm", "finite and >= 0", FormatNumber(proximity_far_cm));
   }
   if (!std::isfinite(light_min_uncovered_lux) || light_min_uncovered_lux < 0.0 ||
       light_min_uncovered_lux >= light_outdoor_lux) {
     return Bad("light_min_uncovered_lux", "finite, >= 0 and < light_outdoor_lux",
-               Fmt(light_min_uncovered_lux));
+               FormatNumber(light_min_uncovered_lux));
   }
   if (light_max_age_ns <= 0) {
     return Bad("light_max_age_ns", "> 0", std::to_string(light_max_age_ns));
   }
   if (!std::isfinite(wifi_strong_dbm) || wifi_strong_dbm < -150.0 || wifi_strong_dbm > 20.0) {
-    return Bad("wifi_strong_dbm", "in [-150, 20]", Fmt(wifi_strong_dbm));
+    return Bad("wifi_strong_dbm", "in [-150, 20]", FormatNumber(wifi_strong_dbm));
   }
   if (wifi_indoor_strong_aps < 1) {
     return Bad("wifi_indoor_strong_aps", ">= 1", std::to_string(wifi_indoor_strong_aps));
   }
   if (!std::isfinite(wifi_outdoor_max_dbm) || wifi_outdoor_max_dbm > wifi_strong_dbm) {
-    return Bad("wifi_outdoor_max_dbm", "finite and <= wifi_strong_dbm", Fmt(wifi_outdoor_max_dbm));
+    return Bad("wifi_outdoor_max_dbm", "finite and <= wifi_strong_dbm",
+               FormatNumber(wifi_outdoor_max_dbm));
   }
   if (wifi_max_age_ns <= 0) {
     return Bad("wifi_max_age_ns", "> 0", std::to_string(wifi_max_age_ns));
   }
   if (!std::isfinite(light_min_sun_elevation_deg) || light_min_sun_elevation_deg < -90.0 ||
       light_min_sun_elevation_deg > 90.0) {
-    return Bad("light_min_sun_elevation_deg", "in [-90, 90]", Fmt(light_min_sun_elevation_deg));
+    return Bad("light_min_sun_elevation_deg", "in [-90, 90]",
+               FormatNumber(light_min_sun_elevation_deg));
   }
   if (!std::isfinite(mag_variance_outdoor_uT2) || mag_variance_outdoor_uT2 <= 0.0) {
-    return Bad("mag_variance_outdoor_uT2", "finite and > 0", Fmt(mag_variance_outdoor_uT2));
+    return Bad("mag_variance_outdoor_uT2", "finite and > 0",
+               FormatNumber(mag_variance_outdoor_uT2));
   }
   if (!std::isfinite(mag_max_rate_hz) || mag_max_rate_hz <= 0.0) {
-    return Bad("mag_max_rate_hz", "finite and > 0", Fmt(mag_max_rate_hz));
+    return Bad("mag_max_rate_hz", "finite and > 0", FormatNumber(mag_max_rate_hz));
   }
   const double capacity = std::ceil(static_cast<double>(window_ns) * 1e-9 * mag_max_rate_hz) + 1.0;
   if (capacity > kMaxMagCapacity) {
     return Bad("mag_max_rate_hz",
                "such that window_ns * rate <= " + std::to_string(kMaxMagCapacity - 1) + " samples",
-               Fmt(mag_max_rate_hz));
+               FormatNumber(mag_max_rate_hz));
   }
   if (mag_min_samples < 2 || mag_min_samples > capacity) {
     return Bad("mag_min_samples",
-               "in [2, " + Fmt(capacity) + "] (the window's ring-buffer capacity)",
+               "in [2, " + FormatNumber(capacity) + "] (the window's ring-buffer capacity)",
                std::to_string(mag_min_samples));
   }
   if (!std::isfinite(mag_field_tolerance_fraction) || mag_field_tolerance_fraction <= 0.0 ||
       mag_field_tolerance_fraction > 1.0) {
-    return Bad("mag_field_tolerance_fraction", "in (0, 1]", Fmt(mag_field_tolerance_fraction));
+    return Bad("mag_field_tolerance_fraction", "in (0, 1]",
+               FormatNumber(mag_field_tolerance_fraction));
   }
   if (!std::isfinite(gnss_max_hdop) || gnss_max_hdop <= 0.0) {
-    return Bad("gnss_max_hdop", "finite and > 0", Fmt(gnss_max_hdop));
+    return Bad("gnss_max_hdop", "finite and > 0", FormatNumber(gnss_max_hdop));
   }
   if (!std::isfinite(gnss_max_accuracy_m) || gnss_max_accuracy_m <= 0.0) {
-    return Bad("gnss_max_accuracy_m", "finite and > 0", Fmt(gnss_max_accuracy_m));
+    return Bad("gnss_max_accuracy_m", "finite and > 0", FormatNumber(gnss_max_accuracy_m));
   }
   if (gnss_min_satellites < 0 || gnss_min_satellites > 128) {
     return Bad("gnss_min_satellites", "in [0, 128]", std::to_string(gnss_min_satellites));
   }
   if (!std::isfinite(gnss_max_speed_mps) || gnss_max_speed_mps <= 0.0) {
-    return Bad("gnss_max_speed_mps", "finite and > 0", Fmt(gnss_max_speed_mps));
+    return Bad("gnss_max_speed_mps", "finite and > 0", FormatNumber(gnss_max_speed_mps));
   }
   if (gnss_fix_timeout_ns <= 0) {
     return Bad("gnss_fix_timeout_ns", "> 0", std::to_string(gnss_fix_timeout_ns));
@@ -247,11 +248,11 @@ Status DetectorOptions::Validate() const {
   }
   if (!std::isfinite(hysteresis_outdoor_s) || hysteresis_outdoor_s < 0.0 ||
       hysteresis_outdoor_s > kMaxHysteresisS) {
-    return Bad("hysteresis_outdoor_s", "in [0, 600]", Fmt(hysteresis_outdoor_s));
+    return Bad("hysteresis_outdoor_s", "in [0, 600]", FormatNumber(hysteresis_outdoor_s));
   }
   if (!std::isfinite(hysteresis_indoor_s) || hysteresis_indoor_s < 0.0 ||
       hysteresis_indoor_s > kMaxHysteresisS) {
-    return Bad("hysteresis_indoor_s", "in [0, 600]", Fmt(hysteresis_indoor_s));
+    return Bad("hysteresis_indoor_s", "in [0, 600]", FormatNumber(hysteresis_indoor_s));
   }
   return Status::Ok();
 }
@@ -475,8 +476,8 @@ GnssCheck CheckGnssFix(const GnssFix& fix, const GnssFix* last_accepted,
 }
 
 ModeHysteresis::ModeHysteresis(double hold_outdoor_s, double hold_indoor_s, int64_t window_ns)
-    : hold_outdoor_ns_(SecondsToNs(hold_outdoor_s)),
-      hold_indoor_ns_(SecondsToNs(hold_indoor_s)),
+    : hold_outdoor_ns_(SpanNs(hold_outdoor_s)),
+      hold_indoor_ns_(SpanNs(hold_indoor_s)),
       window_ns_(std::max<int64_t>(window_ns, 0)) {}
 
 Mode ModeHysteresis::Update(int64_t t_ns, Mode raw) {

@@ -5,21 +5,15 @@
 #include <cstdio>
 #include <string>
 
+#include "core/numeric.h"
+
 namespace seamnav::core::floor {
 namespace {
 
 constexpr double kKelvinOffset = 273.15;
 
-int64_t SecondsToNs(double s) { return static_cast<int64_t>(std::llround(s * 1e9)); }
-
-std::string Num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%g", v);
-  return buf;
-}
-
 Status OutOfRangeField(const char* field, double v, const char* range) {
-  return InvalidArgument(std::string("FloorTrackerOptions.") + field + " = " + Num(v) +
+  return InvalidArgument(std::string("FloorTrackerOptions.") + field + " = " + FormatNumber(v) +
                          " must be " + range);
 }
 
@@ -62,9 +56,9 @@ Status FloorTrackerOptions::Validate() const {
                              " (sorted, unique)");
     }
     if (i > 0 && !(levels[i].elevation_m > levels[i - 1].elevation_m)) {
-      return InvalidArgument(f + ".elevation_m = " + Num(levels[i].elevation_m) +
+      return InvalidArgument(f + ".elevation_m = " + FormatNumber(levels[i].elevation_m) +
                              " must be above levels[" + std::to_string(i - 1) +
-                             "].elevation_m = " + Num(levels[i - 1].elevation_m));
+                             "].elevation_m = " + FormatNumber(levels[i - 1].elevation_m));
     }
   }
   if (!In(switch_fraction, 0.2, 0.9))

@@ -7,16 +7,12 @@
 #include <string_view>
 #include <utility>
 
+#include "core/numeric.h"
+
 namespace seamnav::core::map {
 namespace {
 
-std::string Num(double v) {
-  if (std::isnan(v)) return "NaN";
-  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%.10g", v);
-  return buf;
-}
+std::string Num(double v) { return FormatNumber(v, 10); }
 
 std::string Quoted(std::string_view s) { return "\"" + std::string(s) + "\""; }
 

@@ -5,12 +5,12 @@
 #include <cmath>
 #include <numbers>
 
+#include "core/geo/wgs84.h"
+
 namespace seamnav::core::map {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
-
-double WrapPi(double a) { return std::remainder(a, 2 * kPi); }
 
 }  // namespace
 
@@ -104,7 +104,7 @@ void MapMatcher::Reset(const Point2& start, double sigma_m, double heading_sigma
     p.x = static_cast<float>(at.east_m);
     p.y = static_cast<float>(at.north_m);
     p.dh = static_cast<float>(uniform ? (2 * Uniform() - 1) * kPi
-                                      : WrapPi(heading_sigma_rad * Gaussian()));
+                                      : geo::WrapPi(heading_sigma_rad * Gaussian()));
     p.scale = static_cast<float>(std::clamp(1.0 + options_.scale_sigma * Gaussian(),
                                             options_.scale_min, options_.scale_max));
     particles_.push_back(p);
@@ -114,8 +114,8 @@ void MapMatcher::Reset(const Point2& start, double sigma_m, double heading_sigma
 }
 
 void MapMatcher::HeadingTurned(double delta_rad) {
-  for (Particle& p : particles_) p.dh = static_cast<float>(WrapPi(p.dh - delta_rad));
-  mean_dh_rad_ = WrapPi(mean_dh_rad_ - delta_rad);
+  for (Particle& p : particles_) p.dh = static_cast<float>(geo::WrapPi(p.dh - delta_rad));
+  mean_dh_rad_ = geo::WrapPi(mean_dh_rad_ - delta_rad);
 }
 
 void MapMatcher::Step(double length_m, double heading_rad) {
@@ -128,7 +128,7 @@ void MapMatcher::Step(double length_m, double heading_rad) {
   const size_t n = particles_.size();
   for (size_t i = 0; i < n; ++i) {
     Particle& p = particles_[i];
-    p.dh = static_cast<float>(WrapPi(p.dh + walk * Gaussian()));
+    p.dh = static_cast<float>(geo::WrapPi(p.dh + walk * Gaussian()));
     p.scale = static_cast<float>(std::clamp(p.scale + options_.scale_walk * Gaussian(),
                                             options_.scale_min, options_.scale_max));
     const double h = heading_rad + p.dh;
@@ -178,7 +178,7 @@ void MapMatcher::Reseed(const Point2& centre, double heading_centre_rad) {
     });
     p.x = static_cast<float>(at.east_m);
     p.y = static_cast<float>(at.north_m);
-    p.dh = static_cast<float>(WrapPi(heading_centre_rad + sigma_h * Gaussian()));
+    p.dh = static_cast<float>(geo::WrapPi(heading_centre_rad + sigma_h * Gaussian()));
     p.scale = static_cast<float>(std::clamp(mean_scale_ + options_.scale_sigma * Gaussian(),
                                             options_.scale_min, options_.scale_max));
   }

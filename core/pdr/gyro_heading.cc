@@ -3,12 +3,12 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/numeric.h"
+
 namespace seamnav::core::pdr {
 namespace {
 
 bool Finite(double v) { return std::isfinite(v); }
-
-int64_t SecondsToNs(double s) { return static_cast<int64_t>(std::llround(s * 1e9)); }
 
 bool SameSign(double a, double b) { return (a > 0.0 && b > 0.0) || (a < 0.0 && b < 0.0); }
 
@@ -117,7 +117,7 @@ void GyroHeading::AddGyro(const GyroSample& s, const Eigen::Vector3d& up_unit_bo
   const double up_norm2 = up_unit_body.squaredNorm();
   const bool up_ok = Finite(up_norm2) && up_norm2 >= 0.25;
   const double up_norm = up_ok ? std::sqrt(up_norm2) : 0.0;  // once for both uses below
-  double vertical_radps = 0.0;  // counter-clockwise about up
+  double vertical_radps = 0.0;                               // counter-clockwise about up
   if (options_.mode == VerticalRateMode::kGravityProjected) {
     if (!up_ok) {
       ++invalid_count_;
@@ -240,8 +240,8 @@ double GyroHeading::CcwAt(int64_t t_ns) const {
   // forward output).
   const size_t last = hist_size_ - 1;
   const double span = static_cast<double>(t_at(last) - t_at(0));
-  size_t lo = static_cast<size_t>(static_cast<double>(t_ns - t_at(0)) / span *
-                                  static_cast<double>(last));
+  size_t lo =
+      static_cast<size_t>(static_cast<double>(t_ns - t_at(0)) / span * static_cast<double>(last));
   lo = std::min(lo, last - 1);
   while (lo > 0 && t_at(lo) > t_ns) --lo;
   while (lo + 1 < last && t_at(lo + 1) <= t_ns) ++lo;

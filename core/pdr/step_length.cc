@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/geo/wgs84.h"
+
 namespace seamnav::core::pdr {
 namespace {
 
@@ -143,8 +145,6 @@ double LineDistance(double ae, double an, double be, double bn, double pe, doubl
 }
 
 // (-pi, pi]
-double WrapAngle(double a) { return std::remainder(a, 2.0 * 3.14159265358979323846); }
-
 }  // namespace
 
 void StepLengthEstimator::CloseSegment(const Fix& end) {
@@ -181,7 +181,7 @@ void StepLengthEstimator::CloseSegment(const Fix& end) {
   if (!straight) ++rejected_segments_;  // also: length out of bounds
   Segment seg{anchor_.t_ns, end.t_ns, chord_m, steps, direction_rad, straight, true};
   if (has_pending_) {
-    const bool turn = std::abs(WrapAngle(seg.direction_rad - pending_.direction_rad)) >
+    const bool turn = std::abs(geo::WrapPi(seg.direction_rad - pending_.direction_rad)) >
                       options_.max_segment_turn_rad;
     if (pending_.passes_own_tests) {
       if (!turn && pending_.agrees_with_prev) {

@@ -6,6 +6,8 @@
 #include <random>
 #include <string_view>
 
+#include "core/numeric.h"
+
 namespace seamnav::wire {
 namespace {
 
@@ -62,12 +64,6 @@ core::Status CheckScalar(const char* field, const v1::ScalarSeries& s) {
 
 std::string Where(const char* field, int index) {
   return std::string(field) + "[" + std::to_string(index) + "]";
-}
-
-std::string Num(double v) {
-  char buf[48];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
 }
 
 }  // namespace
@@ -447,11 +443,12 @@ core::Status BatchDecoder::Decode(const v1::SensorBatch& b, DecodedBatch* out) {
     if (seen_[k]) latest = std::max(latest, last_t_ns_[k]);
   }
   if (latest != INT64_MIN && earliest != INT64_MAX && earliest - latest > limits_.max_gap_ns) {
-    return core::InvalidArgument("t0_ns: the batch starts " +
-                                 Num(static_cast<double>(earliest - latest) * 1e-9) +
-                                 " s after the session's last sample; the longest pause is " +
-                                 Num(static_cast<double>(limits_.max_gap_ns) * 1e-9) +
-                                 " s (open a new session after a longer one)");
+    return core::InvalidArgument(
+        "t0_ns: the batch starts " +
+        core::FormatNumber(static_cast<double>(earliest - latest) * 1e-9) +
+        " s after the session's last sample; the longest pause is " +
+        core::FormatNumber(static_cast<double>(limits_.max_gap_ns) * 1e-9) +
+        " s (open a new session after a longer one)");
   }
 
   auto& samples = out->samples;
@@ -471,8 +468,8 @@ core::Status BatchDecoder::Decode(const v1::SensorBatch& b, DecodedBatch* out) {
       }
       const double norm = std::sqrt(double(x) * x + double(y) * y + double(z) * z);
       if (norm > limit) {
-        Drop(out,
-             Where(field, i) + ": magnitude " + Num(norm) + " exceeds the limit " + Num(limit));
+        Drop(out, Where(field, i) + ": magnitude " + core::FormatNumber(norm) +
+                      " exceeds the limit " + core::FormatNumber(limit));
         continue;
       }
       if (!AcceptTime(stream, field, i, t, out)) continue;
@@ -499,8 +496,8 @@ core::Status BatchDecoder::Decode(const v1::SensorBatch& b, DecodedBatch* out) {
       }
       const double norm = std::sqrt(double(x) * x + double(y) * y + double(z) * z);
       if (norm > limits_.max_mag_uT) {
-        Drop(out, Where(field, i) + ": magnitude " + Num(norm) + " uT exceeds the limit " +
-                      Num(limits_.max_mag_uT));
+        Drop(out, Where(field, i) + ": magnitude " + core::FormatNumber(norm) +
+                      " uT exceeds the limit " + core::FormatNumber(limits_.max_mag_uT));
         continue;
       }
       core::MagSample m;
@@ -533,8 +530,8 @@ core::Status BatchDecoder::Decode(const v1::SensorBatch& b, DecodedBatch* out) {
         continue;
       }
       if (v < lo || v > hi) {
-        Drop(out,
-             Where(field, i) + ": value " + Num(v) + " outside [" + Num(lo) + ", " + Num(hi) + "]");
+        Drop(out, Where(field, i) + ": value " + core::FormatNumber(v) + " outside [" +
+                      core::FormatNumber(lo) + ", " + core::FormatNumber(hi) + "]");
         continue;
       }
       if (!AcceptTime(stream, field, i, t, out)) continue;
@@ -578,28 +575,28 @@ core::Status BatchDecoder::Decode(const v1::SensorBatch& b, DecodedBatch* out) {
     std::string problem;
     if (f.valid()) {
       if (!std::isfinite(g.lat_deg) || std::abs(g.lat_deg) > 90) {
-        problem = "lat_deg " + Num(g.lat_deg) + " outside [-90, 90]";
+        problem = "lat_deg " + core::FormatNumber(g.lat_deg) + " outside [-90, 90]";
       } else if (!std::isfinite(g.lon_deg) || std::abs(g.lon_deg) > 180) {
-        problem = "lon_deg " + Num(g.lon_deg) + " outside [-180, 180]";
+        problem = "lon_deg " + core::FormatNumber(g.lon_deg) + " outside [-180, 180]";
       }
     }
     if (problem.empty() && f.has_alt_m()) {
       if (!std::isfinite(f.alt_m()) || std::abs(f.alt_m()) > 1e5) {
-        problem = "alt_m " + Num(f.alt_m()) + " outside [-100000, 100000]";
+        problem = "alt_m " + core::FormatNumber(f.alt_m()) + " outside [-100000, 100000]";
       } else {
         g.alt_m = f.alt_m();
       }
     }
     if (problem.empty() && f.has_hdop()) {
       if (!Finite(f.hdop()) || f.hdop() < 0 || f.hdop() > 100) {
-        problem = "hdop " + Num(f.hdop()) + " outside [0, 100]";
+        problem = "hdop " + core::FormatNumber(f.hdop()) + " outside [0, 100]";
       } else {
         g.hdop = f.hdop();
       }
     }
     if (problem.empty() && f.has_accuracy_m()) {
       if (!Finite(f.accuracy_m()) || f.accuracy_m() < 0 || f.accuracy_m() > 1e5) {
-        problem = "accuracy_m " + Num(f.accuracy_m()) + " outside [0, 100000]";
+        problem = "accuracy_m " + core::FormatNumber(f.accuracy_m()) + " outside [0, 100000]";
       } else {
         g.accuracy_m = f.accuracy_m();
       }
@@ -621,21 +618,21 @@ core::Status BatchDecoder::Decode(const v1::SensorBatch& b, DecodedBatch* out) {
     }
     if (problem.empty() && f.has_speed_mps()) {
       if (!Finite(f.speed_mps()) || f.speed_mps() < 0 || f.speed_mps() > 1000) {
-        problem = "speed_mps " + Num(f.speed_mps()) + " outside [0, 1000]";
+        problem = "speed_mps " + core::FormatNumber(f.speed_mps()) + " outside [0, 1000]";
       } else {
         g.speed_mps = f.speed_mps();
       }
     }
     if (problem.empty() && f.has_course_deg()) {
       if (!Finite(f.course_deg()) || f.course_deg() < -360 || f.course_deg() > 720) {
-        problem = "course_deg " + Num(f.course_deg()) + " outside [-360, 720]";
+        problem = "course_deg " + core::FormatNumber(f.course_deg()) + " outside [-360, 720]";
       } else {
         g.course_deg = f.course_deg();
       }
     }
     if (problem.empty() && f.has_utc_s()) {
       if (!std::isfinite(f.utc_s()) || f.utc_s() < 0 || f.utc_s() > 1e10) {
-        problem = "utc_s " + Num(f.utc_s()) + " outside [0, 1e10]";
+        problem = "utc_s " + core::FormatNumber(f.utc_s()) + " outside [0, 1e10]";
       } else {
         g.utc_s = f.utc_s();
       }
@@ -675,8 +672,8 @@ core::Status BatchDecoder::Decode(const v1::SensorBatch& b, DecodedBatch* out) {
     for (int k = 0; k < w.access_points_size() && problem.empty(); ++k) {
       const auto& a = w.access_points(k);
       if (!Finite(a.rssi_dbm()) || a.rssi_dbm() < -150 || a.rssi_dbm() > 20) {
-        problem = ".access_points[" + std::to_string(k) + "].rssi_dBm " + Num(a.rssi_dbm()) +
-                  " outside [-150, 20]";
+        problem = ".access_points[" + std::to_string(k) + "].rssi_dBm " +
+                  core::FormatNumber(a.rssi_dbm()) + " outside [-150, 20]";
       } else if (a.frequency_mhz() < 0 || a.frequency_mhz() > 100'000) {
         problem = ".access_points[" + std::to_string(k) + "].frequency_MHz " +
                   std::to_string(a.frequency_mhz()) + " outside [0, 100000]";
