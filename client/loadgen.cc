@@ -220,6 +220,14 @@ std::string LoadgenReport::Format() const {
                 static_cast<long long>(stream_errors), static_cast<long long>(unanswered),
                 measured_s, updates_per_s, p50_ms, p99_ms, p999_ms, max_ms);
   std::string out = buf;
+  if (generator_cpu_s > 0) {
+    std::snprintf(buf, sizeof buf,
+                  "load generator: %.1f CPU-s in the window, %.1f us CPU per update (its own "
+                  "simulation, serialisation and gRPC; pin it apart from the server with "
+                  "taskset to compare runs)\n",
+                  generator_cpu_s, generator_cpu_us_per_update);
+    out += buf;
+  }
   if (server_cpu_s > 0) {
     std::snprintf(buf, sizeof buf,
                   "server: %.1f CPU-s in the window, %.1f us CPU per update; RSS %.1f MiB, %.1f "
@@ -268,7 +276,7 @@ core::StatusOr<LoadgenReport> RunLoadgen(const LoadgenOptions& o) {
         std::chrono::duration<double>(o.ramp_s * i / o.sessions));
     due.emplace(start + offset, i);
   }
-  ProcSample at_steady;
+  ProcSample at_steady, self_at_steady;
   bool have_steady = false;
   while (!due.empty()) {
     auto [when, i] = due.top();
@@ -277,6 +285,7 @@ core::StatusOr<LoadgenReport> RunLoadgen(const LoadgenOptions& o) {
     std::this_thread::sleep_until(when);
     if (!have_steady && Clock::now() >= shared.steady_begin) {
       at_steady = ReadProc(o.server_pid);
+      self_at_steady = ReadProc(static_cast<int>(getpid()));
       have_steady = true;
     }
     if (static_cast<size_t>(i) >= phones.size()) {
@@ -288,6 +297,7 @@ core::StatusOr<LoadgenReport> RunLoadgen(const LoadgenOptions& o) {
     due.emplace(when + period, i);
   }
   const ProcSample at_end = ReadProc(o.server_pid);
+  const ProcSample self_at_end = ReadProc(static_cast<int>(getpid()));
   // Let the last answers arrive, then close.
   std::this_thread::sleep_for(std::chrono::seconds(2));
   for (auto& p : phones) p->Stop();
@@ -308,6 +318,13 @@ core::StatusOr<LoadgenReport> RunLoadgen(const LoadgenOptions& o) {
   r.p99_ms = Percentile(lat, 99);
   r.p999_ms = Percentile(lat, 99.9);
   r.max_ms = lat.empty() ? 0.0 : *std::max_element(lat.begin(), lat.end());
+  if (have_steady) {
+    r.generator_cpu_s = self_at_end.cpu_s - self_at_steady.cpu_s;
+    r.generator_cpu_us_per_update =
+        shared.steady_updates.load() > 0
+            ? r.generator_cpu_s * 1e6 / static_cast<double>(shared.steady_updates.load())
+            : 0.0;
+  }
   if (o.server_pid > 0 && have_steady) {
     r.server_cpu_s = at_end.cpu_s - at_steady.cpu_s;
     r.server_cpu_us_per_update =

@@ -46,6 +46,9 @@ struct LoadgenReport {
   double measured_s = 0.0;     // the steady window (after the ramp)
   double updates_per_s = 0.0;  // in the steady window
   double p50_ms = 0.0, p99_ms = 0.0, p999_ms = 0.0, max_ms = 0.0;
+  // The load generator itself, over the steady window.
+  double generator_cpu_s = 0.0;
+  double generator_cpu_us_per_update = 0.0;
   // Server, over the steady window (0 when not measured).
   double server_cpu_s = 0.0;
   double server_cpu_us_per_update = 0.0;
