@@ -87,7 +87,9 @@ class StreamState final : public StreamOwner, public std::enable_shared_from_thi
   bool reads_done_ = false;
   bool finished_ = false;
   int inflight_ = 0;
-  int strand_tasks_ = 0;  // requests posted to the strand and not yet done
+  int strand_tasks_ = 0;        // requests posted to the strand and not yet done
+  bool applying_here_ = false;  // OnRequest is applying a batch on the reaction thread
+  bool deferred_read_ = false;  // a read to start when that apply is done
   std::optional<grpc::Status> finish_status_;
   uint64_t next_ticket_ = 0;   // given to the next request read
   uint64_t next_to_send_ = 0;  // the ticket whose answer is written next
@@ -198,7 +200,11 @@ void StreamState::OnRequest(std::unique_ptr<v1::NavigateRequest> request) {
     // carries no door photo (OCR takes long; it goes to the pool). Opening,
     // resuming (storage reads, rebuilds) and photos run on the strand.
     here = request->has_batch() && strand_tasks_ == 0 && !HasDoorImage(request->batch());
-    if (!here) ++strand_tasks_;
+    if (here) {
+      applying_here_ = true;
+    } else {
+      ++strand_tasks_;
+    }
     if (inflight_ < sessions_->options().max_inflight_batches) {
       a.read = true;
     } else {
@@ -206,9 +212,19 @@ void StreamState::OnRequest(std::unique_ptr<v1::NavigateRequest> request) {
     }
   }
   if (here) {
-    // The next read starts only after the apply, so this stream's reactions
-    // never overlap and the batches are applied in their order.
+    // No read starts while the batch is applied here (not this one's, nor one
+    // an earlier answer would start: Complete defers it to us), so no other
+    // request of this stream is applied at the same time, and the batches
+    // are applied in their order.
     Run(ticket, *request);
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      applying_here_ = false;
+      if (deferred_read_) {
+        deferred_read_ = false;
+        a.read = true;
+      }
+    }
     Act(a);
     return;
   }
@@ -272,7 +288,13 @@ void StreamState::Complete(uint64_t ticket, std::optional<v1::NavigateResponse> 
     if (read_paused_ && !reads_done_ && !finish_status_ &&
         inflight_ < sessions_->options().max_inflight_batches) {
       read_paused_ = false;
-      a.read = true;
+      // While OnRequest applies a batch on the reaction thread, the read is
+      // its to start once the apply is done (see OnRequest).
+      if (applying_here_) {
+        deferred_read_ = true;
+      } else {
+        a.read = true;
+      }
     }
     MaybeFinish(&a);
   }

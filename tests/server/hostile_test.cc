@@ -1,9 +1,11 @@
 // Requests that used to crash, hang or bloat the server, against a real
 // seamnav-server process over loopback: each is refused by name and the
 // server goes on answering.
+#include <atomic>
 #include <chrono>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -213,6 +215,67 @@ TEST_F(Hostile, AJumpFarAheadInTimeIsRefusedNotWalkedSecondBySecond) {
   EXPECT_EQ(updates[1].points_size(), 0);
   EXPECT_FALSE(updates[2].has_problem());
   EXPECT_LE(updates[2].points_size(), 3);
+}
+
+// Not hostile, but a race only a busy stream shows: with one batch in flight
+// per stream, every commit restarts the paused read from the store's writer
+// thread while the reaction thread may still be applying the batch it read;
+// two batches of one stream must never be applied at once (the later one
+// would be refused as a gap, and every one after it).
+TEST_F(Hostile, APipelinedStreamHasEveryBatchAppliedInOrder) {
+  Start({"--max-inflight-batches", "1"});
+  // Busy threads beside the server, so its threads are preempted in the
+  // middle of what they do (the race needs that on an idle machine).
+  std::atomic<bool> stop{false};
+  std::vector<std::thread> hogs;
+  for (int i = 0; i < 4; ++i) {
+    hogs.emplace_back([&stop] {
+      volatile uint64_t x = 0;
+      while (!stop.load(std::memory_order_relaxed)) x = x + 1;
+    });
+  }
+  struct Join {
+    std::atomic<bool>& stop;
+    std::vector<std::thread>& threads;
+    ~Join() {
+      stop = true;
+      for (auto& t : threads) t.join();
+    }
+  } join{stop, hogs};
+  for (int round = 0; round < 3; ++round) {
+    client::StreamOptions options;
+    options.max_inflight = 16;
+    auto stream = client::SessionStream::Open(
+        channel_, OpenWithStart("phone-pipe-" + std::to_string(round)), options);
+    ASSERT_TRUE(stream.ok());
+    int problems = 0;
+    std::string first_problem;
+    (*stream)->set_on_update([&](const v1::BatchUpdate& u) {
+      if (u.has_problem() && problems++ == 0) first_problem = u.problem().message();
+    });
+    constexpr int kBatches = 600;
+    for (int seq = 1; seq <= kBatches; ++seq) {
+      v1::SensorBatch b;
+      b.set_sequence(static_cast<uint64_t>(seq));
+      b.set_t0_ns(seq * 20'000'000LL);
+      auto* a = b.mutable_accel_mps2();
+      a->add_dt_ns(0);
+      a->add_x(0.1f);
+      a->add_y(0.2f);
+      a->add_z(9.8f);
+      ASSERT_TRUE((*stream)->Send(b).ok());
+    }
+    ASSERT_TRUE((*stream)->Close().ok());
+    EXPECT_EQ(problems, 0) << first_problem;
+    auto tracks = v1::Tracks::NewStub(channel_);
+    grpc::ClientContext context;
+    v1::ListSessionsRequest request;
+    request.set_device_id("phone-pipe-" + std::to_string(round));
+    v1::ListSessionsResponse response;
+    ASSERT_TRUE(tracks->ListSessions(&context, request, &response).ok());
+    ASSERT_EQ(response.sessions_size(), 1);
+    EXPECT_EQ(response.sessions(0).last_sequence(), static_cast<uint64_t>(kBatches));
+  }
 }
 
 TEST_F(Hostile, KnowingASessionIdIsNotEnoughToTakeTheSessionOver) {
