@@ -45,7 +45,11 @@ int main(int argc, char** argv) {
                  "batches processed or awaiting commit per stream")
       ->capture_default_str();
   int idle_s = static_cast<int>(options.service.idle_timeout.count());
+  int detached_s = static_cast<int>(options.service.detached_timeout.count());
   app.add_option("--idle-timeout-s", idle_s, "a session with no batch for this long is closed")
+      ->capture_default_str();
+  app.add_option("--detached-timeout-s", detached_s,
+                 "a session whose stream is gone leaves memory after this long (resumable)")
       ->capture_default_str();
   int grace_ms = static_cast<int>(options.shutdown_grace.count());
   app.add_option("--shutdown-grace-ms", grace_ms, "time in-flight calls get at SIGTERM")
@@ -64,6 +68,7 @@ int main(int argc, char** argv) {
   options.demo_map = !no_demo_map;
   options.ocr = !no_ocr;
   options.service.idle_timeout = std::chrono::seconds(idle_s);
+  options.service.detached_timeout = std::chrono::seconds(detached_s);
   options.shutdown_grace = std::chrono::milliseconds(grace_ms);
   spdlog::set_level(spdlog::level::from_str(log_level));
   if (auto s = options.Validate(); !s.ok()) {

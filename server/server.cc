@@ -37,6 +37,7 @@ std::string ServerOptions::Describe() const {
     << " ocr=" << ocr << " workers=" << service.workers << " max_sessions=" << service.max_sessions
     << " max_inflight_batches=" << service.max_inflight_batches
     << " idle_timeout_s=" << service.idle_timeout.count()
+    << " detached_timeout_s=" << service.detached_timeout.count()
     << " shutdown_grace_ms=" << shutdown_grace.count() << " max_message_bytes=" << max_message_bytes
     << " metrics_listen=" << metrics_listen;
   return o.str();

@@ -137,6 +137,9 @@ core::Status ServiceOptions::Validate() const {
     return core::InvalidArgument("max_inflight_batches must be in [1, 1024]");
   }
   if (idle_timeout.count() < 1) return core::InvalidArgument("idle_timeout must be >= 1 s");
+  if (detached_timeout.count() < 1) {
+    return core::InvalidArgument("detached_timeout must be >= 1 s");
+  }
   if (track_chunk_points < 1) return core::InvalidArgument("track_chunk_points must be >= 1");
   if (max_batch_bytes < 1024) return core::InvalidArgument("max_batch_bytes must be >= 1024");
   if (auto s = navigator.Validate(); !s.ok())
@@ -572,7 +575,10 @@ void SessionManager::Reap() {
     for (auto it = sessions_.begin(); it != sessions_.end();) {
       auto& s = it->second;
       std::unique_lock<std::mutex> l(s->mu, std::try_to_lock);
-      if (l.owns_lock() && now - s->last_activity > options_.idle_timeout) {
+      const auto limit = s->stream.expired()
+                             ? std::min(options_.idle_timeout, options_.detached_timeout)
+                             : options_.idle_timeout;
+      if (l.owns_lock() && now - s->last_activity > limit) {
         idle.push_back(s);
         it = sessions_.erase(it);
       } else {
@@ -590,7 +596,7 @@ void SessionManager::Reap() {
     s->engine.reset();
     counters_.sessions_evicted++;
     Log()->info("session {} evicted after {} s idle (resumable)", s->id,
-                options_.idle_timeout.count());
+                std::chrono::duration_cast<std::chrono::seconds>(now - s->last_activity).count());
   }
   if (!stopping_) timer_->After(std::chrono::seconds(1), [this] { Reap(); });
 }

@@ -10,7 +10,8 @@
 //
 // Sessions. A live session (engine in memory) is attached to at most one
 // stream (StreamOwner). When its stream ends without end_of_walk the session
-// stays resumable: in memory until idle_timeout, afterwards (or after a
+// stays resumable: in memory until idle_timeout (detached_timeout once its
+// stream is gone), afterwards (or after a
 // restart) rebuilt from its stored raw batches, which gives the same engine
 // state because the engine is deterministic. Sessions past max_sessions are
 // refused with RESOURCE_EXHAUSTED.
@@ -42,6 +43,10 @@ struct ServiceOptions {
   int max_sessions = 10'000;     // live sessions (in memory)
   int max_inflight_batches = 8;  // per stream
   std::chrono::seconds idle_timeout{300};
+  // A session whose stream has gone (a client killed, a network cut) leaves
+  // memory after this long without a resume, so abandoned sessions do not
+  // hold max_sessions until idle_timeout; it stays resumable from storage.
+  std::chrono::seconds detached_timeout{60};
   core::NavigatorOptions navigator;  // defaults, before per-session overrides
   wire::DecodeLimits limits;
   // GetTrack: points per streamed chunk.

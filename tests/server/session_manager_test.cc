@@ -11,6 +11,7 @@
 #include <future>
 #include <mutex>
 #include <string>
+#include <thread>
 #include <unordered_set>
 #include <vector>
 
@@ -284,6 +285,47 @@ TEST_F(SessionManagerTest, AStoredSessionIsRebuiltFromItsBatchesAfterARestart) {
   auto next = Apply(session, stream.get(), StillSecond(4));
   ASSERT_TRUE(next.ok());
   EXPECT_FALSE(next->has_problem());
+}
+
+TEST_F(SessionManagerTest, AnAbandonedSessionLeavesMemoryAfterTheDetachedTimeout) {
+  ServiceOptions options;
+  options.workers = 1;
+  options.max_sessions = 1;
+  options.detached_timeout = std::chrono::seconds(1);
+  manager_ = std::make_unique<SessionManager>(options, store_.get(), maps_.get(), nullptr);
+  auto stream = std::make_shared<FakeStream>();
+  v1::SessionOpened opened;
+  auto session = Open(stream, &opened);
+  ASSERT_TRUE(Apply(session, stream.get(), StillSecond(1)).ok());
+  // The client dies: its stream goes away without end_of_walk.
+  manager_->Detach(session, stream.get());
+  stream.reset();
+  EXPECT_EQ(manager_->live_sessions(), 1);
+  // The reaper runs every second; the slot is free well before idle_timeout.
+  for (int i = 0; i < 50 && manager_->live_sessions() > 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  EXPECT_EQ(manager_->live_sessions(), 0);
+  EXPECT_EQ(manager_->counters().sessions_evicted.load(), 1);
+  // Another device can open now, and the abandoned session is still resumable.
+  auto other = std::make_shared<FakeStream>();
+  v1::SessionOpened second;
+  v1::OpenSession open;
+  open.set_device_id("phone-2");
+  std::shared_ptr<LiveSession> next;
+  ASSERT_TRUE(manager_->Open(open, other, &next, &second).ok());
+  manager_->Detach(next, other.get());
+  for (int i = 0; i < 50 && manager_->live_sessions() > 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  v1::ResumeSession resume;
+  resume.set_session_id(opened.session_id());
+  resume.set_resume_secret(opened.resume_secret());
+  auto again = std::make_shared<FakeStream>();
+  std::shared_ptr<LiveSession> resumed;
+  v1::SessionOpened reply;
+  ASSERT_TRUE(manager_->Resume(resume, again, &resumed, &reply).ok());
+  EXPECT_EQ(reply.last_sequence(), 1u);
 }
 
 TEST(SessionIds, AMillionIdsAreDistinctHexOf128Bits) {
