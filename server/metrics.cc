@@ -18,19 +18,20 @@ class ServiceCollectable final : public prometheus::Collectable {
   std::vector<prometheus::MetricFamily> Collect() const override {
     std::vector<prometheus::MetricFamily> out;
     const ServiceCounters& c = sessions_->counters();
-    auto counter = [&](const char* name, const char* help, double value) {
-      prometheus::MetricFamily f{name, help, prometheus::MetricType::Counter, {}};
+    // One unlabelled sample of a counter or a gauge.
+    auto single = [&](prometheus::MetricType type, const char* name, const char* help,
+                      double value) {
+      prometheus::MetricFamily f{name, help, type, {}};
       prometheus::ClientMetric m;
-      m.counter.value = value;
+      (type == prometheus::MetricType::Counter ? m.counter.value : m.gauge.value) = value;
       f.metric.push_back(std::move(m));
       out.push_back(std::move(f));
     };
+    auto counter = [&](const char* name, const char* help, double value) {
+      single(prometheus::MetricType::Counter, name, help, value);
+    };
     auto gauge = [&](const char* name, const char* help, double value) {
-      prometheus::MetricFamily f{name, help, prometheus::MetricType::Gauge, {}};
-      prometheus::ClientMetric m;
-      m.gauge.value = value;
-      f.metric.push_back(std::move(m));
-      out.push_back(std::move(f));
+      single(prometheus::MetricType::Gauge, name, help, value);
     };
     auto histogram = [&](const char* name, const char* help, const LatencyHistogram& h) {
       prometheus::MetricFamily f{name, help, prometheus::MetricType::Histogram, {}};

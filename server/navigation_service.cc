@@ -20,15 +20,6 @@ bool HasDoorImage(const v1::SensorBatch& batch) {
   return false;
 }
 
-std::shared_ptr<spdlog::logger> Log() {
-  static auto logger = [] {
-    auto l = spdlog::get("service");
-    if (!l) l = spdlog::default_logger()->clone("service");
-    return l;
-  }();
-  return logger;
-}
-
 }  // namespace
 
 // ------------------------------------------------------ the Navigate stream
@@ -126,7 +117,7 @@ class NavigateReactor final
         state_->OnReadDone(false, nullptr);
       }
     } catch (const std::exception& e) {
-      Log()->error("Navigate OnReadDone: {}", e.what());
+      ServiceLog()->error("Navigate OnReadDone: {}", e.what());
       state_->Fail(ToGrpcStatus(core::Internal(e.what())));
     }
   }
@@ -134,21 +125,21 @@ class NavigateReactor final
     try {
       state_->OnWriteDone(ok);
     } catch (const std::exception& e) {
-      Log()->error("Navigate OnWriteDone: {}", e.what());
+      ServiceLog()->error("Navigate OnWriteDone: {}", e.what());
     }
   }
   void OnCancel() override {
     try {
       state_->OnCancel();
     } catch (const std::exception& e) {
-      Log()->error("Navigate OnCancel: {}", e.what());
+      ServiceLog()->error("Navigate OnCancel: {}", e.what());
     }
   }
   void OnDone() override {
     try {
       state_->OnDone();
     } catch (const std::exception& e) {
-      Log()->error("Navigate OnDone: {}", e.what());
+      ServiceLog()->error("Navigate OnDone: {}", e.what());
     }
     delete this;
   }
@@ -241,7 +232,7 @@ void StreamState::Run(uint64_t ticket, const v1::NavigateRequest& request) {
   try {
     Process(ticket, request);
   } catch (const std::exception& e) {
-    Log()->error("Navigate: {}", e.what());
+    ServiceLog()->error("Navigate: {}", e.what());
     FailAt(ticket, ToGrpcStatus(core::Internal(std::string("internal error: ") + e.what())));
   }
 }

@@ -25,15 +25,6 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-std::shared_ptr<spdlog::logger> Log() {
-  static auto logger = [] {
-    auto l = spdlog::get("service");
-    if (!l) l = spdlog::default_logger()->clone("service");
-    return l;
-  }();
-  return logger;
-}
-
 // The device state a session starts from, stored with the session so that a
 // rebuild starts from the same state: "key=value" lines.
 struct InitialState {
@@ -119,6 +110,15 @@ bool SecretMatches(std::string_view presented, const std::string& stored_sha256)
 }
 
 }  // namespace
+
+std::shared_ptr<spdlog::logger> ServiceLog() {
+  static auto logger = [] {
+    auto l = spdlog::get("service");
+    if (!l) l = spdlog::default_logger()->clone("service");
+    return l;
+  }();
+  return logger;
+}
 
 std::string NewSessionId() { return RandomHex(16); }
 
@@ -285,9 +285,9 @@ core::Status SessionManager::Open(const v1::OpenSession& open,
     sessions_[live->id] = live;
   }
   counters_.sessions_opened++;
-  Log()->info("session {} opened: device {} building {} device state {}", live->id,
-              open.device_id(), open.has_building_id() ? open.building_id() : "-",
-              state.mag_calibration || state.step_length_m ? "stored" : "none");
+  ServiceLog()->info("session {} opened: device {} building {} device state {}", live->id,
+                     open.device_id(), open.has_building_id() ? open.building_id() : "-",
+                     state.mag_calibration || state.step_length_m ? "stored" : "none");
   reply->set_session_id(live->id);
   reply->set_resumed(false);
   reply->set_last_sequence(0);
@@ -374,7 +374,7 @@ core::Status SessionManager::Resume(const v1::ResumeSession& resume,
   if (live) {
     // Before anything changes: a stranger must not end the owner's stream.
     if (auto s = check_secret(live->resume_secret_sha256); !s.ok()) {
-      Log()->warn("session {}: resume refused: {}", live->id, s.message());
+      ServiceLog()->warn("session {}: resume refused: {}", live->id, s.message());
       return s;
     }
     {
@@ -396,7 +396,8 @@ core::Status SessionManager::Resume(const v1::ResumeSession& resume,
     if (live->engine != nullptr) {
       live->last_activity = Clock::now();
       counters_.sessions_resumed++;
-      Log()->info("session {} resumed on a new stream at batch {}", live->id, live->durable_seq);
+      ServiceLog()->info("session {} resumed on a new stream at batch {}", live->id,
+                         live->durable_seq);
       reply->set_session_id(live->id);
       reply->set_resumed(true);
       reply->set_last_sequence(live->durable_seq);
@@ -409,7 +410,7 @@ core::Status SessionManager::Resume(const v1::ResumeSession& resume,
   auto record = store_->LoadSession(resume.session_id());
   if (!record.ok()) return record.status();
   if (auto s = check_secret(record->resume_secret_sha256); !s.ok()) {
-    Log()->warn("session {}: resume refused: {}", record->session_id, s.message());
+    ServiceLog()->warn("session {}: resume refused: {}", record->session_id, s.message());
     return s;
   }
   if (record->closed_unix_ms) {
@@ -435,7 +436,7 @@ core::Status SessionManager::Resume(const v1::ResumeSession& resume,
     sessions_[fresh->id] = fresh;  // replaces a broken one
   }
   counters_.sessions_rebuilt++;
-  Log()->info("session {} rebuilt from {} stored batches", fresh->id, batches);
+  ServiceLog()->info("session {} rebuilt from {} stored batches", fresh->id, batches);
   reply->set_session_id(fresh->id);
   reply->set_resumed(true);
   reply->set_last_sequence(fresh->durable_seq);
@@ -480,12 +481,14 @@ void SessionManager::ApplyBatch(const std::shared_ptr<LiveSession>& live, const 
   }
   auto refuse = [&](core::StatusCode code, const std::string& message) {
     counters_.refused_batches++;
-    Log()->debug("session {}: batch {} refused: {}", live->id, batch.sequence(), message);
+    ServiceLog()->debug("session {}: batch {} refused: {}", live->id, batch.sequence(), message);
     update.mutable_problem()->set_code(CanonicalCode(code));
     update.mutable_problem()->set_message(message);
   };
   const uint64_t seq = batch.sequence();
-  if (const size_t bytes = batch.ByteSizeLong(); bytes > options_.max_batch_bytes) {
+  // Sized once: the size check and the stored bytes below share it.
+  const size_t bytes = batch.ByteSizeLong();
+  if (bytes > options_.max_batch_bytes) {
     refuse(core::StatusCode::kInvalidArgument,
            "batch is " + std::to_string(bytes) + " bytes; the limit is " +
                std::to_string(options_.max_batch_bytes) + " (max_message_bytes)");
@@ -523,11 +526,12 @@ void SessionManager::ApplyBatch(const std::shared_ptr<LiveSession>& live, const 
       for (const auto& p : update.points()) rows.push_back(ToRow(p));
       const auto [first, last] = BatchSpan(before, batch.t0_ns(), live->engine->last_t_ns());
       const bool ended = live->engine->ended();
+      std::string payload(bytes, '\0');
+      batch.SerializeWithCachedSizesToArray(reinterpret_cast<uint8_t*>(payload.data()));
       // Queued under the session's lock, so batches reach the store in the
       // order they were applied whichever stream applied them.
       store_->AppendBatch(
-          live->id, static_cast<int64_t>(seq), batch.SerializeAsString(), std::move(rows), first,
-          last,
+          live->id, static_cast<int64_t>(seq), std::move(payload), std::move(rows), first, last,
           [this, live, seq, ended, navigated, done = std::move(done),
            update = std::move(update)](core::Status s) mutable {
             counters_.commit.Add(Clock::now() - navigated);
@@ -541,7 +545,8 @@ void SessionManager::ApplyBatch(const std::shared_ptr<LiveSession>& live, const 
             }
             if (!s.ok()) {
               counters_.storage_errors++;
-              Log()->error("session {}: storing batch {} failed: {}", live->id, seq, s.ToString());
+              ServiceLog()->error("session {}: storing batch {} failed: {}", live->id, seq,
+                                  s.ToString());
               done(core::Unavailable("storing batch " + std::to_string(seq) +
                                      " failed: " + s.message()));
               return;
@@ -552,7 +557,7 @@ void SessionManager::ApplyBatch(const std::shared_ptr<LiveSession>& live, const 
                 std::lock_guard<std::mutex> l(live->mu);
                 if (live->closed) return;
                 live->closed = true;
-                Log()->info("session {} ended (end_of_walk) at batch {}", live->id, seq);
+                ServiceLog()->info("session {} ended (end_of_walk) at batch {}", live->id, seq);
                 store_->CloseSession(live->id, NowUnixMs(), nullptr);
               });
             }
@@ -595,8 +600,9 @@ void SessionManager::Reap() {
     SaveDevice(*s);
     s->engine.reset();
     counters_.sessions_evicted++;
-    Log()->info("session {} evicted after {} s idle (resumable)", s->id,
-                std::chrono::duration_cast<std::chrono::seconds>(now - s->last_activity).count());
+    ServiceLog()->info(
+        "session {} evicted after {} s idle (resumable)", s->id,
+        std::chrono::duration_cast<std::chrono::seconds>(now - s->last_activity).count());
   }
   if (!stopping_) timer_->After(std::chrono::seconds(1), [this] { Reap(); });
 }

@@ -36,7 +36,14 @@
 #include "server/storage/store.h"
 #include "session/session_engine.h"
 
+namespace spdlog {
+class logger;
+}
+
 namespace seamnav::server {
+
+// The "service" logger the session layer and the gRPC edge write to.
+std::shared_ptr<spdlog::logger> ServiceLog();
 
 struct ServiceOptions {
   int workers = 2;               // navigation pool threads
