@@ -16,6 +16,7 @@
 #include "client/sim/route.h"
 #include "client/sim/simulator.h"
 #include "core/detect/detectors.h"
+#include "core/map/geometry.h"
 #include "core/map/map_matcher.h"
 #include "core/map/walkable.h"
 #include "core/navigator.h"
@@ -237,6 +238,24 @@ void BM_MapMatcherStep(benchmark::State& state) {
   state.counters["grid_bytes"] = static_cast<double>(grid.bytes());
 }
 BENCHMARK(BM_MapMatcherStep);
+
+// Map import's self-intersection check of one ring of N vertices (a simple
+// one, so every candidate pair is looked at): the grid search.
+void BM_FindSelfIntersection(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  std::vector<core::map::Point2> ring;
+  for (int k = 0; k < n; ++k) {
+    const double a = 2 * M_PI * k / n;
+    ring.push_back({50 * std::cos(a), 50 * std::sin(a)});
+  }
+  for (auto _ : state) benchmark::DoNotOptimize(core::map::FindSelfIntersection(ring));
+  state.SetComplexityN(n);
+}
+BENCHMARK(BM_FindSelfIntersection)
+    ->RangeMultiplier(10)
+    ->Range(1'000, 100'000)
+    ->Unit(benchmark::kMillisecond)
+    ->Complexity();
 
 // Parsing plus navigation: the whole `seamnav replay --offline` minus the CSV.
 void BM_ReplayIpinFile(benchmark::State& state) {

@@ -120,8 +120,14 @@ std::optional<EdgePair> FindSelfIntersection(std::span<const Point2> ring) {
     min_n = std::min(min_n, p.north_m);
     max_n = std::max(max_n, p.north_m);
   }
+  // Cells about twice the mean edge: a ring is a curve, so it crosses
+  // O(n) such cells with O(1) edges in each (cells of extent / sqrt(n) would
+  // hold O(sqrt(n)) edges each along the curve). Never finer than a
+  // millionth of the extent, so cell indices stay small.
   const double extent = std::max(max_e - min_e, max_n - min_n);
-  const double cell = extent / std::sqrt(static_cast<double>(n));
+  double perimeter = 0.0;
+  for (size_t e = 0; e < n; ++e) perimeter += Dist(start(e), end(e));
+  const double cell = std::max(2.0 * perimeter / static_cast<double>(n), extent * 1e-6);
   if (n <= 32 || !(cell > kGeometryEpsilonM)) {
     for (size_t i = 0; i < n && !best; ++i) {
       for (size_t j = i + 1; j < n && !best; ++j) consider(i, j);
@@ -129,8 +135,8 @@ std::optional<EdgePair> FindSelfIntersection(std::span<const Point2> ring) {
     return best;
   }
   // Large rings: two edges can only meet where their boxes (grown by the
-  // tolerance) overlap, so only edges sharing a cell of a grid of about n
-  // cells over the ring are tested. Edges whose box spans many cells are
+  // tolerance) overlap, so only edges sharing a cell of a grid over the ring
+  // are tested. Edges whose box spans many cells are
   // tested against every edge. About O(n log n) for the rings of real floor
   // plans; never more work than testing every pair.
   constexpr int64_t kMaxCellsPerEdge = 16;
