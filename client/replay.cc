@@ -337,6 +337,7 @@ core::StatusOr<ReplaySummary> ReadIlcBatches(
       core::StartPose s;
       s.lat_deg = g.lat_deg;
       s.lon_deg = g.lon_deg;
+      s.indoors = true;  // a waypoint surveyed on the floor plan
       windows.builder().AddAnchor(r.t_ns, wire::ToProto(s));
     } else {
       windows.builder().Add(r);
@@ -393,6 +394,7 @@ core::StatusOr<ReplaySummary> ReadLogBatches(
         s.lat_deg = r.lat_deg;
         s.lon_deg = r.lon_deg;
         s.floor = r.floor;
+        s.indoors = true;  // IPIN's ground truth is surveyed in the venue
         builder.AddAnchor(r.t_ns, wire::ToProto(s));
         posi_pending = false;
       }

@@ -50,7 +50,9 @@ struct ReplayOptions {
   LogFormat format = LogFormat::kIpin;
   std::filesystem::path input;
   std::optional<core::StartPose> start;
-  // Anchor at the log's first ground-truth point (IPIN POSI), at its time.
+  // Anchor at the log's first ground-truth point (IPIN POSI, ILC waypoint), at
+  // its time, as a fix inside the building (StartPose::indoors): both formats'
+  // ground truth is surveyed in the venue.
   bool start_from_first_posi = false;
   core::NavigatorOptions navigator;
   // The log is cut into batches of this much log time, as a phone sends them

@@ -172,7 +172,8 @@ int main(int argc, char** argv) {
       replay->add_option("--start", start, "start pose LAT,LON[,FLOOR[,HEADING_DEG]]");
   replay
       ->add_flag("--start-from-first-posi", first_posi,
-                 "anchor at the log's first ground-truth point (IPIN POSI)")
+                 "anchor at the log's first ground-truth point (IPIN POSI, ILC waypoint), "
+                 "a point inside the building")
       ->excludes(start_opt);
   std::string replay_map, replay_building;
   replay->add_option("--map", replay_map,

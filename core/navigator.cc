@@ -69,10 +69,14 @@ void SmoothUpdates(std::vector<NavUpdate>* updates) {
 
 const char* MagCalibrationName(MagCalibrationKind kind) {
   switch (kind) {
-    case MagCalibrationKind::kNone: return "none";
-    case MagCalibrationKind::kPhone: return "phone";
-    case MagCalibrationKind::kHorizontal2d: return "2d";
-    case MagCalibrationKind::kEllipsoid3d: return "3d";
+    case MagCalibrationKind::kNone:
+      return "none";
+    case MagCalibrationKind::kPhone:
+      return "phone";
+    case MagCalibrationKind::kHorizontal2d:
+      return "2d";
+    case MagCalibrationKind::kEllipsoid3d:
+      return "3d";
   }
   return "none";
 }
@@ -261,6 +265,7 @@ void Navigator::SetStart(const StartPose& start) {
                                       : options_.matcher_heading_sigma_deg);
   LocateOnPlan(Eigen::Vector2d::Zero());
   place_anchored_ = true;
+  if (start.indoors) detector_.SetMode(detect::Mode::kIndoor);
 }
 
 void Navigator::SetIndoorMap(std::shared_ptr<const map::IndoorMap> indoor_map) {

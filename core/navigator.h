@@ -238,6 +238,11 @@ struct StartPose {
   std::optional<int> floor;
   std::optional<double> heading_deg;
   double accuracy_m = 2.0;
+  // The fix is inside a building (a door, an indoor survey point): the mode
+  // is indoor from here until the evidence argues otherwise for as long as
+  // the hysteresis asks (DetectorOptions::hysteresis_outdoor_s). Without it
+  // the first evaluation decides the mode alone.
+  bool indoors = false;
 };
 
 enum class PositionSource { kNone, kDeadReckoning, kFused };

@@ -108,6 +108,7 @@ core::StartPose DoorStartPose(const core::map::StartPose& pose, double accuracy_
   s.floor = pose.level;
   s.heading_deg = pose.heading_deg;
   s.accuracy_m = accuracy_m;
+  s.indoors = true;  // a door number on an indoor map
   return s;
 }
 

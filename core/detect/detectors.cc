@@ -306,6 +306,8 @@ const char* WifiReasonName(WifiReason reason) {
       return "weak";
     case WifiReason::kBetween:
       return "between";
+    case WifiReason::kHeld:
+      return "held";
   }
   return "unknown";
 }
@@ -509,6 +511,11 @@ Mode ModeHysteresis::Update(int64_t t_ns, Mode raw) {
   return mode_;
 }
 
+void ModeHysteresis::Set(Mode mode) {
+  mode_ = mode;
+  pending_ = Mode::kUnknown;
+}
+
 EnvironmentDetector::EnvironmentDetector(DetectorOptions options)
     : options_(options),
       mag_window_(MagCapacity(options_)),
@@ -655,6 +662,11 @@ void EnvironmentDetector::AddWifi(const WifiScan& scan) {
   has_wifi_ = true;
   wifi_t_ns_ = scan.t_ns;
   wifi_ = w;
+  const WifiCheck check = CheckWifi(w, options_);
+  if (IsUsable(check.vote)) {
+    wifi_decisive_ = check.vote;
+    wifi_decisive_t_ns_ = scan.t_ns;
+  }
 }
 
 void EnvironmentDetector::SetPlace(Vote place, double depth_m) {
@@ -715,7 +727,11 @@ Decision EnvironmentDetector::Evaluate(int64_t t_ns) {
     d.wifi_access_points = wifi_.access_points;
     d.wifi_strong_access_points = wifi_.strong_access_points;
   }
-  const WifiCheck wc = CheckWifi(wifi, options_);
+  WifiCheck wc = CheckWifi(wifi, options_);
+  if (wc.reason == WifiReason::kBetween && IsUsable(wifi_decisive_) &&
+      SatSub(t_ns, wifi_decisive_t_ns_) <= options_.wifi_max_age_ns) {
+    wc = {wifi_decisive_, WifiReason::kHeld};
+  }
   d.wifi = wc.vote;
   d.wifi_reason = wc.reason;
   d.place = place_;

@@ -136,7 +136,13 @@ struct DetectorOptions {
   int wifi_indoor_strong_aps = 3;
   double wifi_outdoor_max_dbm = -85.0;
   // A scan older than this is unusable (Android throttles scans to a few a
-  // minute in the background; the ILC phone scanned every 2 s).
+  // minute in the background; the ILC phone scanned every 2 s). A decisive
+  // scan (strong or weak) also keeps its vote this long through the scans in
+  // between that follow it: indoors the strong access points come and go as
+  // the walker passes quieter stretches (on the ILC walks 1 % of scans, in
+  // runs of up to 3, i.e. 6 s, see between their strong ones), and a scan in
+  // between is no evidence that the walker left. A decisive scan replaces the
+  // held vote at once, so weak Wi-Fi still says outdoor without delay.
   int64_t wifi_max_age_ns = 10 * kNsPerSecond;
 
   // --- GNSS, section II-C ----------------------------------------------------
@@ -275,7 +281,8 @@ enum class WifiReason : uint8_t {
   kStale,    // unusable: latest scan older than wifi_max_age_ns
   kStrong,   // indoor: >= wifi_indoor_strong_aps at >= wifi_strong_dbm
   kWeak,     // outdoor: the strongest below wifi_outdoor_max_dbm (or none)
-  kBetween,  // unusable: neither
+  kBetween,  // unusable: neither, and no decisive scan within wifi_max_age_ns
+  kHeld,     // the vote of the latest decisive scan: the scans since were in between
 };
 const char* WifiReasonName(WifiReason reason);
 
@@ -405,6 +412,9 @@ class ModeHysteresis {
   // the reported mode.
   Mode Update(int64_t t_ns, Mode raw);
   Mode mode() const { return mode_; }
+  // The mode is known from outside (an indoor fix): it holds from now until
+  // a differing raw decision has lasted its hold.
+  void Set(Mode mode);
 
  private:
   int64_t hold_outdoor_ns_;
@@ -518,6 +528,11 @@ class EnvironmentDetector {
   // knows where the walker is on which floor plan; depth_m is reported.
   void SetPlace(Vote place, double depth_m);
 
+  // The reported mode is known from outside (a fix inside a building): it is
+  // `mode` from the next evaluation on, until the evidence has argued for
+  // another mode for that mode's hysteresis hold.
+  void SetMode(Mode mode) { hysteresis_.Set(mode); }
+
   // Evaluates all detectors at t_ns. An evaluation earlier than the previous
   // one is counted as out of order and returns the previous Decision.
   Decision Evaluate(int64_t t_ns);
@@ -563,6 +578,9 @@ class EnvironmentDetector {
   bool has_wifi_ = false;
   int64_t wifi_t_ns_ = 0;
   WifiInput wifi_;
+  // The latest decisive scan's vote (kUnusable before the first) and time.
+  Vote wifi_decisive_ = Vote::kUnusable;
+  int64_t wifi_decisive_t_ns_ = 0;
   Vote place_ = Vote::kUnusable;
   double place_depth_m_ = std::numeric_limits<double>::quiet_NaN();
 

@@ -187,6 +187,7 @@ core::StatusOr<core::StartPose> FromProto(const v1::StartFix& f, const std::stri
     }
     s.accuracy_m = f.accuracy_m();
   }
+  s.indoors = f.indoors();
   return s;
 }
 
@@ -198,6 +199,7 @@ v1::StartFix ToProto(const core::StartPose& s) {
   if (s.floor) f.set_floor(*s.floor);
   if (s.heading_deg) f.set_heading_deg(*s.heading_deg);
   f.set_accuracy_m(s.accuracy_m);
+  f.set_indoors(s.indoors);
   return f;
 }
 

@@ -828,6 +828,18 @@ TEST(Hysteresis, FirstDecisionSetsTheModeDirectly) {
   EXPECT_EQ(h.Update(kSec, Mode::kIndoor), Mode::kIndoor);
 }
 
+TEST(Hysteresis, AModeSetFromOutsideHoldsLikeAnyOther) {
+  ModeHysteresis h(3.0, 2.0, kSec);
+  h.Set(Mode::kIndoor);  // before any decision: the first one no longer decides alone
+  EXPECT_EQ(h.Update(1 * kSec, Mode::kOutdoor), Mode::kIndoor);
+  EXPECT_EQ(h.Update(2 * kSec, Mode::kOutdoor), Mode::kIndoor);
+  EXPECT_EQ(h.Update(3 * kSec, Mode::kOutdoor), Mode::kOutdoor);
+  // Set mid-streak: the streak starts again.
+  EXPECT_EQ(h.Update(4 * kSec, Mode::kIndoor), Mode::kOutdoor);
+  h.Set(Mode::kIndoor);
+  EXPECT_EQ(h.Update(5 * kSec, Mode::kOutdoor), Mode::kIndoor);
+}
+
 TEST(Hysteresis, NoFlappingOnAlternatingDecisions) {
   ModeHysteresis h(2.0, 2.0, kSec);
   h.Update(0, Mode::kIndoor);
@@ -1203,6 +1215,53 @@ TEST(WifiVote, JoinsTheAndOfRows7And8Only) {
   EXPECT_EQ(Fuse(Fusion::kComprehensive, U, U, O, O, I), Mode::kIndoor);
   // With GNSS usable, Table I as it is: strong Wi-Fi does not veto outdoor.
   EXPECT_EQ(Fuse(Fusion::kComprehensive, O, U, O, I, U), Mode::kOutdoor);
+}
+
+TEST(WifiVote, ADecisiveScanHoldsThroughTheScansInBetween) {
+  EnvironmentDetector d;
+  auto scan = [](int64_t t_ns, std::initializer_list<double> rssi) {
+    WifiScan s;
+    s.t_ns = t_ns;
+    for (double r : rssi) s.access_points.push_back({0x99, r, 2412});
+    return s;
+  };
+  d.AddWifi(scan(0, {-50, -60, -65, -80}));  // strong: indoor
+  EXPECT_EQ(d.Evaluate(kSec).wifi_reason, WifiReason::kStrong);
+  d.AddWifi(scan(2 * kSec, {-66, -72, -75}));  // in between: the strong scan's vote holds
+  Decision held = d.Evaluate(3 * kSec);
+  EXPECT_EQ(held.wifi, Vote::kIndoor);
+  EXPECT_EQ(held.wifi_reason, WifiReason::kHeld);
+  EXPECT_EQ(held.raw, Mode::kIndoor);
+  // ... for wifi_max_age_ns after the decisive scan, not after the latest.
+  d.AddWifi(scan(9 * kSec, {-66, -72}));
+  EXPECT_EQ(d.Evaluate(10 * kSec).wifi_reason, WifiReason::kHeld);
+  const Decision expired = d.Evaluate(10 * kSec + 1);
+  EXPECT_EQ(expired.wifi, Vote::kUnusable);
+  EXPECT_EQ(expired.wifi_reason, WifiReason::kBetween);
+  // A weak scan replaces the held vote at once, and holds in turn.
+  d.AddWifi(scan(11 * kSec, {-70.5}));  // strongest -70.5: in between again
+  d.AddWifi(scan(12 * kSec, {-88, -90}));
+  EXPECT_EQ(d.Evaluate(12 * kSec).wifi, Vote::kOutdoor);
+  d.AddWifi(scan(14 * kSec, {-66}));
+  const Decision weak_held = d.Evaluate(14 * kSec);
+  EXPECT_EQ(weak_held.wifi, Vote::kOutdoor);
+  EXPECT_EQ(weak_held.wifi_reason, WifiReason::kHeld);
+  EXPECT_STREQ(WifiReasonName(WifiReason::kHeld), "held");
+}
+
+TEST(WifiVote, AnIndoorFixSetsTheModeUntilTheEvidenceHasArguedForTheHold) {
+  DetectorOptions o;
+  EnvironmentDetector d(o);
+  d.SetMode(Mode::kIndoor);
+  // No evidence but W, and W weak: outdoor, yet only after the outdoor hold.
+  WifiScan weak;
+  weak.t_ns = 0;
+  weak.access_points.push_back({0x1, -90.0, 2412});
+  d.AddWifi(weak);
+  EXPECT_EQ(d.Evaluate(kSec).raw, Mode::kOutdoor);
+  EXPECT_EQ(d.Evaluate(kSec).mode, Mode::kIndoor);
+  const int64_t hold_ns = static_cast<int64_t>(o.hysteresis_outdoor_s * 1e9);
+  EXPECT_EQ(d.Evaluate(kSec + hold_ns).mode, Mode::kOutdoor);
 }
 
 TEST(WifiVote, DetectorCountsTheLatestScan) {

@@ -612,6 +612,34 @@ TEST(Navigator, InsideAFloorPlansFootprintWithoutGnssOrLightIsIndoors) {
   EXPECT_EQ(count_indoor(RunWalkOnMap(w, start, RingCorridor(start), o)).first, off_indoor);
 }
 
+TEST(Navigator, AnIndoorStartIsIndoorsUntilTheEvidenceHasArguedOtherwiseForTheHold) {
+  // The synthetic walk's clean field makes M say outdoor from the first
+  // evaluation on. Without `indoors` the first evaluation decides alone.
+  SquareWalk w;
+  StartPose start{49.46, 11.11, 0.0, std::nullopt, 0.0};
+  auto first_ticks = [](const std::vector<NavUpdate>& us) {
+    std::vector<std::pair<int64_t, detect::Mode>> ticks;
+    for (const auto& u : us) {
+      if (u.trigger == NavUpdate::Trigger::kTick) ticks.emplace_back(u.t_ns, u.mode);
+    }
+    return ticks;
+  };
+  const auto plain = first_ticks(RunWalk(w, start));
+  ASSERT_GT(plain.size(), 6u);
+  EXPECT_EQ(plain.front().second, detect::Mode::kOutdoor);
+  start.indoors = true;
+  const auto indoor = first_ticks(RunWalk(w, start));
+  ASSERT_EQ(indoor.size(), plain.size());
+  EXPECT_EQ(indoor.front().second, detect::Mode::kIndoor);
+  // Not a vote: the field still argues outdoor, and after the hold it wins.
+  const auto out = std::find_if(indoor.begin(), indoor.end(),
+                                [](const auto& t) { return t.second == detect::Mode::kOutdoor; });
+  ASSERT_NE(out, indoor.end());
+  EXPECT_GE(out->first - indoor.front().first,
+            static_cast<int64_t>((detect::DetectorOptions{}.hysteresis_outdoor_s - 1.0) * 1e9));
+  EXPECT_EQ(indoor.back().second, detect::Mode::kOutdoor);
+}
+
 TEST(Navigator, MapMatchingHoldsAWrongStartHeadingInTheCorridor) {
   // No magnetometer, a start heading 25 deg wrong: dead reckoning walks the
   // square turned by 25 deg, through the inner block; the corridor keeps the

@@ -153,8 +153,9 @@ TEST(IlcMode, WifiAloneAndTheFloorPlanAloneCallTheWalksIndoors) {
         wifi.worst_walk_indoor_share, share(plan), plan.worst_walk_indoor_share);
     EXPECT_LT(share(neither), 0.95) << f;
     EXPECT_GE(share(wifi), 0.99) << f;
-    // One walk's first second comes before its first scan.
-    EXPECT_GE(wifi.worst_walk_indoor_share, 0.95) << f;
+    // Every walk: the first seconds, before the phone's first scan, by the
+    // indoor start; a quieter stretch of scans by the last decisive scan.
+    EXPECT_GE(wifi.worst_walk_indoor_share, 0.99) << f;
     EXPECT_GE(share(plan), 0.99) << f;
     EXPECT_GE(plan.worst_walk_indoor_share, 0.99) << f;
   }

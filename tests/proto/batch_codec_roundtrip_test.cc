@@ -17,6 +17,8 @@
 
 #include <gtest/gtest.h>
 
+#include "proto/wire/convert.h"
+
 namespace seamnav::wire {
 namespace {
 
@@ -971,6 +973,29 @@ TEST(BatchDecoderLimits, SpanLimitHoldsBeforeT0AsAfterIt) {
   EXPECT_EQ(s.code(), core::StatusCode::kInvalidArgument);
   EXPECT_EQ(s.message(),
             "gyro_radps[2]: time is more than 3600000000000 ns from the batch's t0_ns");
+}
+
+TEST(StartFixRoundTrip, EveryFieldComesBack) {
+  core::StartPose s;
+  s.lat_deg = 49.461316433032;
+  s.lon_deg = 11.110964442580;
+  s.alt_m = 312.5;
+  s.floor = -1;
+  s.heading_deg = 271.25;
+  s.accuracy_m = 0.75;
+  for (bool indoors : {false, true}) {
+    s.indoors = indoors;
+    const v1::StartFix wire = ToProto(s);
+    core::StatusOr<core::StartPose> back = FromProto(wire, "fix");
+    ASSERT_TRUE(back.ok()) << back.status().ToString();
+    EXPECT_EQ(back->lat_deg, s.lat_deg);
+    EXPECT_EQ(back->lon_deg, s.lon_deg);
+    EXPECT_EQ(back->alt_m, s.alt_m);
+    EXPECT_EQ(back->floor, s.floor);
+    EXPECT_EQ(back->heading_deg, s.heading_deg);
+    EXPECT_EQ(back->accuracy_m, s.accuracy_m);
+    EXPECT_EQ(back->indoors, indoors);
+  }
 }
 
 }  // namespace

@@ -84,6 +84,21 @@ TEST(SessionEngineHostile, AFirstBatchFarFromTheClocksStartCostsNoBacklog) {
   EXPECT_LE(update.points_size(), 3);
 }
 
+TEST(DoorStartPose, IsAnIndoorFixAtTheDoorWithItsLevelAndHeading) {
+  core::map::StartPose door;
+  door.level = 2;
+  door.geodetic = {49.46, 11.11, 321.0};
+  door.heading_deg = 135.0;
+  const core::StartPose s = DoorStartPose(door, 1.5);
+  EXPECT_EQ(s.lat_deg, 49.46);
+  EXPECT_EQ(s.lon_deg, 11.11);
+  EXPECT_EQ(s.alt_m, 321.0);
+  EXPECT_EQ(s.floor, 2);
+  EXPECT_EQ(s.heading_deg, 135.0);
+  EXPECT_EQ(s.accuracy_m, 1.5);
+  EXPECT_TRUE(s.indoors);  // a door number read on an indoor map
+}
+
 TEST(SessionParamsFromOpen, IdentifiersWithControlOrBidiCharactersAreRefusedByField) {
   auto refused = [](const std::string& device, const std::string& building) {
     v1::OpenSession open;
