@@ -11,11 +11,14 @@ build:
 
 # The service with its embedded defaults: ./var/seamnav.db (created, the demo
 # campus map imported on first start), 127.0.0.1:50051, in the foreground.
-# Builds only the server and the command line (not the test suite).
+# Builds only the server and the command line (not the test suite). Calls
+# need an API key: the admin key is made on first start in var/admin.key
+# (export SEAMNAV_API_KEY_FILE=var/admin.key for the command line).
 run:
 	SEAMNAV_TARGETS="seamnav-server seamnav" scripts/bootstrap
 	mkdir -p var
-	$(BUILD_DIR)/server/seamnav-server --listen $(SEAMNAV_LISTEN) --db var/seamnav.db
+	$(BUILD_DIR)/server/seamnav-server --listen $(SEAMNAV_LISTEN) --db var/seamnav.db \
+	  --admin-key-file var/admin.key
 
 test: build
 	ctest --test-dir $(BUILD_DIR) --output-on-failure -j 2

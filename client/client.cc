@@ -1,6 +1,12 @@
 #include "client/client.h"
 
+#include <grpcpp/support/client_interceptor.h>
+
+#include <cstdlib>
+#include <fstream>
+#include <memory>
 #include <thread>
+#include <vector>
 
 #include "grpc/health/v1/health.grpc.pb.h"
 
@@ -57,11 +63,72 @@ bool Retryable(grpc::StatusCode code) {
 
 }  // namespace
 
-std::shared_ptr<grpc::Channel> Connect(const std::string& address) {
-  grpc::ChannelArguments args;
+namespace {
+
+// Adds the API key to the initial metadata of every call of the channel
+// (call credentials would need a secure channel; a key also travels over
+// plaintext loopback).
+class ApiKeyInterceptor final : public grpc::experimental::Interceptor {
+ public:
+  explicit ApiKeyInterceptor(const std::string* header) : header_(header) {}
+  void Intercept(grpc::experimental::InterceptorBatchMethods* methods) override {
+    if (methods->QueryInterceptionHookPoint(
+            grpc::experimental::InterceptionHookPoints::PRE_SEND_INITIAL_METADATA)) {
+      methods->GetSendInitialMetadata()->insert({"authorization", *header_});
+    }
+    methods->Proceed();
+  }
+
+ private:
+  const std::string* header_;
+};
+
+class ApiKeyInterceptorFactory final
+    : public grpc::experimental::ClientInterceptorFactoryInterface {
+ public:
+  explicit ApiKeyInterceptorFactory(const std::string& key) : header_("Bearer " + key) {}
+  grpc::experimental::Interceptor* CreateClientInterceptor(
+      grpc::experimental::ClientRpcInfo* /*info*/) override {
+    return new ApiKeyInterceptor(&header_);
+  }
+
+ private:
+  const std::string header_;  // the channel owns the factory, which outlives its calls
+};
+
+}  // namespace
+
+std::string ApiKeyFromEnvironment() {
+  if (const char* key = std::getenv("SEAMNAV_API_KEY"); key != nullptr && *key != '\0') {
+    return key;
+  }
+  if (const char* file = std::getenv("SEAMNAV_API_KEY_FILE"); file != nullptr && *file != '\0') {
+    std::ifstream in(file);
+    std::string key;
+    if (in && std::getline(in, key)) return key;
+  }
+  return "";
+}
+
+std::shared_ptr<grpc::Channel> Connect(const std::string& address, const std::string& api_key) {
+  return Connect(address, api_key, grpc::ChannelArguments());
+}
+
+std::shared_ptr<grpc::Channel> Connect(const std::string& address, const std::string& api_key,
+                                       grpc::ChannelArguments args) {
   args.SetMaxReceiveMessageSize(64 << 20);
   args.SetMaxSendMessageSize(64 << 20);
-  return grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args);
+  if (api_key.empty()) {
+    return grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args);
+  }
+  std::vector<std::unique_ptr<grpc::experimental::ClientInterceptorFactoryInterface>> factories;
+  factories.push_back(std::make_unique<ApiKeyInterceptorFactory>(api_key));
+  return grpc::experimental::CreateCustomChannelWithInterceptors(
+      address, grpc::InsecureChannelCredentials(), args, std::move(factories));
+}
+
+std::shared_ptr<grpc::Channel> Connect(const std::string& address) {
+  return Connect(address, ApiKeyFromEnvironment());
 }
 
 core::Status FromGrpc(const grpc::Status& status) {

@@ -19,13 +19,25 @@
 #include <grpcpp/grpcpp.h>
 
 #include "core/status.h"
+#include "seamnav/v1/keys.grpc.pb.h"
 #include "seamnav/v1/maps.grpc.pb.h"
 #include "seamnav/v1/navigation.grpc.pb.h"
 #include "seamnav/v1/tracks.grpc.pb.h"
 
 namespace seamnav::client {
 
+// A channel to a seamnav server. Every call on it carries
+// `authorization: Bearer <api_key>` when api_key is not empty (the one-
+// argument form takes it from the environment: SEAMNAV_API_KEY, or the first
+// line of the file SEAMNAV_API_KEY_FILE names).
+std::shared_ptr<grpc::Channel> Connect(const std::string& address, const std::string& api_key);
+// With the caller's channel arguments (e.g. distinct ones for distinct
+// connections).
+std::shared_ptr<grpc::Channel> Connect(const std::string& address, const std::string& api_key,
+                                       grpc::ChannelArguments args);
 std::shared_ptr<grpc::Channel> Connect(const std::string& address);
+// The key Connect(address) uses (empty: none).
+std::string ApiKeyFromEnvironment();
 
 // grpc::Status -> core::Status with the gRPC code name in the message.
 core::Status FromGrpc(const grpc::Status& status);

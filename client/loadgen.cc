@@ -18,6 +18,7 @@
 
 #include <grpcpp/grpcpp.h>
 
+#include "client/client.h"
 #include "client/eval.h"
 #include "client/sim_batches.h"
 #include "seamnav/v1/navigation.grpc.pb.h"
@@ -250,11 +251,11 @@ core::StatusOr<LoadgenReport> RunLoadgen(const LoadgenOptions& o) {
 
   std::vector<std::shared_ptr<grpc::Channel>> channels;
   std::vector<std::unique_ptr<v1::Navigation::Stub>> stubs;
+  const std::string api_key = ApiKeyFromEnvironment();
   for (int i = 0; i < o.connections; ++i) {
     grpc::ChannelArguments args;
     args.SetInt("seamnav.loadgen.channel", i);  // distinct args: distinct connections
-    channels.push_back(
-        grpc::CreateCustomChannel(o.server, grpc::InsecureChannelCredentials(), args));
+    channels.push_back(Connect(o.server, api_key, args));
     stubs.push_back(v1::Navigation::NewStub(channels.back()));
   }
   Shared shared;

@@ -186,6 +186,55 @@ int MapsImport(const std::string& server, const std::string& file) {
   return 0;
 }
 
+int KeysCreate(const std::string& server, const std::string& tenant_id, const std::string& role,
+               const std::string& label) {
+  auto stub = v1::Keys::NewStub(Connect(server));
+  grpc::ClientContext context;
+  v1::CreateKeyRequest request;
+  request.set_tenant_id(tenant_id);
+  request.set_role(role);
+  request.set_label(label);
+  v1::CreateKeyResponse response;
+  if (auto s = stub->CreateKey(&context, request, &response); !s.ok()) {
+    return Fail("keys create", s);
+  }
+  std::fprintf(stderr, "seamnav keys create: key %s, %s of tenant %s (shown once, keep it)\n",
+               response.key().key_id().c_str(), response.key().role().c_str(),
+               response.key().tenant_id().c_str());
+  std::printf("%s\n", response.api_key().c_str());
+  return 0;
+}
+
+int KeysList(const std::string& server) {
+  auto stub = v1::Keys::NewStub(Connect(server));
+  grpc::ClientContext context;
+  v1::ListKeysResponse response;
+  if (auto s = stub->ListKeys(&context, v1::ListKeysRequest(), &response); !s.ok()) {
+    return Fail("keys list", s);
+  }
+  std::printf("%-16s  %-16s  %-6s  %-15s  %-8s  %s\n", "key", "tenant", "role", "created_unix_ms",
+              "state", "label");
+  for (const auto& k : response.keys()) {
+    std::printf("%-16s  %-16s  %-6s  %-15lld  %-8s  %s\n", k.key_id().c_str(),
+                k.tenant_id().c_str(), k.role().c_str(),
+                static_cast<long long>(k.created_unix_ms()),
+                k.has_revoked_unix_ms() ? "revoked" : "active", k.label().c_str());
+  }
+  return 0;
+}
+
+int KeysRevoke(const std::string& server, const std::string& key_id) {
+  auto stub = v1::Keys::NewStub(Connect(server));
+  grpc::ClientContext context;
+  v1::RevokeKeyRequest request;
+  request.set_key_id(key_id);
+  v1::RevokeKeyResponse response;
+  if (auto s = stub->RevokeKey(&context, request, &response); !s.ok()) {
+    return Fail("keys revoke", s);
+  }
+  return 0;
+}
+
 int MapsList(const std::string& server) {
   auto stub = v1::Maps::NewStub(Connect(server));
   grpc::ClientContext context;

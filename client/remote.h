@@ -35,5 +35,10 @@ int MapsList(const std::string& server);
 int MapsFindDoor(const std::string& server, const std::string& text,
                  std::optional<std::string> building_id, std::optional<int> floor);
 int Health(const std::string& server);
+// API keys (admin keys only). KeysCreate prints the new key once on stdout.
+int KeysCreate(const std::string& server, const std::string& tenant_id, const std::string& role,
+               const std::string& label);
+int KeysList(const std::string& server);
+int KeysRevoke(const std::string& server, const std::string& key_id);
 
 }  // namespace seamnav::client

@@ -13,6 +13,8 @@
 //                [--truth FILE] [--map GEOJSON] [--building ID] [--floor N] [--width PX]
 //   seamnav loadgen --server HOST:PORT --sessions N --imu-hz 50 --batch-hz B --duration S
 //   seamnav health --server HOST:PORT
+//   seamnav keys create|list|revoke --server HOST:PORT ...   (an admin key: --api-key or
+//                                                            SEAMNAV_API_KEY)
 //   seamnav experiment paper-tables [--seeds N] [--seed S]
 #include <cstdio>
 #include <fstream>
@@ -153,6 +155,7 @@ int RunReplay(bool offline, const std::string& server, const std::string& format
 
 int main(int argc, char** argv) {
   CLI::App app{"seamnav: seamless indoor/outdoor pedestrian navigation"};
+  app.fallthrough();  // global options (--api-key) after the subcommand too
   app.require_subcommand(1);
 
   auto* replay = app.add_subcommand("replay", "run a recorded log through the navigator");
@@ -321,6 +324,27 @@ int main(int argc, char** argv) {
   auto* health = app.add_subcommand("health", "exit 0 when the server is SERVING");
   add_server(health);
 
+  auto* keys = app.add_subcommand("keys", "API keys (takes an admin key)");
+  keys->require_subcommand(1);
+  auto* keys_create = keys->add_subcommand("create", "make a key; printed once on stdout");
+  std::string key_tenant, key_role, key_label, key_id;
+  add_server(keys_create);
+  keys_create->add_option("--role", key_role, "device, viewer or admin")
+      ->required()
+      ->check(CLI::IsMember({"device", "viewer", "admin"}));
+  keys_create->add_option("--tenant", key_tenant, "tenant id (default: the caller's)");
+  keys_create->add_option("--label", key_label, "a note, e.g. who holds the key");
+  auto* keys_list = keys->add_subcommand("list", "list keys (never their secrets)");
+  add_server(keys_list);
+  auto* keys_revoke = keys->add_subcommand("revoke", "revoke a key by its id");
+  add_server(keys_revoke);
+  keys_revoke->add_option("--key-id", key_id, "the key's id (keys list)")->required();
+
+  std::string api_key;
+  app.add_option("--api-key", api_key,
+                 "API key for the server commands (default: env SEAMNAV_API_KEY, or the file "
+                 "SEAMNAV_API_KEY_FILE names)");
+
   seamnav::client::PlotCommandOptions plot_options;
   auto* plot = seamnav::client::AddPlotCommand(app, &plot_options);
 
@@ -343,6 +367,8 @@ int main(int argc, char** argv) {
   loadgen->add_option("--seed", load.seed, "simulated walk seed")->capture_default_str();
 
   CLI11_PARSE(app, argc, argv);
+  // Every channel the commands open reads it (client::Connect).
+  if (!api_key.empty()) setenv("SEAMNAV_API_KEY", api_key.c_str(), 1);
   namespace c = seamnav::client;
   if (replay->parsed()) {
     return RunReplay(offline, replay_server, format, input, out, start, first_posi, replay_map,
@@ -383,6 +409,9 @@ int main(int argc, char** argv) {
         floor_opt->count() ? std::optional<int>(floor) : std::nullopt);
   }
   if (health->parsed()) return c::Health(server);
+  if (keys_create->parsed()) return c::KeysCreate(server, key_tenant, key_role, key_label);
+  if (keys_list->parsed()) return c::KeysList(server);
+  if (keys_revoke->parsed()) return c::KeysRevoke(server, key_id);
   if (plot->parsed())
     return c::RunPlot(plot_options, [](const std::string& p) { return LoadMap(p); });
   if (loadgen->parsed()) {

@@ -1,7 +1,7 @@
 # Generated code for the API contract. Generated headers mirror the proto
 # path: include "grpc/health/v1/health.grpc.pb.h", "seamnav/v1/....grpc.pb.h".
 set(SEAMNAV_PROTOS grpc/health/v1/health.proto seamnav/v1/common.proto seamnav/v1/navigation.proto
-                   seamnav/v1/tracks.proto seamnav/v1/maps.proto)
+                   seamnav/v1/tracks.proto seamnav/v1/maps.proto seamnav/v1/keys.proto)
 
 set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/gen)
 file(MAKE_DIRECTORY ${gen_dir})

@@ -11,7 +11,8 @@ find_package(prometheus-cpp CONFIG REQUIRED)  # /metrics (prometheus-cpp-dev)
 # Tracks and Maps logic, the executors); core::Status and the API's messages,
 # no gRPC.
 add_library(seamnav_sessions STATIC sessions/session_manager.cc sessions/map_catalog.cc
-                                    sessions/tracks.cc sessions/executor.cc)
+                                    sessions/tracks.cc sessions/executor.cc sessions/secrets.cc
+                                    sessions/auth.cc)
 target_include_directories(seamnav_sessions PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(seamnav_sessions PUBLIC seamnav_session seamnav_storage seamnav_formats
                                               seamnav_mapformats spdlog::spdlog Threads::Threads
@@ -28,7 +29,7 @@ add_custom_command(
   DEPENDS ${demo_map_src} ${PROJECT_SOURCE_DIR}/cmake/EmbedFile.cmake
   COMMENT "embedding maps/demo_campus.geojson")
 
-add_library(seamnav_server STATIC server.cc navigation_service.cc tracks_service.cc
+add_library(seamnav_server STATIC server.cc navigation_service.cc tracks_service.cc caller.cc keys_service.cc
                                   maps_service.cc grpc_status.cc metrics.cc ${demo_map_cc})
 target_include_directories(seamnav_server PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(seamnav_server PUBLIC seamnav_core seamnav_grpc seamnav_sessions seamnav_storage

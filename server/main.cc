@@ -9,6 +9,7 @@
 #include <cerrno>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 
 #include <semaphore.h>
@@ -61,7 +62,18 @@ int main(int argc, char** argv) {
                  "HOST:PORT for Prometheus metrics (GET /metrics); default none");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
       ->capture_default_str();
+  bool no_auth = false;
+  app.add_flag("--insecure-no-auth", no_auth,
+               "accept calls without an API key (as the default tenant's admin); for a trusted "
+               "network only");
+  app.add_option("--admin-key-file", options.admin_key_file,
+                 "the default tenant's admin key: read from FILE, or made and written there "
+                 "(0600) when FILE does not exist (env SEAMNAV_ADMIN_KEY gives the key itself)");
   CLI11_PARSE(app, argc, argv);
+  options.require_api_keys = !no_auth;
+  if (const char* key = std::getenv("SEAMNAV_ADMIN_KEY"); key != nullptr && *key != '\0') {
+    options.admin_key = key;
+  }
 
   // Logs go to stderr; stdout carries the one "listening" line tools read.
   spdlog::set_default_logger(spdlog::stderr_color_mt("seamnav"));
@@ -93,17 +105,27 @@ int main(int argc, char** argv) {
     metrics = "http://" + (mhost == "0.0.0.0" || mhost.empty() ? "127.0.0.1" : mhost) + ":" +
               std::to_string((*server)->metrics_port()) + "/metrics";
   }
+  std::string key_hint;
+  if (!options.require_api_keys) {
+    key_hint = "  API keys: not required (--insecure-no-auth)\n";
+  } else if (!options.admin_key_file.empty()) {
+    key_hint = "  API keys: required; the admin key is in " + options.admin_key_file +
+               ": export SEAMNAV_API_KEY_FILE=" + options.admin_key_file + "\n";
+  } else {
+    key_hint = "  API keys: required (export SEAMNAV_API_KEY=<an admin key>)\n";
+  }
   std::printf(
       "seamnav-server listening on %s (port %d); database %s; gRPC health: SERVING; door OCR: "
       "%s; metrics: %s\n"
+      "%s"
       "  try: build/client/seamnav maps list --server %s\n"
       "       build/client/seamnav maps find-door --server %s --text \"Room 112\"\n"
       "       build/client/seamnav replay --server %s --input LOG.txt --out track.csv\n"
       "       build/client/seamnav tracks list --server %s\n"
       "  stop with Ctrl-C (SIGTERM drains)\n",
       options.listen_address.c_str(), (*server)->port(), options.db_path.c_str(),
-      (*server)->ocr_available() ? "on" : "off", metrics.c_str(), address.c_str(), address.c_str(),
-      address.c_str(), address.c_str());
+      (*server)->ocr_available() ? "on" : "off", metrics.c_str(), key_hint.c_str(), address.c_str(),
+      address.c_str(), address.c_str(), address.c_str());
   std::fflush(stdout);
   while (sem_wait(&g_stop) != 0 && errno == EINTR) {
   }

@@ -29,8 +29,9 @@ class NavigateReactor;
 // What outlives the reactor: strand tasks and store callbacks hold this.
 class StreamState final : public StreamOwner, public std::enable_shared_from_this<StreamState> {
  public:
-  StreamState(SessionManager* sessions, NavigateReactor* reactor)
+  StreamState(SessionManager* sessions, Principal principal, NavigateReactor* reactor)
       : sessions_(sessions),
+        principal_(std::move(principal)),
         reactor_(reactor),
         strand_(std::make_shared<Strand>(&sessions->pool())) {}
 
@@ -70,6 +71,7 @@ class StreamState final : public StreamOwner, public std::enable_shared_from_thi
   void MaybeFinish(Actions* actions);
 
   SessionManager* sessions_;
+  const Principal principal_;  // the stream's caller, checked once at its start
   std::mutex mu_;
   NavigateReactor* reactor_;  // null after OnDone
   std::deque<v1::NavigateResponse> out_;
@@ -99,8 +101,8 @@ class StreamState final : public StreamOwner, public std::enable_shared_from_thi
 class NavigateReactor final
     : public grpc::ServerBidiReactor<v1::NavigateRequest, v1::NavigateResponse> {
  public:
-  explicit NavigateReactor(SessionManager* sessions)
-      : state_(std::make_shared<StreamState>(sessions, this)) {
+  NavigateReactor(SessionManager* sessions, Principal principal)
+      : state_(std::make_shared<StreamState>(sessions, std::move(principal), this)) {
     sessions->counters().streams++;
     request_ = std::make_unique<v1::NavigateRequest>();
     StartRead(request_.get());
@@ -358,11 +360,12 @@ void StreamState::Process(uint64_t ticket, const v1::NavigateRequest& request) {
       }
       v1::NavigateResponse response;
       std::shared_ptr<LiveSession> session;
-      const core::Status s = request.kind_case() == v1::NavigateRequest::kOpen
-                                 ? sessions_->Open(request.open(), shared_from_this(), &session,
-                                                   response.mutable_opened())
-                                 : sessions_->Resume(request.resume(), shared_from_this(), &session,
-                                                     response.mutable_opened());
+      const core::Status s =
+          request.kind_case() == v1::NavigateRequest::kOpen
+              ? sessions_->Open(principal_, request.open(), shared_from_this(), &session,
+                                response.mutable_opened())
+              : sessions_->Resume(principal_, request.resume(), shared_from_this(), &session,
+                                  response.mutable_opened());
       if (!s.ok()) {
         FailAt(ticket, ToGrpcStatus(s));
         return;
@@ -400,16 +403,16 @@ void StreamState::ProcessBatch(uint64_t ticket, const v1::SensorBatch& batch) {
 }
 
 grpc::ServerBidiReactor<v1::NavigateRequest, v1::NavigateResponse>* NavigationService::Navigate(
-    grpc::CallbackServerContext* /*context*/) {
-  if (sessions_->draining()) {
-    class Refuse final : public grpc::ServerBidiReactor<v1::NavigateRequest, v1::NavigateResponse> {
-     public:
-      Refuse() { Finish(ToGrpcStatus(core::Unavailable("the server is shutting down"))); }
-      void OnDone() override { delete this; }
-    };
-    return new Refuse();
-  }
-  return new NavigateReactor(sessions_);
+    grpc::CallbackServerContext* context) {
+  class Refuse final : public grpc::ServerBidiReactor<v1::NavigateRequest, v1::NavigateResponse> {
+   public:
+    explicit Refuse(const core::Status& status) { Finish(ToGrpcStatus(status)); }
+    void OnDone() override { delete this; }
+  };
+  if (sessions_->draining()) return new Refuse(core::Unavailable("the server is shutting down"));
+  auto principal = CallerOf(*context, *auth_);
+  if (!principal.ok()) return new Refuse(principal.status());
+  return new NavigateReactor(sessions_, std::move(*principal));
 }
 
 }  // namespace seamnav::server

@@ -1,13 +1,16 @@
 #include "server/server.h"
 
+#include <fcntl.h>
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/grpcpp.h>
 #include <grpcpp/health_check_service_interface.h>
 #include <spdlog/spdlog.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cstdint>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
 
 #include "server/metrics.h"
@@ -39,9 +42,55 @@ std::string ServerOptions::Describe() const {
     << " idle_timeout_s=" << service.idle_timeout.count()
     << " detached_timeout_s=" << service.detached_timeout.count()
     << " shutdown_grace_ms=" << shutdown_grace.count() << " max_message_bytes=" << max_message_bytes
-    << " metrics_listen=" << metrics_listen;
+    << " metrics_listen=" << metrics_listen << " require_api_keys=" << require_api_keys;
   return o.str();
 }
+
+namespace {
+
+// The first admin key (ServerOptions::admin_key, admin_key_file).
+core::Status SetUpAdminKey(const ServerOptions& options, Authenticator& auth) {
+  auto log = spdlog::default_logger();
+  std::string key = options.admin_key;
+  if (key.empty() && !options.admin_key_file.empty()) {
+    std::ifstream in(options.admin_key_file);
+    if (in) {
+      std::getline(in, key);
+      if (key.empty()) {
+        return core::InvalidArgument("admin_key_file " + options.admin_key_file + " is empty");
+      }
+    }
+  }
+  if (!key.empty()) {
+    if (auto s = auth.AddKey(key, kDefaultTenant, Role::kAdmin, "first admin key"); !s.ok()) {
+      return core::InvalidArgument("admin key: " + s.message());
+    }
+    return core::Status::Ok();
+  }
+  // A key file that does not exist yet always gets a new key (whoever may
+  // write next to the database may make keys anyway); without one, only an
+  // empty database gets one, printed.
+  if (options.admin_key_file.empty() && (auth.has_keys() || !options.require_api_keys)) {
+    return core::Status::Ok();
+  }
+  auto made = auth.CreateKey(kDefaultTenant, Role::kAdmin, "first admin key");
+  if (!made.ok()) return made.status();
+  if (!options.admin_key_file.empty()) {
+    const int fd = ::open(options.admin_key_file.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0600);
+    const std::string line = made->key + "\n";
+    if (fd < 0 || ::write(fd, line.data(), line.size()) != static_cast<ssize_t>(line.size())) {
+      if (fd >= 0) ::close(fd);
+      return core::FailedPrecondition("cannot write the admin key to " + options.admin_key_file);
+    }
+    ::close(fd);
+    log->warn("a new admin key ({}) is in {}", made->record.key_id, options.admin_key_file);
+  } else {
+    log->warn("a new admin key for the empty database (shown once, keep it): {}", made->key);
+  }
+  return core::Status::Ok();
+}
+
+}  // namespace
 
 core::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
   if (core::Status s = options.Validate(); !s.ok()) return s;
@@ -81,6 +130,11 @@ core::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& optio
     }
   }
 
+  auto auth = Authenticator::Open(self->store_.get(), options.require_api_keys);
+  if (!auth.ok()) return auth.status();
+  self->auth_ = std::move(*auth);
+  if (auto s = SetUpAdminKey(options, *self->auth_); !s.ok()) return s;
+
   self->map_catalog_ = std::make_unique<MapCatalog>(self->store_.get());
   ServiceOptions service = options.service;
   service.max_batch_bytes = static_cast<size_t>(options.max_message_bytes);
@@ -108,9 +162,11 @@ core::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& optio
     self->metrics_ = std::move(*metrics);
   }
 
-  self->navigation_ = std::make_unique<NavigationService>(self->sessions_.get());
-  self->tracks_ = std::make_unique<TracksService>(self->sessions_.get());
-  self->maps_ = std::make_unique<MapsService>(self->sessions_.get(), self->map_catalog_.get());
+  self->navigation_ = std::make_unique<NavigationService>(self->sessions_.get(), self->auth_.get());
+  self->tracks_ = std::make_unique<TracksService>(self->sessions_.get(), self->auth_.get());
+  self->maps_ = std::make_unique<MapsService>(self->sessions_.get(), self->map_catalog_.get(),
+                                              self->auth_.get());
+  self->keys_ = std::make_unique<KeysService>(self->sessions_.get(), self->auth_.get());
 
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
@@ -125,6 +181,7 @@ core::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& optio
   builder.RegisterService(self->navigation_.get());
   builder.RegisterService(self->tracks_.get());
   builder.RegisterService(self->maps_.get());
+  builder.RegisterService(self->keys_.get());
   self->server_ = builder.BuildAndStart();
   if (self->server_ == nullptr || self->port_ == 0) {
     return core::FailedPrecondition("cannot listen on " + options.listen_address);

@@ -41,6 +41,18 @@ struct ServerOptions {
   ServiceOptions service;
   // Prometheus metrics (GET /metrics) on HOST:PORT; empty: none.
   std::string metrics_listen;
+  // Every call must carry an API key (server/sessions/auth.h). Off: a call
+  // without one acts as the default tenant's admin (embedding, tests; the
+  // seamnav-server binary requires keys unless told --insecure-no-auth).
+  bool require_api_keys = false;
+  // The default tenant's first admin key: stored at start unless it already
+  // is (e.g. from SEAMNAV_ADMIN_KEY). Empty: see admin_key_file.
+  std::string admin_key;
+  // Without admin_key: a file holding it. If the file does not exist, a new
+  // admin key is made and written there (mode 0600). Empty, with keys
+  // required and none stored: a new admin key is made and printed once in
+  // the log.
+  std::string admin_key_file;
 
   core::Status Validate() const;
   // One line per option, for the start-up log.
@@ -70,12 +82,14 @@ class Server {
   Server() = default;
   ServerOptions options_;
   std::unique_ptr<storage::Store> store_;
+  std::unique_ptr<Authenticator> auth_;
   std::unique_ptr<MapCatalog> map_catalog_;
   std::unique_ptr<SessionManager> sessions_;
   std::unique_ptr<MetricsEndpoint> metrics_;
   std::unique_ptr<NavigationService> navigation_;
   std::unique_ptr<TracksService> tracks_;
   std::unique_ptr<MapsService> maps_;
+  std::unique_ptr<KeysService> keys_;
   std::shared_ptr<void> ocr_;  // the door OCR engine, type-erased
   std::unique_ptr<grpc::Server> server_;
   int port_ = 0;

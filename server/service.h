@@ -21,6 +21,7 @@
 #include <grpcpp/grpcpp.h>
 
 #include "core/status.h"
+#include "seamnav/v1/keys.grpc.pb.h"
 #include "seamnav/v1/maps.grpc.pb.h"
 #include "seamnav/v1/navigation.grpc.pb.h"
 #include "seamnav/v1/tracks.grpc.pb.h"
@@ -32,19 +33,27 @@ namespace seamnav::server {
 // (CanonicalCode).
 grpc::Status ToGrpcStatus(const core::Status& status);
 
+// The caller of a call: its `authorization` metadata checked once, at the
+// edge (Authenticator::Authenticate); UNAUTHENTICATED otherwise.
+core::StatusOr<Principal> CallerOf(const grpc::CallbackServerContext& context,
+                                   const Authenticator& auth);
+
 class NavigationService final : public v1::Navigation::CallbackService {
  public:
-  explicit NavigationService(SessionManager* sessions) : sessions_(sessions) {}
+  NavigationService(SessionManager* sessions, const Authenticator* auth)
+      : sessions_(sessions), auth_(auth) {}
   grpc::ServerBidiReactor<v1::NavigateRequest, v1::NavigateResponse>* Navigate(
       grpc::CallbackServerContext* context) override;
 
  private:
   SessionManager* sessions_;
+  const Authenticator* auth_;
 };
 
 class TracksService final : public v1::Tracks::CallbackService {
  public:
-  explicit TracksService(SessionManager* sessions) : sessions_(sessions) {}
+  TracksService(SessionManager* sessions, const Authenticator* auth)
+      : sessions_(sessions), auth_(auth) {}
   grpc::ServerUnaryReactor* ListSessions(grpc::CallbackServerContext* context,
                                          const v1::ListSessionsRequest* request,
                                          v1::ListSessionsResponse* response) override;
@@ -59,11 +68,13 @@ class TracksService final : public v1::Tracks::CallbackService {
 
  private:
   SessionManager* sessions_;
+  const Authenticator* auth_;
 };
 
 class MapsService final : public v1::Maps::CallbackService {
  public:
-  MapsService(SessionManager* sessions, MapCatalog* maps) : sessions_(sessions), maps_(maps) {}
+  MapsService(SessionManager* sessions, MapCatalog* maps, const Authenticator* auth)
+      : sessions_(sessions), maps_(maps), auth_(auth) {}
   grpc::ServerUnaryReactor* ImportMap(grpc::CallbackServerContext* context,
                                       const v1::ImportMapRequest* request,
                                       v1::ImportMapResponse* response) override;
@@ -77,17 +88,43 @@ class MapsService final : public v1::Maps::CallbackService {
  private:
   SessionManager* sessions_;  // its pool runs the calls
   MapCatalog* maps_;
+  const Authenticator* auth_;
 };
 
-// Runs fn (-> core::Status) on the pool and finishes the unary reactor with
-// its status; an exception is INTERNAL.
+class KeysService final : public v1::Keys::CallbackService {
+ public:
+  KeysService(SessionManager* sessions, Authenticator* auth) : sessions_(sessions), auth_(auth) {}
+  grpc::ServerUnaryReactor* CreateKey(grpc::CallbackServerContext* context,
+                                      const v1::CreateKeyRequest* request,
+                                      v1::CreateKeyResponse* response) override;
+  grpc::ServerUnaryReactor* ListKeys(grpc::CallbackServerContext* context,
+                                     const v1::ListKeysRequest* request,
+                                     v1::ListKeysResponse* response) override;
+  grpc::ServerUnaryReactor* RevokeKey(grpc::CallbackServerContext* context,
+                                      const v1::RevokeKeyRequest* request,
+                                      v1::RevokeKeyResponse* response) override;
+
+ private:
+  SessionManager* sessions_;  // its pool runs the calls
+  Authenticator* auth_;
+};
+
+// Authenticates the caller, then runs fn(const Principal&) -> core::Status
+// on the pool and finishes the unary reactor with its status; an exception
+// is INTERNAL.
 template <typename Fn>
-grpc::ServerUnaryReactor* RunUnary(grpc::CallbackServerContext* context, ThreadPool& pool, Fn fn) {
+grpc::ServerUnaryReactor* RunUnary(grpc::CallbackServerContext* context, const Authenticator& auth,
+                                   ThreadPool& pool, Fn fn) {
   auto* reactor = context->DefaultReactor();
-  pool.Post([reactor, fn = std::move(fn)]() mutable {
+  auto principal = CallerOf(*context, auth);
+  if (!principal.ok()) {
+    reactor->Finish(ToGrpcStatus(principal.status()));
+    return reactor;
+  }
+  pool.Post([reactor, principal = std::move(*principal), fn = std::move(fn)]() mutable {
     grpc::Status status;
     try {
-      status = ToGrpcStatus(fn());
+      status = ToGrpcStatus(fn(principal));
     } catch (const std::exception& e) {
       status = grpc::Status(grpc::StatusCode::INTERNAL, std::string("internal error: ") + e.what());
     }

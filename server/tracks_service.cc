@@ -17,9 +17,10 @@ using Clock = std::chrono::steady_clock;
 grpc::ServerUnaryReactor* TracksService::ListSessions(grpc::CallbackServerContext* context,
                                                       const v1::ListSessionsRequest* request,
                                                       v1::ListSessionsResponse* response) {
-  return RunUnary(context, sessions_->pool(), [this, request, response] {
-    return server::ListSessions(sessions_->store(), *request, response);
-  });
+  return RunUnary(context, *auth_, sessions_->pool(),
+                  [this, request, response](const Principal& principal) {
+                    return server::ListSessions(sessions_->store(), principal, *request, response);
+                  });
 }
 
 namespace {
@@ -32,8 +33,14 @@ constexpr double kMaxPlaybackSpeed = 1e6;
 
 class GetTrackReactor final : public grpc::ServerWriteReactor<v1::TrackChunk> {
  public:
-  GetTrackReactor(SessionManager* sessions, const v1::GetTrackRequest& request)
+  GetTrackReactor(SessionManager* sessions, core::StatusOr<Principal> principal,
+                  const v1::GetTrackRequest& request)
       : sessions_(sessions), request_(request), control_(std::make_shared<Control>()) {
+    if (!principal.ok()) {
+      FinishOnce(ToGrpcStatus(principal.status()));
+      return;
+    }
+    principal_ = std::move(*principal);
     sessions_->pool().Post([this] { Load(); });
   }
 
@@ -88,6 +95,11 @@ class GetTrackReactor final : public grpc::ServerWriteReactor<v1::TrackChunk> {
       std::optional<int64_t> from, to;
       if (request_.has_from_t_ns()) from = request_.from_t_ns();
       if (request_.has_to_t_ns()) to = request_.to_t_ns();
+      if (auto visible = LoadVisibleSession(sessions_->store(), principal_, request_.session_id());
+          !visible.ok()) {
+        FinishOnce(ToGrpcStatus(visible.status()));
+        return;
+      }
       auto points =
           LoadTrack(sessions_->store(), request_.session_id(), from, to, request_.smoothed());
       if (!points.ok()) {
@@ -143,6 +155,7 @@ class GetTrackReactor final : public grpc::ServerWriteReactor<v1::TrackChunk> {
   }
 
   SessionManager* sessions_;
+  Principal principal_;
   v1::GetTrackRequest request_;
   std::vector<v1::TrackPoint> points_;
   size_t next_ = 0;
@@ -154,24 +167,26 @@ class GetTrackReactor final : public grpc::ServerWriteReactor<v1::TrackChunk> {
 }  // namespace
 
 grpc::ServerWriteReactor<v1::TrackChunk>* TracksService::GetTrack(
-    grpc::CallbackServerContext* /*context*/, const v1::GetTrackRequest* request) {
-  return new GetTrackReactor(sessions_, *request);
+    grpc::CallbackServerContext* context, const v1::GetTrackRequest* request) {
+  return new GetTrackReactor(sessions_, CallerOf(*context, *auth_), *request);
 }
 
 grpc::ServerUnaryReactor* TracksService::ExportTrack(grpc::CallbackServerContext* context,
                                                      const v1::ExportTrackRequest* request,
                                                      v1::ExportTrackResponse* response) {
-  return RunUnary(context, sessions_->pool(), [this, request, response] {
-    return server::ExportTrack(sessions_->store(), *request, response);
-  });
+  return RunUnary(context, *auth_, sessions_->pool(),
+                  [this, request, response](const Principal& principal) {
+                    return server::ExportTrack(sessions_->store(), principal, *request, response);
+                  });
 }
 
 grpc::ServerUnaryReactor* TracksService::ReprocessSession(grpc::CallbackServerContext* context,
                                                           const v1::ReprocessRequest* request,
                                                           v1::ReprocessResponse* response) {
-  return RunUnary(context, sessions_->pool(), [this, request, response] {
-    return server::ReprocessSession(*sessions_, *request, response);
-  });
+  return RunUnary(context, *auth_, sessions_->pool(),
+                  [this, request, response](const Principal& principal) {
+                    return server::ReprocessSession(*sessions_, principal, *request, response);
+                  });
 }
 
 }  // namespace seamnav::server

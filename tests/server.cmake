@@ -10,3 +10,8 @@ add_dependencies(hostile_test seamnav-server)
 seamnav_test(metrics_test SOURCES server/metrics_test.cc LIBS seamnav_client)
 target_compile_definitions(metrics_test PRIVATE SEAMNAV_SERVER_BIN="$<TARGET_FILE:seamnav-server>")
 add_dependencies(metrics_test seamnav-server)
+# The security model: each RPC, each role, another tenant (a real server process).
+seamnav_test(auth_test SOURCES server/auth_test.cc LIBS seamnav_client seamnav_sessions)
+target_compile_definitions(auth_test PRIVATE SEAMNAV_SERVER_BIN="$<TARGET_FILE:seamnav-server>")
+add_dependencies(auth_test seamnav-server)
+seamnav_test(auth_unit_test SOURCES server/auth_unit_test.cc LIBS seamnav_sessions)

@@ -1,12 +1,6 @@
 #include "server/sessions/session_manager.h"
 
-#include <openssl/crypto.h>
-#include <openssl/sha.h>
 #include <spdlog/spdlog.h>
-#include <sys/random.h>
-
-#include <cerrno>
-#include <cstring>
 
 #include <algorithm>
 #include <cstdio>
@@ -15,6 +9,7 @@
 #include <vector>
 
 #include "server/sessions/canonical_code.h"
+#include "server/sessions/secrets.h"
 #include "server/sessions/tracks.h"
 
 namespace seamnav::server {
@@ -70,47 +65,6 @@ std::pair<int64_t, int64_t> BatchSpan(int64_t before_ns, int64_t t0_ns, int64_t 
 
 }  // namespace
 
-namespace {
-
-// Random bytes from the kernel's CSPRNG (getrandom: never blocks once the
-// pool is initialised, which it is long before a server starts), as hex.
-std::string RandomHex(size_t bytes_wanted) {
-  std::string bytes(bytes_wanted, '\0');
-  size_t got = 0;
-  while (got < bytes.size()) {
-    const ssize_t n = getrandom(bytes.data() + got, bytes.size() - got, 0);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      throw std::runtime_error(std::string("getrandom: ") + std::strerror(errno));
-    }
-    got += static_cast<size_t>(n);
-  }
-  static constexpr char kHex[] = "0123456789abcdef";
-  std::string hex(2 * bytes.size(), '0');
-  for (size_t i = 0; i < bytes.size(); ++i) {
-    const auto b = static_cast<unsigned char>(bytes[i]);
-    hex[2 * i] = kHex[b >> 4];
-    hex[2 * i + 1] = kHex[b & 0xf];
-  }
-  return hex;
-}
-
-std::string Sha256(std::string_view text) {
-  unsigned char digest[SHA256_DIGEST_LENGTH];
-  SHA256(reinterpret_cast<const unsigned char*>(text.data()), text.size(), digest);
-  return std::string(reinterpret_cast<const char*>(digest), sizeof digest);
-}
-
-// Whether the presented secret is the one whose hash is stored; the
-// comparison takes the same time wherever the hashes differ.
-bool SecretMatches(std::string_view presented, const std::string& stored_sha256) {
-  const std::string got = Sha256(presented);
-  return got.size() == stored_sha256.size() &&
-         CRYPTO_memcmp(got.data(), stored_sha256.data(), got.size()) == 0;
-}
-
-}  // namespace
-
 std::shared_ptr<spdlog::logger> ServiceLog() {
   static auto logger = [] {
     auto l = spdlog::get("service");
@@ -155,6 +109,8 @@ class LiveSession {
   std::string id;
   v1::OpenSession open;
   std::optional<std::string> resume_secret_sha256;  // as stored
+  std::string tenant_id = kDefaultTenant;
+  std::optional<std::string> owner_key_id;  // the device key that opened it
 
   std::mutex mu;  // guards everything below
   std::unique_ptr<session::SessionEngine> engine;
@@ -209,7 +165,7 @@ void SessionManager::SaveDevice(LiveSession& session) {
   // Precondition: session.mu held.
   if (session.engine == nullptr || session.broken || session.open.fresh_device()) return;
   storage::DeviceRecord device;
-  device.device_id = session.open.device_id();
+  device.device_id = DeviceKey(session.tenant_id, session.open.device_id());
   if (auto text = session.engine->ExportMagCalibration()) {
     auto cal = core::calib::MagCalibration::Import(*text);
     if (cal.ok()) device.mag_calibration = *cal;
@@ -237,17 +193,21 @@ core::StatusOr<session::SessionParams> SessionManager::ParamsFor(
   return params;
 }
 
-core::Status SessionManager::Open(const v1::OpenSession& open,
+core::Status SessionManager::Open(const Principal& principal, const v1::OpenSession& open,
                                   const std::shared_ptr<StreamOwner>& stream,
                                   std::shared_ptr<LiveSession>* out, v1::SessionOpened* reply) {
   if (draining_) return core::Unavailable("the server is shutting down");
+  if (!principal.may_stream()) {
+    return core::PermissionDenied("a " + std::string(RoleName(principal.role)) +
+                                  " key cannot open sessions (device or admin keys can)");
+  }
   if (live_sessions() >= options_.max_sessions) {
     return core::ResourceExhausted("session limit reached (" +
                                    std::to_string(options_.max_sessions) + " live sessions)");
   }
   InitialState state;
   if (!open.device_id().empty() && !open.fresh_device()) {
-    auto device = store_->LoadDevice(open.device_id());
+    auto device = store_->LoadDevice(DeviceKey(principal.tenant_id, open.device_id()));
     if (!device.ok()) return device.status();
     if (*device) {
       const auto& d = **device;
@@ -271,6 +231,8 @@ core::Status SessionManager::Open(const v1::OpenSession& open,
   live->resume_secret_sha256 = Sha256(secret);
   live->engine = std::move(*engine);
   live->stream = stream;
+  live->tenant_id = principal.tenant_id;
+  if (principal.role == Role::kDevice) live->owner_key_id = principal.key_id;
 
   storage::SessionRecord record;
   record.session_id = live->id;
@@ -279,14 +241,17 @@ core::Status SessionManager::Open(const v1::OpenSession& open,
   record.open_request = open.SerializeAsString();
   record.initial_state = initial_state;
   record.resume_secret_sha256 = live->resume_secret_sha256;
+  record.tenant_id = live->tenant_id;
+  record.owner_key_id = live->owner_key_id;
   if (auto s = store_->CreateSessionSync(std::move(record)); !s.ok()) return s;
   {
     std::lock_guard<std::mutex> lock(sessions_mu_);
     sessions_[live->id] = live;
   }
   counters_.sessions_opened++;
-  ServiceLog()->info("session {} opened: device {} building {} device state {}", live->id,
-                     open.device_id(), open.has_building_id() ? open.building_id() : "-",
+  ServiceLog()->info("session {} opened by {}: device {} building {} device state {}", live->id,
+                     principal.Describe(), open.device_id(),
+                     open.has_building_id() ? open.building_id() : "-",
                      state.mag_calibration || state.step_length_m ? "stored" : "none");
   reply->set_session_id(live->id);
   reply->set_resumed(false);
@@ -346,10 +311,14 @@ core::StatusOr<std::unique_ptr<session::SessionEngine>> SessionManager::Rebuild(
   return std::move(*engine);
 }
 
-core::Status SessionManager::Resume(const v1::ResumeSession& resume,
+core::Status SessionManager::Resume(const Principal& principal, const v1::ResumeSession& resume,
                                     const std::shared_ptr<StreamOwner>& stream,
                                     std::shared_ptr<LiveSession>* out, v1::SessionOpened* reply) {
   if (draining_) return core::Unavailable("the server is shutting down");
+  if (!principal.may_stream()) {
+    return core::PermissionDenied("a " + std::string(RoleName(principal.role)) +
+                                  " key cannot resume sessions (device or admin keys can)");
+  }
   if (resume.session_id().empty()) {
     return core::InvalidArgument("resume.session_id must not be empty");
   }
@@ -371,7 +340,14 @@ core::Status SessionManager::Resume(const v1::ResumeSession& resume,
     }
     return core::Status::Ok();
   };
+  // Another tenant's session, or another device key's, does not exist for
+  // this caller: the same answer as an unknown id.
+  const auto not_found = [&] { return SessionNotFound(resume.session_id()); };
   if (live) {
+    storage::SessionRecord owner;
+    owner.tenant_id = live->tenant_id;
+    owner.owner_key_id = live->owner_key_id;
+    if (!principal.Sees(owner)) return not_found();
     // Before anything changes: a stranger must not end the owner's stream.
     if (auto s = check_secret(live->resume_secret_sha256); !s.ok()) {
       ServiceLog()->warn("session {}: resume refused: {}", live->id, s.message());
@@ -407,7 +383,7 @@ core::Status SessionManager::Resume(const v1::ResumeSession& resume,
     }
   }
   // Not in memory (restart, eviction, or a failed write): rebuild from storage.
-  auto record = store_->LoadSession(resume.session_id());
+  auto record = LoadVisibleSession(*store_, principal, resume.session_id());
   if (!record.ok()) return record.status();
   if (auto s = check_secret(record->resume_secret_sha256); !s.ok()) {
     ServiceLog()->warn("session {}: resume refused: {}", record->session_id, s.message());
@@ -427,6 +403,8 @@ core::Status SessionManager::Resume(const v1::ResumeSession& resume,
   auto fresh = std::make_shared<LiveSession>();
   fresh->id = record->session_id;
   fresh->resume_secret_sha256 = record->resume_secret_sha256;
+  fresh->tenant_id = record->tenant_id;
+  fresh->owner_key_id = record->owner_key_id;
   (void)fresh->open.ParseFromString(record->open_request);
   fresh->engine = std::move(*engine);
   fresh->applied_seq = fresh->durable_seq = static_cast<uint64_t>(record->last_sequence);

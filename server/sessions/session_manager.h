@@ -31,6 +31,7 @@
 #include "core/status.h"
 #include "proto/wire/batch_codec.h"
 #include "seamnav/v1/navigation.pb.h"
+#include "server/sessions/auth.h"
 #include "server/sessions/executor.h"
 #include "server/sessions/map_catalog.h"
 #include "server/storage/store.h"
@@ -139,14 +140,19 @@ class SessionManager {
   void SaveAndDropAll();
 
   // Opens a session attached to `stream`; fills *reply.
-  core::Status Open(const v1::OpenSession& open, const std::shared_ptr<StreamOwner>& stream,
-                    std::shared_ptr<LiveSession>* out, v1::SessionOpened* reply);
+  // The session belongs to the principal's tenant (and, for a device key,
+  // to that key); viewers may not open (PERMISSION_DENIED).
+  core::Status Open(const Principal& principal, const v1::OpenSession& open,
+                    const std::shared_ptr<StreamOwner>& stream, std::shared_ptr<LiveSession>* out,
+                    v1::SessionOpened* reply);
   // Attaches a stored or live session to `stream`, aborting the stream it
   // was attached to; fills *reply (last_sequence: the last durable batch).
   // PERMISSION_DENIED, with nothing changed, without the session's resume
-  // secret.
-  core::Status Resume(const v1::ResumeSession& resume, const std::shared_ptr<StreamOwner>& stream,
-                      std::shared_ptr<LiveSession>* out, v1::SessionOpened* reply);
+  // secret; NOT_FOUND for a session the principal does not see (another
+  // tenant's, another device key's).
+  core::Status Resume(const Principal& principal, const v1::ResumeSession& resume,
+                      const std::shared_ptr<StreamOwner>& stream, std::shared_ptr<LiveSession>* out,
+                      v1::SessionOpened* reply);
   // The stream is gone: the session stays resumable (or is dropped when it ended).
   void Detach(const std::shared_ptr<LiveSession>& session, const StreamOwner* stream);
 

@@ -73,7 +73,8 @@ core::StatusOr<std::vector<v1::TrackPoint>> LoadTrack(storage::Store& store,
   return window;
 }
 
-core::Status ListSessions(storage::Store& store, const v1::ListSessionsRequest& request,
+core::Status ListSessions(storage::Store& store, const Principal& principal,
+                          const v1::ListSessionsRequest& request,
                           v1::ListSessionsResponse* response) {
   if (request.limit() < 0 || request.limit() > 10'000) {
     return core::InvalidArgument("limit must be in [0, 10000]");
@@ -83,15 +84,17 @@ core::Status ListSessions(storage::Store& store, const v1::ListSessionsRequest& 
   if (request.has_from_unix_ms()) filter.created_from_unix_ms = request.from_unix_ms();
   if (request.has_to_unix_ms()) filter.created_to_unix_ms = request.to_unix_ms();
   filter.limit = request.limit() == 0 ? 100 : static_cast<size_t>(request.limit());
+  filter.tenant_id = principal.tenant_id;
+  if (principal.role == Role::kDevice) filter.owner_key_id = principal.key_id;
   auto sessions = store.ListSessions(filter);
   if (!sessions.ok()) return sessions.status();
   for (const auto& s : *sessions) FillInfo(s, response->add_sessions());
   return core::Status::Ok();
 }
 
-core::Status ExportTrack(storage::Store& store, const v1::ExportTrackRequest& request,
-                         v1::ExportTrackResponse* response) {
-  auto record = store.LoadSession(request.session_id());
+core::Status ExportTrack(storage::Store& store, const Principal& principal,
+                         const v1::ExportTrackRequest& request, v1::ExportTrackResponse* response) {
+  auto record = LoadVisibleSession(store, principal, request.session_id());
   if (!record.ok()) return record.status();
   std::optional<int64_t> from, to;
   if (request.has_from_t_ns()) from = request.from_t_ns();
@@ -129,11 +132,15 @@ core::Status ExportTrack(storage::Store& store, const v1::ExportTrackRequest& re
   return core::Status::Ok();
 }
 
-core::Status ReprocessSession(SessionManager& sessions, const v1::ReprocessRequest& request,
+core::Status ReprocessSession(SessionManager& sessions, const Principal& principal,
+                              const v1::ReprocessRequest& request,
                               v1::ReprocessResponse* response) {
   storage::Store& store = sessions.store();
-  auto record = store.LoadSession(request.session_id());
+  auto record = LoadVisibleSession(store, principal, request.session_id());
   if (!record.ok()) return record.status();
+  if (!principal.is_admin()) {
+    return core::PermissionDenied("reprocessing a session takes an admin key");
+  }
   const bool overridden = request.has_options();
   // Stored as a new session holding the same raw batches and the new points.
   storage::SessionRecord copy;
@@ -147,6 +154,8 @@ core::Status ReprocessSession(SessionManager& sessions, const v1::ReprocessReque
     copy.open_request = open.SerializeAsString();
     copy.initial_state = record->initial_state;
     copy.reprocessed_from = record->session_id;
+    copy.tenant_id = record->tenant_id;
+    copy.owner_key_id = record->owner_key_id;
     if (auto s = store.CreateSessionSync(copy); !s.ok()) return s;
   }
   std::vector<v1::TrackPoint> points;

@@ -27,14 +27,17 @@ core::StatusOr<std::vector<v1::TrackPoint>> LoadTrack(storage::Store& store,
                                                       std::optional<int64_t> from_ns,
                                                       std::optional<int64_t> to_ns, bool smoothed);
 
-core::Status ListSessions(storage::Store& store, const v1::ListSessionsRequest& request,
+// Each call sees only what `principal` may see (Principal::Sees): another
+// tenant's session is NOT_FOUND, as an unknown one is.
+core::Status ListSessions(storage::Store& store, const Principal& principal,
+                          const v1::ListSessionsRequest& request,
                           v1::ListSessionsResponse* response);
-core::Status ExportTrack(storage::Store& store, const v1::ExportTrackRequest& request,
-                         v1::ExportTrackResponse* response);
+core::Status ExportTrack(storage::Store& store, const Principal& principal,
+                         const v1::ExportTrackRequest& request, v1::ExportTrackResponse* response);
 // Runs the session's stored batches through a new engine (with the
 // request's option overrides), compares with the stored track, and stores
-// the result as a new session when asked.
-core::Status ReprocessSession(SessionManager& sessions, const v1::ReprocessRequest& request,
-                              v1::ReprocessResponse* response);
+// the result as a new session when asked. Admins only (PERMISSION_DENIED).
+core::Status ReprocessSession(SessionManager& sessions, const Principal& principal,
+                              const v1::ReprocessRequest& request, v1::ReprocessResponse* response);
 
 }  // namespace seamnav::server

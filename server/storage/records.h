@@ -50,12 +50,29 @@ struct SessionRecord {
   // absent for sessions stored before secrets existed and for reprocessed
   // copies (they are never streamed).
   std::optional<std::string> resume_secret_sha256{};
+  // The tenant the session belongs to (non-empty), and the API key that
+  // opened it when that was a device key (its own sessions).
+  std::string tenant_id = "default";
+  std::optional<std::string> owner_key_id{};
+};
+
+// One row of `api_keys`: an API key as stored (never its secret).
+struct ApiKeyRecord {
+  std::string key_id{};         // non-empty, unique, public (shown in lists and logs)
+  std::string tenant_id{};      // non-empty
+  std::string role{};           // "device", "viewer" or "admin"
+  std::string secret_sha256{};  // 32 bytes, unique
+  std::string label{};          // the operator's note
+  int64_t created_unix_ms = 0;  // 0 at SaveApiKey: the store's clock
+  std::optional<int64_t> revoked_unix_ms{};
 };
 
 // Which sessions ListSessions returns: created_unix_ms in [from, to), newest
 // first (created_unix_ms, then session_id, descending).
 struct SessionFilter {
   std::optional<std::string> device_id{};
+  std::optional<std::string> tenant_id{};
+  std::optional<std::string> owner_key_id{};
   std::optional<int64_t> created_from_unix_ms{};  // inclusive
   std::optional<int64_t> created_to_unix_ms{};    // exclusive
   size_t limit = 100;                             // 0 = no limit

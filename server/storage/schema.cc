@@ -124,9 +124,30 @@ constexpr char kMigration2[] = R"sql(
 ALTER TABLE sessions ADD COLUMN resume_secret_sha256 BLOB;
 )sql";
 
+// 3: tenants and API keys. A session belongs to a tenant and, when opened
+// with a device key, to that key (sessions stored before keys existed belong
+// to the 'default' tenant and to no key). Keys are stored as the SHA-256 of
+// their secret; a revoked key keeps its row (revoked_unix_ms) so its id is
+// never reused.
+constexpr char kMigration3[] = R"sql(
+ALTER TABLE sessions ADD COLUMN tenant_id TEXT NOT NULL DEFAULT 'default';
+ALTER TABLE sessions ADD COLUMN owner_key_id TEXT;
+CREATE INDEX sessions_by_tenant ON sessions (tenant_id, created_unix_ms);
+CREATE TABLE api_keys (
+  key_id TEXT PRIMARY KEY NOT NULL,
+  tenant_id TEXT NOT NULL,
+  role TEXT NOT NULL CHECK (role IN ('device', 'viewer', 'admin')),
+  secret_sha256 BLOB NOT NULL UNIQUE,
+  label TEXT NOT NULL,
+  created_unix_ms INTEGER NOT NULL,
+  revoked_unix_ms INTEGER
+) STRICT;
+)sql";
+
 constexpr Migration kMigrations[] = {
     {1, kMigration1},
     {2, kMigration2},
+    {3, kMigration3},
 };
 
 core::Status Apply(Database& db, const Migration& migration) {

@@ -189,6 +189,10 @@ StatusOr<std::vector<BuildingSummary>> SqliteStore::ListBuildings() const {
       [&](Database& db) { return tables::ReadBuildingSummaries(db); });
 }
 
+StatusOr<std::vector<ApiKeyRecord>> SqliteStore::LoadApiKeys() const {
+  return Read<std::vector<ApiKeyRecord>>([&](Database& db) { return tables::ReadApiKeys(db); });
+}
+
 // ---------------------------------------------------------------------------
 // Writes
 
@@ -250,6 +254,30 @@ void SqliteStore::CloseSession(std::string session_id, int64_t closed_unix_ms, C
   } else {
     op.apply = [session_id = std::move(session_id), closed_unix_ms](Database& db) {
       return tables::CloseSession(db, session_id, closed_unix_ms);
+    };
+  }
+  Enqueue(std::move(op));
+}
+
+void SqliteStore::SaveApiKey(ApiKeyRecord key, Callback done) {
+  Op op;
+  op.done = std::move(done);
+  op.precheck = tables::ValidateApiKey(key);
+  if (op.precheck.ok()) {
+    if (key.created_unix_ms == 0) key.created_unix_ms = NowUnixMs();
+    op.apply = [key = std::move(key)](Database& db) { return tables::InsertApiKey(db, key); };
+  }
+  Enqueue(std::move(op));
+}
+
+void SqliteStore::RevokeApiKey(std::string key_id, int64_t revoked_unix_ms, Callback done) {
+  Op op;
+  op.done = std::move(done);
+  if (key_id.empty()) {
+    op.precheck = core::InvalidArgument("api_keys: revoke: key_id is empty");
+  } else {
+    op.apply = [key_id = std::move(key_id), revoked_unix_ms](Database& db) {
+      return tables::RevokeApiKey(db, key_id, revoked_unix_ms);
     };
   }
   Enqueue(std::move(op));

@@ -76,4 +76,13 @@ Status Store::SaveBuildingSync(core::map::Building building, std::string source_
   });
 }
 
+Status Store::SaveApiKeySync(ApiKeyRecord key) {
+  return Wait([&](Callback done) { SaveApiKey(std::move(key), std::move(done)); });
+}
+
+Status Store::RevokeApiKeySync(std::string key_id, int64_t revoked_unix_ms) {
+  return Wait(
+      [&](Callback done) { RevokeApiKey(std::move(key_id), revoked_unix_ms, std::move(done)); });
+}
+
 }  // namespace seamnav::storage

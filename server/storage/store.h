@@ -147,6 +147,8 @@ class Store {
   virtual core::StatusOr<StoredBuilding> LoadBuilding(std::string_view building_id) const = 0;
   // Id, name, origin and element counts of every building, id ascending.
   virtual core::StatusOr<std::vector<BuildingSummary>> ListBuildings() const = 0;
+  // Every API key, revoked ones included, by tenant, then creation.
+  virtual core::StatusOr<std::vector<ApiKeyRecord>> LoadApiKeys() const = 0;
 
   // ---- Writes (queued; `done` as in the file comment; may be empty) --------
 
@@ -174,6 +176,11 @@ class Store {
   // imported_unix_ms is the store's clock at the call.
   virtual void SaveBuilding(core::map::Building building, std::string source_geojson,
                             Callback done) = 0;
+  // Inserts a key (created_unix_ms 0: the store's clock). FAILED_PRECONDITION
+  // for an existing key_id or secret_sha256.
+  virtual void SaveApiKey(ApiKeyRecord key, Callback done) = 0;
+  // Sets revoked_unix_ms unless already set; NOT_FOUND for an unknown key.
+  virtual void RevokeApiKey(std::string key_id, int64_t revoked_unix_ms, Callback done) = 0;
 
   // Synchronous forms: queue, then wait for the callback's status. For
   // tests and tools; not from a write callback (FAILED_PRECONDITION there).
@@ -184,6 +191,8 @@ class Store {
   core::Status CloseSessionSync(std::string session_id, int64_t closed_unix_ms);
   core::Status SaveDeviceSync(DeviceRecord device);
   core::Status SaveBuildingSync(core::map::Building building, std::string source_geojson);
+  core::Status SaveApiKeySync(ApiKeyRecord key);
+  core::Status RevokeApiKeySync(std::string key_id, int64_t revoked_unix_ms);
 
   // Waits until every write queued before the call has committed (or failed)
   // and its callback returned. FAILED_PRECONDITION from a write callback.

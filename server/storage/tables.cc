@@ -82,7 +82,7 @@ int64_t ToInt64(size_t n) { return static_cast<int64_t>(n); }
 constexpr char kSessionColumns[] =
     "session_id, device_id, building_id, created_unix_ms, open_request, initial_state, "
     "last_sequence, first_t_ns, last_t_ns, point_count, closed_unix_ms, reprocessed_from, "
-    "resume_secret_sha256";
+    "resume_secret_sha256, tenant_id, owner_key_id";
 
 SessionRecord SessionFromRow(const Statement& row) {
   SessionRecord s;
@@ -99,6 +99,8 @@ SessionRecord SessionFromRow(const Statement& row) {
   s.closed_unix_ms = row.ColumnOptionalInt64(10);
   s.reprocessed_from = row.ColumnOptionalText(11);
   s.resume_secret_sha256 = row.ColumnOptionalBlob(12);
+  s.tenant_id = row.ColumnText(13);
+  s.owner_key_id = row.ColumnOptionalText(14);
   return s;
 }
 
@@ -125,6 +127,7 @@ Status ValidateNewSession(const SessionRecord& s) {
   const std::string context = "sessions: create " + Quote(s.session_id);
   if (s.session_id.empty()) return core::InvalidArgument("sessions: create: session_id is empty");
   if (s.device_id.empty()) return core::InvalidArgument(context + ": device_id is empty");
+  if (s.tenant_id.empty()) return core::InvalidArgument(context + ": tenant_id is empty");
   if (s.last_sequence != 0 || s.point_count != 0 || s.first_t_ns || s.last_t_ns ||
       s.closed_unix_ms) {
     return core::InvalidArgument(context +
@@ -197,8 +200,9 @@ Status InsertSession(Database& db, const SessionRecord& s) {
   STORAGE_ASSIGN_OR_RETURN(
       Statement * stmt,
       db.Cached("INSERT INTO sessions (session_id, device_id, building_id, created_unix_ms, "
-                "open_request, initial_state, reprocessed_from, resume_secret_sha256) "
-                "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)"),
+                "open_request, initial_state, reprocessed_from, resume_secret_sha256, "
+                "tenant_id, owner_key_id) "
+                "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)"),
       context);
   stmt->BindText(1, s.session_id);
   stmt->BindText(2, s.device_id);
@@ -208,6 +212,8 @@ Status InsertSession(Database& db, const SessionRecord& s) {
   stmt->BindBlob(6, s.initial_state);
   stmt->BindOptionalText(7, s.reprocessed_from);
   stmt->BindOptionalBlob(8, s.resume_secret_sha256);
+  stmt->BindText(9, s.tenant_id);
+  stmt->BindOptionalText(10, s.owner_key_id);
   return Annotate(Run(stmt), context);
 }
 
@@ -446,10 +452,12 @@ StatusOr<std::vector<SessionRecord>> ReadSessions(Database& db, const SessionFil
   static const std::string kByDevice =
       std::string("SELECT ") + kSessionColumns +
       " FROM sessions WHERE device_id = ?1 AND created_unix_ms >= ?2 AND created_unix_ms < ?3 "
+      "AND (?5 IS NULL OR tenant_id = ?5) AND (?6 IS NULL OR owner_key_id = ?6) "
       "ORDER BY created_unix_ms DESC, session_id DESC LIMIT ?4";
   static const std::string kAll =
       std::string("SELECT ") + kSessionColumns +
       " FROM sessions WHERE created_unix_ms >= ?2 AND created_unix_ms < ?3 "
+      "AND (?5 IS NULL OR tenant_id = ?5) AND (?6 IS NULL OR owner_key_id = ?6) "
       "ORDER BY created_unix_ms DESC, session_id DESC LIMIT ?4";
   STORAGE_ASSIGN_OR_RETURN(Statement * stmt, db.Cached(filter.device_id ? kByDevice : kAll),
                            context);
@@ -458,6 +466,8 @@ StatusOr<std::vector<SessionRecord>> ReadSessions(Database& db, const SessionFil
   stmt->BindInt64(2, filter.created_from_unix_ms.value_or(std::numeric_limits<int64_t>::min()));
   stmt->BindInt64(3, filter.created_to_unix_ms.value_or(std::numeric_limits<int64_t>::max()));
   stmt->BindInt64(4, filter.limit == 0 ? -1 : ToInt64(filter.limit));
+  stmt->BindOptionalText(5, filter.tenant_id);
+  stmt->BindOptionalText(6, filter.owner_key_id);
   std::vector<SessionRecord> sessions;
   while (true) {
     STORAGE_ASSIGN_OR_RETURN(bool row, stmt->Step(), context);
@@ -721,6 +731,79 @@ StatusOr<std::vector<BuildingSummary>> ReadBuildingSummaries(Database& db) {
     s.corridor_count = static_cast<size_t>(stmt->ColumnInt64(9));
   }
   return summaries;
+}
+
+// ---------------------------------------------------------------------------
+// API keys
+
+Status ValidateApiKey(const ApiKeyRecord& k) {
+  const std::string context = "api_keys: create " + Quote(k.key_id);
+  if (k.key_id.empty()) return core::InvalidArgument("api_keys: create: key_id is empty");
+  if (k.tenant_id.empty()) return core::InvalidArgument(context + ": tenant_id is empty");
+  if (k.role != "device" && k.role != "viewer" && k.role != "admin") {
+    return core::InvalidArgument(context + ": role must be device, viewer or admin, got " +
+                                 Quote(k.role));
+  }
+  if (k.secret_sha256.size() != 32) {
+    return core::InvalidArgument(context + ": secret_sha256 must be 32 bytes, got " +
+                                 std::to_string(k.secret_sha256.size()));
+  }
+  if (k.revoked_unix_ms) return core::InvalidArgument(context + ": a new key is not revoked");
+  return Status::Ok();
+}
+
+Status InsertApiKey(Database& db, const ApiKeyRecord& k) {
+  const std::string context = "api_keys: create " + Quote(k.key_id);
+  STORAGE_ASSIGN_OR_RETURN(
+      Statement * stmt,
+      db.Cached("INSERT INTO api_keys (key_id, tenant_id, role, secret_sha256, label, "
+                "created_unix_ms) VALUES (?1, ?2, ?3, ?4, ?5, ?6)"),
+      context);
+  stmt->BindText(1, k.key_id);
+  stmt->BindText(2, k.tenant_id);
+  stmt->BindText(3, k.role);
+  stmt->BindBlob(4, k.secret_sha256);
+  stmt->BindText(5, k.label);
+  stmt->BindInt64(6, k.created_unix_ms);
+  return Annotate(Run(stmt), context);
+}
+
+Status RevokeApiKey(Database& db, std::string_view key_id, int64_t revoked_unix_ms) {
+  const std::string context = "api_keys: revoke " + Quote(key_id);
+  STORAGE_ASSIGN_OR_RETURN(
+      Statement * stmt,
+      db.Cached("UPDATE api_keys SET revoked_unix_ms = COALESCE(revoked_unix_ms, ?2) "
+                "WHERE key_id = ?1"),
+      context);
+  stmt->BindText(1, key_id);
+  stmt->BindInt64(2, revoked_unix_ms);
+  STORAGE_RETURN_IF_ERROR(Run(stmt), context);
+  if (db.Changes() == 0) return core::NotFound(context + ": no such key");
+  return Status::Ok();
+}
+
+StatusOr<std::vector<ApiKeyRecord>> ReadApiKeys(Database& db) {
+  const std::string context = "api_keys: list";
+  STORAGE_ASSIGN_OR_RETURN(
+      Statement * stmt,
+      db.Cached("SELECT key_id, tenant_id, role, secret_sha256, label, created_unix_ms, "
+                "revoked_unix_ms FROM api_keys ORDER BY tenant_id, created_unix_ms, key_id"),
+      context);
+  ResetOnExit reset(stmt);
+  std::vector<ApiKeyRecord> keys;
+  while (true) {
+    STORAGE_ASSIGN_OR_RETURN(bool row, stmt->Step(), context);
+    if (!row) break;
+    ApiKeyRecord& k = keys.emplace_back();
+    k.key_id = stmt->ColumnText(0);
+    k.tenant_id = stmt->ColumnText(1);
+    k.role = stmt->ColumnText(2);
+    k.secret_sha256 = stmt->ColumnBlob(3);
+    k.label = stmt->ColumnText(4);
+    k.created_unix_ms = stmt->ColumnInt64(5);
+    k.revoked_unix_ms = stmt->ColumnOptionalInt64(6);
+  }
+  return keys;
 }
 
 // ---------------------------------------------------------------------------

@@ -86,6 +86,14 @@ core::StatusOr<std::vector<StoredBuilding>> ReadBuildings(Database& db,
                                                           bool include_source_geojson);
 core::StatusOr<std::vector<BuildingSummary>> ReadBuildingSummaries(Database& db);
 
+// API keys. INSERT (FAILED_PRECONDITION for an existing id or secret);
+// revoking sets revoked_unix_ms unless already set (NOT_FOUND for an unknown
+// id); all keys, revoked ones included, by tenant, then creation.
+core::Status ValidateApiKey(const ApiKeyRecord& key);
+core::Status InsertApiKey(Database& db, const ApiKeyRecord& key);
+core::Status RevokeApiKey(Database& db, std::string_view key_id, int64_t revoked_unix_ms);
+core::StatusOr<std::vector<ApiKeyRecord>> ReadApiKeys(Database& db);
+
 // Point lists as BLOBs: little-endian float64 (east_m, north_m) pairs.
 std::string EncodePoints(std::span<const core::map::Point2> points);
 // DATA_LOSS when the size is not a multiple of 16 bytes.

@@ -87,7 +87,7 @@ class SessionManagerTest : public ::testing::Test {
     open.mutable_start()->set_lon_deg(-1.25);
     open.mutable_start()->set_heading_deg(90);
     std::shared_ptr<LiveSession> session;
-    const core::Status s = manager_->Open(open, stream, &session, reply);
+    const core::Status s = manager_->Open(Principal{}, open, stream, &session, reply);
     EXPECT_TRUE(s.ok()) << s.ToString();
     return session;
   }
@@ -179,7 +179,7 @@ TEST_F(SessionManagerTest, ResumingElsewhereAbortsTheOldStreamAndRefusesItsBatch
   resume.set_resume_secret(opened.resume_secret());
   std::shared_ptr<LiveSession> resumed;
   v1::SessionOpened reply;
-  ASSERT_TRUE(manager_->Resume(resume, second, &resumed, &reply).ok());
+  ASSERT_TRUE(manager_->Resume(Principal{}, resume, second, &resumed, &reply).ok());
   EXPECT_TRUE(reply.resumed());
   EXPECT_EQ(reply.last_sequence(), 1u);
   EXPECT_EQ(resumed, session);  // the live one, not a rebuild
@@ -213,7 +213,7 @@ TEST_F(SessionManagerTest, AResumeWithoutTheSecretTakesNothingOver) {
     resume.set_resume_secret(guess);
     std::shared_ptr<LiveSession> taken;
     v1::SessionOpened reply;
-    const core::Status s = manager_->Resume(resume, thief, &taken, &reply);
+    const core::Status s = manager_->Resume(Principal{}, resume, thief, &taken, &reply);
     EXPECT_EQ(s.code(), core::StatusCode::kPermissionDenied) << s.ToString();
     EXPECT_NE(s.message().find("resume_secret"), std::string::npos) << s.message();
     EXPECT_EQ(taken, nullptr);
@@ -237,16 +237,16 @@ TEST_F(SessionManagerTest, LimitsAndDrainingAreRefusedWithServiceCodes) {
   v1::OpenSession open;
   open.set_device_id("phone-3");
   std::shared_ptr<LiveSession> session;
-  core::Status full = manager_->Open(open, stream, &session, &reply);
+  core::Status full = manager_->Open(Principal{}, open, stream, &session, &reply);
   EXPECT_EQ(full.code(), core::StatusCode::kResourceExhausted) << full.ToString();
   EXPECT_EQ(CanonicalCode(full.code()), 8);  // gRPC's RESOURCE_EXHAUSTED
 
   manager_->BeginDrain();
-  core::Status draining = manager_->Open(open, stream, &session, &reply);
+  core::Status draining = manager_->Open(Principal{}, open, stream, &session, &reply);
   EXPECT_EQ(draining.code(), core::StatusCode::kUnavailable);
   v1::ResumeSession resume;
   resume.set_session_id("0123");
-  EXPECT_EQ(manager_->Resume(resume, stream, &session, &reply).code(),
+  EXPECT_EQ(manager_->Resume(Principal{}, resume, stream, &session, &reply).code(),
             core::StatusCode::kUnavailable);
 }
 
@@ -273,10 +273,10 @@ TEST_F(SessionManagerTest, AStoredSessionIsRebuiltFromItsBatchesAfterARestart) {
   std::shared_ptr<LiveSession> session;
   v1::SessionOpened reply;
   // A stored session asks for its secret too.
-  EXPECT_EQ(manager_->Resume(resume, stream, &session, &reply).code(),
+  EXPECT_EQ(manager_->Resume(Principal{}, resume, stream, &session, &reply).code(),
             core::StatusCode::kPermissionDenied);
   resume.set_resume_secret(secret);
-  ASSERT_TRUE(manager_->Resume(resume, stream, &session, &reply).ok());
+  ASSERT_TRUE(manager_->Resume(Principal{}, resume, stream, &session, &reply).ok());
   EXPECT_EQ(reply.last_sequence(), 3u);
   EXPECT_EQ(manager_->counters().sessions_rebuilt.load(), 1);
   auto duplicate = Apply(session, stream.get(), StillSecond(3));
@@ -313,7 +313,7 @@ TEST_F(SessionManagerTest, AnAbandonedSessionLeavesMemoryAfterTheDetachedTimeout
   v1::OpenSession open;
   open.set_device_id("phone-2");
   std::shared_ptr<LiveSession> next;
-  ASSERT_TRUE(manager_->Open(open, other, &next, &second).ok());
+  ASSERT_TRUE(manager_->Open(Principal{}, open, other, &next, &second).ok());
   manager_->Detach(next, other.get());
   for (int i = 0; i < 50 && manager_->live_sessions() > 0; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
@@ -324,7 +324,7 @@ TEST_F(SessionManagerTest, AnAbandonedSessionLeavesMemoryAfterTheDetachedTimeout
   auto again = std::make_shared<FakeStream>();
   std::shared_ptr<LiveSession> resumed;
   v1::SessionOpened reply;
-  ASSERT_TRUE(manager_->Resume(resume, again, &resumed, &reply).ok());
+  ASSERT_TRUE(manager_->Resume(Principal{}, resume, again, &resumed, &reply).ok());
   EXPECT_EQ(reply.last_sequence(), 1u);
 }
 

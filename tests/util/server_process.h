@@ -19,6 +19,11 @@
 
 namespace seamnav::testing {
 
+// The admin key every test server starts with (SEAMNAV_ADMIN_KEY), and that
+// the test's own clients send (SEAMNAV_API_KEY: client::Connect reads it).
+inline constexpr char kTestAdminKey[] =
+    "snk_7e577e577e577e57_00112233445566778899aabbccddeeff00112233445566778899aabbccddeeff";
+
 class ServerProcess {
  public:
   // Starts the server; port 0 lets it choose. Returns false (and says why in
@@ -30,6 +35,8 @@ class ServerProcess {
         SEAMNAV_SERVER_BIN, "--listen", "127.0.0.1:" + std::to_string(port), "--db", db_path,
         "--log-level",      "warn"};
     for (auto& e : extra) args.push_back(std::move(e));
+    setenv("SEAMNAV_ADMIN_KEY", kTestAdminKey, 1);
+    setenv("SEAMNAV_API_KEY", kTestAdminKey, 1);
     pid_ = fork();
     if (pid_ < 0) return Error("fork failed");
     if (pid_ == 0) {
