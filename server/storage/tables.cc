@@ -187,6 +187,13 @@ Status ValidateBuilding(const Building& building) {
   return Annotate(core::map::ValidateMap(map), "buildings: save " + Quote(building.id));
 }
 
+Status DuplicateBatch(std::string_view session_id, int64_t sequence, int64_t last_sequence) {
+  return core::FailedPrecondition(std::string(kDuplicateBatchPrefix) + ": session " +
+                                  Quote(session_id) + " sequence " + std::to_string(sequence) +
+                                  " <= last_sequence " + std::to_string(last_sequence) +
+                                  " (already stored)");
+}
+
 bool IsDuplicateBatch(const Status& status) {
   return status.code() == core::StatusCode::kFailedPrecondition &&
          status.message().starts_with(kDuplicateBatchPrefix);
@@ -253,12 +260,7 @@ Status AppendBatch(Database& db, const BatchWrite& b) {
                                       std::to_string(stmt->ColumnInt64(2)));
     }
   }
-  if (b.sequence <= last_sequence) {
-    return core::FailedPrecondition(std::string(kDuplicateBatchPrefix) + ": session " +
-                                    Quote(b.session_id) + " sequence " +
-                                    std::to_string(b.sequence) + " <= last_sequence " +
-                                    std::to_string(last_sequence) + " (already stored)");
-  }
+  if (b.sequence <= last_sequence) return DuplicateBatch(b.session_id, b.sequence, last_sequence);
   {
     STORAGE_ASSIGN_OR_RETURN(
         Statement * stmt,

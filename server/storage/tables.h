@@ -43,8 +43,12 @@ core::Status ValidateDevice(const DeviceRecord& device);
 core::Status ValidateBuilding(const core::map::Building& building);
 
 // The status AppendBatch returns for a sequence <= sessions.last_sequence:
-// FAILED_PRECONDITION whose message starts with kDuplicateBatchPrefix.
+// FAILED_PRECONDITION whose message starts with kDuplicateBatchPrefix. Every
+// backend builds it with DuplicateBatch (and nothing else starts a message
+// with the prefix: other errors begin with their table's context), so
+// IsDuplicateBatch recognises it whichever database refused the batch.
 inline constexpr std::string_view kDuplicateBatchPrefix = "duplicate batch";
+core::Status DuplicateBatch(std::string_view session_id, int64_t sequence, int64_t last_sequence);
 bool IsDuplicateBatch(const core::Status& status);
 
 // INSERT; FAILED_PRECONDITION if the id exists (or reprocessed_from does not).
