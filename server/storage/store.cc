@@ -3,6 +3,7 @@
 #include <future>
 #include <utility>
 
+#include "server/storage/postgres_store.h"
 #include "server/storage/sqlite_store.h"
 #include "server/storage/tables.h"
 
@@ -31,7 +32,38 @@ Status StoreOptions::Validate() const {
   return Status::Ok();
 }
 
+bool IsPostgresUri(std::string_view path) {
+  return path.starts_with("postgresql://") || path.starts_with("postgres://");
+}
+
+std::string DescribeStorePath(std::string_view path) {
+  if (!IsPostgresUri(path)) return std::string(path);
+  // postgresql://[user[:password]@]host...[?password=...&...]: the password
+  // is replaced wherever the URI form allows it.
+  std::string out(path);
+  const size_t authority = out.find("://") + 3;
+  const size_t end = out.find_first_of("/?", authority);
+  const size_t at = out.rfind('@', end == std::string::npos ? out.size() : end);
+  if (at != std::string::npos && at >= authority) {
+    const size_t colon = out.find(':', authority);
+    if (colon != std::string::npos && colon < at) out.replace(colon + 1, at - colon - 1, "***");
+  }
+  for (size_t q = out.find_first_of("?&"); q != std::string::npos;
+       q = out.find_first_of("&", q + 1)) {
+    if (out.compare(q + 1, 9, "password=") != 0) continue;
+    const size_t value = q + 10;
+    const size_t next = out.find('&', value);
+    out.replace(value, (next == std::string::npos ? out.size() : next) - value, "***");
+  }
+  return out;
+}
+
 StatusOr<std::unique_ptr<Store>> Store::Open(const StoreOptions& options) {
+  if (IsPostgresUri(options.path)) {
+    auto postgres = PostgresStore::Open(options);
+    if (!postgres.ok()) return postgres.status();
+    return std::unique_ptr<Store>(std::move(*postgres));
+  }
   auto sqlite = SqliteStore::Open(options);
   if (!sqlite.ok()) return sqlite.status();
   return std::unique_ptr<Store>(std::move(*sqlite));

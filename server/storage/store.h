@@ -1,14 +1,23 @@
 // seamnav's persistent store: indoor maps, per-device calibration, sessions,
-// their raw sensor batches and estimated tracks. `Store` is the interface;
-// SqliteStore (sqlite_store.h) keeps them in one SQLite file (schema and
-// units: schema.h, schema.cc, records.h).
+// their raw sensor batches and estimated tracks. `Store` is the interface,
+// with two implementations that Store::Open picks by StoreOptions::path:
+//  - SqliteStore (sqlite_store.h), the default: one SQLite file (schema and
+//    units: schema.h, schema.cc, records.h);
+//  - PostgresStore (postgres_store.h) for a postgresql:// or postgres:// URI:
+//    the same tables and migration numbering in an existing PostgreSQL
+//    database (postgres_schema.h), through libpq.
+// Both keep the contract below; postgres_store.h lists where PostgreSQL's
+// behaviour differs in detail (reconnecting, a COMMIT whose answer was
+// lost, TEXT that must be UTF-8). One server process per database is still
+// the deployment: nothing yet stops two processes from driving one session.
 //
 // Threads. A Store is thread-safe: every method may be called from any
 // thread concurrently.
 //  - Reads run on the calling thread, on one of `read_connections` pooled
-//    connections (WAL lets them proceed while the writer writes); each read
-//    is one snapshot. With ":memory:" the reads share the writer's connection
-//    (a private in-memory database has only one) and wait for its transaction.
+//    connections (SQLite's WAL, or PostgreSQL's MVCC, lets them proceed while
+//    the writer writes); each read is one snapshot. With ":memory:" the reads
+//    share the writer's connection (a private in-memory database has only
+//    one) and wait for its transaction.
 //  - Writes are queued and applied, in the order they were queued, by ONE
 //    writer thread that groups them into transactions: it keeps taking queued
 //    operations into the open transaction and commits when the queue is
@@ -25,15 +34,20 @@
 //    wrappers refuse (FAILED_PRECONDITION) to run there, as they would wait
 //    for the thread they are running on.
 //
-// Durability. An OK callback means committed: with WAL and
+// Durability. An OK callback means committed. SQLite: with WAL and
 // synchronous=NORMAL the data survives a crash or SIGKILL of the process; a
 // power loss or OS crash may lose the last commits (never corrupts the file).
+// PostgreSQL: synchronous_commit=on, so the commit is in the server's WAL on
+// disk and survives a crash of this process or of the database server.
 //
 // Errors (core::Status): INVALID_ARGUMENT for arguments refused before any
-// SQL; NOT_FOUND for an unknown session/building; FAILED_PRECONDITION for a
-// duplicate batch (IsDuplicateBatch), an existing session id, a closed
-// session, a full queue, or a locked database; DATA_LOSS for I/O errors or a
-// corrupt file. Messages name the table and operation and carry SQLite's text.
+// SQL (and, on PostgreSQL, a URI libpq cannot parse or text that is not
+// UTF-8); NOT_FOUND for an unknown session/building; FAILED_PRECONDITION for
+// a duplicate batch (IsDuplicateBatch, the same on both), an existing
+// session id, a closed session, a full queue, or a locked database/row;
+// DATA_LOSS for I/O errors or a corrupt file; UNAVAILABLE (PostgreSQL) when
+// the server cannot be reached or the connection is lost. Messages name the
+// table and operation and carry the database's text (never a password).
 #pragma once
 
 #include <chrono>
@@ -59,9 +73,20 @@ using Callback = std::function<void(core::Status)>;
 // last_sequence (that batch, or a later one, is already stored).
 bool IsDuplicateBatch(const core::Status& status);
 
+// True for a PostgreSQL connection URI (postgresql://... or postgres://...):
+// the paths Store::Open gives to PostgresStore.
+bool IsPostgresUri(std::string_view path);
+// `path` for logs and messages: a PostgreSQL URI with its password (in the
+// user info or a password= parameter) replaced by "***"; a file path as is.
+std::string DescribeStorePath(std::string_view path);
+
 struct StoreOptions {
-  // File path (created if missing, migrated to the latest schema), or
-  // ":memory:" (tests: a private database gone when the Store is).
+  // Where the data is (migrated to the latest schema at open):
+  //  - a PostgreSQL URI, postgresql://[user[:password]@][host][:port]/dbname
+  //    [?param=value...] (libpq's syntax, e.g. ?host=/run/postgresql for a
+  //    socket directory; postgres:// works too): an existing database;
+  //  - otherwise an SQLite file path (created if missing), or ":memory:"
+  //    (tests: a private database gone when the Store is).
   std::string path{};
   // Longest a write transaction stays open collecting queued operations
   // while the queue never empties (bounds the latency a steady stream of
@@ -74,12 +99,15 @@ struct StoreOptions {
   // (FAILED_PRECONDITION, through their callback): backpressure rather than
   // unbounded memory when the disk cannot keep up. >= 1.
   size_t max_queued_ops = 100000;
-  // Pooled read connections, >= 1 (file databases only).
+  // Pooled read connections, >= 1 (SQLite: file databases only; PostgreSQL:
+  // connections besides the writer's).
   int read_connections = 2;
   // SQLite page cache per connection, KiB (grows as used), >= 64. The
-  // writer's working set is a few pages per live session.
+  // writer's working set is a few pages per live session. Unused by
+  // PostgreSQL (the server's shared_buffers).
   int64_t cache_size_kib = 32768;
-  // How long SQLite waits for a lock held by another process, >= 0.
+  // How long SQLite waits for a lock held by another process, >= 0. For
+  // PostgreSQL: the writer's lock_timeout (a row lock another client holds).
   std::chrono::milliseconds busy_timeout{5000};
   // Wall clock for received_unix_ms, imported_unix_ms and the zero defaults
   // of created_unix_ms / updated_unix_ms. Empty: the system clock.
@@ -100,15 +128,17 @@ struct StoreStats {
 };
 
 // The store's interface: what the service needs from persistence, whatever
-// the database behind it. Store::Open picks the implementation (SQLite for
-// a file path or ":memory:"). Every implementation keeps the contract of the
+// the database behind it. Store::Open picks the implementation (PostgreSQL
+// for a postgresql:// or postgres:// URI, SQLite for a file path or
+// ":memory:"). Every implementation keeps the contract of the
 // file comment: thread-safe; reads on the calling thread; writes queued,
 // applied in queue order and grouped into transactions; `done` once per
 // write, after its commit, never inline in the queuing call.
 class Store {
  public:
-  // Opens (creating and migrating) the database named by options.path.
-  // INVALID_ARGUMENT for bad options; the database's error otherwise.
+  // Opens (creating an SQLite file if missing; migrating either) the
+  // database named by options.path. INVALID_ARGUMENT for bad options; the
+  // database's error otherwise (UNAVAILABLE: PostgreSQL cannot be reached).
   static core::StatusOr<std::unique_ptr<Store>> Open(const StoreOptions& options);
 
   Store() = default;

@@ -1,0 +1,567 @@
+#include "server/storage/postgres_tables.h"
+
+#include <limits>
+#include <string>
+#include <utility>
+
+#include "server/storage/sqlite.h"  // Annotate
+
+// Early returns for Status and StatusOr in this file only.
+#define PGT_CONCAT_INNER(a, b) a##b
+#define PGT_CONCAT(a, b) PGT_CONCAT_INNER(a, b)
+#define PGT_ASSIGN_OR_RETURN_IMPL(result, lhs, expr, context)                      \
+  auto result = (expr);                                                            \
+  if (!result.ok()) return ::seamnav::storage::Annotate(result.status(), context); \
+  lhs = std::move(result).value()
+#define PGT_ASSIGN_OR_RETURN(lhs, expr, context) \
+  PGT_ASSIGN_OR_RETURN_IMPL(PGT_CONCAT(pgt_result_, __LINE__), lhs, expr, context)
+
+namespace seamnav::storage::pgtables {
+namespace {
+
+using core::Status;
+using core::StatusOr;
+using core::map::Building;
+using core::map::Corridor;
+using core::map::Door;
+using core::map::DoorSide;
+using core::map::Level;
+using core::map::Room;
+using core::map::Traffic;
+
+std::string Quote(std::string_view s) { return "\"" + std::string(s) + "\""; }
+
+int64_t ToInt64(size_t n) { return static_cast<int64_t>(n); }
+
+constexpr char kSessionColumns[] =
+    "session_id, device_id, building_id, created_unix_ms, open_request, initial_state, "
+    "last_sequence, first_t_ns, last_t_ns, point_count, closed_unix_ms, reprocessed_from, "
+    "resume_secret_sha256";
+
+SessionRecord SessionFromRow(const pg::Result& r, int row) {
+  SessionRecord s;
+  s.session_id = r.Text(row, 0);
+  s.device_id = r.Text(row, 1);
+  s.building_id = r.OptionalText(row, 2);
+  s.created_unix_ms = r.Int64(row, 3);
+  s.open_request = r.Bytes(row, 4);
+  s.initial_state = r.Bytes(row, 5);
+  s.last_sequence = r.Int64(row, 6);
+  s.first_t_ns = r.OptionalInt64(row, 7);
+  s.last_t_ns = r.OptionalInt64(row, 8);
+  s.point_count = r.Int64(row, 9);
+  s.closed_unix_ms = r.OptionalInt64(row, 10);
+  s.reprocessed_from = r.OptionalText(row, 11);
+  s.resume_secret_sha256 = r.OptionalBytes(row, 12);
+  return s;
+}
+
+Status CheckSessionExists(pg::Connection& c, std::string_view session_id,
+                          const std::string& context) {
+  PGT_ASSIGN_OR_RETURN(
+      pg::Result r,
+      c.Query("SELECT 1 FROM sessions WHERE session_id = $1", pg::Params().Text(session_id)),
+      context);
+  if (r.rows() == 0) return core::NotFound(context + ": no such session");
+  return Status::Ok();
+}
+
+Status Run(pg::Connection& c, const std::string& sql, const pg::Params& params,
+           const std::string& context) {
+  StatusOr<pg::Result> r = c.Query(sql, params);
+  return r.ok() ? Status::Ok() : Annotate(r.status(), context);
+}
+
+const char* TrafficText(Traffic traffic) {
+  return traffic == Traffic::kLeftHand ? "left_hand" : "right_hand";
+}
+
+std::optional<Traffic> TrafficFromText(std::string_view text) {
+  if (text == "right_hand") return Traffic::kRightHand;
+  if (text == "left_hand") return Traffic::kLeftHand;
+  return std::nullopt;
+}
+
+std::optional<DoorSide> SideFromText(std::string_view text) {
+  if (text == "left") return DoorSide::kLeft;
+  if (text == "right") return DoorSide::kRight;
+  return std::nullopt;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------
+// Writes
+
+Status InsertSession(pg::Connection& c, const SessionRecord& s) {
+  return Run(c,
+             "INSERT INTO sessions (session_id, device_id, building_id, created_unix_ms, "
+             "open_request, initial_state, reprocessed_from, resume_secret_sha256) "
+             "VALUES ($1, $2, $3, $4, $5, $6, $7, $8)",
+             pg::Params()
+                 .Text(s.session_id)
+                 .Text(s.device_id)
+                 .OptionalText(s.building_id)
+                 .Int64(s.created_unix_ms)
+                 .Bytes(s.open_request)
+                 .Bytes(s.initial_state)
+                 .OptionalText(s.reprocessed_from)
+                 .OptionalBytes(s.resume_secret_sha256),
+             "sessions: create " + Quote(s.session_id));
+}
+
+Status CloseSession(pg::Connection& c, std::string_view session_id, int64_t closed_unix_ms) {
+  const std::string context = "sessions: close " + Quote(session_id);
+  PGT_ASSIGN_OR_RETURN(pg::Result r,
+                       c.Query("UPDATE sessions SET closed_unix_ms = COALESCE(closed_unix_ms, $2) "
+                               "WHERE session_id = $1",
+                               pg::Params().Text(session_id).Int64(closed_unix_ms)),
+                       context);
+  if (r.affected() == 0) return core::NotFound(context + ": no such session");
+  return Status::Ok();
+}
+
+Status AppendBatch(pg::Connection& c, const tables::BatchWrite& b) {
+  const std::string context = "raw_batches: append session " + Quote(b.session_id) + " sequence " +
+                              std::to_string(b.sequence);
+  // FOR UPDATE: the check and the write see the same last_sequence even
+  // if another writer (another process) appends to the session.
+  PGT_ASSIGN_OR_RETURN(pg::Result session,
+                       c.Query("SELECT last_sequence, point_count, closed_unix_ms FROM sessions "
+                               "WHERE session_id = $1 FOR UPDATE",
+                               pg::Params().Text(b.session_id)),
+                       context);
+  if (session.rows() == 0) return core::NotFound(context + ": no such session");
+  const int64_t last_sequence = session.Int64(0, 0);
+  const int64_t point_count = session.Int64(0, 1);
+  if (!session.IsNull(0, 2)) {
+    return core::FailedPrecondition(context + ": session was closed at unix ms " +
+                                    std::to_string(session.Int64(0, 2)));
+  }
+  if (b.sequence <= last_sequence) {
+    return tables::DuplicateBatch(b.session_id, b.sequence, last_sequence);
+  }
+  // One statement, one round trip: the raw batch, all its points (unnest of
+  // one array per column; seq from the ordinality) and the session's update.
+  pg::ArrayParam t_ns(pg::kInt8);
+  pg::ArrayParam lat(pg::kFloat8);
+  pg::ArrayParam lon(pg::kFloat8);
+  pg::ArrayParam floor(pg::kInt8);
+  pg::ArrayParam mode(pg::kInt8);
+  pg::ArrayParam payload(pg::kBytea);
+  for (const TrackPointRow& p : b.points) {
+    t_ns.AddInt64(p.t_ns);
+    lat.AddOptionalDouble(p.lat_deg);
+    lon.AddOptionalDouble(p.lon_deg);
+    floor.AddOptionalInt64(p.floor ? std::optional<int64_t>(*p.floor) : std::nullopt);
+    mode.AddInt64(p.mode);
+    payload.AddBytes(p.payload);
+  }
+  return Run(
+      c,
+      "WITH raw AS (INSERT INTO raw_batches (session_id, sequence, received_unix_ms, payload) "
+      "VALUES ($1, $2, $3, $4)), "
+      "points AS (INSERT INTO track_points (session_id, seq, batch_sequence, t_ns, lat_deg, "
+      "lon_deg, floor, mode, payload) "
+      "SELECT $1, $5 + p.ord - 1, $2, p.t_ns, p.lat_deg, p.lon_deg, p.floor, p.mode, p.payload "
+      "FROM unnest($6::int8[], $7::float8[], $8::float8[], $9::int8[], $10::int8[], "
+      "$11::bytea[]) WITH ORDINALITY AS p(t_ns, lat_deg, lon_deg, floor, mode, payload, ord)) "
+      "UPDATE sessions SET last_sequence = $2, point_count = $12, "
+      "first_t_ns = COALESCE(first_t_ns, $13), last_t_ns = $14 WHERE session_id = $1",
+      pg::Params()
+          .Text(b.session_id)
+          .Int64(b.sequence)
+          .Int64(b.received_unix_ms)
+          .Bytes(b.payload)
+          .Int64(point_count)
+          .Array(pg::kInt8Array, t_ns)
+          .Array(pg::kFloat8Array, lat)
+          .Array(pg::kFloat8Array, lon)
+          .Array(pg::kInt8Array, floor)
+          .Array(pg::kInt8Array, mode)
+          .Array(pg::kByteaArray, payload)
+          .Int64(point_count + ToInt64(b.points.size()))
+          .Int64(b.first_t_ns)
+          .Int64(b.last_t_ns),
+      context);
+}
+
+Status UpsertDevice(pg::Connection& c, const DeviceRecord& d) {
+  std::optional<std::string> calibration;
+  if (d.mag_calibration) calibration = d.mag_calibration->Export();
+  return Run(c,
+             "INSERT INTO devices (device_id, mag_calibration, step_length_m, "
+             "step_length_confidence, updated_unix_ms) VALUES ($1, $2, $3, $4, $5) "
+             "ON CONFLICT (device_id) DO UPDATE SET "
+             "mag_calibration = excluded.mag_calibration, "
+             "step_length_m = excluded.step_length_m, "
+             "step_length_confidence = excluded.step_length_confidence, "
+             "updated_unix_ms = excluded.updated_unix_ms",
+             pg::Params()
+                 .Text(d.device_id)
+                 .OptionalBytes(calibration)
+                 .OptionalDouble(d.step_length_m)
+                 .OptionalDouble(d.step_length_confidence)
+                 .Int64(d.updated_unix_ms),
+             "devices: save " + Quote(d.device_id));
+}
+
+Status ReplaceBuilding(pg::Connection& c, const Building& b, std::string_view source_geojson,
+                       int64_t imported_unix_ms) {
+  const std::string context = "buildings: save " + Quote(b.id);
+  if (Status s = Run(c, "DELETE FROM buildings WHERE id = $1", pg::Params().Text(b.id),
+                     context + ": delete old");
+      !s.ok()) {
+    return s;
+  }
+  pg::Params building;
+  building.Text(b.id)
+      .Text(b.name)
+      .Double(b.origin.lat_deg)
+      .Double(b.origin.lon_deg)
+      .Double(b.origin.alt_m);
+  if (b.traffic) {
+    building.Text(TrafficText(*b.traffic));
+  } else {
+    building.Null(pg::kText);
+  }
+  building.Int64(imported_unix_ms).Text(source_geojson);
+  if (Status s = Run(c,
+                     "INSERT INTO buildings (id, name, origin_lat_deg, origin_lon_deg, "
+                     "origin_alt_m, traffic, imported_unix_ms, source_geojson) "
+                     "VALUES ($1, $2, $3, $4, $5, $6, $7, $8)",
+                     building, context);
+      !s.ok()) {
+    return s;
+  }
+  for (size_t i = 0; i < b.levels.size(); ++i) {
+    const Level& l = b.levels[i];
+    if (Status s = Run(c,
+                       "INSERT INTO levels (building_id, ordinal, level_index, name, elevation_m, "
+                       "height_m) VALUES ($1, $2, $3, $4, $5, $6)",
+                       pg::Params()
+                           .Text(b.id)
+                           .Int64(ToInt64(i))
+                           .Int64(l.index)
+                           .Text(l.name)
+                           .OptionalDouble(l.elevation_m)
+                           .OptionalDouble(l.height_m),
+                       context + ": levels[" + std::to_string(i) + "]");
+        !s.ok()) {
+      return s;
+    }
+  }
+  for (size_t i = 0; i < b.rooms.size(); ++i) {
+    const Room& r = b.rooms[i];
+    if (Status s = Run(c,
+                       "INSERT INTO rooms (building_id, ordinal, room_id, number, level_index, "
+                       "polygon) VALUES ($1, $2, $3, $4, $5, $6)",
+                       pg::Params()
+                           .Text(b.id)
+                           .Int64(ToInt64(i))
+                           .Text(r.id)
+                           .Text(r.number)
+                           .Int64(r.level)
+                           .Bytes(tables::EncodePoints(r.polygon)),
+                       context + ": rooms[" + std::to_string(i) + "]");
+        !s.ok()) {
+      return s;
+    }
+  }
+  for (size_t i = 0; i < b.doors.size(); ++i) {
+    const Door& d = b.doors[i];
+    if (Status s = Run(c,
+                       "INSERT INTO doors (building_id, ordinal, door_id, text, level_index, "
+                       "east_m, north_m, corridor_bearing_deg, side) "
+                       "VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9)",
+                       pg::Params()
+                           .Text(b.id)
+                           .Int64(ToInt64(i))
+                           .Text(d.id)
+                           .Text(d.text)
+                           .Int64(d.level)
+                           .Double(d.position.east_m)
+                           .Double(d.position.north_m)
+                           .Double(d.corridor_bearing_deg)
+                           .Text(d.side == DoorSide::kLeft ? "left" : "right"),
+                       context + ": doors[" + std::to_string(i) + "]");
+        !s.ok()) {
+      return s;
+    }
+  }
+  for (size_t i = 0; i < b.corridors.size(); ++i) {
+    const Corridor& k = b.corridors[i];
+    if (Status s = Run(c,
+                       "INSERT INTO corridors (building_id, ordinal, corridor_id, level_index, "
+                       "polyline) VALUES ($1, $2, $3, $4, $5)",
+                       pg::Params()
+                           .Text(b.id)
+                           .Int64(ToInt64(i))
+                           .Text(k.id)
+                           .Int64(k.level)
+                           .Bytes(tables::EncodePoints(k.polyline)),
+                       context + ": corridors[" + std::to_string(i) + "]");
+        !s.ok()) {
+      return s;
+    }
+  }
+  return Status::Ok();
+}
+
+// ---------------------------------------------------------------------------
+// Reads
+
+StatusOr<SessionRecord> ReadSession(pg::Connection& c, std::string_view session_id) {
+  const std::string context = "sessions: load " + Quote(session_id);
+  static const std::string kSql =
+      std::string("SELECT ") + kSessionColumns + " FROM sessions WHERE session_id = $1";
+  PGT_ASSIGN_OR_RETURN(pg::Result r, c.Query(kSql, pg::Params().Text(session_id)), context);
+  if (r.rows() == 0) return core::NotFound(context + ": no such session");
+  return SessionFromRow(r, 0);
+}
+
+StatusOr<std::vector<SessionRecord>> ReadSessions(pg::Connection& c, const SessionFilter& filter) {
+  const std::string context = "sessions: list";
+  // Absent bounds are the int64 extremes (as in tables.cc); LIMIT NULL is no limit.
+  static const std::string kByDevice =
+      std::string("SELECT ") + kSessionColumns +
+      " FROM sessions WHERE device_id = $1 AND created_unix_ms >= $2 AND created_unix_ms < $3 "
+      "ORDER BY created_unix_ms DESC, session_id DESC LIMIT $4";
+  static const std::string kAll =
+      std::string("SELECT ") + kSessionColumns +
+      " FROM sessions WHERE created_unix_ms >= $1 AND created_unix_ms < $2 "
+      "ORDER BY created_unix_ms DESC, session_id DESC LIMIT $3";
+  pg::Params params;
+  if (filter.device_id) params.Text(*filter.device_id);
+  params.Int64(filter.created_from_unix_ms.value_or(std::numeric_limits<int64_t>::min()))
+      .Int64(filter.created_to_unix_ms.value_or(std::numeric_limits<int64_t>::max()))
+      .OptionalInt64(filter.limit == 0 ? std::nullopt
+                                       : std::optional<int64_t>(ToInt64(filter.limit)));
+  PGT_ASSIGN_OR_RETURN(pg::Result r, c.Query(filter.device_id ? kByDevice : kAll, params), context);
+  std::vector<SessionRecord> sessions;
+  sessions.reserve(static_cast<size_t>(r.rows()));
+  for (int i = 0; i < r.rows(); ++i) sessions.push_back(SessionFromRow(r, i));
+  return sessions;
+}
+
+StatusOr<std::vector<BatchRow>> ReadBatches(pg::Connection& c, std::string_view session_id,
+                                            int64_t after_sequence, size_t limit) {
+  const std::string context = "raw_batches: load session " + Quote(session_id);
+  if (Status s = CheckSessionExists(c, session_id, context); !s.ok()) return s;
+  PGT_ASSIGN_OR_RETURN(
+      pg::Result r,
+      c.Query(
+          "SELECT sequence, received_unix_ms, payload FROM raw_batches "
+          "WHERE session_id = $1 AND sequence > $2 ORDER BY sequence LIMIT $3",
+          pg::Params()
+              .Text(session_id)
+              .Int64(after_sequence)
+              .OptionalInt64(limit == 0 ? std::nullopt : std::optional<int64_t>(ToInt64(limit)))),
+      context);
+  std::vector<BatchRow> batches(static_cast<size_t>(r.rows()));
+  for (int i = 0; i < r.rows(); ++i) {
+    batches[i].sequence = r.Int64(i, 0);
+    batches[i].received_unix_ms = r.Int64(i, 1);
+    batches[i].payload = r.Bytes(i, 2);
+  }
+  return batches;
+}
+
+StatusOr<std::vector<TrackPointRow>> ReadTrack(pg::Connection& c, std::string_view session_id,
+                                               std::optional<int64_t> t_from_ns,
+                                               std::optional<int64_t> t_to_ns) {
+  const std::string context = "track_points: load session " + Quote(session_id);
+  if (Status s = CheckSessionExists(c, session_id, context); !s.ok()) return s;
+  const bool windowed = t_from_ns.has_value() || t_to_ns.has_value();
+  pg::Params params;
+  params.Text(session_id);
+  if (windowed) {
+    params.Int64(t_from_ns.value_or(std::numeric_limits<int64_t>::min()))
+        .Int64(t_to_ns.value_or(std::numeric_limits<int64_t>::max()));
+  }
+  PGT_ASSIGN_OR_RETURN(
+      pg::Result r,
+      c.Query(windowed ? "SELECT seq, batch_sequence, t_ns, lat_deg, lon_deg, floor, mode, "
+                         "payload FROM track_points WHERE session_id = $1 AND t_ns >= $2 "
+                         "AND t_ns < $3 ORDER BY seq"
+                       : "SELECT seq, batch_sequence, t_ns, lat_deg, lon_deg, floor, mode, "
+                         "payload FROM track_points WHERE session_id = $1 ORDER BY seq",
+              params),
+      context);
+  std::vector<TrackPointRow> points(static_cast<size_t>(r.rows()));
+  for (int i = 0; i < r.rows(); ++i) {
+    TrackPointRow& p = points[i];
+    p.seq = r.Int64(i, 0);
+    p.batch_sequence = r.Int64(i, 1);
+    p.t_ns = r.Int64(i, 2);
+    p.lat_deg = r.OptionalDouble(i, 3);
+    p.lon_deg = r.OptionalDouble(i, 4);
+    p.floor = r.OptionalInt(i, 5);
+    p.mode = r.Int(i, 6);
+    p.payload = r.Bytes(i, 7);
+  }
+  return points;
+}
+
+StatusOr<std::optional<DeviceRecord>> ReadDevice(pg::Connection& c, std::string_view device_id) {
+  const std::string context = "devices: load " + Quote(device_id);
+  PGT_ASSIGN_OR_RETURN(pg::Result r,
+                       c.Query("SELECT mag_calibration, step_length_m, step_length_confidence, "
+                               "updated_unix_ms FROM devices WHERE device_id = $1",
+                               pg::Params().Text(device_id)),
+                       context);
+  if (r.rows() == 0) return std::optional<DeviceRecord>();
+  DeviceRecord d;
+  d.device_id = std::string(device_id);
+  if (std::optional<std::string> text = r.OptionalBytes(0, 0)) {
+    StatusOr<core::calib::MagCalibration> calibration = core::calib::MagCalibration::Import(*text);
+    if (!calibration.ok()) {
+      return Status(core::StatusCode::kDataLoss,
+                    context + ": mag_calibration: " + calibration.status().message());
+    }
+    d.mag_calibration = std::move(calibration).value();
+  }
+  d.step_length_m = r.OptionalDouble(0, 1);
+  d.step_length_confidence = r.OptionalDouble(0, 2);
+  d.updated_unix_ms = r.Int64(0, 3);
+  return std::optional<DeviceRecord>(std::move(d));
+}
+
+StatusOr<StoredBuilding> ReadBuilding(pg::Connection& c, std::string_view building_id,
+                                      bool include_source_geojson) {
+  const std::string context = "buildings: load " + Quote(building_id);
+  auto data_loss = [&](const std::string& what) {
+    return Status(core::StatusCode::kDataLoss, context + ": " + what);
+  };
+  StoredBuilding stored;
+  Building& b = stored.building;
+  {
+    PGT_ASSIGN_OR_RETURN(
+        pg::Result r,
+        c.Query("SELECT id, name, origin_lat_deg, origin_lon_deg, origin_alt_m, traffic, "
+                "imported_unix_ms, CASE WHEN $2 THEN source_geojson ELSE '' END "
+                "FROM buildings WHERE id = $1",
+                pg::Params().Text(building_id).Bool(include_source_geojson)),
+        context);
+    if (r.rows() == 0) return core::NotFound(context + ": no such building");
+    b.id = r.Text(0, 0);
+    b.name = r.Text(0, 1);
+    b.origin.lat_deg = r.Double(0, 2);
+    b.origin.lon_deg = r.Double(0, 3);
+    b.origin.alt_m = r.Double(0, 4);
+    if (std::optional<std::string> traffic = r.OptionalText(0, 5)) {
+      b.traffic = TrafficFromText(*traffic);
+      if (!b.traffic) return data_loss("unknown traffic " + Quote(*traffic));
+    }
+    stored.imported_unix_ms = r.Int64(0, 6);
+    stored.source_geojson = r.Text(0, 7);
+  }
+  {
+    PGT_ASSIGN_OR_RETURN(pg::Result r,
+                         c.Query("SELECT level_index, name, elevation_m, height_m FROM levels "
+                                 "WHERE building_id = $1 ORDER BY ordinal",
+                                 pg::Params().Text(building_id)),
+                         context + ": levels");
+    for (int i = 0; i < r.rows(); ++i) {
+      Level& l = b.levels.emplace_back();
+      l.index = r.Int(i, 0);
+      l.name = r.Text(i, 1);
+      l.elevation_m = r.OptionalDouble(i, 2);
+      l.height_m = r.OptionalDouble(i, 3);
+    }
+  }
+  {
+    PGT_ASSIGN_OR_RETURN(pg::Result r,
+                         c.Query("SELECT room_id, number, level_index, polygon FROM rooms "
+                                 "WHERE building_id = $1 ORDER BY ordinal",
+                                 pg::Params().Text(building_id)),
+                         context + ": rooms");
+    for (int i = 0; i < r.rows(); ++i) {
+      Room& room = b.rooms.emplace_back();
+      room.id = r.Text(i, 0);
+      room.number = r.Text(i, 1);
+      room.level = r.Int(i, 2);
+      PGT_ASSIGN_OR_RETURN(room.polygon, tables::DecodePoints(r.Bytes(i, 3)),
+                           context + ": room " + Quote(room.id) + " polygon");
+    }
+  }
+  {
+    PGT_ASSIGN_OR_RETURN(
+        pg::Result r,
+        c.Query("SELECT door_id, text, level_index, east_m, north_m, corridor_bearing_deg, "
+                "side FROM doors WHERE building_id = $1 ORDER BY ordinal",
+                pg::Params().Text(building_id)),
+        context + ": doors");
+    for (int i = 0; i < r.rows(); ++i) {
+      Door& d = b.doors.emplace_back();
+      d.id = r.Text(i, 0);
+      d.text = r.Text(i, 1);
+      d.level = r.Int(i, 2);
+      d.position.east_m = r.Double(i, 3);
+      d.position.north_m = r.Double(i, 4);
+      d.corridor_bearing_deg = r.Double(i, 5);
+      const std::string side = r.Text(i, 6);
+      std::optional<DoorSide> parsed = SideFromText(side);
+      if (!parsed) return data_loss("door " + Quote(d.id) + ": unknown side " + Quote(side));
+      d.side = *parsed;
+    }
+  }
+  {
+    PGT_ASSIGN_OR_RETURN(pg::Result r,
+                         c.Query("SELECT corridor_id, level_index, polyline FROM corridors "
+                                 "WHERE building_id = $1 ORDER BY ordinal",
+                                 pg::Params().Text(building_id)),
+                         context + ": corridors");
+    for (int i = 0; i < r.rows(); ++i) {
+      Corridor& k = b.corridors.emplace_back();
+      k.id = r.Text(i, 0);
+      k.level = r.Int(i, 1);
+      PGT_ASSIGN_OR_RETURN(k.polyline, tables::DecodePoints(r.Bytes(i, 2)),
+                           context + ": corridor " + Quote(k.id) + " polyline");
+    }
+  }
+  return stored;
+}
+
+StatusOr<std::vector<StoredBuilding>> ReadBuildings(pg::Connection& c,
+                                                    bool include_source_geojson) {
+  const std::string context = "buildings: load all";
+  PGT_ASSIGN_OR_RETURN(pg::Result ids, c.Query("SELECT id FROM buildings ORDER BY id"), context);
+  std::vector<StoredBuilding> buildings;
+  buildings.reserve(static_cast<size_t>(ids.rows()));
+  for (int i = 0; i < ids.rows(); ++i) {
+    PGT_ASSIGN_OR_RETURN(StoredBuilding b, ReadBuilding(c, ids.Text(i, 0), include_source_geojson),
+                         context);
+    buildings.push_back(std::move(b));
+  }
+  return buildings;
+}
+
+StatusOr<std::vector<BuildingSummary>> ReadBuildingSummaries(pg::Connection& c) {
+  const std::string context = "buildings: list";
+  PGT_ASSIGN_OR_RETURN(
+      pg::Result r,
+      c.Query("SELECT b.id, b.name, b.origin_lat_deg, b.origin_lon_deg, b.origin_alt_m, "
+              "b.imported_unix_ms, "
+              "(SELECT count(*) FROM levels WHERE building_id = b.id), "
+              "(SELECT count(*) FROM rooms WHERE building_id = b.id), "
+              "(SELECT count(*) FROM doors WHERE building_id = b.id), "
+              "(SELECT count(*) FROM corridors WHERE building_id = b.id) "
+              "FROM buildings AS b ORDER BY b.id"),
+      context);
+  std::vector<BuildingSummary> summaries(static_cast<size_t>(r.rows()));
+  for (int i = 0; i < r.rows(); ++i) {
+    BuildingSummary& s = summaries[i];
+    s.id = r.Text(i, 0);
+    s.name = r.Text(i, 1);
+    s.origin = {r.Double(i, 2), r.Double(i, 3), r.Double(i, 4)};
+    s.imported_unix_ms = r.Int64(i, 5);
+    s.level_count = static_cast<size_t>(r.Int64(i, 6));
+    s.room_count = static_cast<size_t>(r.Int64(i, 7));
+    s.door_count = static_cast<size_t>(r.Int64(i, 8));
+    s.corridor_count = static_cast<size_t>(r.Int64(i, 9));
+  }
+  return summaries;
+}
+
+}  // namespace seamnav::storage::pgtables
