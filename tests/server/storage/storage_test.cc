@@ -28,14 +28,26 @@
 
 #include "core/calib/mag_calibrator.h"
 #include "core/map/indoor_map.h"
+#include "server/storage/postgres.h"
+#include "server/storage/postgres_schema.h"
 #include "server/storage/records.h"
 #include "server/storage/schema.h"
 #include "server/storage/sqlite.h"
 #include "server/storage/store.h"
 #include "server/storage/tables.h"
+#include "tests/util/postgres_server.h"
 
 namespace seamnav::storage {
 namespace {
+
+// One PostgreSQL server for the whole binary (started by the first test
+// that needs it), stopped when the tests end.
+class PostgresEnvironment : public ::testing::Environment {
+ public:
+  void TearDown() override { seamnav::testing::StopSharedPostgresServer(); }
+};
+[[maybe_unused]] ::testing::Environment* const kPostgresEnvironment =
+    ::testing::AddGlobalTestEnvironment(new PostgresEnvironment);
 
 using core::Status;
 using core::StatusCode;
@@ -74,6 +86,83 @@ class TempDirTest : public ::testing::Test {
   }
 
   std::string dir_;
+};
+
+// The databases a Store can be opened on.
+enum class Backend { kSqlite, kPostgres };
+
+std::string BackendName(const ::testing::TestParamInfo<Backend>& info) {
+  return info.param == Backend::kSqlite ? "SQLite" : "PostgreSQL";
+}
+
+// A fresh database per test on either backend: an SQLite file in a fresh
+// directory, or a new database on the binary's PostgreSQL server (the test
+// is skipped, naming the reason, where PostgreSQL cannot run).
+class BackendTest : public TempDirTest {
+ protected:
+  void SetUpBackend(Backend backend) {
+    TempDirTest::SetUp();
+    backend_ = backend;
+    if (backend_ != Backend::kPostgres) return;
+    std::string why_not;
+    postgres_ = seamnav::testing::SharedPostgresServer(&why_not);
+    if (postgres_ == nullptr) GTEST_SKIP() << "PostgreSQL tests skipped: " << why_not;
+    static int counter = 0;
+    dbname_ = "seamnav_test_" + std::to_string(getpid()) + "_" + std::to_string(++counter);
+    core::StatusOr<std::string> uri = postgres_->CreateDatabase(dbname_);
+    ASSERT_TRUE(uri.ok()) << uri.status().ToString();
+    uri_ = *uri;
+  }
+  void TearDown() override {
+    if (postgres_ != nullptr && !dbname_.empty()) {
+      EXPECT_OK(postgres_->DropDatabase(dbname_));
+    }
+    TempDirTest::TearDown();
+  }
+
+  bool postgres() const { return backend_ == Backend::kPostgres; }
+  // What StoreOptions::path names for this test's database.
+  std::string StorePath() const { return postgres() ? uri_ : Path(); }
+  std::unique_ptr<Store> OpenStore(StoreOptions options = {}) {
+    if (options.path.empty()) options.path = StorePath();
+    return TempDirTest::OpenStore(options);
+  }
+  // Runs SQL on the test's database behind the Store's back.
+  Status ExecSql(const std::string& sqlite_sql, const std::string& postgres_sql) {
+    if (postgres()) return postgres_->Exec(dbname_, postgres_sql);
+    core::StatusOr<Database> db = Database::Open(Path());
+    if (!db.ok()) return db.status();
+    return db->Exec(sqlite_sql);
+  }
+  // How each database words a violated constraint.
+  std::string UniqueViolation(const std::string& sqlite_target,
+                              const std::string& postgres_constraint) const {
+    return postgres() ? "violates unique constraint \"" + postgres_constraint + "\""
+                      : "UNIQUE constraint failed: " + sqlite_target;
+  }
+  const char* ForeignKeyViolation() const {
+    return postgres() ? "violates foreign key constraint" : "FOREIGN KEY";
+  }
+
+  Backend backend_ = Backend::kSqlite;
+  seamnav::testing::PostgresServer* postgres_ = nullptr;
+  std::string dbname_;
+  std::string uri_;
+};
+
+// The backend-independent tests: each runs on SQLite and on PostgreSQL.
+class StoreTest : public BackendTest, public ::testing::WithParamInterface<Backend> {
+ protected:
+  void SetUp() override { SetUpBackend(GetParam()); }
+};
+
+INSTANTIATE_TEST_SUITE_P(, StoreTest, ::testing::Values(Backend::kSqlite, Backend::kPostgres),
+                         BackendName);
+
+// PostgreSQL only.
+class PostgresStoreTest : public BackendTest {
+ protected:
+  void SetUp() override { SetUpBackend(Backend::kPostgres); }
 };
 
 std::vector<core::map::Point2> Rect(double e0, double n0, double e1, double n1) {
@@ -465,7 +554,7 @@ TEST(StoreOptionsTest, Validate) {
 // ---------------------------------------------------------------------------
 // Buildings
 
-TEST_F(TempDirTest, BuildingRoundTripIsExact) {
+TEST_P(StoreTest, BuildingRoundTripIsExact) {
   StoreOptions options;
   options.clock_unix_ms = [] { return int64_t{1712345678901}; };
   std::unique_ptr<Store> store = OpenStore(options);
@@ -523,7 +612,7 @@ TEST_F(TempDirTest, BuildingRoundTripIsExact) {
   ExpectSameBuilding(loaded->building, museum);
 }
 
-TEST_F(TempDirTest, SaveBuildingReplacesAndValidates) {
+TEST_P(StoreTest, SaveBuildingReplacesAndValidates) {
   std::unique_ptr<Store> store = OpenStore();
   ASSERT_NE(store, nullptr);
   ASSERT_OK(store->SaveBuildingSync(MuseumBuilding(), "v1"));
@@ -567,7 +656,7 @@ TEST(PointBlobTest, EncodeDecodeIsExactAndChecksSize) {
 // ---------------------------------------------------------------------------
 // Sessions, batches, tracks
 
-TEST_F(TempDirTest, SessionCreateAppendLoad) {
+TEST_P(StoreTest, SessionCreateAppendLoad) {
   StoreOptions options;
   options.clock_unix_ms = [] { return int64_t{1700000000500}; };
   std::unique_ptr<Store> store = OpenStore(options);
@@ -637,7 +726,7 @@ TEST_F(TempDirTest, SessionCreateAppendLoad) {
   }
 }
 
-TEST_F(TempDirTest, DuplicateSequenceIsRefusedAndChangesNothing) {
+TEST_P(StoreTest, DuplicateSequenceIsRefusedAndChangesNothing) {
   std::unique_ptr<Store> store = OpenStore();
   ASSERT_NE(store, nullptr);
   ASSERT_OK(store->CreateSessionSync(NewSession("s1")));
@@ -664,7 +753,7 @@ TEST_F(TempDirTest, DuplicateSequenceIsRefusedAndChangesNothing) {
   EXPECT_FALSE(IsDuplicateBatch(Append(*store, "nope", 1, 1)));
 }
 
-TEST_F(TempDirTest, SessionErrors) {
+TEST_P(StoreTest, SessionErrors) {
   std::unique_ptr<Store> store = OpenStore();
   ASSERT_NE(store, nullptr);
   EXPECT_EQ(store->LoadSession("nope").status().code(), StatusCode::kNotFound);
@@ -679,7 +768,7 @@ TEST_F(TempDirTest, SessionErrors) {
   ASSERT_OK(store->CreateSessionSync(NewSession("s1")));
   Status again = store->CreateSessionSync(NewSession("s1"));
   EXPECT_EQ(again.code(), StatusCode::kFailedPrecondition);
-  EXPECT_NE(again.message().find("UNIQUE constraint failed: sessions.session_id"),
+  EXPECT_NE(again.message().find(UniqueViolation("sessions.session_id", "sessions_pkey")),
             std::string::npos)
       << again.message();
 
@@ -692,7 +781,7 @@ TEST_F(TempDirTest, SessionErrors) {
   orphan.reprocessed_from = "never-existed";
   Status fk = store->CreateSessionSync(orphan);
   EXPECT_EQ(fk.code(), StatusCode::kFailedPrecondition);
-  EXPECT_NE(fk.message().find("FOREIGN KEY"), std::string::npos) << fk.message();
+  EXPECT_NE(fk.message().find(ForeignKeyViolation()), std::string::npos) << fk.message();
   SessionRecord rerun = NewSession("s5");
   rerun.reprocessed_from = "s1";
   ASSERT_OK(store->CreateSessionSync(rerun));
@@ -716,7 +805,7 @@ TEST_F(TempDirTest, SessionErrors) {
 // Stored points are positions on the globe: a latitude past +-90 or a
 // longitude past +-180 is refused with the point's index (the whole batch,
 // nothing stored), the poles and the antimeridian are accepted.
-TEST_F(TempDirTest, PointsOffTheGlobeAreRefusedByIndex) {
+TEST_P(StoreTest, PointsOffTheGlobeAreRefusedByIndex) {
   std::unique_ptr<Store> store = OpenStore();
   ASSERT_NE(store, nullptr);
   ASSERT_OK(store->CreateSessionSync(NewSession("s1")));
@@ -753,7 +842,7 @@ TEST_F(TempDirTest, PointsOffTheGlobeAreRefusedByIndex) {
   EXPECT_EQ((*track)[4].lat_deg, std::optional<double>(-90.0));
 }
 
-TEST_F(TempDirTest, ClosedSessionTakesNoBatches) {
+TEST_P(StoreTest, ClosedSessionTakesNoBatches) {
   std::unique_ptr<Store> store = OpenStore();
   ASSERT_NE(store, nullptr);
   ASSERT_OK(store->CreateSessionSync(NewSession("s1")));
@@ -768,7 +857,7 @@ TEST_F(TempDirTest, ClosedSessionTakesNoBatches) {
   EXPECT_EQ(store->LoadSession("s1")->point_count, 2);
 }
 
-TEST_F(TempDirTest, TrackWindowQuery) {
+TEST_P(StoreTest, TrackWindowQuery) {
   std::unique_ptr<Store> store = OpenStore();
   ASSERT_NE(store, nullptr);
   ASSERT_OK(store->CreateSessionSync(NewSession("s1")));
@@ -794,7 +883,7 @@ TEST_F(TempDirTest, TrackWindowQuery) {
   EXPECT_EQ(store->LoadTrack("s2", 0, 100 * kSecond)->size(), 100u);  // other session apart
 }
 
-TEST_F(TempDirTest, ListSessionsFilters) {
+TEST_P(StoreTest, ListSessionsFilters) {
   std::unique_ptr<Store> store = OpenStore();
   ASSERT_NE(store, nullptr);
   ASSERT_OK(store->CreateSessionSync(NewSession("a1", "A", 1000)));
@@ -826,7 +915,7 @@ TEST_F(TempDirTest, ListSessionsFilters) {
   EXPECT_EQ((*full)[0].open_request, NewSession("x").open_request);
 }
 
-TEST_F(TempDirTest, Devices) {
+TEST_P(StoreTest, Devices) {
   std::unique_ptr<Store> store = OpenStore();
   ASSERT_NE(store, nullptr);
   core::StatusOr<std::optional<DeviceRecord>> none = store->LoadDevice("phone-1");
@@ -934,7 +1023,7 @@ class WriterGate {
   std::promise<void> release_;
 };
 
-TEST_F(TempDirTest, FailingOpInABatchDoesNotFailTheOthers) {
+TEST_P(StoreTest, FailingOpInABatchDoesNotFailTheOthers) {
   StoreOptions options;
   options.max_batch_delay = std::chrono::seconds(30);  // one transaction for everything queued
   std::unique_ptr<Store> store = OpenStore(options);
@@ -978,22 +1067,20 @@ TEST_F(TempDirTest, FailingOpInABatchDoesNotFailTheOthers) {
   EXPECT_TRUE(store->LoadDevice("phone-1")->has_value());
 }
 
-TEST_F(TempDirTest, OpFailingMidwayIsRolledBackAlone) {
+TEST_P(StoreTest, OpFailingMidwayIsRolledBackAlone) {
   {
     std::unique_ptr<Store> store = OpenStore();
     ASSERT_NE(store, nullptr);
     ASSERT_OK(store->CreateSessionSync(NewSession("s1")));
     ASSERT_OK(store->CreateSessionSync(NewSession("s2")));
   }
-  {
-    // A stray point where s1's next batch will put its second point: the
-    // append fails after writing the raw batch and the first point.
-    core::StatusOr<Database> db = Database::Open(Path());
-    ASSERT_TRUE(db.ok());
-    ASSERT_OK(
-        db->Exec("INSERT INTO track_points (session_id, seq, batch_sequence, t_ns, mode, "
-                 "payload) VALUES ('s1', 1, 0, 0, 0, x'')"));
-  }
+  // A stray point where s1's next batch will put its second point: the
+  // append fails after writing the raw batch (and, on SQLite, the first point).
+  ASSERT_OK(
+      ExecSql("INSERT INTO track_points (session_id, seq, batch_sequence, t_ns, mode, payload) "
+              "VALUES ('s1', 1, 0, 0, 0, x'')",
+              "INSERT INTO track_points (session_id, seq, batch_sequence, t_ns, mode, payload) "
+              "VALUES ('s1', 1, 0, 0, 0, ''::bytea)"));
   StoreOptions options;
   options.max_batch_delay = std::chrono::seconds(30);
   std::unique_ptr<Store> store = OpenStore(options);
@@ -1011,9 +1098,13 @@ TEST_F(TempDirTest, OpFailingMidwayIsRolledBackAlone) {
 
   ASSERT_TRUE(s1_result && s2_result);
   EXPECT_EQ(s1_result->code(), StatusCode::kFailedPrecondition);
-  EXPECT_NE(s1_result->message().find("UNIQUE constraint failed: track_points"), std::string::npos)
+  EXPECT_NE(s1_result->message().find(UniqueViolation("track_points", "track_points_pkey")),
+            std::string::npos)
       << s1_result->message();
-  EXPECT_NE(s1_result->message().find("track_points[1]"), std::string::npos);
+  if (!postgres()) {
+    // SQLite inserts point by point; PostgreSQL all of a batch's points at once.
+    EXPECT_NE(s1_result->message().find("track_points[1]"), std::string::npos);
+  }
   EXPECT_OK(*s2_result);
   // Nothing of the failed append remains: no raw batch, no first point, session unchanged.
   core::StatusOr<SessionRecord> s1 = store->LoadSession("s1");
@@ -1029,7 +1120,7 @@ TEST_F(TempDirTest, OpFailingMidwayIsRolledBackAlone) {
   EXPECT_EQ(store->LoadSession("s2")->point_count, 3);
 }
 
-TEST_F(TempDirTest, CallbacksRunInQueueOrderAndFlushWaitsForThem) {
+TEST_P(StoreTest, CallbacksRunInQueueOrderAndFlushWaitsForThem) {
   std::unique_ptr<Store> store = OpenStore();
   ASSERT_NE(store, nullptr);
   ASSERT_OK(store->CreateSessionSync(NewSession("s1")));
@@ -1052,7 +1143,7 @@ TEST_F(TempDirTest, CallbacksRunInQueueOrderAndFlushWaitsForThem) {
   EXPECT_EQ(stats.rows_written, 1u + 300u * 3u);
 }
 
-TEST_F(TempDirTest, SyncCallsFromACallbackAreRefused) {
+TEST_P(StoreTest, SyncCallsFromACallbackAreRefused) {
   std::unique_ptr<Store> store = OpenStore();
   ASSERT_NE(store, nullptr);
   std::optional<Status> flush;
@@ -1073,7 +1164,7 @@ TEST_F(TempDirTest, SyncCallsFromACallbackAreRefused) {
   EXPECT_EQ(store->LoadSession("s2").status().code(), StatusCode::kNotFound);
 }
 
-TEST_F(TempDirTest, FullQueueRefusesThroughTheCallback) {
+TEST_P(StoreTest, FullQueueRefusesThroughTheCallback) {
   StoreOptions options;
   options.max_queued_ops = 2;
   std::unique_ptr<Store> store = OpenStore(options);
@@ -1098,7 +1189,7 @@ TEST_F(TempDirTest, FullQueueRefusesThroughTheCallback) {
   EXPECT_EQ(store->LoadSession("s3").status().code(), StatusCode::kNotFound);
 }
 
-TEST_F(TempDirTest, DestructorAppliesEverythingQueued) {
+TEST_P(StoreTest, DestructorAppliesEverythingQueued) {
   std::atomic<int> ok{0};
   {
     std::unique_ptr<Store> store = OpenStore();
@@ -1116,7 +1207,7 @@ TEST_F(TempDirTest, DestructorAppliesEverythingQueued) {
 // ---------------------------------------------------------------------------
 // Concurrency
 
-TEST_F(TempDirTest, ConcurrentAppendsFromManyThreads) {
+TEST_P(StoreTest, ConcurrentAppendsFromManyThreads) {
   StoreOptions options;
   options.max_rows_per_txn = 500;  // several commits even when everything is queued at once
   std::unique_ptr<Store> store = OpenStore(options);
@@ -1188,7 +1279,7 @@ TEST_F(TempDirTest, ConcurrentAppendsFromManyThreads) {
   EXPECT_GT(stats.transactions, 1u);
 }
 
-TEST_F(TempDirTest, RacingAppendsOfOneSessionApplyEachSequenceOnce) {
+TEST_P(StoreTest, RacingAppendsOfOneSessionApplyEachSequenceOnce) {
   std::unique_ptr<Store> store = OpenStore();
   ASSERT_NE(store, nullptr);
   ASSERT_OK(store->CreateSessionSync(NewSession("s1")));
@@ -1234,12 +1325,12 @@ TEST_F(TempDirTest, RacingAppendsOfOneSessionApplyEachSequenceOnce) {
 // The child appends batches as fast as it can and writes each acknowledged
 // sequence to a pipe from the callback; the parent SIGKILLs it mid-stream and
 // reopens the file. Every acknowledged batch must be there, complete.
-TEST_F(TempDirTest, AcknowledgedBatchesSurviveSigkill) {
+TEST_P(StoreTest, AcknowledgedBatchesSurviveSigkill) {
   constexpr int kPoints = 7;
   constexpr int64_t kAcksBeforeKill = 400;
   int fds[2];
   ASSERT_EQ(pipe(fds), 0);
-  const std::string path = Path();
+  const std::string path = StorePath();
   const pid_t pid = fork();
   ASSERT_GE(pid, 0);
   if (pid == 0) {
@@ -1311,12 +1402,285 @@ TEST_F(TempDirTest, AcknowledgedBatchesSurviveSigkill) {
   }
   for (const auto& [seq, count] : per_batch) EXPECT_EQ(count, kPoints) << "batch " << seq;
   // The database is intact and still writable.
-  core::StatusOr<Database> db = Database::Open(Path());
-  ASSERT_TRUE(db.ok());
-  core::StatusOr<Statement> check = db->Prepare("PRAGMA integrity_check");
-  ASSERT_TRUE(check.ok() && *check->Step());
-  EXPECT_EQ(check->ColumnText(0), "ok");
+  if (!postgres()) {
+    core::StatusOr<Database> db = Database::Open(Path());
+    ASSERT_TRUE(db.ok());
+    core::StatusOr<Statement> check = db->Prepare("PRAGMA integrity_check");
+    ASSERT_TRUE(check.ok() && *check->Step());
+    EXPECT_EQ(check->ColumnText(0), "ok");
+  }
   EXPECT_OK(Append(*store, "victim", s->last_sequence + 1, 1));
+}
+
+// ---------------------------------------------------------------------------
+// PostgreSQL specifics
+
+// A query's single int8 (or count) on a connection of the test's own.
+int64_t PgScalar(pg::Connection& c, const std::string& sql) {
+  core::StatusOr<pg::Result> r = c.QueryOnce(sql);
+  EXPECT_TRUE(r.ok()) << r.status().ToString();
+  if (!r.ok() || r->rows() != 1 || r->IsNull(0, 0)) return -1;
+  return r->Int64(0, 0);
+}
+
+TEST(PostgresUriTest, SelectsTheBackendAndHidesThePassword) {
+  EXPECT_TRUE(IsPostgresUri("postgresql://db.example/seamnav"));
+  EXPECT_TRUE(IsPostgresUri("postgres:///seamnav?host=/run/postgresql"));
+  EXPECT_FALSE(IsPostgresUri("/var/lib/seamnav/seamnav.db"));
+  EXPECT_FALSE(IsPostgresUri("postgresql.db"));
+  EXPECT_FALSE(IsPostgresUri(":memory:"));
+  EXPECT_EQ(DescribeStorePath("postgresql://app:s3cret@db:5432/seamnav?sslmode=require"),
+            "postgresql://app:***@db:5432/seamnav?sslmode=require");
+  EXPECT_EQ(DescribeStorePath("postgresql://db/seamnav?user=app&password=s3cret&x=1"),
+            "postgresql://db/seamnav?user=app&password=***&x=1");
+  EXPECT_EQ(DescribeStorePath("postgresql://app@db/seamnav"), "postgresql://app@db/seamnav");
+  EXPECT_EQ(DescribeStorePath("/tmp/a:b@c.db"), "/tmp/a:b@c.db");
+}
+
+// Needs no server: libpq refuses the URI before connecting.
+TEST(PostgresUriTest, MalformedUriIsInvalidArgumentNamingTheProblem) {
+  StoreOptions options;
+  options.path = "postgresql://app:s3cret@localhost/seamnav?no_such_option=1";
+  core::StatusOr<std::unique_ptr<Store>> store = Store::Open(options);
+  ASSERT_FALSE(store.ok());
+  EXPECT_EQ(store.status().code(), StatusCode::kInvalidArgument) << store.status().ToString();
+  EXPECT_NE(store.status().message().find("no_such_option"), std::string::npos)
+      << store.status().message();
+  EXPECT_EQ(store.status().message().find("s3cret"), std::string::npos) << store.status().message();
+}
+
+// Needs no server either: nothing listens in an empty directory.
+TEST_F(TempDirTest, PostgresConnectionRefusedIsUnavailable) {
+  StoreOptions options;
+  options.path = "postgresql://app:s3cret@/seamnav?host=" + dir_ + "&connect_timeout=5";
+  const auto start = std::chrono::steady_clock::now();
+  core::StatusOr<std::unique_ptr<Store>> store = Store::Open(options);
+  ASSERT_FALSE(store.ok());
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(5));
+  EXPECT_EQ(store.status().code(), StatusCode::kUnavailable) << store.status().ToString();
+  const std::string& message = store.status().message();
+  EXPECT_NE(message.find("connecting to PostgreSQL database \"seamnav\""), std::string::npos)
+      << message;
+  EXPECT_NE(message.find(dir_), std::string::npos) << message;  // where it tried
+  EXPECT_EQ(message.find("s3cret"), std::string::npos) << message;
+}
+
+TEST_F(PostgresStoreTest, UnknownDatabaseIsUnavailableNamingIt) {
+  StoreOptions options;
+  options.path = postgres_->Uri("no_such_database");
+  core::StatusOr<std::unique_ptr<Store>> store = Store::Open(options);
+  ASSERT_FALSE(store.ok());
+  EXPECT_EQ(store.status().code(), StatusCode::kUnavailable) << store.status().ToString();
+  EXPECT_NE(store.status().message().find("\"no_such_database\" does not exist"), std::string::npos)
+      << store.status().message();
+}
+
+TEST_F(PostgresStoreTest, FreshDatabaseIsMigratedAndReopenIsIdempotent) {
+  {
+    std::unique_ptr<Store> store = OpenStore();
+    ASSERT_NE(store, nullptr);
+    ASSERT_OK(store->CreateSessionSync(NewSession("s1")));
+  }
+  core::StatusOr<pg::Connection> c = pg::Connection::Open(uri_, "test");
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  EXPECT_EQ(PostgresMigrations().size(), Migrations().size());  // the same numbering
+  EXPECT_EQ(*PostgresSchemaVersion(*c), LatestSchemaVersion());
+  for (const char* table : {"buildings", "levels", "rooms", "doors", "corridors", "devices",
+                            "sessions", "raw_batches", "track_points", "track_points_by_time"}) {
+    EXPECT_EQ(
+        PgScalar(*c, std::string("SELECT count(*) FROM pg_class WHERE relname = '") + table + "'"),
+        1)
+        << table;
+  }
+  for (int i = 0; i < 2; ++i) {
+    std::unique_ptr<Store> reopened = OpenStore();  // migrations are not re-run
+    ASSERT_NE(reopened, nullptr);
+    core::StatusOr<SessionRecord> s1 = reopened->LoadSession("s1");
+    ASSERT_TRUE(s1.ok()) << s1.status().ToString();
+    EXPECT_EQ(s1->device_id, "phone-1");
+  }
+  EXPECT_EQ(PgScalar(*c, "SELECT count(*) FROM schema_version"), 1);
+  EXPECT_EQ(*PostgresSchemaVersion(*c), LatestSchemaVersion());
+}
+
+TEST_F(PostgresStoreTest, ConcurrentOpensOfAFreshDatabaseMigrateOnce) {
+  constexpr int kOpeners = 4;
+  std::vector<std::unique_ptr<Store>> stores(kOpeners);
+  std::vector<std::thread> threads;
+  for (int i = 0; i < kOpeners; ++i) {
+    threads.emplace_back([&, i] {
+      StoreOptions options;
+      options.path = uri_;
+      options.read_connections = 1;
+      core::StatusOr<std::unique_ptr<Store>> store = Store::Open(options);
+      EXPECT_TRUE(store.ok()) << store.status().ToString();
+      if (store.ok()) stores[i] = std::move(store).value();
+    });
+  }
+  for (std::thread& t : threads) t.join();
+  for (const auto& store : stores) ASSERT_NE(store, nullptr);
+  ASSERT_OK(stores[0]->CreateSessionSync(NewSession("s1")));
+  EXPECT_TRUE(stores[3]->LoadSession("s1").ok());
+}
+
+TEST_F(PostgresStoreTest, MigrationsApplyInOrderAndOnlyOnce) {
+  core::StatusOr<pg::Connection> c = pg::Connection::Open(uri_, "test");
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  const Migration v1[] = {{1, "CREATE TABLE a (x BIGINT)"}};
+  const Migration v2[] = {{1, "CREATE TABLE a (x BIGINT)"},
+                          {2, "CREATE TABLE b (y BIGINT); INSERT INTO a VALUES (7)"}};
+  EXPECT_EQ(*PostgresSchemaVersion(*c), 0);
+  ASSERT_OK(MigratePostgres(*c, v1));
+  EXPECT_EQ(*PostgresSchemaVersion(*c), 1);
+  ASSERT_OK(MigratePostgres(*c, v1));  // "CREATE TABLE a" would fail if re-run
+  ASSERT_OK(MigratePostgres(*c, v2));
+  EXPECT_EQ(*PostgresSchemaVersion(*c), 2);
+  ASSERT_OK(MigratePostgres(*c, v2));
+  EXPECT_EQ(PgScalar(*c, "SELECT count(*) FROM a"), 1);
+
+  Status older = MigratePostgres(*c, v1);
+  EXPECT_EQ(older.code(), StatusCode::kFailedPrecondition) << older.ToString();
+  EXPECT_NE(older.message().find("newer"), std::string::npos) << older.message();
+
+  const Migration gap[] = {{1, "SELECT 1"}, {3, "SELECT 1"}};
+  EXPECT_EQ(MigratePostgres(*c, gap).code(), StatusCode::kInvalidArgument);
+
+  // A failing migration leaves the previous version and nothing of itself.
+  const Migration broken[] = {
+      v2[0], v2[1], {3, "CREATE TABLE c (z BIGINT); INSERT INTO nowhere VALUES (1)"}};
+  Status s = MigratePostgres(*c, broken);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("schema migration 3"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("\"nowhere\" does not exist"), std::string::npos) << s.message();
+  EXPECT_EQ(*PostgresSchemaVersion(*c), 2);
+  EXPECT_FALSE(c->InTransaction());
+  EXPECT_EQ(PgScalar(*c, "SELECT count(*) FROM pg_class WHERE relname = 'c'"), 0);
+}
+
+TEST_F(PostgresStoreTest, StoreRefusesNewerSchema) {
+  { ASSERT_NE(OpenStore(), nullptr); }
+  ASSERT_OK(postgres_->Exec(dbname_, "UPDATE schema_version SET version = 99"));
+  StoreOptions options;
+  options.path = uri_;
+  core::StatusOr<std::unique_ptr<Store>> store = Store::Open(options);
+  ASSERT_FALSE(store.ok());
+  EXPECT_EQ(store.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(store.status().message().find("99"), std::string::npos) << store.status().message();
+  EXPECT_NE(store.status().message().find(dbname_), std::string::npos) << store.status().message();
+}
+
+// Waits (up to 20 s) until `sql` returns a count > 0.
+bool WaitForCount(pg::Connection& c, const std::string& sql) {
+  for (int i = 0; i < 2000; ++i) {
+    if (PgScalar(c, sql) > 0) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return false;
+}
+
+// The store's connections as pg_stat_activity shows them.
+std::string Backends(const std::string& dbname, const std::string& application_name) {
+  return "FROM pg_stat_activity WHERE datname = '" + dbname + "' AND application_name = '" +
+         application_name + "'";
+}
+
+// A writer connection that died while idle (server restart, a proxy's idle
+// timeout) is replaced before the next transaction: the write succeeds.
+TEST_F(PostgresStoreTest, WriterReconnectsAfterItsConnectionWasKilled) {
+  std::unique_ptr<Store> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  ASSERT_OK(store->CreateSessionSync(NewSession("s1")));
+  ASSERT_OK(Append(*store, "s1", 1, 3));
+  core::StatusOr<pg::Connection> admin = pg::Connection::Open(uri_, "test");
+  ASSERT_TRUE(admin.ok());
+  const std::string writers = Backends(dbname_, "seamnav writer");
+  ASSERT_EQ(PgScalar(*admin, "SELECT count(*) " + writers), 1);
+  ASSERT_EQ(PgScalar(*admin, "SELECT count(*) FROM (SELECT pg_terminate_backend(pid) " + writers +
+                                 ") AS t"),
+            1);
+  ASSERT_OK(Append(*store, "s1", 2, 3));
+  // Reads reconnect too.
+  ASSERT_EQ(PgScalar(*admin, "SELECT count(*) FROM (SELECT pg_terminate_backend(pid) " +
+                                 Backends(dbname_, "seamnav reader") + ") AS t"),
+            2);
+  core::StatusOr<SessionRecord> s1 = store->LoadSession("s1");
+  ASSERT_TRUE(s1.ok()) << s1.status().ToString();
+  EXPECT_EQ(s1->last_sequence, 2);
+  EXPECT_EQ(store->LoadTrack("s1")->size(), 6u);
+}
+
+// The writer's connection is killed while a transaction waits on a row lock
+// another client holds: the callback still comes (no hang), the operations
+// of the lost transaction are retried alone on a new connection, and the
+// batch is stored once.
+TEST_F(PostgresStoreTest, ConnectionKilledMidTransactionIsReportedThroughTheCallback) {
+  StoreOptions options;
+  options.busy_timeout = std::chrono::seconds(30);  // the lock wait ends by the kill
+  std::unique_ptr<Store> store = OpenStore(options);
+  ASSERT_NE(store, nullptr);
+  ASSERT_OK(store->CreateSessionSync(NewSession("s1")));
+  ASSERT_OK(store->CreateSessionSync(NewSession("s2")));
+  core::StatusOr<pg::Connection> locker = pg::Connection::Open(uri_, "test locker");
+  ASSERT_TRUE(locker.ok());
+  ASSERT_OK(locker->Exec("BEGIN; SELECT 1 FROM sessions WHERE session_id = 's1' FOR UPDATE"));
+
+  std::promise<Status> s2_done;
+  std::promise<Status> s1_done;
+  store->AppendBatch("s2", 1, "b", Points(1, 2), 0, 0, [&](Status s) { s2_done.set_value(s); });
+  store->AppendBatch("s1", 1, "b", Points(1, 2), 0, 0, [&](Status s) { s1_done.set_value(s); });
+  core::StatusOr<pg::Connection> admin = pg::Connection::Open(uri_, "test");
+  ASSERT_TRUE(admin.ok());
+  const std::string writers = Backends(dbname_, "seamnav writer");
+  ASSERT_TRUE(WaitForCount(*admin, "SELECT count(*) " + writers + " AND wait_event_type = 'Lock'"))
+      << "the writer never waited for the lock";
+  ASSERT_EQ(PgScalar(*admin, "SELECT count(*) FROM (SELECT pg_terminate_backend(pid) " + writers +
+                                 ") AS t"),
+            1);
+  // The retry of s1 waits for the lock again: release it.
+  ASSERT_TRUE(WaitForCount(*admin, "SELECT count(*) " + writers + " AND wait_event_type = 'Lock'"));
+  ASSERT_OK(locker->Exec("ROLLBACK"));
+
+  std::future<Status> s1_future = s1_done.get_future();
+  ASSERT_EQ(s1_future.wait_for(std::chrono::seconds(30)), std::future_status::ready);
+  EXPECT_OK(s1_future.get());
+  EXPECT_OK(s2_done.get_future().get());
+  EXPECT_GE(store->stats().retried_ops, 1u);
+  EXPECT_EQ(store->LoadSession("s1")->point_count, 2);
+  EXPECT_EQ(store->LoadSession("s2")->point_count, 2);
+  EXPECT_EQ(store->LoadBatches("s1")->size(), 1u);
+}
+
+// With the server gone, writes fail through their callbacks and reads
+// return, both UNAVAILABLE, instead of hanging; once it is back, the store
+// carries on without being reopened.
+TEST_F(PostgresStoreTest, ServerDownIsUnavailableAndTheStoreRecovers) {
+  std::unique_ptr<Store> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  ASSERT_OK(store->CreateSessionSync(NewSession("s1")));
+  ASSERT_OK(Append(*store, "s1", 1, 3));
+  ASSERT_OK(postgres_->Kill());
+  const Status write = Append(*store, "s1", 2, 3);
+  EXPECT_EQ(write.code(), StatusCode::kUnavailable) << write.ToString();
+  const core::StatusOr<SessionRecord> read = store->LoadSession("s1");
+  EXPECT_EQ(read.status().code(), StatusCode::kUnavailable) << read.status().ToString();
+  ASSERT_OK(postgres_->Restart());
+  ASSERT_OK(Append(*store, "s1", 2, 3));
+  core::StatusOr<SessionRecord> s1 = store->LoadSession("s1");
+  ASSERT_TRUE(s1.ok()) << s1.status().ToString();
+  EXPECT_EQ(s1->last_sequence, 2);
+  EXPECT_EQ(s1->point_count, 6);
+}
+
+// Text that PostgreSQL's TEXT cannot hold is refused, not altered.
+TEST_F(PostgresStoreTest, TextThatIsNotUtf8IsInvalidArgument) {
+  std::unique_ptr<Store> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  const Status s =
+      store->CreateSessionSync(NewSession("bad\xff"
+                                          "id"));
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << s.ToString();
+  EXPECT_OK(store->CreateSessionSync(NewSession("gut-\xc3\xa4")));  // valid UTF-8 is fine
+  EXPECT_TRUE(store->LoadSession("gut-\xc3\xa4").ok());
 }
 
 }  // namespace
