@@ -15,6 +15,7 @@
 #include <semaphore.h>
 
 #include "server/server.h"
+#include "server/storage/store.h"
 
 namespace {
 
@@ -30,7 +31,9 @@ int main(int argc, char** argv) {
   app.set_config("--config", "", "read options from an INI/TOML file (flags win)");
   app.add_option("--listen", options.listen_address, "HOST:PORT to serve on")
       ->capture_default_str();
-  app.add_option("--db", options.db_path, "SQLite database file (created if missing)")
+  app.add_option("--db", options.db_path,
+                 "SQLite database file (created if missing), or a PostgreSQL URI "
+                 "postgresql://[user[:password]@]host[:port]/dbname (an existing database)")
       ->capture_default_str();
   bool no_demo_map = false;
   app.add_flag("--no-demo-map", no_demo_map,
@@ -123,9 +126,10 @@ int main(int argc, char** argv) {
       "       build/client/seamnav replay --server %s --input LOG.txt --out track.csv\n"
       "       build/client/seamnav tracks list --server %s\n"
       "  stop with Ctrl-C (SIGTERM drains)\n",
-      options.listen_address.c_str(), (*server)->port(), options.db_path.c_str(),
-      (*server)->ocr_available() ? "on" : "off", metrics.c_str(), key_hint.c_str(), address.c_str(),
-      address.c_str(), address.c_str(), address.c_str());
+      options.listen_address.c_str(), (*server)->port(),
+      seamnav::storage::DescribeStorePath(options.db_path).c_str(),
+      (*server)->ocr_available() ? "on" : "off", metrics.c_str(), key_hint.c_str(),
+      address.c_str(), address.c_str(), address.c_str(), address.c_str());
   std::fflush(stdout);
   while (sem_wait(&g_stop) != 0 && errno == EINTR) {
   }

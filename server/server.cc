@@ -36,8 +36,9 @@ core::Status ServerOptions::Validate() const {
 
 std::string ServerOptions::Describe() const {
   std::ostringstream o;
-  o << "listen=" << listen_address << " db=" << db_path << " demo_map=" << demo_map
-    << " ocr=" << ocr << " workers=" << service.workers << " max_sessions=" << service.max_sessions
+  o << "listen=" << listen_address << " db=" << storage::DescribeStorePath(db_path)
+    << " demo_map=" << demo_map << " ocr=" << ocr << " workers=" << service.workers
+    << " max_sessions=" << service.max_sessions
     << " max_inflight_batches=" << service.max_inflight_batches
     << " idle_timeout_s=" << service.idle_timeout.count()
     << " detached_timeout_s=" << service.detached_timeout.count()
@@ -98,7 +99,7 @@ core::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& optio
   std::unique_ptr<Server> self(new Server());
   self->options_ = options;
 
-  if (options.db_path != ":memory:") {
+  if (options.db_path != ":memory:" && !storage::IsPostgresUri(options.db_path)) {
     const auto dir = std::filesystem::path(options.db_path).parent_path();
     std::error_code ec;
     if (!dir.empty()) std::filesystem::create_directories(dir, ec);

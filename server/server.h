@@ -28,7 +28,9 @@ class MetricsEndpoint;
 
 struct ServerOptions {
   std::string listen_address = "127.0.0.1:50051";
-  std::string db_path = "var/seamnav.db";  // ":memory:" for a throwaway store
+  // An SQLite file, ":memory:" for a throwaway store, or a PostgreSQL URI
+  // (postgresql://...; see storage::StoreOptions::path).
+  std::string db_path = "var/seamnav.db";
   // Import the built-in demo campus (maps/demo_campus.geojson) into an empty
   // database at start.
   bool demo_map = true;
