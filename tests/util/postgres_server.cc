@@ -112,7 +112,16 @@ std::string ShellQuote(const std::string& s) {
 
 std::unique_ptr<PostgresServer> PostgresServer::Start(std::string* why_not) {
   std::unique_ptr<PostgresServer> server(new PostgresServer());
-  server->bin_dir_ = FindBinDir();
+  if (const char* dir = getenv("SEAMNAV_TEST_POSTGRES_BINDIR"); dir != nullptr && *dir != '\0') {
+    if (!HasServerBinaries(dir)) {
+      *why_not = std::string("SEAMNAV_TEST_POSTGRES_BINDIR=") + dir +
+                 " has no initdb, pg_ctl and postgres";
+      return nullptr;
+    }
+    server->bin_dir_ = dir;
+  } else {
+    server->bin_dir_ = FindBinDir();
+  }
   if (server->bin_dir_.empty()) {
     *why_not =
         "PostgreSQL server binaries (initdb, pg_ctl, postgres) not found via pg_config "
@@ -193,12 +202,8 @@ std::unique_ptr<PostgresServer> PostgresServer::Start(std::string* why_not) {
     }
   }
 
-  const std::string data = server->dir_ + "/data";
-  if (core::Status s = server->Run({server->bin_dir_ + "/initdb", "-D", data, "-A", "trust", "-U",
-                                    "postgres", "-E", "UTF8", "--locale=C", "-N"},
-                                   server->dir_ + "/initdb.log");
-      !s.ok()) {
-    *why_not = "initdb failed (" + s.message() + "): " + Tail(server->dir_ + "/initdb.log");
+  if (core::Status s = server->MakeDataDir(base, owner); !s.ok()) {
+    *why_not = s.message();
     return nullptr;
   }
   if (core::Status s = server->PgCtlStart(); !s.ok()) {
@@ -211,9 +216,64 @@ std::unique_ptr<PostgresServer> PostgresServer::Start(std::string* why_not) {
 
 PostgresServer::~PostgresServer() {
   std::error_code ec;
-  if (running_ || fs::exists(dir_ + "/data/postmaster.pid", ec)) (void)Kill();
+  if (running_ || fs::exists(dir_ + "/data/postmaster.pid", ec)) (void)Stop(/*immediate=*/true);
   if (!dir_.empty()) fs::remove_all(dir_, ec);
   if (watchdog_fd_ >= 0) close(watchdog_fd_);
+}
+
+namespace {
+
+// FNV-1a: a stable name for the template of one server build and user.
+uint64_t Fnv1a(std::string_view text) {
+  uint64_t h = 1469598103934665603ull;
+  for (char c : text) {
+    h ^= static_cast<unsigned char>(c);
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+// A template another process left is used only if it is complete, owned by
+// the user the server runs as and private to it.
+bool UsableTemplate(const std::string& dir, uid_t owner) {
+  struct stat st;
+  if (lstat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) return false;
+  if (st.st_uid != owner || (st.st_mode & 077) != 0) return false;
+  std::error_code ec;
+  return fs::exists(dir + "/PG_VERSION", ec) && fs::exists(dir + "/global/pg_control", ec);
+}
+
+}  // namespace
+
+core::Status PostgresServer::MakeDataDir(const std::string& base, uid_t owner) {
+  const std::string data = dir_ + "/data";
+  const std::string log = dir_ + "/initdb.log";
+  const std::string cp = IsExecutable("/bin/cp") ? "/bin/cp" : "/usr/bin/cp";
+  const std::vector<std::string> initdb = {
+      bin_dir_ + "/initdb", "-D", data,   "-A",         "trust", "-U",
+      "postgres",           "-E", "UTF8", "--locale=C", "-N"};
+  std::string key = CommandOutput(ShellQuote(bin_dir_ + "/postgres") + " --version 2>&1");
+  for (const std::string& arg : initdb) key += " " + (arg == data ? std::string("DATA") : arg);
+  char name[96];
+  std::snprintf(name, sizeof(name), "/seamnav_pg_template_%u_%016llx", static_cast<unsigned>(owner),
+                static_cast<unsigned long long>(Fnv1a(bin_dir_ + "\n" + key)));
+  const std::string templ = base + name;
+  std::error_code ec;
+  if (UsableTemplate(templ, owner) && Run({cp, "-a", templ, data}, log).ok()) return {};
+  fs::remove_all(data, ec);
+  if (core::Status s = Run(initdb, log); !s.ok()) {
+    return core::FailedPrecondition("initdb failed (" + s.message() + "): " + Tail(log));
+  }
+  // Offer the fresh cluster, never started, as the template of the next
+  // test processes: copying it takes a few tens of ms where initdb takes
+  // more than a second. Renamed into place whole, so a reader sees all or
+  // nothing; when another process was first, its template stays.
+  const std::string staging = templ + ".tmp" + std::to_string(getpid());
+  if (Run({cp, "-a", data, staging}, log).ok() && rename(staging.c_str(), templ.c_str()) == 0) {
+    return {};
+  }
+  fs::remove_all(staging, ec);
+  return {};
 }
 
 core::Status PostgresServer::Run(const std::vector<std::string>& argv,
@@ -259,9 +319,10 @@ core::Status PostgresServer::PgCtlStart() {
   return s;
 }
 
-core::Status PostgresServer::Kill() {
-  core::Status s = Run({bin_dir_ + "/pg_ctl", "-D", dir_ + "/data", "-m", "immediate", "stop"},
-                       dir_ + "/pg_ctl.log");
+core::Status PostgresServer::Stop(bool immediate) {
+  core::Status s = Run(
+      {bin_dir_ + "/pg_ctl", "-D", dir_ + "/data", "-m", immediate ? "immediate" : "fast", "stop"},
+      dir_ + "/pg_ctl.log");
   if (s.ok()) running_ = false;
   return s;
 }
@@ -292,12 +353,8 @@ int PostgresServer::VersionNum() {
 }
 
 core::StatusOr<std::string> PostgresServer::CreateDatabase(const std::string& dbname) {
-  // FILE_COPY (15+): copying the small template's files is about twice as
-  // fast as WAL-logging them block by block, the default since 15.
-  const std::string strategy = VersionNum() >= 150000 ? " STRATEGY FILE_COPY" : "";
-  if (core::Status s = Exec("postgres", "CREATE DATABASE " + dbname + strategy); !s.ok()) {
-    return s;
-  }
+  // The default strategy: 15's FILE_COPY would checkpoint twice per database.
+  if (core::Status s = Exec("postgres", "CREATE DATABASE " + dbname); !s.ok()) return s;
   return Uri(dbname);
 }
 

@@ -1,10 +1,17 @@
 // A private PostgreSQL server for tests: Debian's `postgresql` binaries
-// (pg_config --bindir, /usr/lib/postgresql/*/bin or PATH), initdb into a
-// fresh temporary directory, pg_ctl start listening only on a Unix socket in
+// ($SEAMNAV_TEST_POSTGRES_BINDIR if set, else pg_config --bindir,
+// /usr/lib/postgresql/*/bin or PATH), initdb into a fresh temporary
+// directory, pg_ctl start listening only on a Unix socket in
 // that directory (listen_addresses=''), trust authentication for the
 // superuser `postgres`. Torn down with pg_ctl stop -m immediate and the
 // directory removed; a watchdog process does the same should the test
 // process die first (a crash, a ctest timeout).
+//
+// initdb takes over a second, so its result is kept as a template next to
+// the temporary directories ($TMPDIR or /tmp, seamnav_pg_template_<uid>_<hash
+// of the server version and initdb's options>, about 40 MB, private to the
+// server's user) and later servers start from a copy of it. Removing it is
+// always safe: the next test makes it again.
 //
 // initdb and the server refuse to run as root: as root (CI) they run as the
 // `postgres` user through runuser, the directory owned by it; the tests
@@ -15,6 +22,8 @@
 // each test takes a fresh database (CreateDatabase) so they do not see each
 // other's rows. No gtest here, so benchmarks can use it too.
 #pragma once
+
+#include <sys/types.h>
 
 #include <memory>
 #include <string>
@@ -43,9 +52,11 @@ class PostgresServer {
   // Runs SQL (no parameters, no result) in database `dbname` as superuser.
   core::Status Exec(const std::string& dbname, const std::string& sql);
 
-  // pg_ctl stop -m immediate: the server dies as in a crash (clients see
-  // their connections drop). Start() brings it back on the same socket.
-  core::Status Kill();
+  // pg_ctl stop: -m immediate, the server dies as in a crash (its restart
+  // then runs crash recovery, seconds); -m fast, it rolls back what is open
+  // and shuts down cleanly. Either way clients see their connections drop.
+  // Restart() brings it back on the same socket.
+  core::Status Stop(bool immediate);
   core::Status Restart();
 
   const std::string& socket_dir() const { return dir_; }
@@ -53,6 +64,8 @@ class PostgresServer {
  private:
   PostgresServer() = default;
   core::Status PgCtlStart();
+  // dir_/data: a copy of the template, or initdb (which then makes the template).
+  core::Status MakeDataDir(const std::string& base, uid_t owner);
   core::Status Run(const std::vector<std::string>& argv, const std::string& log) const;
 
   int VersionNum();  // server_version_num, e.g. 150018; 0 if unknown

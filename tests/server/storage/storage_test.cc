@@ -1658,7 +1658,7 @@ TEST_F(PostgresStoreTest, ServerDownIsUnavailableAndTheStoreRecovers) {
   ASSERT_NE(store, nullptr);
   ASSERT_OK(store->CreateSessionSync(NewSession("s1")));
   ASSERT_OK(Append(*store, "s1", 1, 3));
-  ASSERT_OK(postgres_->Kill());
+  ASSERT_OK(postgres_->Stop(/*immediate=*/false));
   const Status write = Append(*store, "s1", 2, 3);
   EXPECT_EQ(write.code(), StatusCode::kUnavailable) << write.ToString();
   const core::StatusOr<SessionRecord> read = store->LoadSession("s1");
