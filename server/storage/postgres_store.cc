@@ -400,6 +400,7 @@ Status PostgresStore::Begin() {
         return s;
       }
     }
+    savepoint_open_ = false;
     Status s = c.Exec("BEGIN");
     // A connection that dropped while idle (server restart, a proxy's idle
     // timeout, pg_terminate_backend) shows only now: reconnect once.
@@ -410,9 +411,16 @@ Status PostgresStore::Begin() {
 
 Status PostgresStore::ApplyInSavepoint(Op& op) {
   pg::Connection& c = *writer_;
-  if (Status s = c.Exec("SAVEPOINT op"); !s.ok()) return s;
+  // The previous op's savepoint is released together with this op's
+  // SAVEPOINT (one round trip); the last one goes with the COMMIT.
+  const char* sql = savepoint_open_ ? "RELEASE SAVEPOINT op; SAVEPOINT op" : "SAVEPOINT op";
+  savepoint_open_ = false;
+  if (Status s = c.Exec(sql); !s.ok()) return s;
   Status status = CallApply(op.apply, c);
-  if (status.ok()) return c.Exec("RELEASE SAVEPOINT op");
+  if (status.ok()) {
+    savepoint_open_ = true;
+    return status;
+  }
   if (c.ok()) (void)c.Exec("ROLLBACK TO SAVEPOINT op; RELEASE SAVEPOINT op");
   return status;
 }

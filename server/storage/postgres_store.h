@@ -112,6 +112,7 @@ class PostgresStore final : public Store {
 
   StoreOptions options_;
   std::unique_ptr<pg::Connection> writer_;  // the writer thread's only
+  bool savepoint_open_ = false;             // writer thread: the last op's, not yet released
   std::unique_ptr<ReadPool> readers_;
 
   mutable std::mutex queue_mu_;

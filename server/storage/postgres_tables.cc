@@ -124,25 +124,6 @@ Status CloseSession(pg::Connection& c, std::string_view session_id, int64_t clos
 Status AppendBatch(pg::Connection& c, const tables::BatchWrite& b) {
   const std::string context = "raw_batches: append session " + Quote(b.session_id) + " sequence " +
                               std::to_string(b.sequence);
-  // FOR UPDATE: the check and the write see the same last_sequence even
-  // if another writer (another process) appends to the session.
-  PGT_ASSIGN_OR_RETURN(pg::Result session,
-                       c.Query("SELECT last_sequence, point_count, closed_unix_ms FROM sessions "
-                               "WHERE session_id = $1 FOR UPDATE",
-                               pg::Params().Text(b.session_id)),
-                       context);
-  if (session.rows() == 0) return core::NotFound(context + ": no such session");
-  const int64_t last_sequence = session.Int64(0, 0);
-  const int64_t point_count = session.Int64(0, 1);
-  if (!session.IsNull(0, 2)) {
-    return core::FailedPrecondition(context + ": session was closed at unix ms " +
-                                    std::to_string(session.Int64(0, 2)));
-  }
-  if (b.sequence <= last_sequence) {
-    return tables::DuplicateBatch(b.session_id, b.sequence, last_sequence);
-  }
-  // One statement, one round trip: the raw batch, all its points (unnest of
-  // one array per column; seq from the ordinality) and the session's update.
   pg::ArrayParam t_ns(pg::kInt8);
   pg::ArrayParam lat(pg::kFloat8);
   pg::ArrayParam lon(pg::kFloat8);
@@ -157,33 +138,55 @@ Status AppendBatch(pg::Connection& c, const tables::BatchWrite& b) {
     mode.AddInt64(p.mode);
     payload.AddBytes(p.payload);
   }
-  return Run(
-      c,
-      "WITH raw AS (INSERT INTO raw_batches (session_id, sequence, received_unix_ms, payload) "
-      "VALUES ($1, $2, $3, $4)), "
-      "points AS (INSERT INTO track_points (session_id, seq, batch_sequence, t_ns, lat_deg, "
-      "lon_deg, floor, mode, payload) "
-      "SELECT $1, $5 + p.ord - 1, $2, p.t_ns, p.lat_deg, p.lon_deg, p.floor, p.mode, p.payload "
-      "FROM unnest($6::int8[], $7::float8[], $8::float8[], $9::int8[], $10::int8[], "
-      "$11::bytea[]) WITH ORDINALITY AS p(t_ns, lat_deg, lon_deg, floor, mode, payload, ord)) "
-      "UPDATE sessions SET last_sequence = $2, point_count = $12, "
-      "first_t_ns = COALESCE(first_t_ns, $13), last_t_ns = $14 WHERE session_id = $1",
-      pg::Params()
-          .Text(b.session_id)
-          .Int64(b.sequence)
-          .Int64(b.received_unix_ms)
-          .Bytes(b.payload)
-          .Int64(point_count)
-          .Array(pg::kInt8Array, t_ns)
-          .Array(pg::kFloat8Array, lat)
-          .Array(pg::kFloat8Array, lon)
-          .Array(pg::kInt8Array, floor)
-          .Array(pg::kInt8Array, mode)
-          .Array(pg::kByteaArray, payload)
-          .Int64(point_count + ToInt64(b.points.size()))
-          .Int64(b.first_t_ns)
-          .Int64(b.last_t_ns),
+  // One statement, one round trip, for tables.cc's five: lock the session
+  // row (FOR UPDATE: another writer cannot move last_sequence between the
+  // check and the write), and only if it is open and the sequence new
+  // (`ok`), insert the raw batch and all its points (unnest of one array
+  // per column, seq from the ordinality) and advance the session. The
+  // session as it was comes back, and says which refusal applies.
+  PGT_ASSIGN_OR_RETURN(
+      pg::Result session,
+      c.Query(
+          "WITH s AS (SELECT last_sequence, point_count, closed_unix_ms FROM sessions "
+          "WHERE session_id = $1 FOR UPDATE), "
+          "ok AS (SELECT point_count FROM s WHERE closed_unix_ms IS NULL AND last_sequence < $2), "
+          "raw AS (INSERT INTO raw_batches (session_id, sequence, received_unix_ms, payload) "
+          "SELECT $1, $2, $3, $4 FROM ok), "
+          "points AS (INSERT INTO track_points (session_id, seq, batch_sequence, t_ns, lat_deg, "
+          "lon_deg, floor, mode, payload) "
+          "SELECT $1, ok.point_count + p.ord - 1, $2, p.t_ns, p.lat_deg, p.lon_deg, p.floor, "
+          "p.mode, p.payload FROM ok, unnest($5::int8[], $6::float8[], $7::float8[], $8::int8[], "
+          "$9::int8[], $10::bytea[]) WITH ORDINALITY AS p(t_ns, lat_deg, lon_deg, floor, mode, "
+          "payload, ord)), "
+          "advance AS (UPDATE sessions SET last_sequence = $2, "
+          "point_count = ok.point_count + $11, first_t_ns = COALESCE(first_t_ns, $12), "
+          "last_t_ns = $13 FROM ok WHERE session_id = $1) "
+          "SELECT last_sequence, point_count, closed_unix_ms FROM s",
+          pg::Params()
+              .Text(b.session_id)
+              .Int64(b.sequence)
+              .Int64(b.received_unix_ms)
+              .Bytes(b.payload)
+              .Array(pg::kInt8Array, t_ns)
+              .Array(pg::kFloat8Array, lat)
+              .Array(pg::kFloat8Array, lon)
+              .Array(pg::kInt8Array, floor)
+              .Array(pg::kInt8Array, mode)
+              .Array(pg::kByteaArray, payload)
+              .Int64(ToInt64(b.points.size()))
+              .Int64(b.first_t_ns)
+              .Int64(b.last_t_ns)),
       context);
+  if (session.rows() == 0) return core::NotFound(context + ": no such session");
+  if (!session.IsNull(0, 2)) {
+    return core::FailedPrecondition(context + ": session was closed at unix ms " +
+                                    std::to_string(session.Int64(0, 2)));
+  }
+  const int64_t last_sequence = session.Int64(0, 0);
+  if (b.sequence <= last_sequence) {
+    return tables::DuplicateBatch(b.session_id, b.sequence, last_sequence);
+  }
+  return Status::Ok();
 }
 
 Status UpsertDevice(pg::Connection& c, const DeviceRecord& d) {

@@ -1671,6 +1671,49 @@ TEST_F(PostgresStoreTest, ServerDownIsUnavailableAndTheStoreRecovers) {
   EXPECT_EQ(s1->point_count, 6);
 }
 
+// A deferred constraint fails the COMMIT itself, after every op's savepoint
+// was released: nothing of the transaction is stored, so each op runs again
+// in a transaction of its own and only the one that breaks the constraint
+// fails.
+TEST_F(PostgresStoreTest, FailedCommitRetriesEachOpAlone) {
+  StoreOptions options;
+  options.max_batch_delay = std::chrono::seconds(30);  // one transaction for everything queued
+  std::unique_ptr<Store> store = OpenStore(options);
+  ASSERT_NE(store, nullptr);
+  ASSERT_OK(postgres_->Exec(dbname_,
+                            "ALTER TABLE devices ADD CONSTRAINT one_step_length UNIQUE "
+                            "(step_length_m) DEFERRABLE INITIALLY DEFERRED"));
+  auto device = [](const std::string& id, double step_length_m) {
+    DeviceRecord d;
+    d.device_id = id;
+    d.step_length_m = step_length_m;
+    return d;
+  };
+  WriterGate gate;
+  store->CreateSession(NewSession("gate"), gate.Blocker());
+  gate.WaitEntered();
+  const uint64_t transactions_before = store->stats().transactions;
+  std::vector<std::optional<Status>> results(3);
+  auto record = [&](size_t i) { return [&results, i](Status s) { results[i] = std::move(s); }; };
+  store->SaveDevice(device("a", 0.70), record(0));
+  store->SaveDevice(device("b", 0.70), record(1));  // the same step length: COMMIT fails
+  store->CreateSession(NewSession("s1"), record(2));
+  gate.Release();
+  ASSERT_OK(store->Flush());
+
+  for (const auto& r : results) ASSERT_TRUE(r.has_value());
+  EXPECT_OK(*results[0]);
+  EXPECT_EQ(results[1]->code(), StatusCode::kFailedPrecondition) << results[1]->ToString();
+  EXPECT_NE(results[1]->message().find("one_step_length"), std::string::npos)
+      << results[1]->message();
+  EXPECT_OK(*results[2]);
+  EXPECT_EQ(store->stats().retried_ops, 3u);
+  EXPECT_EQ(store->stats().transactions, transactions_before + 2);  // a and s1, alone
+  EXPECT_TRUE(store->LoadDevice("a")->has_value());
+  EXPECT_FALSE(store->LoadDevice("b")->has_value());
+  EXPECT_TRUE(store->LoadSession("s1").ok());
+}
+
 // Text that PostgreSQL's TEXT cannot hold is refused, not altered.
 TEST_F(PostgresStoreTest, TextThatIsNotUtf8IsInvalidArgument) {
   std::unique_ptr<Store> store = OpenStore();
