@@ -13,3 +13,11 @@ if(TARGET seamnav_server AND TARGET seamnav_client)
                                                       benchmark::benchmark)
   seamnav_target_settings(seamnav_service_bench)
 endif()
+
+# The store's write path on SQLite and on a private PostgreSQL server.
+if(TARGET seamnav_storage)
+  add_executable(seamnav_storage_bench storage_bench.cc ${PROJECT_SOURCE_DIR}/tests/util/postgres_server.cc)
+  target_include_directories(seamnav_storage_bench PRIVATE ${PROJECT_SOURCE_DIR})
+  target_link_libraries(seamnav_storage_bench PRIVATE seamnav_storage benchmark::benchmark)
+  seamnav_target_settings(seamnav_storage_bench)
+endif()
