@@ -121,9 +121,26 @@ constexpr char kMigration2[] = R"sql(
 ALTER TABLE sessions ADD COLUMN resume_secret_sha256 BYTEA;
 )sql";
 
+// 3: schema.cc's migration 3, tenants and API keys.
+constexpr char kMigration3[] = R"sql(
+ALTER TABLE sessions ADD COLUMN tenant_id TEXT NOT NULL DEFAULT 'default';
+ALTER TABLE sessions ADD COLUMN owner_key_id TEXT;
+CREATE INDEX sessions_by_tenant ON sessions (tenant_id, created_unix_ms);
+CREATE TABLE api_keys (
+  key_id TEXT PRIMARY KEY NOT NULL,
+  tenant_id TEXT NOT NULL,
+  role TEXT NOT NULL CHECK (role IN ('device', 'viewer', 'admin')),
+  secret_sha256 BYTEA NOT NULL UNIQUE,
+  label TEXT NOT NULL,
+  created_unix_ms BIGINT NOT NULL,
+  revoked_unix_ms BIGINT
+);
+)sql";
+
 constexpr Migration kMigrations[] = {
     {1, kMigration1},
     {2, kMigration2},
+    {3, kMigration3},
 };
 
 // Serialises migrations of one database across processes (any constant

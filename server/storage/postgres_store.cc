@@ -208,6 +208,11 @@ StatusOr<std::vector<BuildingSummary>> PostgresStore::ListBuildings() const {
       false, [&](pg::Connection& c) { return pgtables::ReadBuildingSummaries(c); });
 }
 
+StatusOr<std::vector<ApiKeyRecord>> PostgresStore::LoadApiKeys() const {
+  return Read<std::vector<ApiKeyRecord>>(
+      false, [&](pg::Connection& c) { return pgtables::ReadApiKeys(c); });
+}
+
 // ---------------------------------------------------------------------------
 // Writes (queued as in SqliteStore; the checks are tables.h's)
 
@@ -281,6 +286,30 @@ void PostgresStore::SaveDevice(DeviceRecord device, Callback done) {
     if (device.updated_unix_ms == 0) device.updated_unix_ms = NowUnixMs();
     op.apply = [device = std::move(device)](pg::Connection& c) {
       return pgtables::UpsertDevice(c, device);
+    };
+  }
+  Enqueue(std::move(op));
+}
+
+void PostgresStore::SaveApiKey(ApiKeyRecord key, Callback done) {
+  Op op;
+  op.done = std::move(done);
+  op.precheck = tables::ValidateApiKey(key);
+  if (op.precheck.ok()) {
+    if (key.created_unix_ms == 0) key.created_unix_ms = NowUnixMs();
+    op.apply = [key = std::move(key)](pg::Connection& c) { return pgtables::InsertApiKey(c, key); };
+  }
+  Enqueue(std::move(op));
+}
+
+void PostgresStore::RevokeApiKey(std::string key_id, int64_t revoked_unix_ms, Callback done) {
+  Op op;
+  op.done = std::move(done);
+  if (key_id.empty()) {
+    op.precheck = core::InvalidArgument("api_keys: revoke: key_id is empty");
+  } else {
+    op.apply = [key_id = std::move(key_id), revoked_unix_ms](pg::Connection& c) {
+      return pgtables::RevokeApiKey(c, key_id, revoked_unix_ms);
     };
   }
   Enqueue(std::move(op));

@@ -64,6 +64,7 @@ class PostgresStore final : public Store {
       bool include_source_geojson) const override;
   core::StatusOr<StoredBuilding> LoadBuilding(std::string_view building_id) const override;
   core::StatusOr<std::vector<BuildingSummary>> ListBuildings() const override;
+  core::StatusOr<std::vector<ApiKeyRecord>> LoadApiKeys() const override;
 
   void CreateSession(SessionRecord session, Callback done) override;
   void AppendBatch(std::string session_id, int64_t sequence, std::string payload,
@@ -71,6 +72,8 @@ class PostgresStore final : public Store {
                    Callback done) override;
   void CloseSession(std::string session_id, int64_t closed_unix_ms, Callback done) override;
   void SaveDevice(DeviceRecord device, Callback done) override;
+  void SaveApiKey(ApiKeyRecord key, Callback done) override;
+  void RevokeApiKey(std::string key_id, int64_t revoked_unix_ms, Callback done) override;
   void SaveBuilding(core::map::Building building, std::string source_geojson,
                     Callback done) override;
 

@@ -36,7 +36,7 @@ int64_t ToInt64(size_t n) { return static_cast<int64_t>(n); }
 constexpr char kSessionColumns[] =
     "session_id, device_id, building_id, created_unix_ms, open_request, initial_state, "
     "last_sequence, first_t_ns, last_t_ns, point_count, closed_unix_ms, reprocessed_from, "
-    "resume_secret_sha256";
+    "resume_secret_sha256, tenant_id, owner_key_id";
 
 SessionRecord SessionFromRow(const pg::Result& r, int row) {
   SessionRecord s;
@@ -53,6 +53,8 @@ SessionRecord SessionFromRow(const pg::Result& r, int row) {
   s.closed_unix_ms = r.OptionalInt64(row, 10);
   s.reprocessed_from = r.OptionalText(row, 11);
   s.resume_secret_sha256 = r.OptionalBytes(row, 12);
+  s.tenant_id = r.Text(row, 13);
+  s.owner_key_id = r.OptionalText(row, 14);
   return s;
 }
 
@@ -96,8 +98,8 @@ std::optional<DoorSide> SideFromText(std::string_view text) {
 Status InsertSession(pg::Connection& c, const SessionRecord& s) {
   return Run(c,
              "INSERT INTO sessions (session_id, device_id, building_id, created_unix_ms, "
-             "open_request, initial_state, reprocessed_from, resume_secret_sha256) "
-             "VALUES ($1, $2, $3, $4, $5, $6, $7, $8)",
+             "open_request, initial_state, reprocessed_from, resume_secret_sha256, tenant_id, "
+             "owner_key_id) VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10)",
              pg::Params()
                  .Text(s.session_id)
                  .Text(s.device_id)
@@ -106,7 +108,9 @@ Status InsertSession(pg::Connection& c, const SessionRecord& s) {
                  .Bytes(s.open_request)
                  .Bytes(s.initial_state)
                  .OptionalText(s.reprocessed_from)
-                 .OptionalBytes(s.resume_secret_sha256),
+                 .OptionalBytes(s.resume_secret_sha256)
+                 .Text(s.tenant_id)
+                 .OptionalText(s.owner_key_id),
              "sessions: create " + Quote(s.session_id));
 }
 
@@ -329,17 +333,21 @@ StatusOr<std::vector<SessionRecord>> ReadSessions(pg::Connection& c, const Sessi
   static const std::string kByDevice =
       std::string("SELECT ") + kSessionColumns +
       " FROM sessions WHERE device_id = $1 AND created_unix_ms >= $2 AND created_unix_ms < $3 "
+      "AND ($5::TEXT IS NULL OR tenant_id = $5) AND ($6::TEXT IS NULL OR owner_key_id = $6) "
       "ORDER BY created_unix_ms DESC, session_id DESC LIMIT $4";
   static const std::string kAll =
       std::string("SELECT ") + kSessionColumns +
       " FROM sessions WHERE created_unix_ms >= $1 AND created_unix_ms < $2 "
+      "AND ($4::TEXT IS NULL OR tenant_id = $4) AND ($5::TEXT IS NULL OR owner_key_id = $5) "
       "ORDER BY created_unix_ms DESC, session_id DESC LIMIT $3";
   pg::Params params;
   if (filter.device_id) params.Text(*filter.device_id);
   params.Int64(filter.created_from_unix_ms.value_or(std::numeric_limits<int64_t>::min()))
       .Int64(filter.created_to_unix_ms.value_or(std::numeric_limits<int64_t>::max()))
       .OptionalInt64(filter.limit == 0 ? std::nullopt
-                                       : std::optional<int64_t>(ToInt64(filter.limit)));
+                                       : std::optional<int64_t>(ToInt64(filter.limit)))
+      .OptionalText(filter.tenant_id)
+      .OptionalText(filter.owner_key_id);
   PGT_ASSIGN_OR_RETURN(pg::Result r, c.Query(filter.device_id ? kByDevice : kAll, params), context);
   std::vector<SessionRecord> sessions;
   sessions.reserve(static_cast<size_t>(r.rows()));
@@ -565,6 +573,55 @@ StatusOr<std::vector<BuildingSummary>> ReadBuildingSummaries(pg::Connection& c) 
     s.corridor_count = static_cast<size_t>(r.Int64(i, 9));
   }
   return summaries;
+}
+
+// ---------------------------------------------------------------------------
+// API keys
+
+Status InsertApiKey(pg::Connection& c, const ApiKeyRecord& k) {
+  return Run(c,
+             "INSERT INTO api_keys (key_id, tenant_id, role, secret_sha256, label, "
+             "created_unix_ms) VALUES ($1, $2, $3, $4, $5, $6)",
+             pg::Params()
+                 .Text(k.key_id)
+                 .Text(k.tenant_id)
+                 .Text(k.role)
+                 .Bytes(k.secret_sha256)
+                 .Text(k.label)
+                 .Int64(k.created_unix_ms),
+             "api_keys: create " + Quote(k.key_id));
+}
+
+Status RevokeApiKey(pg::Connection& c, std::string_view key_id, int64_t revoked_unix_ms) {
+  const std::string context = "api_keys: revoke " + Quote(key_id);
+  PGT_ASSIGN_OR_RETURN(pg::Result r,
+                       c.Query("UPDATE api_keys SET revoked_unix_ms = COALESCE(revoked_unix_ms, "
+                               "$2) WHERE key_id = $1",
+                               pg::Params().Text(key_id).Int64(revoked_unix_ms)),
+                       context);
+  if (r.affected() == 0) return core::NotFound(context + ": no such key");
+  return Status::Ok();
+}
+
+StatusOr<std::vector<ApiKeyRecord>> ReadApiKeys(pg::Connection& c) {
+  const std::string context = "api_keys: list";
+  PGT_ASSIGN_OR_RETURN(pg::Result r,
+                       c.Query("SELECT key_id, tenant_id, role, secret_sha256, label, "
+                               "created_unix_ms, revoked_unix_ms FROM api_keys "
+                               "ORDER BY tenant_id, created_unix_ms, key_id"),
+                       context);
+  std::vector<ApiKeyRecord> keys;
+  for (int i = 0; i < r.rows(); ++i) {
+    ApiKeyRecord& k = keys.emplace_back();
+    k.key_id = r.Text(i, 0);
+    k.tenant_id = r.Text(i, 1);
+    k.role = r.Text(i, 2);
+    k.secret_sha256 = r.Bytes(i, 3);
+    k.label = r.Text(i, 4);
+    k.created_unix_ms = r.Int64(i, 5);
+    k.revoked_unix_ms = r.OptionalInt64(i, 6);
+  }
+  return keys;
 }
 
 }  // namespace seamnav::storage::pgtables

@@ -44,5 +44,8 @@ core::StatusOr<StoredBuilding> ReadBuilding(pg::Connection& c, std::string_view 
 core::StatusOr<std::vector<StoredBuilding>> ReadBuildings(pg::Connection& c,
                                                           bool include_source_geojson);
 core::StatusOr<std::vector<BuildingSummary>> ReadBuildingSummaries(pg::Connection& c);
+core::Status InsertApiKey(pg::Connection& c, const ApiKeyRecord& key);
+core::Status RevokeApiKey(pg::Connection& c, std::string_view key_id, int64_t revoked_unix_ms);
+core::StatusOr<std::vector<ApiKeyRecord>> ReadApiKeys(pg::Connection& c);
 
 }  // namespace seamnav::storage::pgtables

@@ -732,6 +732,57 @@ TEST_P(StoreTest, SessionCreateAppendLoad) {
   }
 }
 
+TEST_P(StoreTest, ApiKeysAndSessionTenantsRoundTrip) {
+  std::unique_ptr<Store> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  ApiKeyRecord key;
+  key.key_id = "00000000000000a1";
+  key.tenant_id = "acme";
+  key.role = "device";
+  key.secret_sha256 = std::string(32, '\x07');
+  key.label = "phone";
+  ASSERT_OK(store->SaveApiKeySync(key));
+  EXPECT_EQ(store->SaveApiKeySync(key).code(), core::StatusCode::kFailedPrecondition);  // same id
+  ApiKeyRecord bad = key;
+  bad.key_id = "b";
+  bad.role = "root";
+  EXPECT_EQ(store->SaveApiKeySync(bad).code(), core::StatusCode::kInvalidArgument);
+  ASSERT_OK(store->RevokeApiKeySync(key.key_id, 1234));
+  ASSERT_OK(store->RevokeApiKeySync(key.key_id, 9999));  // the first time stays
+  EXPECT_EQ(store->RevokeApiKeySync("nope", 1).code(), core::StatusCode::kNotFound);
+  auto keys = store->LoadApiKeys();
+  ASSERT_TRUE(keys.ok()) << keys.status().ToString();
+  ASSERT_EQ(keys->size(), 1u);
+  EXPECT_EQ((*keys)[0].secret_sha256, key.secret_sha256);
+  EXPECT_EQ((*keys)[0].revoked_unix_ms, 1234);
+  EXPECT_GT((*keys)[0].created_unix_ms, 0);
+
+  SessionRecord a, b;
+  a.session_id = "t-a";
+  a.device_id = "p";
+  a.tenant_id = "acme";
+  a.owner_key_id = key.key_id;
+  b.session_id = "t-b";
+  b.device_id = "p";  // the default tenant, no owner
+  ASSERT_OK(store->CreateSessionSync(a));
+  ASSERT_OK(store->CreateSessionSync(b));
+  auto loaded = store->LoadSession("t-a");
+  ASSERT_TRUE(loaded.ok());
+  EXPECT_EQ(loaded->tenant_id, "acme");
+  EXPECT_EQ(loaded->owner_key_id, key.key_id);
+  EXPECT_EQ(store->LoadSession("t-b")->tenant_id, "default");
+  SessionFilter f;
+  f.tenant_id = "acme";
+  EXPECT_EQ(store->ListSessions(f)->size(), 1u);
+  f.device_id = "p";
+  f.owner_key_id = "someone-else";
+  EXPECT_EQ(store->ListSessions(f)->size(), 0u);
+  f = {};
+  f.tenant_id = "default";
+  ASSERT_EQ(store->ListSessions(f)->size(), 1u);
+  EXPECT_EQ(store->ListSessions(f)->front().session_id, "t-b");
+}
+
 TEST_P(StoreTest, DuplicateSequenceIsRefusedAndChangesNothing) {
   std::unique_ptr<Store> store = OpenStore();
   ASSERT_NE(store, nullptr);
