@@ -44,4 +44,4 @@ HEALTHCHECK --interval=30s --timeout=5s --start-period=20s --retries=3 \
 # can run as PID 1 without an init.
 STOPSIGNAL SIGTERM
 ENTRYPOINT ["seamnav-server"]
-CMD ["--listen", "0.0.0.0:50051", "--db", "/var/lib/seamnav/seamnav.db"]
+CMD ["--listen", "0.0.0.0:50051", "--db", "/var/lib/seamnav/seamnav.db", "--admin-key-file", "/var/lib/seamnav/admin.key"]

@@ -18,7 +18,10 @@ services:
     environment:
       OMP_THREAD_LIMIT: "1"
     # The image's ENTRYPOINT is seamnav-server; these are its flags.
-    command: ["--listen", "0.0.0.0:50051", "--db", "/var/lib/seamnav/seamnav.db"]
+    # The first admin key is made in the volume on first start:
+    #   docker compose exec seamnav cat /var/lib/seamnav/admin.key
+    command: ["--listen", "0.0.0.0:50051", "--db", "/var/lib/seamnav/seamnav.db",
+              "--admin-key-file", "/var/lib/seamnav/admin.key"]
     healthcheck:
       test: ["CMD", "seamnav", "health", "--server", "127.0.0.1:50051"]
       interval: 30s

@@ -34,7 +34,10 @@ spec:
         - name: seamnav
           image: seamnav:latest
           imagePullPolicy: IfNotPresent
-          args: ["--listen", "0.0.0.0:50051", "--db", "/var/lib/seamnav/seamnav.db"]
+          # The first admin key is made on the volume on first start
+          # (kubectl exec ... -- cat /var/lib/seamnav/admin.key).
+          args: ["--listen", "0.0.0.0:50051", "--db", "/var/lib/seamnav/seamnav.db",
+                 "--admin-key-file", "/var/lib/seamnav/admin.key"]
           env:
             - name: OMP_THREAD_LIMIT
               value: "1"
