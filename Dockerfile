@@ -44,4 +44,7 @@ HEALTHCHECK --interval=30s --timeout=5s --start-period=20s --retries=3 \
 # can run as PID 1 without an init.
 STOPSIGNAL SIGTERM
 ENTRYPOINT ["seamnav-server"]
-CMD ["--listen", "0.0.0.0:50051", "--db", "/var/lib/seamnav/seamnav.db", "--admin-key-file", "/var/lib/seamnav/admin.key"]
+# Plaintext on 0.0.0.0 for a TLS-terminating proxy or ingress in front; to
+# serve TLS itself, mount the files and replace --allow-insecure with
+# --tls-cert /certs/tls.crt --tls-key /certs/tls.key.
+CMD ["--listen", "0.0.0.0:50051", "--db", "/var/lib/seamnav/seamnav.db", "--admin-key-file", "/var/lib/seamnav/admin.key", "--allow-insecure"]

@@ -4,6 +4,7 @@
 
 #include <cstdlib>
 #include <fstream>
+#include <iterator>
 #include <memory>
 #include <thread>
 #include <vector>
@@ -114,17 +115,42 @@ std::shared_ptr<grpc::Channel> Connect(const std::string& address, const std::st
   return Connect(address, api_key, grpc::ChannelArguments());
 }
 
+namespace {
+
+std::string ReadFileOrEmpty(const char* path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+// TLS when SEAMNAV_TLS_CA names the server's CA (PEM), with a client
+// certificate (SEAMNAV_TLS_CERT, SEAMNAV_TLS_KEY) for mutual TLS; else
+// plaintext.
+std::shared_ptr<grpc::ChannelCredentials> ChannelCredentialsFromEnvironment() {
+  const char* ca = std::getenv("SEAMNAV_TLS_CA");
+  if (ca == nullptr || *ca == '\0') return grpc::InsecureChannelCredentials();
+  grpc::SslCredentialsOptions ssl;
+  ssl.pem_root_certs = ReadFileOrEmpty(ca);
+  const char* cert = std::getenv("SEAMNAV_TLS_CERT");
+  const char* key = std::getenv("SEAMNAV_TLS_KEY");
+  if (cert != nullptr && *cert != '\0' && key != nullptr && *key != '\0') {
+    ssl.pem_cert_chain = ReadFileOrEmpty(cert);
+    ssl.pem_private_key = ReadFileOrEmpty(key);
+  }
+  return grpc::SslCredentials(ssl);
+}
+
+}  // namespace
+
 std::shared_ptr<grpc::Channel> Connect(const std::string& address, const std::string& api_key,
                                        grpc::ChannelArguments args) {
   args.SetMaxReceiveMessageSize(64 << 20);
   args.SetMaxSendMessageSize(64 << 20);
-  if (api_key.empty()) {
-    return grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args);
-  }
+  const auto credentials = ChannelCredentialsFromEnvironment();
+  if (api_key.empty()) return grpc::CreateCustomChannel(address, credentials, args);
   std::vector<std::unique_ptr<grpc::experimental::ClientInterceptorFactoryInterface>> factories;
   factories.push_back(std::make_unique<ApiKeyInterceptorFactory>(api_key));
-  return grpc::experimental::CreateCustomChannelWithInterceptors(
-      address, grpc::InsecureChannelCredentials(), args, std::move(factories));
+  return grpc::experimental::CreateCustomChannelWithInterceptors(address, credentials, args,
+                                                                 std::move(factories));
 }
 
 std::shared_ptr<grpc::Channel> Connect(const std::string& address) {

@@ -29,7 +29,10 @@ namespace seamnav::client {
 // A channel to a seamnav server. Every call on it carries
 // `authorization: Bearer <api_key>` when api_key is not empty (the one-
 // argument form takes it from the environment: SEAMNAV_API_KEY, or the first
-// line of the file SEAMNAV_API_KEY_FILE names).
+// line of the file SEAMNAV_API_KEY_FILE names). The channel speaks TLS when
+// SEAMNAV_TLS_CA names the server's CA certificate (PEM), presenting
+// SEAMNAV_TLS_CERT and SEAMNAV_TLS_KEY when the server asks for a client
+// certificate; else plaintext.
 std::shared_ptr<grpc::Channel> Connect(const std::string& address, const std::string& api_key);
 // With the caller's channel arguments (e.g. distinct ones for distinct
 // connections).

@@ -344,6 +344,12 @@ int main(int argc, char** argv) {
   app.add_option("--api-key", api_key,
                  "API key for the server commands (default: env SEAMNAV_API_KEY, or the file "
                  "SEAMNAV_API_KEY_FILE names)");
+  std::string tls_ca, tls_cert, tls_key;
+  app.add_option("--tls-ca", tls_ca,
+                 "speak TLS to the server, trusting this PEM CA (env SEAMNAV_TLS_CA)");
+  app.add_option("--tls-cert", tls_cert,
+                 "client certificate for mutual TLS, PEM (env SEAMNAV_TLS_CERT)");
+  app.add_option("--tls-key", tls_key, "its private key, PEM (env SEAMNAV_TLS_KEY)");
 
   seamnav::client::PlotCommandOptions plot_options;
   auto* plot = seamnav::client::AddPlotCommand(app, &plot_options);
@@ -367,8 +373,11 @@ int main(int argc, char** argv) {
   loadgen->add_option("--seed", load.seed, "simulated walk seed")->capture_default_str();
 
   CLI11_PARSE(app, argc, argv);
-  // Every channel the commands open reads it (client::Connect).
+  // Every channel the commands open reads them (client::Connect).
   if (!api_key.empty()) setenv("SEAMNAV_API_KEY", api_key.c_str(), 1);
+  if (!tls_ca.empty()) setenv("SEAMNAV_TLS_CA", tls_ca.c_str(), 1);
+  if (!tls_cert.empty()) setenv("SEAMNAV_TLS_CERT", tls_cert.c_str(), 1);
+  if (!tls_key.empty()) setenv("SEAMNAV_TLS_KEY", tls_key.c_str(), 1);
   namespace c = seamnav::client;
   if (replay->parsed()) {
     return RunReplay(offline, replay_server, format, input, out, start, first_posi, replay_map,

@@ -21,7 +21,10 @@ services:
     # The first admin key is made in the volume on first start:
     #   docker compose exec seamnav cat /var/lib/seamnav/admin.key
     command: ["--listen", "0.0.0.0:50051", "--db", "/var/lib/seamnav/seamnav.db",
-              "--admin-key-file", "/var/lib/seamnav/admin.key"]
+              "--admin-key-file", "/var/lib/seamnav/admin.key",
+              # plaintext: put TLS in front, or mount certificates and use
+              # --tls-cert FILE --tls-key FILE instead
+              "--allow-insecure"]
     healthcheck:
       test: ["CMD", "seamnav", "health", "--server", "127.0.0.1:50051"]
       interval: 30s

@@ -72,6 +72,16 @@ int main(int argc, char** argv) {
   app.add_option("--admin-key-file", options.admin_key_file,
                  "the default tenant's admin key: read from FILE, or made and written there "
                  "(0600) when FILE does not exist (env SEAMNAV_ADMIN_KEY gives the key itself)");
+  app.add_option("--tls-cert", options.tls_cert_file,
+                 "serve TLS with this PEM certificate chain (re-read every --tls-refresh-s)");
+  app.add_option("--tls-key", options.tls_key_file, "the certificate's PEM private key");
+  app.add_option("--tls-client-ca", options.tls_client_ca_file,
+                 "require client certificates signed by this PEM CA (mutual TLS)");
+  app.add_option("--tls-refresh-s", options.tls_refresh_s,
+                 "how often the TLS files are re-read (renewed certificates, no restart)")
+      ->capture_default_str();
+  app.add_flag("--allow-insecure", options.allow_insecure,
+               "allow plaintext on a non-loopback address (e.g. behind a TLS-terminating proxy)");
   CLI11_PARSE(app, argc, argv);
   options.require_api_keys = !no_auth;
   if (const char* key = std::getenv("SEAMNAV_ADMIN_KEY"); key != nullptr && *key != '\0') {
@@ -128,8 +138,8 @@ int main(int argc, char** argv) {
       "  stop with Ctrl-C (SIGTERM drains)\n",
       options.listen_address.c_str(), (*server)->port(),
       seamnav::storage::DescribeStorePath(options.db_path).c_str(),
-      (*server)->ocr_available() ? "on" : "off", metrics.c_str(), key_hint.c_str(),
-      address.c_str(), address.c_str(), address.c_str(), address.c_str());
+      (*server)->ocr_available() ? "on" : "off", metrics.c_str(), key_hint.c_str(), address.c_str(),
+      address.c_str(), address.c_str(), address.c_str());
   std::fflush(stdout);
   while (sem_wait(&g_stop) != 0 && errno == EINTR) {
   }

@@ -4,6 +4,9 @@
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/grpcpp.h>
 #include <grpcpp/health_check_service_interface.h>
+#include <grpcpp/security/server_credentials.h>
+#include <grpcpp/security/tls_certificate_provider.h>
+#include <grpcpp/security/tls_credentials_options.h>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
@@ -11,7 +14,9 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
+#include <utility>
 
 #include "server/metrics.h"
 #include "server/ocr/door_ocr.h"
@@ -20,6 +25,10 @@ extern const unsigned char kDemoCampusGeoJson[];
 extern const std::size_t kDemoCampusGeoJson_size;
 
 namespace seamnav::server {
+
+namespace {
+bool IsLoopback(const std::string& listen_address);
+}  // namespace
 
 core::Status ServerOptions::Validate() const {
   if (listen_address.empty()) return core::InvalidArgument("listen must not be empty");
@@ -30,6 +39,21 @@ core::Status ServerOptions::Validate() const {
   if (shutdown_grace.count() < 0) return core::InvalidArgument("shutdown_grace_ms must be >= 0");
   if (max_message_bytes < (1 << 16) || max_message_bytes > (1 << 30)) {
     return core::InvalidArgument("max_message_bytes must be in [65536, 1073741824]");
+  }
+  if (tls_cert_file.empty() != tls_key_file.empty()) {
+    return core::InvalidArgument("tls_cert and tls_key go together (both or neither)");
+  }
+  if (!tls_client_ca_file.empty() && tls_cert_file.empty()) {
+    return core::InvalidArgument("tls_client_ca needs tls_cert and tls_key");
+  }
+  if (tls_refresh_s < 1 || tls_refresh_s > 86400) {
+    return core::InvalidArgument("tls_refresh_s must be in [1, 86400]");
+  }
+  if (tls_cert_file.empty() && !allow_insecure && !IsLoopback(listen_address)) {
+    return core::InvalidArgument(
+        "listen " + listen_address +
+        " is not a loopback address: serve TLS (--tls-cert, --tls-key) or say --allow-insecure "
+        "(e.g. behind a proxy that terminates TLS)");
   }
   return service.Validate();
 }
@@ -43,11 +67,63 @@ std::string ServerOptions::Describe() const {
     << " idle_timeout_s=" << service.idle_timeout.count()
     << " detached_timeout_s=" << service.detached_timeout.count()
     << " shutdown_grace_ms=" << shutdown_grace.count() << " max_message_bytes=" << max_message_bytes
-    << " metrics_listen=" << metrics_listen << " require_api_keys=" << require_api_keys;
+    << " metrics_listen=" << metrics_listen << " require_api_keys=" << require_api_keys << " tls="
+    << (tls_cert_file.empty()        ? "off"
+        : tls_client_ca_file.empty() ? "on"
+                                     : "mutual");
   return o.str();
 }
 
 namespace {
+
+// 127.0.0.0/8, ::1 or localhost, as HOST:PORT or [HOST]:PORT.
+bool IsLoopback(const std::string& listen_address) {
+  std::string host = listen_address.substr(0, listen_address.rfind(':'));
+  if (host.size() >= 2 && host.front() == '[' && host.back() == ']') {
+    host = host.substr(1, host.size() - 2);
+  }
+  return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
+}
+
+// The file's bytes, or a status naming the option.
+core::StatusOr<std::string> ReadPem(const std::string& path, const char* option) {
+  std::ifstream in(path, std::ios::binary);
+  std::string pem((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (!in.good() && !in.eof()) {
+    return core::InvalidArgument(std::string(option) + ": cannot read " + path);
+  }
+  if (pem.find("-----BEGIN ") == std::string::npos) {
+    return core::InvalidArgument(std::string(option) + ": " + path + " is not a PEM file");
+  }
+  return pem;
+}
+
+// Plaintext, or TLS from files re-read every tls_refresh_s.
+core::StatusOr<std::shared_ptr<grpc::ServerCredentials>> ServerCredentialsFor(
+    const ServerOptions& options) {
+  if (options.tls_cert_file.empty()) return grpc::InsecureServerCredentials();
+  // Checked now: the file watcher only logs what it cannot read.
+  for (auto [path, option] : {std::pair{options.tls_cert_file, "tls_cert"},
+                              {options.tls_key_file, "tls_key"},
+                              {options.tls_client_ca_file, "tls_client_ca"}}) {
+    if (path.empty()) continue;
+    if (auto pem = ReadPem(path, option); !pem.ok()) return pem.status();
+  }
+  auto provider = std::make_shared<grpc::experimental::FileWatcherCertificateProvider>(
+      options.tls_key_file, options.tls_cert_file, options.tls_client_ca_file,
+      static_cast<unsigned int>(options.tls_refresh_s));
+  grpc::experimental::TlsServerCredentialsOptions tls(provider);
+  tls.watch_identity_key_cert_pairs();
+  if (!options.tls_client_ca_file.empty()) {
+    tls.watch_root_certs();
+    tls.set_cert_request_type(GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY);
+  } else {
+    tls.set_cert_request_type(GRPC_SSL_DONT_REQUEST_CLIENT_CERTIFICATE);
+  }
+  auto credentials = grpc::experimental::TlsServerCredentials(tls);
+  if (credentials == nullptr) return core::InvalidArgument("tls: the credentials do not build");
+  return credentials;
+}
 
 // The first admin key (ServerOptions::admin_key, admin_key_file).
 core::Status SetUpAdminKey(const ServerOptions& options, Authenticator& auth) {
@@ -172,7 +248,9 @@ core::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& optio
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
-  builder.AddListeningPort(options.listen_address, grpc::InsecureServerCredentials(), &self->port_);
+  auto credentials = ServerCredentialsFor(options);
+  if (!credentials.ok()) return credentials.status();
+  builder.AddListeningPort(options.listen_address, *credentials, &self->port_);
   // The transport takes up to twice max_message_bytes, so a batch above the
   // limit is refused in its update's problem and the stream goes on (the
   // session layer checks max_message_bytes); only beyond twice the limit

@@ -55,6 +55,17 @@ struct ServerOptions {
   // required and none stored: a new admin key is made and printed once in
   // the log.
   std::string admin_key_file;
+  // TLS: the server's certificate chain and private key (PEM files, both or
+  // neither), re-read every tls_refresh_s so a renewed certificate is used
+  // without a restart. With tls_client_ca_file, clients must present a
+  // certificate signed by it (mutual TLS).
+  std::string tls_cert_file;
+  std::string tls_key_file;
+  std::string tls_client_ca_file;
+  int tls_refresh_s = 60;
+  // Listening on an address other than loopback without TLS is refused
+  // unless this is set (e.g. behind a proxy that terminates TLS).
+  bool allow_insecure = false;
 
   core::Status Validate() const;
   // One line per option, for the start-up log.

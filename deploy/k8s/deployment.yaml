@@ -37,7 +37,9 @@ spec:
           # The first admin key is made on the volume on first start
           # (kubectl exec ... -- cat /var/lib/seamnav/admin.key).
           args: ["--listen", "0.0.0.0:50051", "--db", "/var/lib/seamnav/seamnav.db",
-                 "--admin-key-file", "/var/lib/seamnav/admin.key"]
+                 "--admin-key-file", "/var/lib/seamnav/admin.key",
+                 # TLS at the ingress; or mount a Secret and use --tls-cert/--tls-key
+                 "--allow-insecure"]
           env:
             - name: OMP_THREAD_LIMIT
               value: "1"
