@@ -186,6 +186,21 @@ int MapsImport(const std::string& server, const std::string& file) {
   return 0;
 }
 
+int TracksDelete(const std::string& server, const std::string& session_id) {
+  auto stub = v1::Tracks::NewStub(Connect(server));
+  grpc::ClientContext context;
+  v1::DeleteSessionRequest request;
+  request.set_session_id(session_id);
+  v1::DeleteSessionResponse response;
+  if (auto s = stub->DeleteSession(&context, request, &response); !s.ok()) {
+    return Fail("tracks delete", s);
+  }
+  std::fprintf(stderr, "seamnav tracks delete: session %s: %lld points, batches to %llu\n",
+               session_id.c_str(), static_cast<long long>(response.points()),
+               static_cast<unsigned long long>(response.last_sequence()));
+  return 0;
+}
+
 int KeysCreate(const std::string& server, const std::string& tenant_id, const std::string& role,
                const std::string& label) {
   auto stub = v1::Keys::NewStub(Connect(server));

@@ -30,6 +30,8 @@ int TracksGet(const std::string& server, const std::string& session_id,
               bool smoothed = false);
 int TracksExport(const std::string& server, const std::string& session_id,
                  const std::string& format, const std::string& out, bool smoothed = false);
+// Deletes a stored session (admin keys).
+int TracksDelete(const std::string& server, const std::string& session_id);
 int MapsImport(const std::string& server, const std::string& file);
 int MapsList(const std::string& server);
 int MapsFindDoor(const std::string& server, const std::string& text,

@@ -7,7 +7,7 @@
 //                  [--record FILE] [--out TRACK.csv]
 //   seamnav eval --track TRACK.csv (--ipin LOG | --truth TRUTH.csv | --reference REF.csv) [--json]
 //                (--track and its truth repeated: a set of walks, pooled)
-//   seamnav tracks list|get|export --server HOST:PORT ...
+//   seamnav tracks list|get|export|delete --server HOST:PORT ...
 //   seamnav maps import|list|find-door --server HOST:PORT ...
 //   seamnav plot (--track TRACK.csv | --server HOST:PORT --session ID) -o OUT.svg|OUT.png
 //                [--truth FILE] [--map GEOJSON] [--building ID] [--floor N] [--width PX]
@@ -303,6 +303,11 @@ int main(int argc, char** argv) {
   tracks_export->add_option("--out", export_out, "file to write")->required();
   tracks_export->add_flag("--smoothed", tracks_smoothed, "the smoothed track (as tracks get)");
 
+  auto* tracks_delete =
+      tracks->add_subcommand("delete", "delete a session, its raw batches and track (admin)");
+  add_server(tracks_delete);
+  tracks_delete->add_option("--session", session, "session id")->required();
+
   auto* maps = app.add_subcommand("maps", "indoor maps");
   maps->require_subcommand(1);
   auto* maps_import = maps->add_subcommand("import", "import a GeoJSON map (docs/map-schema.md)");
@@ -409,6 +414,7 @@ int main(int argc, char** argv) {
   if (tracks_export->parsed()) {
     return c::TracksExport(server, session, export_format, export_out, tracks_smoothed);
   }
+  if (tracks_delete->parsed()) return c::TracksDelete(server, session);
   if (maps_import->parsed()) return c::MapsImport(server, map_file);
   if (maps_list->parsed()) return c::MapsList(server);
   if (maps_find->parsed()) {

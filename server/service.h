@@ -65,6 +65,9 @@ class TracksService final : public v1::Tracks::CallbackService {
   grpc::ServerUnaryReactor* ReprocessSession(grpc::CallbackServerContext* context,
                                              const v1::ReprocessRequest* request,
                                              v1::ReprocessResponse* response) override;
+  grpc::ServerUnaryReactor* DeleteSession(grpc::CallbackServerContext* context,
+                                          const v1::DeleteSessionRequest* request,
+                                          v1::DeleteSessionResponse* response) override;
 
  private:
   SessionManager* sessions_;

@@ -189,4 +189,13 @@ grpc::ServerUnaryReactor* TracksService::ReprocessSession(grpc::CallbackServerCo
                   });
 }
 
+grpc::ServerUnaryReactor* TracksService::DeleteSession(grpc::CallbackServerContext* context,
+                                                       const v1::DeleteSessionRequest* request,
+                                                       v1::DeleteSessionResponse* response) {
+  return RunUnary(context, *auth_, sessions_->pool(),
+                  [this, request, response](const Principal& principal) {
+                    return sessions_->Delete(principal, request->session_id(), response);
+                  });
+}
+
 }  // namespace seamnav::server

@@ -423,6 +423,39 @@ core::Status SessionManager::Resume(const Principal& principal, const v1::Resume
   return core::Status::Ok();
 }
 
+core::Status SessionManager::Delete(const Principal& principal, const std::string& session_id,
+                                    v1::DeleteSessionResponse* response) {
+  auto record = LoadVisibleSession(*store_, principal, session_id);
+  if (!record.ok()) return record.status();
+  if (!principal.is_admin()) return core::PermissionDenied("deleting a session takes an admin key");
+  std::shared_ptr<LiveSession> live;
+  {
+    std::lock_guard<std::mutex> lock(sessions_mu_);
+    auto it = sessions_.find(session_id);
+    if (it != sessions_.end()) {
+      live = it->second;
+      sessions_.erase(it);
+    }
+  }
+  if (live) {
+    std::lock_guard<std::mutex> lock(live->mu);
+    live->closed = true;  // nothing more is applied or saved
+    live->engine.reset();
+    if (auto stream = live->stream.lock()) stream->Abort(core::Aborted("session deleted"));
+    live->stream.reset();
+  }
+  // What the session's last stream queued commits before the rows go.
+  if (auto s = store_->Flush(); !s.ok()) return s;
+  auto latest = store_->LoadSession(session_id);
+  if (!latest.ok()) return latest.status();
+  if (auto s = store_->DeleteSessionSync(session_id); !s.ok()) return s;
+  response->set_points(latest->point_count);
+  response->set_last_sequence(static_cast<uint64_t>(latest->last_sequence));
+  ServiceLog()->info("session {} deleted by {}: {} points, {} batches", session_id,
+                     principal.Describe(), latest->point_count, latest->last_sequence);
+  return core::Status::Ok();
+}
+
 void SessionManager::Detach(const std::shared_ptr<LiveSession>& live, const StreamOwner* stream) {
   bool drop = false;
   {

@@ -31,6 +31,7 @@
 #include "core/status.h"
 #include "proto/wire/batch_codec.h"
 #include "seamnav/v1/navigation.pb.h"
+#include "seamnav/v1/tracks.pb.h"
 #include "server/sessions/auth.h"
 #include "server/sessions/executor.h"
 #include "server/sessions/map_catalog.h"
@@ -153,6 +154,11 @@ class SessionManager {
   core::Status Resume(const Principal& principal, const v1::ResumeSession& resume,
                       const std::shared_ptr<StreamOwner>& stream, std::shared_ptr<LiveSession>* out,
                       v1::SessionOpened* reply);
+  // Deletes a stored session (admins of its tenant; NOT_FOUND for one the
+  // principal does not see, PERMISSION_DENIED for other roles): a live one's
+  // stream ends with ABORTED and it leaves memory, then its rows go.
+  core::Status Delete(const Principal& principal, const std::string& session_id,
+                      v1::DeleteSessionResponse* response);
   // The stream is gone: the session stays resumable (or is dropped when it ended).
   void Detach(const std::shared_ptr<LiveSession>& session, const StreamOwner* stream);
 

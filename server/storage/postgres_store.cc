@@ -302,6 +302,19 @@ void PostgresStore::SaveApiKey(ApiKeyRecord key, Callback done) {
   Enqueue(std::move(op));
 }
 
+void PostgresStore::DeleteSession(std::string session_id, Callback done) {
+  Op op;
+  op.done = std::move(done);
+  if (session_id.empty()) {
+    op.precheck = core::InvalidArgument("sessions: delete: session_id is empty");
+  } else {
+    op.apply = [session_id = std::move(session_id)](pg::Connection& c) {
+      return pgtables::DeleteSession(c, session_id);
+    };
+  }
+  Enqueue(std::move(op));
+}
+
 void PostgresStore::RevokeApiKey(std::string key_id, int64_t revoked_unix_ms, Callback done) {
   Op op;
   op.done = std::move(done);

@@ -603,6 +603,16 @@ Status RevokeApiKey(pg::Connection& c, std::string_view key_id, int64_t revoked_
   return Status::Ok();
 }
 
+Status DeleteSession(pg::Connection& c, std::string_view session_id) {
+  const std::string context = "sessions: delete " + Quote(session_id);
+  PGT_ASSIGN_OR_RETURN(
+      pg::Result r,
+      c.Query("DELETE FROM sessions WHERE session_id = $1", pg::Params().Text(session_id)),
+      context);
+  if (r.affected() == 0) return core::NotFound(context + ": no such session");
+  return Status::Ok();
+}
+
 StatusOr<std::vector<ApiKeyRecord>> ReadApiKeys(pg::Connection& c) {
   const std::string context = "api_keys: list";
   PGT_ASSIGN_OR_RETURN(pg::Result r,

@@ -47,5 +47,6 @@ core::StatusOr<std::vector<BuildingSummary>> ReadBuildingSummaries(pg::Connectio
 core::Status InsertApiKey(pg::Connection& c, const ApiKeyRecord& key);
 core::Status RevokeApiKey(pg::Connection& c, std::string_view key_id, int64_t revoked_unix_ms);
 core::StatusOr<std::vector<ApiKeyRecord>> ReadApiKeys(pg::Connection& c);
+core::Status DeleteSession(pg::Connection& c, std::string_view session_id);
 
 }  // namespace seamnav::storage::pgtables

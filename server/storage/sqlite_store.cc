@@ -270,6 +270,19 @@ void SqliteStore::SaveApiKey(ApiKeyRecord key, Callback done) {
   Enqueue(std::move(op));
 }
 
+void SqliteStore::DeleteSession(std::string session_id, Callback done) {
+  Op op;
+  op.done = std::move(done);
+  if (session_id.empty()) {
+    op.precheck = core::InvalidArgument("sessions: delete: session_id is empty");
+  } else {
+    op.apply = [session_id = std::move(session_id)](Database& db) {
+      return tables::DeleteSession(db, session_id);
+    };
+  }
+  Enqueue(std::move(op));
+}
+
 void SqliteStore::RevokeApiKey(std::string key_id, int64_t revoked_unix_ms, Callback done) {
   Op op;
   op.done = std::move(done);

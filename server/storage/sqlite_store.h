@@ -51,6 +51,7 @@ class SqliteStore final : public Store {
                     Callback done) override;
   void SaveApiKey(ApiKeyRecord key, Callback done) override;
   void RevokeApiKey(std::string key_id, int64_t revoked_unix_ms, Callback done) override;
+  void DeleteSession(std::string session_id, Callback done) override;
 
   core::Status Flush() override;
   StoreStats stats() const override;

@@ -112,6 +112,10 @@ Status Store::SaveApiKeySync(ApiKeyRecord key) {
   return Wait([&](Callback done) { SaveApiKey(std::move(key), std::move(done)); });
 }
 
+Status Store::DeleteSessionSync(std::string session_id) {
+  return Wait([&](Callback done) { DeleteSession(std::move(session_id), std::move(done)); });
+}
+
 Status Store::RevokeApiKeySync(std::string key_id, int64_t revoked_unix_ms) {
   return Wait(
       [&](Callback done) { RevokeApiKey(std::move(key_id), revoked_unix_ms, std::move(done)); });

@@ -211,6 +211,10 @@ class Store {
   virtual void SaveApiKey(ApiKeyRecord key, Callback done) = 0;
   // Sets revoked_unix_ms unless already set; NOT_FOUND for an unknown key.
   virtual void RevokeApiKey(std::string key_id, int64_t revoked_unix_ms, Callback done) = 0;
+  // Deletes the session with its raw batches and track points (sessions
+  // reprocessed from it keep their own rows, reprocessed_from cleared).
+  // NOT_FOUND for an unknown session.
+  virtual void DeleteSession(std::string session_id, Callback done) = 0;
 
   // Synchronous forms: queue, then wait for the callback's status. For
   // tests and tools; not from a write callback (FAILED_PRECONDITION there).
@@ -223,6 +227,7 @@ class Store {
   core::Status SaveBuildingSync(core::map::Building building, std::string source_geojson);
   core::Status SaveApiKeySync(ApiKeyRecord key);
   core::Status RevokeApiKeySync(std::string key_id, int64_t revoked_unix_ms);
+  core::Status DeleteSessionSync(std::string session_id);
 
   // Waits until every write queued before the call has committed (or failed)
   // and its callback returned. FAILED_PRECONDITION from a write callback.

@@ -784,6 +784,16 @@ Status RevokeApiKey(Database& db, std::string_view key_id, int64_t revoked_unix_
   return Status::Ok();
 }
 
+Status DeleteSession(Database& db, std::string_view session_id) {
+  const std::string context = "sessions: delete " + Quote(session_id);
+  STORAGE_ASSIGN_OR_RETURN(Statement * stmt,
+                           db.Cached("DELETE FROM sessions WHERE session_id = ?1"), context);
+  stmt->BindText(1, session_id);
+  STORAGE_RETURN_IF_ERROR(Run(stmt), context);
+  if (db.Changes() == 0) return core::NotFound(context + ": no such session");
+  return Status::Ok();
+}
+
 StatusOr<std::vector<ApiKeyRecord>> ReadApiKeys(Database& db) {
   const std::string context = "api_keys: list";
   STORAGE_ASSIGN_OR_RETURN(

@@ -96,6 +96,8 @@ core::StatusOr<std::vector<BuildingSummary>> ReadBuildingSummaries(Database& db)
 core::Status ValidateApiKey(const ApiKeyRecord& key);
 core::Status InsertApiKey(Database& db, const ApiKeyRecord& key);
 core::Status RevokeApiKey(Database& db, std::string_view key_id, int64_t revoked_unix_ms);
+// Deletes the session (its batches and points by cascade); NOT_FOUND if absent.
+core::Status DeleteSession(Database& db, std::string_view session_id);
 core::StatusOr<std::vector<ApiKeyRecord>> ReadApiKeys(Database& db);
 
 // Point lists as BLOBs: little-endian float64 (east_m, north_m) pairs.

@@ -267,6 +267,35 @@ TEST_F(Auth, AResumeNeedsTheOwnersKeyAsWellAsTheSecret) {
   EXPECT_TRUE((*resumed)->Close().ok());
 }
 
+TEST_F(Auth, OnlyTheTenantsAdminDeletesASessionAndItsLiveStreamEnds) {
+  auto del = [&](const std::string& who) {
+    auto stub = v1::Tracks::NewStub(Channel(who));
+    grpc::ClientContext context;
+    v1::DeleteSessionRequest request;
+    request.set_session_id(session_);
+    v1::DeleteSessionResponse response;
+    const grpc::Status s = stub->DeleteSession(&context, request, &response);
+    return std::pair{s, response};
+  };
+  for (const auto& [who, code] :
+       std::vector<std::pair<std::string, StatusCode>>{{"device", StatusCode::PERMISSION_DENIED},
+                                                       {"viewer", StatusCode::PERMISSION_DENIED},
+                                                       {"device2", StatusCode::NOT_FOUND},
+                                                       {"other_admin", StatusCode::NOT_FOUND},
+                                                       {"none", StatusCode::UNAUTHENTICATED}}) {
+    EXPECT_EQ(del(who).first.error_code(), code) << who;
+  }
+  const auto [status, response] = del("admin");
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  EXPECT_EQ(response.last_sequence(), 3u);
+  EXPECT_GT(response.points(), 0);
+  EXPECT_EQ(del("admin").first.error_code(), StatusCode::NOT_FOUND);  // gone
+  // The owner's stream was ended; the session cannot be resumed.
+  EXPECT_FALSE(owner_->Send(testing::StillSecond(4, 4'000'000'000)).ok() && owner_->Close().ok());
+  auto resumed = client::SessionStream::Resume(Channel("device"), session_, secret_);
+  EXPECT_FALSE(resumed.ok());
+}
+
 TEST_F(Auth, ListingShowsEachCallerItsOwnSessionsOnly) {
   auto count = [&](const std::string& who) {
     auto stub = v1::Tracks::NewStub(Channel(who));

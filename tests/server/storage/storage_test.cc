@@ -783,6 +783,35 @@ TEST_P(StoreTest, ApiKeysAndSessionTenantsRoundTrip) {
   EXPECT_EQ(store->ListSessions(f)->front().session_id, "t-b");
 }
 
+TEST_P(StoreTest, DeleteSessionRemovesItsBatchesAndPointsOnly) {
+  std::unique_ptr<Store> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  for (const char* id : {"del-a", "del-b"}) {
+    SessionRecord s;
+    s.session_id = id;
+    s.device_id = "p";
+    ASSERT_OK(store->CreateSessionSync(s));
+    TrackPointRow p;
+    p.t_ns = 5;
+    ASSERT_OK(store->AppendBatchSync(id, 1, "raw", {p}, 1, 5));
+  }
+  SessionRecord copy;
+  copy.session_id = "del-copy";
+  copy.device_id = "p";
+  copy.reprocessed_from = "del-a";
+  ASSERT_OK(store->CreateSessionSync(copy));
+  ASSERT_OK(store->DeleteSessionSync("del-a"));
+  EXPECT_EQ(store->LoadSession("del-a").status().code(), core::StatusCode::kNotFound);
+  EXPECT_EQ(store->LoadTrack("del-a", std::nullopt, std::nullopt).status().code(),
+            core::StatusCode::kNotFound);
+  EXPECT_EQ(store->DeleteSessionSync("del-a").code(), core::StatusCode::kNotFound);
+  EXPECT_EQ(store->LoadTrack("del-b", std::nullopt, std::nullopt)->size(), 1u);
+  EXPECT_EQ(store->LoadBatches("del-b", 0, 0)->size(), 1u);
+  auto kept = store->LoadSession("del-copy");
+  ASSERT_TRUE(kept.ok());
+  EXPECT_FALSE(kept->reprocessed_from.has_value());
+}
+
 TEST_P(StoreTest, DuplicateSequenceIsRefusedAndChangesNothing) {
   std::unique_ptr<Store> store = OpenStore();
   ASSERT_NE(store, nullptr);
