@@ -45,6 +45,12 @@ bool ParseInt(std::string_view s, int64_t* out) {
   return r.ec == std::errc() && r.ptr == s.data() + s.size();
 }
 
+// A record's Unix milliseconds: non-negative and at most 9e12 (year 2255), so
+// that t_ms * 1e6 fits in int64 nanoseconds.
+bool ParseUnixMs(std::string_view s, int64_t* out) {
+  return ParseInt(s, out) && *out >= 0 && *out <= int64_t{9'000'000'000'000};
+}
+
 // "#\tkey:value\tkey:value..." header lines.
 void ParseHeaderLine(std::string_view line, IlcHeader* h) {
   std::string_view f[kMaxFields];
@@ -80,7 +86,7 @@ core::StatusOr<bool> ParseRecord(std::string_view line, IlcLog* log) {
       return core::InvalidArgument("TYPE_WIFI needs ssid, bssid, rssi, frequency, last_seen; got " +
                                    std::to_string(n - 2) + " fields");
     }
-    if (!ParseInt(f[0], &t_ms) || !ParseInt(Trim(f[6]), &seen_ms)) {
+    if (!ParseUnixMs(f[0], &t_ms) || !ParseUnixMs(f[6], &seen_ms)) {
       return core::InvalidArgument("TYPE_WIFI: time or last_seen is not Unix milliseconds");
     }
     if (!ParseDouble(Trim(f[4]), &rssi) || !ParseDouble(Trim(f[5]), &freq)) {
@@ -116,7 +122,7 @@ core::StatusOr<bool> ParseRecord(std::string_view line, IlcLog* log) {
   if (kind == Kind::kOther) return false;
 
   int64_t t_ms = 0;
-  if (!ParseInt(f[0], &t_ms) || t_ms < 0 || t_ms > int64_t{9'000'000'000'000}) {
+  if (!ParseUnixMs(f[0], &t_ms)) {
     return core::InvalidArgument(std::string(type) + ": time '" + std::string(f[0]) +
                                  "' is not a Unix time in milliseconds");
   }

@@ -129,6 +129,25 @@ TEST(IlcLog, MalformedLinesNameTheirLineNumber) {
   EXPECT_EQ(logs::ReadIlcLog("/nonexistent/ilc.txt").status().code(), core::StatusCode::kNotFound);
 }
 
+// Wi-Fi times are Unix milliseconds in the same range as every other record's
+// (found by fuzz/ilc_log: 15574559495000 ms overflowed the nanoseconds).
+TEST(IlcLog, WifiTimesOutsideTheUnixRangeAreMalformed) {
+  for (const char* line :
+       {"15574559495000\tTYPE_WIFI\tssid\t1e:74:9c:a7:b2:e4\t-61\t5805\t1574559495000\n",
+        "1574559495500\tTYPE_WIFI\tssid\t1e:74:9c:a7:b2:e4\t-61\t5805\t-9223372036854\n",
+        "-1\tTYPE_WIFI\tssid\t1e:74:9c:a7:b2:e4\t-61\t5805\t1574559495000\n"}) {
+    auto log = logs::ParseIlcLog(line);
+    ASSERT_FALSE(log.ok()) << line;
+    EXPECT_NE(log.status().message().find("TYPE_WIFI: time or last_seen"), std::string::npos)
+        << log.status().message();
+  }
+  auto ok = logs::ParseIlcLog(
+      "9000000000000\tTYPE_WIFI\tssid\t1e:74:9c:a7:b2:e4\t-61\t5805\t9000000000000\n");
+  ASSERT_TRUE(ok.ok()) << ok.status().message();
+  ASSERT_EQ(ok->wifi.size(), 1u);
+  EXPECT_EQ(ok->wifi[0].t_ns, 9'000'000'000'000'000'000);
+}
+
 // --- The recordings.
 
 // RMS disagreement of the calibrated horizontal magnitude at revisited places
