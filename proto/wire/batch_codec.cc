@@ -573,12 +573,12 @@ core::Status BatchDecoder::Decode(const v1::SensorBatch& b, DecodedBatch* out) {
     g.lat_deg = f.lat_deg();
     g.lon_deg = f.lon_deg();
     std::string problem;
-    if (f.valid()) {
-      if (!std::isfinite(g.lat_deg) || std::abs(g.lat_deg) > 90) {
-        problem = "lat_deg " + core::FormatNumber(g.lat_deg) + " outside [-90, 90]";
-      } else if (!std::isfinite(g.lon_deg) || std::abs(g.lon_deg) > 180) {
-        problem = "lon_deg " + core::FormatNumber(g.lon_deg) + " outside [-180, 180]";
-      }
+    // An invalid fix's position is passed on as sent (the receiver's last
+    // one, or zeros), but never a NaN or an infinity.
+    if (!std::isfinite(g.lat_deg) || (f.valid() && std::abs(g.lat_deg) > 90)) {
+      problem = "lat_deg " + core::FormatNumber(g.lat_deg) + " outside [-90, 90]";
+    } else if (!std::isfinite(g.lon_deg) || (f.valid() && std::abs(g.lon_deg) > 180)) {
+      problem = "lon_deg " + core::FormatNumber(g.lon_deg) + " outside [-180, 180]";
     }
     if (problem.empty() && f.has_alt_m()) {
       if (!std::isfinite(f.alt_m()) || std::abs(f.alt_m()) > 1e5) {

@@ -646,6 +646,28 @@ TEST(BatchCodecRoundTrip, GnssFixImpossibleLatitudeInTheMiddleIsDroppedAlone) {
   EXPECT_EQ(TimesOf(Of<core::GnssFix>(d)), TimesWithout(3));
 }
 
+// Found by fuzz/batch_decoder: an invalid fix with a NaN longitude reached
+// the decoded samples; non-finite values are dropped whatever the fix says.
+TEST(BatchCodecRoundTrip, InvalidGnssFixWithNaNPositionIsDropped) {
+  v1::SensorBatch batch;
+  batch.set_sequence(1);
+  batch.set_t0_ns(1'000'000'000);
+  for (const double lon : {std::numeric_limits<double>::quiet_NaN(), 200.0}) {
+    auto* f = batch.add_gnss();
+    f->set_t_ns(1'500'000'000);
+    f->set_valid(false);
+    f->set_lat_deg(49.46);
+    f->set_lon_deg(lon);
+  }
+  const DecodedBatch d = DecodeOk(batch);
+  ExpectOneDropStartingWith(d, "gnss[0]: lon_deg ");
+  // Out of range but finite: an invalid fix's position is not checked.
+  const auto got = Of<core::GnssFix>(d);
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_FALSE(got[0].valid);
+  EXPECT_EQ(got[0].lon_deg, 200.0);
+}
+
 // ------------------------------------------------------------ hand-built batches
 
 // The wire is not only written by BatchBuilder: a batch whose series start
