@@ -4,7 +4,7 @@ BUILD_DIR ?= build
 SEAMNAV_LISTEN ?= 127.0.0.1:50051
 export BUILD_DIR
 
-.PHONY: run test build bench asan format clean demo mutants
+.PHONY: run test build bench asan fuzz format clean demo mutants
 
 build:
 	scripts/bootstrap
@@ -43,8 +43,14 @@ asan:
 	BUILD_DIR=build-asan BUILD_TYPE=Debug SEAMNAV_CMAKE_ARGS="-DSEAMNAV_SANITIZE=ON -DSEAMNAV_BUILD_BENCH=OFF" scripts/bootstrap
 	ctest --test-dir build-asan --output-on-failure -j 2
 
+# The libFuzzer targets (fuzz/, clang 14 in build-fuzz), each for FUZZ_SECONDS
+# (default 60) from the seed corpus; crashes in build-fuzz/crashes/<target>/.
+# FUZZ_ARGS passes target names or options (scripts/fuzz says which).
+fuzz:
+	scripts/fuzz $(FUZZ_ARGS)
+
 format:
 	git ls-files '*.h' '*.cc' | xargs clang-format -i
 
 clean:
-	rm -rf $(BUILD_DIR) build-asan
+	rm -rf $(BUILD_DIR) build-asan build-fuzz
