@@ -200,6 +200,11 @@ core::StatusOr<bool> IpinReader::ParseLine(std::string_view line, LogRecord* out
       return core::InvalidArgument("GNSS latitude/longitude out of range: " + std::string(f[3]) +
                                    ", " + std::string(f[4]));
     }
+    // The counts become int: a value outside int's range would not convert.
+    if (!(in_view >= 0 && in_view <= 1000 && in_use >= 0 && in_use <= 1000)) {
+      return core::InvalidArgument("GNSS satellite counts out of [0, 1000]: " + std::string(f[9]) +
+                                   ", " + std::string(f[10]));
+    }
     if (utc <= last_fix_utc_s_) {
       ++stats_.gnss_duplicates;
       return false;
@@ -239,6 +244,11 @@ core::StatusOr<bool> IpinReader::ParseLine(std::string_view line, LogRecord* out
     SEAMNAV_TRY(num(4, "Longitude", &lon));
     SEAMNAV_TRY(num(5, "Floor", &floor));
     if (n > 6 && !f[6].empty()) SEAMNAV_TRY(num(6, "Building", &building));
+    // Both become int: a value outside int's range would not convert.
+    if (std::abs(floor) > 1000 || std::abs(building) > 1e9) {
+      return core::InvalidArgument("POSI floor/building out of range: " + std::string(f[5]) + ", " +
+                                   std::string(n > 6 ? f[6] : ""));
+    }
     *out = TruthPoint{static_cast<int64_t>(std::llround(app * 1e9)), lat, lon,
                       static_cast<int>(floor), static_cast<int>(building)};
     return true;

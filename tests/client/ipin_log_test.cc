@@ -112,6 +112,17 @@ TEST(IpinLog, PosiAndGnssFieldsComeFromTheirOwnColumns) {
   EXPECT_EQ(std::get<TruthPoint>(rec).floor, 3);
   EXPECT_EQ(std::get<TruthPoint>(rec).building, 0);
 
+  // Found by fuzz/ipin_log: a POSI floor or building, or a GNSS satellite
+  // count, beyond int's range was converted anyway (undefined behaviour); now
+  // a malformed line.
+  for (const char* line :
+       {"POSI;61.4235;1;49.46;11;110964442580;0", "POSI;61.4235;1;49.46;11.11;0;1e10",
+        "POSI;61.4235;1;49.46;11.11;-1001;0",
+        "GNSS;0.97;1686729678.0;49.46;11.11;346.0;79.5;9.0;0.1;22319442580;0",
+        "GNSS;0.97;1686729679.0;49.46;11.11;346.0;79.5;9.0;0.1;22;-1"}) {
+    EXPECT_EQ(reader->ParseLine(line, &rec).status().code(), core::StatusCode::kInvalidArgument)
+        << line;
+  }
   ok = reader->ParseLine("GNSS;2.75;1686729700.5;-33.5;151.25;12.5;271.5;4.5;1.25;30;11", &rec);
   ASSERT_TRUE(ok.ok() && *ok);
   const auto& fix = std::get<core::GnssFix>(rec);
