@@ -13,6 +13,7 @@
 #include "seamnav/v1/maps.grpc.pb.h"
 #include "seamnav/v1/navigation.grpc.pb.h"
 #include "seamnav/v1/tracks.grpc.pb.h"
+#include "tests/util/batches.h"
 #include "tests/util/server_process.h"
 #include "tests/util/test_data.h"
 
@@ -22,29 +23,7 @@ namespace {
 using testing::ServerProcess;
 using testing::TempDir;
 
-// A second of 50 Hz accelerometer from start_ns.
-v1::SensorBatch Second(uint64_t seq, int64_t start_ns) {
-  v1::SensorBatch b;
-  b.set_sequence(seq);
-  b.set_t0_ns(start_ns);
-  auto* a = b.mutable_accel_mps2();
-  for (int i = 0; i < 50; ++i) {
-    a->add_dt_ns(i == 0 ? 0 : 20'000'000);
-    a->add_x(0.1f);
-    a->add_y(0.2f);
-    a->add_z(9.8f);
-  }
-  return b;
-}
-
-v1::OpenSession OpenWithStart(const std::string& device) {
-  v1::OpenSession open;
-  open.set_device_id(device);
-  open.mutable_start()->set_lat_deg(51.75);
-  open.mutable_start()->set_lon_deg(-1.25);
-  open.mutable_start()->set_heading_deg(0);
-  return open;
-}
+using testing::OpenWithStart;
 
 // A stored session with some points; returns its id.
 std::string WalkAFewSeconds(const std::shared_ptr<grpc::Channel>& channel, int seconds) {
@@ -53,7 +32,9 @@ std::string WalkAFewSeconds(const std::shared_ptr<grpc::Channel>& channel, int s
   if (!stream.ok()) return "";
   for (int s = 0; s < seconds; ++s) {
     EXPECT_TRUE(
-        (*stream)->Send(Second(static_cast<uint64_t>(s + 1), (s + 1) * 1'000'000'000LL)).ok());
+        (*stream)
+            ->Send(testing::StillSecond(static_cast<uint64_t>(s + 1), (s + 1) * 1'000'000'000LL))
+            .ok());
   }
   EXPECT_TRUE((*stream)->Close().ok());
   return (*stream)->session_id();
@@ -162,13 +143,13 @@ TEST_F(Hostile, ABatchOverTheMessageLimitIsRefusedAndTheStreamGoesOn) {
   ASSERT_TRUE(stream.ok()) << stream.status().ToString();
   std::vector<v1::BatchUpdate> updates;
   (*stream)->set_on_update([&](const v1::BatchUpdate& u) { updates.push_back(u); });
-  ASSERT_TRUE((*stream)->Send(Second(1, 1'000'000'000)).ok());
-  v1::SensorBatch big = Second(2, 2'000'000'000);
+  ASSERT_TRUE((*stream)->Send(testing::StillSecond(1, 1'000'000'000)).ok());
+  v1::SensorBatch big = testing::StillSecond(2, 2'000'000'000);
   auto* door = big.add_doors();
   door->set_t_ns(2'000'000'000);
   door->set_text(std::string(100'000, 'x'));  // ~100 KB: over 64 KiB, under twice that
   ASSERT_TRUE((*stream)->Send(big).ok());
-  ASSERT_TRUE((*stream)->Send(Second(2, 2'000'000'000)).ok());
+  ASSERT_TRUE((*stream)->Send(testing::StillSecond(2, 2'000'000'000)).ok());
   ASSERT_TRUE((*stream)->Close().ok());
   ASSERT_EQ(updates.size(), 3u);
   EXPECT_FALSE(updates[0].has_problem());
@@ -205,9 +186,9 @@ TEST_F(Hostile, AJumpFarAheadInTimeIsRefusedNotWalkedSecondBySecond) {
   ASSERT_TRUE(stream.ok());
   std::vector<v1::BatchUpdate> updates;
   (*stream)->set_on_update([&](const v1::BatchUpdate& u) { updates.push_back(u); });
-  ASSERT_TRUE((*stream)->Send(Second(1, 1'000'000'000)).ok());
-  ASSERT_TRUE((*stream)->Send(Second(2, 1'000'001'000'000'000)).ok());  // +1e6 s
-  ASSERT_TRUE((*stream)->Send(Second(2, 2'000'000'000)).ok());
+  ASSERT_TRUE((*stream)->Send(testing::StillSecond(1, 1'000'000'000)).ok());
+  ASSERT_TRUE((*stream)->Send(testing::StillSecond(2, 1'000'001'000'000'000)).ok());  // +1e6 s
+  ASSERT_TRUE((*stream)->Send(testing::StillSecond(2, 2'000'000'000)).ok());
   ASSERT_TRUE((*stream)->Close().ok());
   ASSERT_EQ(updates.size(), 3u);
   ASSERT_TRUE(updates[1].has_problem());
@@ -282,7 +263,7 @@ TEST_F(Hostile, KnowingASessionIdIsNotEnoughToTakeTheSessionOver) {
   Start();
   auto owner = client::SessionStream::Open(channel_, OpenWithStart("phone-owner"));
   ASSERT_TRUE(owner.ok());
-  ASSERT_TRUE((*owner)->Send(Second(1, 1'000'000'000)).ok());
+  ASSERT_TRUE((*owner)->Send(testing::StillSecond(1, 1'000'000'000)).ok());
   EXPECT_EQ((*owner)->resume_secret().size(), 64u);
   for (const std::string& guess : {std::string(), std::string(64, 'a')}) {
     auto stub = v1::Navigation::NewStub(client::Connect(server_.address()));
@@ -302,7 +283,8 @@ TEST_F(Hostile, KnowingASessionIdIsNotEnoughToTakeTheSessionOver) {
   std::vector<v1::BatchUpdate> updates;
   (*owner)->set_on_update([&](const v1::BatchUpdate& u) { updates.push_back(u); });
   for (uint64_t seq = 2; seq <= 4; ++seq) {
-    ASSERT_TRUE((*owner)->Send(Second(seq, static_cast<int64_t>(seq) * 1'000'000'000)).ok());
+    ASSERT_TRUE(
+        (*owner)->Send(testing::StillSecond(seq, static_cast<int64_t>(seq) * 1'000'000'000)).ok());
   }
   ASSERT_TRUE((*owner)->Close().ok());
   EXPECT_EQ((*owner)->reconnects(), 0);

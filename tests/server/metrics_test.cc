@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "client/client.h"
+#include "tests/util/batches.h"
 #include "tests/util/server_process.h"
 #include "tests/util/test_data.h"
 
@@ -60,17 +61,8 @@ TEST(Metrics, CountersFollowTheWalk) {
   auto stream = client::SessionStream::Open(client::Connect(server.address()), open);
   ASSERT_TRUE(stream.ok());
   for (uint64_t seq = 1; seq <= 5; ++seq) {
-    v1::SensorBatch b;
-    b.set_sequence(seq);
-    b.set_t0_ns(static_cast<int64_t>(seq) * 1'000'000'000);
-    auto* a = b.mutable_accel_mps2();
-    for (int i = 0; i < 50; ++i) {
-      a->add_dt_ns(i == 0 ? 0 : 20'000'000);
-      a->add_x(0.1f);
-      a->add_y(0.2f);
-      a->add_z(9.8f);
-    }
-    ASSERT_TRUE((*stream)->Send(b).ok());
+    ASSERT_TRUE(
+        (*stream)->Send(testing::StillSecond(seq, static_cast<int64_t>(seq) * 1'000'000'000)).ok());
   }
   v1::SensorBatch again;
   again.set_sequence(5);

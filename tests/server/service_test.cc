@@ -15,6 +15,7 @@
 #include "client/replay.h"
 #include "client/sim_batches.h"
 #include "session/session_engine.h"
+#include "tests/util/batches.h"
 #include "tests/util/server_process.h"
 #include "tests/util/test_data.h"
 #include "tests/util/track_points.h"
@@ -388,19 +389,7 @@ TEST_F(Service, BadBatchesAreAnsweredAndTheStreamGoesOn) {
   std::vector<v1::BatchUpdate> updates;
   (*stream)->set_on_update([&](const v1::BatchUpdate& u) { updates.push_back(u); });
   const int64_t t0 = 5'000'000'000;
-  auto good = [&](uint64_t seq, int64_t start_ns) {
-    v1::SensorBatch b;
-    b.set_sequence(seq);
-    b.set_t0_ns(start_ns);
-    auto* a = b.mutable_accel_mps2();
-    for (int i = 0; i < 50; ++i) {
-      a->add_dt_ns(i == 0 ? 0 : 20'000'000);
-      a->add_x(0.1f);
-      a->add_y(0.2f);
-      a->add_z(9.8f);
-    }
-    return b;
-  };
+  const auto good = testing::StillSecond;
   // 1: NaN and impossible samples, a malformed NMEA sentence: dropped, counted.
   v1::SensorBatch b1 = good(1, t0);
   b1.mutable_accel_mps2()->set_x(3, std::nanf(""));
