@@ -164,10 +164,10 @@ int TracksExport(const std::string& server, const std::string& session_id,
   return 0;
 }
 
-int MapsImport(const std::string& server, const std::string& file) {
-  std::ifstream in(file, std::ios::binary);
+int MapsImport(const std::string& server, const MapImport& import) {
+  std::ifstream in(import.file, std::ios::binary);
   if (!in) {
-    std::fprintf(stderr, "seamnav maps import: cannot read %s\n", file.c_str());
+    std::fprintf(stderr, "seamnav maps import: cannot read %s\n", import.file.c_str());
     return 1;
   }
   std::stringstream text;
@@ -176,13 +176,20 @@ int MapsImport(const std::string& server, const std::string& file) {
   grpc::ClientContext context;
   v1::ImportMapRequest request;
   request.set_geojson(text.str());
+  if (import.floor_plan) {
+    request.set_format(v1::MAP_FORMAT_FLOOR_PLAN_GEOJSON);
+    request.set_building_id(import.building_id);
+    request.set_level(import.level);
+    request.set_building_name(import.building_name);
+    request.set_level_name(import.level_name);
+  }
   v1::ImportMapResponse response;
   if (auto s = stub->ImportMap(&context, request, &response); !s.ok()) {
     return Fail("maps import", s);
   }
   for (const auto& id : response.building_ids()) std::printf("imported building %s\n", id.c_str());
-  std::printf("%d levels, %d rooms, %d doors\n", response.levels(), response.rooms(),
-              response.doors());
+  std::printf("%d levels, %d rooms, %d doors, %d floor plans\n", response.levels(),
+              response.rooms(), response.doors(), response.floor_plans());
   return 0;
 }
 
@@ -260,9 +267,11 @@ int MapsList(const std::string& server) {
   for (const auto& b : response.buildings()) {
     std::string levels;
     for (int l : b.levels()) levels += (levels.empty() ? "" : ",") + std::to_string(l);
-    std::printf("%-16s %-24s origin %.6f,%.6f  levels %s  rooms %d  doors %d\n",
+    std::string plans;
+    for (int l : b.floor_plan_levels()) plans += (plans.empty() ? "" : ",") + std::to_string(l);
+    std::printf("%-16s %-24s origin %.6f,%.6f  levels %s  rooms %d  doors %d  floor plans on levels %s\n",
                 b.building_id().c_str(), b.name().c_str(), b.origin_lat_deg(), b.origin_lon_deg(),
-                levels.c_str(), b.rooms(), b.doors());
+                levels.c_str(), b.rooms(), b.doors(), plans.empty() ? "-" : plans.c_str());
   }
   return 0;
 }

@@ -32,7 +32,17 @@ int TracksExport(const std::string& server, const std::string& session_id,
                  const std::string& format, const std::string& out, bool smoothed = false);
 // Deletes a stored session (admin keys).
 int TracksDelete(const std::string& server, const std::string& session_id);
-int MapsImport(const std::string& server, const std::string& file);
+// What `seamnav maps import` sends: a seamnav.map/1 document, or a plain
+// GeoJSON floor plan of one level of a building.
+struct MapImport {
+  std::string file;
+  bool floor_plan = false;
+  std::string building_id;
+  int level = 0;
+  std::string building_name;
+  std::string level_name;
+};
+int MapsImport(const std::string& server, const MapImport& import);
 int MapsList(const std::string& server);
 int MapsFindDoor(const std::string& server, const std::string& text,
                  std::optional<std::string> building_id, std::optional<int> floor);

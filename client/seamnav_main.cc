@@ -114,7 +114,9 @@ int RunReplay(bool offline, const std::string& server, const std::string& format
                    "get --smoothed)\n");
       return 2;
     }
-    if (!map_file.empty()) {
+    if (!map_file.empty() && floor_info.empty()) {
+      // (With --format ilc and --floor-info, --map only places the waypoints
+      // on the earth; the server matches the walk to its own imported plan.)
       std::fprintf(stderr, "seamnav replay: --map is for --offline (the server has its maps)\n");
       return 2;
     }
@@ -181,7 +183,9 @@ int main(int argc, char** argv) {
   std::string replay_map, replay_building;
   replay->add_option("--map", replay_map,
                      "indoor map GeoJSON for door observations (--offline; e.g. "
-                     "maps/demo_campus.geojson)");
+                     "maps/demo_campus.geojson); with --format ilc the floor's plan (with "
+                     "--server only to place the waypoints: the server matches the walk to the "
+                     "plan it imported)");
   replay->add_option("--building", replay_building, "building id hint for door lookup");
   std::string replay_floor_info;
   bool no_map_matching = false;
@@ -310,12 +314,30 @@ int main(int argc, char** argv) {
 
   auto* maps = app.add_subcommand("maps", "indoor maps");
   maps->require_subcommand(1);
-  auto* maps_import = maps->add_subcommand("import", "import a GeoJSON map (docs/map-schema.md)");
-  std::string map_file;
+  auto* maps_import = maps->add_subcommand(
+      "import",
+      "import a map: a seamnav.map/1 document (docs/map-schema.md), or a level's plain GeoJSON "
+      "floor plan (--format floor-plan, e.g. an ILC 2020 geojson_map.json) for map matching");
+  seamnav::client::MapImport map_import;
+  std::string map_format = "seamnav";
   add_server(maps_import);
-  maps_import->add_option("--file", map_file, "the GeoJSON file")
+  maps_import->add_option("--file", map_import.file, "the GeoJSON file")
       ->required()
       ->check(CLI::ExistingFile);
+  maps_import
+      ->add_option("--format", map_format,
+                   "seamnav (seamnav.map/1) or floor-plan (a floor outline and obstacle "
+                   "polygons; needs --building and --level)")
+      ->check(CLI::IsMember({"seamnav", "floor-plan"}))
+      ->capture_default_str();
+  maps_import->add_option("--building", map_import.building_id,
+                          "floor-plan: the building id (an existing building gets the level's "
+                          "plan added; otherwise a new building)");
+  maps_import->add_option("--level", map_import.level, "floor-plan: the level index (0 ground)");
+  maps_import->add_option("--building-name", map_import.building_name,
+                          "floor-plan: a new building's name");
+  maps_import->add_option("--level-name", map_import.level_name,
+                          "floor-plan: the level's name as signed");
   auto* maps_list = maps->add_subcommand("list", "list buildings");
   add_server(maps_list);
   auto* maps_find = maps->add_subcommand("find-door", "look a door up by its text");
@@ -415,7 +437,22 @@ int main(int argc, char** argv) {
     return c::TracksExport(server, session, export_format, export_out, tracks_smoothed);
   }
   if (tracks_delete->parsed()) return c::TracksDelete(server, session);
-  if (maps_import->parsed()) return c::MapsImport(server, map_file);
+  if (maps_import->parsed()) {
+    map_import.floor_plan = map_format == "floor-plan";
+    if (map_import.floor_plan && map_import.building_id.empty()) {
+      std::fprintf(stderr, "seamnav maps import: --format floor-plan needs --building\n");
+      return 2;
+    }
+    if (!map_import.floor_plan &&
+        (!map_import.building_id.empty() || !map_import.building_name.empty() ||
+         !map_import.level_name.empty() || maps_import->count("--level") > 0)) {
+      std::fprintf(stderr,
+                   "seamnav maps import: --building, --level, --building-name and --level-name "
+                   "are for --format floor-plan\n");
+      return 2;
+    }
+    return c::MapsImport(server, map_import);
+  }
   if (maps_list->parsed()) return c::MapsList(server);
   if (maps_find->parsed()) {
     return c::MapsFindDoor(

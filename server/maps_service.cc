@@ -9,7 +9,7 @@ grpc::ServerUnaryReactor* MapsService::ImportMap(grpc::CallbackServerContext* co
                   [this, request, response](const Principal& principal) -> core::Status {
                     if (!principal.is_admin())
                       return core::PermissionDenied("importing a map takes an admin key");
-                    auto result = maps_->Import(request->geojson());
+                    auto result = maps_->Import(*request);
                     if (!result.ok()) return result.status();
                     *response = std::move(*result);
                     return core::Status::Ok();

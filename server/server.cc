@@ -221,8 +221,9 @@ core::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& optio
     auto existing = self->store_->ListBuildings();
     if (!existing.ok()) return existing.status();
     if (existing->empty()) {
-      const std::string demo(reinterpret_cast<const char*>(kDemoCampusGeoJson),
-                             kDemoCampusGeoJson_size);
+      v1::ImportMapRequest demo;
+      demo.set_geojson(std::string(reinterpret_cast<const char*>(kDemoCampusGeoJson),
+                                   kDemoCampusGeoJson_size));
       auto imported = self->map_catalog_->Import(demo);
       if (!imported.ok()) {
         return core::FailedPrecondition("importing the demo map: " + imported.status().message());

@@ -15,11 +15,6 @@ using wire::SampleTimeNs;
 using wire::ToEvidence;
 using wire::ToTrackPoint;
 
-namespace {
-
-// An identifier a client chooses (device, building): 1..128 bytes, and none
-// of what would let it forge log lines or hide text: control characters
-// (newlines, NUL, ESC) and the Unicode bidirectional overrides and isolates.
 core::Status CheckIdentifier(std::string_view value, const std::string& field) {
   if (value.empty() || value.size() > 128) {
     return core::InvalidArgument(field + " must be 1..128 bytes, got " +
@@ -45,8 +40,6 @@ core::Status CheckIdentifier(std::string_view value, const std::string& field) {
   }
   return core::Status::Ok();
 }
-
-}  // namespace
 
 core::Status ParamsFromOpen(const v1::OpenSession& open, SessionParams* params) {
   if (auto s = CheckIdentifier(open.device_id(), "open.device_id"); !s.ok()) return s;

@@ -61,6 +61,12 @@ core::StartPose DoorStartPose(const core::map::StartPose& pose, double accuracy_
 // server's defaults; INVALID_ARGUMENT names the field.
 core::Status ParamsFromOpen(const v1::OpenSession& open, SessionParams* params);
 
+// An identifier a client chooses (device, building): 1..128 bytes, and none
+// of what would let it forge log lines or hide text: control characters
+// (newlines, NUL, ESC) and the Unicode bidirectional overrides and isolates.
+// INVALID_ARGUMENT names `field` and the byte.
+core::Status CheckIdentifier(std::string_view value, const std::string& field);
+
 class SessionEngine {
  public:
   static core::StatusOr<std::unique_ptr<SessionEngine>> Create(SessionParams params);

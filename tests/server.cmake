@@ -3,6 +3,8 @@ target_compile_definitions(server_test PRIVATE SEAMNAV_SERVER_BIN="$<TARGET_FILE
 add_dependencies(server_test seamnav-server)
 # The session layer alone (no gRPC): a real SQLite file, plain stream objects.
 seamnav_test(session_manager_test SOURCES server/session_manager_test.cc LIBS seamnav_sessions)
+# Maps.ImportMap's formats, merging and refusals (no gRPC; a real SQLite file).
+seamnav_test(map_catalog_test SOURCES server/map_catalog_test.cc LIBS seamnav_sessions)
 # Requests that used to crash, hang or bloat the server (a real server process).
 seamnav_test(hostile_test SOURCES server/hostile_test.cc LIBS seamnav_client)
 target_compile_definitions(hostile_test PRIVATE SEAMNAV_SERVER_BIN="$<TARGET_FILE:seamnav-server>")

@@ -1,5 +1,5 @@
 # The service end to end: a real server process over loopback gRPC.
-seamnav_test(service_test SOURCES server/service_test.cc LIBS seamnav_client seamnav_wire PkgConfig::LEPTONICA)
+seamnav_test(service_test SOURCES server/service_test.cc LIBS seamnav_client seamnav_wire seamnav_mapformats PkgConfig::LEPTONICA)
 target_compile_definitions(service_test PRIVATE SEAMNAV_SERVER_BIN="$<TARGET_FILE:seamnav-server>")
 add_dependencies(service_test seamnav-server)
 # proto/wire's batch codec: BatchBuilder -> SensorBatch -> BatchDecoder per series.

@@ -1,6 +1,12 @@
 #include "server/sessions/map_catalog.h"
 
+#include <algorithm>
+#include <utility>
+
+#include "core/geo/wgs84.h"
+#include "mapformats/floor_plan_geojson.h"
 #include "mapformats/map_geojson.h"
+#include "session/session_engine.h"
 
 namespace seamnav::server {
 
@@ -27,17 +33,129 @@ std::shared_ptr<const core::map::IndoorMap> MapCatalog::map() const {
   return map_;
 }
 
-core::StatusOr<v1::ImportMapResponse> MapCatalog::Import(const std::string& geojson) {
-  auto parsed = formats::ParseMapGeoJson(geojson);
+namespace {
+
+void Count(const core::map::Building& b, v1::ImportMapResponse* response) {
+  response->add_building_ids(b.id);
+  response->set_levels(response->levels() + static_cast<int32_t>(b.levels.size()));
+  response->set_rooms(response->rooms() + static_cast<int32_t>(b.rooms.size()));
+  response->set_doors(response->doors() + static_cast<int32_t>(b.doors.size()));
+  response->set_floor_plans(response->floor_plans() + static_cast<int32_t>(b.floor_plans.size()));
+}
+
+// Level indices a plan may have (a building of 200 storeys, 100 basements).
+constexpr int kMinPlanLevel = -100;
+constexpr int kMaxPlanLevel = 200;
+
+}  // namespace
+
+core::StatusOr<v1::ImportMapResponse> MapCatalog::Import(const v1::ImportMapRequest& request) {
+  switch (request.format()) {
+    case v1::MAP_FORMAT_UNSPECIFIED:
+    case v1::MAP_FORMAT_SEAMNAV:
+      break;
+    case v1::MAP_FORMAT_FLOOR_PLAN_GEOJSON:
+      return ImportFloorPlan(request);
+    default:
+      return core::InvalidArgument("format: unknown map format " +
+                                   std::to_string(static_cast<int>(request.format())));
+  }
+  for (const auto& [field, set] : {std::pair{"building_id", !request.building_id().empty()},
+                                   std::pair{"level", request.level() != 0},
+                                   std::pair{"building_name", !request.building_name().empty()},
+                                   std::pair{"level_name", !request.level_name().empty()}}) {
+    if (set) {
+      return core::InvalidArgument(std::string(field) +
+                                   ": only for MAP_FORMAT_FLOOR_PLAN_GEOJSON (a seamnav.map/1 "
+                                   "document names its own buildings and levels)");
+    }
+  }
+  auto parsed = formats::ParseMapGeoJson(request.geojson());
   if (!parsed.ok()) return parsed.status();
+  std::lock_guard<std::mutex> import_lock(import_mu_);
   v1::ImportMapResponse response;
   for (auto& b : parsed->buildings) {
-    response.add_building_ids(b.id);
-    response.set_levels(response.levels() + static_cast<int32_t>(b.levels.size()));
-    response.set_rooms(response.rooms() + static_cast<int32_t>(b.rooms.size()));
-    response.set_doors(response.doors() + static_cast<int32_t>(b.doors.size()));
-    if (auto s = store_->SaveBuildingSync(std::move(b), geojson); !s.ok()) return s;
+    // seamnav.map/1 has no floor plans: those imported for the building
+    // before stay, on the levels it still has.
+    auto stored = store_->LoadBuilding(b.id);
+    if (!stored.ok() && stored.status().code() != core::StatusCode::kNotFound) {
+      return stored.status();
+    }
+    if (stored.ok()) {
+      for (auto& plan : stored->building.floor_plans) {
+        if (core::map::IndoorMap::FindLevel(b, plan.level) != nullptr) {
+          b.floor_plans.push_back(std::move(plan));
+        }
+      }
+    }
+    Count(b, &response);
+    if (auto s = store_->SaveBuildingSync(std::move(b), request.geojson()); !s.ok()) return s;
   }
+  if (auto s = Load(); !s.ok()) return s;
+  return response;
+}
+
+core::StatusOr<v1::ImportMapResponse> MapCatalog::ImportFloorPlan(
+    const v1::ImportMapRequest& request) {
+  if (auto s = session::CheckIdentifier(request.building_id(), "building_id"); !s.ok()) return s;
+  if (request.level() < kMinPlanLevel || request.level() > kMaxPlanLevel) {
+    return core::InvalidArgument("level must be in [" + std::to_string(kMinPlanLevel) + ", " +
+                                 std::to_string(kMaxPlanLevel) + "], got " +
+                                 std::to_string(request.level()));
+  }
+  for (const auto& [field, value] :
+       {std::pair{"building_name", &request.building_name()},
+        std::pair{"level_name", &request.level_name()}}) {
+    if (value->empty()) continue;
+    if (auto s = session::CheckIdentifier(*value, field); !s.ok()) return s;
+  }
+  formats::FloorPlanImport import;
+  import.building_id = request.building_id();
+  import.building_name = request.building_name();
+  import.level = request.level();
+  import.level_name = request.level_name();
+  auto parsed = formats::ParseFloorPlanGeoJson(request.geojson(), import);
+  if (!parsed.ok()) return parsed.status();
+  core::map::Building plan_building = std::move(parsed->map.buildings.front());
+
+  std::lock_guard<std::mutex> import_lock(import_mu_);
+  auto stored = store_->LoadBuilding(request.building_id());
+  if (!stored.ok() && stored.status().code() != core::StatusCode::kNotFound) {
+    return stored.status();
+  }
+  core::map::Building building;
+  std::string source;
+  if (stored.ok()) {
+    // Into the building as it is: the plan in the building's own frame, the
+    // level added if the building has none of that index.
+    building = std::move(stored->building);
+    source = std::move(stored->source_geojson);
+    const core::geo::LocalFrame from(plan_building.origin);
+    const core::geo::LocalFrame to(building.origin);
+    core::map::FloorPlan plan = std::move(plan_building.floor_plans.front());
+    for (auto* rings : {&plan.outlines, &plan.obstacles}) {
+      for (auto& ring : *rings) {
+        for (core::map::Point2& p : ring) {
+          const core::geo::Enu e = to.ToEnu(from.ToGeodetic({p.east_m, p.north_m, 0.0}));
+          p = {e.east_m, e.north_m};
+        }
+      }
+    }
+    std::erase_if(building.floor_plans,
+                  [&](const core::map::FloorPlan& f) { return f.level == plan.level; });
+    building.floor_plans.push_back(std::move(plan));
+    std::sort(building.floor_plans.begin(), building.floor_plans.end(),
+              [](const auto& a, const auto& b) { return a.level < b.level; });
+    if (core::map::IndoorMap::FindLevel(building, request.level()) == nullptr) {
+      building.levels.push_back(plan_building.levels.front());
+    }
+  } else {
+    building = std::move(plan_building);
+    source = request.geojson();
+  }
+  v1::ImportMapResponse response;
+  Count(building, &response);
+  if (auto s = store_->SaveBuildingSync(std::move(building), std::move(source)); !s.ok()) return s;
   if (auto s = Load(); !s.ok()) return s;
   return response;
 }
@@ -56,6 +174,7 @@ core::Status MapCatalog::ListBuildings(const v1::ListBuildingsRequest& /*request
     for (const auto& l : b.levels) info->add_levels(l.index);
     info->set_rooms(static_cast<int32_t>(b.rooms.size()));
     info->set_doors(static_cast<int32_t>(b.doors.size()));
+    for (const auto& plan : b.floor_plans) info->add_floor_plan_levels(plan.level);
   }
   return core::Status::Ok();
 }

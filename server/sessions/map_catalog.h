@@ -23,16 +23,22 @@ class MapCatalog {
   // The current map; null when no building is stored.
   std::shared_ptr<const core::map::IndoorMap> map() const;
 
-  // Maps.ImportMap: parses, validates and stores a GeoJSON map document,
-  // then reloads.
-  core::StatusOr<v1::ImportMapResponse> Import(const std::string& geojson);
+  // Maps.ImportMap: parses, validates and stores the request's document in
+  // its format (a seamnav.map/1 document's buildings replace their stored
+  // namesakes; a floor plan adds or replaces one level's plan of its
+  // building), then reloads. INVALID_ARGUMENT names the field or feature.
+  core::StatusOr<v1::ImportMapResponse> Import(const v1::ImportMapRequest& request);
   // Maps.ListBuildings and Maps.FindDoor.
   core::Status ListBuildings(const v1::ListBuildingsRequest& request,
                              v1::ListBuildingsResponse* response) const;
   core::Status FindDoor(const v1::FindDoorRequest& request, v1::FindDoorResponse* response) const;
 
  private:
+  core::StatusOr<v1::ImportMapResponse> ImportFloorPlan(const v1::ImportMapRequest& request);
+
   storage::Store* store_;
+  // Held by an import across its read, merge and write of a building.
+  std::mutex import_mu_;
   mutable std::mutex mu_;
   std::shared_ptr<const core::map::IndoorMap> map_;
 };

@@ -137,10 +137,23 @@ CREATE TABLE api_keys (
 );
 )sql";
 
+// 4: schema.cc's migration 4, floor plans.
+constexpr char kMigration4[] = R"sql(
+CREATE TABLE floor_plan_rings (
+  building_id TEXT COLLATE "C" NOT NULL REFERENCES buildings(id) ON DELETE CASCADE,
+  level_index BIGINT NOT NULL,
+  ordinal BIGINT NOT NULL,
+  kind TEXT NOT NULL CHECK (kind IN ('outline', 'obstacle')),
+  ring BYTEA NOT NULL,
+  PRIMARY KEY (building_id, level_index, ordinal)
+);
+)sql";
+
 constexpr Migration kMigrations[] = {
     {1, kMigration1},
     {2, kMigration2},
     {3, kMigration3},
+    {4, kMigration4},
 };
 
 // Serialises migrations of one database across processes (any constant

@@ -24,6 +24,7 @@ using core::StatusOr;
 using core::map::Building;
 using core::map::Corridor;
 using core::map::Door;
+using core::map::FloorPlan;
 using core::map::DoorSide;
 using core::map::Level;
 using core::map::Room;
@@ -312,6 +313,29 @@ Status ReplaceBuilding(pg::Connection& c, const Building& b, std::string_view so
       return s;
     }
   }
+  for (const FloorPlan& plan : b.floor_plans) {
+    int64_t ordinal = 0;
+    for (const auto* rings : {&plan.outlines, &plan.obstacles}) {
+      const char* kind = rings == &plan.outlines ? "outline" : "obstacle";
+      for (const auto& ring : *rings) {
+        if (Status s = Run(c,
+                           "INSERT INTO floor_plan_rings (building_id, level_index, ordinal, "
+                           "kind, ring) VALUES ($1, $2, $3, $4, $5)",
+                           pg::Params()
+                               .Text(b.id)
+                               .Int64(plan.level)
+                               .Int64(ordinal)
+                               .Text(kind)
+                               .Bytes(tables::EncodePoints(ring)),
+                           context + ": floor plan of level " + std::to_string(plan.level) +
+                               ", ring " + std::to_string(ordinal));
+            !s.ok()) {
+          return s;
+        }
+        ++ordinal;
+      }
+    }
+  }
   return Status::Ok();
 }
 
@@ -529,6 +553,28 @@ StatusOr<StoredBuilding> ReadBuilding(pg::Connection& c, std::string_view buildi
       k.level = r.Int(i, 1);
       PGT_ASSIGN_OR_RETURN(k.polyline, tables::DecodePoints(r.Bytes(i, 2)),
                            context + ": corridor " + Quote(k.id) + " polyline");
+    }
+  }
+  {
+    PGT_ASSIGN_OR_RETURN(pg::Result r,
+                         c.Query("SELECT level_index, kind, ring FROM floor_plan_rings "
+                                 "WHERE building_id = $1 ORDER BY level_index, ordinal",
+                                 pg::Params().Text(building_id)),
+                         context + ": floor plans");
+    for (int i = 0; i < r.rows(); ++i) {
+      const int level = r.Int(i, 0);
+      const std::string kind = r.Text(i, 1);
+      if (b.floor_plans.empty() || b.floor_plans.back().level != level) {
+        b.floor_plans.emplace_back().level = level;
+      }
+      FloorPlan& plan = b.floor_plans.back();
+      if (kind != "outline" && kind != "obstacle") {
+        return data_loss("floor plan of level " + std::to_string(level) + ": unknown ring kind " +
+                         Quote(kind));
+      }
+      auto& rings = kind == "outline" ? plan.outlines : plan.obstacles;
+      PGT_ASSIGN_OR_RETURN(rings.emplace_back(), tables::DecodePoints(r.Bytes(i, 2)),
+                           context + ": floor plan of level " + std::to_string(level));
     }
   }
   return stored;

@@ -144,10 +144,25 @@ CREATE TABLE api_keys (
 ) STRICT;
 )sql";
 
+// 4: floor plans (core::map::FloorPlan), for map matching: each level's
+// walkable outlines and obstacles, one ring (EncodePoints) per row, in the
+// building's frame like rooms.
+constexpr char kMigration4[] = R"sql(
+CREATE TABLE floor_plan_rings (
+  building_id TEXT NOT NULL REFERENCES buildings(id) ON DELETE CASCADE,
+  level_index INTEGER NOT NULL,
+  ordinal INTEGER NOT NULL,            -- the ring's place in its level's plan
+  kind TEXT NOT NULL CHECK (kind IN ('outline', 'obstacle')),
+  ring BLOB NOT NULL,
+  PRIMARY KEY (building_id, level_index, ordinal)
+) STRICT;
+)sql";
+
 constexpr Migration kMigrations[] = {
     {1, kMigration1},
     {2, kMigration2},
     {3, kMigration3},
+    {4, kMigration4},
 };
 
 core::Status Apply(Database& db, const Migration& migration) {

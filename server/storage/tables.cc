@@ -30,6 +30,7 @@ using core::Status;
 using core::StatusOr;
 using core::map::Building;
 using core::map::Corridor;
+using core::map::FloorPlan;
 using core::map::Door;
 using core::map::DoorSide;
 using core::map::Level;
@@ -431,6 +432,30 @@ Status ReplaceBuilding(Database& db, const Building& b, std::string_view source_
       STORAGE_RETURN_IF_ERROR(Run(stmt), context + ": corridors[" + std::to_string(i) + "]");
     }
   }
+  if (!b.floor_plans.empty()) {
+    STORAGE_ASSIGN_OR_RETURN(
+        Statement * stmt,
+        db.Cached("INSERT INTO floor_plan_rings (building_id, level_index, ordinal, kind, ring) "
+                  "VALUES (?1, ?2, ?3, ?4, ?5)"),
+        context);
+    for (const FloorPlan& plan : b.floor_plans) {
+      int64_t ordinal = 0;
+      for (const auto* rings : {&plan.outlines, &plan.obstacles}) {
+        const char* kind = rings == &plan.outlines ? "outline" : "obstacle";
+        for (const auto& ring : *rings) {
+          const std::string bytes = EncodePoints(ring);
+          stmt->BindText(1, b.id);
+          stmt->BindInt64(2, plan.level);
+          stmt->BindInt64(3, ordinal++);
+          stmt->BindText(4, kind);
+          stmt->BindBlob(5, bytes);
+          STORAGE_RETURN_IF_ERROR(Run(stmt), context + ": floor plan of level " +
+                                                 std::to_string(plan.level) + ", ring " +
+                                                 std::to_string(ordinal - 1));
+        }
+      }
+    }
+  }
   return Status::Ok();
 }
 
@@ -677,6 +702,31 @@ StatusOr<StoredBuilding> ReadBuilding(Database& db, std::string_view building_id
       c.level = stmt->ColumnInt(1);
       STORAGE_ASSIGN_OR_RETURN(c.polyline, DecodePoints(stmt->ColumnBlob(2)),
                                context + ": corridor " + Quote(c.id) + " polyline");
+    }
+  }
+  {
+    STORAGE_ASSIGN_OR_RETURN(Statement * stmt,
+                             db.Cached("SELECT level_index, kind, ring FROM floor_plan_rings "
+                                       "WHERE building_id = ?1 ORDER BY level_index, ordinal"),
+                             context + ": floor plans");
+    ResetOnExit reset(stmt);
+    stmt->BindText(1, building_id);
+    while (true) {
+      STORAGE_ASSIGN_OR_RETURN(bool row, stmt->Step(), context + ": floor plans");
+      if (!row) break;
+      const int level = stmt->ColumnInt(0);
+      const std::string kind = stmt->ColumnText(1);
+      if (b.floor_plans.empty() || b.floor_plans.back().level != level) {
+        b.floor_plans.emplace_back().level = level;
+      }
+      FloorPlan& plan = b.floor_plans.back();
+      if (kind != "outline" && kind != "obstacle") {
+        return data_loss("floor plan of level " + std::to_string(level) + ": unknown ring kind " +
+                         Quote(kind));
+      }
+      auto& rings = kind == "outline" ? plan.outlines : plan.obstacles;
+      STORAGE_ASSIGN_OR_RETURN(rings.emplace_back(), DecodePoints(stmt->ColumnBlob(2)),
+                               context + ": floor plan of level " + std::to_string(level));
     }
   }
   return stored;

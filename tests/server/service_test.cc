@@ -14,6 +14,7 @@
 #include "client/remote.h"
 #include "client/replay.h"
 #include "client/sim_batches.h"
+#include "mapformats/floor_plan_geojson.h"
 #include "session/session_engine.h"
 #include "tests/util/batches.h"
 #include "tests/util/server_process.h"
@@ -738,6 +739,65 @@ TEST(ServiceData, IpinLogThroughTheServerEqualsOffline) {
   const std::string offline = read(dir + "/offline.csv"), served = read(dir + "/server.csv");
   EXPECT_GT(offline.size(), 10'000u);
   EXPECT_EQ(offline, served);  // same rows; positions identical, within 1 mm a fortiori
+}
+
+// Map matching in the service: an ILC 2020 floor plan imported with
+// Maps.ImportMap (MAP_FORMAT_FLOOR_PLAN_GEOJSON) is stored, survives a
+// restart, and matches a walk streamed to the server exactly as the offline
+// replay matches it with the same plan; without the plan the server's track
+// is a different (dead-reckoned) one.
+TEST(ServiceData, IlcWalkMatchedToAnImportedFloorPlanEqualsOffline) {
+  SEAMNAV_REQUIRE_DATA("ilc2020/site1/F1");
+  const std::filesystem::path floor = data_dir;
+  std::filesystem::path walk;
+  for (const auto& e : std::filesystem::directory_iterator(floor / "path_data_files")) {
+    if (e.path().extension() == ".txt" && (walk.empty() || e.path() < walk)) walk = e.path();
+  }
+  if (walk.empty()) GTEST_SKIP() << "no walk under " << floor;
+  const std::string dir = TempDir("ilc-plan");
+  auto read = [](const std::filesystem::path& p) {
+    std::ifstream in(p);
+    std::stringstream s;
+    s << in.rdbuf();
+    return s.str();
+  };
+  client::ReplayOptions options;
+  options.format = client::LogFormat::kIlc;
+  options.input = walk;
+  options.start_from_first_posi = true;
+  auto georef = logs::ReadIlcGeoref(floor / "geojson_map.json", floor / "floor_info.json");
+  ASSERT_TRUE(georef.ok()) << georef.status().ToString();
+  options.ilc_georef = *georef;
+
+  ServerProcess server;
+  ASSERT_TRUE(server.Start(dir + "/s.db", 0, {"--no-ocr", "--no-demo-map"})) << server.error();
+  client::RemoteReplayOptions remote;
+  remote.server = server.address();
+  ASSERT_EQ(client::ReplayToServer(options, remote, dir + "/before.csv"), 0);
+
+  client::MapImport import;
+  import.file = (floor / "geojson_map.json").string();
+  import.floor_plan = true;
+  import.building_id = "site1_F1";
+  ASSERT_EQ(client::MapsImport(server.address(), import), 0);
+  ASSERT_EQ(server.Terminate(), 0);
+  ASSERT_TRUE(server.Start(dir + "/s.db", 0, {"--no-ocr", "--no-demo-map"})) << server.error();
+  remote.server = server.address();
+  ASSERT_EQ(client::ReplayToServer(options, remote, dir + "/server.csv"), 0);
+
+  formats::FloorPlanImport plan_import;
+  plan_import.building_id = "site1_F1";
+  auto plan = formats::ParseFloorPlanGeoJson(read(floor / "geojson_map.json"), plan_import);
+  ASSERT_TRUE(plan.ok()) << plan.status().ToString();
+  auto indoor = core::map::IndoorMap::Create(std::move(plan->map));
+  ASSERT_TRUE(indoor.ok()) << indoor.status().ToString();
+  options.map = std::make_shared<const core::map::IndoorMap>(std::move(*indoor));
+  ASSERT_TRUE(client::ReplayOfflineToCsv(options, dir + "/offline.csv").ok());
+
+  const std::string offline = read(dir + "/offline.csv"), served = read(dir + "/server.csv");
+  EXPECT_GT(offline.size(), 2'000u);
+  EXPECT_EQ(offline, served);
+  EXPECT_NE(read(dir + "/before.csv"), served);
 }
 
 }  // namespace

@@ -220,6 +220,16 @@ Building MuseumBuilding() {
   c.polyline = {{0, 8}, {10, 8.5}, {20, 8}};
   b.corridors = {c};
   b.traffic = core::map::Traffic::kLeftHand;
+  // Plans on two levels, in level order (the order the store gives them
+  // back in): two outlines and an obstacle; one outline.
+  core::map::FloorPlan ground;
+  ground.level = 0;
+  ground.outlines = {Rect(-1, -1, 21, 21), Rect(30, 0, 40, 1.0 / 7.0)};
+  ground.obstacles = {Rect(2.1, 2.2, 6.3, 6.4)};
+  core::map::FloorPlan basement;
+  basement.level = -1;
+  basement.outlines = {{{0, 0}, {20, 0}, {20, 10}, {10, 10}, {10, 20}, {0, 20.000000000000004}}};
+  b.floor_plans = {basement, ground};
   return b;
 }
 
@@ -271,6 +281,24 @@ void ExpectSameBuilding(const Building& a, const Building& b) {
       EXPECT_EQ(a.corridors[i].polyline[k].east_m, b.corridors[i].polyline[k].east_m);
       EXPECT_EQ(a.corridors[i].polyline[k].north_m, b.corridors[i].polyline[k].north_m);
     }
+  }
+  ASSERT_EQ(a.floor_plans.size(), b.floor_plans.size());
+  auto same_rings = [](const std::vector<std::vector<core::map::Point2>>& x,
+                       const std::vector<std::vector<core::map::Point2>>& y) {
+    ASSERT_EQ(x.size(), y.size());
+    for (size_t r = 0; r < x.size(); ++r) {
+      ASSERT_EQ(x[r].size(), y[r].size()) << "ring " << r;
+      for (size_t k = 0; k < x[r].size(); ++k) {
+        EXPECT_EQ(x[r][k].east_m, y[r][k].east_m) << "ring " << r << " vertex " << k;
+        EXPECT_EQ(x[r][k].north_m, y[r][k].north_m) << "ring " << r << " vertex " << k;
+      }
+    }
+  };
+  for (size_t i = 0; i < a.floor_plans.size(); ++i) {
+    SCOPED_TRACE("floor plan " + std::to_string(i));
+    EXPECT_EQ(a.floor_plans[i].level, b.floor_plans[i].level);
+    same_rings(a.floor_plans[i].outlines, b.floor_plans[i].outlines);
+    same_rings(a.floor_plans[i].obstacles, b.floor_plans[i].obstacles);
   }
 }
 
@@ -572,6 +600,7 @@ TEST_P(StoreTest, BuildingRoundTripIsExact) {
   plain.traffic.reset();
   plain.corridors.clear();
   plain.doors.clear();
+  plain.floor_plans.clear();
   plain.levels = {{0, "", {}, {}}, {1, "1", {}, 3.0}};
   const std::string geojson = R"({"type":"FeatureCollection","features":[]})";
   ASSERT_OK(store->SaveBuildingSync(museum, geojson));

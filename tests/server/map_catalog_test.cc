@@ -1,0 +1,222 @@
+// The map catalogue (Maps.ImportMap without gRPC) over a real SQLite file:
+// plain GeoJSON floor plans become stored, shared walkable grids, on a
+// building of their own or on a level of an existing one; seamnav.map/1
+// re-imports keep them; bad requests name the field and store nothing.
+#include "server/sessions/map_catalog.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include "core/geo/wgs84.h"
+#include "server/storage/store.h"
+
+namespace seamnav::server {
+namespace {
+
+// A plan of about 48 x 33 m near Hangzhou: the floor outline, then a shop
+// (a square of about 10 m) in its middle, and a point (skipped).
+constexpr char kPlan[] = R"({"type":"FeatureCollection","features":[
+ {"type":"Feature","properties":{"type":"floor"},"geometry":{"type":"Polygon","coordinates":
+   [[[120.0,30.0],[120.0005,30.0],[120.0005,30.0003],[120.0,30.0003],[120.0,30.0]]]}},
+ {"type":"Feature","properties":{"type":"shop","name":"Tea"},"geometry":{"type":"Polygon",
+   "coordinates":[[[120.0002,30.0001],[120.0003,30.0001],[120.0003,30.0002],[120.0002,30.0002],
+   [120.0002,30.0001]]]}},
+ {"type":"Feature","properties":{},"geometry":{"type":"Point","coordinates":[120.0001,30.0001]}}
+]})";
+
+// A seamnav.map/1 building whose origin is the plan's south-west corner, with
+// a level 0 and a door, and a level 1.
+constexpr char kBuilding[] = R"({"type":"FeatureCollection","schema":"seamnav.map/1","features":[
+ {"type":"Feature","id":"mall","geometry":{"type":"Point","coordinates":[120.0,30.0]},
+  "properties":{"feature_type":"building","name":"Mall",
+                "origin":{"lat_deg":30.0,"lon_deg":120.0,"alt_m":10.0}}},
+ {"type":"Feature","geometry":null,
+  "properties":{"feature_type":"level","building_id":"mall","level":0,"name":"G"}},
+ {"type":"Feature","geometry":null,
+  "properties":{"feature_type":"level","building_id":"mall","level":1,"name":"1"}},
+ {"type":"Feature","id":"d1","geometry":{"type":"Point","coordinates":[120.0001,30.00005]},
+  "properties":{"feature_type":"opening","building_id":"mall","level":0,"text":"G-01",
+                "corridor_bearing_deg":90.0,"side":"left"}}
+]})";
+
+class MapCatalogTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("seamnav_map_catalog_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+    Reopen();
+  }
+  void TearDown() override {
+    catalog_.reset();
+    store_.reset();
+    std::filesystem::remove_all(dir_);
+  }
+  void Reopen() {
+    catalog_.reset();
+    store_.reset();
+    storage::StoreOptions options;
+    options.path = (dir_ / "s.db").string();
+    auto store = storage::Store::Open(options);
+    ASSERT_TRUE(store.ok()) << store.status().ToString();
+    store_ = std::move(*store);
+    catalog_ = std::make_unique<MapCatalog>(store_.get());
+    ASSERT_TRUE(catalog_->Load().ok());
+  }
+  static v1::ImportMapRequest Plan(const std::string& building, int level,
+                                   const std::string& geojson = kPlan) {
+    v1::ImportMapRequest r;
+    r.set_format(v1::MAP_FORMAT_FLOOR_PLAN_GEOJSON);
+    r.set_geojson(geojson);
+    r.set_building_id(building);
+    r.set_level(level);
+    return r;
+  }
+  static v1::ImportMapRequest Seamnav(const std::string& geojson) {
+    v1::ImportMapRequest r;
+    r.set_geojson(geojson);
+    return r;
+  }
+  const core::map::Building* Find(const std::string& id) const {
+    auto map = catalog_->map();
+    return map ? map->FindBuilding(id) : nullptr;
+  }
+
+  std::filesystem::path dir_;
+  std::unique_ptr<storage::Store> store_;
+  std::unique_ptr<MapCatalog> catalog_;
+};
+
+// Where a plan vertex is on the earth, from its building's frame.
+core::geo::Geodetic OnEarth(const core::map::Building& b, const core::map::Point2& p) {
+  return core::geo::LocalFrame(b.origin).ToGeodetic({p.east_m, p.north_m, 0.0});
+}
+
+TEST_F(MapCatalogTest, AFloorPlanMakesABuildingWhoseGridSurvivesARestart) {
+  auto response = catalog_->Import(Plan("hz-mall", 2));
+  ASSERT_TRUE(response.ok()) << response.status().ToString();
+  ASSERT_EQ(response->building_ids_size(), 1);
+  EXPECT_EQ(response->building_ids(0), "hz-mall");
+  EXPECT_EQ(response->levels(), 1);
+  EXPECT_EQ(response->floor_plans(), 1);
+
+  auto check = [&] {
+    const core::map::Building* b = Find("hz-mall");
+    ASSERT_NE(b, nullptr);
+    ASSERT_EQ(b->floor_plans.size(), 1u);
+    EXPECT_EQ(b->floor_plans[0].level, 2);
+    EXPECT_EQ(b->floor_plans[0].outlines.size(), 1u);
+    EXPECT_EQ(b->floor_plans[0].obstacles.size(), 1u);
+    auto map = catalog_->map();
+    auto grid = map->WalkableOf(*b, 2);
+    ASSERT_NE(grid, nullptr);
+    // The corridor beside the shop is walkable, the shop is not.
+    const core::geo::LocalFrame frame(b->origin);
+    auto at = [&](double lon, double lat) {
+      const core::geo::Enu e = frame.ToEnu({lat, lon, 0.0});
+      return grid->Walkable(e.east_m, e.north_m);
+    };
+    EXPECT_TRUE(at(120.0001, 30.00005));
+    EXPECT_FALSE(at(120.00025, 30.00015));
+    EXPECT_FALSE(at(120.0007, 30.00015));  // outside the outline
+    ASSERT_TRUE(map->LocateOnPlan({30.00005, 120.0001, 0.0}, 2).has_value());
+  };
+  check();
+  v1::ListBuildingsResponse list;
+  ASSERT_TRUE(catalog_->ListBuildings({}, &list).ok());
+  ASSERT_EQ(list.buildings_size(), 1);
+  ASSERT_EQ(list.buildings(0).floor_plan_levels_size(), 1);
+  EXPECT_EQ(list.buildings(0).floor_plan_levels(0), 2);
+  Reopen();
+  check();
+}
+
+TEST_F(MapCatalogTest, AFloorPlanJoinsAnExistingBuildingInItsOwnFrame) {
+  ASSERT_TRUE(catalog_->Import(Seamnav(kBuilding)).ok());
+  auto response = catalog_->Import(Plan("mall", 0));
+  ASSERT_TRUE(response.ok()) << response.status().ToString();
+  EXPECT_EQ(response->levels(), 2);
+  EXPECT_EQ(response->doors(), 1);
+  const core::map::Building* b = Find("mall");
+  ASSERT_NE(b, nullptr);
+  EXPECT_EQ(b->name, "Mall");
+  EXPECT_EQ(b->origin.lat_deg, 30.0);  // the building's origin, not the plan's centre
+  ASSERT_EQ(b->doors.size(), 1u);
+  ASSERT_EQ(b->floor_plans.size(), 1u);
+  // The outline's first vertex is the origin's own longitude and latitude.
+  const auto& outline = b->floor_plans[0].outlines.at(0);
+  const core::geo::Geodetic corner = OnEarth(*b, outline.at(0));
+  EXPECT_NEAR(corner.lon_deg, 120.0, 1e-9);
+  EXPECT_NEAR(corner.lat_deg, 30.0, 1e-9);
+  EXPECT_NEAR(outline.at(0).east_m, 0.0, 1e-6);
+  EXPECT_NEAR(outline.at(0).north_m, 0.0, 1e-6);
+
+  // A plan for a level the building lacks adds the level; a second plan for
+  // level 0 replaces the first.
+  auto upper = Plan("mall", 3);
+  upper.set_level_name("Roof");
+  ASSERT_TRUE(catalog_->Import(upper).ok());
+  ASSERT_TRUE(catalog_->Import(Plan("mall", 0)).ok());
+  b = Find("mall");
+  ASSERT_NE(b, nullptr);
+  ASSERT_EQ(b->floor_plans.size(), 2u);
+  EXPECT_EQ(b->floor_plans[0].level, 0);
+  EXPECT_EQ(b->floor_plans[1].level, 3);
+  const core::map::Level* roof = core::map::IndoorMap::FindLevel(*b, 3);
+  ASSERT_NE(roof, nullptr);
+  EXPECT_EQ(roof->name, "Roof");
+
+  // Re-importing the seamnav.map/1 document (which has no plans, nor level 3)
+  // keeps the plan of level 0 and drops the one of the level it lost.
+  ASSERT_TRUE(catalog_->Import(Seamnav(kBuilding)).ok());
+  Reopen();
+  b = Find("mall");
+  ASSERT_NE(b, nullptr);
+  ASSERT_EQ(b->floor_plans.size(), 1u);
+  EXPECT_EQ(b->floor_plans[0].level, 0);
+  EXPECT_EQ(b->doors.size(), 1u);
+}
+
+TEST_F(MapCatalogTest, BadRequestsNameTheFieldAndStoreNothing) {
+  auto refused = [&](const v1::ImportMapRequest& r, const std::string& needle) {
+    auto response = catalog_->Import(r);
+    ASSERT_FALSE(response.ok()) << needle;
+    EXPECT_EQ(response.status().code(), core::StatusCode::kInvalidArgument) << needle;
+    EXPECT_NE(response.status().message().find(needle), std::string::npos)
+        << response.status().message();
+  };
+  refused(Plan("", 0), "building_id must be 1..128 bytes");
+  refused(Plan("mall\nforged", 0), "building_id: control character 0x0a");
+  refused(Plan("mall", 201), "level must be in [-100, 200], got 201");
+  refused(Plan("mall", -101), "level must be in [-100, 200]");
+  auto named = Plan("mall", 0);
+  named.set_building_name(std::string("Mall\0", 5));
+  refused(named, "building_name: control character 0x00");
+  // A ring of two distinct vertices, named by its feature.
+  refused(Plan("mall", 0, R"({"type":"FeatureCollection","features":[
+    {"type":"Feature","properties":{"type":"floor"},"geometry":{"type":"Polygon","coordinates":
+      [[[120.0,30.0],[120.0005,30.0],[120.0,30.0]]]}}]})"),
+          "features[0]");
+  auto fields_on_seamnav = Seamnav(kBuilding);
+  fields_on_seamnav.set_building_id("mall");
+  refused(fields_on_seamnav, "building_id: only for MAP_FORMAT_FLOOR_PLAN_GEOJSON");
+  auto level_on_seamnav = Seamnav(kBuilding);
+  level_on_seamnav.set_level(1);
+  refused(level_on_seamnav, "level: only for MAP_FORMAT_FLOOR_PLAN_GEOJSON");
+  auto unknown = Plan("mall", 0);
+  unknown.set_format(static_cast<v1::MapFormat>(99));
+  refused(unknown, "format: unknown map format 99");
+  EXPECT_EQ(catalog_->map(), nullptr);
+  auto stored = store_->ListBuildings();
+  ASSERT_TRUE(stored.ok());
+  EXPECT_TRUE(stored->empty());
+}
+
+}  // namespace
+}  // namespace seamnav::server
