@@ -145,9 +145,11 @@ class FeatureReader {
     if (ft == nullptr) {
       Fail("properties.feature_type", "is missing");
     } else if (!ft->is_string() || !(type_ == "building" || type_ == "level" || type_ == "unit" ||
-                                     type_ == "opening" || type_ == "corridor")) {
+                                     type_ == "opening" || type_ == "corridor" ||
+                                     type_ == "obstacle")) {
       Fail("properties.feature_type",
-           "must be one of \"building\", \"level\", \"unit\", \"opening\", \"corridor\" (got " +
+           "must be one of \"building\", \"level\", \"unit\", \"opening\", \"corridor\", "
+           "\"obstacle\" (got " +
                Shown(*ft) + ")");
     }
     if (const Json* id = Member(feature, "id"); id != nullptr && !id->is_string()) {
@@ -462,6 +464,22 @@ class MapParser {
         ReadOpening(r, placement);
       } else if (r.type() == "corridor") {
         ReadCorridor(r, placement);
+      } else if (r.type() == "obstacle") {
+        ReadObstacle(r, placement);
+      }
+    }
+    // Floor plans, by level, once every level and obstacle is read.
+    for (auto& [key, pending] : plans_) {
+      Building& b = map_.buildings[key.first];
+      core::map::FloorPlan& plan = b.floor_plans.emplace_back(std::move(pending.plan));
+      for (auto* rings : {&pending.holes, &pending.obstacles}) {
+        for (auto& ring : *rings) plan.obstacles.push_back(std::move(ring));
+      }
+      if (plan.outlines.empty()) {
+        errors_->Add(pending.where + ": level " + std::to_string(key.second) + " of building " +
+                     Quoted(b.id) +
+                     " has obstacles but no outline (give the level feature a Polygon or "
+                     "MultiPolygon geometry)");
       }
     }
     // Pass 3: door sides from corridors, now that all corridors are known.
@@ -562,9 +580,10 @@ class MapParser {
     if (auto name = r.String("name", false, false)) l.name = *name;
     l.elevation_m = r.Number("elevation_m", false);
     l.height_m = r.Number("height_m", false);
+    std::optional<std::vector<std::vector<std::vector<LonLat>>>> polygons;
     if (auto type = r.GeometryType()) {
       if (*type == "Polygon" || *type == "MultiPolygon") {
-        r.IgnoredOutline(*type);
+        polygons = ReadPolygons(r, *type);
       } else if (!type->empty()) {
         r.Error("geometry",
                 "must be null, a Polygon or a MultiPolygon (got " + Quoted(*type) + ")");
@@ -573,6 +592,88 @@ class MapParser {
     if (!at) return;
     l.index = at->level;
     map_.buildings[at->building].levels.push_back(std::move(l));
+    if (!polygons) return;
+    // The level's outline: where walkers can be (outer rings), minus its holes.
+    PendingPlan& plan = PlanOf(*at, r);
+    if (!plan.plan.outlines.empty()) {
+      r.Error("geometry", "is a second outline of level " + std::to_string(at->level) +
+                              " (also " + plan.outline_where + ")");
+      return;
+    }
+    plan.outline_where = r.where();
+    for (auto& rings : *polygons) {
+      for (size_t k = 0; k < rings.size(); ++k) {
+        auto ring = ToLocal(frames_[at->building], rings[k]);
+        (k == 0 ? plan.plan.outlines : plan.holes).push_back(std::move(ring));
+      }
+    }
+  }
+
+  void ReadObstacle(FeatureReader& r, const std::optional<Placement>& at) {
+    std::optional<std::vector<std::vector<std::vector<LonLat>>>> polygons;
+    if (auto type = r.GeometryType()) {
+      if (*type == "Polygon" || *type == "MultiPolygon") {
+        polygons = ReadPolygons(r, *type);
+      } else {
+        r.Error("geometry", "must be a Polygon or a MultiPolygon (got " +
+                                (type->empty() ? "null" : Quoted(*type)) + ")");
+      }
+    }
+    if (!at || !polygons) return;
+    std::vector<std::vector<Point2>> obstacles;
+    for (size_t p = 0; p < polygons->size(); ++p) {
+      auto& rings = (*polygons)[p];
+      if (rings.size() > 1) {
+        r.Error("geometry.coordinates" + (polygons->size() > 1 ? "[" + std::to_string(p) + "]" : ""),
+                "has " + std::to_string(rings.size()) + " rings; obstacles cannot have holes");
+        return;
+      }
+      obstacles.push_back(ToLocal(frames_[at->building], rings.front()));
+    }
+    PendingPlan& plan = PlanOf(*at, r);
+    for (auto& o : obstacles) plan.obstacles.push_back(std::move(o));
+  }
+
+  // A Polygon's or MultiPolygon's rings, closing vertices dropped, each with
+  // >= 3 vertices (else an error naming it and nullopt).
+  std::optional<std::vector<std::vector<std::vector<LonLat>>>> ReadPolygons(
+      FeatureReader& r, const std::string& type) {
+    const Json& c = r.Coordinates();
+    std::vector<std::vector<std::vector<LonLat>>> out;
+    auto one = [&](const Json& a, const std::string& path) {
+      auto rings = r.Rings(a, path);
+      if (!rings) return false;
+      for (size_t k = 0; k < rings->size(); ++k) {
+        auto& ring = (*rings)[k];
+        if (ring.size() >= 2 && ring.front().lon_deg == ring.back().lon_deg &&
+            ring.front().lat_deg == ring.back().lat_deg) {
+          ring.pop_back();
+        }
+        if (ring.size() < 3) {
+          r.Error(path + "[" + std::to_string(k) + "]",
+                  "has " + std::to_string(ring.size()) + " distinct vertices (need >= 3)");
+          return false;
+        }
+      }
+      if (rings->empty()) {
+        r.Error(path, "has no rings");
+        return false;
+      }
+      out.push_back(std::move(*rings));
+      return true;
+    };
+    if (type == "Polygon") {
+      if (!one(c, "geometry.coordinates")) return std::nullopt;
+    } else {
+      if (!c.is_array()) {
+        r.Error("geometry.coordinates", "must be an array of polygons");
+        return std::nullopt;
+      }
+      for (size_t k = 0; k < c.size(); ++k) {
+        if (!one(c[k], "geometry.coordinates[" + std::to_string(k) + "]")) return std::nullopt;
+      }
+    }
+    return out;
   }
 
   void ReadUnit(FeatureReader& r, const std::optional<Placement>& at) {
@@ -714,8 +815,28 @@ class MapParser {
     door.side = on->side;
   }
 
+  // A level's floor plan as it is read: the level's outline and holes, then
+  // the obstacle features (the holes come first among the obstacles).
+  struct PendingPlan {
+    core::map::FloorPlan plan;
+    std::vector<std::vector<Point2>> holes;
+    std::vector<std::vector<Point2>> obstacles;
+    std::string where;          // the first feature of the plan
+    std::string outline_where;  // the level feature with the outline
+  };
+  PendingPlan& PlanOf(const Placement& at, const FeatureReader& r) {
+    auto [it, inserted] = plans_.try_emplace({at.building, at.level});
+    if (inserted) {
+      it->second.plan.level = at.level;
+      it->second.where = r.where();
+    }
+    return it->second;
+  }
+
   Errors* errors_;
   Map map_;
+  // By (building, level): std::map keeps them in level order per building.
+  std::map<std::pair<size_t, int>, PendingPlan> plans_;
   std::vector<LocalFrame> frames_;  // parallel to map_.buildings
   std::map<std::string, size_t> building_index_;
   std::vector<size_t> building_feature_;  // feature index of each building
@@ -848,12 +969,44 @@ std::string WriteMapGeoJson(const Map& map) {
                 std::move(props)),
         &first, &out);
 
+    auto closed_ring = [&](const std::vector<Point2>& points) {
+      OrderedJson ring = OrderedJson::array();
+      const std::span<const Point2> open = core::map::OpenRing(points);
+      for (const Point2& v : open) ring.push_back(Position(frame, v));
+      if (!open.empty()) ring.push_back(ring.front());  // GeoJSON rings are closed
+      return ring;
+    };
+    auto plan_of = [&](int level) -> const core::map::FloorPlan* {
+      for (const auto& fp : b.floor_plans) {
+        if (fp.level == level) return &fp;
+      }
+      return nullptr;
+    };
     for (const Level& l : b.levels) {
       OrderedJson p = Properties("level", b, l.index);
       p["name"] = l.name;
       if (l.elevation_m) p["elevation_m"] = *l.elevation_m;
       if (l.height_m) p["height_m"] = *l.height_m;
-      AppendFeature(Feature(nullptr, nullptr, std::move(p)), &first, &out);
+      // The floor plan's outlines are the level's geometry; its obstacles
+      // follow as obstacle features.
+      OrderedJson geometry = nullptr;
+      if (const core::map::FloorPlan* fp = plan_of(l.index); fp && !fp->outlines.empty()) {
+        OrderedJson polygons = OrderedJson::array();
+        for (const auto& ring : fp->outlines) {
+          polygons.push_back(OrderedJson::array({closed_ring(ring)}));
+        }
+        geometry = polygons.size() == 1 ? Geometry("Polygon", std::move(polygons[0]))
+                                        : Geometry("MultiPolygon", std::move(polygons));
+      }
+      AppendFeature(Feature(nullptr, std::move(geometry), std::move(p)), &first, &out);
+    }
+    for (const auto& fp : b.floor_plans) {
+      for (const auto& ring : fp.obstacles) {
+        AppendFeature(
+            Feature(nullptr, Geometry("Polygon", OrderedJson::array({closed_ring(ring)})),
+                    Properties("obstacle", b, fp.level)),
+            &first, &out);
+      }
     }
     for (const Room& r : b.rooms) {
       OrderedJson p = Properties("unit", b, r.level);

@@ -5,10 +5,13 @@
 // properties.feature_type:
 //   "building"  a core::map::Building; its WGS84 origin comes from
 //               properties.origin {lat_deg, lon_deg, alt_m} or a Point geometry
-//   "level"     a Level (properties.level is its index; geometry ignored)
+//   "level"     a Level (properties.level is its index); a Polygon or
+//               MultiPolygon geometry is the level's FloorPlan outline (outer
+//               rings), its holes obstacles
 //   "unit"      a Room: Polygon, properties.number
 //   "opening"   a Door: Point, properties.text, corridor_bearing_deg, side
 //   "corridor"  a Corridor centre line: LineString
+//   "obstacle"  an obstacle of the level's FloorPlan: Polygon / MultiPolygon
 // Every feature but the building names its building (properties.building_id)
 // and level index (properties.level).
 //

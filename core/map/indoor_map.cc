@@ -201,6 +201,37 @@ void ValidateBuilding(Errors& errors, const Building& b, size_t bi, double defau
                  "second plan of the level (also floor_plans[" + std::to_string(it->second) + "])");
     }
     if (fp.outlines.empty()) errors.Add(fw, "has no outline");
+    // The level's walkable grid must fit (walkable.h): the plan with the
+    // level's rooms and doors, in cells of WalkableOptions::cell_m.
+    {
+      const WalkableOptions grid;
+      double x0 = HUGE_VAL, y0 = HUGE_VAL, x1 = -HUGE_VAL, y1 = -HUGE_VAL;
+      auto add = [&](const Point2& p) {
+        if (!std::isfinite(p.east_m) || !std::isfinite(p.north_m)) return;
+        x0 = std::min(x0, p.east_m), x1 = std::max(x1, p.east_m);
+        y0 = std::min(y0, p.north_m), y1 = std::max(y1, p.north_m);
+      };
+      for (const auto* rings : {&fp.outlines, &fp.obstacles}) {
+        for (const auto& ring : *rings) {
+          for (const Point2& p : ring) add(p);
+        }
+      }
+      for (const Room& r : b.rooms) {
+        if (r.level != fp.level) continue;
+        for (const Point2& p : r.polygon) add(p);
+      }
+      for (const Door& d : b.doors) {
+        if (d.level == fp.level) add(d.position);
+      }
+      const double cells = (std::ceil((x1 - x0) / grid.cell_m) + 3) *
+                           (std::ceil((y1 - y0) / grid.cell_m) + 3);
+      if (x1 >= x0 && !(cells <= static_cast<double>(grid.max_cells))) {
+        errors.Add(fw, "with the level's rooms and doors spans " + Num(x1 - x0) + " x " +
+                           Num(y1 - y0) + " m: more than the " +
+                           std::to_string(grid.max_cells) + " cells of " + Num(grid.cell_m) +
+                           " m a level's walkable grid may have");
+      }
+    }
     for (const char* kind : {"outlines", "obstacles"}) {
       const auto& rings = std::string_view(kind) == "outlines" ? fp.outlines : fp.obstacles;
       for (size_t k = 0; k < rings.size(); ++k) {
@@ -330,6 +361,13 @@ IndoorMap::IndoorMap(Map map) : map_(std::move(map)) {
       LevelPlan plan;
       plan.outlines = fp.outlines;
       plan.obstacles = fp.obstacles;
+      // The level's rooms are walled, open at the level's doors.
+      for (const Room& r : b.rooms) {
+        if (r.level == fp.level) plan.walled_rooms.push_back(r.polygon);
+      }
+      for (const Door& d : b.doors) {
+        if (d.level == fp.level) plan.passages.push_back(d.position);
+      }
       idx.grids.emplace_back(fp.level,
                              std::make_shared<const WalkableGrid>(WalkableGrid::Build(plan)));
     }

@@ -214,7 +214,9 @@ class IndoorMap {
                                   std::optional<int> level = std::nullopt) const;
 
   // The walkable grid of a level's floor plan, derived once at Create() and
-  // shared (nullptr: the level has no floor plan).
+  // shared (nullptr: the level has no floor plan): the plan's outlines and
+  // obstacles, and the walls of the level's rooms, open at its doors
+  // (walkable.h LevelPlan).
   std::shared_ptr<const WalkableGrid> WalkableOf(const Building& building, int level) const;
   // The first building (map order) with a floor plan whose footprint holds
   // the point, on `level` if given, else on any level (the lowest first);

@@ -75,18 +75,23 @@ core::StatusOr<v1::ImportMapResponse> MapCatalog::Import(const v1::ImportMapRequ
   std::lock_guard<std::mutex> import_lock(import_mu_);
   v1::ImportMapResponse response;
   for (auto& b : parsed->buildings) {
-    // seamnav.map/1 has no floor plans: those imported for the building
-    // before stay, on the levels it still has.
+    // Floor plans imported for the building before stay, on the levels it
+    // still has and gives no outline of its own.
     auto stored = store_->LoadBuilding(b.id);
     if (!stored.ok() && stored.status().code() != core::StatusCode::kNotFound) {
       return stored.status();
     }
     if (stored.ok()) {
+      const size_t own = b.floor_plans.size();
       for (auto& plan : stored->building.floor_plans) {
-        if (core::map::IndoorMap::FindLevel(b, plan.level) != nullptr) {
+        const bool replaced = std::any_of(b.floor_plans.begin(), b.floor_plans.begin() + own,
+                                          [&](const auto& p) { return p.level == plan.level; });
+        if (!replaced && core::map::IndoorMap::FindLevel(b, plan.level) != nullptr) {
           b.floor_plans.push_back(std::move(plan));
         }
       }
+      std::sort(b.floor_plans.begin(), b.floor_plans.end(),
+                [](const auto& x, const auto& y) { return x.level < y.level; });
     }
     Count(b, &response);
     if (auto s = store_->SaveBuildingSync(std::move(b), request.geojson()); !s.ok()) return s;

@@ -181,6 +181,31 @@ TEST_F(MapCatalogTest, AFloorPlanJoinsAnExistingBuildingInItsOwnFrame) {
   ASSERT_EQ(b->floor_plans.size(), 1u);
   EXPECT_EQ(b->floor_plans[0].level, 0);
   EXPECT_EQ(b->doors.size(), 1u);
+  EXPECT_EQ(b->floor_plans[0].obstacles.size(), 1u);  // the plan's shop
+
+  // A seamnav.map/1 document whose level 0 has an outline of its own
+  // replaces the imported plan of that level.
+  std::string with_outline = kBuilding;
+  const std::string level0 = R"("properties":{"feature_type":"level","building_id":"mall","level":0,"name":"G"}})";
+  const size_t at = with_outline.find(level0);
+  ASSERT_NE(at, std::string::npos);
+  with_outline.replace(at, level0.size(),
+                       R"("properties":{"feature_type":"level","building_id":"mall","level":0,"name":"G"},)"
+                       R"("geometry":{"type":"Polygon","coordinates":[[[120.0,30.0],[120.0004,30.0],)"
+                       R"([120.0004,30.0002],[120.0,30.0002],[120.0,30.0]]]}})");
+  // (the feature had "geometry":null before its properties: drop it)
+  const std::string null_geometry = R"("geometry":null,
+  "properties":{"feature_type":"level","building_id":"mall","level":0)";
+  const size_t g = with_outline.find(null_geometry);
+  ASSERT_NE(g, std::string::npos);
+  with_outline.erase(g, std::string(R"("geometry":null,)").size());
+  ASSERT_TRUE(catalog_->Import(Seamnav(with_outline)).ok());
+  b = Find("mall");
+  ASSERT_NE(b, nullptr);
+  ASSERT_EQ(b->floor_plans.size(), 1u);
+  EXPECT_TRUE(b->floor_plans[0].obstacles.empty());
+  ASSERT_EQ(b->floor_plans[0].outlines.size(), 1u);
+  EXPECT_EQ(b->floor_plans[0].outlines[0].size(), 4u);
 }
 
 TEST_F(MapCatalogTest, BadRequestsNameTheFieldAndStoreNothing) {
@@ -203,6 +228,11 @@ TEST_F(MapCatalogTest, BadRequestsNameTheFieldAndStoreNothing) {
     {"type":"Feature","properties":{"type":"floor"},"geometry":{"type":"Polygon","coordinates":
       [[[120.0,30.0],[120.0005,30.0],[120.0,30.0]]]}}]})"),
           "features[0]");
+  // A plan whose grid would not fit (about 2.9 x 2.2 km at 0.25 m).
+  refused(Plan("mall", 0, R"({"type":"FeatureCollection","features":[
+    {"type":"Feature","properties":{"type":"floor"},"geometry":{"type":"Polygon","coordinates":
+      [[[120.0,30.0],[120.03,30.0],[120.03,30.02],[120.0,30.02],[120.0,30.0]]]}}]})"),
+          "cells of 0.25 m a level's walkable grid may have");
   auto fields_on_seamnav = Seamnav(kBuilding);
   fields_on_seamnav.set_building_id("mall");
   refused(fields_on_seamnav, "building_id: only for MAP_FORMAT_FLOOR_PLAN_GEOJSON");

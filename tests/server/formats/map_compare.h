@@ -5,6 +5,7 @@
 #include <cmath>
 #include <optional>
 #include <string>
+#include <tuple>
 
 #include "core/map/geometry.h"
 #include "core/map/indoor_map.h"
@@ -87,6 +88,21 @@ inline std::string MapDifference(const core::map::Map& a, const core::map::Map& 
       if (c.id != e.id || c.level != e.level) return cw + "id/level";
       const std::string p = PointsDifference(c.polyline, e.polyline, tol_m);
       if (!p.empty()) return cw + p;
+    }
+    if (x.floor_plans.size() != y.floor_plans.size()) return w + "number of floor plans";
+    for (size_t k = 0; k < x.floor_plans.size(); ++k) {
+      const auto& f = x.floor_plans[k];
+      const auto& e = y.floor_plans[k];
+      const std::string fw = w + "floor_plans[" + std::to_string(k) + "]: ";
+      if (f.level != e.level) return fw + "level";
+      for (const auto& [name, fr, er] : {std::tuple{"outlines", &f.outlines, &e.outlines},
+                                         std::tuple{"obstacles", &f.obstacles, &e.obstacles}}) {
+        if (fr->size() != er->size()) return fw + "number of " + name;
+        for (size_t r = 0; r < fr->size(); ++r) {
+          const std::string p = PointsDifference((*fr)[r], (*er)[r], tol_m);
+          if (!p.empty()) return fw + name + "[" + std::to_string(r) + "]: " + p;
+        }
+      }
     }
   }
   return "";

@@ -71,6 +71,12 @@ Map SampleMap() {
   a.doors.push_back({"d1", "101", 0, {3.875, 10.75}, 90.0, DoorSide::kRight});
   a.doors.push_back({"d2", "Room B-01", -1, {806, 600.1}, 271.25, DoorSide::kLeft});
   a.corridors.push_back({"c1", 0, {{0, 12}, {88, 12}, {88, 40.5}}});
+  // Floor plans: two outlines and two obstacles on the ground floor, one
+  // outline on level 1 (none on the basement).
+  a.floor_plans.push_back({0,
+                           {Rect(-1, -1, 89, 25), Rect(100, 0, 120, 10)},
+                           {Rect(20, 14, 24, 18), {{50, 2}, {52, 2}, {51, 4}}}});
+  a.floor_plans.push_back({1, {Rect(-1, -1, 89, 25)}, {}});
   m.buildings.push_back(a);
 
   core::map::Building b;
@@ -134,6 +140,91 @@ TEST(MapGeoJson, MinimalDocumentParses) {
   EXPECT_EQ(b.rooms[0].polygon.size(), 4u);  // closing vertex dropped
 }
 
+// A level's Polygon or MultiPolygon is its floor plan's outline (holes are
+// obstacles), obstacle features add obstacles; the grid has the rooms' walls
+// with gaps at the doors.
+TEST(MapGeoJson, LevelOutlinesAndObstaclesMakeTheFloorPlan) {
+  json doc = MinimalDoc();
+  // About 29 x 22 m around the room (7 x 11 m) with a hole; a pillar.
+  doc["features"][1]["geometry"] = json::parse(R"({"type": "MultiPolygon", "coordinates": [
+      [[[9.9999, 49.9999], [10.0003, 49.9999], [10.0003, 50.0001], [9.9999, 50.0001], [9.9999, 49.9999]],
+       [[10.0002, 49.99992], [10.00025, 49.99992], [10.00025, 49.99996], [10.0002, 49.99996], [10.0002, 49.99992]]],
+      [[[10.001, 50.0], [10.0011, 50.0], [10.0011, 50.0001], [10.001, 50.0]]]]})");
+  doc["features"].push_back(json::parse(R"({"type": "Feature", "geometry": {"type": "Polygon",
+      "coordinates": [[[9.99995, 49.99992], [9.99997, 49.99992], [9.99997, 49.99994], [9.99995, 49.99992]]]},
+      "properties": {"feature_type": "obstacle", "building_id": "b", "level": 0}})"));
+  auto parsed = ParseMapGeoJson(doc.dump());
+  ASSERT_TRUE(parsed.ok()) << parsed.status().ToString();
+  const auto& b = parsed->buildings[0];
+  ASSERT_EQ(b.floor_plans.size(), 1u);
+  const auto& plan = b.floor_plans[0];
+  EXPECT_EQ(plan.level, 0);
+  ASSERT_EQ(plan.outlines.size(), 2u);
+  EXPECT_EQ(plan.outlines[0].size(), 4u);  // closing vertex dropped
+  EXPECT_EQ(plan.outlines[1].size(), 3u);
+  ASSERT_EQ(plan.obstacles.size(), 2u);  // the hole, then the obstacle feature
+  EXPECT_EQ(plan.obstacles[1].size(), 3u);
+
+  auto indoor = core::map::IndoorMap::Create(*parsed);
+  ASSERT_TRUE(indoor.ok()) << indoor.status().ToString();
+  auto grid = indoor->WalkableOf(indoor->map().buildings[0], 0);
+  ASSERT_NE(grid, nullptr);
+  const core::geo::LocalFrame frame(b.origin);
+  auto at = [&](double lon, double lat) {
+    const core::geo::Enu e = frame.ToEnu({lat, lon, 0.0});
+    return grid->Walkable(e.east_m, e.north_m);
+  };
+  auto step = [&](double lon0, double lat0, double lon1, double lat1) {
+    const core::geo::Enu a = frame.ToEnu({lat0, lon0, 0.0}), c = frame.ToEnu({lat1, lon1, 0.0});
+    return grid->StepClear(a.east_m, a.north_m, c.east_m, c.north_m);
+  };
+  EXPECT_TRUE(at(10.00005, 50.00005));     // inside the room
+  EXPECT_TRUE(at(10.00005, 49.99995));     // south of it, in the outline
+  EXPECT_FALSE(at(10.000225, 49.99994));   // the hole
+  EXPECT_FALSE(at(9.99996, 49.999925));    // the pillar
+  EXPECT_FALSE(at(10.0005, 50.0));         // between the two outlines
+  // Into the room through its door (10.00005, 50.0), not through its wall.
+  EXPECT_TRUE(step(10.00005, 49.99998, 10.00005, 50.00002));
+  EXPECT_FALSE(step(10.00009, 49.99998, 10.00009, 50.00002));
+}
+
+TEST(MapGeoJson, FloorPlanErrorsNameTheFeature) {
+  auto with = [](const std::string& feature) {
+    json doc = MinimalDoc();
+    doc["features"].push_back(json::parse(feature));
+    auto parsed = ParseMapGeoJson(doc.dump());
+    return parsed.ok() ? std::string() : parsed.status().message();
+  };
+  EXPECT_EQ(with(R"({"type": "Feature", "geometry": {"type": "Polygon", "coordinates":
+      [[[10.0, 50.0], [10.1, 50.0], [10.1, 50.1], [10.0, 50.0]]]},
+      "properties": {"feature_type": "obstacle", "building_id": "b", "level": 0}})"),
+            R"(features[5] (obstacle): level 0 of building "b" has obstacles but no outline (give the level feature a Polygon or MultiPolygon geometry))");
+  EXPECT_EQ(with(R"({"type": "Feature", "geometry": {"type": "Point", "coordinates": [10.0, 50.0]},
+      "properties": {"feature_type": "obstacle", "building_id": "b", "level": 0}})"),
+            R"(features[5] (obstacle): geometry must be a Polygon or a MultiPolygon (got "Point"))");
+  EXPECT_EQ(with(R"({"type": "Feature", "geometry": {"type": "Polygon", "coordinates":
+      [[[10.0, 50.0], [10.1, 50.0], [10.1, 50.1], [10.0, 50.0]], [[10.0, 50.0], [10.01, 50.0], [10.01, 50.01], [10.0, 50.0]]]},
+      "properties": {"feature_type": "obstacle", "building_id": "b", "level": 0}})"),
+            R"(features[5] (obstacle): geometry.coordinates has 2 rings; obstacles cannot have holes)");
+  json doc = MinimalDoc();
+  doc["features"][1]["geometry"] = json::parse(
+      R"({"type": "Polygon", "coordinates": [[[10.0, 50.0], [10.1, 50.0], [10.0, 50.0]]]})");
+  auto parsed = ParseMapGeoJson(doc.dump());
+  ASSERT_FALSE(parsed.ok());
+  EXPECT_EQ(parsed.status().message(),
+            R"(features[1] (level): geometry.coordinates[0] has 2 distinct vertices (need >= 3))");
+  json twice = MinimalDoc();
+  twice["features"][1]["geometry"] = json::parse(
+      R"({"type": "Polygon", "coordinates": [[[10.0, 50.0], [10.1, 50.0], [10.1, 50.1], [10.0, 50.0]]]})");
+  twice["features"].push_back(twice["features"][1]);
+  parsed = ParseMapGeoJson(twice.dump());
+  ASSERT_FALSE(parsed.ok());
+  EXPECT_NE(parsed.status().message().find(
+                R"(features[5] (level): geometry is a second outline of level 0 (also features[1] (level)))"),
+            std::string::npos)
+      << parsed.status().message();
+}
+
 TEST(MapGeoJson, DocumentedExampleParsesAsDescribed) {
   const std::string example = DocExample();
   ASSERT_FALSE(example.empty());
@@ -187,8 +278,16 @@ TEST(MapGeoJson, WriterOutputIsGeoJson) {
   EXPECT_EQ(doc["schema"], "seamnav.map/1");
   EXPECT_EQ(doc["traffic"], "right");
   EXPECT_EQ(doc["default_floor_height_m"], 3.5);
-  // 2 buildings + 4 levels + 4 rooms + 3 doors + 1 corridor.
-  ASSERT_EQ(doc["features"].size(), 14u);
+  // 2 buildings + 4 levels + 2 obstacles + 4 rooms + 3 doors + 1 corridor.
+  ASSERT_EQ(doc["features"].size(), 16u);
+  // The floor plans: the levels' geometry and obstacle features after them.
+  EXPECT_TRUE(doc["features"][1]["geometry"].is_null());  // the basement has no plan
+  EXPECT_EQ(doc["features"][2]["geometry"]["type"], "MultiPolygon");
+  EXPECT_EQ(doc["features"][2]["geometry"]["coordinates"].size(), 2u);
+  EXPECT_EQ(doc["features"][3]["geometry"]["type"], "Polygon");
+  EXPECT_EQ(doc["features"][4]["properties"]["feature_type"], "obstacle");
+  EXPECT_EQ(doc["features"][5]["properties"]["feature_type"], "obstacle");
+  EXPECT_EQ(doc["features"][5]["geometry"]["coordinates"][0].size(), 4u);  // closed triangle
   const json& building = doc["features"][0];
   EXPECT_EQ(building["id"], "cae");
   EXPECT_EQ(building["geometry"]["type"], "Point");
@@ -200,9 +299,9 @@ TEST(MapGeoJson, WriterOutputIsGeoJson) {
     EXPECT_EQ(ring.front(), ring.back()) << "GeoJSON rings are closed";
   }
   // The closed ring of r3 is written closed once, not twice.
-  EXPECT_EQ(doc["features"][6]["id"], "r3");
-  EXPECT_EQ(doc["features"][6]["geometry"]["coordinates"][0].size(), 5u);
-  EXPECT_EQ(doc["features"][10]["properties"]["traffic"], "left");
+  EXPECT_EQ(doc["features"][8]["id"], "r3");
+  EXPECT_EQ(doc["features"][8]["geometry"]["coordinates"][0].size(), 5u);
+  EXPECT_EQ(doc["features"][12]["properties"]["traffic"], "left");
 }
 
 TEST(MapGeoJson, CoordinatesAreTangentPlanePointsOfTheBuildingOrigin) {
@@ -360,7 +459,7 @@ TEST(MapGeoJson, ErrorsNameTheFeatureAndTheField) {
       {"level range", [](json& d) { d["features"][1]["properties"]["level"] = 4294967296; },
        R"(features[1] (level): properties.level is out of range (got 4294967296))"},
       {"feature type", [](json& d) { d["features"][1]["properties"]["feature_type"] = "fixture"; },
-       R"(features[1] (fixture): properties.feature_type must be one of "building", "level", "unit", "opening", "corridor" (got "fixture"))"},
+       R"(features[1] (fixture): properties.feature_type must be one of "building", "level", "unit", "opening", "corridor", "obstacle" (got "fixture"))"},
       {"feature_type missing",
        [](json& d) { d["features"][2]["properties"].erase("feature_type"); },
        R"(features[2] ("r1"): properties.feature_type is missing)"},
