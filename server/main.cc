@@ -45,6 +45,12 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--max-sessions", options.service.max_sessions, "live sessions limit")
       ->capture_default_str();
+  app.add_option("--max-sessions-per-tenant", options.service.max_sessions_per_tenant,
+                 "live sessions one tenant may hold (0: no limit but --max-sessions)")
+      ->capture_default_str();
+  app.add_option("--max-sessions-per-key", options.service.max_sessions_per_key,
+                 "live sessions one API key may hold (0: no limit but --max-sessions)")
+      ->capture_default_str();
   app.add_option("--max-inflight-batches", options.service.max_inflight_batches,
                  "batches processed or awaiting commit per stream")
       ->capture_default_str();

@@ -63,6 +63,8 @@ std::string ServerOptions::Describe() const {
   o << "listen=" << listen_address << " db=" << storage::DescribeStorePath(db_path)
     << " demo_map=" << demo_map << " ocr=" << ocr << " workers=" << service.workers
     << " max_sessions=" << service.max_sessions
+    << " max_sessions_per_tenant=" << service.max_sessions_per_tenant
+    << " max_sessions_per_key=" << service.max_sessions_per_key
     << " max_inflight_batches=" << service.max_inflight_batches
     << " idle_timeout_s=" << service.idle_timeout.count()
     << " detached_timeout_s=" << service.detached_timeout.count()

@@ -87,6 +87,12 @@ int64_t NowUnixMs() {
 core::Status ServiceOptions::Validate() const {
   if (workers < 1 || workers > 256) return core::InvalidArgument("workers must be in [1, 256]");
   if (max_sessions < 1) return core::InvalidArgument("max_sessions must be >= 1");
+  if (max_sessions_per_tenant < 0) {
+    return core::InvalidArgument("max_sessions_per_tenant must be >= 0 (0: no limit)");
+  }
+  if (max_sessions_per_key < 0) {
+    return core::InvalidArgument("max_sessions_per_key must be >= 0 (0: no limit)");
+  }
   if (max_inflight_batches < 1 || max_inflight_batches > 1024) {
     return core::InvalidArgument("max_inflight_batches must be in [1, 1024]");
   }
@@ -111,6 +117,7 @@ class LiveSession {
   std::optional<std::string> resume_secret_sha256;  // as stored
   std::string tenant_id = kDefaultTenant;
   std::optional<std::string> owner_key_id;  // the device key that opened it
+  std::string held_by_key;  // the key that opened it or rebuilt it from storage ("": none)
 
   std::mutex mu;  // guards everything below
   std::unique_ptr<session::SessionEngine> engine;
@@ -139,6 +146,33 @@ SessionManager::~SessionManager() {
   stopping_ = true;
   timer_.reset();  // joins: no Reap runs any more
   pool_.reset();   // finishes the queued work while the sessions still exist
+}
+
+core::Status SessionManager::RoomForOneMore(const Principal& principal) const {
+  std::lock_guard<std::mutex> lock(sessions_mu_);
+  if (static_cast<int>(sessions_.size()) >= options_.max_sessions) {
+    return core::ResourceExhausted("session limit reached (" +
+                                   std::to_string(options_.max_sessions) + " live sessions)");
+  }
+  const bool per_tenant = options_.max_sessions_per_tenant > 0;
+  const bool per_key = options_.max_sessions_per_key > 0 && !principal.key_id.empty();
+  if (!per_tenant && !per_key) return core::Status::Ok();
+  int tenant = 0, key = 0;
+  for (const auto& [id, live] : sessions_) {
+    tenant += live->tenant_id == principal.tenant_id;
+    key += per_key && live->held_by_key == principal.key_id;
+  }
+  if (per_tenant && tenant >= options_.max_sessions_per_tenant) {
+    return core::ResourceExhausted("tenant " + principal.tenant_id + " holds " +
+                                   std::to_string(tenant) + " live sessions (the limit per tenant, " +
+                                   std::to_string(options_.max_sessions_per_tenant) + ")");
+  }
+  if (per_key && key >= options_.max_sessions_per_key) {
+    return core::ResourceExhausted("key " + principal.key_id + " holds " + std::to_string(key) +
+                                   " live sessions (the limit per key, " +
+                                   std::to_string(options_.max_sessions_per_key) + ")");
+  }
+  return core::Status::Ok();
 }
 
 int SessionManager::live_sessions() const {
@@ -201,10 +235,7 @@ core::Status SessionManager::Open(const Principal& principal, const v1::OpenSess
     return core::PermissionDenied("a " + std::string(RoleName(principal.role)) +
                                   " key cannot open sessions (device or admin keys can)");
   }
-  if (live_sessions() >= options_.max_sessions) {
-    return core::ResourceExhausted("session limit reached (" +
-                                   std::to_string(options_.max_sessions) + " live sessions)");
-  }
+  if (auto s = RoomForOneMore(principal); !s.ok()) return s;
   InitialState state;
   if (!open.device_id().empty() && !open.fresh_device()) {
     auto device = store_->LoadDevice(DeviceKey(principal.tenant_id, open.device_id()));
@@ -233,6 +264,7 @@ core::Status SessionManager::Open(const Principal& principal, const v1::OpenSess
   live->stream = stream;
   live->tenant_id = principal.tenant_id;
   if (principal.role == Role::kDevice) live->owner_key_id = principal.key_id;
+  live->held_by_key = principal.key_id;
 
   storage::SessionRecord record;
   record.session_id = live->id;
@@ -393,9 +425,8 @@ core::Status SessionManager::Resume(const Principal& principal, const v1::Resume
     return core::FailedPrecondition("session " + record->session_id +
                                     " ended (end_of_walk); open a new one");
   }
-  if (!live && live_sessions() >= options_.max_sessions) {
-    return core::ResourceExhausted("session limit reached (" +
-                                   std::to_string(options_.max_sessions) + " live sessions)");
+  if (!live) {
+    if (auto s = RoomForOneMore(principal); !s.ok()) return s;
   }
   int64_t batches = 0;
   auto engine = Rebuild(*record, nullptr, {}, &batches);
@@ -405,6 +436,7 @@ core::Status SessionManager::Resume(const Principal& principal, const v1::Resume
   fresh->resume_secret_sha256 = record->resume_secret_sha256;
   fresh->tenant_id = record->tenant_id;
   fresh->owner_key_id = record->owner_key_id;
+  fresh->held_by_key = principal.key_id;
   (void)fresh->open.ParseFromString(record->open_request);
   fresh->engine = std::move(*engine);
   fresh->applied_seq = fresh->durable_seq = static_cast<uint64_t>(record->last_sequence);

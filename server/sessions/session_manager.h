@@ -50,6 +50,11 @@ std::shared_ptr<spdlog::logger> ServiceLog();
 struct ServiceOptions {
   int workers = 2;               // navigation pool threads
   int max_sessions = 10'000;     // live sessions (in memory)
+  // Live sessions one tenant, or one API key, may hold (0: only max_sessions
+  // limits them), so one client cannot take every slot. A resume that takes
+  // a live session over counts nothing new.
+  int max_sessions_per_tenant = 0;
+  int max_sessions_per_key = 0;
   int max_inflight_batches = 8;  // per stream
   std::chrono::seconds idle_timeout{300};
   // A session whose stream has gone (a client killed, a network cut) leaves
@@ -187,6 +192,9 @@ class SessionManager {
   const ServiceOptions& options() const { return options_; }
   ServiceCounters& counters() { return counters_; }
   int live_sessions() const;
+  // RESOURCE_EXHAUSTED naming the limit when one more live session would pass
+  // max_sessions, max_sessions_per_tenant or max_sessions_per_key.
+  core::Status RoomForOneMore(const Principal& principal) const;
 
  private:
   void Reap();

@@ -250,6 +250,49 @@ TEST_F(SessionManagerTest, LimitsAndDrainingAreRefusedWithServiceCodes) {
             core::StatusCode::kUnavailable);
 }
 
+TEST_F(SessionManagerTest, OneTenantOrOneKeyCannotTakeEverySlot) {
+  ServiceOptions options;
+  options.workers = 1;
+  options.max_sessions = 10;
+  options.max_sessions_per_tenant = 3;
+  options.max_sessions_per_key = 2;
+  manager_ = std::make_unique<SessionManager>(options, store_.get(), maps_.get(), nullptr);
+  auto stream = std::make_shared<FakeStream>();
+  auto open_as = [&](const Principal& principal, std::string* id = nullptr) {
+    v1::OpenSession open;
+    open.set_device_id("phone");
+    std::shared_ptr<LiveSession> session;
+    v1::SessionOpened reply;
+    const core::Status s = manager_->Open(principal, open, stream, &session, &reply);
+    if (id != nullptr) *id = reply.session_id();
+    return s;
+  };
+  const Principal k1{"acme", Role::kDevice, "k1"}, k2{"acme", Role::kDevice, "k2"};
+  const Principal other{"other", Role::kDevice, "k3"};
+  std::string first;
+  ASSERT_TRUE(open_as(k1, &first).ok());
+  ASSERT_TRUE(open_as(k1).ok());
+  core::Status refused = open_as(k1);
+  EXPECT_EQ(refused.code(), core::StatusCode::kResourceExhausted);
+  EXPECT_EQ(refused.message(), "key k1 holds 2 live sessions (the limit per key, 2)");
+  ASSERT_TRUE(open_as(k2).ok());  // the tenant's third
+  refused = open_as(k2);
+  EXPECT_EQ(refused.code(), core::StatusCode::kResourceExhausted);
+  EXPECT_EQ(refused.message(), "tenant acme holds 3 live sessions (the limit per tenant, 3)");
+  // Another tenant is not locked out.
+  ASSERT_TRUE(open_as(other).ok());
+  ASSERT_TRUE(open_as(other).ok());
+  EXPECT_EQ(manager_->live_sessions(), 5);
+  // A session that leaves memory frees its slot.
+  v1::DeleteSessionResponse deleted;
+  ASSERT_TRUE(manager_->Delete(Principal{"acme", Role::kAdmin, "a1"}, first, &deleted).ok());
+  EXPECT_TRUE(open_as(k1).ok());
+  EXPECT_FALSE(open_as(k2).ok());  // the tenant is full again
+
+  options.max_sessions_per_tenant = -1;
+  EXPECT_EQ(options.Validate().message(), "max_sessions_per_tenant must be >= 0 (0: no limit)");
+}
+
 TEST_F(SessionManagerTest, AStoredSessionIsRebuiltFromItsBatchesAfterARestart) {
   std::string id, secret;
   {
