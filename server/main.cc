@@ -51,6 +51,10 @@ int main(int argc, char** argv) {
   app.add_option("--max-sessions-per-key", options.service.max_sessions_per_key,
                  "live sessions one API key may hold (0: no limit but --max-sessions)")
       ->capture_default_str();
+  app.add_option("--retention-days", options.service.retention_days,
+                 "delete stored sessions (raw batches, tracks) created more than this many days "
+                 "ago, checked every 10 minutes (0: keep for ever)")
+      ->capture_default_str();
   app.add_option("--max-inflight-batches", options.service.max_inflight_batches,
                  "batches processed or awaiting commit per stream")
       ->capture_default_str();

@@ -61,6 +61,9 @@ class ServiceCollectable final : public prometheus::Collectable {
             c.sessions_rebuilt.load());
     counter("seamnav_sessions_evicted_total", "Sessions closed after the idle timeout",
             c.sessions_evicted.load());
+    counter("seamnav_sessions_expired_total",
+            "Stored sessions deleted by the retention (--retention-days)",
+            c.sessions_expired.load());
     counter("seamnav_batches_total", "Batches applied and stored", c.batches.load());
     counter("seamnav_batches_duplicate_total", "Batches answered as duplicates",
             c.duplicates.load());

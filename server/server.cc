@@ -65,6 +65,7 @@ std::string ServerOptions::Describe() const {
     << " max_sessions=" << service.max_sessions
     << " max_sessions_per_tenant=" << service.max_sessions_per_tenant
     << " max_sessions_per_key=" << service.max_sessions_per_key
+    << " retention_days=" << service.retention_days
     << " max_inflight_batches=" << service.max_inflight_batches
     << " idle_timeout_s=" << service.idle_timeout.count()
     << " detached_timeout_s=" << service.detached_timeout.count()

@@ -93,6 +93,10 @@ core::Status ServiceOptions::Validate() const {
   if (max_sessions_per_key < 0) {
     return core::InvalidArgument("max_sessions_per_key must be >= 0 (0: no limit)");
   }
+  if (retention_days < 0 || retention_days > 36'500) {
+    return core::InvalidArgument("retention_days must be in [0, 36500] (0: keep for ever)");
+  }
+  if (retention_sweep.count() < 1) return core::InvalidArgument("retention_sweep must be >= 1 s");
   if (max_inflight_batches < 1 || max_inflight_batches > 1024) {
     return core::InvalidArgument("max_inflight_batches must be in [1, 1024]");
   }
@@ -140,6 +144,9 @@ SessionManager::SessionManager(const ServiceOptions& options, storage::Store* st
       pool_(std::make_unique<ThreadPool>(options.workers)),
       timer_(std::make_unique<Timer>()) {
   timer_->After(std::chrono::seconds(1), [this] { Reap(); });
+  if (options_.retention_days > 0) {
+    timer_->After(std::chrono::seconds(10), [this] { RetentionSweep(); });
+  }
 }
 
 SessionManager::~SessionManager() {
@@ -612,6 +619,51 @@ void SessionManager::ApplyBatch(const std::shared_ptr<LiveSession>& live, const 
   }
   lock.unlock();
   done(std::move(update));
+}
+
+core::StatusOr<int> SessionManager::ExpireSessions(int64_t now_unix_ms, size_t max) {
+  if (options_.retention_days <= 0) return 0;
+  const int64_t cutoff = now_unix_ms - int64_t{options_.retention_days} * 86'400'000;
+  storage::SessionFilter filter;
+  filter.created_to_unix_ms = cutoff;
+  filter.limit = max;
+  auto old = store_->ListSessions(filter);
+  if (!old.ok()) return old.status();
+  int deleted = 0;
+  for (const auto& record : *old) {
+    {
+      std::lock_guard<std::mutex> lock(sessions_mu_);
+      if (sessions_.count(record.session_id) > 0) continue;  // in use
+    }
+    const core::Status s = store_->DeleteSessionSync(record.session_id);
+    if (s.code() == core::StatusCode::kNotFound) continue;  // deleted meanwhile
+    if (!s.ok()) return s;
+    ++deleted;
+    counters_.sessions_expired++;
+  }
+  if (deleted > 0) {
+    ServiceLog()->info("retention: {} sessions created more than {} days ago deleted", deleted,
+                       options_.retention_days);
+  }
+  return deleted;
+}
+
+void SessionManager::RetentionSweep() {
+  if (stopping_) return;
+  const int64_t now_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
+                             std::chrono::system_clock::now().time_since_epoch())
+                             .count();
+  constexpr size_t kPerSweep = 1000;
+  auto deleted = ExpireSessions(now_ms, kPerSweep);
+  if (!deleted.ok()) {
+    ServiceLog()->warn("retention: {}", deleted.status().ToString());
+  }
+  // A full sweep may have left more: go on soon.
+  const bool more = deleted.ok() && static_cast<size_t>(*deleted) == kPerSweep;
+  if (!stopping_) {
+    timer_->After(more ? std::chrono::seconds(1) : options_.retention_sweep,
+                  [this] { RetentionSweep(); });
+  }
 }
 
 void SessionManager::Reap() {

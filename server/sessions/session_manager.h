@@ -55,6 +55,11 @@ struct ServiceOptions {
   // a live session over counts nothing new.
   int max_sessions_per_tenant = 0;
   int max_sessions_per_key = 0;
+  // Stored sessions created more than this many days ago are deleted with
+  // their raw batches and tracks (0: kept for ever), checked every
+  // retention_sweep; a live session is never deleted.
+  int retention_days = 0;
+  std::chrono::seconds retention_sweep{600};
   int max_inflight_batches = 8;  // per stream
   std::chrono::seconds idle_timeout{300};
   // A session whose stream has gone (a client killed, a network cut) leaves
@@ -106,6 +111,7 @@ struct ServiceCounters {
   std::atomic<int64_t> sessions_resumed{0};
   std::atomic<int64_t> sessions_rebuilt{0};
   std::atomic<int64_t> sessions_evicted{0};
+  std::atomic<int64_t> sessions_expired{0};  // deleted by the retention
   std::atomic<int64_t> samples{0};         // applied to navigators
   std::atomic<int64_t> points{0};          // track points produced
   std::atomic<int64_t> storage_errors{0};  // batches whose write failed
@@ -191,6 +197,10 @@ class SessionManager {
   MapCatalog& maps() { return *maps_; }
   const ServiceOptions& options() const { return options_; }
   ServiceCounters& counters() { return counters_; }
+  // Retention: deletes up to `max` stored sessions created before
+  // now_unix_ms - retention_days (all tenants; live ones are skipped);
+  // returns how many. Does nothing when retention_days is 0.
+  core::StatusOr<int> ExpireSessions(int64_t now_unix_ms, size_t max = 1000);
   int live_sessions() const;
   // RESOURCE_EXHAUSTED naming the limit when one more live session would pass
   // max_sessions, max_sessions_per_tenant or max_sessions_per_key.
@@ -198,6 +208,7 @@ class SessionManager {
 
  private:
   void Reap();
+  void RetentionSweep();
   core::StatusOr<session::SessionParams> ParamsFor(const v1::OpenSession& open,
                                                    const std::string& initial_state) const;
   void SaveDevice(LiveSession& session);

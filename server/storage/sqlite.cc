@@ -269,6 +269,14 @@ core::StatusOr<Database> Database::Open(const std::string& path, const DatabaseO
   sqlite3_extended_result_codes(db, 1);
   sqlite3_busy_timeout(db, static_cast<int>(options.busy_timeout.count()));
 
+  if (!options.query_only) {
+    // Space freed by deletions can be returned to the file system (PRAGMA
+    // incremental_vacuum). Takes effect only in a database that has no
+    // tables yet: an older file keeps its mode.
+    if (core::Status s = database.Exec("PRAGMA auto_vacuum=INCREMENTAL"); !s.ok()) {
+      return Annotate(s, context);
+    }
+  }
   if (options.wal && path != ":memory:") {
     // Also the first read of the file: a non-database fails here.
     core::StatusOr<Statement> mode = database.Prepare("PRAGMA journal_mode=WAL");

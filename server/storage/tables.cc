@@ -841,6 +841,10 @@ Status DeleteSession(Database& db, std::string_view session_id) {
   stmt->BindText(1, session_id);
   STORAGE_RETURN_IF_ERROR(Run(stmt), context);
   if (db.Changes() == 0) return core::NotFound(context + ": no such session");
+  // The freed pages go back to the file system (auto_vacuum=INCREMENTAL,
+  // set when the database was made; without it this does nothing and the
+  // pages are reused by later writes).
+  STORAGE_RETURN_IF_ERROR(db.Exec("PRAGMA incremental_vacuum"), context + ": reclaim space");
   return Status::Ok();
 }
 

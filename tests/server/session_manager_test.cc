@@ -18,6 +18,7 @@
 #include "proto/wire/batch_codec.h"
 #include "server/sessions/canonical_code.h"
 #include "server/sessions/map_catalog.h"
+#include "server/storage/sqlite.h"
 #include "server/storage/store.h"
 
 namespace seamnav::server {
@@ -291,6 +292,55 @@ TEST_F(SessionManagerTest, OneTenantOrOneKeyCannotTakeEverySlot) {
 
   options.max_sessions_per_tenant = -1;
   EXPECT_EQ(options.Validate().message(), "max_sessions_per_tenant must be >= 0 (0: no limit)");
+}
+
+TEST_F(SessionManagerTest, RetentionDeletesOldStoredSessionsButNoLiveOneAndFreesTheFile) {
+  ServiceOptions options;
+  options.workers = 1;
+  options.retention_days = 30;
+  manager_ = std::make_unique<SessionManager>(options, store_.get(), maps_.get(), nullptr);
+  const int64_t now_ms = 1'800'000'000'000;  // 2027
+  const int64_t day_ms = 86'400'000;
+  // Stored sessions 31 and 29 days old, each with a large raw batch.
+  for (const auto& [id, age_days] : {std::pair{"old", 31}, std::pair{"recent", 29}}) {
+    storage::SessionRecord record;
+    record.session_id = id;
+    record.device_id = "phone";
+    record.created_unix_ms = now_ms - age_days * day_ms;
+    ASSERT_TRUE(store_->CreateSessionSync(record).ok());
+    ASSERT_TRUE(store_->AppendBatchSync(id, 1, std::string(512 * 1024, 'x'), {}, 0, 0).ok());
+  }
+  auto stream = std::make_shared<FakeStream>();
+  v1::SessionOpened reply;
+  auto live = Open(stream, &reply);  // created now (the wall clock, 2026 or later)
+  ASSERT_NE(live, nullptr);
+
+  auto expired = manager_->ExpireSessions(now_ms);
+  ASSERT_TRUE(expired.ok()) << expired.status().ToString();
+  EXPECT_EQ(*expired, 1);
+  EXPECT_EQ(store_->LoadSession("old").status().code(), core::StatusCode::kNotFound);
+  EXPECT_TRUE(store_->LoadSession("recent").ok());
+  EXPECT_TRUE(store_->LoadSession(reply.session_id()).ok());
+  // Years later, the live session is still in use and stays.
+  expired = manager_->ExpireSessions(now_ms + 36'500 * day_ms);
+  ASSERT_TRUE(expired.ok());
+  EXPECT_EQ(*expired, 1);  // "recent"
+  EXPECT_TRUE(store_->LoadSession(reply.session_id()).ok());
+
+  // The deleted batches' pages went back to the file system.
+  auto db = storage::Database::Open((dir_ / "s.db").string(), {});
+  ASSERT_TRUE(db.ok()) << db.status().ToString();
+  for (const auto& [pragma, expected] :
+       {std::pair{"PRAGMA auto_vacuum", int64_t{2}}, std::pair{"PRAGMA freelist_count", int64_t{0}}}) {
+    auto stmt = db->Prepare(pragma);
+    ASSERT_TRUE(stmt.ok());
+    auto row = stmt->Step();
+    ASSERT_TRUE(row.ok() && *row);
+    EXPECT_EQ(stmt->ColumnInt64(0), expected) << pragma;
+  }
+
+  options.retention_days = -1;
+  EXPECT_EQ(options.Validate().message(), "retention_days must be in [0, 36500] (0: keep for ever)");
 }
 
 TEST_F(SessionManagerTest, AStoredSessionIsRebuiltFromItsBatchesAfterARestart) {
