@@ -4,9 +4,12 @@
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <string>
+#include <thread>
 
 #include "client/client.h"
 #include "seamnav/v1/maps.grpc.pb.h"
@@ -89,6 +92,43 @@ TEST_F(Tls, MutualTlsNeedsAClientCertificateFromTheCa) {
   EXPECT_TRUE(ListBuildings(server_.address()).ok());
   TrustTheCa(false);  // no client certificate
   EXPECT_FALSE(ListBuildings(server_.address()).ok());
+}
+
+// A renewed certificate is served without a restart: gRPC's file watcher
+// re-reads the files every --tls-refresh-s.
+TEST_F(Tls, ARenewedCertificateIsServedWithoutARestart) {
+  const std::string renewed = testing::TempDir("tls-renewed");
+  ASSERT_TRUE(MakeCertificates(renewed)) << "openssl could not make the second certificates";
+  const std::string live = testing::TempDir("tls-live");
+  auto install = [&](const std::string& from) {
+    // As a certificate manager does: new files renamed over the old ones.
+    for (const char* f : {"server.pem", "server.key"}) {
+      std::filesystem::copy_file(from + "/" + f, live + "/" + f + ".new",
+                                 std::filesystem::copy_options::overwrite_existing);
+    }
+    for (const char* f : {"server.key", "server.pem"}) {
+      std::filesystem::rename(live + "/" + f + ".new", live + "/" + f);
+    }
+  };
+  install(dir_);
+  TrustTheCa(false);
+  ASSERT_TRUE(server_.Start(dir_ + "/s.db", 0,
+                            {"--no-ocr", "--tls-cert", live + "/server.pem", "--tls-key",
+                             live + "/server.key", "--tls-refresh-s", "1"}))
+      << server_.error();
+  ASSERT_TRUE(ListBuildings(server_.address()).ok());
+  setenv("SEAMNAV_TLS_CA", (renewed + "/ca.pem").c_str(), 1);
+  EXPECT_FALSE(ListBuildings(server_.address()).ok());  // not that CA's certificate yet
+
+  install(renewed);
+  bool served = false;
+  for (int i = 0; i < 40 && !served; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(250));
+    served = ListBuildings(server_.address()).ok();
+  }
+  EXPECT_TRUE(served) << "the renewed certificate was not served within 10 s";
+  setenv("SEAMNAV_TLS_CA", (dir_ + "/ca.pem").c_str(), 1);
+  EXPECT_FALSE(ListBuildings(server_.address()).ok());  // the old one is gone
 }
 
 TEST(TlsOptions, PlaintextOffLoopbackIsRefusedUnlessAllowedAndBadFilesAreNamed) {
