@@ -269,9 +269,10 @@ int MapsList(const std::string& server) {
     for (int l : b.levels()) levels += (levels.empty() ? "" : ",") + std::to_string(l);
     std::string plans;
     for (int l : b.floor_plan_levels()) plans += (plans.empty() ? "" : ",") + std::to_string(l);
-    std::printf("%-16s %-24s origin %.6f,%.6f  levels %s  rooms %d  doors %d  floor plans on levels %s\n",
-                b.building_id().c_str(), b.name().c_str(), b.origin_lat_deg(), b.origin_lon_deg(),
-                levels.c_str(), b.rooms(), b.doors(), plans.empty() ? "-" : plans.c_str());
+    std::printf(
+        "%-16s %-24s origin %.6f,%.6f  levels %s  rooms %d  doors %d  floor plans on levels %s\n",
+        b.building_id().c_str(), b.name().c_str(), b.origin_lat_deg(), b.origin_lon_deg(),
+        levels.c_str(), b.rooms(), b.doors(), plans.empty() ? "-" : plans.c_str());
   }
   return 0;
 }

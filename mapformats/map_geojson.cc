@@ -144,9 +144,9 @@ class FeatureReader {
     const Json* ft = Member(*props_, "feature_type");
     if (ft == nullptr) {
       Fail("properties.feature_type", "is missing");
-    } else if (!ft->is_string() || !(type_ == "building" || type_ == "level" || type_ == "unit" ||
-                                     type_ == "opening" || type_ == "corridor" ||
-                                     type_ == "obstacle")) {
+    } else if (!ft->is_string() ||
+               !(type_ == "building" || type_ == "level" || type_ == "unit" || type_ == "opening" ||
+                 type_ == "corridor" || type_ == "obstacle")) {
       Fail("properties.feature_type",
            "must be one of \"building\", \"level\", \"unit\", \"opening\", \"corridor\", "
            "\"obstacle\" (got " +
@@ -596,8 +596,8 @@ class MapParser {
     // The level's outline: where walkers can be (outer rings), minus its holes.
     PendingPlan& plan = PlanOf(*at, r);
     if (!plan.plan.outlines.empty()) {
-      r.Error("geometry", "is a second outline of level " + std::to_string(at->level) +
-                              " (also " + plan.outline_where + ")");
+      r.Error("geometry", "is a second outline of level " + std::to_string(at->level) + " (also " +
+                              plan.outline_where + ")");
       return;
     }
     plan.outline_where = r.where();
@@ -624,8 +624,9 @@ class MapParser {
     for (size_t p = 0; p < polygons->size(); ++p) {
       auto& rings = (*polygons)[p];
       if (rings.size() > 1) {
-        r.Error("geometry.coordinates" + (polygons->size() > 1 ? "[" + std::to_string(p) + "]" : ""),
-                "has " + std::to_string(rings.size()) + " rings; obstacles cannot have holes");
+        r.Error(
+            "geometry.coordinates" + (polygons->size() > 1 ? "[" + std::to_string(p) + "]" : ""),
+            "has " + std::to_string(rings.size()) + " rings; obstacles cannot have holes");
         return;
       }
       obstacles.push_back(ToLocal(frames_[at->building], rings.front()));
@@ -1002,10 +1003,9 @@ std::string WriteMapGeoJson(const Map& map) {
     }
     for (const auto& fp : b.floor_plans) {
       for (const auto& ring : fp.obstacles) {
-        AppendFeature(
-            Feature(nullptr, Geometry("Polygon", OrderedJson::array({closed_ring(ring)})),
-                    Properties("obstacle", b, fp.level)),
-            &first, &out);
+        AppendFeature(Feature(nullptr, Geometry("Polygon", OrderedJson::array({closed_ring(ring)})),
+                              Properties("obstacle", b, fp.level)),
+                      &first, &out);
       }
     }
     for (const Room& r : b.rooms) {

@@ -225,8 +225,8 @@ core::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& optio
     if (!existing.ok()) return existing.status();
     if (existing->empty()) {
       v1::ImportMapRequest demo;
-      demo.set_geojson(std::string(reinterpret_cast<const char*>(kDemoCampusGeoJson),
-                                   kDemoCampusGeoJson_size));
+      demo.set_geojson(
+          std::string(reinterpret_cast<const char*>(kDemoCampusGeoJson), kDemoCampusGeoJson_size));
       auto imported = self->map_catalog_->Import(demo);
       if (!imported.ok()) {
         return core::FailedPrecondition("importing the demo map: " + imported.status().message());

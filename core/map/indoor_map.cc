@@ -223,13 +223,12 @@ void ValidateBuilding(Errors& errors, const Building& b, size_t bi, double defau
       for (const Door& d : b.doors) {
         if (d.level == fp.level) add(d.position);
       }
-      const double cells = (std::ceil((x1 - x0) / grid.cell_m) + 3) *
-                           (std::ceil((y1 - y0) / grid.cell_m) + 3);
+      const double cells =
+          (std::ceil((x1 - x0) / grid.cell_m) + 3) * (std::ceil((y1 - y0) / grid.cell_m) + 3);
       if (x1 >= x0 && !(cells <= static_cast<double>(grid.max_cells))) {
         errors.Add(fw, "with the level's rooms and doors spans " + Num(x1 - x0) + " x " +
-                           Num(y1 - y0) + " m: more than the " +
-                           std::to_string(grid.max_cells) + " cells of " + Num(grid.cell_m) +
-                           " m a level's walkable grid may have");
+                           Num(y1 - y0) + " m: more than the " + std::to_string(grid.max_cells) +
+                           " cells of " + Num(grid.cell_m) + " m a level's walkable grid may have");
       }
     }
     for (const char* kind : {"outlines", "obstacles"}) {

@@ -61,9 +61,14 @@ core::StatusOr<Role> ParseRole(std::string_view name) {
 }
 
 bool Principal::Sees(const storage::SessionRecord& session) const {
-  if (session.tenant_id != tenant_id) return false;
+  return Sees(session.tenant_id, session.owner_key_id);
+}
+
+bool Principal::Sees(std::string_view session_tenant_id,
+                     const std::optional<std::string>& owner_key_id) const {
+  if (session_tenant_id != tenant_id) return false;
   if (role != Role::kDevice) return true;
-  return session.owner_key_id && *session.owner_key_id == key_id;
+  return owner_key_id && *owner_key_id == key_id;
 }
 
 std::string Principal::Describe() const {

@@ -49,6 +49,8 @@ struct Principal {
   // Whether the session (tenant, opening key) is this principal's to see:
   // its tenant's, and for a device key only the sessions it opened.
   bool Sees(const storage::SessionRecord& session) const;
+  bool Sees(std::string_view session_tenant_id,
+            const std::optional<std::string>& owner_key_id) const;
   std::string Describe() const;  // "tenant/role/key" for logs
 };
 

@@ -108,9 +108,8 @@ core::StatusOr<v1::ImportMapResponse> MapCatalog::ImportFloorPlan(
                                  std::to_string(kMaxPlanLevel) + "], got " +
                                  std::to_string(request.level()));
   }
-  for (const auto& [field, value] :
-       {std::pair{"building_name", &request.building_name()},
-        std::pair{"level_name", &request.level_name()}}) {
+  for (const auto& [field, value] : {std::pair{"building_name", &request.building_name()},
+                                     std::pair{"level_name", &request.level_name()}}) {
     if (value->empty()) continue;
     if (auto s = session::CheckIdentifier(*value, field); !s.ok()) return s;
   }

@@ -171,7 +171,8 @@ core::Status SessionManager::RoomForOneMore(const Principal& principal) const {
   }
   if (per_tenant && tenant >= options_.max_sessions_per_tenant) {
     return core::ResourceExhausted("tenant " + principal.tenant_id + " holds " +
-                                   std::to_string(tenant) + " live sessions (the limit per tenant, " +
+                                   std::to_string(tenant) +
+                                   " live sessions (the limit per tenant, " +
                                    std::to_string(options_.max_sessions_per_tenant) + ")");
   }
   if (per_key && key >= options_.max_sessions_per_key) {
@@ -383,10 +384,7 @@ core::Status SessionManager::Resume(const Principal& principal, const v1::Resume
   // this caller: the same answer as an unknown id.
   const auto not_found = [&] { return SessionNotFound(resume.session_id()); };
   if (live) {
-    storage::SessionRecord owner;
-    owner.tenant_id = live->tenant_id;
-    owner.owner_key_id = live->owner_key_id;
-    if (!principal.Sees(owner)) return not_found();
+    if (!principal.Sees(live->tenant_id, live->owner_key_id)) return not_found();
     // Before anything changes: a stranger must not end the owner's stream.
     if (auto s = check_secret(live->resume_secret_sha256); !s.ok()) {
       ServiceLog()->warn("session {}: resume refused: {}", live->id, s.message());

@@ -48,8 +48,8 @@ namespace seamnav::server {
 std::shared_ptr<spdlog::logger> ServiceLog();
 
 struct ServiceOptions {
-  int workers = 2;               // navigation pool threads
-  int max_sessions = 10'000;     // live sessions (in memory)
+  int workers = 2;            // navigation pool threads
+  int max_sessions = 10'000;  // live sessions (in memory)
   // Live sessions one tenant, or one API key, may hold (0: only max_sessions
   // limits them), so one client cannot take every slot. A resume that takes
   // a live session over counts nothing new.
@@ -112,11 +112,11 @@ struct ServiceCounters {
   std::atomic<int64_t> sessions_rebuilt{0};
   std::atomic<int64_t> sessions_evicted{0};
   std::atomic<int64_t> sessions_expired{0};  // deleted by the retention
-  std::atomic<int64_t> samples{0};         // applied to navigators
-  std::atomic<int64_t> points{0};          // track points produced
-  std::atomic<int64_t> storage_errors{0};  // batches whose write failed
-  LatencyHistogram navigate;               // one batch through its engine
-  LatencyHistogram commit;                 // a batch's write queued -> committed
+  std::atomic<int64_t> samples{0};           // applied to navigators
+  std::atomic<int64_t> points{0};            // track points produced
+  std::atomic<int64_t> storage_errors{0};    // batches whose write failed
+  LatencyHistogram navigate;                 // one batch through its engine
+  LatencyHistogram commit;                   // a batch's write queued -> committed
 };
 
 // The stream a live session is attached to, as the session layer sees it.

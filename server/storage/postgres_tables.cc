@@ -4,17 +4,7 @@
 #include <string>
 #include <utility>
 
-#include "server/storage/sqlite.h"  // Annotate
-
-// Early returns for Status and StatusOr in this file only.
-#define PGT_CONCAT_INNER(a, b) a##b
-#define PGT_CONCAT(a, b) PGT_CONCAT_INNER(a, b)
-#define PGT_ASSIGN_OR_RETURN_IMPL(result, lhs, expr, context)                      \
-  auto result = (expr);                                                            \
-  if (!result.ok()) return ::seamnav::storage::Annotate(result.status(), context); \
-  lhs = std::move(result).value()
-#define PGT_ASSIGN_OR_RETURN(lhs, expr, context) \
-  PGT_ASSIGN_OR_RETURN_IMPL(PGT_CONCAT(pgt_result_, __LINE__), lhs, expr, context)
+#include "server/storage/early_return.h"
 
 namespace seamnav::storage::pgtables {
 namespace {
@@ -24,8 +14,8 @@ using core::StatusOr;
 using core::map::Building;
 using core::map::Corridor;
 using core::map::Door;
-using core::map::FloorPlan;
 using core::map::DoorSide;
+using core::map::FloorPlan;
 using core::map::Level;
 using core::map::Room;
 using core::map::Traffic;
@@ -61,7 +51,7 @@ SessionRecord SessionFromRow(const pg::Result& r, int row) {
 
 Status CheckSessionExists(pg::Connection& c, std::string_view session_id,
                           const std::string& context) {
-  PGT_ASSIGN_OR_RETURN(
+  STORAGE_ASSIGN_OR_RETURN(
       pg::Result r,
       c.Query("SELECT 1 FROM sessions WHERE session_id = $1", pg::Params().Text(session_id)),
       context);
@@ -117,11 +107,12 @@ Status InsertSession(pg::Connection& c, const SessionRecord& s) {
 
 Status CloseSession(pg::Connection& c, std::string_view session_id, int64_t closed_unix_ms) {
   const std::string context = "sessions: close " + Quote(session_id);
-  PGT_ASSIGN_OR_RETURN(pg::Result r,
-                       c.Query("UPDATE sessions SET closed_unix_ms = COALESCE(closed_unix_ms, $2) "
-                               "WHERE session_id = $1",
-                               pg::Params().Text(session_id).Int64(closed_unix_ms)),
-                       context);
+  STORAGE_ASSIGN_OR_RETURN(
+      pg::Result r,
+      c.Query("UPDATE sessions SET closed_unix_ms = COALESCE(closed_unix_ms, $2) "
+              "WHERE session_id = $1",
+              pg::Params().Text(session_id).Int64(closed_unix_ms)),
+      context);
   if (r.affected() == 0) return core::NotFound(context + ": no such session");
   return Status::Ok();
 }
@@ -149,7 +140,7 @@ Status AppendBatch(pg::Connection& c, const tables::BatchWrite& b) {
   // (`ok`), insert the raw batch and all its points (unnest of one array
   // per column, seq from the ordinality) and advance the session. The
   // session as it was comes back, and says which refusal applies.
-  PGT_ASSIGN_OR_RETURN(
+  STORAGE_ASSIGN_OR_RETURN(
       pg::Result session,
       c.Query(
           "WITH s AS (SELECT last_sequence, point_count, closed_unix_ms FROM sessions "
@@ -346,7 +337,7 @@ StatusOr<SessionRecord> ReadSession(pg::Connection& c, std::string_view session_
   const std::string context = "sessions: load " + Quote(session_id);
   static const std::string kSql =
       std::string("SELECT ") + kSessionColumns + " FROM sessions WHERE session_id = $1";
-  PGT_ASSIGN_OR_RETURN(pg::Result r, c.Query(kSql, pg::Params().Text(session_id)), context);
+  STORAGE_ASSIGN_OR_RETURN(pg::Result r, c.Query(kSql, pg::Params().Text(session_id)), context);
   if (r.rows() == 0) return core::NotFound(context + ": no such session");
   return SessionFromRow(r, 0);
 }
@@ -372,7 +363,8 @@ StatusOr<std::vector<SessionRecord>> ReadSessions(pg::Connection& c, const Sessi
                                        : std::optional<int64_t>(ToInt64(filter.limit)))
       .OptionalText(filter.tenant_id)
       .OptionalText(filter.owner_key_id);
-  PGT_ASSIGN_OR_RETURN(pg::Result r, c.Query(filter.device_id ? kByDevice : kAll, params), context);
+  STORAGE_ASSIGN_OR_RETURN(pg::Result r, c.Query(filter.device_id ? kByDevice : kAll, params),
+                           context);
   std::vector<SessionRecord> sessions;
   sessions.reserve(static_cast<size_t>(r.rows()));
   for (int i = 0; i < r.rows(); ++i) sessions.push_back(SessionFromRow(r, i));
@@ -383,7 +375,7 @@ StatusOr<std::vector<BatchRow>> ReadBatches(pg::Connection& c, std::string_view 
                                             int64_t after_sequence, size_t limit) {
   const std::string context = "raw_batches: load session " + Quote(session_id);
   if (Status s = CheckSessionExists(c, session_id, context); !s.ok()) return s;
-  PGT_ASSIGN_OR_RETURN(
+  STORAGE_ASSIGN_OR_RETURN(
       pg::Result r,
       c.Query(
           "SELECT sequence, received_unix_ms, payload FROM raw_batches "
@@ -414,7 +406,7 @@ StatusOr<std::vector<TrackPointRow>> ReadTrack(pg::Connection& c, std::string_vi
     params.Int64(t_from_ns.value_or(std::numeric_limits<int64_t>::min()))
         .Int64(t_to_ns.value_or(std::numeric_limits<int64_t>::max()));
   }
-  PGT_ASSIGN_OR_RETURN(
+  STORAGE_ASSIGN_OR_RETURN(
       pg::Result r,
       c.Query(windowed ? "SELECT seq, batch_sequence, t_ns, lat_deg, lon_deg, floor, mode, "
                          "payload FROM track_points WHERE session_id = $1 AND t_ns >= $2 "
@@ -440,11 +432,11 @@ StatusOr<std::vector<TrackPointRow>> ReadTrack(pg::Connection& c, std::string_vi
 
 StatusOr<std::optional<DeviceRecord>> ReadDevice(pg::Connection& c, std::string_view device_id) {
   const std::string context = "devices: load " + Quote(device_id);
-  PGT_ASSIGN_OR_RETURN(pg::Result r,
-                       c.Query("SELECT mag_calibration, step_length_m, step_length_confidence, "
-                               "updated_unix_ms FROM devices WHERE device_id = $1",
-                               pg::Params().Text(device_id)),
-                       context);
+  STORAGE_ASSIGN_OR_RETURN(pg::Result r,
+                           c.Query("SELECT mag_calibration, step_length_m, step_length_confidence, "
+                                   "updated_unix_ms FROM devices WHERE device_id = $1",
+                                   pg::Params().Text(device_id)),
+                           context);
   if (r.rows() == 0) return std::optional<DeviceRecord>();
   DeviceRecord d;
   d.device_id = std::string(device_id);
@@ -471,7 +463,7 @@ StatusOr<StoredBuilding> ReadBuilding(pg::Connection& c, std::string_view buildi
   StoredBuilding stored;
   Building& b = stored.building;
   {
-    PGT_ASSIGN_OR_RETURN(
+    STORAGE_ASSIGN_OR_RETURN(
         pg::Result r,
         c.Query("SELECT id, name, origin_lat_deg, origin_lon_deg, origin_alt_m, traffic, "
                 "imported_unix_ms, CASE WHEN $2 THEN source_geojson ELSE '' END "
@@ -492,11 +484,11 @@ StatusOr<StoredBuilding> ReadBuilding(pg::Connection& c, std::string_view buildi
     stored.source_geojson = r.Text(0, 7);
   }
   {
-    PGT_ASSIGN_OR_RETURN(pg::Result r,
-                         c.Query("SELECT level_index, name, elevation_m, height_m FROM levels "
-                                 "WHERE building_id = $1 ORDER BY ordinal",
-                                 pg::Params().Text(building_id)),
-                         context + ": levels");
+    STORAGE_ASSIGN_OR_RETURN(pg::Result r,
+                             c.Query("SELECT level_index, name, elevation_m, height_m FROM levels "
+                                     "WHERE building_id = $1 ORDER BY ordinal",
+                                     pg::Params().Text(building_id)),
+                             context + ": levels");
     for (int i = 0; i < r.rows(); ++i) {
       Level& l = b.levels.emplace_back();
       l.index = r.Int(i, 0);
@@ -506,22 +498,22 @@ StatusOr<StoredBuilding> ReadBuilding(pg::Connection& c, std::string_view buildi
     }
   }
   {
-    PGT_ASSIGN_OR_RETURN(pg::Result r,
-                         c.Query("SELECT room_id, number, level_index, polygon FROM rooms "
-                                 "WHERE building_id = $1 ORDER BY ordinal",
-                                 pg::Params().Text(building_id)),
-                         context + ": rooms");
+    STORAGE_ASSIGN_OR_RETURN(pg::Result r,
+                             c.Query("SELECT room_id, number, level_index, polygon FROM rooms "
+                                     "WHERE building_id = $1 ORDER BY ordinal",
+                                     pg::Params().Text(building_id)),
+                             context + ": rooms");
     for (int i = 0; i < r.rows(); ++i) {
       Room& room = b.rooms.emplace_back();
       room.id = r.Text(i, 0);
       room.number = r.Text(i, 1);
       room.level = r.Int(i, 2);
-      PGT_ASSIGN_OR_RETURN(room.polygon, tables::DecodePoints(r.Bytes(i, 3)),
-                           context + ": room " + Quote(room.id) + " polygon");
+      STORAGE_ASSIGN_OR_RETURN(room.polygon, tables::DecodePoints(r.Bytes(i, 3)),
+                               context + ": room " + Quote(room.id) + " polygon");
     }
   }
   {
-    PGT_ASSIGN_OR_RETURN(
+    STORAGE_ASSIGN_OR_RETURN(
         pg::Result r,
         c.Query("SELECT door_id, text, level_index, east_m, north_m, corridor_bearing_deg, "
                 "side FROM doors WHERE building_id = $1 ORDER BY ordinal",
@@ -542,39 +534,28 @@ StatusOr<StoredBuilding> ReadBuilding(pg::Connection& c, std::string_view buildi
     }
   }
   {
-    PGT_ASSIGN_OR_RETURN(pg::Result r,
-                         c.Query("SELECT corridor_id, level_index, polyline FROM corridors "
-                                 "WHERE building_id = $1 ORDER BY ordinal",
-                                 pg::Params().Text(building_id)),
-                         context + ": corridors");
+    STORAGE_ASSIGN_OR_RETURN(pg::Result r,
+                             c.Query("SELECT corridor_id, level_index, polyline FROM corridors "
+                                     "WHERE building_id = $1 ORDER BY ordinal",
+                                     pg::Params().Text(building_id)),
+                             context + ": corridors");
     for (int i = 0; i < r.rows(); ++i) {
       Corridor& k = b.corridors.emplace_back();
       k.id = r.Text(i, 0);
       k.level = r.Int(i, 1);
-      PGT_ASSIGN_OR_RETURN(k.polyline, tables::DecodePoints(r.Bytes(i, 2)),
-                           context + ": corridor " + Quote(k.id) + " polyline");
+      STORAGE_ASSIGN_OR_RETURN(k.polyline, tables::DecodePoints(r.Bytes(i, 2)),
+                               context + ": corridor " + Quote(k.id) + " polyline");
     }
   }
   {
-    PGT_ASSIGN_OR_RETURN(pg::Result r,
-                         c.Query("SELECT level_index, kind, ring FROM floor_plan_rings "
-                                 "WHERE building_id = $1 ORDER BY level_index, ordinal",
-                                 pg::Params().Text(building_id)),
-                         context + ": floor plans");
+    STORAGE_ASSIGN_OR_RETURN(pg::Result r,
+                             c.Query("SELECT level_index, kind, ring FROM floor_plan_rings "
+                                     "WHERE building_id = $1 ORDER BY level_index, ordinal",
+                                     pg::Params().Text(building_id)),
+                             context + ": floor plans");
     for (int i = 0; i < r.rows(); ++i) {
-      const int level = r.Int(i, 0);
-      const std::string kind = r.Text(i, 1);
-      if (b.floor_plans.empty() || b.floor_plans.back().level != level) {
-        b.floor_plans.emplace_back().level = level;
-      }
-      FloorPlan& plan = b.floor_plans.back();
-      if (kind != "outline" && kind != "obstacle") {
-        return data_loss("floor plan of level " + std::to_string(level) + ": unknown ring kind " +
-                         Quote(kind));
-      }
-      auto& rings = kind == "outline" ? plan.outlines : plan.obstacles;
-      PGT_ASSIGN_OR_RETURN(rings.emplace_back(), tables::DecodePoints(r.Bytes(i, 2)),
-                           context + ": floor plan of level " + std::to_string(level));
+      STORAGE_RETURN_IF_ERROR(
+          tables::AddFloorPlanRing(&b, r.Int(i, 0), r.Text(i, 1), r.Bytes(i, 2)), context);
     }
   }
   return stored;
@@ -583,12 +564,13 @@ StatusOr<StoredBuilding> ReadBuilding(pg::Connection& c, std::string_view buildi
 StatusOr<std::vector<StoredBuilding>> ReadBuildings(pg::Connection& c,
                                                     bool include_source_geojson) {
   const std::string context = "buildings: load all";
-  PGT_ASSIGN_OR_RETURN(pg::Result ids, c.Query("SELECT id FROM buildings ORDER BY id"), context);
+  STORAGE_ASSIGN_OR_RETURN(pg::Result ids, c.Query("SELECT id FROM buildings ORDER BY id"),
+                           context);
   std::vector<StoredBuilding> buildings;
   buildings.reserve(static_cast<size_t>(ids.rows()));
   for (int i = 0; i < ids.rows(); ++i) {
-    PGT_ASSIGN_OR_RETURN(StoredBuilding b, ReadBuilding(c, ids.Text(i, 0), include_source_geojson),
-                         context);
+    STORAGE_ASSIGN_OR_RETURN(StoredBuilding b,
+                             ReadBuilding(c, ids.Text(i, 0), include_source_geojson), context);
     buildings.push_back(std::move(b));
   }
   return buildings;
@@ -596,7 +578,7 @@ StatusOr<std::vector<StoredBuilding>> ReadBuildings(pg::Connection& c,
 
 StatusOr<std::vector<BuildingSummary>> ReadBuildingSummaries(pg::Connection& c) {
   const std::string context = "buildings: list";
-  PGT_ASSIGN_OR_RETURN(
+  STORAGE_ASSIGN_OR_RETURN(
       pg::Result r,
       c.Query("SELECT b.id, b.name, b.origin_lat_deg, b.origin_lon_deg, b.origin_alt_m, "
               "b.imported_unix_ms, "
@@ -640,18 +622,19 @@ Status InsertApiKey(pg::Connection& c, const ApiKeyRecord& k) {
 
 Status RevokeApiKey(pg::Connection& c, std::string_view key_id, int64_t revoked_unix_ms) {
   const std::string context = "api_keys: revoke " + Quote(key_id);
-  PGT_ASSIGN_OR_RETURN(pg::Result r,
-                       c.Query("UPDATE api_keys SET revoked_unix_ms = COALESCE(revoked_unix_ms, "
-                               "$2) WHERE key_id = $1",
-                               pg::Params().Text(key_id).Int64(revoked_unix_ms)),
-                       context);
+  STORAGE_ASSIGN_OR_RETURN(
+      pg::Result r,
+      c.Query("UPDATE api_keys SET revoked_unix_ms = COALESCE(revoked_unix_ms, "
+              "$2) WHERE key_id = $1",
+              pg::Params().Text(key_id).Int64(revoked_unix_ms)),
+      context);
   if (r.affected() == 0) return core::NotFound(context + ": no such key");
   return Status::Ok();
 }
 
 Status DeleteSession(pg::Connection& c, std::string_view session_id) {
   const std::string context = "sessions: delete " + Quote(session_id);
-  PGT_ASSIGN_OR_RETURN(
+  STORAGE_ASSIGN_OR_RETURN(
       pg::Result r,
       c.Query("DELETE FROM sessions WHERE session_id = $1", pg::Params().Text(session_id)),
       context);
@@ -661,11 +644,11 @@ Status DeleteSession(pg::Connection& c, std::string_view session_id) {
 
 StatusOr<std::vector<ApiKeyRecord>> ReadApiKeys(pg::Connection& c) {
   const std::string context = "api_keys: list";
-  PGT_ASSIGN_OR_RETURN(pg::Result r,
-                       c.Query("SELECT key_id, tenant_id, role, secret_sha256, label, "
-                               "created_unix_ms, revoked_unix_ms FROM api_keys "
-                               "ORDER BY tenant_id, created_unix_ms, key_id"),
-                       context);
+  STORAGE_ASSIGN_OR_RETURN(pg::Result r,
+                           c.Query("SELECT key_id, tenant_id, role, secret_sha256, label, "
+                                   "created_unix_ms, revoked_unix_ms FROM api_keys "
+                                   "ORDER BY tenant_id, created_unix_ms, key_id"),
+                           context);
   std::vector<ApiKeyRecord> keys;
   for (int i = 0; i < r.rows(); ++i) {
     ApiKeyRecord& k = keys.emplace_back();

@@ -6,22 +6,7 @@
 #include <string>
 #include <utility>
 
-// Early returns for Status and StatusOr in this file only.
-#define STORAGE_CONCAT_INNER(a, b) a##b
-#define STORAGE_CONCAT(a, b) STORAGE_CONCAT_INNER(a, b)
-#define STORAGE_RETURN_IF_ERROR(expr, context)                       \
-  do {                                                               \
-    ::seamnav::core::Status storage_status_ = (expr);                \
-    if (!storage_status_.ok()) {                                     \
-      return ::seamnav::storage::Annotate(storage_status_, context); \
-    }                                                                \
-  } while (0)
-#define STORAGE_ASSIGN_OR_RETURN_IMPL(result, lhs, expr, context)                  \
-  auto result = (expr);                                                            \
-  if (!result.ok()) return ::seamnav::storage::Annotate(result.status(), context); \
-  lhs = std::move(result).value()
-#define STORAGE_ASSIGN_OR_RETURN(lhs, expr, context) \
-  STORAGE_ASSIGN_OR_RETURN_IMPL(STORAGE_CONCAT(storage_result_, __LINE__), lhs, expr, context)
+#include "server/storage/early_return.h"
 
 namespace seamnav::storage::tables {
 namespace {
@@ -30,9 +15,9 @@ using core::Status;
 using core::StatusOr;
 using core::map::Building;
 using core::map::Corridor;
-using core::map::FloorPlan;
 using core::map::Door;
 using core::map::DoorSide;
+using core::map::FloorPlan;
 using core::map::Level;
 using core::map::Point2;
 using core::map::Room;
@@ -714,19 +699,9 @@ StatusOr<StoredBuilding> ReadBuilding(Database& db, std::string_view building_id
     while (true) {
       STORAGE_ASSIGN_OR_RETURN(bool row, stmt->Step(), context + ": floor plans");
       if (!row) break;
-      const int level = stmt->ColumnInt(0);
-      const std::string kind = stmt->ColumnText(1);
-      if (b.floor_plans.empty() || b.floor_plans.back().level != level) {
-        b.floor_plans.emplace_back().level = level;
-      }
-      FloorPlan& plan = b.floor_plans.back();
-      if (kind != "outline" && kind != "obstacle") {
-        return data_loss("floor plan of level " + std::to_string(level) + ": unknown ring kind " +
-                         Quote(kind));
-      }
-      auto& rings = kind == "outline" ? plan.outlines : plan.obstacles;
-      STORAGE_ASSIGN_OR_RETURN(rings.emplace_back(), DecodePoints(stmt->ColumnBlob(2)),
-                               context + ": floor plan of level " + std::to_string(level));
+      STORAGE_RETURN_IF_ERROR(AddFloorPlanRing(&b, stmt->ColumnInt(0), stmt->ColumnText(1),
+                                               stmt->ColumnBlob(2)),
+                              context);
     }
   }
   return stored;
@@ -883,6 +858,21 @@ std::string EncodePoints(std::span<const Point2> points) {
     PutF64(out, p.north_m);
   }
   return out;
+}
+
+Status AddFloorPlanRing(Building* building, int level, std::string_view kind,
+                        std::string_view ring) {
+  const std::string where = "floor plan of level " + std::to_string(level);
+  if (kind != "outline" && kind != "obstacle") {
+    return Status(core::StatusCode::kDataLoss, where + ": unknown ring kind " + Quote(kind));
+  }
+  auto points = DecodePoints(ring);
+  if (!points.ok()) return Annotate(points.status(), where);
+  auto& plans = building->floor_plans;
+  if (plans.empty() || plans.back().level != level) plans.emplace_back().level = level;
+  auto& rings = kind == "outline" ? plans.back().outlines : plans.back().obstacles;
+  rings.push_back(std::move(*points));
+  return Status::Ok();
 }
 
 StatusOr<std::vector<Point2>> DecodePoints(std::string_view bytes) {

@@ -186,13 +186,15 @@ TEST_F(MapCatalogTest, AFloorPlanJoinsAnExistingBuildingInItsOwnFrame) {
   // A seamnav.map/1 document whose level 0 has an outline of its own
   // replaces the imported plan of that level.
   std::string with_outline = kBuilding;
-  const std::string level0 = R"("properties":{"feature_type":"level","building_id":"mall","level":0,"name":"G"}})";
+  const std::string level0 =
+      R"("properties":{"feature_type":"level","building_id":"mall","level":0,"name":"G"}})";
   const size_t at = with_outline.find(level0);
   ASSERT_NE(at, std::string::npos);
-  with_outline.replace(at, level0.size(),
-                       R"("properties":{"feature_type":"level","building_id":"mall","level":0,"name":"G"},)"
-                       R"("geometry":{"type":"Polygon","coordinates":[[[120.0,30.0],[120.0004,30.0],)"
-                       R"([120.0004,30.0002],[120.0,30.0002],[120.0,30.0]]]}})");
+  with_outline.replace(
+      at, level0.size(),
+      R"("properties":{"feature_type":"level","building_id":"mall","level":0,"name":"G"},)"
+      R"("geometry":{"type":"Polygon","coordinates":[[[120.0,30.0],[120.0004,30.0],)"
+      R"([120.0004,30.0002],[120.0,30.0002],[120.0,30.0]]]}})");
   // (the feature had "geometry":null before its properties: drop it)
   const std::string null_geometry = R"("geometry":null,
   "properties":{"feature_type":"level","building_id":"mall","level":0)";

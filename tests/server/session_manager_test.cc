@@ -330,8 +330,8 @@ TEST_F(SessionManagerTest, RetentionDeletesOldStoredSessionsButNoLiveOneAndFrees
   // The deleted batches' pages went back to the file system.
   auto db = storage::Database::Open((dir_ / "s.db").string(), {});
   ASSERT_TRUE(db.ok()) << db.status().ToString();
-  for (const auto& [pragma, expected] :
-       {std::pair{"PRAGMA auto_vacuum", int64_t{2}}, std::pair{"PRAGMA freelist_count", int64_t{0}}}) {
+  for (const auto& [pragma, expected] : {std::pair{"PRAGMA auto_vacuum", int64_t{2}},
+                                         std::pair{"PRAGMA freelist_count", int64_t{0}}}) {
     auto stmt = db->Prepare(pragma);
     ASSERT_TRUE(stmt.ok());
     auto row = stmt->Step();
@@ -340,7 +340,8 @@ TEST_F(SessionManagerTest, RetentionDeletesOldStoredSessionsButNoLiveOneAndFrees
   }
 
   options.retention_days = -1;
-  EXPECT_EQ(options.Validate().message(), "retention_days must be in [0, 36500] (0: keep for ever)");
+  EXPECT_EQ(options.Validate().message(),
+            "retention_days must be in [0, 36500] (0: keep for ever)");
 }
 
 TEST_F(SessionManagerTest, AStoredSessionIsRebuiltFromItsBatchesAfterARestart) {

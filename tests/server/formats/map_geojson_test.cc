@@ -178,11 +178,11 @@ TEST(MapGeoJson, LevelOutlinesAndObstaclesMakeTheFloorPlan) {
     const core::geo::Enu a = frame.ToEnu({lat0, lon0, 0.0}), c = frame.ToEnu({lat1, lon1, 0.0});
     return grid->StepClear(a.east_m, a.north_m, c.east_m, c.north_m);
   };
-  EXPECT_TRUE(at(10.00005, 50.00005));     // inside the room
-  EXPECT_TRUE(at(10.00005, 49.99995));     // south of it, in the outline
-  EXPECT_FALSE(at(10.000225, 49.99994));   // the hole
-  EXPECT_FALSE(at(9.99996, 49.999925));    // the pillar
-  EXPECT_FALSE(at(10.0005, 50.0));         // between the two outlines
+  EXPECT_TRUE(at(10.00005, 50.00005));    // inside the room
+  EXPECT_TRUE(at(10.00005, 49.99995));    // south of it, in the outline
+  EXPECT_FALSE(at(10.000225, 49.99994));  // the hole
+  EXPECT_FALSE(at(9.99996, 49.999925));   // the pillar
+  EXPECT_FALSE(at(10.0005, 50.0));        // between the two outlines
   // Into the room through its door (10.00005, 50.0), not through its wall.
   EXPECT_TRUE(step(10.00005, 49.99998, 10.00005, 50.00002));
   EXPECT_FALSE(step(10.00009, 49.99998, 10.00009, 50.00002));
@@ -195,17 +195,20 @@ TEST(MapGeoJson, FloorPlanErrorsNameTheFeature) {
     auto parsed = ParseMapGeoJson(doc.dump());
     return parsed.ok() ? std::string() : parsed.status().message();
   };
-  EXPECT_EQ(with(R"({"type": "Feature", "geometry": {"type": "Polygon", "coordinates":
+  EXPECT_EQ(
+      with(R"({"type": "Feature", "geometry": {"type": "Polygon", "coordinates":
       [[[10.0, 50.0], [10.1, 50.0], [10.1, 50.1], [10.0, 50.0]]]},
       "properties": {"feature_type": "obstacle", "building_id": "b", "level": 0}})"),
-            R"(features[5] (obstacle): level 0 of building "b" has obstacles but no outline (give the level feature a Polygon or MultiPolygon geometry))");
-  EXPECT_EQ(with(R"({"type": "Feature", "geometry": {"type": "Point", "coordinates": [10.0, 50.0]},
+      R"(features[5] (obstacle): level 0 of building "b" has obstacles but no outline (give the level feature a Polygon or MultiPolygon geometry))");
+  EXPECT_EQ(
+      with(R"({"type": "Feature", "geometry": {"type": "Point", "coordinates": [10.0, 50.0]},
       "properties": {"feature_type": "obstacle", "building_id": "b", "level": 0}})"),
-            R"(features[5] (obstacle): geometry must be a Polygon or a MultiPolygon (got "Point"))");
-  EXPECT_EQ(with(R"({"type": "Feature", "geometry": {"type": "Polygon", "coordinates":
+      R"(features[5] (obstacle): geometry must be a Polygon or a MultiPolygon (got "Point"))");
+  EXPECT_EQ(
+      with(R"({"type": "Feature", "geometry": {"type": "Polygon", "coordinates":
       [[[10.0, 50.0], [10.1, 50.0], [10.1, 50.1], [10.0, 50.0]], [[10.0, 50.0], [10.01, 50.0], [10.01, 50.01], [10.0, 50.0]]]},
       "properties": {"feature_type": "obstacle", "building_id": "b", "level": 0}})"),
-            R"(features[5] (obstacle): geometry.coordinates has 2 rings; obstacles cannot have holes)");
+      R"(features[5] (obstacle): geometry.coordinates has 2 rings; obstacles cannot have holes)");
   json doc = MinimalDoc();
   doc["features"][1]["geometry"] = json::parse(
       R"({"type": "Polygon", "coordinates": [[[10.0, 50.0], [10.1, 50.0], [10.0, 50.0]]]})");
@@ -219,9 +222,10 @@ TEST(MapGeoJson, FloorPlanErrorsNameTheFeature) {
   twice["features"].push_back(twice["features"][1]);
   parsed = ParseMapGeoJson(twice.dump());
   ASSERT_FALSE(parsed.ok());
-  EXPECT_NE(parsed.status().message().find(
-                R"(features[5] (level): geometry is a second outline of level 0 (also features[1] (level)))"),
-            std::string::npos)
+  EXPECT_NE(
+      parsed.status().message().find(
+          R"(features[5] (level): geometry is a second outline of level 0 (also features[1] (level)))"),
+      std::string::npos)
       << parsed.status().message();
 }
 
