@@ -9,7 +9,7 @@ grpc::ServerUnaryReactor* MapsService::ImportMap(grpc::CallbackServerContext* co
                   [this, request, response](const Principal& principal) -> core::Status {
                     if (!principal.is_admin())
                       return core::PermissionDenied("importing a map takes an admin key");
-                    auto result = maps_->Import(*request);
+                    auto result = maps_->Import(*request, principal);
                     if (!result.ok()) return result.status();
                     *response = std::move(*result);
                     return core::Status::Ok();
@@ -19,17 +19,19 @@ grpc::ServerUnaryReactor* MapsService::ImportMap(grpc::CallbackServerContext* co
 grpc::ServerUnaryReactor* MapsService::ListBuildings(grpc::CallbackServerContext* context,
                                                      const v1::ListBuildingsRequest* request,
                                                      v1::ListBuildingsResponse* response) {
-  return RunUnary(context, *auth_, sessions_->pool(), [this, request, response](const Principal&) {
-    return maps_->ListBuildings(*request, response);
-  });
+  return RunUnary(context, *auth_, sessions_->pool(),
+                  [this, request, response](const Principal& principal) {
+                    return maps_->ListBuildings(*request, response, principal);
+                  });
 }
 
 grpc::ServerUnaryReactor* MapsService::FindDoor(grpc::CallbackServerContext* context,
                                                 const v1::FindDoorRequest* request,
                                                 v1::FindDoorResponse* response) {
-  return RunUnary(context, *auth_, sessions_->pool(), [this, request, response](const Principal&) {
-    return maps_->FindDoor(*request, response);
-  });
+  return RunUnary(context, *auth_, sessions_->pool(),
+                  [this, request, response](const Principal& principal) {
+                    return maps_->FindDoor(*request, response, principal);
+                  });
 }
 
 }  // namespace seamnav::server

@@ -13,24 +13,52 @@ namespace seamnav::server {
 core::Status MapCatalog::Load() {
   auto buildings = store_->LoadBuildings();
   if (!buildings.ok()) return buildings.status();
-  core::map::Map m;
-  for (auto& b : *buildings) m.buildings.push_back(std::move(b.building));
-  if (m.buildings.empty()) {
-    std::lock_guard<std::mutex> lock(mu_);
-    map_.reset();
-    return core::Status::Ok();
+  // The shared buildings, then each tenant's own after them.
+  std::unordered_map<std::string, core::map::Map> by_tenant;
+  core::map::Map shared;
+  for (auto& b : *buildings) {
+    if (b.tenant_id == kDefaultTenant) shared.buildings.push_back(std::move(b.building));
   }
-  auto indoor = core::map::IndoorMap::Create(std::move(m));
-  if (!indoor.ok()) return indoor.status();
-  auto shared = std::make_shared<const core::map::IndoorMap>(std::move(*indoor));
+  for (auto& b : *buildings) {
+    if (b.tenant_id == kDefaultTenant) continue;
+    auto [it, fresh] = by_tenant.try_emplace(b.tenant_id);
+    if (fresh) it->second.buildings = shared.buildings;
+    it->second.buildings.push_back(std::move(b.building));
+  }
+  by_tenant.emplace(kDefaultTenant, std::move(shared));
+  std::unordered_map<std::string, std::shared_ptr<const core::map::IndoorMap>> maps;
+  for (auto& [tenant, m] : by_tenant) {
+    if (m.buildings.empty()) continue;
+    auto indoor = core::map::IndoorMap::Create(std::move(m));
+    if (!indoor.ok()) return indoor.status();
+    maps.emplace(tenant, std::make_shared<const core::map::IndoorMap>(std::move(*indoor)));
+  }
   std::lock_guard<std::mutex> lock(mu_);
-  map_ = std::move(shared);
+  maps_ = std::move(maps);
   return core::Status::Ok();
 }
 
-std::shared_ptr<const core::map::IndoorMap> MapCatalog::map() const {
+std::shared_ptr<const core::map::IndoorMap> MapCatalog::map(const std::string& tenant_id) const {
   std::lock_guard<std::mutex> lock(mu_);
-  return map_;
+  auto it = maps_.find(tenant_id);
+  if (it == maps_.end()) it = maps_.find(kDefaultTenant);
+  return it == maps_.end() ? nullptr : it->second;
+}
+
+core::StatusOr<std::optional<storage::StoredBuilding>> MapCatalog::Replaceable(
+    const std::string& id, const Principal& by, std::string* tenant) const {
+  auto stored = store_->LoadBuilding(id);
+  if (!stored.ok() && stored.status().code() != core::StatusCode::kNotFound) {
+    return stored.status();
+  }
+  *tenant = by.tenant_id;
+  if (!stored.ok()) return std::optional<storage::StoredBuilding>();
+  if (stored->tenant_id != by.tenant_id && by.tenant_id != kDefaultTenant) {
+    return core::PermissionDenied("building " + id +
+                                  " belongs to another tenant: choose another id");
+  }
+  *tenant = stored->tenant_id;  // the default tenant's admins replace it for its owner
+  return std::optional<storage::StoredBuilding>(std::move(*stored));
 }
 
 namespace {
@@ -49,13 +77,14 @@ constexpr int kMaxPlanLevel = 200;
 
 }  // namespace
 
-core::StatusOr<v1::ImportMapResponse> MapCatalog::Import(const v1::ImportMapRequest& request) {
+core::StatusOr<v1::ImportMapResponse> MapCatalog::Import(const v1::ImportMapRequest& request,
+                                                         const Principal& by) {
   switch (request.format()) {
     case v1::MAP_FORMAT_UNSPECIFIED:
     case v1::MAP_FORMAT_SEAMNAV:
       break;
     case v1::MAP_FORMAT_FLOOR_PLAN_GEOJSON:
-      return ImportFloorPlan(request);
+      return ImportFloorPlan(request, by);
     default:
       return core::InvalidArgument("format: unknown map format " +
                                    std::to_string(static_cast<int>(request.format())));
@@ -74,14 +103,20 @@ core::StatusOr<v1::ImportMapResponse> MapCatalog::Import(const v1::ImportMapRequ
   if (!parsed.ok()) return parsed.status();
   std::lock_guard<std::mutex> import_lock(import_mu_);
   v1::ImportMapResponse response;
-  for (auto& b : parsed->buildings) {
+  // Every building may be replaced by `by` before any is saved.
+  std::vector<std::pair<std::optional<storage::StoredBuilding>, std::string>> before;
+  for (const auto& b : parsed->buildings) {
+    std::string tenant;
+    auto stored = Replaceable(b.id, by, &tenant);
+    if (!stored.ok()) return stored.status();
+    before.emplace_back(std::move(*stored), std::move(tenant));
+  }
+  for (size_t i = 0; i < parsed->buildings.size(); ++i) {
+    auto& b = parsed->buildings[i];
+    auto& [stored, tenant] = before[i];
     // Floor plans imported for the building before stay, on the levels it
     // still has and gives no outline of its own.
-    auto stored = store_->LoadBuilding(b.id);
-    if (!stored.ok() && stored.status().code() != core::StatusCode::kNotFound) {
-      return stored.status();
-    }
-    if (stored.ok()) {
+    if (stored) {
       const size_t own = b.floor_plans.size();
       for (auto& plan : stored->building.floor_plans) {
         const bool replaced = std::any_of(b.floor_plans.begin(), b.floor_plans.begin() + own,
@@ -94,14 +129,16 @@ core::StatusOr<v1::ImportMapResponse> MapCatalog::Import(const v1::ImportMapRequ
                 [](const auto& x, const auto& y) { return x.level < y.level; });
     }
     Count(b, &response);
-    if (auto s = store_->SaveBuildingSync(std::move(b), request.geojson()); !s.ok()) return s;
+    if (auto s = store_->SaveBuildingSync(std::move(b), request.geojson(), tenant); !s.ok()) {
+      return s;
+    }
   }
   if (auto s = Load(); !s.ok()) return s;
   return response;
 }
 
 core::StatusOr<v1::ImportMapResponse> MapCatalog::ImportFloorPlan(
-    const v1::ImportMapRequest& request) {
+    const v1::ImportMapRequest& request, const Principal& by) {
   if (auto s = session::CheckIdentifier(request.building_id(), "building_id"); !s.ok()) return s;
   if (request.level() < kMinPlanLevel || request.level() > kMaxPlanLevel) {
     return core::InvalidArgument("level must be in [" + std::to_string(kMinPlanLevel) + ", " +
@@ -123,13 +160,13 @@ core::StatusOr<v1::ImportMapResponse> MapCatalog::ImportFloorPlan(
   core::map::Building plan_building = std::move(parsed->map.buildings.front());
 
   std::lock_guard<std::mutex> import_lock(import_mu_);
-  auto stored = store_->LoadBuilding(request.building_id());
-  if (!stored.ok() && stored.status().code() != core::StatusCode::kNotFound) {
-    return stored.status();
-  }
+  std::string tenant;
+  auto replaceable = Replaceable(request.building_id(), by, &tenant);
+  if (!replaceable.ok()) return replaceable.status();
+  std::optional<storage::StoredBuilding>& stored = *replaceable;
   core::map::Building building;
   std::string source;
-  if (stored.ok()) {
+  if (stored) {
     // Into the building as it is: the plan in the building's own frame, the
     // level added if the building has none of that index.
     building = std::move(stored->building);
@@ -159,14 +196,17 @@ core::StatusOr<v1::ImportMapResponse> MapCatalog::ImportFloorPlan(
   }
   v1::ImportMapResponse response;
   Count(building, &response);
-  if (auto s = store_->SaveBuildingSync(std::move(building), std::move(source)); !s.ok()) return s;
+  if (auto s = store_->SaveBuildingSync(std::move(building), std::move(source), tenant); !s.ok()) {
+    return s;
+  }
   if (auto s = Load(); !s.ok()) return s;
   return response;
 }
 
 core::Status MapCatalog::ListBuildings(const v1::ListBuildingsRequest& /*request*/,
-                                       v1::ListBuildingsResponse* response) const {
-  auto current = map();
+                                       v1::ListBuildingsResponse* response,
+                                       const Principal& by) const {
+  auto current = map(by.tenant_id);
   if (!current) return core::Status::Ok();
   for (const auto& b : current->map().buildings) {
     auto* info = response->add_buildings();
@@ -184,8 +224,8 @@ core::Status MapCatalog::ListBuildings(const v1::ListBuildingsRequest& /*request
 }
 
 core::Status MapCatalog::FindDoor(const v1::FindDoorRequest& request,
-                                  v1::FindDoorResponse* response) const {
-  auto current = map();
+                                  v1::FindDoorResponse* response, const Principal& by) const {
+  auto current = map(by.tenant_id);
   if (!current) return core::FailedPrecondition("no indoor map is loaded");
   if (request.text().size() > 256) return core::InvalidArgument("text: at most 256 bytes");
   if (request.max_candidates() < 0 || request.max_candidates() > 100) {

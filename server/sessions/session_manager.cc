@@ -221,7 +221,8 @@ void SessionManager::SaveDevice(LiveSession& session) {
 }
 
 core::StatusOr<session::SessionParams> SessionManager::ParamsFor(
-    const v1::OpenSession& open, const std::string& initial_state) const {
+    const v1::OpenSession& open, const std::string& initial_state,
+    const std::string& tenant_id) const {
   session::SessionParams params;
   params.navigator = options_.navigator;
   params.limits = options_.limits;
@@ -230,7 +231,7 @@ core::StatusOr<session::SessionParams> SessionManager::ParamsFor(
   params.mag_calibration = state.mag_calibration;
   params.step_length_m = state.step_length_m;
   params.step_length_confidence = state.step_length_confidence;
-  params.map = maps_->map();
+  params.map = maps_->map(tenant_id);
   params.door_reader = door_reader_;
   return params;
 }
@@ -258,7 +259,7 @@ core::Status SessionManager::Open(const Principal& principal, const v1::OpenSess
     }
   }
   const std::string initial_state = state.Encode();
-  auto params = ParamsFor(open, initial_state);
+  auto params = ParamsFor(open, initial_state, principal.tenant_id);
   if (!params.ok()) return params.status();
   auto engine = session::SessionEngine::Create(std::move(*params));
   if (!engine.ok()) return engine.status();
@@ -313,7 +314,7 @@ core::StatusOr<std::unique_ptr<session::SessionEngine>> SessionManager::Rebuild(
                         "sessions: open request of " + record.session_id + " does not parse");
   }
   if (overrides != nullptr) *open.mutable_options() = *overrides;
-  auto params = ParamsFor(open, record.initial_state);
+  auto params = ParamsFor(open, record.initial_state, record.tenant_id);
   if (!params.ok()) return params.status();
   auto engine = session::SessionEngine::Create(std::move(*params));
   if (!engine.ok()) return engine.status();

@@ -209,8 +209,10 @@ class SessionManager {
  private:
   void Reap();
   void RetentionSweep();
+  // The session's map is its tenant's (MapCatalog::map).
   core::StatusOr<session::SessionParams> ParamsFor(const v1::OpenSession& open,
-                                                   const std::string& initial_state) const;
+                                                   const std::string& initial_state,
+                                                   const std::string& tenant_id) const;
   void SaveDevice(LiveSession& session);
 
   ServiceOptions options_;

@@ -149,11 +149,17 @@ CREATE TABLE floor_plan_rings (
 );
 )sql";
 
+// 5: schema.cc's migration 5, maps per tenant.
+constexpr char kMigration5[] = R"sql(
+ALTER TABLE buildings ADD COLUMN tenant_id TEXT NOT NULL DEFAULT 'default';
+)sql";
+
 constexpr Migration kMigrations[] = {
     {1, kMigration1},
     {2, kMigration2},
     {3, kMigration3},
     {4, kMigration4},
+    {5, kMigration5},
 };
 
 // Serialises migrations of one database across processes (any constant

@@ -329,7 +329,7 @@ void PostgresStore::RevokeApiKey(std::string key_id, int64_t revoked_unix_ms, Ca
 }
 
 void PostgresStore::SaveBuilding(core::map::Building building, std::string source_geojson,
-                                 Callback done) {
+                                std::string tenant_id, Callback done) {
   Op op;
   op.done = std::move(done);
   op.rows = 1 + building.levels.size() + building.rooms.size() + building.doors.size() +
@@ -339,12 +339,13 @@ void PostgresStore::SaveBuilding(core::map::Building building, std::string sourc
     struct Args {
       core::map::Building building;
       std::string source_geojson;
+      std::string tenant_id;
       int64_t imported_unix_ms;
     };
-    auto args = std::make_shared<const Args>(
-        Args{std::move(building), std::move(source_geojson), NowUnixMs()});
+    auto args = std::make_shared<const Args>(Args{std::move(building), std::move(source_geojson),
+                                                  std::move(tenant_id), NowUnixMs()});
     op.apply = [args](pg::Connection& c) {
-      return pgtables::ReplaceBuilding(c, args->building, args->source_geojson,
+      return pgtables::ReplaceBuilding(c, args->building, args->source_geojson, args->tenant_id,
                                        args->imported_unix_ms);
     };
   }

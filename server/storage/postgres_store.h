@@ -76,7 +76,7 @@ class PostgresStore final : public Store {
   void RevokeApiKey(std::string key_id, int64_t revoked_unix_ms, Callback done) override;
   void DeleteSession(std::string session_id, Callback done) override;
   void SaveBuilding(core::map::Building building, std::string source_geojson,
-                    Callback done) override;
+                    std::string tenant_id, Callback done) override;
 
   core::Status Flush() override;
   StoreStats stats() const override;

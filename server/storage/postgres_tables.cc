@@ -206,7 +206,7 @@ Status UpsertDevice(pg::Connection& c, const DeviceRecord& d) {
 }
 
 Status ReplaceBuilding(pg::Connection& c, const Building& b, std::string_view source_geojson,
-                       int64_t imported_unix_ms) {
+                       std::string_view tenant_id, int64_t imported_unix_ms) {
   const std::string context = "buildings: save " + Quote(b.id);
   if (Status s = Run(c, "DELETE FROM buildings WHERE id = $1", pg::Params().Text(b.id),
                      context + ": delete old");
@@ -224,11 +224,11 @@ Status ReplaceBuilding(pg::Connection& c, const Building& b, std::string_view so
   } else {
     building.Null(pg::kText);
   }
-  building.Int64(imported_unix_ms).Text(source_geojson);
+  building.Int64(imported_unix_ms).Text(source_geojson).Text(tenant_id);
   if (Status s = Run(c,
                      "INSERT INTO buildings (id, name, origin_lat_deg, origin_lon_deg, "
-                     "origin_alt_m, traffic, imported_unix_ms, source_geojson) "
-                     "VALUES ($1, $2, $3, $4, $5, $6, $7, $8)",
+                     "origin_alt_m, traffic, imported_unix_ms, source_geojson, tenant_id) "
+                     "VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9)",
                      building, context);
       !s.ok()) {
     return s;
@@ -466,7 +466,7 @@ StatusOr<StoredBuilding> ReadBuilding(pg::Connection& c, std::string_view buildi
     STORAGE_ASSIGN_OR_RETURN(
         pg::Result r,
         c.Query("SELECT id, name, origin_lat_deg, origin_lon_deg, origin_alt_m, traffic, "
-                "imported_unix_ms, CASE WHEN $2 THEN source_geojson ELSE '' END "
+                "imported_unix_ms, CASE WHEN $2 THEN source_geojson ELSE '' END, tenant_id "
                 "FROM buildings WHERE id = $1",
                 pg::Params().Text(building_id).Bool(include_source_geojson)),
         context);
@@ -482,6 +482,7 @@ StatusOr<StoredBuilding> ReadBuilding(pg::Connection& c, std::string_view buildi
     }
     stored.imported_unix_ms = r.Int64(0, 6);
     stored.source_geojson = r.Text(0, 7);
+    stored.tenant_id = r.Text(0, 8);
   }
   {
     STORAGE_ASSIGN_OR_RETURN(pg::Result r,

@@ -27,7 +27,8 @@ core::Status CloseSession(pg::Connection& c, std::string_view session_id, int64_
 core::Status AppendBatch(pg::Connection& c, const tables::BatchWrite& batch);
 core::Status UpsertDevice(pg::Connection& c, const DeviceRecord& device);
 core::Status ReplaceBuilding(pg::Connection& c, const core::map::Building& building,
-                             std::string_view source_geojson, int64_t imported_unix_ms);
+                             std::string_view source_geojson, std::string_view tenant_id,
+                             int64_t imported_unix_ms);
 
 core::StatusOr<SessionRecord> ReadSession(pg::Connection& c, std::string_view session_id);
 core::StatusOr<std::vector<SessionRecord>> ReadSessions(pg::Connection& c,

@@ -100,6 +100,7 @@ struct DeviceRecord {
 // saved, optional fields and vector order included) and its import source.
 struct StoredBuilding {
   core::map::Building building{};
+  std::string tenant_id = "default";  // the tenant whose admins imported it
   std::string source_geojson{};  // empty when not requested
   int64_t imported_unix_ms = 0;
 };

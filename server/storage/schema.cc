@@ -158,11 +158,18 @@ CREATE TABLE floor_plan_rings (
 ) STRICT;
 )sql";
 
+// 5: maps per tenant: a building belongs to the tenant whose admin imported
+// it ('default': shared with every tenant; buildings stored before are).
+constexpr char kMigration5[] = R"sql(
+ALTER TABLE buildings ADD COLUMN tenant_id TEXT NOT NULL DEFAULT 'default';
+)sql";
+
 constexpr Migration kMigrations[] = {
     {1, kMigration1},
     {2, kMigration2},
     {3, kMigration3},
     {4, kMigration4},
+    {5, kMigration5},
 };
 
 core::Status Apply(Database& db, const Migration& migration) {

@@ -310,7 +310,7 @@ void SqliteStore::SaveDevice(DeviceRecord device, Callback done) {
 }
 
 void SqliteStore::SaveBuilding(core::map::Building building, std::string source_geojson,
-                               Callback done) {
+                              std::string tenant_id, Callback done) {
   Op op;
   op.done = std::move(done);
   op.rows = 1 + building.levels.size() + building.rooms.size() + building.doors.size() +
@@ -320,12 +320,13 @@ void SqliteStore::SaveBuilding(core::map::Building building, std::string source_
     struct Args {
       core::map::Building building;
       std::string source_geojson;
+      std::string tenant_id;
       int64_t imported_unix_ms;
     };
-    auto args = std::make_shared<const Args>(
-        Args{std::move(building), std::move(source_geojson), NowUnixMs()});
+    auto args = std::make_shared<const Args>(Args{std::move(building), std::move(source_geojson),
+                                                  std::move(tenant_id), NowUnixMs()});
     op.apply = [args](Database& db) {
-      return tables::ReplaceBuilding(db, args->building, args->source_geojson,
+      return tables::ReplaceBuilding(db, args->building, args->source_geojson, args->tenant_id,
                                      args->imported_unix_ms);
     };
   }

@@ -48,7 +48,7 @@ class SqliteStore final : public Store {
   void CloseSession(std::string session_id, int64_t closed_unix_ms, Callback done) override;
   void SaveDevice(DeviceRecord device, Callback done) override;
   void SaveBuilding(core::map::Building building, std::string source_geojson,
-                    Callback done) override;
+                    std::string tenant_id, Callback done) override;
   void SaveApiKey(ApiKeyRecord key, Callback done) override;
   void RevokeApiKey(std::string key_id, int64_t revoked_unix_ms, Callback done) override;
   void DeleteSession(std::string session_id, Callback done) override;

@@ -102,9 +102,11 @@ Status Store::SaveDeviceSync(DeviceRecord device) {
   return Wait([&](Callback done) { SaveDevice(std::move(device), std::move(done)); });
 }
 
-Status Store::SaveBuildingSync(core::map::Building building, std::string source_geojson) {
+Status Store::SaveBuildingSync(core::map::Building building, std::string source_geojson,
+                               std::string tenant_id) {
   return Wait([&](Callback done) {
-    SaveBuilding(std::move(building), std::move(source_geojson), std::move(done));
+    SaveBuilding(std::move(building), std::move(source_geojson), std::move(tenant_id),
+                 std::move(done));
   });
 }
 

@@ -205,7 +205,7 @@ class Store {
   // one with the same id (all its levels, rooms, doors and corridors).
   // imported_unix_ms is the store's clock at the call.
   virtual void SaveBuilding(core::map::Building building, std::string source_geojson,
-                            Callback done) = 0;
+                            std::string tenant_id, Callback done) = 0;
   // Inserts a key (created_unix_ms 0: the store's clock). FAILED_PRECONDITION
   // for an existing key_id or secret_sha256.
   virtual void SaveApiKey(ApiKeyRecord key, Callback done) = 0;
@@ -224,7 +224,8 @@ class Store {
                                int64_t last_t_ns);
   core::Status CloseSessionSync(std::string session_id, int64_t closed_unix_ms);
   core::Status SaveDeviceSync(DeviceRecord device);
-  core::Status SaveBuildingSync(core::map::Building building, std::string source_geojson);
+  core::Status SaveBuildingSync(core::map::Building building, std::string source_geojson,
+                                std::string tenant_id = "default");
   core::Status SaveApiKeySync(ApiKeyRecord key);
   core::Status RevokeApiKeySync(std::string key_id, int64_t revoked_unix_ms);
   core::Status DeleteSessionSync(std::string session_id);

@@ -315,7 +315,7 @@ Status UpsertDevice(Database& db, const DeviceRecord& d) {
 }
 
 Status ReplaceBuilding(Database& db, const Building& b, std::string_view source_geojson,
-                       int64_t imported_unix_ms) {
+                       std::string_view tenant_id, int64_t imported_unix_ms) {
   const std::string context = "buildings: save " + Quote(b.id);
   {
     STORAGE_ASSIGN_OR_RETURN(Statement * stmt, db.Cached("DELETE FROM buildings WHERE id = ?1"),
@@ -327,8 +327,8 @@ Status ReplaceBuilding(Database& db, const Building& b, std::string_view source_
     STORAGE_ASSIGN_OR_RETURN(
         Statement * stmt,
         db.Cached("INSERT INTO buildings (id, name, origin_lat_deg, origin_lon_deg, "
-                  "origin_alt_m, traffic, imported_unix_ms, source_geojson) "
-                  "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)"),
+                  "origin_alt_m, traffic, imported_unix_ms, source_geojson, tenant_id) "
+                  "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)"),
         context);
     stmt->BindText(1, b.id);
     stmt->BindText(2, b.name);
@@ -342,6 +342,7 @@ Status ReplaceBuilding(Database& db, const Building& b, std::string_view source_
     }
     stmt->BindInt64(7, imported_unix_ms);
     stmt->BindText(8, source_geojson);
+    stmt->BindText(9, tenant_id);
     STORAGE_RETURN_IF_ERROR(Run(stmt), context);
   }
   if (!b.levels.empty()) {
@@ -592,7 +593,7 @@ StatusOr<StoredBuilding> ReadBuilding(Database& db, std::string_view building_id
     STORAGE_ASSIGN_OR_RETURN(
         Statement * stmt,
         db.Cached("SELECT id, name, origin_lat_deg, origin_lon_deg, origin_alt_m, traffic, "
-                  "imported_unix_ms, CASE WHEN ?2 THEN source_geojson ELSE '' END "
+                  "imported_unix_ms, CASE WHEN ?2 THEN source_geojson ELSE '' END, tenant_id "
                   "FROM buildings WHERE id = ?1"),
         context);
     ResetOnExit reset(stmt);
@@ -611,6 +612,7 @@ StatusOr<StoredBuilding> ReadBuilding(Database& db, std::string_view building_id
     }
     stored.imported_unix_ms = stmt->ColumnInt64(6);
     stored.source_geojson = stmt->ColumnText(7);
+    stored.tenant_id = stmt->ColumnText(8);
   }
   {
     STORAGE_ASSIGN_OR_RETURN(

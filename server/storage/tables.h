@@ -66,7 +66,8 @@ core::Status UpsertDevice(Database& db, const DeviceRecord& device);
 // Deletes the building (and, by cascade, its levels, rooms, doors and
 // corridors) if it exists, then inserts it.
 core::Status ReplaceBuilding(Database& db, const core::map::Building& building,
-                             std::string_view source_geojson, int64_t imported_unix_ms);
+                             std::string_view source_geojson, std::string_view tenant_id,
+                             int64_t imported_unix_ms);
 
 // NOT_FOUND for an unknown id.
 core::StatusOr<SessionRecord> ReadSession(Database& db, std::string_view session_id);

@@ -9,6 +9,7 @@
 #include <map>
 #include <set>
 #include <string>
+#include <vector>
 
 #include "client/client.h"
 #include "seamnav/v1/keys.grpc.pb.h"
@@ -309,6 +310,44 @@ TEST_F(Auth, ListingShowsEachCallerItsOwnSessionsOnly) {
   EXPECT_EQ(count("admin"), 1);
   EXPECT_EQ(count("device2"), 0);
   EXPECT_EQ(count("other_admin"), 0);
+}
+
+// Maps per tenant: the shared (default tenant's) demo campus is in every
+// tenant's map and only its own admins replace it; a tenant's building is in
+// its own map only.
+TEST_F(Auth, ATenantsMapHoldsTheSharedBuildingsAndItsOwnOnly) {
+  auto list = [&](const std::string& who) {
+    auto stub = v1::Maps::NewStub(Channel(who));
+    grpc::ClientContext context;
+    v1::ListBuildingsResponse response;
+    EXPECT_TRUE(stub->ListBuildings(&context, v1::ListBuildingsRequest(), &response).ok());
+    std::vector<std::string> ids;
+    for (const auto& b : response.buildings()) ids.push_back(b.building_id());
+    return ids;
+  };
+  auto import_plan = [&](const std::string& who, const std::string& building) {
+    auto stub = v1::Maps::NewStub(Channel(who));
+    grpc::ClientContext context;
+    v1::ImportMapRequest request;
+    request.set_format(v1::MAP_FORMAT_FLOOR_PLAN_GEOJSON);
+    request.set_building_id(building);
+    request.set_geojson(R"({"type":"FeatureCollection","features":[{"type":"Feature",
+        "properties":{"type":"floor"},"geometry":{"type":"Polygon","coordinates":
+        [[[120.0,30.0],[120.0005,30.0],[120.0005,30.0003],[120.0,30.0003],[120.0,30.0]]]}}]})");
+    v1::ImportMapResponse response;
+    return stub->ImportMap(&context, request, &response);
+  };
+  const std::vector<std::string> shared = list("admin");
+  ASSERT_FALSE(shared.empty());  // the demo campus
+  EXPECT_EQ(import_plan("other_admin", shared.front()).error_code(),
+            StatusCode::PERMISSION_DENIED);
+  ASSERT_TRUE(import_plan("other_admin", "acme-mall").ok());
+  std::vector<std::string> acme = shared;
+  acme.push_back("acme-mall");
+  EXPECT_EQ(list("other_admin"), acme);
+  EXPECT_EQ(list("other_device"), acme);
+  EXPECT_EQ(list("admin"), shared);
+  EXPECT_EQ(list("device"), shared);
 }
 
 TEST_F(Auth, ARevokedKeyIsRefusedAtOnce) {

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "core/geo/wgs84.h"
 #include "server/storage/store.h"
@@ -208,6 +209,52 @@ TEST_F(MapCatalogTest, AFloorPlanJoinsAnExistingBuildingInItsOwnFrame) {
   EXPECT_TRUE(b->floor_plans[0].obstacles.empty());
   ASSERT_EQ(b->floor_plans[0].outlines.size(), 1u);
   EXPECT_EQ(b->floor_plans[0].outlines[0].size(), 4u);
+}
+
+TEST_F(MapCatalogTest, EachTenantSeesTheSharedBuildingsAndItsOwnAndReplacesOnlyItsOwn) {
+  const Principal acme{"acme", Role::kAdmin, "a1"}, other{"other", Role::kAdmin, "o1"};
+  ASSERT_TRUE(catalog_->Import(Seamnav(kBuilding)).ok());  // the default tenant's: shared
+  ASSERT_TRUE(catalog_->Import(Plan("acme-store", 0), acme).ok());
+  auto denied = catalog_->Import(Plan("acme-store", 1), other);
+  EXPECT_EQ(denied.status().code(), core::StatusCode::kPermissionDenied);
+  EXPECT_EQ(denied.status().message(),
+            "building acme-store belongs to another tenant: choose another id");
+  EXPECT_EQ(catalog_->Import(Seamnav(kBuilding), other).status().code(),
+            core::StatusCode::kPermissionDenied);
+  EXPECT_EQ(catalog_->Import(Plan("mall", 3), acme).status().code(),
+            core::StatusCode::kPermissionDenied);
+  // The default tenant's admins may add to it; it stays acme's.
+  ASSERT_TRUE(catalog_->Import(Plan("acme-store", 1)).ok());
+
+  auto check = [&] {
+    auto ids = [&](const std::string& tenant) {
+      std::vector<std::string> out;
+      if (auto m = catalog_->map(tenant)) {
+        for (const auto& b : m->map().buildings) out.push_back(b.id);
+      }
+      return out;
+    };
+    EXPECT_EQ(ids("acme"), (std::vector<std::string>{"mall", "acme-store"}));
+    EXPECT_EQ(ids("other"), (std::vector<std::string>{"mall"}));
+    EXPECT_EQ(ids("default"), (std::vector<std::string>{"mall"}));
+    const auto acme_map = catalog_->map("acme");
+    ASSERT_NE(acme_map, nullptr);
+    const core::map::Building* store = acme_map->FindBuilding("acme-store");
+    ASSERT_NE(store, nullptr);
+    EXPECT_EQ(store->floor_plans.size(), 2u);
+    v1::ListBuildingsResponse list;
+    ASSERT_TRUE(catalog_->ListBuildings({}, &list, other).ok());
+    ASSERT_EQ(list.buildings_size(), 1);
+    EXPECT_EQ(list.buildings(0).building_id(), "mall");
+    v1::FindDoorRequest door;
+    door.set_text("G-01");
+    v1::FindDoorResponse found;
+    ASSERT_TRUE(catalog_->FindDoor(door, &found, other).ok());
+    EXPECT_EQ(found.candidates_size(), 1);  // the shared building's door
+  };
+  check();
+  Reopen();
+  check();
 }
 
 TEST_F(MapCatalogTest, BadRequestsNameTheFieldAndStoreNothing) {

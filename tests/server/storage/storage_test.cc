@@ -604,7 +604,7 @@ TEST_P(StoreTest, BuildingRoundTripIsExact) {
   plain.levels = {{0, "", {}, {}}, {1, "1", {}, 3.0}};
   const std::string geojson = R"({"type":"FeatureCollection","features":[]})";
   ASSERT_OK(store->SaveBuildingSync(museum, geojson));
-  ASSERT_OK(store->SaveBuildingSync(plain, ""));
+  ASSERT_OK(store->SaveBuildingSync(plain, "", "acme"));
 
   core::StatusOr<StoredBuilding> loaded = store->LoadBuilding("museum");
   ASSERT_TRUE(loaded.ok()) << loaded.status().ToString();
@@ -617,6 +617,8 @@ TEST_P(StoreTest, BuildingRoundTripIsExact) {
   ASSERT_EQ(all->size(), 2u);
   ExpectSameBuilding((*all)[0].building, plain);  // id order: "annex" < "museum"
   ExpectSameBuilding((*all)[1].building, museum);
+  EXPECT_EQ((*all)[0].tenant_id, "acme");
+  EXPECT_EQ((*all)[1].tenant_id, "default");
   EXPECT_EQ((*all)[1].source_geojson, "");  // not asked for
   all = store->LoadBuildings(/*include_source_geojson=*/true);
   ASSERT_TRUE(all.ok());
