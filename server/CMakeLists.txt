@@ -30,7 +30,7 @@ add_custom_command(
   COMMENT "embedding maps/demo_campus.geojson")
 
 add_library(seamnav_server STATIC server.cc navigation_service.cc tracks_service.cc caller.cc keys_service.cc
-                                  maps_service.cc grpc_status.cc metrics.cc ${demo_map_cc})
+                                  maps_service.cc grpc_status.cc metrics.cc call_metrics.cc ${demo_map_cc})
 target_include_directories(seamnav_server PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(seamnav_server PUBLIC seamnav_core seamnav_grpc seamnav_sessions seamnav_storage
                                             seamnav_formats seamnav_ocr gRPC::grpc++

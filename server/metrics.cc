@@ -12,8 +12,8 @@ namespace seamnav::server {
 // Reads the counters at scrape time.
 class ServiceCollectable final : public prometheus::Collectable {
  public:
-  ServiceCollectable(SessionManager* sessions, storage::Store* store)
-      : sessions_(sessions), store_(store) {}
+  ServiceCollectable(SessionManager* sessions, storage::Store* store, const CallMetrics* calls)
+      : sessions_(sessions), store_(store), calls_(calls) {}
 
   std::vector<prometheus::MetricFamily> Collect() const override {
     std::vector<prometheus::MetricFamily> out;
@@ -92,17 +92,71 @@ class ServiceCollectable final : public prometheus::Collectable {
           static_cast<double>(st.queued));
     gauge("seamnav_pool_queue_depth", "Tasks waiting for the navigation pool",
           static_cast<double>(sessions_->pool().queued()));
+    if (calls_ != nullptr) CollectCalls(&out);
     return out;
   }
 
  private:
+  void CollectCalls(std::vector<prometheus::MetricFamily>* out) const {
+    prometheus::MetricFamily started{"grpc_server_call_started_total",
+                                     "Calls started, by method (gRPC A66 grpc.server.call.started)",
+                                     prometheus::MetricType::Counter,
+                                     {}};
+    for (const auto& [method, n] : calls_->Started()) {
+      prometheus::ClientMetric m;
+      m.label.push_back({"grpc_method", method});
+      m.counter.value = static_cast<double>(n);
+      started.metric.push_back(std::move(m));
+    }
+    out->push_back(std::move(started));
+    prometheus::MetricFamily duration{"grpc_server_call_duration_seconds",
+                                      "Call duration until the status is sent, by method and "
+                                      "status (A66 grpc.server.call.duration)",
+                                      prometheus::MetricType::Histogram,
+                                      {}};
+    prometheus::MetricFamily sent{
+        "grpc_server_call_sent_total_compressed_message_size_bytes",
+        "Bytes of the messages a call sent (uncompressed: the server does not compress), by "
+        "method and status (A66 grpc.server.call.sent_total_compressed_message_size)",
+        prometheus::MetricType::Histogram,
+        {}};
+    auto histogram = [](const auto& counts, const auto& bounds, double sum,
+                        const CallMetrics::Finished& f) {
+      prometheus::ClientMetric m;
+      m.label.push_back({"grpc_method", f.method});
+      m.label.push_back({"grpc_status", f.status});
+      uint64_t cumulative = 0;
+      for (size_t b = 0; b < counts.size(); ++b) {
+        cumulative += counts[b];
+        prometheus::ClientMetric::Bucket bucket;
+        bucket.cumulative_count = cumulative;
+        bucket.upper_bound =
+            b < bounds.size() ? bounds[b] : std::numeric_limits<double>::infinity();
+        m.histogram.bucket.push_back(bucket);
+      }
+      m.histogram.sample_count = cumulative;
+      m.histogram.sample_sum = sum;
+      return m;
+    };
+    for (const CallMetrics::Finished& f : calls_->FinishedCalls()) {
+      duration.metric.push_back(
+          histogram(f.duration_buckets, CallMetrics::kDurationBoundsS, f.duration_sum_s, f));
+      sent.metric.push_back(
+          histogram(f.size_buckets, CallMetrics::kSizeBoundsBytes, f.size_sum_bytes, f));
+    }
+    out->push_back(std::move(duration));
+    out->push_back(std::move(sent));
+  }
+
   SessionManager* sessions_;
   storage::Store* store_;
+  const CallMetrics* calls_;
 };
 
 core::StatusOr<std::unique_ptr<MetricsEndpoint>> MetricsEndpoint::Start(const std::string& address,
                                                                         SessionManager* sessions,
-                                                                        storage::Store* store) {
+                                                                        storage::Store* store,
+                                                                        const CallMetrics* calls) {
   std::unique_ptr<MetricsEndpoint> endpoint(new MetricsEndpoint());
   try {
     endpoint->exposer_ = std::make_unique<prometheus::Exposer>(address, 1);
@@ -112,7 +166,7 @@ core::StatusOr<std::unique_ptr<MetricsEndpoint>> MetricsEndpoint::Start(const st
   const auto ports = endpoint->exposer_->GetListeningPorts();
   if (ports.empty()) return core::FailedPrecondition("metrics: cannot listen on " + address);
   endpoint->port_ = ports.front();
-  endpoint->collectable_ = std::make_shared<ServiceCollectable>(sessions, store);
+  endpoint->collectable_ = std::make_shared<ServiceCollectable>(sessions, store, calls);
   endpoint->exposer_->RegisterCollectable(endpoint->collectable_);
   return endpoint;
 }

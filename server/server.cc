@@ -237,8 +237,9 @@ core::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& optio
   }
   if (auto s = self->map_catalog_->Load(); !s.ok()) return s;
   if (!options.metrics_listen.empty()) {
-    auto metrics =
-        MetricsEndpoint::Start(options.metrics_listen, self->sessions_.get(), self->store_.get());
+    self->call_metrics_ = std::make_unique<CallMetrics>();
+    auto metrics = MetricsEndpoint::Start(options.metrics_listen, self->sessions_.get(),
+                                          self->store_.get(), self->call_metrics_.get());
     if (!metrics.ok()) return metrics.status();
     self->metrics_ = std::move(*metrics);
   }
@@ -265,6 +266,11 @@ core::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& optio
   builder.RegisterService(self->tracks_.get());
   builder.RegisterService(self->maps_.get());
   builder.RegisterService(self->keys_.get());
+  if (self->call_metrics_) {
+    std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> creators;
+    creators.push_back(self->call_metrics_->Factory());
+    builder.experimental().SetInterceptorCreators(std::move(creators));
+  }
   self->server_ = builder.BuildAndStart();
   if (self->server_ == nullptr || self->port_ == 0) {
     return core::FailedPrecondition("cannot listen on " + options.listen_address);

@@ -24,6 +24,7 @@ class Server;
 
 namespace seamnav::server {
 
+class CallMetrics;
 class MetricsEndpoint;
 
 struct ServerOptions {
@@ -98,6 +99,7 @@ class Server {
   std::unique_ptr<Authenticator> auth_;
   std::unique_ptr<MapCatalog> map_catalog_;
   std::unique_ptr<SessionManager> sessions_;
+  std::unique_ptr<CallMetrics> call_metrics_;  // with metrics_listen
   std::unique_ptr<MetricsEndpoint> metrics_;
   std::unique_ptr<NavigationService> navigation_;
   std::unique_ptr<TracksService> tracks_;

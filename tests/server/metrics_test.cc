@@ -8,6 +8,8 @@
 
 #include <gtest/gtest.h>
 
+#include "seamnav/v1/maps.grpc.pb.h"
+
 #include "client/client.h"
 #include "tests/util/batches.h"
 #include "tests/util/server_process.h"
@@ -79,6 +81,43 @@ TEST(Metrics, CountersFollowTheWalk) {
   EXPECT_EQ(Sample(page, "seamnav_batch_commit_seconds_count"), 5);
   EXPECT_GE(Sample(page, "seamnav_store_transactions_total"), 1);
   EXPECT_NE(page.find("seamnav_batch_commit_seconds_bucket{le=\"+Inf\"} 5"), std::string::npos);
+
+  // Per-method call metrics (gRPC A66), by method and status.
+  auto maps = v1::Maps::NewStub(client::Connect(server.address()));
+  {
+    grpc::ClientContext context;
+    v1::ListBuildingsResponse response;
+    ASSERT_TRUE(maps->ListBuildings(&context, v1::ListBuildingsRequest(), &response).ok());
+  }
+  {
+    grpc::ClientContext context;
+    v1::FindDoorRequest request;
+    request.set_text(std::string(300, 'x'));  // over 256 bytes: INVALID_ARGUMENT
+    v1::FindDoorResponse response;
+    ASSERT_EQ(maps->FindDoor(&context, request, &response).error_code(),
+              grpc::StatusCode::INVALID_ARGUMENT);
+  }
+  const std::string calls = HttpGet(port, "/metrics");
+  const std::string list = "grpc_method=\"/seamnav.v1.Maps/ListBuildings\"";
+  const std::string find = "grpc_method=\"/seamnav.v1.Maps/FindDoor\"";
+  const std::string navigate = "grpc_method=\"/seamnav.v1.Navigation/Navigate\"";
+  EXPECT_EQ(Sample(calls, "grpc_server_call_started_total{" + list + "}"), 1);
+  EXPECT_EQ(Sample(calls, "grpc_server_call_started_total{" + navigate + "}"), 1);
+  EXPECT_EQ(
+      Sample(calls, "grpc_server_call_duration_seconds_count{" + list + ",grpc_status=\"OK\"}"), 1);
+  EXPECT_EQ(Sample(calls, "grpc_server_call_duration_seconds_count{" + find +
+                              ",grpc_status=\"INVALID_ARGUMENT\"}"),
+            1);
+  EXPECT_EQ(
+      Sample(calls, "grpc_server_call_duration_seconds_count{" + navigate + ",grpc_status=\"OK\"}"),
+      1);
+  // The walk's six answers were sent (and counted) in that call.
+  EXPECT_GT(Sample(calls, "grpc_server_call_sent_total_compressed_message_size_bytes_sum{" +
+                              navigate + ",grpc_status=\"OK\"}"),
+            100);
+  EXPECT_EQ(Sample(calls, "grpc_server_call_sent_total_compressed_message_size_bytes_sum{" + find +
+                              ",grpc_status=\"INVALID_ARGUMENT\"}"),
+            0);
 }
 
 }  // namespace
