@@ -1,5 +1,7 @@
 #include "server/call_metrics.h"
 
+#include "proto/grpc_status_name.h"
+
 #include <algorithm>
 
 namespace seamnav::server {
@@ -59,47 +61,6 @@ class CallInterceptorFactory final : public grpc::experimental::ServerIntercepto
 
 }  // namespace
 
-const char* StatusCodeName(grpc::StatusCode code) {
-  switch (code) {
-    case grpc::StatusCode::OK:
-      return "OK";
-    case grpc::StatusCode::CANCELLED:
-      return "CANCELLED";
-    case grpc::StatusCode::UNKNOWN:
-      return "UNKNOWN";
-    case grpc::StatusCode::INVALID_ARGUMENT:
-      return "INVALID_ARGUMENT";
-    case grpc::StatusCode::DEADLINE_EXCEEDED:
-      return "DEADLINE_EXCEEDED";
-    case grpc::StatusCode::NOT_FOUND:
-      return "NOT_FOUND";
-    case grpc::StatusCode::ALREADY_EXISTS:
-      return "ALREADY_EXISTS";
-    case grpc::StatusCode::PERMISSION_DENIED:
-      return "PERMISSION_DENIED";
-    case grpc::StatusCode::RESOURCE_EXHAUSTED:
-      return "RESOURCE_EXHAUSTED";
-    case grpc::StatusCode::FAILED_PRECONDITION:
-      return "FAILED_PRECONDITION";
-    case grpc::StatusCode::ABORTED:
-      return "ABORTED";
-    case grpc::StatusCode::OUT_OF_RANGE:
-      return "OUT_OF_RANGE";
-    case grpc::StatusCode::UNIMPLEMENTED:
-      return "UNIMPLEMENTED";
-    case grpc::StatusCode::INTERNAL:
-      return "INTERNAL";
-    case grpc::StatusCode::UNAVAILABLE:
-      return "UNAVAILABLE";
-    case grpc::StatusCode::DATA_LOSS:
-      return "DATA_LOSS";
-    case grpc::StatusCode::UNAUTHENTICATED:
-      return "UNAUTHENTICATED";
-    default:
-      return "UNKNOWN";
-  }
-}
-
 void CallMetrics::Start(const std::string& method) {
   std::lock_guard<std::mutex> lock(mu_);
   ++started_[method];
@@ -114,7 +75,7 @@ void CallMetrics::Finish(const std::string& method, grpc::StatusCode code,
   Finished& f = it->second;
   if (fresh) {
     f.method = method;
-    f.status = StatusCodeName(code);
+    f.status = grpc_names::StatusCodeName(code);
   }
   ++f.count;
   ++f.duration_buckets[BucketOf(kDurationBoundsS, s)];

@@ -66,7 +66,4 @@ class CallMetrics {
   std::map<std::pair<std::string, int>, Finished> finished_;
 };
 
-// gRPC's name of a status code ("OK", "DEADLINE_EXCEEDED", ...).
-const char* StatusCodeName(grpc::StatusCode code);
-
 }  // namespace seamnav::server
