@@ -652,7 +652,10 @@ void SessionManager::RetentionSweep() {
   const int64_t now_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
                              std::chrono::system_clock::now().time_since_epoch())
                              .count();
-  constexpr size_t kPerSweep = 1000;
+  // On the timer thread: a few deletions at a time (each a synchronous
+  // write), so the idle reaper and paced playback wait at most for those;
+  // a full sweep goes on a second later (50 a second is 180,000 an hour).
+  constexpr size_t kPerSweep = 50;
   auto deleted = ExpireSessions(now_ms, kPerSweep);
   if (!deleted.ok()) {
     ServiceLog()->warn("retention: {}", deleted.status().ToString());
