@@ -4,10 +4,35 @@
 #include <prometheus/exposer.h>
 #include <prometheus/metric_family.h>
 
+#include <cstdint>
 #include <exception>
+#include <limits>
 #include <vector>
 
 namespace seamnav::server {
+
+namespace {
+
+// A Prometheus histogram sample from per-bucket (not cumulative) counts and
+// the buckets' upper bounds (one bound fewer than counts: the last is +Inf).
+template <typename Count>
+prometheus::ClientMetric HistogramSample(Count&& count_of, size_t buckets, const double* bounds,
+                                         double sum) {
+  prometheus::ClientMetric m;
+  uint64_t cumulative = 0;
+  for (size_t b = 0; b < buckets; ++b) {
+    cumulative += count_of(b);
+    prometheus::ClientMetric::Bucket bucket;
+    bucket.cumulative_count = cumulative;
+    bucket.upper_bound = b + 1 < buckets ? bounds[b] : std::numeric_limits<double>::infinity();
+    m.histogram.bucket.push_back(bucket);
+  }
+  m.histogram.sample_count = cumulative;
+  m.histogram.sample_sum = sum;
+  return m;
+}
+
+}  // namespace
 
 // Reads the counters at scrape time.
 class ServiceCollectable final : public prometheus::Collectable {
@@ -35,20 +60,9 @@ class ServiceCollectable final : public prometheus::Collectable {
     };
     auto histogram = [&](const char* name, const char* help, const LatencyHistogram& h) {
       prometheus::MetricFamily f{name, help, prometheus::MetricType::Histogram, {}};
-      prometheus::ClientMetric m;
-      uint64_t cumulative = 0;
-      for (size_t b = 0; b < LatencyHistogram::kBuckets; ++b) {
-        cumulative += h.count(b);
-        prometheus::ClientMetric::Bucket bucket;
-        bucket.cumulative_count = cumulative;
-        bucket.upper_bound = b < std::size(LatencyHistogram::kBoundsS)
-                                 ? LatencyHistogram::kBoundsS[b]
-                                 : std::numeric_limits<double>::infinity();
-        m.histogram.bucket.push_back(bucket);
-      }
-      m.histogram.sample_count = cumulative;
-      m.histogram.sample_sum = h.sum_s();
-      f.metric.push_back(std::move(m));
+      f.metric.push_back(HistogramSample([&](size_t b) { return h.count(b); },
+                                         LatencyHistogram::kBuckets, LatencyHistogram::kBoundsS,
+                                         h.sum_s()));
       out.push_back(std::move(f));
     };
     gauge("seamnav_sessions_live", "Sessions with their navigator in memory",
@@ -122,20 +136,10 @@ class ServiceCollectable final : public prometheus::Collectable {
         {}};
     auto histogram = [](const auto& counts, const auto& bounds, double sum,
                         const CallMetrics::Finished& f) {
-      prometheus::ClientMetric m;
+      prometheus::ClientMetric m =
+          HistogramSample([&](size_t b) { return counts[b]; }, counts.size(), bounds.data(), sum);
       m.label.push_back({"grpc_method", f.method});
       m.label.push_back({"grpc_status", f.status});
-      uint64_t cumulative = 0;
-      for (size_t b = 0; b < counts.size(); ++b) {
-        cumulative += counts[b];
-        prometheus::ClientMetric::Bucket bucket;
-        bucket.cumulative_count = cumulative;
-        bucket.upper_bound =
-            b < bounds.size() ? bounds[b] : std::numeric_limits<double>::infinity();
-        m.histogram.bucket.push_back(bucket);
-      }
-      m.histogram.sample_count = cumulative;
-      m.histogram.sample_sum = sum;
       return m;
     };
     for (const CallMetrics::Finished& f : calls_->FinishedCalls()) {
