@@ -154,12 +154,30 @@ constexpr char kMigration5[] = R"sql(
 ALTER TABLE buildings ADD COLUMN tenant_id TEXT NOT NULL DEFAULT 'default';
 )sql";
 
+// 6: schema.cc's migration 6 (leases, replicas, snapshots).
+constexpr char kMigration6[] = R"sql(
+ALTER TABLE sessions ADD COLUMN lease_holder TEXT COLLATE "C";
+ALTER TABLE sessions ADD COLUMN lease_token BIGINT NOT NULL DEFAULT 0;
+CREATE INDEX sessions_by_lease_holder ON sessions (lease_holder) WHERE lease_holder IS NOT NULL;
+CREATE TABLE replicas (
+  replica_id TEXT COLLATE "C" PRIMARY KEY,
+  host TEXT NOT NULL,
+  started_unix_ms BIGINT NOT NULL,
+  heartbeat_unix_ms BIGINT NOT NULL,
+  expires_unix_ms BIGINT NOT NULL
+);
+CREATE TABLE session_snapshots (
+  session_id TEXT COLLATE "C" PRIMARY KEY REFERENCES sessions(session_id) ON DELETE CASCADE,
+  sequence BIGINT NOT NULL,
+  lease_token BIGINT NOT NULL,
+  state BYTEA NOT NULL,
+  created_unix_ms BIGINT NOT NULL
+);
+)sql";
+
 constexpr Migration kMigrations[] = {
-    {1, kMigration1},
-    {2, kMigration2},
-    {3, kMigration3},
-    {4, kMigration4},
-    {5, kMigration5},
+    {1, kMigration1}, {2, kMigration2}, {3, kMigration3},
+    {4, kMigration4}, {5, kMigration5}, {6, kMigration6},
 };
 
 // Serialises migrations of one database across processes (any constant

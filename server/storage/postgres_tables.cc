@@ -27,7 +27,7 @@ int64_t ToInt64(size_t n) { return static_cast<int64_t>(n); }
 constexpr char kSessionColumns[] =
     "session_id, device_id, building_id, created_unix_ms, open_request, initial_state, "
     "last_sequence, first_t_ns, last_t_ns, point_count, closed_unix_ms, reprocessed_from, "
-    "resume_secret_sha256, tenant_id, owner_key_id";
+    "resume_secret_sha256, tenant_id, owner_key_id, lease_holder, lease_token";
 
 SessionRecord SessionFromRow(const pg::Result& r, int row) {
   SessionRecord s;
@@ -46,6 +46,8 @@ SessionRecord SessionFromRow(const pg::Result& r, int row) {
   s.resume_secret_sha256 = r.OptionalBytes(row, 12);
   s.tenant_id = r.Text(row, 13);
   s.owner_key_id = r.OptionalText(row, 14);
+  s.lease_holder = r.OptionalText(row, 15);
+  s.lease_token = r.Int64(row, 16);
   return s;
 }
 
@@ -90,7 +92,8 @@ Status InsertSession(pg::Connection& c, const SessionRecord& s) {
   return Run(c,
              "INSERT INTO sessions (session_id, device_id, building_id, created_unix_ms, "
              "open_request, initial_state, reprocessed_from, resume_secret_sha256, tenant_id, "
-             "owner_key_id) VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10)",
+             "owner_key_id, lease_holder, lease_token) "
+             "VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12)",
              pg::Params()
                  .Text(s.session_id)
                  .Text(s.device_id)
@@ -101,7 +104,9 @@ Status InsertSession(pg::Connection& c, const SessionRecord& s) {
                  .OptionalText(s.reprocessed_from)
                  .OptionalBytes(s.resume_secret_sha256)
                  .Text(s.tenant_id)
-                 .OptionalText(s.owner_key_id),
+                 .OptionalText(s.owner_key_id)
+                 .OptionalText(s.lease_holder)
+                 .Int64(s.lease_holder ? 1 : 0),
              "sessions: create " + Quote(s.session_id));
 }
 
@@ -143,9 +148,10 @@ Status AppendBatch(pg::Connection& c, const tables::BatchWrite& b) {
   STORAGE_ASSIGN_OR_RETURN(
       pg::Result session,
       c.Query(
-          "WITH s AS (SELECT last_sequence, point_count, closed_unix_ms FROM sessions "
+          "WITH s AS (SELECT last_sequence, point_count, closed_unix_ms, lease_token FROM sessions "
           "WHERE session_id = $1 FOR UPDATE), "
-          "ok AS (SELECT point_count FROM s WHERE closed_unix_ms IS NULL AND last_sequence < $2), "
+          "ok AS (SELECT point_count FROM s WHERE closed_unix_ms IS NULL AND last_sequence < $2 "
+          "AND ($14 = 0 OR lease_token = $14)), "
           "raw AS (INSERT INTO raw_batches (session_id, sequence, received_unix_ms, payload) "
           "SELECT $1, $2, $3, $4 FROM ok), "
           "points AS (INSERT INTO track_points (session_id, seq, batch_sequence, t_ns, lat_deg, "
@@ -157,7 +163,7 @@ Status AppendBatch(pg::Connection& c, const tables::BatchWrite& b) {
           "advance AS (UPDATE sessions SET last_sequence = $2, "
           "point_count = ok.point_count + $11, first_t_ns = COALESCE(first_t_ns, $12), "
           "last_t_ns = $13 FROM ok WHERE session_id = $1) "
-          "SELECT last_sequence, point_count, closed_unix_ms FROM s",
+          "SELECT last_sequence, point_count, closed_unix_ms, lease_token FROM s",
           pg::Params()
               .Text(b.session_id)
               .Int64(b.sequence)
@@ -171,18 +177,121 @@ Status AppendBatch(pg::Connection& c, const tables::BatchWrite& b) {
               .Array(pg::kByteaArray, payload)
               .Int64(ToInt64(b.points.size()))
               .Int64(b.first_t_ns)
-              .Int64(b.last_t_ns)),
+              .Int64(b.last_t_ns)
+              .Int64(b.lease_token)),
       context);
   if (session.rows() == 0) return core::NotFound(context + ": no such session");
   if (!session.IsNull(0, 2)) {
     return core::FailedPrecondition(context + ": session was closed at unix ms " +
                                     std::to_string(session.Int64(0, 2)));
   }
+  const int64_t token = session.Int64(0, 3);
+  if (b.lease_token != 0 && token != b.lease_token) {
+    return tables::LeaseLost(b.session_id, b.lease_token, token);
+  }
   const int64_t last_sequence = session.Int64(0, 0);
   if (b.sequence <= last_sequence) {
     return tables::DuplicateBatch(b.session_id, b.sequence, last_sequence);
   }
   return Status::Ok();
+}
+
+Status UpsertReplica(pg::Connection& c, const ReplicaRecord& r) {
+  const std::string context = "replicas: heartbeat " + Quote(r.replica_id);
+  STORAGE_RETURN_IF_ERROR(
+      Run(c,
+          "INSERT INTO replicas (replica_id, host, started_unix_ms, heartbeat_unix_ms, "
+          "expires_unix_ms) VALUES ($1, $2, $3, $4, $5) ON CONFLICT (replica_id) DO UPDATE "
+          "SET heartbeat_unix_ms = excluded.heartbeat_unix_ms, "
+          "expires_unix_ms = excluded.expires_unix_ms",
+          pg::Params()
+              .Text(r.replica_id)
+              .Text(r.host)
+              .Int64(r.started_unix_ms)
+              .Int64(r.heartbeat_unix_ms)
+              .Int64(r.expires_unix_ms),
+          context),
+      "");
+  return Run(c, "DELETE FROM replicas WHERE expires_unix_ms < $1",
+             pg::Params().Int64(r.heartbeat_unix_ms - tables::kForgetReplicaAfterMs),
+             context + ": prune");
+}
+
+StatusOr<LeaseGrant> AcquireLease(pg::Connection& c, std::string_view session_id,
+                                  std::string_view replica_id, int64_t now_unix_ms) {
+  const std::string context = "sessions: lease " + Quote(session_id) + " for " + Quote(replica_id);
+  // One statement: the row lock orders concurrent acquisitions (the second
+  // re-checks the condition on the row the first wrote, and is refused).
+  STORAGE_ASSIGN_OR_RETURN(
+      pg::Result granted,
+      c.Query("UPDATE sessions SET lease_holder = $2, lease_token = lease_token + 1 "
+              "WHERE session_id = $1 AND (lease_holder IS NULL OR lease_holder = $2 OR "
+              "NOT EXISTS (SELECT 1 FROM replicas WHERE replica_id = sessions.lease_holder "
+              "AND expires_unix_ms > $3)) RETURNING lease_token, last_sequence",
+              pg::Params().Text(session_id).Text(replica_id).Int64(now_unix_ms)),
+      context);
+  if (granted.rows() > 0) return LeaseGrant{granted.Int64(0, 0), granted.Int64(0, 1)};
+  STORAGE_ASSIGN_OR_RETURN(
+      pg::Result held,
+      c.Query("SELECT s.lease_holder, r.expires_unix_ms FROM sessions s LEFT JOIN replicas r "
+              "ON r.replica_id = s.lease_holder WHERE s.session_id = $1",
+              pg::Params().Text(session_id)),
+      context);
+  if (held.rows() == 0) return core::NotFound(context + ": no such session");
+  std::optional<int64_t> expires_in;
+  if (!held.IsNull(0, 1)) expires_in = held.Int64(0, 1) - now_unix_ms;
+  return tables::LeaseHeld(session_id, held.OptionalText(0, 0).value_or(""), expires_in);
+}
+
+Status ReleaseLease(pg::Connection& c, std::string_view session_id, std::string_view replica_id,
+                    int64_t token) {
+  return Run(c,
+             "UPDATE sessions SET lease_holder = NULL WHERE session_id = $1 AND "
+             "lease_holder = $2 AND lease_token = $3",
+             pg::Params().Text(session_id).Text(replica_id).Int64(token),
+             "sessions: release lease " + Quote(session_id));
+}
+
+Status RemoveReplica(pg::Connection& c, std::string_view replica_id) {
+  const std::string context = "replicas: remove " + Quote(replica_id);
+  STORAGE_RETURN_IF_ERROR(Run(c, "UPDATE sessions SET lease_holder = NULL WHERE lease_holder = $1",
+                              pg::Params().Text(replica_id), context + ": sessions"),
+                          "");
+  return Run(c, "DELETE FROM replicas WHERE replica_id = $1", pg::Params().Text(replica_id),
+             context);
+}
+
+Status UpsertSnapshot(pg::Connection& c, std::string_view session_id, int64_t sequence,
+                      int64_t lease_token, std::string_view state, int64_t created_unix_ms) {
+  const std::string context =
+      "session_snapshots: save " + Quote(session_id) + " at batch " + std::to_string(sequence);
+  STORAGE_ASSIGN_OR_RETURN(
+      pg::Result session,
+      c.Query("SELECT last_sequence, lease_token FROM sessions WHERE session_id = $1 FOR SHARE",
+              pg::Params().Text(session_id)),
+      context);
+  if (session.rows() == 0) return core::NotFound(context + ": no such session");
+  if (session.Int64(0, 0) < sequence) {
+    return core::FailedPrecondition(context + ": the session's last_sequence is " +
+                                    std::to_string(session.Int64(0, 0)));
+  }
+  const int64_t token = session.Int64(0, 1);
+  if (lease_token != 0 && token != lease_token) {
+    return tables::LeaseLost(session_id, lease_token, token);
+  }
+  return Run(c,
+             "INSERT INTO session_snapshots (session_id, sequence, lease_token, state, "
+             "created_unix_ms) VALUES ($1, $2, $3, $4, $5) ON CONFLICT (session_id) DO UPDATE "
+             "SET sequence = excluded.sequence, lease_token = excluded.lease_token, "
+             "state = excluded.state, created_unix_ms = excluded.created_unix_ms "
+             "WHERE excluded.sequence > session_snapshots.sequence",
+             pg::Params()
+                 .Text(session_id)
+                 .Int64(sequence)
+                 .Int64(token)
+                 .Bytes(state)
+                 .Int64(created_unix_ms),
+             context);
 }
 
 Status UpsertDevice(pg::Connection& c, const DeviceRecord& d) {
@@ -332,6 +441,34 @@ Status ReplaceBuilding(pg::Connection& c, const Building& b, std::string_view so
 
 // ---------------------------------------------------------------------------
 // Reads
+
+StatusOr<std::optional<SnapshotRow>> ReadSnapshot(pg::Connection& c, std::string_view session_id) {
+  const std::string context = "session_snapshots: read " + Quote(session_id);
+  STORAGE_RETURN_IF_ERROR(CheckSessionExists(c, session_id, context), "");
+  STORAGE_ASSIGN_OR_RETURN(
+      pg::Result r,
+      c.Query("SELECT sequence, lease_token, state, created_unix_ms FROM session_snapshots "
+              "WHERE session_id = $1",
+              pg::Params().Text(session_id)),
+      context);
+  if (r.rows() == 0) return std::optional<SnapshotRow>();
+  return std::optional<SnapshotRow>(
+      SnapshotRow{r.Int64(0, 0), r.Int64(0, 1), r.Bytes(0, 2), r.Int64(0, 3)});
+}
+
+StatusOr<std::vector<ReplicaRecord>> ReadReplicas(pg::Connection& c) {
+  STORAGE_ASSIGN_OR_RETURN(
+      pg::Result r,
+      c.Query("SELECT replica_id, host, started_unix_ms, heartbeat_unix_ms, expires_unix_ms "
+              "FROM replicas ORDER BY replica_id",
+              pg::Params()),
+      "replicas: list");
+  std::vector<ReplicaRecord> replicas;
+  for (int i = 0; i < r.rows(); ++i) {
+    replicas.push_back({r.Text(i, 0), r.Text(i, 1), r.Int64(i, 2), r.Int64(i, 3), r.Int64(i, 4)});
+  }
+  return replicas;
+}
 
 StatusOr<SessionRecord> ReadSession(pg::Connection& c, std::string_view session_id) {
   const std::string context = "sessions: load " + Quote(session_id);

@@ -26,6 +26,17 @@ core::Status InsertSession(pg::Connection& c, const SessionRecord& session);
 core::Status CloseSession(pg::Connection& c, std::string_view session_id, int64_t closed_unix_ms);
 core::Status AppendBatch(pg::Connection& c, const tables::BatchWrite& batch);
 core::Status UpsertDevice(pg::Connection& c, const DeviceRecord& device);
+core::Status UpsertReplica(pg::Connection& c, const ReplicaRecord& replica);
+core::StatusOr<LeaseGrant> AcquireLease(pg::Connection& c, std::string_view session_id,
+                                        std::string_view replica_id, int64_t now_unix_ms);
+core::Status ReleaseLease(pg::Connection& c, std::string_view session_id,
+                          std::string_view replica_id, int64_t token);
+core::Status RemoveReplica(pg::Connection& c, std::string_view replica_id);
+core::Status UpsertSnapshot(pg::Connection& c, std::string_view session_id, int64_t sequence,
+                            int64_t lease_token, std::string_view state, int64_t created_unix_ms);
+core::StatusOr<std::optional<SnapshotRow>> ReadSnapshot(pg::Connection& c,
+                                                        std::string_view session_id);
+core::StatusOr<std::vector<ReplicaRecord>> ReadReplicas(pg::Connection& c);
 core::Status ReplaceBuilding(pg::Connection& c, const core::map::Building& building,
                              std::string_view source_geojson, std::string_view tenant_id,
                              int64_t imported_unix_ms);

@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "core/calib/mag_calibrator.h"
 #include "core/map/indoor_map.h"
@@ -54,6 +55,52 @@ struct SessionRecord {
   // opened it when that was a device key (its own sessions).
   std::string tenant_id = "default";
   std::optional<std::string> owner_key_id{};
+  // The session's lease (store.h, "Leases"): the replica driving it (absent:
+  // none) and the fencing token, which every acquisition increments.
+  // CreateSession takes lease_holder (the session is then leased with token
+  // 1) and ignores lease_token.
+  std::optional<std::string> lease_holder{};
+  int64_t lease_token = 0;
+};
+
+// A batch to append (Store::AppendBatch's arguments).
+struct BatchWrite {
+  std::string session_id;
+  int64_t sequence = 0;          // > 0
+  int64_t received_unix_ms = 0;  // set by the store
+  std::string payload;
+  std::vector<TrackPointRow> points;  // seq/batch_sequence are assigned, not read
+  int64_t first_t_ns = 0;             // sample time range of the batch, first <= last
+  int64_t last_t_ns = 0;
+  // > 0: applied only while the session's lease_token equals it (otherwise
+  // refused, IsLeaseLost); 0: not fenced (tools, reprocessed copies).
+  int64_t lease_token = 0;
+};
+
+// One row of `replicas`: a server process sharing the database. Its leases
+// hold while expires_unix_ms is in the future (Store::Heartbeat moves it on).
+struct ReplicaRecord {
+  std::string replica_id{};  // non-empty, unique per process start
+  std::string host{};        // for operators: where it runs
+  int64_t started_unix_ms = 0;
+  int64_t heartbeat_unix_ms = 0;
+  int64_t expires_unix_ms = 0;
+};
+
+// What Store::AcquireLease grants: the new fencing token and the session's
+// last durable batch at that moment.
+struct LeaseGrant {
+  int64_t token = 0;
+  int64_t last_sequence = 0;
+};
+
+// One row of `session_snapshots`: the session's engine state after batch
+// `sequence` (opaque bytes to storage), written by the lease holder `lease_token`.
+struct SnapshotRow {
+  int64_t sequence = 0;
+  int64_t lease_token = 0;
+  std::string state{};
+  int64_t created_unix_ms = 0;
 };
 
 // One row of `api_keys`: an API key as stored (never its secret).
@@ -101,7 +148,7 @@ struct DeviceRecord {
 struct StoredBuilding {
   core::map::Building building{};
   std::string tenant_id = "default";  // the tenant whose admins imported it
-  std::string source_geojson{};  // empty when not requested
+  std::string source_geojson{};       // empty when not requested
   int64_t imported_unix_ms = 0;
 };
 

@@ -164,12 +164,35 @@ constexpr char kMigration5[] = R"sql(
 ALTER TABLE buildings ADD COLUMN tenant_id TEXT NOT NULL DEFAULT 'default';
 )sql";
 
+// 6: several replicas on one database. A session is driven by the replica
+// holding its lease (lease_holder, a replicas row) and every write it makes
+// is fenced by lease_token, incremented at each acquisition, so a replica
+// that lost the lease cannot write any more. A lease holds while its
+// replica's heartbeat (expires_unix_ms) is in the future. A session's latest
+// engine snapshot lets a replica rebuild it from the batches after it.
+constexpr char kMigration6[] = R"sql(
+ALTER TABLE sessions ADD COLUMN lease_holder TEXT;
+ALTER TABLE sessions ADD COLUMN lease_token INTEGER NOT NULL DEFAULT 0;
+CREATE INDEX sessions_by_lease_holder ON sessions (lease_holder) WHERE lease_holder IS NOT NULL;
+CREATE TABLE replicas (
+  replica_id TEXT PRIMARY KEY NOT NULL,
+  host TEXT NOT NULL,
+  started_unix_ms INTEGER NOT NULL,
+  heartbeat_unix_ms INTEGER NOT NULL,
+  expires_unix_ms INTEGER NOT NULL
+) STRICT;
+CREATE TABLE session_snapshots (
+  session_id TEXT PRIMARY KEY NOT NULL REFERENCES sessions(session_id) ON DELETE CASCADE,
+  sequence INTEGER NOT NULL,           -- the last batch the state has applied
+  lease_token INTEGER NOT NULL,        -- of the lease holder that wrote it
+  state BLOB NOT NULL,
+  created_unix_ms INTEGER NOT NULL
+) STRICT;
+)sql";
+
 constexpr Migration kMigrations[] = {
-    {1, kMigration1},
-    {2, kMigration2},
-    {3, kMigration3},
-    {4, kMigration4},
-    {5, kMigration5},
+    {1, kMigration1}, {2, kMigration2}, {3, kMigration3},
+    {4, kMigration4}, {5, kMigration5}, {6, kMigration6},
 };
 
 core::Status Apply(Database& db, const Migration& migration) {

@@ -223,17 +223,8 @@ void SqliteStore::CreateSession(SessionRecord session, Callback done) {
   Enqueue(std::move(op));
 }
 
-void SqliteStore::AppendBatch(std::string session_id, int64_t sequence, std::string payload,
-                              std::vector<TrackPointRow> points, int64_t first_t_ns,
-                              int64_t last_t_ns, Callback done) {
-  tables::BatchWrite batch;
-  batch.session_id = std::move(session_id);
-  batch.sequence = sequence;
+void SqliteStore::AppendBatch(BatchWrite batch, Callback done) {
   batch.received_unix_ms = NowUnixMs();
-  batch.payload = std::move(payload);
-  batch.points = std::move(points);
-  batch.first_t_ns = first_t_ns;
-  batch.last_t_ns = last_t_ns;
   Op op;
   op.done = std::move(done);
   op.rows = 1 + batch.points.size();
@@ -241,9 +232,91 @@ void SqliteStore::AppendBatch(std::string session_id, int64_t sequence, std::str
   if (op.precheck.ok()) {
     // shared_ptr: std::function copies its target, a batch must not be copied.
     auto shared = std::make_shared<const tables::BatchWrite>(std::move(batch));
-    op.apply = [shared](Database& db) { return tables::AppendBatch(db, *shared); };
+    op.apply = [shared](Database& c) { return tables::AppendBatch(c, *shared); };
   }
   Enqueue(std::move(op));
+}
+
+void SqliteStore::Heartbeat(ReplicaRecord replica, Callback done) {
+  Op op;
+  op.done = std::move(done);
+  op.precheck = tables::ValidateReplica(replica);
+  if (op.precheck.ok()) {
+    op.apply = [replica = std::move(replica)](Database& c) {
+      return tables::UpsertReplica(c, replica);
+    };
+  }
+  Enqueue(std::move(op));
+}
+
+void SqliteStore::AcquireLease(std::string session_id, std::string replica_id, int64_t now_unix_ms,
+                               LeaseCallback done) {
+  auto grant = std::make_shared<LeaseGrant>();
+  Op op;
+  op.done = [grant, done = std::move(done)](Status s) {
+    if (!done) return;
+    if (s.ok()) {
+      done(*grant);
+    } else {
+      done(std::move(s));
+    }
+  };
+  if (session_id.empty() || replica_id.empty()) {
+    op.precheck = core::InvalidArgument("sessions: lease: session_id and replica_id must be set");
+  } else {
+    op.apply = [grant, session_id = std::move(session_id), replica_id = std::move(replica_id),
+                now_unix_ms](Database& c) -> Status {
+      StatusOr<LeaseGrant> result = tables::AcquireLease(c, session_id, replica_id, now_unix_ms);
+      if (!result.ok()) return result.status();
+      *grant = *result;
+      return Status::Ok();
+    };
+  }
+  Enqueue(std::move(op));
+}
+
+void SqliteStore::ReleaseLease(std::string session_id, std::string replica_id, int64_t token,
+                               Callback done) {
+  Op op;
+  op.done = std::move(done);
+  op.apply = [session_id = std::move(session_id), replica_id = std::move(replica_id), token](
+                 Database& c) { return tables::ReleaseLease(c, session_id, replica_id, token); };
+  Enqueue(std::move(op));
+}
+
+void SqliteStore::RemoveReplica(std::string replica_id, Callback done) {
+  Op op;
+  op.done = std::move(done);
+  op.apply = [replica_id = std::move(replica_id)](Database& c) {
+    return tables::RemoveReplica(c, replica_id);
+  };
+  Enqueue(std::move(op));
+}
+
+void SqliteStore::SaveSnapshot(std::string session_id, int64_t sequence, int64_t lease_token,
+                               std::string state, Callback done) {
+  Op op;
+  op.done = std::move(done);
+  if (session_id.empty() || sequence < 1) {
+    op.precheck =
+        core::InvalidArgument("session_snapshots: save: session_id must be set and sequence >= 1");
+  } else {
+    auto shared = std::make_shared<const std::string>(std::move(state));
+    op.apply = [session_id = std::move(session_id), sequence, lease_token, shared,
+                now = NowUnixMs()](Database& c) {
+      return tables::UpsertSnapshot(c, session_id, sequence, lease_token, *shared, now);
+    };
+  }
+  Enqueue(std::move(op));
+}
+
+StatusOr<std::optional<SnapshotRow>> SqliteStore::LoadSnapshot(std::string_view session_id) const {
+  return Read<std::optional<SnapshotRow>>(
+      [&](Database& c) { return tables::ReadSnapshot(c, session_id); });
+}
+
+StatusOr<std::vector<ReplicaRecord>> SqliteStore::ListReplicas() const {
+  return Read<std::vector<ReplicaRecord>>([&](Database& c) { return tables::ReadReplicas(c); });
 }
 
 void SqliteStore::CloseSession(std::string session_id, int64_t closed_unix_ms, Callback done) {
@@ -310,7 +383,7 @@ void SqliteStore::SaveDevice(DeviceRecord device, Callback done) {
 }
 
 void SqliteStore::SaveBuilding(core::map::Building building, std::string source_geojson,
-                              std::string tenant_id, Callback done) {
+                               std::string tenant_id, Callback done) {
   Op op;
   op.done = std::move(done);
   op.rows = 1 + building.levels.size() + building.rooms.size() + building.doors.size() +
@@ -323,8 +396,8 @@ void SqliteStore::SaveBuilding(core::map::Building building, std::string source_
       std::string tenant_id;
       int64_t imported_unix_ms;
     };
-    auto args = std::make_shared<const Args>(Args{std::move(building), std::move(source_geojson),
-                                                  std::move(tenant_id), NowUnixMs()});
+    auto args = std::make_shared<const Args>(
+        Args{std::move(building), std::move(source_geojson), std::move(tenant_id), NowUnixMs()});
     op.apply = [args](Database& db) {
       return tables::ReplaceBuilding(db, args->building, args->source_geojson, args->tenant_id,
                                      args->imported_unix_ms);

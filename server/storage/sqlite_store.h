@@ -42,13 +42,23 @@ class SqliteStore final : public Store {
   core::StatusOr<std::vector<ApiKeyRecord>> LoadApiKeys() const override;
 
   void CreateSession(SessionRecord session, Callback done) override;
-  void AppendBatch(std::string session_id, int64_t sequence, std::string payload,
-                   std::vector<TrackPointRow> points, int64_t first_t_ns, int64_t last_t_ns,
-                   Callback done) override;
+  using Store::AppendBatch;
+  void AppendBatch(BatchWrite batch, Callback done) override;
+  void Heartbeat(ReplicaRecord replica, Callback done) override;
+  void AcquireLease(std::string session_id, std::string replica_id, int64_t now_unix_ms,
+                    LeaseCallback done) override;
+  void ReleaseLease(std::string session_id, std::string replica_id, int64_t token,
+                    Callback done) override;
+  void RemoveReplica(std::string replica_id, Callback done) override;
+  void SaveSnapshot(std::string session_id, int64_t sequence, int64_t lease_token,
+                    std::string state, Callback done) override;
+  core::StatusOr<std::optional<SnapshotRow>> LoadSnapshot(
+      std::string_view session_id) const override;
+  core::StatusOr<std::vector<ReplicaRecord>> ListReplicas() const override;
   void CloseSession(std::string session_id, int64_t closed_unix_ms, Callback done) override;
   void SaveDevice(DeviceRecord device, Callback done) override;
-  void SaveBuilding(core::map::Building building, std::string source_geojson,
-                    std::string tenant_id, Callback done) override;
+  void SaveBuilding(core::map::Building building, std::string source_geojson, std::string tenant_id,
+                    Callback done) override;
   void SaveApiKey(ApiKeyRecord key, Callback done) override;
   void RevokeApiKey(std::string key_id, int64_t revoked_unix_ms, Callback done) override;
   void DeleteSession(std::string session_id, Callback done) override;

@@ -13,6 +13,8 @@ using core::Status;
 using core::StatusOr;
 
 bool IsDuplicateBatch(const Status& status) { return tables::IsDuplicateBatch(status); }
+bool IsLeaseLost(const Status& status) { return tables::IsLeaseLost(status); }
+bool IsLeaseHeld(const Status& status) { return tables::IsLeaseHeld(status); }
 
 Status StoreOptions::Validate() const {
   if (path.empty()) return core::InvalidArgument("StoreOptions: path is empty");
@@ -84,6 +86,19 @@ Status Store::CreateSessionSync(SessionRecord session) {
   return Wait([&](Callback done) { CreateSession(std::move(session), std::move(done)); });
 }
 
+void Store::AppendBatch(std::string session_id, int64_t sequence, std::string payload,
+                        std::vector<TrackPointRow> points, int64_t first_t_ns, int64_t last_t_ns,
+                        Callback done) {
+  BatchWrite batch;
+  batch.session_id = std::move(session_id);
+  batch.sequence = sequence;
+  batch.payload = std::move(payload);
+  batch.points = std::move(points);
+  batch.first_t_ns = first_t_ns;
+  batch.last_t_ns = last_t_ns;
+  AppendBatch(std::move(batch), std::move(done));
+}
+
 Status Store::AppendBatchSync(std::string session_id, int64_t sequence, std::string payload,
                               std::vector<TrackPointRow> points, int64_t first_t_ns,
                               int64_t last_t_ns) {
@@ -121,6 +136,41 @@ Status Store::DeleteSessionSync(std::string session_id) {
 Status Store::RevokeApiKeySync(std::string key_id, int64_t revoked_unix_ms) {
   return Wait(
       [&](Callback done) { RevokeApiKey(std::move(key_id), revoked_unix_ms, std::move(done)); });
+}
+
+Status Store::HeartbeatSync(ReplicaRecord replica) {
+  return Wait([&](Callback done) { Heartbeat(std::move(replica), std::move(done)); });
+}
+
+StatusOr<LeaseGrant> Store::AcquireLeaseSync(std::string session_id, std::string replica_id,
+                                             int64_t now_unix_ms) {
+  LeaseGrant grant;
+  Status status = Wait([&](Callback done) {
+    AcquireLease(std::move(session_id), std::move(replica_id), now_unix_ms,
+                 [&grant, done = std::move(done)](StatusOr<LeaseGrant> result) {
+                   if (result.ok()) grant = *result;
+                   done(result.status());
+                 });
+  });
+  if (!status.ok()) return status;
+  return grant;
+}
+
+Status Store::ReleaseLeaseSync(std::string session_id, std::string replica_id, int64_t token) {
+  return Wait([&](Callback done) {
+    ReleaseLease(std::move(session_id), std::move(replica_id), token, std::move(done));
+  });
+}
+
+Status Store::RemoveReplicaSync(std::string replica_id) {
+  return Wait([&](Callback done) { RemoveReplica(std::move(replica_id), std::move(done)); });
+}
+
+Status Store::SaveSnapshotSync(std::string session_id, int64_t sequence, int64_t lease_token,
+                               std::string state) {
+  return Wait([&](Callback done) {
+    SaveSnapshot(std::move(session_id), sequence, lease_token, std::move(state), std::move(done));
+  });
 }
 
 }  // namespace seamnav::storage

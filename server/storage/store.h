@@ -8,8 +8,21 @@
 //    database (postgres_schema.h), through libpq.
 // Both keep the contract below; postgres_store.h lists where PostgreSQL's
 // behaviour differs in detail (reconnecting, a COMMIT whose answer was
-// lost, TEXT that must be UTF-8). One server process per database is still
-// the deployment: nothing yet stops two processes from driving one session.
+// lost, TEXT that must be UTF-8).
+//
+// Leases. Several server processes (replicas) may share one database; a
+// session is driven by one of them at a time, the holder of its lease. Each
+// replica has a `replicas` row that its Heartbeat keeps alive (expires_unix_ms
+// in the future); a session's lease_holder names a replica and its
+// lease_token counts the acquisitions. AcquireLease takes the lease when it
+// is free, already the caller's, or held by a replica whose heartbeat has
+// expired (or that is gone), and increments the token; the holder passes the
+// token with its writes (BatchWrite::lease_token, SaveSnapshot), and a write
+// whose token is no longer the session's is refused (IsLeaseLost). So two
+// replicas never both write a session, whatever their clocks say: liveness
+// (when a dead replica's sessions may move) depends on the heartbeat expiry
+// and on the replicas' clocks agreeing to well within the lease time;
+// safety (no double writes) depends on the token only.
 //
 // Threads. A Store is thread-safe: every method may be called from any
 // thread concurrently.
@@ -72,6 +85,10 @@ using Callback = std::function<void(core::Status)>;
 // True for the status AppendBatch reports for a sequence <= the session's
 // last_sequence (that batch, or a later one, is already stored).
 bool IsDuplicateBatch(const core::Status& status);
+// True for a fenced write refused because the session's lease moved on, and
+// for AcquireLease refused because another live replica holds the lease.
+bool IsLeaseLost(const core::Status& status);
+bool IsLeaseHeld(const core::Status& status);
 
 // True for a PostgreSQL connection URI (postgresql://... or postgres://...):
 // the paths Store::Open gives to PostgresStore.
@@ -191,11 +208,14 @@ class Store {
   // session's last_sequence is refused (IsDuplicateBatch), so a batch is never
   // applied twice; gaps are allowed. Queue a session's batches from one
   // thread, in sequence order (writes apply in queue order). NOT_FOUND for an
-  // unknown session, FAILED_PRECONDITION for a closed one. first_t_ns <=
-  // last_t_ns; lat/lon finite when present.
-  virtual void AppendBatch(std::string session_id, int64_t sequence, std::string payload,
-                           std::vector<TrackPointRow> points, int64_t first_t_ns, int64_t last_t_ns,
-                           Callback done) = 0;
+  // unknown session, FAILED_PRECONDITION for a closed one, or (a fenced
+  // write) for a stale lease token (IsLeaseLost). first_t_ns <= last_t_ns;
+  // lat/lon finite when present. received_unix_ms is the store's clock.
+  virtual void AppendBatch(BatchWrite batch, Callback done) = 0;
+  // Unfenced (lease_token 0).
+  void AppendBatch(std::string session_id, int64_t sequence, std::string payload,
+                   std::vector<TrackPointRow> points, int64_t first_t_ns, int64_t last_t_ns,
+                   Callback done);
   // Sets closed_unix_ms (closing again keeps the first time). A closed
   // session takes no more batches. NOT_FOUND for an unknown session.
   virtual void CloseSession(std::string session_id, int64_t closed_unix_ms, Callback done) = 0;
@@ -216,6 +236,36 @@ class Store {
   // NOT_FOUND for an unknown session.
   virtual void DeleteSession(std::string session_id, Callback done) = 0;
 
+  // ---- Leases and snapshots (see "Leases" in the file comment) ---------------
+
+  // Inserts or refreshes the replica's row (host and started_unix_ms are
+  // kept from the first); forgets replicas expired for a day.
+  virtual void Heartbeat(ReplicaRecord replica, Callback done) = 0;
+  // Takes the session's lease for replica_id (free, its own, or its holder's
+  // heartbeat expired before now_unix_ms): the new token and last_sequence.
+  // NOT_FOUND for an unknown session; FAILED_PRECONDITION (IsLeaseHeld,
+  // naming the holder) while another live replica holds it.
+  using LeaseCallback = std::function<void(core::StatusOr<LeaseGrant>)>;
+  virtual void AcquireLease(std::string session_id, std::string replica_id, int64_t now_unix_ms,
+                            LeaseCallback done) = 0;
+  // Frees the lease if replica_id still holds it with `token` (else nothing).
+  virtual void ReleaseLease(std::string session_id, std::string replica_id, int64_t token,
+                            Callback done) = 0;
+  // Deletes the replica's row and frees every lease it holds (a replica
+  // shutting down: its sessions may move at once).
+  virtual void RemoveReplica(std::string replica_id, Callback done) = 0;
+  // Keeps `state` as the session's snapshot after batch `sequence` unless a
+  // later one is kept. sequence <= the session's last_sequence
+  // (FAILED_PRECONDITION otherwise); fenced by lease_token like AppendBatch
+  // (0: unfenced). NOT_FOUND for an unknown session.
+  virtual void SaveSnapshot(std::string session_id, int64_t sequence, int64_t lease_token,
+                            std::string state, Callback done) = 0;
+  // The session's latest snapshot (nullopt: none); NOT_FOUND for an unknown session.
+  virtual core::StatusOr<std::optional<SnapshotRow>> LoadSnapshot(
+      std::string_view session_id) const = 0;
+  // Every replica row, id ascending.
+  virtual core::StatusOr<std::vector<ReplicaRecord>> ListReplicas() const = 0;
+
   // Synchronous forms: queue, then wait for the callback's status. For
   // tests and tools; not from a write callback (FAILED_PRECONDITION there).
   core::Status CreateSessionSync(SessionRecord session);
@@ -229,6 +279,13 @@ class Store {
   core::Status SaveApiKeySync(ApiKeyRecord key);
   core::Status RevokeApiKeySync(std::string key_id, int64_t revoked_unix_ms);
   core::Status DeleteSessionSync(std::string session_id);
+  core::Status HeartbeatSync(ReplicaRecord replica);
+  core::StatusOr<LeaseGrant> AcquireLeaseSync(std::string session_id, std::string replica_id,
+                                              int64_t now_unix_ms);
+  core::Status ReleaseLeaseSync(std::string session_id, std::string replica_id, int64_t token);
+  core::Status RemoveReplicaSync(std::string replica_id);
+  core::Status SaveSnapshotSync(std::string session_id, int64_t sequence, int64_t lease_token,
+                                std::string state);
 
   // Waits until every write queued before the call has committed (or failed)
   // and its callback returned. FAILED_PRECONDITION from a write callback.

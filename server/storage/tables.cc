@@ -68,7 +68,7 @@ int64_t ToInt64(size_t n) { return static_cast<int64_t>(n); }
 constexpr char kSessionColumns[] =
     "session_id, device_id, building_id, created_unix_ms, open_request, initial_state, "
     "last_sequence, first_t_ns, last_t_ns, point_count, closed_unix_ms, reprocessed_from, "
-    "resume_secret_sha256, tenant_id, owner_key_id";
+    "resume_secret_sha256, tenant_id, owner_key_id, lease_holder, lease_token";
 
 SessionRecord SessionFromRow(const Statement& row) {
   SessionRecord s;
@@ -87,6 +87,8 @@ SessionRecord SessionFromRow(const Statement& row) {
   s.resume_secret_sha256 = row.ColumnOptionalBlob(12);
   s.tenant_id = row.ColumnText(13);
   s.owner_key_id = row.ColumnOptionalText(14);
+  s.lease_holder = row.ColumnOptionalText(15);
+  s.lease_token = row.ColumnInt64(16);
   return s;
 }
 
@@ -185,6 +187,43 @@ bool IsDuplicateBatch(const Status& status) {
          status.message().starts_with(kDuplicateBatchPrefix);
 }
 
+Status LeaseLost(std::string_view session_id, int64_t token, int64_t current) {
+  return core::FailedPrecondition(std::string(kLeaseLostPrefix) + ": session " + Quote(session_id) +
+                                  " lease token " + std::to_string(token) + " is stale (now " +
+                                  std::to_string(current) +
+                                  ": another replica took the session over)");
+}
+
+Status LeaseHeld(std::string_view session_id, std::string_view holder,
+                 std::optional<int64_t> expires_in_ms) {
+  std::string message = std::string(kLeaseHeldPrefix) + ": session " + Quote(session_id) +
+                        " is held by replica " + Quote(holder);
+  if (expires_in_ms) {
+    message += " (its heartbeat expires in " + std::to_string(*expires_in_ms) + " ms)";
+  }
+  return core::FailedPrecondition(message);
+}
+
+bool IsLeaseLost(const Status& status) {
+  return status.code() == core::StatusCode::kFailedPrecondition &&
+         status.message().starts_with(kLeaseLostPrefix);
+}
+
+bool IsLeaseHeld(const Status& status) {
+  return status.code() == core::StatusCode::kFailedPrecondition &&
+         status.message().starts_with(kLeaseHeldPrefix);
+}
+
+Status ValidateReplica(const ReplicaRecord& r) {
+  if (r.replica_id.empty())
+    return core::InvalidArgument("replicas: heartbeat: replica_id is empty");
+  if (r.expires_unix_ms < r.heartbeat_unix_ms) {
+    return core::InvalidArgument("replicas: heartbeat " + Quote(r.replica_id) +
+                                 ": expires_unix_ms is before heartbeat_unix_ms");
+  }
+  return Status::Ok();
+}
+
 // ---------------------------------------------------------------------------
 // Writes
 
@@ -194,8 +233,8 @@ Status InsertSession(Database& db, const SessionRecord& s) {
       Statement * stmt,
       db.Cached("INSERT INTO sessions (session_id, device_id, building_id, created_unix_ms, "
                 "open_request, initial_state, reprocessed_from, resume_secret_sha256, "
-                "tenant_id, owner_key_id) "
-                "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)"),
+                "tenant_id, owner_key_id, lease_holder, lease_token) "
+                "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)"),
       context);
   stmt->BindText(1, s.session_id);
   stmt->BindText(2, s.device_id);
@@ -207,6 +246,8 @@ Status InsertSession(Database& db, const SessionRecord& s) {
   stmt->BindOptionalBlob(8, s.resume_secret_sha256);
   stmt->BindText(9, s.tenant_id);
   stmt->BindOptionalText(10, s.owner_key_id);
+  stmt->BindOptionalText(11, s.lease_holder);
+  stmt->BindInt64(12, s.lease_holder ? 1 : 0);
   return Annotate(Run(stmt), context);
 }
 
@@ -232,7 +273,7 @@ Status AppendBatch(Database& db, const BatchWrite& b) {
   {
     STORAGE_ASSIGN_OR_RETURN(
         Statement * stmt,
-        db.Cached("SELECT last_sequence, point_count, closed_unix_ms FROM sessions "
+        db.Cached("SELECT last_sequence, point_count, closed_unix_ms, lease_token FROM sessions "
                   "WHERE session_id = ?1"),
         context);
     ResetOnExit reset(stmt);
@@ -244,6 +285,10 @@ Status AppendBatch(Database& db, const BatchWrite& b) {
     if (!stmt->ColumnIsNull(2)) {
       return core::FailedPrecondition(context + ": session was closed at unix ms " +
                                       std::to_string(stmt->ColumnInt64(2)));
+    }
+    const int64_t token = stmt->ColumnInt64(3);
+    if (b.lease_token != 0 && token != b.lease_token) {
+      return LeaseLost(b.session_id, b.lease_token, token);
     }
   }
   if (b.sequence <= last_sequence) return DuplicateBatch(b.session_id, b.sequence, last_sequence);
@@ -290,6 +335,131 @@ Status AppendBatch(Database& db, const BatchWrite& b) {
   stmt->BindInt64(4, b.first_t_ns);
   stmt->BindInt64(5, b.last_t_ns);
   return Annotate(Run(stmt), context + ": sessions");
+}
+
+Status UpsertReplica(Database& db, const ReplicaRecord& r) {
+  const std::string context = "replicas: heartbeat " + Quote(r.replica_id);
+  STORAGE_ASSIGN_OR_RETURN(
+      Statement * stmt,
+      db.Cached("INSERT INTO replicas (replica_id, host, started_unix_ms, heartbeat_unix_ms, "
+                "expires_unix_ms) VALUES (?1, ?2, ?3, ?4, ?5) ON CONFLICT (replica_id) DO UPDATE "
+                "SET heartbeat_unix_ms = excluded.heartbeat_unix_ms, "
+                "expires_unix_ms = excluded.expires_unix_ms"),
+      context);
+  stmt->BindText(1, r.replica_id);
+  stmt->BindText(2, r.host);
+  stmt->BindInt64(3, r.started_unix_ms);
+  stmt->BindInt64(4, r.heartbeat_unix_ms);
+  stmt->BindInt64(5, r.expires_unix_ms);
+  STORAGE_RETURN_IF_ERROR(Run(stmt), context);
+  // Replicas gone for a day are forgotten (their leases were void long ago).
+  STORAGE_ASSIGN_OR_RETURN(Statement * prune,
+                           db.Cached("DELETE FROM replicas WHERE expires_unix_ms < ?1"), context);
+  prune->BindInt64(1, r.heartbeat_unix_ms - kForgetReplicaAfterMs);
+  return Annotate(Run(prune), context + ": prune");
+}
+
+StatusOr<LeaseGrant> AcquireLease(Database& db, std::string_view session_id,
+                                  std::string_view replica_id, int64_t now_unix_ms) {
+  const std::string context = "sessions: lease " + Quote(session_id) + " for " + Quote(replica_id);
+  {
+    STORAGE_ASSIGN_OR_RETURN(
+        Statement * stmt,
+        db.Cached("UPDATE sessions SET lease_holder = ?2, lease_token = lease_token + 1 "
+                  "WHERE session_id = ?1 AND (lease_holder IS NULL OR lease_holder = ?2 OR "
+                  "NOT EXISTS (SELECT 1 FROM replicas WHERE replica_id = sessions.lease_holder "
+                  "AND expires_unix_ms > ?3)) RETURNING lease_token, last_sequence"),
+        context);
+    ResetOnExit reset(stmt);
+    stmt->BindText(1, session_id);
+    stmt->BindText(2, replica_id);
+    stmt->BindInt64(3, now_unix_ms);
+    STORAGE_ASSIGN_OR_RETURN(bool row, stmt->Step(), context);
+    if (row) {
+      LeaseGrant grant{stmt->ColumnInt64(0), stmt->ColumnInt64(1)};
+      STORAGE_ASSIGN_OR_RETURN(bool more, stmt->Step(), context);
+      (void)more;
+      return grant;
+    }
+  }
+  STORAGE_ASSIGN_OR_RETURN(
+      Statement * stmt,
+      db.Cached("SELECT s.lease_holder, r.expires_unix_ms FROM sessions s LEFT JOIN replicas r "
+                "ON r.replica_id = s.lease_holder WHERE s.session_id = ?1"),
+      context);
+  ResetOnExit reset(stmt);
+  stmt->BindText(1, session_id);
+  STORAGE_ASSIGN_OR_RETURN(bool row, stmt->Step(), context);
+  if (!row) return core::NotFound(context + ": no such session");
+  std::optional<int64_t> expires_in;
+  if (!stmt->ColumnIsNull(1)) expires_in = stmt->ColumnInt64(1) - now_unix_ms;
+  return LeaseHeld(session_id, stmt->ColumnOptionalText(0).value_or(""), expires_in);
+}
+
+Status ReleaseLease(Database& db, std::string_view session_id, std::string_view replica_id,
+                    int64_t token) {
+  const std::string context = "sessions: release lease " + Quote(session_id);
+  STORAGE_ASSIGN_OR_RETURN(
+      Statement * stmt,
+      db.Cached("UPDATE sessions SET lease_holder = NULL WHERE session_id = ?1 AND "
+                "lease_holder = ?2 AND lease_token = ?3"),
+      context);
+  stmt->BindText(1, session_id);
+  stmt->BindText(2, replica_id);
+  stmt->BindInt64(3, token);
+  return Annotate(Run(stmt), context);
+}
+
+Status RemoveReplica(Database& db, std::string_view replica_id) {
+  const std::string context = "replicas: remove " + Quote(replica_id);
+  {
+    STORAGE_ASSIGN_OR_RETURN(
+        Statement * stmt,
+        db.Cached("UPDATE sessions SET lease_holder = NULL WHERE lease_holder = ?1"), context);
+    stmt->BindText(1, replica_id);
+    STORAGE_RETURN_IF_ERROR(Run(stmt), context + ": sessions");
+  }
+  STORAGE_ASSIGN_OR_RETURN(Statement * stmt,
+                           db.Cached("DELETE FROM replicas WHERE replica_id = ?1"), context);
+  stmt->BindText(1, replica_id);
+  return Annotate(Run(stmt), context);
+}
+
+Status UpsertSnapshot(Database& db, std::string_view session_id, int64_t sequence,
+                      int64_t lease_token, std::string_view state, int64_t created_unix_ms) {
+  const std::string context =
+      "session_snapshots: save " + Quote(session_id) + " at batch " + std::to_string(sequence);
+  int64_t token = 0;
+  {
+    STORAGE_ASSIGN_OR_RETURN(
+        Statement * stmt,
+        db.Cached("SELECT last_sequence, lease_token FROM sessions WHERE session_id = ?1"),
+        context);
+    ResetOnExit reset(stmt);
+    stmt->BindText(1, session_id);
+    STORAGE_ASSIGN_OR_RETURN(bool row, stmt->Step(), context);
+    if (!row) return core::NotFound(context + ": no such session");
+    if (stmt->ColumnInt64(0) < sequence) {
+      return core::FailedPrecondition(context + ": the session's last_sequence is " +
+                                      std::to_string(stmt->ColumnInt64(0)));
+    }
+    token = stmt->ColumnInt64(1);
+  }
+  if (lease_token != 0 && token != lease_token) return LeaseLost(session_id, lease_token, token);
+  STORAGE_ASSIGN_OR_RETURN(
+      Statement * stmt,
+      db.Cached("INSERT INTO session_snapshots (session_id, sequence, lease_token, state, "
+                "created_unix_ms) VALUES (?1, ?2, ?3, ?4, ?5) ON CONFLICT (session_id) DO UPDATE "
+                "SET sequence = excluded.sequence, lease_token = excluded.lease_token, "
+                "state = excluded.state, created_unix_ms = excluded.created_unix_ms "
+                "WHERE excluded.sequence > session_snapshots.sequence"),
+      context);
+  stmt->BindText(1, session_id);
+  stmt->BindInt64(2, sequence);
+  stmt->BindInt64(3, token);
+  stmt->BindBlob(4, state);
+  stmt->BindInt64(5, created_unix_ms);
+  return Annotate(Run(stmt), context);
 }
 
 Status UpsertDevice(Database& db, const DeviceRecord& d) {
@@ -447,6 +617,44 @@ Status ReplaceBuilding(Database& db, const Building& b, std::string_view source_
 
 // ---------------------------------------------------------------------------
 // Reads
+
+StatusOr<std::optional<SnapshotRow>> ReadSnapshot(Database& db, std::string_view session_id) {
+  const std::string context = "session_snapshots: read " + Quote(session_id);
+  STORAGE_RETURN_IF_ERROR(CheckSessionExists(db, session_id, context), "");
+  STORAGE_ASSIGN_OR_RETURN(
+      Statement * stmt,
+      db.Cached("SELECT sequence, lease_token, state, created_unix_ms FROM session_snapshots "
+                "WHERE session_id = ?1"),
+      context);
+  ResetOnExit reset(stmt);
+  stmt->BindText(1, session_id);
+  STORAGE_ASSIGN_OR_RETURN(bool row, stmt->Step(), context);
+  if (!row) return std::optional<SnapshotRow>();
+  SnapshotRow snapshot;
+  snapshot.sequence = stmt->ColumnInt64(0);
+  snapshot.lease_token = stmt->ColumnInt64(1);
+  snapshot.state = stmt->ColumnBlob(2);
+  snapshot.created_unix_ms = stmt->ColumnInt64(3);
+  return std::optional<SnapshotRow>(std::move(snapshot));
+}
+
+StatusOr<std::vector<ReplicaRecord>> ReadReplicas(Database& db) {
+  const std::string context = "replicas: list";
+  STORAGE_ASSIGN_OR_RETURN(
+      Statement * stmt,
+      db.Cached("SELECT replica_id, host, started_unix_ms, heartbeat_unix_ms, expires_unix_ms "
+                "FROM replicas ORDER BY replica_id"),
+      context);
+  ResetOnExit reset(stmt);
+  std::vector<ReplicaRecord> replicas;
+  while (true) {
+    STORAGE_ASSIGN_OR_RETURN(bool row, stmt->Step(), context);
+    if (!row) break;
+    replicas.push_back({stmt->ColumnText(0), stmt->ColumnText(1), stmt->ColumnInt64(2),
+                        stmt->ColumnInt64(3), stmt->ColumnInt64(4)});
+  }
+  return replicas;
+}
 
 StatusOr<SessionRecord> ReadSession(Database& db, std::string_view session_id) {
   const std::string context = "sessions: load " + Quote(session_id);
@@ -701,9 +909,9 @@ StatusOr<StoredBuilding> ReadBuilding(Database& db, std::string_view building_id
     while (true) {
       STORAGE_ASSIGN_OR_RETURN(bool row, stmt->Step(), context + ": floor plans");
       if (!row) break;
-      STORAGE_RETURN_IF_ERROR(AddFloorPlanRing(&b, stmt->ColumnInt(0), stmt->ColumnText(1),
-                                               stmt->ColumnBlob(2)),
-                              context);
+      STORAGE_RETURN_IF_ERROR(
+          AddFloorPlanRing(&b, stmt->ColumnInt(0), stmt->ColumnText(1), stmt->ColumnBlob(2)),
+          context);
     }
   }
   return stored;

@@ -24,16 +24,7 @@
 
 namespace seamnav::storage::tables {
 
-// A batch to append (Store::AppendBatch's arguments).
-struct BatchWrite {
-  std::string session_id;
-  int64_t sequence = 0;  // > 0
-  int64_t received_unix_ms = 0;
-  std::string payload;
-  std::vector<TrackPointRow> points;  // seq/batch_sequence are assigned, not read
-  int64_t first_t_ns = 0;             // sample time range of the batch, first <= last
-  int64_t last_t_ns = 0;
-};
+using storage::BatchWrite;
 
 // Argument checks that need no database (INVALID_ARGUMENT naming the field).
 core::Status ValidateNewSession(const SessionRecord& session);
@@ -51,6 +42,19 @@ inline constexpr std::string_view kDuplicateBatchPrefix = "duplicate batch";
 core::Status DuplicateBatch(std::string_view session_id, int64_t sequence, int64_t last_sequence);
 bool IsDuplicateBatch(const core::Status& status);
 
+// Leases, built the same way by every backend: FAILED_PRECONDITION starting
+// with kLeaseLostPrefix for a fenced write whose token is no longer the
+// session's, with kLeaseHeldPrefix when AcquireLease finds the session held
+// by another live replica.
+inline constexpr std::string_view kLeaseLostPrefix = "lease lost";
+inline constexpr std::string_view kLeaseHeldPrefix = "lease held";
+core::Status LeaseLost(std::string_view session_id, int64_t token, int64_t current);
+core::Status LeaseHeld(std::string_view session_id, std::string_view holder,
+                       std::optional<int64_t> expires_in_ms);
+bool IsLeaseLost(const core::Status& status);
+bool IsLeaseHeld(const core::Status& status);
+core::Status ValidateReplica(const ReplicaRecord& replica);
+
 // INSERT; FAILED_PRECONDITION if the id exists (or reprocessed_from does not).
 core::Status InsertSession(Database& db, const SessionRecord& session);
 // Sets closed_unix_ms unless already set (closing twice keeps the first
@@ -61,6 +65,19 @@ core::Status CloseSession(Database& db, std::string_view session_id, int64_t clo
 // unset) and last_t_ns. NOT_FOUND: unknown session; FAILED_PRECONDITION:
 // closed session, or a duplicate (IsDuplicateBatch).
 core::Status AppendBatch(Database& db, const BatchWrite& batch);
+// Leases and snapshots (Store's methods of the same names). A heartbeat
+// also forgets replicas whose heartbeat expired kForgetReplicaAfterMs ago.
+inline constexpr int64_t kForgetReplicaAfterMs = 86'400'000;
+core::Status UpsertReplica(Database& db, const ReplicaRecord& replica);
+core::StatusOr<LeaseGrant> AcquireLease(Database& db, std::string_view session_id,
+                                        std::string_view replica_id, int64_t now_unix_ms);
+core::Status ReleaseLease(Database& db, std::string_view session_id, std::string_view replica_id,
+                          int64_t token);
+core::Status RemoveReplica(Database& db, std::string_view replica_id);
+core::Status UpsertSnapshot(Database& db, std::string_view session_id, int64_t sequence,
+                            int64_t lease_token, std::string_view state, int64_t created_unix_ms);
+core::StatusOr<std::optional<SnapshotRow>> ReadSnapshot(Database& db, std::string_view session_id);
+core::StatusOr<std::vector<ReplicaRecord>> ReadReplicas(Database& db);
 // INSERT or replace the whole row.
 core::Status UpsertDevice(Database& db, const DeviceRecord& device);
 // Deletes the building (and, by cascade, its levels, rooms, doors and

@@ -1437,6 +1437,209 @@ TEST_P(StoreTest, RacingAppendsOfOneSessionApplyEachSequenceOnce) {
 }
 
 // ---------------------------------------------------------------------------
+// Leases and snapshots
+
+ReplicaRecord Replica(const std::string& id, int64_t now_ms, int64_t ttl_ms = 10'000) {
+  return ReplicaRecord{id, "host-" + id, now_ms, now_ms, now_ms + ttl_ms};
+}
+
+Status FencedAppend(Store& store, const std::string& session, int64_t sequence, int64_t token) {
+  BatchWrite batch;
+  batch.session_id = session;
+  batch.sequence = sequence;
+  batch.payload = "fenced" + std::to_string(sequence);
+  batch.points = Points(sequence, 2);
+  batch.first_t_ns = sequence;
+  batch.last_t_ns = sequence;
+  batch.lease_token = token;
+  std::promise<Status> done;
+  store.AppendBatch(std::move(batch), [&](Status s) { done.set_value(std::move(s)); });
+  return done.get_future().get();
+}
+
+TEST_P(StoreTest, LeasesGrantFenceExpireAndRelease) {
+  std::unique_ptr<Store> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  constexpr int64_t kNow = 1'800'000'000'000;
+  ASSERT_OK(store->HeartbeatSync(Replica("r1", kNow)));
+  ASSERT_OK(store->HeartbeatSync(Replica("r2", kNow)));
+  SessionRecord record = NewSession("s1");
+  record.lease_holder = "r1";
+  ASSERT_OK(store->CreateSessionSync(record));
+  auto loaded = store->LoadSession("s1");
+  ASSERT_TRUE(loaded.ok());
+  EXPECT_EQ(loaded->lease_holder, "r1");
+  EXPECT_EQ(loaded->lease_token, 1);
+  ASSERT_OK(FencedAppend(*store, "s1", 1, 1));
+
+  // r1 is alive: r2 is refused, naming the holder; nothing changes.
+  auto refused = store->AcquireLeaseSync("s1", "r2", kNow + 1000);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_TRUE(IsLeaseHeld(refused.status())) << refused.status().ToString();
+  EXPECT_NE(refused.status().message().find("\"r1\""), std::string::npos);
+  EXPECT_NE(refused.status().message().find("expires in 9000 ms"), std::string::npos)
+      << refused.status().message();
+  EXPECT_EQ(store->LoadSession("s1")->lease_token, 1);
+
+  // Its holder takes it again: a new token, the old one is fenced out.
+  auto again = store->AcquireLeaseSync("s1", "r1", kNow + 1000);
+  ASSERT_TRUE(again.ok()) << again.status().ToString();
+  EXPECT_EQ(again->token, 2);
+  EXPECT_EQ(again->last_sequence, 1);
+  Status stale = FencedAppend(*store, "s1", 2, 1);
+  EXPECT_TRUE(IsLeaseLost(stale)) << stale.ToString();
+  EXPECT_FALSE(IsDuplicateBatch(stale));
+  EXPECT_EQ(store->LoadSession("s1")->last_sequence, 1);
+  EXPECT_EQ(store->LoadBatches("s1")->size(), 1u);
+  ASSERT_OK(FencedAppend(*store, "s1", 2, 2));
+
+  // r1's heartbeat expires: r2 takes the session over, r1 can no longer write.
+  auto taken = store->AcquireLeaseSync("s1", "r2", kNow + 10'001);
+  ASSERT_TRUE(taken.ok()) << taken.status().ToString();
+  EXPECT_EQ(taken->token, 3);
+  EXPECT_EQ(taken->last_sequence, 2);
+  EXPECT_TRUE(IsLeaseLost(FencedAppend(*store, "s1", 3, 2)));
+  ASSERT_OK(FencedAppend(*store, "s1", 3, 3));
+  EXPECT_EQ(store->LoadSession("s1")->lease_holder, "r2");
+  // Unfenced writes (tools) are not checked.
+  ASSERT_OK(Append(*store, "s1", 4, 1));
+
+  // A release with a stale token does nothing; with the current one it frees the lease.
+  ASSERT_OK(store->ReleaseLeaseSync("s1", "r2", 2));
+  EXPECT_EQ(store->LoadSession("s1")->lease_holder, "r2");
+  ASSERT_OK(store->ReleaseLeaseSync("s1", "r1", 3));
+  EXPECT_EQ(store->LoadSession("s1")->lease_holder, "r2");
+  ASSERT_OK(store->ReleaseLeaseSync("s1", "r2", 3));
+  EXPECT_FALSE(store->LoadSession("s1")->lease_holder.has_value());
+  auto freed = store->AcquireLeaseSync("s1", "r1", kNow + 1000);  // r1's clock: free anyway
+  ASSERT_TRUE(freed.ok()) << freed.status().ToString();
+  EXPECT_EQ(freed->token, 4);
+
+  // A replica that leaves frees its sessions at once.
+  ASSERT_OK(store->HeartbeatSync(Replica("r1", kNow + 2000)));
+  ASSERT_OK(store->RemoveReplicaSync("r1"));
+  EXPECT_FALSE(store->LoadSession("s1")->lease_holder.has_value());
+  auto replicas = store->ListReplicas();
+  ASSERT_TRUE(replicas.ok());
+  ASSERT_EQ(replicas->size(), 1u);
+  EXPECT_EQ((*replicas)[0].replica_id, "r2");
+  EXPECT_EQ((*replicas)[0].host, "host-r2");
+
+  EXPECT_EQ(store->AcquireLeaseSync("nope", "r2", kNow).status().code(), StatusCode::kNotFound);
+  EXPECT_EQ(store->AcquireLeaseSync("s1", "", kNow).status().code(), StatusCode::kInvalidArgument);
+}
+
+TEST_P(StoreTest, HeartbeatKeepsTheStartAndForgetsLongDeadReplicas) {
+  std::unique_ptr<Store> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  constexpr int64_t kNow = 1'800'000'000'000;
+  ASSERT_OK(store->HeartbeatSync(Replica("old", kNow)));
+  ASSERT_OK(store->HeartbeatSync(Replica("r1", kNow)));
+  ReplicaRecord later = Replica("r1", kNow + 5000);
+  later.started_unix_ms = kNow + 5000;
+  ASSERT_OK(store->HeartbeatSync(later));
+  auto replicas = store->ListReplicas();
+  ASSERT_TRUE(replicas.ok());
+  ASSERT_EQ(replicas->size(), 2u);
+  EXPECT_EQ((*replicas)[1].replica_id, "r1");
+  EXPECT_EQ((*replicas)[1].started_unix_ms, kNow);
+  EXPECT_EQ((*replicas)[1].heartbeat_unix_ms, kNow + 5000);
+  EXPECT_EQ((*replicas)[1].expires_unix_ms, kNow + 15'000);
+  // A day and a bit later, "old" (never heard of again) is forgotten.
+  ASSERT_OK(store->HeartbeatSync(Replica("r1", kNow + 86'400'000 + 20'000)));
+  replicas = store->ListReplicas();
+  ASSERT_EQ(replicas->size(), 1u);
+  EXPECT_EQ((*replicas)[0].replica_id, "r1");
+  ReplicaRecord bad = Replica("r1", kNow);
+  bad.expires_unix_ms = kNow - 1;
+  EXPECT_EQ(store->HeartbeatSync(bad).code(), StatusCode::kInvalidArgument);
+}
+
+// Two stores on one database, as two replicas: for every session exactly one
+// of two simultaneous acquisitions wins, the other is told who holds it.
+TEST_P(StoreTest, TwoStoresRacingForALeaseGrantItOnce) {
+  std::unique_ptr<Store> a = OpenStore();
+  std::unique_ptr<Store> b = OpenStore();
+  ASSERT_NE(a, nullptr);
+  ASSERT_NE(b, nullptr);
+  const int64_t now = 1'800'000'000'000;
+  ASSERT_OK(a->HeartbeatSync(Replica("ra", now)));
+  ASSERT_OK(b->HeartbeatSync(Replica("rb", now)));
+  constexpr int kSessions = 40;
+  for (int i = 0; i < kSessions; ++i) {
+    ASSERT_OK(a->CreateSessionSync(NewSession("race-" + std::to_string(i))));
+  }
+  std::atomic<int> granted{0}, held{0}, other{0};
+  auto run = [&](Store* store, const std::string& replica) {
+    for (int i = 0; i < kSessions; ++i) {
+      auto r = store->AcquireLeaseSync("race-" + std::to_string(i), replica, now + 1);
+      if (r.ok()) {
+        ++granted;
+        if (r->token != 1) ++other;
+      } else if (IsLeaseHeld(r.status())) {
+        ++held;
+      } else {
+        ++other;
+        ADD_FAILURE() << r.status().ToString();
+      }
+    }
+  };
+  std::thread ta(run, a.get(), "ra"), tb(run, b.get(), "rb");
+  ta.join();
+  tb.join();
+  EXPECT_EQ(granted.load(), kSessions);
+  EXPECT_EQ(held.load(), kSessions);
+  EXPECT_EQ(other.load(), 0);
+  for (int i = 0; i < kSessions; ++i) {
+    auto s = a->LoadSession("race-" + std::to_string(i));
+    ASSERT_TRUE(s.ok());
+    EXPECT_EQ(s->lease_token, 1);
+    EXPECT_TRUE(s->lease_holder == "ra" || s->lease_holder == "rb");
+  }
+}
+
+TEST_P(StoreTest, SnapshotsKeepTheLatestAreFencedAndGoWithTheSession) {
+  std::unique_ptr<Store> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  SessionRecord record = NewSession("s1");
+  record.lease_holder = "r1";
+  ASSERT_OK(store->CreateSessionSync(record));
+  auto none = store->LoadSnapshot("s1");
+  ASSERT_TRUE(none.ok()) << none.status().ToString();
+  EXPECT_FALSE(none->has_value());
+  EXPECT_EQ(store->LoadSnapshot("nope").status().code(), StatusCode::kNotFound);
+  ASSERT_OK(FencedAppend(*store, "s1", 1, 1));
+  ASSERT_OK(FencedAppend(*store, "s1", 2, 1));
+  // Not beyond the stored batches.
+  EXPECT_EQ(store->SaveSnapshotSync("s1", 3, 1, "x").code(), StatusCode::kFailedPrecondition);
+  const std::string state("\x00\x01\xffstate", 8);
+  ASSERT_OK(store->SaveSnapshotSync("s1", 2, 1, state));
+  ASSERT_OK(store->SaveSnapshotSync("s1", 1, 1, "older"));  // kept: the later one
+  auto kept = store->LoadSnapshot("s1");
+  ASSERT_TRUE(kept.ok() && kept->has_value());
+  EXPECT_EQ((*kept)->sequence, 2);
+  EXPECT_EQ((*kept)->lease_token, 1);
+  EXPECT_EQ((*kept)->state, state);
+  EXPECT_GT((*kept)->created_unix_ms, 0);
+  // Fenced like the batches.
+  ASSERT_OK(store->HeartbeatSync(Replica("r2", 1)));
+  auto grant = store->AcquireLeaseSync("s1", "r2", 2);  // r1 has no heartbeat row
+  ASSERT_TRUE(grant.ok()) << grant.status().ToString();
+  ASSERT_OK(FencedAppend(*store, "s1", 3, grant->token));
+  EXPECT_TRUE(IsLeaseLost(store->SaveSnapshotSync("s1", 3, 1, "stale")));
+  ASSERT_OK(store->SaveSnapshotSync("s1", 3, grant->token, "new"));
+  EXPECT_EQ((*store->LoadSnapshot("s1"))->state, "new");
+  EXPECT_EQ(store->SaveSnapshotSync("nope", 1, 0, "x").code(), StatusCode::kNotFound);
+  ASSERT_OK(store->DeleteSessionSync("s1"));
+  EXPECT_EQ(store->LoadSnapshot("s1").status().code(), StatusCode::kNotFound);
+  if (!postgres()) {
+    core::StatusOr<Database> db = Database::Open(Path());
+    ASSERT_TRUE(db.ok());
+    EXPECT_EQ(CountRows(*db, "SELECT COUNT(*) FROM session_snapshots"), 0);
+  }
+}
+
+// ---------------------------------------------------------------------------
 // Durability
 
 // The child appends batches as fast as it can and writes each acknowledged
