@@ -22,7 +22,8 @@ seamnav_target_settings(seamnav_experiment)
 
 # The client library: a resuming Navigate stream, Tracks/Maps/health helpers
 # and the commands that talk to a server (including the load generator).
-add_library(seamnav_client STATIC client.cc remote.cc sim_batches.cc simulate.cc loadgen.cc)
+add_library(seamnav_client STATIC client.cc remote.cc sim_batches.cc simulate.cc loadgen.cc
+  failover.cc)
 target_include_directories(seamnav_client PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(seamnav_client PUBLIC seamnav_replay seamnav_sim seamnav_wire seamnav_grpc gRPC::grpc++)
 seamnav_target_settings(seamnav_client)

@@ -2,6 +2,7 @@
 
 #include <grpcpp/support/client_interceptor.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <fstream>
 #include <iterator>
@@ -20,6 +21,13 @@ bool Retryable(grpc::StatusCode code) {
   return code == grpc::StatusCode::UNAVAILABLE || code == grpc::StatusCode::CANCELLED ||
          code == grpc::StatusCode::ABORTED || code == grpc::StatusCode::UNKNOWN ||
          code == grpc::StatusCode::INTERNAL || code == grpc::StatusCode::DEADLINE_EXCEEDED;
+}
+
+// The wait before attempt `attempt` (0-based) of an outage.
+std::chrono::milliseconds ReconnectDelay(const StreamOptions& options, int attempt) {
+  auto delay = options.reconnect_delay;
+  for (int i = 0; i < attempt && delay < options.max_reconnect_delay; ++i) delay *= 2;
+  return std::min(delay, std::max(options.max_reconnect_delay, options.reconnect_delay));
 }
 
 }  // namespace
@@ -169,7 +177,7 @@ core::StatusOr<std::unique_ptr<SessionStream>> SessionStream::Resume(
     if (s->connect_timed_out_ || !Retryable(s->last_code_) || attempt >= options.max_reconnects) {
       return st;
     }
-    std::this_thread::sleep_for(options.reconnect_delay);
+    std::this_thread::sleep_for(ReconnectDelay(options, attempt));
   }
   s->last_acked_ = s->opened_.last_sequence();
   return s;
@@ -220,13 +228,14 @@ bool SessionStream::ReadOne(grpc::Status* end) {
 }
 
 core::Status SessionStream::Reconnect(const core::Status& why) {
-  while (true) {
-    if (reconnects_ >= options_.max_reconnects) {
-      return core::FailedPrecondition("gave up after " + std::to_string(reconnects_) +
-                                      " reconnects; last error: " + why.message());
+  const auto broke = std::chrono::steady_clock::now();
+  core::Status last = why;
+  for (int attempt = 0;; ++attempt) {
+    if (attempt >= options_.max_reconnects) {
+      return core::FailedPrecondition("gave up after " + std::to_string(attempt) +
+                                      " attempts to resume; last error: " + last.message());
     }
-    ++reconnects_;
-    std::this_thread::sleep_for(options_.reconnect_delay);
+    std::this_thread::sleep_for(ReconnectDelay(options_, attempt));
     if (context_) context_->TryCancel();
     stream_.reset();
     v1::NavigateRequest first;
@@ -234,7 +243,10 @@ core::Status SessionStream::Reconnect(const core::Status& why) {
     first.mutable_resume()->set_last_acked_sequence(last_acked_);
     first.mutable_resume()->set_resume_secret(resume_secret_);
     if (auto s = Start(first); !s.ok()) {
-      if (Retryable(last_code_)) continue;
+      // No server answering (connect_timeout), or one refusing for now (a
+      // replica that does not hold the session yet: UNAVAILABLE): again.
+      last = s;
+      if (connect_timed_out_ || Retryable(last_code_)) continue;
       return s;
     }
     // The server holds everything up to last_sequence: resend only the rest.
@@ -250,7 +262,12 @@ core::Status SessionStream::Reconnect(const core::Status& why) {
         break;
       }
     }
-    if (ok) return core::Status::Ok();
+    if (ok) {
+      ++reconnects_;
+      last_resumed_ = std::chrono::steady_clock::now();
+      longest_outage_ = std::max(longest_outage_, last_resumed_ - broke);
+      return core::Status::Ok();
+    }
   }
 }
 

@@ -46,9 +46,14 @@ std::string ApiKeyFromEnvironment();
 core::Status FromGrpc(const grpc::Status& status);
 
 struct StreamOptions {
-  int max_inflight = 8;     // unacknowledged batches before Send waits
-  int max_reconnects = 20;  // per stream lifetime
+  int max_inflight = 8;  // unacknowledged batches before Send waits
+  // Attempts per outage: a stream that has not resumed after this many
+  // gives up. The wait before each attempt doubles from reconnect_delay up
+  // to max_reconnect_delay (20 attempts from 250 ms to 2 s: about 36 s,
+  // beyond a dead replica's lease, the server's --lease-ms, 10 s by default).
+  int max_reconnects = 20;
   std::chrono::milliseconds reconnect_delay{250};
+  std::chrono::milliseconds max_reconnect_delay{2000};
   std::chrono::seconds connect_timeout{10};
 };
 
@@ -79,7 +84,13 @@ class SessionStream {
   // What a later Resume must present (kept across reconnects).
   const std::string& resume_secret() const { return resume_secret_; }
   uint64_t last_acked() const { return last_acked_; }
+  // Successful reconnects (resumes after a break) so far.
   int reconnects() const { return reconnects_; }
+  // The longest outage so far: from the break being seen to the resumed
+  // stream (zero without one).
+  std::chrono::steady_clock::duration longest_outage() const { return longest_outage_; }
+  // When the last reconnect resumed the stream (epoch: never).
+  std::chrono::steady_clock::time_point last_resumed() const { return last_resumed_; }
 
  private:
   SessionStream(std::shared_ptr<grpc::Channel> channel, const StreamOptions& options);
@@ -100,6 +111,8 @@ class SessionStream {
   std::deque<v1::SensorBatch> unacked_;
   uint64_t last_acked_ = 0;
   int reconnects_ = 0;
+  std::chrono::steady_clock::duration longest_outage_{};
+  std::chrono::steady_clock::time_point last_resumed_{};
   bool closed_ = false;
   grpc::StatusCode last_code_ = grpc::StatusCode::OK;  // of the last Start
   bool connect_timed_out_ = false;                     // the last Start found no server

@@ -11,6 +11,7 @@
 //   seamnav maps import|list|find-door --server HOST:PORT ...
 //   seamnav plot (--track TRACK.csv | --server HOST:PORT --session ID) -o OUT.svg|OUT.png
 //                [--truth FILE] [--map GEOJSON] [--building ID] [--floor N] [--width PX]
+//   seamnav failover --target ipv4:HOST:PORT,HOST:PORT --walks N [--kill-pid PID --kill-after S]
 //   seamnav loadgen --server HOST:PORT --sessions N --imu-hz 50 --batch-hz B --duration S
 //   seamnav health --server HOST:PORT
 //   seamnav keys create|list|revoke --server HOST:PORT ...   (an admin key: --api-key or
@@ -25,6 +26,7 @@
 
 #include "client/eval_cli.h"
 #include "client/experiment.h"
+#include "client/failover.h"
 #include "client/loadgen.h"
 #include "client/plot_cli.h"
 #include "client/remote.h"
@@ -381,6 +383,27 @@ int main(int argc, char** argv) {
   seamnav::client::PlotCommandOptions plot_options;
   auto* plot = seamnav::client::AddPlotCommand(app, &plot_options);
 
+  seamnav::client::FailoverOptions fail;
+  auto* failover = app.add_subcommand(
+      "failover",
+      "simulated walks over several replicas, one SIGKILLed mid-walk: every stored track must "
+      "equal an uninterrupted run (deploy/README.md)");
+  failover
+      ->add_option("--target", fail.target,
+                   "gRPC target naming every replica, e.g. ipv4:127.0.0.1:5001,127.0.0.1:5002")
+      ->required();
+  failover->add_option("--walks", fail.walks, "concurrent simulated walks")->capture_default_str();
+  failover->add_option("--speed", fail.speed, "times real time")->capture_default_str();
+  failover->add_option("--ramp", fail.ramp_s, "seconds over which the walks start")
+      ->capture_default_str();
+  failover->add_option("--kill-pid", fail.kill_pid, "signal this replica's process ...");
+  failover
+      ->add_option("--kill-signal", fail.kill_signal, "... with 9 (SIGKILL) or 15 (SIGTERM) ...")
+      ->capture_default_str();
+  failover->add_option("--kill-after", fail.kill_after_s, "... this many seconds in")
+      ->capture_default_str();
+  failover->add_option("--seed", fail.seed, "first walk's seed")->capture_default_str();
+
   seamnav::client::LoadgenOptions load;
   auto* loadgen = app.add_subcommand(
       "loadgen", "open-loop load of many simulated phones against a server (BENCHMARKS.md)");
@@ -466,6 +489,15 @@ int main(int argc, char** argv) {
   if (keys_revoke->parsed()) return c::KeysRevoke(server, key_id);
   if (plot->parsed())
     return c::RunPlot(plot_options, [](const std::string& p) { return LoadMap(p); });
+  if (failover->parsed()) {
+    auto report = c::RunFailover(fail);
+    if (!report.ok()) {
+      std::fprintf(stderr, "seamnav failover: %s\n", report.status().ToString().c_str());
+      return 2;
+    }
+    std::fputs(report->Format().c_str(), stdout);
+    return report->ok() ? 0 : 1;
+  }
   if (loadgen->parsed()) {
     auto report = c::RunLoadgen(load);
     if (!report.ok()) {

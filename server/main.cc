@@ -65,6 +65,18 @@ int main(int argc, char** argv) {
   app.add_option("--detached-timeout-s", detached_s,
                  "a session whose stream is gone leaves memory after this long (resumable)")
       ->capture_default_str();
+  app.add_option("--replica-id", options.service.replica_id,
+                 "this process's name among the replicas sharing the database (default: the "
+                 "host name and 8 random hex digits)");
+  int lease_ms = static_cast<int>(options.service.lease_time.count());
+  app.add_option("--lease-ms", lease_ms,
+                 "a replica's sessions move to another replica this long after it stops "
+                 "renewing its heartbeat (a replica that shuts down frees them at once)")
+      ->capture_default_str();
+  app.add_option("--snapshot-every", options.service.snapshot_every,
+                 "store a session's navigation state every this many batches, so a resume "
+                 "replays only the batches after it (0: never)")
+      ->capture_default_str();
   int grace_ms = static_cast<int>(options.shutdown_grace.count());
   app.add_option("--shutdown-grace-ms", grace_ms, "time in-flight calls get at SIGTERM")
       ->capture_default_str();
@@ -105,6 +117,7 @@ int main(int argc, char** argv) {
   options.service.idle_timeout = std::chrono::seconds(idle_s);
   options.service.detached_timeout = std::chrono::seconds(detached_s);
   options.shutdown_grace = std::chrono::milliseconds(grace_ms);
+  options.service.lease_time = std::chrono::milliseconds(lease_ms);
   spdlog::set_level(spdlog::level::from_str(log_level));
   if (auto s = options.Validate(); !s.ok()) {
     std::fprintf(stderr, "seamnav-server: invalid option: %s\n", s.message().c_str());

@@ -78,6 +78,18 @@ class ServiceCollectable final : public prometheus::Collectable {
     counter("seamnav_sessions_expired_total",
             "Stored sessions deleted by the retention (--retention-days)",
             c.sessions_expired.load());
+    counter("seamnav_lease_refusals_total",
+            "Resumes refused because another live replica holds the session",
+            c.lease_refusals.load());
+    counter("seamnav_leases_lost_total",
+            "Sessions taken over by another replica while live here (a write was fenced off)",
+            c.leases_lost.load());
+    counter("seamnav_snapshots_saved_total", "Session state snapshots queued for storage",
+            c.snapshots_saved.load());
+    counter("seamnav_snapshot_restores_total", "Rebuilds that started from a stored snapshot",
+            c.snapshot_restores.load());
+    counter("seamnav_rebuild_batches_total", "Stored batches run again by rebuilds",
+            c.replayed_batches.load());
     counter("seamnav_batches_total", "Batches applied and stored", c.batches.load());
     counter("seamnav_batches_duplicate_total", "Batches answered as duplicates",
             c.duplicates.load());

@@ -218,6 +218,9 @@ core::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& optio
   self->map_catalog_ = std::make_unique<MapCatalog>(self->store_.get());
   ServiceOptions service = options.service;
   service.max_batch_bytes = static_cast<size_t>(options.max_message_bytes);
+  if (service.replica_id.empty()) {
+    service.replica_id = DefaultReplicaId(options.db_path, options.listen_address);
+  }
   self->sessions_ = std::make_unique<SessionManager>(service, self->store_.get(),
                                                      self->map_catalog_.get(), reader);
   if (options.demo_map) {

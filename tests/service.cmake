@@ -6,3 +6,9 @@ add_dependencies(service_test seamnav-server)
 seamnav_test(batch_codec_roundtrip_test SOURCES proto/batch_codec_roundtrip_test.cc LIBS seamnav_wire)
 seamnav_test(track_smoothing_test SOURCES proto/track_smoothing_test.cc LIBS seamnav_wire)
 seamnav_test(session_engine_test SOURCES session/session_engine_test.cc LIBS seamnav_session)
+# Two server processes on one PostgreSQL (a private server, or skipped): a
+# replica killed or stopped mid-walk, every walk completing on the other.
+seamnav_test(replica_test SOURCES server/replica_test.cc util/postgres_server.cc
+             LIBS seamnav_client seamnav_storage)
+target_compile_definitions(replica_test PRIVATE SEAMNAV_SERVER_BIN="$<TARGET_FILE:seamnav-server>")
+add_dependencies(replica_test seamnav-server)

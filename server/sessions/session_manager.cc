@@ -1,6 +1,7 @@
 #include "server/sessions/session_manager.h"
 
 #include <spdlog/spdlog.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -78,6 +79,25 @@ std::string NewSessionId() { return RandomHex(16); }
 
 std::string NewResumeSecret() { return RandomHex(32); }
 
+namespace {
+
+std::string HostName() {
+  char host[256] = {0};
+  if (gethostname(host, sizeof host - 1) != 0) return "";
+  return host;
+}
+
+}  // namespace
+
+std::string DefaultReplicaId(std::string_view db_path, std::string_view listen_address) {
+  if (!storage::IsPostgresUri(db_path)) return "local";
+  std::string host = HostName();
+  if (host.empty()) host = "seamnav";
+  const size_t colon = listen_address.rfind(':');
+  if (colon == std::string_view::npos) return host;
+  return host + ":" + std::string(listen_address.substr(colon + 1));
+}
+
 int64_t NowUnixMs() {
   return std::chrono::duration_cast<std::chrono::milliseconds>(
              std::chrono::system_clock::now().time_since_epoch())
@@ -105,6 +125,13 @@ core::Status ServiceOptions::Validate() const {
     return core::InvalidArgument("detached_timeout must be >= 1 s");
   }
   if (track_chunk_points < 1) return core::InvalidArgument("track_chunk_points must be >= 1");
+  if (lease_time.count() < 100 || lease_time.count() > 3'600'000) {
+    return core::InvalidArgument("lease_time must be in [100 ms, 1 h]");
+  }
+  if (snapshot_every < 0) return core::InvalidArgument("snapshot_every must be >= 0 (0: never)");
+  if (!replica_id.empty()) {
+    if (auto s = session::CheckIdentifier(replica_id, "replica_id"); !s.ok()) return s;
+  }
   if (max_batch_bytes < 1024) return core::InvalidArgument("max_batch_bytes must be >= 1024");
   if (auto s = navigator.Validate(); !s.ok())
     return core::InvalidArgument("navigator: " + s.message());
@@ -131,6 +158,11 @@ class LiveSession {
   bool closed = false;
   std::weak_ptr<StreamOwner> stream;
   Clock::time_point last_activity = Clock::now();
+  // The lease this replica holds on the session (storage/store.h, "Leases"):
+  // its fencing token, and whether it is held now (freed when the stream
+  // goes; taken again by a resume).
+  int64_t lease_token = 0;
+  bool leased = false;
 };
 
 // ------------------------------------------------------------ the manager
@@ -143,6 +175,14 @@ SessionManager::SessionManager(const ServiceOptions& options, storage::Store* st
       door_reader_(std::move(door_reader)),
       pool_(std::make_unique<ThreadPool>(options.workers)),
       timer_(std::make_unique<Timer>()) {
+  replica_.replica_id =
+      options_.replica_id.empty() ? DefaultReplicaId("", "") : options_.replica_id;
+  replica_.host = HostName();
+  replica_.started_unix_ms = NowUnixMs();
+  // Queued before any session's write, so it commits first.
+  Heartbeat();
+  ServiceLog()->info("replica {}: leases last {} ms, snapshots every {} batches",
+                     replica_.replica_id, options_.lease_time.count(), options_.snapshot_every);
   timer_->After(std::chrono::seconds(1), [this] { Reap(); });
   if (options_.retention_days > 0) {
     timer_->After(std::chrono::seconds(10), [this] { RetentionSweep(); });
@@ -188,7 +228,30 @@ int SessionManager::live_sessions() const {
   return static_cast<int>(sessions_.size());
 }
 
-void SessionManager::BeginDrain() { draining_ = true; }
+void SessionManager::BeginDrain() {
+  if (draining_.exchange(true)) return;
+  std::vector<std::shared_ptr<LiveSession>> live;
+  {
+    std::lock_guard<std::mutex> lock(sessions_mu_);
+    for (auto& [id, s] : sessions_) live.push_back(s);
+  }
+  for (auto& s : live) {
+    std::lock_guard<std::mutex> lock(s->mu);
+    if (auto stream = s->stream.lock()) {
+      stream->Abort(core::Unavailable("the server is shutting down; resume the session"));
+    }
+    s->stream.reset();
+    s->leased = false;
+  }
+  // What the streams applied commits before the leases go (a write queued
+  // after this is fenced off once another replica takes the session).
+  store_->RemoveReplica(replica_.replica_id, nullptr);
+  (void)store_->Flush();
+  if (!live.empty()) {
+    ServiceLog()->info("replica {} draining: {} sessions freed for other replicas",
+                       replica_.replica_id, live.size());
+  }
+}
 
 void SessionManager::SaveAndDropAll() {
   std::map<std::string, std::shared_ptr<LiveSession>> sessions;
@@ -199,8 +262,41 @@ void SessionManager::SaveAndDropAll() {
   for (auto& [id, s] : sessions) {
     std::lock_guard<std::mutex> lock(s->mu);
     SaveDevice(*s);
+    s->leased = false;  // all of them, below
   }
+  store_->RemoveReplica(replica_.replica_id, nullptr);
   (void)store_->Flush();
+}
+
+void SessionManager::Heartbeat() {
+  // A draining replica has freed its leases and lets its row expire.
+  if (stopping_ || draining_) return;
+  const int64_t now = NowUnixMs();
+  replica_.heartbeat_unix_ms = now;
+  replica_.expires_unix_ms = now + options_.lease_time.count();
+  store_->Heartbeat(replica_, [id = replica_.replica_id](core::Status s) {
+    if (!s.ok()) ServiceLog()->error("replica {}: heartbeat failed: {}", id, s.ToString());
+  });
+  if (!stopping_) timer_->After(options_.lease_time / 4, [this] { Heartbeat(); });
+}
+
+core::StatusOr<storage::LeaseGrant> SessionManager::AcquireLease(const std::string& session_id) {
+  auto grant = store_->AcquireLeaseSync(session_id, replica_.replica_id, NowUnixMs());
+  if (grant.ok() || !storage::IsLeaseHeld(grant.status())) return grant;
+  counters_.lease_refusals++;
+  ServiceLog()->info("session {}: resume refused here: {}", session_id, grant.status().message());
+  // Its replica is alive, or died less than lease_time ago: try again.
+  return core::Unavailable(grant.status().message() + "; retry (leases last " +
+                           std::to_string(options_.lease_time.count()) + " ms)");
+}
+
+void SessionManager::ReleaseLease(LiveSession& session) {
+  if (!session.leased) return;
+  session.leased = false;
+  store_->ReleaseLease(session.id, replica_.replica_id, session.lease_token,
+                       [id = session.id](core::Status s) {
+                         if (!s.ok()) ServiceLog()->warn("session {}: {}", id, s.ToString());
+                       });
 }
 
 void SessionManager::SaveDevice(LiveSession& session) {
@@ -284,7 +380,10 @@ core::Status SessionManager::Open(const Principal& principal, const v1::OpenSess
   record.resume_secret_sha256 = live->resume_secret_sha256;
   record.tenant_id = live->tenant_id;
   record.owner_key_id = live->owner_key_id;
+  record.lease_holder = replica_.replica_id;
   if (auto s = store_->CreateSessionSync(std::move(record)); !s.ok()) return s;
+  live->lease_token = 1;
+  live->leased = true;
   {
     std::lock_guard<std::mutex> lock(sessions_mu_);
     sessions_[live->id] = live;
@@ -407,6 +506,22 @@ core::Status SessionManager::Resume(const Principal& principal, const v1::Resume
                                       " ended (end_of_walk); open a new one");
     }
     if (live->broken) live->engine.reset();
+    if (live->engine != nullptr && !live->leased) {
+      // The lease was freed when its stream went: take it again. If another
+      // replica wrote the session meanwhile, the engine here is stale.
+      auto grant = AcquireLease(live->id);
+      if (!grant.ok()) {
+        live->stream.reset();
+        return grant.status();
+      }
+      live->lease_token = grant->token;
+      live->leased = true;
+      if (grant->last_sequence != static_cast<int64_t>(live->durable_seq)) {
+        ServiceLog()->info("session {}: moved on elsewhere (batch {} stored, {} here): rebuilt",
+                           live->id, grant->last_sequence, live->durable_seq);
+        live->engine.reset();
+      }
+    }
     if (live->engine != nullptr) {
       live->last_activity = Clock::now();
       counters_.sessions_resumed++;
@@ -434,9 +549,34 @@ core::Status SessionManager::Resume(const Principal& principal, const v1::Resume
   if (!live) {
     if (auto s = RoomForOneMore(principal); !s.ok()) return s;
   }
+  // The lease first: from here on no other replica writes the session, so
+  // the batches read below are all there will be until this one applies more.
+  int64_t lease_token = 0;
+  {
+    std::unique_lock<std::mutex> lock;
+    if (live) lock = std::unique_lock<std::mutex>(live->mu);
+    if (live && live->leased) {
+      lease_token = live->lease_token;  // still ours (a broken session)
+    } else {
+      auto grant = AcquireLease(record->session_id);
+      if (!grant.ok()) return grant.status();
+      lease_token = grant->token;
+      if (live) {
+        live->lease_token = lease_token;
+        live->leased = true;
+      }
+      record->last_sequence = grant->last_sequence;
+    }
+  }
+  const auto release = [&] {
+    store_->ReleaseLease(record->session_id, replica_.replica_id, lease_token, nullptr);
+  };
   int64_t batches = 0;
   auto engine = Rebuild(*record, nullptr, {}, &batches);
-  if (!engine.ok()) return engine.status();
+  if (!engine.ok()) {
+    release();
+    return engine.status();
+  }
   auto fresh = std::make_shared<LiveSession>();
   fresh->id = record->session_id;
   fresh->resume_secret_sha256 = record->resume_secret_sha256;
@@ -447,11 +587,19 @@ core::Status SessionManager::Resume(const Principal& principal, const v1::Resume
   fresh->engine = std::move(*engine);
   fresh->applied_seq = fresh->durable_seq = static_cast<uint64_t>(record->last_sequence);
   fresh->stream = stream;
+  fresh->lease_token = lease_token;
+  fresh->leased = true;
+  if (live) {
+    // The broken one it replaces must not free the lease now held by `fresh`.
+    std::lock_guard<std::mutex> lock(live->mu);
+    live->leased = false;
+  }
   {
     std::lock_guard<std::mutex> lock(sessions_mu_);
     sessions_[fresh->id] = fresh;  // replaces a broken one
   }
   counters_.sessions_rebuilt++;
+  counters_.replayed_batches += batches;
   ServiceLog()->info("session {} rebuilt from {} stored batches", fresh->id, batches);
   reply->set_session_id(fresh->id);
   reply->set_resumed(true);
@@ -502,6 +650,9 @@ void SessionManager::Detach(const std::shared_ptr<LiveSession>& live, const Stre
       live->stream.reset();
       live->last_activity = Clock::now();
       SaveDevice(*live);
+      // Free for a resume on another replica (queued after the stream's
+      // batches); a resume here takes it again.
+      ReleaseLease(*live);
       drop = live->closed;
     }
   }
@@ -575,14 +726,20 @@ void SessionManager::ApplyBatch(const std::shared_ptr<LiveSession>& live, const 
       for (const auto& p : update.points()) rows.push_back(ToRow(p));
       const auto [first, last] = BatchSpan(before, batch.t0_ns(), live->engine->last_t_ns());
       const bool ended = live->engine->ended();
-      std::string payload(bytes, '\0');
-      batch.SerializeWithCachedSizesToArray(reinterpret_cast<uint8_t*>(payload.data()));
+      storage::BatchWrite write;
+      write.session_id = live->id;
+      write.sequence = static_cast<int64_t>(seq);
+      write.payload.resize(bytes);
+      batch.SerializeWithCachedSizesToArray(reinterpret_cast<uint8_t*>(write.payload.data()));
+      write.points = std::move(rows);
+      write.first_t_ns = first;
+      write.last_t_ns = last;
+      write.lease_token = live->lease_token;
       // Queued under the session's lock, so batches reach the store in the
       // order they were applied whichever stream applied them.
       store_->AppendBatch(
-          live->id, static_cast<int64_t>(seq), std::move(payload), std::move(rows), first, last,
-          [this, live, seq, ended, navigated, done = std::move(done),
-           update = std::move(update)](core::Status s) mutable {
+          std::move(write), [this, live, seq, ended, navigated, done = std::move(done),
+                             update = std::move(update)](core::Status s) mutable {
             counters_.commit.Add(Clock::now() - navigated);
             {
               std::lock_guard<std::mutex> l(live->mu);
@@ -590,7 +747,15 @@ void SessionManager::ApplyBatch(const std::shared_ptr<LiveSession>& live, const 
                 live->durable_seq = std::max(live->durable_seq, seq);
               } else {
                 live->broken = true;
+                if (storage::IsLeaseLost(s)) live->leased = false;
               }
+            }
+            if (storage::IsLeaseLost(s)) {
+              counters_.leases_lost++;
+              ServiceLog()->warn("session {}: batch {} not stored: {}", live->id, seq, s.message());
+              done(core::Aborted("session " + live->id + " was taken over by another replica (" +
+                                 s.message() + ")"));
+              return;
             }
             if (!s.ok()) {
               counters_.storage_errors++;
@@ -695,6 +860,7 @@ void SessionManager::Reap() {
                                            std::to_string(options_.idle_timeout.count()) + " s"));
     }
     SaveDevice(*s);
+    ReleaseLease(*s);
     s->engine.reset();
     counters_.sessions_evicted++;
     ServiceLog()->info(

@@ -66,6 +66,17 @@ struct ServiceOptions {
   // memory after this long without a resume, so abandoned sessions do not
   // hold max_sessions until idle_timeout; it stays resumable from storage.
   std::chrono::seconds detached_timeout{60};
+  // Several replicas on one database (storage/store.h, "Leases"). This
+  // process's replica id ("": DefaultReplicaId); its
+  // heartbeat keeps its leases for lease_time and is renewed every quarter
+  // of it. A session on a replica that died moves after at most lease_time
+  // (a replica that shuts down frees its sessions at once).
+  std::string replica_id{};
+  std::chrono::milliseconds lease_time{10'000};
+  // A session's engine state is stored every this many batches (0: never),
+  // so that a resume on another replica, or after a restart or an eviction,
+  // replays only the batches after it.
+  int snapshot_every = 60;
   core::NavigatorOptions navigator;  // defaults, before per-session overrides
   wire::DecodeLimits limits;
   // GetTrack: points per streamed chunk.
@@ -112,11 +123,16 @@ struct ServiceCounters {
   std::atomic<int64_t> sessions_rebuilt{0};
   std::atomic<int64_t> sessions_evicted{0};
   std::atomic<int64_t> sessions_expired{0};  // deleted by the retention
-  std::atomic<int64_t> samples{0};           // applied to navigators
-  std::atomic<int64_t> points{0};            // track points produced
-  std::atomic<int64_t> storage_errors{0};    // batches whose write failed
-  LatencyHistogram navigate;                 // one batch through its engine
-  LatencyHistogram commit;                   // a batch's write queued -> committed
+  std::atomic<int64_t> lease_refusals{0};    // resumes refused: another replica holds it
+  std::atomic<int64_t> leases_lost{0};       // sessions taken over by another replica
+  std::atomic<int64_t> snapshots_saved{0};
+  std::atomic<int64_t> snapshot_restores{0};  // rebuilds that started from a snapshot
+  std::atomic<int64_t> replayed_batches{0};   // batches run again by rebuilds
+  std::atomic<int64_t> samples{0};            // applied to navigators
+  std::atomic<int64_t> points{0};             // track points produced
+  std::atomic<int64_t> storage_errors{0};     // batches whose write failed
+  LatencyHistogram navigate;                  // one batch through its engine
+  LatencyHistogram commit;                    // a batch's write queued -> committed
 };
 
 // The stream a live session is attached to, as the session layer sees it.
@@ -136,6 +152,13 @@ class LiveSession;
 std::string NewSessionId();
 // A fresh resume secret: 256 bits from the OS's CSPRNG, 64 hex digits.
 std::string NewResumeSecret();
+// The replica id a server takes unless told one. On PostgreSQL (replicas
+// share the database): the host name (a pod's name on Kubernetes) and the
+// port of its listen address, e.g. "seamnav-7d9f-x2k4:50051", so a process
+// restarted in its place takes its sessions back at once, and two replicas
+// on one host differ by port. On SQLite (one machine): "local", so whatever
+// process opens the file next takes the sessions back at once.
+std::string DefaultReplicaId(std::string_view db_path, std::string_view listen_address);
 // Wall-clock milliseconds since the Unix epoch.
 int64_t NowUnixMs();
 
@@ -145,11 +168,15 @@ class SessionManager {
                  session::DoorReader door_reader);
   ~SessionManager();
 
-  // Stops accepting sessions (UNAVAILABLE).
+  // Stops accepting sessions (UNAVAILABLE), ends every attached stream with
+  // UNAVAILABLE once what it applied has committed, and frees this
+  // replica's leases, so its clients resume on another replica at once.
   void BeginDrain();
   bool draining() const { return draining_.load(); }
-  // Saves every live session's device state and drops the sessions.
+  // Saves every live session's device state, drops the sessions and frees
+  // this replica's leases.
   void SaveAndDropAll();
+  const std::string& replica_id() const { return replica_.replica_id; }
 
   // Opens a session attached to `stream`; fills *reply.
   // The session belongs to the principal's tenant (and, for a device key,
@@ -209,6 +236,12 @@ class SessionManager {
  private:
   void Reap();
   void RetentionSweep();
+  void Heartbeat();
+  // Takes the session's lease for this replica; UNAVAILABLE (retry) while
+  // another live replica holds it.
+  core::StatusOr<storage::LeaseGrant> AcquireLease(const std::string& session_id);
+  // Frees the session's lease (queued) if it holds one. Precondition: its mu held.
+  void ReleaseLease(LiveSession& session);
   // The session's map is its tenant's (MapCatalog::map).
   core::StatusOr<session::SessionParams> ParamsFor(const v1::OpenSession& open,
                                                    const std::string& initial_state,
@@ -224,6 +257,7 @@ class SessionManager {
   ServiceCounters counters_;
   std::atomic<bool> draining_{false};
   std::atomic<bool> stopping_{false};
+  storage::ReplicaRecord replica_;
 
   mutable std::mutex sessions_mu_;
   std::map<std::string, std::shared_ptr<LiveSession>> sessions_;

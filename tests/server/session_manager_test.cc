@@ -104,6 +104,19 @@ class SessionManagerTest : public ::testing::Test {
     return got.get();
   }
 
+  // Apply on any manager.
+  static core::StatusOr<v1::BatchUpdate> Apply_(SessionManager& manager,
+                                                const std::shared_ptr<LiveSession>& session,
+                                                const StreamOwner* stream,
+                                                const v1::SensorBatch& batch) {
+    std::promise<core::StatusOr<v1::BatchUpdate>> answer;
+    auto got = answer.get_future();
+    manager.ApplyBatch(session, stream, batch, [&](core::StatusOr<v1::BatchUpdate> update) {
+      answer.set_value(std::move(update));
+    });
+    return got.get();
+  }
+
   std::filesystem::path dir_;
   std::unique_ptr<storage::Store> store_;
   std::unique_ptr<MapCatalog> maps_;
@@ -437,6 +450,137 @@ TEST(SessionIds, AMillionIdsAreDistinctHexOf128Bits) {
     ASSERT_TRUE(seen.insert(std::move(id)).second) << "repeated after " << i << " ids";
   }
   EXPECT_NEAR(static_cast<double>(ones) / (1000.0 * 128.0), 0.5, 0.01);
+}
+
+// Two replicas on one database: a second manager with its own store on the
+// same file and its own replica id.
+class TwoReplicasTest : public SessionManagerTest {
+ protected:
+  void SetUp() override {
+    SessionManagerTest::SetUp();
+    storage::StoreOptions store_options;
+    store_options.path = (dir_ / "s.db").string();
+    auto store = storage::Store::Open(store_options);
+    ASSERT_TRUE(store.ok()) << store.status().ToString();
+    other_store_ = std::move(*store);
+    other_maps_ = std::make_unique<MapCatalog>(other_store_.get());
+    ASSERT_TRUE(other_maps_->Load().ok());
+    // The fixture's manager is replica "a"; this one "b".
+    manager_.reset();
+    ServiceOptions options;
+    options.workers = 1;
+    options.replica_id = "a";
+    manager_ = std::make_unique<SessionManager>(options, store_.get(), maps_.get(), nullptr);
+    options.replica_id = "b";
+    other_ =
+        std::make_unique<SessionManager>(options, other_store_.get(), other_maps_.get(), nullptr);
+  }
+  void TearDown() override {
+    other_.reset();
+    other_maps_.reset();
+    other_store_.reset();
+    SessionManagerTest::TearDown();
+  }
+  core::Status ResumeOn(SessionManager& manager, const v1::SessionOpened& opened,
+                        const std::shared_ptr<StreamOwner>& stream,
+                        std::shared_ptr<LiveSession>* out, v1::SessionOpened* reply) {
+    v1::ResumeSession resume;
+    resume.set_session_id(opened.session_id());
+    resume.set_resume_secret(opened.resume_secret());
+    return manager.Resume(Principal{}, resume, stream, out, reply);
+  }
+
+  std::unique_ptr<storage::Store> other_store_;
+  std::unique_ptr<MapCatalog> other_maps_;
+  std::unique_ptr<SessionManager> other_;
+};
+
+TEST_F(TwoReplicasTest, ALiveSessionIsNotTakenUntilItsReplicaLetsGo) {
+  auto stream = std::make_shared<FakeStream>();
+  v1::SessionOpened opened;
+  auto session = Open(stream, &opened);
+  ASSERT_NE(session, nullptr);
+  ASSERT_TRUE(Apply(session, stream.get(), StillSecond(1)).ok());
+  // Replica a holds it and is alive: b refuses for now, naming a, and
+  // a's stream is untouched.
+  auto other_stream = std::make_shared<FakeStream>();
+  std::shared_ptr<LiveSession> taken;
+  v1::SessionOpened reply;
+  core::Status refused = ResumeOn(*other_, opened, other_stream, &taken, &reply);
+  EXPECT_EQ(refused.code(), core::StatusCode::kUnavailable) << refused.ToString();
+  EXPECT_NE(refused.message().find("replica \"a\""), std::string::npos) << refused.message();
+  EXPECT_TRUE(stream->Aborts().empty());
+  ASSERT_TRUE(Apply(session, stream.get(), StillSecond(2)).ok());
+  // Its stream goes: the lease is freed and b resumes at once, at batch 2.
+  manager_->Detach(session, stream.get());
+  ASSERT_TRUE(store_->Flush().ok());
+  ASSERT_TRUE(ResumeOn(*other_, opened, other_stream, &taken, &reply).ok());
+  EXPECT_EQ(reply.last_sequence(), 2u);
+  ASSERT_TRUE(Apply_(*other_, taken, other_stream.get(), StillSecond(3)).ok());
+  auto stored = store_->LoadSession(opened.session_id());
+  ASSERT_TRUE(stored.ok());
+  EXPECT_EQ(stored->lease_holder, "b");
+  EXPECT_EQ(stored->last_sequence, 3);
+  // Back on a (which still has the session in memory, at batch 2): a sees
+  // that b moved it on and rebuilds it rather than resume its stale engine.
+  other_->Detach(taken, other_stream.get());
+  ASSERT_TRUE(other_store_->Flush().ok());
+  auto back = std::make_shared<FakeStream>();
+  std::shared_ptr<LiveSession> again;
+  ASSERT_TRUE(ResumeOn(*manager_, opened, back, &again, &reply).ok());
+  EXPECT_EQ(reply.last_sequence(), 3u);
+  auto update = Apply(again, back.get(), StillSecond(4));
+  ASSERT_TRUE(update.ok()) << update.status().ToString();
+  EXPECT_FALSE(update->duplicate());
+  EXPECT_FALSE(update->has_problem()) << update->problem().message();
+}
+
+TEST_F(TwoReplicasTest, AReplicaThatLostTheLeaseCannotWriteAnyMore) {
+  auto stream = std::make_shared<FakeStream>();
+  v1::SessionOpened opened;
+  auto session = Open(stream, &opened);
+  ASSERT_NE(session, nullptr);
+  ASSERT_TRUE(Apply(session, stream.get(), StillSecond(1)).ok());
+  // As if a's heartbeat had lapsed (a paused process, a network partition
+  // from the database) while a still drives the stream: b takes it over.
+  ASSERT_TRUE(other_store_->RemoveReplicaSync("a").ok());
+  auto other_stream = std::make_shared<FakeStream>();
+  std::shared_ptr<LiveSession> taken;
+  v1::SessionOpened reply;
+  ASSERT_TRUE(ResumeOn(*other_, opened, other_stream, &taken, &reply).ok());
+  EXPECT_EQ(reply.last_sequence(), 1u);
+  // a's next write is fenced off: its stream is told, nothing is stored.
+  auto fenced = Apply(session, stream.get(), StillSecond(2));
+  ASSERT_FALSE(fenced.ok());
+  EXPECT_EQ(fenced.status().code(), core::StatusCode::kAborted) << fenced.status().ToString();
+  EXPECT_NE(fenced.status().message().find("another replica"), std::string::npos);
+  EXPECT_EQ(store_->LoadSession(opened.session_id())->last_sequence, 1);
+  EXPECT_EQ(manager_->counters().leases_lost.load(), 1);
+  // b goes on from batch 2.
+  auto update = Apply_(*other_, taken, other_stream.get(), StillSecond(2));
+  ASSERT_TRUE(update.ok()) << update.status().ToString();
+  EXPECT_FALSE(update->duplicate());
+  EXPECT_EQ(store_->LoadSession(opened.session_id())->last_sequence, 2);
+}
+
+TEST_F(TwoReplicasTest, DrainingEndsTheStreamsAndFreesTheLeasesAtOnce) {
+  auto stream = std::make_shared<FakeStream>();
+  v1::SessionOpened opened;
+  auto session = Open(stream, &opened);
+  ASSERT_NE(session, nullptr);
+  ASSERT_TRUE(Apply(session, stream.get(), StillSecond(1)).ok());
+  manager_->BeginDrain();
+  ASSERT_EQ(stream->Aborts().size(), 1u);
+  EXPECT_EQ(stream->Aborts()[0].code(), core::StatusCode::kUnavailable);
+  auto other_stream = std::make_shared<FakeStream>();
+  std::shared_ptr<LiveSession> taken;
+  v1::SessionOpened reply;
+  // No waiting for a's heartbeat to expire (10 s).
+  ASSERT_TRUE(ResumeOn(*other_, opened, other_stream, &taken, &reply).ok());
+  EXPECT_EQ(reply.last_sequence(), 1u);
+  auto replicas = store_->ListReplicas();
+  ASSERT_TRUE(replicas.ok());
+  for (const auto& r : *replicas) EXPECT_NE(r.replica_id, "a") << "a draining keeps its row";
 }
 
 }  // namespace
