@@ -112,16 +112,34 @@ std::string DeviceKey(std::string_view tenant_id, std::string_view device_id) {
   return key;
 }
 
-core::StatusOr<std::unique_ptr<Authenticator>> Authenticator::Open(storage::Store* store,
-                                                                   bool require_keys) {
-  auto keys = store->LoadApiKeys();
-  if (!keys.ok()) return keys.status();
-  std::unique_ptr<Authenticator> auth(new Authenticator(store, require_keys));
-  for (storage::ApiKeyRecord& k : *keys) {
-    if (!k.revoked_unix_ms) auth->by_hash_[k.secret_sha256] = k;
-    auth->by_id_[k.key_id] = std::move(k);
-  }
+core::StatusOr<std::unique_ptr<Authenticator>> Authenticator::Open(
+    storage::Store* store, bool require_keys, std::chrono::milliseconds refresh) {
+  std::unique_ptr<Authenticator> auth(new Authenticator(store, require_keys, refresh));
+  if (auto s = auth->Refresh(); !s.ok()) return s;
   return auth;
+}
+
+core::Status Authenticator::Refresh(std::chrono::steady_clock::time_point seen) const {
+  std::lock_guard<std::mutex> one(refresh_mu_);
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (refreshed_at_ > seen && seen != std::chrono::steady_clock::time_point{}) {
+      return core::Status::Ok();
+    }
+  }
+  const auto started = std::chrono::steady_clock::now();
+  auto keys = store_->LoadApiKeys();
+  if (!keys.ok()) return keys.status();
+  std::unordered_map<std::string, storage::ApiKeyRecord> by_hash, by_id;
+  for (storage::ApiKeyRecord& k : *keys) {
+    if (!k.revoked_unix_ms) by_hash[k.secret_sha256] = k;
+    by_id[k.key_id] = std::move(k);
+  }
+  std::lock_guard<std::mutex> lock(mu_);
+  by_hash_.swap(by_hash);
+  by_id_.swap(by_id);
+  refreshed_at_ = started;
+  return core::Status::Ok();
 }
 
 bool Authenticator::has_keys() const {
@@ -148,6 +166,20 @@ core::StatusOr<Principal> Authenticator::Authenticate(
   value.remove_prefix(kBearer.size());
   if (!KeyIdOf(value)) return core::Unauthenticated("authorization: not a seamnav API key");
   const std::string hash = Sha256(value);
+  {
+    // Stale keys, or a key unknown here: read them again (another replica
+    // may have made or revoked keys); a failed read keeps what is known.
+    const auto now = std::chrono::steady_clock::now();
+    bool stale = false;
+    std::chrono::steady_clock::time_point seen;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      seen = refreshed_at_;
+      const auto age = now - refreshed_at_;
+      stale = age > refresh_ || (by_hash_.count(hash) == 0 && age > std::chrono::seconds(1));
+    }
+    if (stale) (void)Refresh(seen);
+  }
   std::lock_guard<std::mutex> lock(mu_);
   const auto it = by_hash_.find(hash);
   if (it == by_hash_.end() || !SecretMatches(value, it->second.secret_sha256)) {

@@ -18,6 +18,7 @@
 // with a key is still checked.
 #pragma once
 
+#include <chrono>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -81,8 +82,10 @@ core::Status SessionNotFound(std::string_view session_id);
 class Authenticator {
  public:
   // Loads the keys from the store (it must outlive the Authenticator).
-  static core::StatusOr<std::unique_ptr<Authenticator>> Open(storage::Store* store,
-                                                             bool require_keys);
+  // refresh: see Authenticate.
+  static core::StatusOr<std::unique_ptr<Authenticator>> Open(
+      storage::Store* store, bool require_keys,
+      std::chrono::milliseconds refresh = std::chrono::seconds(10));
 
   bool require_keys() const { return require_keys_; }
   bool has_keys() const;
@@ -90,8 +93,16 @@ class Authenticator {
   // From the `authorization` metadata (absent: nullopt). UNAUTHENTICATED
   // for a missing key when keys are required, a malformed header, an
   // unknown or revoked key; the message never echoes the key.
+  // Keys made or revoked by another replica on the same database count too:
+  // the keys are read again from the store when they are older than
+  // `refresh` (so a revocation elsewhere holds here within it), and at once
+  // (at most once a second) when a key is not known here.
   core::StatusOr<Principal> Authenticate(
       const std::optional<std::string_view>& authorization) const;
+
+  // Reads every key from the store again, unless another thread did since
+  // `seen` (the time of the read the caller found stale).
+  core::Status Refresh(std::chrono::steady_clock::time_point seen = {}) const;
 
   // Makes and stores a key (synchronously: not from a storage callback).
   core::StatusOr<NewApiKey> CreateKey(std::string_view tenant_id, Role role, std::string label);
@@ -110,14 +121,18 @@ class Authenticator {
   static bool MayManage(const Principal& by, std::string_view tenant_id);
 
  private:
-  Authenticator(storage::Store* store, bool require_keys)
-      : store_(store), require_keys_(require_keys) {}
+  Authenticator(storage::Store* store, bool require_keys, std::chrono::milliseconds refresh)
+      : store_(store), require_keys_(require_keys), refresh_(refresh) {}
 
   storage::Store* store_;
   bool require_keys_;
+  std::chrono::milliseconds refresh_;
   mutable std::mutex mu_;
-  std::unordered_map<std::string, storage::ApiKeyRecord> by_hash_;  // live keys only
-  std::unordered_map<std::string, storage::ApiKeyRecord> by_id_;    // every key
+  // Refreshed by a const Authenticate: mutable, under mu_.
+  mutable std::unordered_map<std::string, storage::ApiKeyRecord> by_hash_;  // live keys only
+  mutable std::unordered_map<std::string, storage::ApiKeyRecord> by_id_;    // every key
+  mutable std::chrono::steady_clock::time_point refreshed_at_{};
+  mutable std::mutex refresh_mu_;  // one reload at a time
 };
 
 }  // namespace seamnav::server

@@ -5,6 +5,9 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <thread>
+
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -72,6 +75,35 @@ TEST_F(AuthUnit, AKeyIsShownOnceStoredHashedAndSurvivesARestart) {
   EXPECT_EQ(p->key_id, made->record.key_id);
 }
 
+// Two replicas on one database: a key made on one is accepted by the other
+// at once, and a revocation on one holds on the other within the refresh.
+TEST_F(AuthUnit, KeysMadeOrRevokedByAnotherReplicaHoldHere) {
+  storage::StoreOptions o;
+  o.path = dir_ + "/s.db";
+  auto other_store = storage::Store::Open(o);
+  ASSERT_TRUE(other_store.ok());
+  auto other = Authenticator::Open(other_store->get(), true, std::chrono::milliseconds(300));
+  ASSERT_TRUE(other.ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(1100));  // past the miss rate limit
+  auto made = auth_->CreateKey("acme", Role::kDevice, "phone");
+  ASSERT_TRUE(made.ok()) << made.status().ToString();
+  auto p = (*other)->Authenticate(Bearer(made->key));
+  ASSERT_TRUE(p.ok()) << p.status().ToString();
+  EXPECT_EQ(p->tenant_id, "acme");
+  // Unknown keys reload at most once a second: a flood of them costs one read.
+  for (int i = 0; i < 50; ++i) {
+    EXPECT_FALSE(
+        (*other)->Authenticate(Bearer("snk_0123456789abcdef_" + std::string(64, 'a'))).ok());
+  }
+  Principal admin;
+  admin.role = Role::kAdmin;
+  admin.tenant_id = "acme";
+  ASSERT_TRUE(auth_->Revoke(made->record.key_id, admin).ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(400));
+  auto refused = (*other)->Authenticate(Bearer(made->key));
+  EXPECT_EQ(refused.status().code(), core::StatusCode::kUnauthenticated);
+}
+
 TEST_F(AuthUnit, MissingMalformedUnknownAndRevokedKeysAreUnauthenticated) {
   auto made = auth_->CreateKey("default", Role::kDevice, "");
   ASSERT_TRUE(made.ok());
@@ -134,10 +166,11 @@ TEST_F(AuthUnit, AGivenKeyIsAddedOnceAndAMalformedOneIsRefused) {
   EXPECT_EQ(auth_->AddKey("hunter2", kDefaultTenant, Role::kAdmin, "").code(),
             core::StatusCode::kInvalidArgument);
   // The same id with another secret is not silently accepted.
-  EXPECT_EQ(auth_->AddKey("snk_0123456789abcdef_" + std::string(64, 'd'), kDefaultTenant,
-                          Role::kAdmin, "")
-                .code(),
-            core::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(
+      auth_
+          ->AddKey("snk_0123456789abcdef_" + std::string(64, 'd'), kDefaultTenant, Role::kAdmin, "")
+          .code(),
+      core::StatusCode::kFailedPrecondition);
   EXPECT_EQ(auth_->CreateKey("bad tenant!", Role::kDevice, "").status().code(),
             core::StatusCode::kInvalidArgument);
 }
@@ -187,7 +220,7 @@ TEST_F(AuthUnit, ADatabaseFromBeforeTenantsKeepsItsSessionsInTheDefaultTenant) {
     const auto all = storage::Migrations();
     ASSERT_TRUE(storage::Migrate(*db, all.subspan(0, 2)).ok());  // schema 2
     ASSERT_TRUE(db->Exec("INSERT INTO sessions (session_id, device_id, created_unix_ms, "
-                            "open_request, initial_state) VALUES ('old', 'p', 1, x'', x'')")
+                         "open_request, initial_state) VALUES ('old', 'p', 1, x'', x'')")
                     .ok());
   }
   storage::StoreOptions o;
