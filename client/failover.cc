@@ -145,6 +145,10 @@ std::string FailoverReport::Format() const {
         kill_signal == SIGTERM ? "stopped (SIGTERM)" : "killed (SIGKILL)", killed_at_s, resumed,
         last_resume_after_kill_s, longest_outage_s);
   }
+  if (killed_at_s < 0 && resumed > 0) {
+    out += core::StrFormat("%d walks' streams broke and resumed; longest outage %.2f s\n",
+                           resumed, longest_outage_s);
+  }
   if (!first_failure.empty()) out += "first failure: " + first_failure + "\n";
   return out;
 }

@@ -65,6 +65,15 @@ int main(int argc, char** argv) {
   app.add_option("--detached-timeout-s", detached_s,
                  "a session whose stream is gone leaves memory after this long (resumable)")
       ->capture_default_str();
+  int max_age_s = 0, max_age_grace_s = static_cast<int>(options.max_connection_age_grace.count());
+  app.add_option("--max-connection-age-s", max_age_s,
+                 "ask connections older than this to reconnect (HTTP/2 GOAWAY), so long streams "
+                 "spread again over the replicas; 0: never")
+      ->capture_default_str();
+  app.add_option("--max-connection-age-grace-s", max_age_grace_s,
+                 "how long the streams of such a connection may go on before they are ended "
+                 "(clients resume)")
+      ->capture_default_str();
   app.add_option("--replica-id", options.service.replica_id,
                  "this process's name among the replicas sharing the database (default: the "
                  "host name and 8 random hex digits)");
@@ -118,6 +127,8 @@ int main(int argc, char** argv) {
   options.service.detached_timeout = std::chrono::seconds(detached_s);
   options.shutdown_grace = std::chrono::milliseconds(grace_ms);
   options.service.lease_time = std::chrono::milliseconds(lease_ms);
+  options.max_connection_age = std::chrono::seconds(max_age_s);
+  options.max_connection_age_grace = std::chrono::seconds(max_age_grace_s);
   spdlog::set_level(spdlog::level::from_str(log_level));
   if (auto s = options.Validate(); !s.ok()) {
     std::fprintf(stderr, "seamnav-server: invalid option: %s\n", s.message().c_str());

@@ -40,6 +40,12 @@ core::Status ServerOptions::Validate() const {
   if (max_message_bytes < (1 << 16) || max_message_bytes > (1 << 30)) {
     return core::InvalidArgument("max_message_bytes must be in [65536, 1073741824]");
   }
+  if (max_connection_age.count() < 0 || max_connection_age.count() > 30 * 86400) {
+    return core::InvalidArgument("max_connection_age_s must be in [0, 2592000] (0: never)");
+  }
+  if (max_connection_age_grace.count() < 0 || max_connection_age_grace.count() > 86400) {
+    return core::InvalidArgument("max_connection_age_grace_s must be in [0, 86400]");
+  }
   if (tls_cert_file.empty() != tls_key_file.empty()) {
     return core::InvalidArgument("tls_cert and tls_key go together (both or neither)");
   }
@@ -70,6 +76,9 @@ std::string ServerOptions::Describe() const {
     << " idle_timeout_s=" << service.idle_timeout.count()
     << " detached_timeout_s=" << service.detached_timeout.count()
     << " shutdown_grace_ms=" << shutdown_grace.count() << " max_message_bytes=" << max_message_bytes
+    << " max_connection_age_s=" << max_connection_age.count()
+    << " replica_id=" << (service.replica_id.empty() ? "(default)" : service.replica_id)
+    << " lease_ms=" << service.lease_time.count() << " snapshot_every=" << service.snapshot_every
     << " metrics_listen=" << metrics_listen << " require_api_keys=" << require_api_keys << " tls="
     << (tls_cert_file.empty()        ? "off"
         : tls_client_ca_file.empty() ? "on"
@@ -263,6 +272,13 @@ core::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& optio
   // limit is refused in its update's problem and the stream goes on (the
   // session layer checks max_message_bytes); only beyond twice the limit
   // does gRPC itself end the stream (RESOURCE_EXHAUSTED).
+  if (options.max_connection_age.count() > 0) {
+    builder.AddChannelArgument(
+        GRPC_ARG_MAX_CONNECTION_AGE_MS,
+        static_cast<int>(std::min<int64_t>(options.max_connection_age.count() * 1000, INT32_MAX)));
+    builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_GRACE_MS,
+                               static_cast<int>(options.max_connection_age_grace.count() * 1000));
+  }
   builder.SetMaxReceiveMessageSize(static_cast<int>(
       std::min<int64_t>(2 * static_cast<int64_t>(options.max_message_bytes), INT32_MAX)));
   builder.RegisterService(self->navigation_.get());

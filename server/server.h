@@ -41,6 +41,12 @@ struct ServerOptions {
   std::chrono::milliseconds shutdown_grace{5000};
   // Receive limit per message (a batch with a door photo), bytes.
   int max_message_bytes = 16 << 20;
+  // Connections older than this are asked to go (HTTP/2 GOAWAY) and their
+  // streams ended after max_connection_age_grace, so that long Navigate
+  // streams spread again over the replicas behind a load balancer (clients
+  // resume elsewhere); 0: never.
+  std::chrono::seconds max_connection_age{0};
+  std::chrono::seconds max_connection_age_grace{30};
   ServiceOptions service;
   // Prometheus metrics (GET /metrics) on HOST:PORT; empty: none.
   std::string metrics_listen;

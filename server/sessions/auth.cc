@@ -239,7 +239,14 @@ core::Status Authenticator::AddKey(std::string_view key, std::string_view tenant
   record.role = RoleName(role);
   record.secret_sha256 = hash;
   record.label = std::move(label);
-  if (auto s = store_->SaveApiKeySync(record); !s.ok()) return s;
+  if (auto s = store_->SaveApiKeySync(record); !s.ok()) {
+    // Another replica starting with the same key may have stored it first.
+    if (Refresh(); true) {
+      std::lock_guard<std::mutex> lock(mu_);
+      if (by_hash_.count(hash)) return core::Status::Ok();
+    }
+    return s;
+  }
   std::lock_guard<std::mutex> lock(mu_);
   by_hash_[hash] = record;
   by_id_[*id] = std::move(record);

@@ -102,5 +102,27 @@ TEST_F(Replicas, OneStoppedWithSigtermHandsItsWalksOverAtOnce) {
   EXPECT_LT(report->last_resume_after_kill_s, 10) << report->Format();
 }
 
+// One server that asks connections to go after a second (as behind a load
+// balancer, so long streams spread again): the walks' streams end, resume on
+// a new connection, and every stored track still equals an uninterrupted run.
+TEST(MaxConnectionAge, StreamsEndedByConnectionAgeResumeWithNothingLostOrDoubled) {
+  testing::ServerProcess server;
+  const std::string db = testing::TempDir("max_connection_age") + "/s.db";
+  ASSERT_TRUE(server.Start(db, 0,
+                           {"--no-ocr", "--max-connection-age-s", "1",
+                            "--max-connection-age-grace-s", "1"}))
+      << server.error();
+  client::FailoverOptions options;
+  options.target = server.address();
+  options.walks = 4;
+  options.speed = 24;
+  options.ramp_s = 0.5;
+  auto report = client::RunFailover(options);
+  ASSERT_TRUE(report.ok()) << report.status().ToString();
+  std::printf("%s", report->Format().c_str());
+  EXPECT_TRUE(report->ok()) << report->Format();
+  EXPECT_EQ(report->resumed, options.walks) << report->Format();
+}
+
 }  // namespace
 }  // namespace seamnav
