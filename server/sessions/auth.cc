@@ -241,7 +241,7 @@ core::Status Authenticator::AddKey(std::string_view key, std::string_view tenant
   record.label = std::move(label);
   if (auto s = store_->SaveApiKeySync(record); !s.ok()) {
     // Another replica starting with the same key may have stored it first.
-    if (Refresh(); true) {
+    if (Refresh().ok()) {
       std::lock_guard<std::mutex> lock(mu_);
       if (by_hash_.count(hash)) return core::Status::Ok();
     }

@@ -104,6 +104,23 @@ TEST_F(AuthUnit, KeysMadeOrRevokedByAnotherReplicaHoldHere) {
   EXPECT_EQ(refused.status().code(), core::StatusCode::kUnauthenticated);
 }
 
+// Two replicas starting together with the same first admin key: whichever
+// stores it second is not refused.
+TEST_F(AuthUnit, TheSameGivenKeyAddedByTwoReplicasIsStoredOnce) {
+  storage::StoreOptions o;
+  o.path = dir_ + "/s.db";
+  auto other_store = storage::Store::Open(o);
+  ASSERT_TRUE(other_store.ok());
+  auto other = Authenticator::Open(other_store->get(), true);
+  ASSERT_TRUE(other.ok());
+  const std::string key = "snk_00112233445566ff_" + std::string(64, 'b');
+  ASSERT_TRUE(auth_->AddKey(key, "default", Role::kAdmin, "first").ok());
+  auto s = (*other)->AddKey(key, "default", Role::kAdmin, "first");
+  EXPECT_TRUE(s.ok()) << s.ToString();
+  EXPECT_EQ(store_->LoadApiKeys()->size(), 1u);
+  EXPECT_TRUE((*other)->Authenticate(Bearer(key)).ok());
+}
+
 TEST_F(AuthUnit, MissingMalformedUnknownAndRevokedKeysAreUnauthenticated) {
   auto made = auth_->CreateKey("default", Role::kDevice, "");
   ASSERT_TRUE(made.ok());
