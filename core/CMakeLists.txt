@@ -12,7 +12,7 @@ add_subdirectory(filter)
 add_subdirectory(map)
 add_subdirectory(floor)
 
-seamnav_core_module(navigator SOURCES navigator.cc
+seamnav_core_module(navigator SOURCES navigator.cc navigator_state.cc
   DEPS seamnav_core_base seamnav_core_geo seamnav_core_signal seamnav_core_detect seamnav_core_pdr
        seamnav_core_nmea seamnav_core_calib seamnav_core_filter seamnav_core_floor seamnav_core_map)
 

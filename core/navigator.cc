@@ -275,6 +275,7 @@ void Navigator::SetIndoorMap(std::shared_ptr<const map::IndoorMap> indoor_map) {
 void Navigator::LocateOnPlan(const Eigen::Vector2d& enu_m) {
   matcher_.reset();
   plan_grid_.reset();
+  plan_building_id_.clear();
   if (!indoor_map_ || !options_.map_matching || !frame_) return;
   const geo::Geodetic here = frame_->ToGeodetic({enu_m.x(), enu_m.y(), 0.0});
   const floor::FloorEstimate& fe = floor_.estimate();
@@ -285,6 +286,7 @@ void Navigator::LocateOnPlan(const Eigen::Vector2d& enu_m) {
   if (!placed) return;
   plan_grid_ = indoor_map_->WalkableOf(*placed->building, placed->level);
   if (!plan_grid_ || plan_grid_->empty()) return;
+  plan_building_id_ = placed->building->id;
   plan_level_ = placed->level;
   plan_offset_m_ = Eigen::Vector2d(placed->position.east_m, placed->position.north_m) - enu_m;
   matcher_.emplace(plan_grid_.get(), options_.matcher);

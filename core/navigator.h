@@ -100,6 +100,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <Eigen/Core>
@@ -227,6 +228,19 @@ struct NavigatorOptions {
   double place_indoor_depth_m = 3.0;
 
   Status Validate() const;
+  // Every option, for the fingerprint of a snapshot (Navigator::SaveState).
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(steps, heading, step_length, detect, mag_calibration, mag_heading, heading_kf, ekf, floor,
+       fusion, update_period_ns, mag_heading_sigma_deg, declination_deg, gnss_uere_m,
+       gnss_reseed_after_gated, start_accuracy_m, accuracy_growth_per_m,
+       handover_sigma_growth_per_m, initial_heading_samples, learn_heading_offset,
+       offset_mag_step_sigma_deg, offset_attitude_step_sigma_deg, offset_evidence_floor_deg,
+       offset_drift_deg_per_step, heading_kf_restart_after_gated, dr_min_bout_steps,
+       dr_bout_max_interval_ns, compensate_step_latency, motion_accel_threshold_mps2, map_matching,
+       matcher, matcher_heading_sigma_deg, matcher_anchor_heading_sigma_deg,
+       matcher_accuracy_floor_m, place_vote, place_indoor_depth_m);
+  }
 };
 
 // Where the walk starts: geographic position, optionally floor and heading
@@ -243,6 +257,10 @@ struct StartPose {
   // the hysteresis asks (DetectorOptions::hysteresis_outdoor_s). Without it
   // the first evaluation decides the mode alone.
   bool indoors = false;
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(lat_deg, lon_deg, alt_m, floor, heading_deg, accuracy_m, indoors);
+  }
 };
 
 enum class PositionSource { kNone, kDeadReckoning, kFused };
@@ -289,8 +307,19 @@ struct NavUpdate {
     double east_m = 0.0;
     double north_m = 0.0;
     double offset_rad = 0.0;
+    template <class Ar>
+    void VisitState(Ar& ar) {
+      ar(id, east_m, north_m, offset_rad);
+    }
   };
   std::optional<DrAnchor> dr_anchor;
+
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(t_ns, trigger, east_m, north_m, lat_deg, lon_deg, floor, height_m, heading_deg,
+       heading_absolute, source, mode, decision, step_count, step_length_m, step_length_confidence,
+       accuracy_m, mag_calibration, dr_anchor);
+  }
 };
 
 // The smoothed track's geometry (see NavUpdate::DrAnchor): a dead-reckoned
@@ -319,6 +348,11 @@ struct NavigatorStats {
   int64_t gnss_applied = 0, gnss_gated = 0, ekf_reseeds = 0, filter_failures = 0;
   int64_t mag_fits = 0;
   int64_t heading_restarts = 0;
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(accel, gyro, mag, light, proximity, pressure, gnss, attitude, wifi, rejected, gnss_applied,
+       gnss_gated, ekf_reseeds, filter_failures, mag_fits, heading_restarts);
+  }
 };
 
 class Navigator {
@@ -354,6 +388,22 @@ class Navigator {
   void TakeUpdates(std::vector<NavUpdate>* out);
   // Emits a final update at t_ns (end of a log or a session).
   void Flush(int64_t t_ns);
+
+  // Snapshots: the navigator's whole state, so a session can be rebuilt
+  // elsewhere from it and the samples after it instead of the whole walk.
+  // LoadState is for a navigator constructed with the same options and given
+  // the same SetMagCalibration / SetLearnedStepLength / SetIndoorMap as the
+  // one saved (before any sample); from then on it behaves exactly as the
+  // saved one did (the same updates, bit for bit). The shared map data (the
+  // indoor map, a floor plan's grid) is not in the snapshot: the plan under
+  // the walk is found again by building id and level in this navigator's map.
+  // Errors: DATA_LOSS for a truncated or corrupt snapshot; FAILED_PRECONDITION
+  // for one of another format version, taken with other options (named by
+  // group) or whose floor plan this navigator's map does not hold (the map
+  // changed: replay the walk instead). On error the navigator is unchanged.
+  // The format is this build's (core/state_archive.h).
+  std::string SaveState() const;
+  Status LoadState(std::string_view state);
 
   const NavigatorStats& stats() const { return stats_; }
   int64_t step_count() const { return steps_.step_count(); }
@@ -398,6 +448,10 @@ class Navigator {
     Eigen::Vector2d enu_m = Eigen::Vector2d::Zero();
     Eigen::Matrix2d cov_m2 = Eigen::Matrix2d::Zero();
     double sigma_m = 0.0;
+    template <class Ar>
+    void VisitState(Ar& ar) {
+      ar(t_ns, enu_m, cov_m2, sigma_m);
+    }
   };
   void ApplyFix(const PendingFix& f, std::optional<int64_t> next_step_t_ns);
   // Applies the queued fixes taken at or before t_ns.
@@ -487,6 +541,7 @@ class Navigator {
   std::optional<map::MapMatcher> matcher_;
   Eigen::Vector2d plan_offset_m_ = Eigen::Vector2d::Zero();
   int plan_level_ = 0;
+  std::string plan_building_id_;  // of plan_grid_: how a snapshot finds it again
   double matcher_heading_sigma_rad_ = 1.0;
   Eigen::Vector2d dr_anchor_enu_ = Eigen::Vector2d::Zero();
   int64_t dr_anchor_id_ = 0;  // NavUpdate::DrAnchor::id
@@ -548,6 +603,10 @@ class Navigator {
 
   NavigatorStats stats_;
   std::vector<NavUpdate> pending_;
+
+  // Every member, for SaveState and LoadState (core/state_archive.h).
+  template <class Ar>
+  void VisitState(Ar& ar);
 };
 
 }  // namespace seamnav::core

@@ -87,6 +87,11 @@ struct GnssFix {
   std::optional<double> speed_mps;
   std::optional<double> course_deg;  // clockwise from true north
   std::optional<double> utc_s;       // UTC time of the fix, seconds since the Unix epoch
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(t_ns, valid, lat_deg, lon_deg, alt_m, hdop, accuracy_m, satellites_used, satellites_visible,
+       speed_mps, course_deg, utc_s);
+  }
 };
 
 }  // namespace seamnav::core

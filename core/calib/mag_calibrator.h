@@ -123,6 +123,11 @@ struct MagCalibration {
   // Parses Export()'s text. Every key is required, unknown keys are errors,
   // and the result is Validate()d; InvalidArgument names the field.
   static StatusOr<MagCalibration> Import(std::string_view text);
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(model, offset_uT, soft_iron, scale_diag, field_uT, coverage, residual_uT, offset_sigma_uT,
+       sample_count, up_body);
+  }
 };
 
 // MagCalibration::Correct for a stream of samples under one calibration: K's
@@ -221,6 +226,15 @@ struct MagCalibratorOptions {
   double outlier_floor_uT = 1.0;
 
   Status Validate() const;
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(cell_size_uT, max_cells, max_cell_age_s, refit_every_samples, refit_min_new_cells,
+       refit_max_every_samples, min_cells_3d, min_cells_2d, sphere_bins, min_coverage_3d,
+       heading_sectors, min_coverage_2d, min_bin_samples, allow_2d, min_up_fraction_2d,
+       max_tilt_spread_deg, min_coverage_2d_ellipse, reference_dip_deg, reference_field_uT,
+       field_tolerance, min_field_uT, max_field_uT, min_spread_3d, max_axis_ratio, max_residual_uT,
+       max_offset_sigma_uT, min_horizontal_uT, outlier_rounds, outlier_sigma, outlier_floor_uT);
+  }
 };
 
 // What the latest fit attempt saw, accepted or not.
@@ -235,6 +249,11 @@ struct MagFitReport {
   std::optional<double> offset_sigma_uT;  // standard error of the candidate's offset
   size_t cells = 0;                       // cells in the store
   int64_t samples = 0;                    // raw samples behind those cells
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(attempted, status, model, coverage_3d, coverage_2d, residual_uT, spread_3d, offset_sigma_uT,
+       cells, samples);
+  }
 };
 
 // Not thread-safe: one instance per device stream.
@@ -268,6 +287,22 @@ class MagCalibrator {
   // Forgets the stored samples (e.g. the hard iron changed); keeps calibration().
   void ClearSamples();
 
+  // All of it, the options included (SetReference changes them during a
+  // walk); the sphere lattices are rebuilt from them. The cells keep their
+  // map's iteration order (see StateReader), which decides ties when the
+  // oldest cell is dropped.
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar.Section("calib.MagCalibrator");
+    const int sphere_bins = options_.sphere_bins;
+    ar(options_, cells_, newest_t_ns_, any_sample_, since_attempt_, new_cells_since_attempt_,
+       calibration_, report_);
+    if constexpr (Ar::kLoading) {
+      ar.Check(options_.sphere_bins == sphere_bins && options_.Validate().ok(),
+               "MagCalibrator options");
+    }
+  }
+
  private:
   struct Cell {
     Eigen::Vector3d sum_uT = Eigen::Vector3d::Zero();
@@ -275,6 +310,10 @@ class MagCalibrator {
     int64_t n = 0;
     int64_t n_up = 0;
     int64_t last_t_ns = 0;
+    template <class Ar>
+    void VisitState(Ar& ar) {
+      ar(sum_uT, sum_up, n, n_up, last_t_ns);
+    }
     Eigen::Vector3d mean_uT() const { return sum_uT / static_cast<double>(n); }
   };
 

@@ -49,6 +49,10 @@ struct MagneticReference {
   // (see geo/wmm.h for validity): declination, total intensity and dip.
   static MagneticReference FromWmm(double lat_deg, double lon_deg, double alt_m,
                                    double decimal_year);
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(declination_deg, field_uT, dip_deg);
+  }
 };
 
 struct MagHeadingOptions {
@@ -57,6 +61,10 @@ struct MagHeadingOptions {
   double min_horizontal_uT = 1.0;
   double max_top_edge_elevation_deg = 70.0;
   Status Validate() const;
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(magnitude_tolerance, dip_tolerance_deg, min_horizontal_uT, max_top_edge_elevation_deg);
+  }
 };
 
 struct MagHeading {

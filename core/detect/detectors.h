@@ -199,6 +199,15 @@ struct DetectorOptions {
 
   // OK, or INVALID_ARGUMENT naming the first bad field and its limit.
   Status Validate() const;
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(fusion, window_ns, light_outdoor_lux, proximity_far_cm, light_min_uncovered_lux,
+       light_max_age_ns, light_daylight_rule, light_min_sun_elevation_deg, mag_variance_outdoor_uT2,
+       mag_min_samples, mag_max_rate_hz, mag_field_tolerance_fraction, wifi_strong_dbm,
+       wifi_indoor_strong_aps, wifi_outdoor_max_dbm, wifi_max_age_ns, gnss_max_hdop,
+       gnss_max_accuracy_m, gnss_min_satellites, gnss_max_speed_mps, gnss_fix_timeout_ns,
+       gnss_availability_timeout_ns, hysteresis_outdoor_s, hysteresis_indoor_s);
+  }
 };
 
 // ----------------------------------------------------------------------------
@@ -291,6 +300,10 @@ struct WifiInput {
   int strong_access_points = 0;  // at >= wifi_strong_dbm
   double strongest_dbm = -std::numeric_limits<double>::infinity();
   int64_t age_ns = 0;
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(access_points, strong_access_points, strongest_dbm, age_ns);
+  }
 };
 struct WifiCheck {
   Vote vote = Vote::kUnusable;
@@ -362,6 +375,18 @@ class MagWindow {
   int size() const { return size_; }
   void Clear();
 
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar.Section("detect.MagWindow");
+    const size_t n = t_ns_.size();
+    ar(capacity_, head_, size_, t_ns_, xyz_uT_, field_uT_);
+    // The buffers are sized from the options at construction.
+    ar.Check(t_ns_.size() == n && static_cast<size_t>(capacity_) == n && xyz_uT_.size() == 3 * n &&
+                 field_uT_.size() == n && head_ >= 0 && head_ < capacity_ && size_ >= 0 &&
+                 size_ <= capacity_,
+             "MagWindow ring");
+  }
+
  private:
   int capacity_;
   int head_ = 0;  // next slot to write
@@ -391,6 +416,10 @@ const char* GnssReasonName(GnssReason reason);
 struct GnssCheck {
   Vote vote = Vote::kUnusable;
   GnssReason reason = GnssReason::kNeverSeen;
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(vote, reason);
+  }
 };
 
 // Criteria (1)-(3) for one fix; never returns kUnusable. last_accepted is the
@@ -415,6 +444,12 @@ class ModeHysteresis {
   // The mode is known from outside (an indoor fix): it holds from now until
   // a differing raw decision has lasted its hold.
   void Set(Mode mode);
+
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar.Section("detect.ModeHysteresis");
+    ar(hold_outdoor_ns_, hold_indoor_ns_, window_ns_, mode_, pending_, pending_since_ns_);
+  }
 
  private:
   int64_t hold_outdoor_ns_;
@@ -459,12 +494,23 @@ struct Decision {
   double place_depth_m = std::numeric_limits<double>::quiet_NaN();  // NaN: not on a plan
   Mode raw = Mode::kUnknown;   // Fuse(options.fusion, ...) this second
   Mode mode = Mode::kUnknown;  // after hysteresis
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(t_ns, gnss, light, mag, gnss_usable, light_usable, mag_usable, gnss_reason, light_reason,
+       mag_reason, mag_variance_uT2, mag_samples, mag_field_uT, mag_reference_uT, lux,
+       sun_elevation_deg, wifi, wifi_reason, wifi_access_points, wifi_strong_access_points, place,
+       place_depth_m, raw, mode);
+  }
 };
 
 struct DetectorStats {
   int64_t out_of_order = 0;  // samples (per stream) or evaluations going back in time
   int64_t invalid = 0;       // samples with non-finite or negative values
   int64_t evaluations = 0;
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(out_of_order, invalid, evaluations);
+  }
 };
 
 // Streaming indoor/outdoor detector for one session. Samples of each stream
@@ -540,6 +586,17 @@ class EnvironmentDetector {
   Mode mode() const { return hysteresis_.mode(); }
   const DetectorOptions& options() const { return options_; }
   const DetectorStats& stats() const { return stats_; }
+
+  // Everything but the options (the navigator's snapshot fingerprints them).
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar.Section("detect.EnvironmentDetector");
+    ar(stats_, has_light_, light_t_ns_, lux_, has_proximity_, proximity_t_ns_, proximity_cm_,
+       mag_window_, has_mag_, mag_t_ns_, reference_field_uT_, has_gnss_, gnss_t_ns_, gnss_check_,
+       has_accepted_fix_, accepted_fix_, has_utc_, utc_minus_session_s_, has_position_, lat_deg_,
+       lon_deg_, has_wifi_, wifi_t_ns_, wifi_, wifi_decisive_, wifi_decisive_t_ns_, place_,
+       place_depth_m_, hysteresis_, has_evaluated_, last_decision_);
+  }
 
  private:
   GnssCheck GnssAt(int64_t t_ns) const;

@@ -74,6 +74,11 @@ struct HeadingKfOptions {
   int64_t max_update_time_offset_ns = 1'000'000'000;
 
   Status Validate() const;
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(random_walk_rad2_per_s, turn_variance_rad2_per_rad, min_variance_rad2, max_variance_rad2,
+       max_update_time_offset_ns);
+  }
 };
 
 class HeadingKf {
@@ -121,6 +126,14 @@ class HeadingKf {
   int64_t reset_count() const { return reset_count_; }
 
   const HeadingKfOptions& options() const { return options_; }
+
+  // Everything but the options (the navigator's snapshot fingerprints them).
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar.Section("filter.HeadingKf");
+    ar(initialised_, t_ns_, heading_rad_, variance_rad2_, predict_count_, applied_count_,
+       gated_count_, rejected_count_, consecutive_gated_, reset_count_);
+  }
 
  private:
   UpdateResult Reject(UpdateReason reason, double mahalanobis_sq);

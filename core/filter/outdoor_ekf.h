@@ -180,6 +180,14 @@ struct OutdoorEkfOptions {
   int max_consecutive_failures = 3;
 
   Status Validate() const;
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(position_sigma_per_step_m, step_length_sigma_per_step_m, heading_sigma_per_step_rad,
+       uncontrolled_heading_sigma_per_step_rad, turn_variance_rad2_per_rad, min_step_length_m,
+       max_step_length_m, max_update_time_offset_ns, gnss_step_extrapolation, max_step_interval_ns,
+       reset_position_sigma_m, reset_step_length_sigma_m, reset_heading_sigma_rad,
+       max_consecutive_failures);
+  }
 };
 
 class OutdoorEkf {
@@ -253,6 +261,14 @@ class OutdoorEkf {
   int64_t reinitialise_count() const { return reinitialise_count_; }
 
   const OutdoorEkfOptions& options() const { return options_; }
+
+  // Everything but the options (the navigator's snapshot fingerprints them).
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar.Section("filter.OutdoorEkf");
+    ar(initialised_, t_ns_, stepped_, last_step_interval_ns_, x_, p_, step_count_, applied_count_,
+       gated_count_, rejected_count_, reset_count_, reinitialise_count_, consecutive_failures_);
+  }
 
  private:
   // Eq. (20)-(22) step; u = 0 and s_phi the uncontrolled noise for the

@@ -93,6 +93,10 @@ double PressureHeightM(double pressure_hPa, double reference_hPa, double tempera
 struct LevelElevation {
   int floor = 0;
   double elevation_m = 0.0;
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(floor, elevation_m);
+  }
 };
 
 struct FloorTrackerOptions {
@@ -149,6 +153,14 @@ struct FloorTrackerOptions {
 
   // Names the first field out of range.
   Status Validate() const;
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(floor_height_m, levels, switch_fraction, max_switch_m, min_dwell_s, transition_hysteresis_m,
+       median_window_s, lowpass_tau_s, plateau_band_m, plateau_tau_s, plateau_max_speed_mps,
+       settle_s, whole_storey_tolerance, long_settle_s, reanchor_after_s, reanchor_band_m,
+       air_temperature_c, min_pressure_hPa, max_pressure_hPa, outlier_gate_hPa,
+       max_consecutive_outliers, max_gap_s, resume_gap_s);
+  }
 };
 
 enum class PressureOutcome { kApplied, kGatedOutlier, kRejectedInvalid, kRejectedOutOfOrder };
@@ -169,6 +181,11 @@ struct FloorEstimate {
   double pressure_hPa = 0.0;  // smoothed
   double reference_hPa = 0.0;
   int64_t floor_changes = 0;  // switches and settle corrections that changed the floor
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(t_ns, initialised, floor, in_transition, height_m, raw_height_m, drift_m, pressure_hPa,
+       reference_hPa, floor_changes);
+  }
 };
 
 class FloorTracker {
@@ -193,12 +210,33 @@ class FloorTracker {
   int64_t gated() const { return gated_; }
   int64_t rejected() const { return rejected_; }
 
+  // Everything but the options (the navigator's snapshot fingerprints them).
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar.Section("floor.FloorTracker");
+    ar(median_window_ns_, dwell_ns_, settle_ns_, long_settle_ns_, reanchor_ns_, max_gap_ns_,
+       resume_gap_ns_, scale_height_m_, ring_, sorted_hPa_, ring_head_, ring_count_, median_hPa_,
+       have_time_, last_t_ns_, last_applied_ns_, first_t_ns_, reference_fixed_, reference_hPa_,
+       lowpass_valid_, lowpass_m_, consecutive_outliers_, resume_pending_, anchor_m_, pending_dir_,
+       pending_since_ns_, in_transition_, last_switch_ns_, origin_anchor_m_, origin_floor_,
+       move_dir_, move_levels_, plateau_valid_, slow_valid_, slow_m_, plateau_start_ns_,
+       plateau_sum_m_, plateau_n_, plateau_st_, plateau_stt_, plateau_sth_, drift_m_, estimate_,
+       applied_, gated_, rejected_);
+    ar.Check(ring_head_ >= 0 && ring_head_ < kMaxMedianSamples && ring_count_ >= 0 &&
+                 ring_count_ <= kMaxMedianSamples,
+             "FloorTracker median ring");
+  }
+
  private:
   FloorTracker(const FloorTrackerOptions& options, int start_floor);
 
   struct Timed {
     int64_t t_ns = 0;
     double pressure_hPa = 0.0;
+    template <class Ar>
+    void VisitState(Ar& ar) {
+      ar(t_ns, pressure_hPa);
+    }
   };
 
   double MedianPressure() const;

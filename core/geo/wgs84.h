@@ -8,14 +8,18 @@
 
 namespace seamnav::core::geo {
 
-inline constexpr double kWgs84A = 6378137.0;                 // semi-major axis, m
-inline constexpr double kWgs84F = 1.0 / 298.257223563;       // flattening
+inline constexpr double kWgs84A = 6378137.0;                   // semi-major axis, m
+inline constexpr double kWgs84F = 1.0 / 298.257223563;         // flattening
 inline constexpr double kWgs84E2 = kWgs84F * (2.0 - kWgs84F);  // first eccentricity^2
 
 struct Geodetic {
   double lat_deg = 0.0;
   double lon_deg = 0.0;
   double alt_m = 0.0;  // height above the ellipsoid
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(lat_deg, lon_deg, alt_m);
+  }
 };
 
 struct Enu {

@@ -16,6 +16,10 @@ namespace seamnav::core::map {
 struct Point2 {
   double east_m = 0.0;
   double north_m = 0.0;
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(east_m, north_m);
+  }
 };
 
 // Distance under which two points, or a point and an edge, count as touching:

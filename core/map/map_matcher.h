@@ -62,6 +62,12 @@ struct MapMatcherOptions {
   double reseed_radius_m = 3.0;
   double reseed_heading_sigma_deg = 30.0;
   uint64_t seed = 0x5ea3a7;
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(max_particles, min_particles, kld_epsilon, kld_z, kld_bin_m, kld_bin_deg, heading_walk_deg,
+       scale_walk, step_noise_m, scale_sigma, scale_min, scale_max, blocked_weight, resample_ratio,
+       kld_check_steps, kld_shrink_ratio, reseed_radius_m, reseed_heading_sigma_deg, seed);
+  }
 };
 
 class MapMatcher {
@@ -93,6 +99,17 @@ class MapMatcher {
   int64_t steps() const { return steps_; }
   // The filter's own memory (particles, weights, the resampling buffer),
   // bytes; the grid is shared and not counted.
+  // The filter's state, without the grid it runs on (the owner re-resolves
+  // it and constructs the matcher on it) and the options (the navigator's
+  // snapshot fingerprints them); scratch_ is overwritten before every read.
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar.Section("map.MapMatcher");
+    ar(rng_, particles_, weights_, mean_, drms_m_, mean_dh_rad_, mean_scale_, reseeds_, resamples_,
+       steps_);
+    ar.Check(weights_.size() == particles_.size() && particles_.size() <= options_.max_particles,
+             "MapMatcher particles");
+  }
   size_t state_bytes() const {
     return sizeof(*this) + (particles_.capacity() + scratch_.capacity()) * sizeof(Particle) +
            weights_.capacity() * sizeof(double);
@@ -103,6 +120,10 @@ class MapMatcher {
     float x, y;   // m, grid frame
     float dh;     // heading correction, rad
     float scale;  // step-length scale
+    template <class Ar>
+    void VisitState(Ar& ar) {
+      ar(x, y, dh, scale);
+    }
   };
   double Uniform();   // [0, 1)
   double Gaussian();  // N(0, 1), from a table of 4096 quantiles (fast, deterministic)

@@ -29,6 +29,7 @@
 // FixAssembler are plain values (one instance per stream, no shared state).
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -77,6 +78,10 @@ Constellation ConstellationFromSystemId(int system_id);
 struct LatLon {
   double lat_deg = 0.0;  // [-90, 90], north positive
   double lon_deg = 0.0;  // [-180, 180], east positive
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(lat_deg, lon_deg);
+  }
 };
 
 struct UtcDate {
@@ -84,6 +89,10 @@ struct UtcDate {
   int month = 0;
   int day = 0;
   bool operator==(const UtcDate&) const = default;
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(year, month, day);
+  }
 };
 
 // GGA: time, position and fix data.
@@ -327,6 +336,10 @@ class FixAssembler {
     int64_t rejected = 0;     // malformed or checksum failures
     int64_t epochs = 0;       // epochs emitted
     Status last_error;        // the most recent rejection
+    template <class Ar>
+    void VisitState(Ar& ar) {
+      ar(decoded, unsupported, rejected, epochs, last_error);
+    }
   };
 
   explicit FixAssembler(ParseOptions parse_options = {}) : parse_options_(parse_options) {}
@@ -343,6 +356,14 @@ class FixAssembler {
   void Reset();
 
   const Stats& stats() const { return stats_; }
+
+  // The epoch in progress and the counts; not the parse options (the
+  // owner's configuration).
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar.Section("nmea.FixAssembler");
+    ar(epoch_, stats_);
+  }
 
  private:
   static constexpr int kMaxUsedKeys = 128;
@@ -375,6 +396,29 @@ class FixAssembler {
     int course_rank = 0;
     std::array<uint32_t, kMaxTimedKeys> timed_keys{};  // (type index << 16) | talker chars
     int num_timed_keys = 0;
+
+    // The key lists up to their counts: the rest is never read and is zero
+    // (an epoch starts as Epoch{} and only appends).
+    template <class Ar>
+    void VisitState(Ar& ar) {
+      ar(active, first_t_ns, time_ns, date, num_sentences, position_rank, position, alt_m, hdop_gsa,
+         hdop_fix, hdop_fix_rank, used_by_talker, num_used_keys, any_gsa, in_view_by_talker,
+         num_listed_keys, speed_mps, course_deg, speed_rank, course_rank, num_timed_keys);
+      if (!ar.Check(num_used_keys >= 0 && num_used_keys <= kMaxUsedKeys && num_listed_keys >= 0 &&
+                        num_listed_keys <= kMaxListedKeys && num_timed_keys >= 0 &&
+                        num_timed_keys <= kMaxTimedKeys,
+                    "FixAssembler key counts")) {
+        return;
+      }
+      VisitPrefix(ar, used_keys, num_used_keys);
+      VisitPrefix(ar, listed_keys, num_listed_keys);
+      VisitPrefix(ar, timed_keys, num_timed_keys);
+    }
+    template <class Ar, size_t N>
+    static void VisitPrefix(Ar& ar, std::array<uint32_t, N>& keys, int n) {
+      for (int i = 0; i < n; ++i) ar(keys[static_cast<size_t>(i)]);
+      if constexpr (Ar::kLoading) std::fill(keys.begin() + n, keys.end(), 0u);
+    }
   };
 
   // Whether `sentence` (time-stamped with `time_ns`, or with an empty time)

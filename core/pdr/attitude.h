@@ -114,6 +114,11 @@ class Attitude {
   // The same rotation b -> n as an Eigen quaternion.
   const Eigen::Quaterniond& quaternion() const { return q_b_to_n_; }
 
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(q_b_to_n_);
+  }
+
  private:
   explicit Attitude(const Eigen::Quaterniond& q) : q_b_to_n_(q) {}
 

@@ -45,6 +45,12 @@ class DeadReckoning {
   int64_t step_count() const { return step_count_; }
   int64_t rejected_count() const { return rejected_count_; }
 
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar.Section("pdr.DeadReckoning");
+    ar(east_m_, north_m_, distance_m_, step_count_, rejected_count_);
+  }
+
  private:
   double east_m_ = 0.0;
   double north_m_ = 0.0;

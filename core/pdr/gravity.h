@@ -14,9 +14,7 @@ namespace seamnav::core::pdr {
 class GravityEstimator {
  public:
   // time_constant_s: how quickly the estimate follows a change of phone attitude.
-  explicit GravityEstimator(double time_constant_s = 1.0) : tau_s_(time_constant_s) {
-    UpdateUp();
-  }
+  explicit GravityEstimator(double time_constant_s = 1.0) : tau_s_(time_constant_s) { UpdateUp(); }
 
   void Add(const AccelSample& s);
   void Reset() { *this = GravityEstimator(tau_s_); }
@@ -27,6 +25,12 @@ class GravityEstimator {
   const Eigen::Vector3d& gravity_mps2() const { return g_mps2_; }
   // Unit vector along gravity_mps2(); (0,0,1) until the first sample.
   const Eigen::Vector3d& up_unit() const { return up_unit_; }
+
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar.Section("pdr.GravityEstimator");
+    ar(tau_s_, g_mps2_, up_unit_, last_t_ns_, count_, alpha_dt_ns_, alpha_);
+  }
 
  private:
   // Every accelerometer, gyroscope and magnetometer sample reads the unit

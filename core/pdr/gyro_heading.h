@@ -113,6 +113,11 @@ struct GyroHeadingOptions {
   double history_s = 4.0;
 
   Status Validate() const;
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(turn_threshold_radps, block_duration_s, mode, edge_recovery, edge_threshold_radps,
+       max_sample_gap_s, min_partial_block_fraction, tilt_correction_gain_per_s, history_s);
+  }
 };
 
 class GyroHeading {
@@ -170,6 +175,28 @@ class GyroHeading {
 
   const GyroHeadingOptions& options() const { return options_; }
 
+  // Everything but the options (the navigator's snapshot fingerprints them).
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar.Section("pdr.GyroHeading");
+    const size_t hist_cap = hist_t_ns_.size(), applied_cap = applied_.size();
+    ar(block_ns_, max_gap_ns_, min_partial_ns_, heading_rad_, integrated_heading_rad_, turning_,
+       block_ccw_rad_, block_covered_ns_, block_begin_t_ns_, prev_valid_, prev_turn_, prev_applied_,
+       prev_ccw_rad_, prev_mean_radps_, prev_begin_t_ns_, prev_end_t_ns_, total_ccw_rad_,
+       hist_t_ns_, hist_ccw_rad_, hist_head_, hist_size_, applied_, applied_head_, applied_size_,
+       history_ns_, has_last_, last_t_ns_, last_vertical_radps_, last_omega_b_radps_, attitude_,
+       attitude_initialized_, sample_count_, out_of_order_count_, gap_count_, invalid_count_,
+       turn_block_count_, held_block_count_);
+    if constexpr (Ar::kLoading) {
+      // The rings are sized from the options at construction.
+      ar.Check(hist_t_ns_.size() == hist_cap && hist_ccw_rad_.size() == hist_cap &&
+                   applied_.size() == applied_cap && hist_size_ <= hist_cap &&
+                   (hist_head_ < hist_cap || hist_cap == 0) && applied_size_ <= applied_cap &&
+                   (applied_head_ < applied_cap || applied_cap == 0),
+               "GyroHeading history rings");
+    }
+  }
+
  private:
   // Judges the running block (ending at end_t_ns) by eq. (7) and starts a
   // new one. partial: cut short by a gap.
@@ -209,6 +236,10 @@ class GyroHeading {
     int64_t begin_t_ns = 0;
     int64_t end_t_ns = 0;
     double ccw_rad = 0.0;
+    template <class Ar>
+    void VisitState(Ar& ar) {
+      ar(begin_t_ns, end_t_ns, ccw_rad);
+    }
   };
   double total_ccw_rad_ = 0.0;
   std::vector<int64_t> hist_t_ns_;

@@ -77,6 +77,12 @@ class HeadingOffsetEstimator {
   // Pieces of evidence since Reset (not faded; the prior not counted).
   long evidence_count() const { return count_; }
 
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar.Section("pdr.HeadingOffsetEstimator");
+    ar(floor_rad_, prior_rad_, prior_info_, sum_sin_, sum_cos_, info_, n_, count_);
+  }
+
  private:
   // The evidence's information after the floor (I_e').
   double EvidenceInfo() const;

@@ -43,12 +43,12 @@ struct StepDetectorOptions {
   // long enough (Blackman, 3 s) for that edge to be sharp.
   double band_low_hz = 1.0;
   double band_high_hz = 3.0;
-  double filter_span_s = 3.0;   // FIR length in seconds (taps = span * rate, odd); delay = span / 2
-  double grid_rate_hz = 50.0;   // internal uniform rate (the paper's 50 Hz)
+  double filter_span_s = 3.0;  // FIR length in seconds (taps = span * rate, odd); delay = span / 2
+  double grid_rate_hz = 50.0;  // internal uniform rate (the paper's 50 Hz)
   double min_half_cycle_s = 0.1;
   double max_half_cycle_s = 0.5;
-  double thr_min_mps2 = 0.5;    // eq. (2) lower bound of the peak-to-valley swing
-  double thr_max_mps2 = 30.0;   // eq. (2) upper bound (rejects knocks and drops)
+  double thr_min_mps2 = 0.5;   // eq. (2) lower bound of the peak-to-valley swing
+  double thr_max_mps2 = 30.0;  // eq. (2) upper bound (rejects knocks and drops)
   // An extremum is confirmed once the signal has moved back from it by this
   // share of thr_min: suppresses the ripple that splits a half-cycle in two.
   double reversal_fraction = 0.5;
@@ -61,11 +61,17 @@ struct StepDetectorOptions {
   double max_gap_s = 0.5;
 
   Status Validate() const;
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(axis, band_low_hz, band_high_hz, filter_span_s, grid_rate_hz, min_half_cycle_s,
+       max_half_cycle_s, thr_min_mps2, thr_max_mps2, reversal_fraction, adaptive_reversal_fraction,
+       initial_swing_mps2, gravity_time_constant_s, max_gap_s);
+  }
 };
 
 struct StepEvent {
-  int64_t t_ns = 0;       // time of the extremum that completed the step (input time base)
-  int64_t step_index = 0; // 1-based count of whole steps
+  int64_t t_ns = 0;        // time of the extremum that completed the step (input time base)
+  int64_t step_index = 0;  // 1-based count of whole steps
 };
 
 class StepDetector {
@@ -88,6 +94,16 @@ class StepDetector {
   int64_t delay_ns() const { return delay_ns_; }
   const GravityEstimator& gravity() const { return gravity_; }
   const StepDetectorOptions& options() const { return options_; }
+
+  // Everything but the options (the navigator's snapshot fingerprints them).
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar.Section("pdr.StepDetector");
+    ar(gravity_, resampler_, fir_, grid_period_ns_, delay_ns_, configured_, first_t_ns_, last_t_ns_,
+       probe_count_, direction_, cand_value_, cand_t_ns_, have_last_extremum_, last_ext_value_,
+       last_ext_t_ns_, half_steps_, dropped_, min_half_ns_, max_half_ns_, reversal_mps2_,
+       swing_ema_mps2_, last_accept_t_ns_);
+  }
 
  private:
   template <typename OnStep>
@@ -152,8 +168,9 @@ void StepDetector::Add(const AccelSample& s, OnStep&& on_step) {
   }
   last_t_ns_ = s.t_ns;
   ++probe_count_;
-  resampler_.Add(s.t_ns, v,
-                 [&](int64_t t, double x, bool restarted) { OnGridSample(t, x, restarted, on_step); });
+  resampler_.Add(s.t_ns, v, [&](int64_t t, double x, bool restarted) {
+    OnGridSample(t, x, restarted, on_step);
+  });
 }
 
 template <typename OnStep>
@@ -197,7 +214,8 @@ void StepDetector::OnFiltered(int64_t t_ns, double y, OnStep& on_step) {
   // After a pause in stepping (or a burst of handling that lifted the running
   // swing), the adaptive threshold falls back to its initial value, so it can
   // never lock the detector out of a gentler gait.
-  if (t_ns - last_accept_t_ns_ > 2 * max_half_ns_ && swing_ema_mps2_ > options_.initial_swing_mps2) {
+  if (t_ns - last_accept_t_ns_ > 2 * max_half_ns_ &&
+      swing_ema_mps2_ > options_.initial_swing_mps2) {
     swing_ema_mps2_ = options_.initial_swing_mps2;
   }
   const double reversal =

@@ -119,6 +119,14 @@ struct StepLengthOptions {
   double max_model_cadence_hz = 2.4;
 
   Status Validate() const;
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(default_length_m, min_length_m, max_length_m, default_relative_sigma, segment_steps,
+       stationary_reanchor_s, segment_max_duration_s, max_mid_deviation_fraction,
+       max_segment_turn_rad, max_fix_gap_s, min_calibration_distance_m, prior_segment_residual_m,
+       prior_segment_count, pace_relative_spread, zero_confidence_relative_sigma,
+       walk_ratio_m_per_spm, min_model_cadence_hz, max_model_cadence_hz);
+  }
 };
 
 class StepLengthEstimator {
@@ -168,12 +176,29 @@ class StepLengthEstimator {
 
   const StepLengthOptions& options() const { return options_; }
 
+  // Everything but the options (the navigator's snapshot fingerprints them).
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar.Section("pdr.StepLengthEstimator");
+    ar(step_t_ns_, total_steps_, has_anchor_, anchor_, has_first_, first_, has_mid_, mid_,
+       has_latest_, latest_, last_fix_t_ns_, has_last_fix_, has_pending_, pending_, has_committed_,
+       last_committed_end_t_ns_, sum_distance_m_, sum_steps_, sum_c2_m2_, sum_cn_m_, sum_n2_,
+       sum_inv_chord_, sum_mid_dev2_m2_, closed_segments_, accepted_segments_, runs_,
+       rejected_segments_, dropped_segments_, invalid_count_, learned_, prior_length_m_,
+       prior_relative_sigma_);
+    ar.Check(total_steps_ >= 0, "StepLengthEstimator step count");  // indexes the ring
+  }
+
  private:
   struct Fix {
     int64_t t_ns = 0;
     double east_m = 0.0;
     double north_m = 0.0;
     int64_t steps = 0;  // steps up to t_ns
+    template <class Ar>
+    void VisitState(Ar& ar) {
+      ar(t_ns, east_m, north_m, steps);
+    }
   };
   struct Estimate {
     double length_m;
@@ -189,6 +214,10 @@ class StepLengthEstimator {
     double direction_rad = 0.0;
     bool passes_own_tests = false;  // length bounds and straightness
     bool agrees_with_prev = true;
+    template <class Ar>
+    void VisitState(Ar& ar) {
+      ar(start_t_ns, end_t_ns, chord_m, steps, direction_rad, passes_own_tests, agrees_with_prev);
+    }
   };
 
   int64_t StepsUpTo(int64_t t_ns) const;

@@ -60,9 +60,23 @@ class StreamingFir {
   bool primed() const { return seen_ >= taps_.size(); }
   const std::vector<double>& taps() const { return taps_; }
 
+  // The filter's state for a snapshot (core/state_archive.h): the taps as
+  // designed, the open sums and the position; the reversed taps are rebuilt.
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar.Section("signal.StreamingFir");
+    ar(forward_, sums_, pos_, seen_);
+    if constexpr (Ar::kLoading) {
+      ar.Check(sums_.size() == forward_.size() && (pos_ < forward_.size() || pos_ == 0),
+               "StreamingFir sums and position");
+      taps_.assign(forward_.rbegin(), forward_.rend());
+    }
+  }
+
  private:
   std::vector<double> taps_;  // reversed: taps_[i] weighs the i-th oldest sample of the window
-  std::vector<double> forward_;  // as designed: forward_[j] weighs the sample j before the output's last
+  std::vector<double>
+      forward_;  // as designed: forward_[j] weighs the sample j before the output's last
   // Running sums of the outputs still open: the output of sample m is at
   // m % taps, and sample n adds forward_[j] * x to the output of sample n + j.
   std::vector<double> sums_;
@@ -85,6 +99,14 @@ class AveragingResampler {
   void Add(int64_t t_ns, double value, Emit&& emit);
 
   int64_t period_ns() const { return period_ns_; }
+
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar.Section("signal.AveragingResampler");
+    ar(period_ns_, max_gap_ns_, started_, restarted_, bin_end_ns_, last_t_ns_, sum_, count_,
+       last_value_);
+    ar.Check(period_ns_ > 0, "AveragingResampler period");
+  }
 
  private:
   int64_t period_ns_;
