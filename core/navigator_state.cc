@@ -185,6 +185,7 @@ std::string Navigator::SaveState() const {
   for (const OptionsGroup& g : Fingerprint(options_)) w(g.hash);
   // One visit for both directions: it only reads the members when saving.
   const_cast<Navigator*>(this)->VisitState(w);
+  w(Fnv1a64(w.bytes()));
   return w.Take();
 }
 
@@ -200,6 +201,23 @@ Status Navigator::LoadState(std::string_view state) {
     return FailedPrecondition("snapshot: format version " + std::to_string(version) +
                               ", this build reads version " + std::to_string(kStateVersion));
   }
+  // A checksum over everything before it: a corrupt snapshot is refused
+  // before any of it is loaded (the visits' checks guard what it misses).
+  if (state.size() < 3 * sizeof(uint32_t)) {
+    return Status(StatusCode::kDataLoss,
+                  "snapshot: truncated at byte " + std::to_string(state.size()) + " (no checksum)");
+  }
+  const std::string_view body = state.substr(0, state.size() - sizeof(uint64_t));
+  uint64_t checksum = 0;
+  StateReader tail(state.substr(body.size()));
+  tail(checksum);
+  if (checksum != Fnv1a64(body)) {
+    return Status(StatusCode::kDataLoss, "snapshot: checksum mismatch over " +
+                                             std::to_string(body.size()) +
+                                             " bytes (truncated or corrupt)");
+  }
+  r = StateReader(body);
+  r(magic, version);
   std::string differ;
   for (const OptionsGroup& g : Fingerprint(options_)) {
     uint64_t hash = 0;

@@ -253,7 +253,9 @@ class StateReader {
  public:
   static constexpr bool kLoading = true;
 
+  // Reads `in` in place: it must outlive the reader.
   explicit StateReader(std::string_view in) : in_(in) {}
+  explicit StateReader(std::string&&) = delete;  // a temporary would dangle
 
   template <class... T>
   void operator()(T&... values) {

@@ -70,7 +70,9 @@
 // bounded). Not thread-safe: one tracker per walker.
 #pragma once
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -225,6 +227,22 @@ class FloorTracker {
     ar.Check(ring_head_ >= 0 && ring_head_ < kMaxMedianSamples && ring_count_ >= 0 &&
                  ring_count_ <= kMaxMedianSamples,
              "FloorTracker median ring");
+    if constexpr (Ar::kLoading) {
+      // The sorted copy is the ring's pressures, sorted (PushMedian finds
+      // each oldest value in it).
+      if (ar.ok()) {
+        std::array<double, kMaxMedianSamples> p{};
+        bool finite = true;
+        for (int i = 0; i < ring_count_; ++i) {
+          p[static_cast<size_t>(i)] =
+              ring_[static_cast<size_t>((ring_head_ + i) % kMaxMedianSamples)].pressure_hPa;
+          finite = finite && std::isfinite(p[static_cast<size_t>(i)]);
+        }
+        if (finite) std::sort(p.begin(), p.begin() + ring_count_);
+        ar.Check(finite && std::equal(p.begin(), p.begin() + ring_count_, sorted_hPa_.begin()),
+                 "FloorTracker median order");
+      }
+    }
   }
 
  private:

@@ -20,6 +20,7 @@
 // building's local ENU metres); headings are radians clockwise from north.
 #pragma once
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -109,6 +110,16 @@ class MapMatcher {
        steps_);
     ar.Check(weights_.size() == particles_.size() && particles_.size() <= options_.max_particles,
              "MapMatcher particles");
+    if constexpr (Ar::kLoading) {
+      // Grid cells are found from positions: finite and within reach only.
+      bool sane = std::isfinite(mean_.east_m) && std::isfinite(mean_.north_m);
+      for (const Particle& p : particles_) {
+        sane = sane && std::abs(p.x) < 1e7f && std::abs(p.y) < 1e7f && std::isfinite(p.dh) &&
+               std::isfinite(p.scale);
+      }
+      for (const double w : weights_) sane = sane && std::isfinite(w) && w >= 0.0;
+      ar.Check(sane, "MapMatcher particle values");
+    }
   }
   size_t state_bytes() const {
     return sizeof(*this) + (particles_.capacity() + scratch_.capacity()) * sizeof(Particle) +

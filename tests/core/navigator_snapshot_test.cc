@@ -117,20 +117,32 @@ TEST(NavigatorSnapshot, EveryPrefixAndRandomFlipsAreErrorsNeverCrashes) {
     const Status s = b.LoadState(std::string_view(snap).substr(0, len));
     ASSERT_EQ(s.code(), StatusCode::kDataLoss) << "prefix " << len << ": " << s.ToString();
   }
+  // Flips: the checksum refuses them all.
   std::mt19937_64 rng(5);
-  int refused = 0;
-  for (int trial = 0; trial < 2000; ++trial) {
+  for (int trial = 0; trial < 300; ++trial) {
     std::string bytes = snap;
+    bytes[rng() % bytes.size()] ^= static_cast<char>(1 + rng() % 255);
+    Navigator b(o);
+    ASSERT_EQ(b.LoadState(bytes).code(), StatusCode::kDataLoss);
+  }
+  // Flips behind a checksum made anew (what the checksum cannot see): the
+  // visits' own checks refuse what would break an invariant, and what loads
+  // runs on without a crash (a flipped double is any double).
+  int refused = 0;
+  for (int trial = 0; trial < 1500; ++trial) {
+    std::string bytes = snap.substr(0, snap.size() - 8);
     const int flips = 1 + static_cast<int>(rng() % 3);
     for (int i = 0; i < flips; ++i) {
-      bytes[rng() % bytes.size()] ^= static_cast<char>(1 + rng() % 255);
+      bytes[8 + rng() % (bytes.size() - 8)] ^= static_cast<char>(1 + rng() % 255);
     }
+    StateWriter w;
+    w(Fnv1a64(bytes));
+    bytes += w.Take();
     Navigator b(o);
     if (!b.LoadState(bytes).ok()) {
       ++refused;
       continue;
     }
-    // What loads must run (a flipped double is any double).
     Feed(b, walk.samples, walk.samples.size() / 2, walk.samples.size() / 2 + 3000);
   }
   EXPECT_GT(refused, 50);

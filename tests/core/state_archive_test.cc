@@ -267,7 +267,8 @@ TEST(StateArchive, AHugeLengthIsRefusedBeforeAllocating) {
       << reader.status().message();
   // A string, a dynamic matrix and a map, the same.
   for (int kind = 0; kind < 3; ++kind) {
-    StateReader r2(bytes + std::string(16, '\x7f'));
+    const std::string padded = bytes + std::string(16, '\x7f');
+    StateReader r2(padded);
     std::string s;
     Eigen::MatrixXd m;
     std::unordered_map<int64_t, double> map;
@@ -280,7 +281,8 @@ TEST(StateArchive, AHugeLengthIsRefusedBeforeAllocating) {
 
 TEST(StateArchive, ABadBoolOrSectionTagIsRefusedByName) {
   {
-    StateReader reader(std::string("\x02", 1));
+    const std::string bad_bool("\x02", 1);
+    StateReader reader(bad_bool);
     bool b = false;
     reader(b);
     EXPECT_EQ(reader.Finish().code(), StatusCode::kDataLoss);
