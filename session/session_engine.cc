@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/state_archive.h"
 #include "proto/wire/convert.h"
 
 namespace seamnav::session {
@@ -244,6 +245,98 @@ core::Status SessionEngine::Apply(const v1::SensorBatch& batch, v1::BatchUpdate*
   update->mutable_samples()->set_dropped(decoded.dropped);
   for (auto& r : decoded.drop_reasons) update->add_drop_reasons(std::move(r));
   return core::Status::Ok();
+}
+
+namespace {
+
+// "SSES", little-endian.
+constexpr uint32_t kEngineStateMagic = 0x53455353;
+// Bump when the engine's or the decoder's member list changes (the
+// navigator's snapshot inside has its own version).
+constexpr uint32_t kEngineStateVersion = 1;
+
+// What of the parameters shapes the engine beyond its creation: the decoder's
+// limits and the door lookup (the navigator checks its own options and map).
+uint64_t ParamsFingerprint(const SessionParams& p) {
+  core::StateWriter w;
+  w(p.limits, p.building_id, p.door_start_accuracy_m);
+  return core::Fnv1a64(w.bytes());
+}
+
+}  // namespace
+
+std::string SessionEngine::SaveState() const {
+  core::StateWriter w;
+  w(kEngineStateMagic, kEngineStateVersion, ParamsFingerprint(params_));
+  w(navigator_->SaveState());
+  w.Section("SessionEngine");
+  const_cast<wire::BatchDecoder&>(decoder_).VisitState(w);
+  w(latest_.SerializeAsString(), have_latest_, ended_, last_t_ns_);
+  w(core::Fnv1a64(w.bytes()));  // checked before anything is loaded
+  return w.Take();
+}
+
+core::Status SessionEngine::LoadState(std::string_view state) {
+  core::StateReader r(state);
+  uint32_t magic = 0, version = 0;
+  uint64_t fingerprint = 0;
+  r(magic, version, fingerprint);
+  if (!r.ok()) return r.status();
+  if (magic != kEngineStateMagic) {
+    return core::Status(core::StatusCode::kDataLoss, "snapshot: not a session snapshot");
+  }
+  if (version != kEngineStateVersion) {
+    return core::FailedPrecondition("snapshot: session format version " + std::to_string(version) +
+                                    ", this build reads version " +
+                                    std::to_string(kEngineStateVersion));
+  }
+  const std::string_view body = state.substr(0, state.size() - sizeof(uint64_t));
+  uint64_t checksum = 0;
+  core::StateReader tail(state.substr(body.size()));
+  tail(checksum);
+  if (state.size() < 2 * sizeof(uint64_t) + 2 * sizeof(uint32_t) ||
+      checksum != core::Fnv1a64(body)) {
+    return core::Status(core::StatusCode::kDataLoss, "snapshot: checksum mismatch over " +
+                                                         std::to_string(body.size()) +
+                                                         " bytes (truncated or corrupt)");
+  }
+  r = core::StateReader(body);
+  r(magic, version, fingerprint);
+  if (fingerprint != ParamsFingerprint(params_)) {
+    return core::FailedPrecondition(
+        "snapshot: taken with other session parameters (limits, building_id or "
+        "door_start_accuracy_m)");
+  }
+  std::string navigator;
+  r(navigator);
+  r.Section("SessionEngine");
+  wire::BatchDecoder decoder = decoder_;
+  decoder.VisitState(r);
+  std::string latest;
+  bool have_latest = false, ended = false;
+  int64_t last_t_ns = 0;
+  r(latest, have_latest, ended, last_t_ns);
+  if (auto s = r.Finish(); !s.ok()) return s;
+  v1::TrackPoint point;
+  if (!point.ParseFromString(latest)) {
+    return core::Status(core::StatusCode::kDataLoss,
+                        "snapshot: the latest track point does not parse");
+  }
+  if (auto s = navigator_->LoadState(navigator); !s.ok()) return s;
+  decoder_ = std::move(decoder);
+  latest_ = std::move(point);
+  have_latest_ = have_latest;
+  ended_ = ended;
+  last_t_ns_ = last_t_ns;
+  return core::Status::Ok();
+}
+
+core::StatusOr<std::unique_ptr<SessionEngine>> SessionEngine::Restore(SessionParams params,
+                                                                      std::string_view state) {
+  auto engine = Create(std::move(params));
+  if (!engine.ok()) return engine.status();
+  if (auto s = (*engine)->LoadState(state); !s.ok()) return s;
+  return engine;
 }
 
 }  // namespace seamnav::session

@@ -71,6 +71,20 @@ class SessionEngine {
  public:
   static core::StatusOr<std::unique_ptr<SessionEngine>> Create(SessionParams params);
 
+  // Snapshots, so a session is rebuilt from its last snapshot and the batches
+  // after it instead of all of them. SaveState: the engine's whole state (the
+  // navigator's, core::Navigator::SaveState, the decoder's, the latest point,
+  // whether the walk ended). Restore: Create(params), then that state; params
+  // must be the session's own (the same navigator options, limits, map,
+  // stored calibration and step length as at its creation), and the batches
+  // after the snapshot then give exactly the updates they gave the original.
+  // Errors: DATA_LOSS for a truncated or corrupt snapshot; FAILED_PRECONDITION
+  // for one of another format version or other parameters (named), or whose
+  // floor plan is no longer in params.map: replay the stored batches instead.
+  std::string SaveState() const;
+  static core::StatusOr<std::unique_ptr<SessionEngine>> Restore(SessionParams params,
+                                                                std::string_view state);
+
   // Applies one batch and fills *update (sequence, points, latest, evidence,
   // samples, doors). A batch-level problem returns INVALID_ARGUMENT (or
   // FAILED_PRECONDITION after the end of the walk) and changes nothing.
@@ -88,6 +102,7 @@ class SessionEngine {
   explicit SessionEngine(SessionParams params);
   void ResolveDoor(const v1::DoorObservation& door, v1::DoorMatch* match);
   void Feed(const wire::Sample& s);
+  core::Status LoadState(std::string_view state);
 
   SessionParams params_;
   std::unique_ptr<core::Navigator> navigator_;

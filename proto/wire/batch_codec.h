@@ -127,6 +127,13 @@ struct DecodeLimits {
   int64_t max_gap_ns = 3'600'000'000'000;  // one hour
 
   core::Status Validate() const;
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar(max_samples, max_gnss, max_nmea, max_nmea_bytes, max_doors, max_image_bytes,
+       max_door_text_bytes, max_anchors, max_wifi_scans, max_wifi_access_points, max_accel_mps2,
+       max_gyro_radps, max_mag_uT, max_lux, min_pressure_hPa, max_pressure_hPa, max_span_ns,
+       max_gap_ns);
+  }
 };
 
 // One decoded sample in time order.
@@ -154,6 +161,16 @@ class BatchDecoder {
   std::optional<core::GnssFix> FlushNmea(int64_t t_ns);
 
   static constexpr size_t kMaxDropReasons = 8;
+
+  // What carries from batch to batch, for a session's snapshot
+  // (core/state_archive.h): every stream's last time and the NMEA epoch in
+  // progress; not the limits (the session's parameters).
+  template <class Ar>
+  void VisitState(Ar& ar) {
+    ar.Section("wire.BatchDecoder");
+    for (int i = 0; i < kStreamCount; ++i) ar(last_t_ns_[i], seen_[i]);
+    ar(nmea_);
+  }
 
  private:
   enum Stream {
