@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <random>
+#include <string>
 #include <variant>
 #include <vector>
 
@@ -199,6 +200,67 @@ void BM_NavigatorIpinLog(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * imu);
 }
 BENCHMARK(BM_NavigatorIpinLog)->Unit(benchmark::kMillisecond);
+
+// Snapshots (Navigator::SaveState / LoadState) of the simulated indoor
+// corridor walk half-way; arg 1: on a floor plan around the walk (200 m
+// square, map matched). The counter "bytes" is the snapshot's size.
+core::Navigator HalfIndoorWalk(bool on_plan) {
+  auto route = sim::DemoRoute("indoor_corridor");
+  auto simulator = sim::Simulator::Create(sim::DemoCampus(), *route, sim::SimOptions{}, 3);
+  const sim::GroundTruth g0 = simulator->TruthAt(simulator->start_t_ns());
+  core::Navigator nav;
+  if (on_plan) {
+    core::map::Map m;
+    core::map::Building b;
+    b.id = "plan";
+    b.origin = {g0.lat_deg, g0.lon_deg, 0.0};
+    b.levels.push_back({0, "", std::nullopt, std::nullopt});
+    core::map::FloorPlan fp;
+    fp.outlines.push_back({{-100, -100}, {100, -100}, {100, 100}, {-100, 100}});
+    b.floor_plans.push_back(fp);
+    m.buildings.push_back(b);
+    nav.SetIndoorMap(std::make_shared<const core::map::IndoorMap>(
+        std::move(*core::map::IndoorMap::Create(std::move(m)))));
+  }
+  nav.SetStart({g0.lat_deg, g0.lon_deg, 0.0, 0, g0.heading_rad * 180.0 / M_PI, 1.0, true});
+  std::vector<sim::SampleData> samples;
+  simulator->Run(
+      [&](const sim::Sample& s) {
+        if (!std::holds_alternative<sim::NmeaSentence>(s.data)) samples.push_back(s.data);
+      },
+      [](const sim::GroundTruth&) {});
+  for (size_t i = 0; i < samples.size() / 2; ++i) {
+    std::visit(
+        [&](const auto& d) {
+          if constexpr (!std::is_same_v<std::decay_t<decltype(d)>, sim::NmeaSentence>) nav.Add(d);
+        },
+        samples[i]);
+  }
+  return nav;
+}
+
+void BM_NavigatorSaveState(benchmark::State& state) {
+  const core::Navigator nav = HalfIndoorWalk(state.range(0) != 0);
+  size_t bytes = 0;
+  for (auto _ : state) {
+    const std::string snap = nav.SaveState();
+    bytes = snap.size();
+    benchmark::DoNotOptimize(snap.data());
+  }
+  state.counters["bytes"] = static_cast<double>(bytes);
+}
+BENCHMARK(BM_NavigatorSaveState)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+
+void BM_NavigatorLoadState(benchmark::State& state) {
+  const core::Navigator nav = HalfIndoorWalk(state.range(0) != 0);
+  const std::string snap = nav.SaveState();
+  core::Navigator target = nav;  // the same options and map
+  for (auto _ : state) {
+    if (!target.LoadState(snap).ok()) state.SkipWithError("LoadState failed");
+  }
+  state.counters["bytes"] = static_cast<double>(snap.size());
+}
+BENCHMARK(BM_NavigatorLoadState)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 // Map matching: one step of the particle filter on a mall-like floor plan
 // (200 m x 150 m, a grid of 8 x 6 shop blocks of 19 m x 19 m with 6 m
