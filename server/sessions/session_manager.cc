@@ -406,7 +406,7 @@ core::Status SessionManager::Open(const Principal& principal, const v1::OpenSess
 
 core::StatusOr<std::unique_ptr<session::SessionEngine>> SessionManager::Rebuild(
     const storage::SessionRecord& record, const v1::NavigatorOverrides* overrides,
-    const BatchFn& on_batch, int64_t* batches) {
+    const BatchFn& on_batch, int64_t* batches, bool from_snapshot) {
   v1::OpenSession open;
   if (!open.ParseFromString(record.open_request)) {
     return core::Status(core::StatusCode::kDataLoss,
@@ -415,10 +415,26 @@ core::StatusOr<std::unique_ptr<session::SessionEngine>> SessionManager::Rebuild(
   if (overrides != nullptr) *open.mutable_options() = *overrides;
   auto params = ParamsFor(open, record.initial_state, record.tenant_id);
   if (!params.ok()) return params.status();
-  auto engine = session::SessionEngine::Create(std::move(*params));
+  int64_t after = 0;
+  core::StatusOr<std::unique_ptr<session::SessionEngine>> engine =
+      core::FailedPrecondition("no snapshot");
+  if (from_snapshot && overrides == nullptr && !on_batch) {
+    auto snapshot = store_->LoadSnapshot(record.session_id);
+    if (!snapshot.ok()) return snapshot.status();
+    if (*snapshot && (*snapshot)->sequence <= record.last_sequence) {
+      engine = session::SessionEngine::Restore(*params, (*snapshot)->state);
+      if (engine.ok()) {
+        after = (*snapshot)->sequence;
+        counters_.snapshot_restores++;
+      } else {
+        ServiceLog()->warn("session {}: snapshot at batch {} not used ({}); replaying every batch",
+                           record.session_id, (*snapshot)->sequence, engine.status().ToString());
+      }
+    }
+  }
+  if (!engine.ok()) engine = session::SessionEngine::Create(std::move(*params));
   if (!engine.ok()) return engine.status();
   // In pages, so a long session does not hold every raw batch at once.
-  int64_t after = 0;
   int64_t count = 0;
   while (true) {
     auto rows = store_->LoadBatches(record.session_id, after, 256);
@@ -572,7 +588,7 @@ core::Status SessionManager::Resume(const Principal& principal, const v1::Resume
     store_->ReleaseLease(record->session_id, replica_.replica_id, lease_token, nullptr);
   };
   int64_t batches = 0;
-  auto engine = Rebuild(*record, nullptr, {}, &batches);
+  auto engine = Rebuild(*record, nullptr, {}, &batches, /*from_snapshot=*/true);
   if (!engine.ok()) {
     release();
     return engine.status();
@@ -600,7 +616,8 @@ core::Status SessionManager::Resume(const Principal& principal, const v1::Resume
   }
   counters_.sessions_rebuilt++;
   counters_.replayed_batches += batches;
-  ServiceLog()->info("session {} rebuilt from {} stored batches", fresh->id, batches);
+  ServiceLog()->info("session {} rebuilt: {} stored batches run (of {})", fresh->id, batches,
+                     record->last_sequence);
   reply->set_session_id(fresh->id);
   reply->set_resumed(true);
   reply->set_last_sequence(fresh->durable_seq);
@@ -777,6 +794,20 @@ void SessionManager::ApplyBatch(const std::shared_ptr<LiveSession>& live, const 
             }
             done(std::move(update));
           });
+      // Every snapshot_every batches the engine's state follows its batch
+      // (queued after it, fenced like it), so a rebuild runs only what came
+      // after.
+      if (options_.snapshot_every > 0 &&
+          seq % static_cast<uint64_t>(options_.snapshot_every) == 0 && !ended) {
+        counters_.snapshots_saved++;
+        store_->SaveSnapshot(live->id, static_cast<int64_t>(seq), live->lease_token,
+                             live->engine->SaveState(), [id = live->id, seq](core::Status st) {
+                               if (!st.ok()) {
+                                 ServiceLog()->warn("session {}: snapshot at batch {}: {}", id, seq,
+                                                    st.ToString());
+                               }
+                             });
+      }
       lock.unlock();
       return;
     }

@@ -212,11 +212,16 @@ class SessionManager {
   // Builds the engine of a stored session and runs its batches through it
   // (resume after a restart, ReprocessSession); on_batch (may be empty) sees
   // each stored batch with its update and the sample-time span it covered.
+  // With from_snapshot (a resume; no overrides, no on_batch) the engine
+  // starts from the session's stored snapshot when it has a usable one
+  // (SessionEngine::Restore; otherwise, e.g. after a map re-import, all its
+  // batches run) and only the batches after it run; *batches counts the
+  // batches run.
   using BatchFn = std::function<void(storage::BatchRow& row, v1::BatchUpdate& update,
                                      int64_t first_t_ns, int64_t last_t_ns)>;
   core::StatusOr<std::unique_ptr<session::SessionEngine>> Rebuild(
       const storage::SessionRecord& record, const v1::NavigatorOverrides* overrides,
-      const BatchFn& on_batch, int64_t* batches);
+      const BatchFn& on_batch, int64_t* batches, bool from_snapshot = false);
 
   ThreadPool& pool() { return *pool_; }
   Timer& timer() { return *timer_; }

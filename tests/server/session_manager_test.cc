@@ -394,6 +394,61 @@ TEST_F(SessionManagerTest, AStoredSessionIsRebuiltFromItsBatchesAfterARestart) {
   EXPECT_FALSE(next->has_problem());
 }
 
+// With snapshots every 3 batches, a rebuild starts from the last one (batch
+// 6 of 7) and runs only batch 7; what it answers next equals what an
+// uninterrupted run of the stored batches gives.
+TEST_F(SessionManagerTest, ARebuildStartsFromTheLatestSnapshot) {
+  ServiceOptions options;
+  options.workers = 1;
+  options.snapshot_every = 3;
+  manager_ = std::make_unique<SessionManager>(options, store_.get(), maps_.get(), nullptr);
+  std::string id, secret;
+  {
+    auto stream = std::make_shared<FakeStream>();
+    v1::SessionOpened opened;
+    auto session = Open(stream, &opened);
+    id = opened.session_id();
+    secret = opened.resume_secret();
+    for (uint64_t seq = 1; seq <= 7; ++seq) {
+      ASSERT_TRUE(Apply(session, stream.get(), StillSecond(seq)).ok());
+    }
+    manager_->Detach(session, stream.get());
+  }
+  EXPECT_EQ(manager_->counters().snapshots_saved.load(), 2);
+  ASSERT_TRUE(store_->Flush().ok());
+  auto snapshot = store_->LoadSnapshot(id);
+  ASSERT_TRUE(snapshot.ok() && snapshot->has_value());
+  EXPECT_EQ((*snapshot)->sequence, 6);
+  manager_ = std::make_unique<SessionManager>(options, store_.get(), maps_.get(), nullptr);
+  auto stream = std::make_shared<FakeStream>();
+  v1::ResumeSession resume;
+  resume.set_session_id(id);
+  resume.set_resume_secret(secret);
+  std::shared_ptr<LiveSession> session;
+  v1::SessionOpened reply;
+  ASSERT_TRUE(manager_->Resume(Principal{}, resume, stream, &session, &reply).ok());
+  EXPECT_EQ(reply.last_sequence(), 7u);
+  EXPECT_EQ(manager_->counters().snapshot_restores.load(), 1);
+  EXPECT_EQ(manager_->counters().replayed_batches.load(), 1);
+  auto next = Apply(session, stream.get(), StillSecond(8));
+  ASSERT_TRUE(next.ok());
+  ASSERT_FALSE(next->has_problem()) << next->problem().message();
+  // The uninterrupted run: every stored batch through a fresh engine.
+  auto record = store_->LoadSession(id);
+  ASSERT_TRUE(record.ok());
+  std::string last;
+  int64_t batches = 0;
+  auto replayed = manager_->Rebuild(
+      *record, nullptr,
+      [&](storage::BatchRow&, v1::BatchUpdate& update, int64_t, int64_t) {
+        last = update.SerializeAsString();
+      },
+      &batches);
+  ASSERT_TRUE(replayed.ok()) << replayed.status().ToString();
+  EXPECT_EQ(batches, 8);
+  EXPECT_EQ(last, next->SerializeAsString());
+}
+
 TEST_F(SessionManagerTest, AnAbandonedSessionLeavesMemoryAfterTheDetachedTimeout) {
   ServiceOptions options;
   options.workers = 1;
