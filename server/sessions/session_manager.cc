@@ -568,6 +568,7 @@ core::Status SessionManager::Resume(const Principal& principal, const v1::Resume
   // The lease first: from here on no other replica writes the session, so
   // the batches read below are all there will be until this one applies more.
   int64_t lease_token = 0;
+  const auto resume_started = Clock::now();
   {
     std::unique_lock<std::mutex> lock;
     if (live) lock = std::unique_lock<std::mutex>(live->mu);
@@ -587,6 +588,7 @@ core::Status SessionManager::Resume(const Principal& principal, const v1::Resume
   const auto release = [&] {
     store_->ReleaseLease(record->session_id, replica_.replica_id, lease_token, nullptr);
   };
+  const auto leased_at = Clock::now();
   int64_t batches = 0;
   auto engine = Rebuild(*record, nullptr, {}, &batches, /*from_snapshot=*/true);
   if (!engine.ok()) {
@@ -616,8 +618,13 @@ core::Status SessionManager::Resume(const Principal& principal, const v1::Resume
   }
   counters_.sessions_rebuilt++;
   counters_.replayed_batches += batches;
-  ServiceLog()->info("session {} rebuilt: {} stored batches run (of {})", fresh->id, batches,
-                     record->last_sequence);
+  const auto ms = [](Clock::duration d) {
+    return std::chrono::duration<double, std::milli>(d).count();
+  };
+  ServiceLog()->info(
+      "session {} rebuilt: {} stored batches run (of {}); lease {:.1f} ms, rebuild {:.1f} ms",
+      fresh->id, batches, record->last_sequence, ms(leased_at - resume_started),
+      ms(Clock::now() - leased_at));
   reply->set_session_id(fresh->id);
   reply->set_resumed(true);
   reply->set_last_sequence(fresh->durable_seq);
