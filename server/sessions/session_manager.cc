@@ -524,7 +524,9 @@ core::Status SessionManager::Resume(const Principal& principal, const v1::Resume
     if (live->broken) live->engine.reset();
     if (live->engine != nullptr && !live->leased) {
       // The lease was freed when its stream went: take it again. If another
-      // replica wrote the session meanwhile, the engine here is stale.
+      // replica wrote the session meanwhile, the engine here is stale. (Under
+      // the session's lock: the flush above has run every callback of its
+      // writes, and its old stream applies nothing more.)
       auto grant = AcquireLease(live->id);
       if (!grant.ok()) {
         live->stream.reset();
@@ -569,21 +571,19 @@ core::Status SessionManager::Resume(const Principal& principal, const v1::Resume
   // the batches read below are all there will be until this one applies more.
   int64_t lease_token = 0;
   const auto resume_started = Clock::now();
-  {
-    std::unique_lock<std::mutex> lock;
-    if (live) lock = std::unique_lock<std::mutex>(live->mu);
-    if (live && live->leased) {
-      lease_token = live->lease_token;  // still ours (a broken session)
-    } else {
-      auto grant = AcquireLease(record->session_id);
-      if (!grant.ok()) return grant.status();
-      lease_token = grant->token;
-      if (live) {
-        live->lease_token = lease_token;
-        live->leased = true;
-      }
-      record->last_sequence = grant->last_sequence;
-    }
+  bool still_ours = false;  // a broken session whose lease this replica holds
+  if (live) {
+    std::lock_guard<std::mutex> lock(live->mu);
+    still_ours = live->leased;
+    lease_token = live->lease_token;
+  }
+  if (!still_ours) {
+    // Not under the session's lock: the acquisition waits for the store's
+    // writer, whose callbacks take that lock.
+    auto grant = AcquireLease(record->session_id);
+    if (!grant.ok()) return grant.status();
+    lease_token = grant->token;
+    record->last_sequence = grant->last_sequence;
   }
   const auto release = [&] {
     store_->ReleaseLease(record->session_id, replica_.replica_id, lease_token, nullptr);
