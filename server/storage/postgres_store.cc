@@ -338,6 +338,18 @@ StatusOr<std::optional<SnapshotRow>> PostgresStore::LoadSnapshot(
       true, [&](pg::Connection& c) { return pgtables::ReadSnapshot(c, session_id); });
 }
 
+StatusOr<LeaseGrant> PostgresStore::AcquireLeaseSync(std::string session_id, std::string replica_id,
+                                                     int64_t now_unix_ms) {
+  if (session_id.empty() || replica_id.empty()) {
+    return core::InvalidArgument("sessions: lease: session_id and replica_id must be set");
+  }
+  // Autocommit: the UPDATE is its own transaction. Retried once on a lost
+  // connection like a read; taking a lease twice only moves the token on.
+  return Read<LeaseGrant>(false, [&](pg::Connection& c) {
+    return pgtables::AcquireLease(c, session_id, replica_id, now_unix_ms);
+  });
+}
+
 StatusOr<std::vector<ReplicaRecord>> PostgresStore::ListReplicas() const {
   return Read<std::vector<ReplicaRecord>>(
       false, [&](pg::Connection& c) { return pgtables::ReadReplicas(c); });

@@ -280,8 +280,13 @@ class Store {
   core::Status RevokeApiKeySync(std::string key_id, int64_t revoked_unix_ms);
   core::Status DeleteSessionSync(std::string session_id);
   core::Status HeartbeatSync(ReplicaRecord replica);
-  core::StatusOr<LeaseGrant> AcquireLeaseSync(std::string session_id, std::string replica_id,
-                                              int64_t now_unix_ms);
+  // AcquireLease, waiting for the grant. PostgreSQL runs it at once on a
+  // pooled connection (one statement, a transaction of its own) rather than
+  // behind this store's queued writes, so a resume does not wait for other
+  // sessions' batches; writes this store queued earlier for the session
+  // apply after it, and being fenced by the older token they are refused.
+  virtual core::StatusOr<LeaseGrant> AcquireLeaseSync(std::string session_id,
+                                                      std::string replica_id, int64_t now_unix_ms);
   core::Status ReleaseLeaseSync(std::string session_id, std::string replica_id, int64_t token);
   core::Status RemoveReplicaSync(std::string replica_id);
   core::Status SaveSnapshotSync(std::string session_id, int64_t sequence, int64_t lease_token,

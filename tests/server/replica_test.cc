@@ -51,6 +51,18 @@ class Replicas : public ::testing::Test {
     r2_.Kill();
     if (postgres_ != nullptr && !dbname_.empty()) (void)postgres_->DropDatabase(dbname_);
   }
+  // 12 walks at 24x over both, r1 signalled 3 s in.
+  client::FailoverOptions KillR1(int signal) const {
+    client::FailoverOptions options;
+    options.target = Target();
+    options.walks = 12;
+    options.speed = 24;
+    options.ramp_s = 1;
+    options.kill_pid = r1_.pid();
+    options.kill_signal = signal;
+    options.kill_after_s = 3;
+    return options;
+  }
   std::string Target() const {
     return "ipv4:127.0.0.1:" + std::to_string(r1_.port()) +
            ",127.0.0.1:" + std::to_string(r2_.port());
@@ -64,13 +76,7 @@ class Replicas : public ::testing::Test {
 TEST_F(Replicas, OneKilledMidWalkEveryWalkCompletesOnTheOther) {
   StartReplicas(1500);
   if (HasFatalFailure() || IsSkipped()) return;
-  client::FailoverOptions options;
-  options.target = Target();
-  options.walks = 12;
-  options.speed = 24;
-  options.ramp_s = 1;
-  options.kill_pid = r1_.pid();
-  options.kill_after_s = 3;
+  const client::FailoverOptions options = KillR1(SIGKILL);
   auto report = client::RunFailover(options);
   ASSERT_TRUE(report.ok()) << report.status().ToString();
   std::printf("%s", report->Format().c_str());
@@ -85,15 +91,7 @@ TEST_F(Replicas, OneKilledMidWalkEveryWalkCompletesOnTheOther) {
 TEST_F(Replicas, OneStoppedWithSigtermHandsItsWalksOverAtOnce) {
   StartReplicas(60'000);  // a lease far longer than the test
   if (HasFatalFailure() || IsSkipped()) return;
-  client::FailoverOptions options;
-  options.target = Target();
-  options.walks = 12;
-  options.speed = 24;
-  options.ramp_s = 1;
-  options.kill_pid = r1_.pid();
-  options.kill_signal = SIGTERM;
-  options.kill_after_s = 3;
-  auto report = client::RunFailover(options);
+  auto report = client::RunFailover(KillR1(SIGTERM));
   ASSERT_TRUE(report.ok()) << report.status().ToString();
   std::printf("%s", report->Format().c_str());
   EXPECT_TRUE(report->ok()) << report->Format();
@@ -108,9 +106,8 @@ TEST_F(Replicas, OneStoppedWithSigtermHandsItsWalksOverAtOnce) {
 TEST(MaxConnectionAge, StreamsEndedByConnectionAgeResumeWithNothingLostOrDoubled) {
   testing::ServerProcess server;
   const std::string db = testing::TempDir("max_connection_age") + "/s.db";
-  ASSERT_TRUE(server.Start(db, 0,
-                           {"--no-ocr", "--max-connection-age-s", "1",
-                            "--max-connection-age-grace-s", "1"}))
+  ASSERT_TRUE(server.Start(
+      db, 0, {"--no-ocr", "--max-connection-age-s", "1", "--max-connection-age-grace-s", "1"}))
       << server.error();
   client::FailoverOptions options;
   options.target = server.address();
