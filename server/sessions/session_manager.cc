@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 #include <vector>
@@ -831,12 +832,20 @@ core::StatusOr<int> SessionManager::ExpireSessions(int64_t now_unix_ms, size_t m
   filter.limit = max;
   auto old = store_->ListSessions(filter);
   if (!old.ok()) return old.status();
+  // Sessions leased to a live replica are in use there.
+  auto replicas = store_->ListReplicas();
+  if (!replicas.ok()) return replicas.status();
+  std::set<std::string> live_replicas;
+  for (const auto& r : *replicas) {
+    if (r.expires_unix_ms > now_unix_ms) live_replicas.insert(r.replica_id);
+  }
   int deleted = 0;
   for (const auto& record : *old) {
     {
       std::lock_guard<std::mutex> lock(sessions_mu_);
       if (sessions_.count(record.session_id) > 0) continue;  // in use
     }
+    if (record.lease_holder && live_replicas.count(*record.lease_holder) > 0) continue;
     const core::Status s = store_->DeleteSessionSync(record.session_id);
     if (s.code() == core::StatusCode::kNotFound) continue;  // deleted meanwhile
     if (!s.ok()) return s;

@@ -230,7 +230,8 @@ class SessionManager {
   const ServiceOptions& options() const { return options_; }
   ServiceCounters& counters() { return counters_; }
   // Retention: deletes up to `max` stored sessions created before
-  // now_unix_ms - retention_days (all tenants; live ones are skipped);
+  // now_unix_ms - retention_days (all tenants; live ones, here or leased
+  // to another live replica, are skipped);
   // returns how many. Does nothing when retention_days is 0.
   core::StatusOr<int> ExpireSessions(int64_t now_unix_ms, size_t max = 1000);
   int live_sessions() const;

@@ -618,6 +618,32 @@ TEST_F(TwoReplicasTest, AReplicaThatLostTheLeaseCannotWriteAnyMore) {
   EXPECT_EQ(store_->LoadSession(opened.session_id())->last_sequence, 2);
 }
 
+// The retention sweep of one replica leaves the sessions another live
+// replica holds, however old; those of a replica that is gone are deleted.
+TEST_F(TwoReplicasTest, RetentionSkipsSessionsLeasedToAnotherLiveReplica) {
+  ServiceOptions options;
+  options.workers = 1;
+  options.replica_id = "a";
+  options.retention_days = 30;
+  manager_ = std::make_unique<SessionManager>(options, store_.get(), maps_.get(), nullptr);
+  const int64_t now_ms = NowUnixMs();
+  for (const auto& [id, holder] :
+       {std::pair{"held-by-b", "b"}, std::pair{"held-by-gone", "gone"}}) {
+    storage::SessionRecord record;
+    record.session_id = id;
+    record.device_id = "phone";
+    record.created_unix_ms = now_ms - 31 * int64_t{86'400'000};
+    record.lease_holder = holder;
+    ASSERT_TRUE(store_->CreateSessionSync(record).ok());
+  }
+  ASSERT_TRUE(other_store_->Flush().ok());  // b's heartbeat is stored
+  auto expired = manager_->ExpireSessions(now_ms);
+  ASSERT_TRUE(expired.ok()) << expired.status().ToString();
+  EXPECT_EQ(*expired, 1);
+  EXPECT_TRUE(store_->LoadSession("held-by-b").ok());
+  EXPECT_EQ(store_->LoadSession("held-by-gone").status().code(), core::StatusCode::kNotFound);
+}
+
 TEST_F(TwoReplicasTest, DrainingEndsTheStreamsAndFreesTheLeasesAtOnce) {
   auto stream = std::make_shared<FakeStream>();
   v1::SessionOpened opened;
