@@ -74,6 +74,15 @@ int main(int argc, char** argv) {
                  "how long the streams of such a connection may go on before they are ended "
                  "(clients resume)")
       ->capture_default_str();
+  int keepalive_s = static_cast<int>(options.keepalive.count());
+  int keepalive_timeout_s = static_cast<int>(options.keepalive_timeout.count());
+  app.add_option("--keepalive-s", keepalive_s,
+                 "ping connections quiet for this long, and close those that do not answer "
+                 "within --keepalive-timeout-s (half-open connections of phones that changed "
+                 "networks free their sessions); 0: no pings")
+      ->capture_default_str();
+  app.add_option("--keepalive-timeout-s", keepalive_timeout_s, "see --keepalive-s")
+      ->capture_default_str();
   app.add_option("--replica-id", options.service.replica_id,
                  "this process's name among the replicas sharing the database (default: the "
                  "host name and 8 random hex digits)");
@@ -128,6 +137,8 @@ int main(int argc, char** argv) {
   options.shutdown_grace = std::chrono::milliseconds(grace_ms);
   options.service.lease_time = std::chrono::milliseconds(lease_ms);
   options.max_connection_age = std::chrono::seconds(max_age_s);
+  options.keepalive = std::chrono::seconds(keepalive_s);
+  options.keepalive_timeout = std::chrono::seconds(keepalive_timeout_s);
   options.max_connection_age_grace = std::chrono::seconds(max_age_grace_s);
   spdlog::set_level(spdlog::level::from_str(log_level));
   if (auto s = options.Validate(); !s.ok()) {

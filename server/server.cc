@@ -46,6 +46,12 @@ core::Status ServerOptions::Validate() const {
   if (max_connection_age_grace.count() < 0 || max_connection_age_grace.count() > 86400) {
     return core::InvalidArgument("max_connection_age_grace_s must be in [0, 86400]");
   }
+  if (keepalive.count() < 0 || keepalive.count() > 86400) {
+    return core::InvalidArgument("keepalive_s must be in [0, 86400] (0: no pings)");
+  }
+  if (keepalive_timeout.count() < 1 || keepalive_timeout.count() > 3600) {
+    return core::InvalidArgument("keepalive_timeout_s must be in [1, 3600]");
+  }
   if (tls_cert_file.empty() != tls_key_file.empty()) {
     return core::InvalidArgument("tls_cert and tls_key go together (both or neither)");
   }
@@ -77,6 +83,7 @@ std::string ServerOptions::Describe() const {
     << " detached_timeout_s=" << service.detached_timeout.count()
     << " shutdown_grace_ms=" << shutdown_grace.count() << " max_message_bytes=" << max_message_bytes
     << " max_connection_age_s=" << max_connection_age.count()
+    << " keepalive_s=" << keepalive.count() << " keepalive_timeout_s=" << keepalive_timeout.count()
     << " replica_id=" << (service.replica_id.empty() ? "(default)" : service.replica_id)
     << " lease_ms=" << service.lease_time.count() << " snapshot_every=" << service.snapshot_every
     << " metrics_listen=" << metrics_listen << " require_api_keys=" << require_api_keys << " tls="
@@ -278,6 +285,16 @@ core::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& optio
         static_cast<int>(std::min<int64_t>(options.max_connection_age.count() * 1000, INT32_MAX)));
     builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_GRACE_MS,
                                static_cast<int>(options.max_connection_age_grace.count() * 1000));
+  }
+  if (options.keepalive.count() > 0) {
+    builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS,
+                               static_cast<int>(options.keepalive.count() * 1000));
+    builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS,
+                               static_cast<int>(options.keepalive_timeout.count() * 1000));
+    // Ping a connection whose streams are quiet too (a walker standing still
+    // sends a batch a second, but a paced GetTrack may be all there is).
+    builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
+    builder.AddChannelArgument(GRPC_ARG_HTTP2_MAX_PINGS_WITHOUT_DATA, 0);
   }
   builder.SetMaxReceiveMessageSize(static_cast<int>(
       std::min<int64_t>(2 * static_cast<int64_t>(options.max_message_bytes), INT32_MAX)));

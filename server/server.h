@@ -47,6 +47,13 @@ struct ServerOptions {
   // resume elsewhere); 0: never.
   std::chrono::seconds max_connection_age{0};
   std::chrono::seconds max_connection_age_grace{30};
+  // The server pings every connection that has been quiet this long and
+  // closes it when the answer takes longer than keepalive_timeout: a phone
+  // that changed networks leaves a half-open connection, and its session
+  // must be let go (its lease freed) for a resume on another replica; 0: no
+  // pings (the idle timeout still ends the session).
+  std::chrono::seconds keepalive{30};
+  std::chrono::seconds keepalive_timeout{10};
   ServiceOptions service;
   // Prometheus metrics (GET /metrics) on HOST:PORT; empty: none.
   std::string metrics_listen;

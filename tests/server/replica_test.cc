@@ -8,10 +8,20 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+
+#include <atomic>
 #include <cstdio>
 #include <string>
+#include <thread>
+#include <vector>
 
+#include "client/client.h"
 #include "client/failover.h"
+#include "client/sim_batches.h"
 #include "tests/util/postgres_server.h"
 #include "tests/util/server_process.h"
 
@@ -119,6 +129,140 @@ TEST(MaxConnectionAge, StreamsEndedByConnectionAgeResumeWithNothingLostOrDoubled
   std::printf("%s", report->Format().c_str());
   EXPECT_TRUE(report->ok()) << report->Format();
   EXPECT_EQ(report->resumed, options.walks) << report->Format();
+}
+
+// A loopback TCP proxy to `target_port` that can freeze: it then forwards
+// nothing either way but keeps both connections open, as a network that
+// silently dropped a phone (a half-open connection) does.
+class FreezingProxy {
+ public:
+  explicit FreezingProxy(int target_port) : target_port_(target_port) {
+    listener_ = socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    addr.sin_port = 0;
+    bind(listener_, reinterpret_cast<sockaddr*>(&addr), sizeof addr);
+    listen(listener_, 8);
+    socklen_t len = sizeof addr;
+    getsockname(listener_, reinterpret_cast<sockaddr*>(&addr), &len);
+    port_ = ntohs(addr.sin_port);
+    accept_ = std::thread([this] { Accept(); });
+  }
+  ~FreezingProxy() {
+    stop_ = true;
+    accept_.join();  // no pump starts after this
+    close(listener_);
+    for (auto& t : threads_) t.join();
+    for (int fd : fds_) close(fd);
+  }
+  int port() const { return port_; }
+  void Freeze() { frozen_ = true; }
+
+ private:
+  void Accept() {
+    while (!stop_) {
+      pollfd p{listener_, POLLIN, 0};
+      if (poll(&p, 1, 100) <= 0) continue;
+      const int client = accept(listener_, nullptr, nullptr);
+      if (client < 0) continue;
+      const int server = socket(AF_INET, SOCK_STREAM, 0);
+      sockaddr_in addr{};
+      addr.sin_family = AF_INET;
+      addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+      addr.sin_port = htons(static_cast<uint16_t>(target_port_));
+      if (connect(server, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
+        close(client);
+        close(server);
+        continue;
+      }
+      fds_.push_back(client);
+      fds_.push_back(server);
+      threads_.emplace_back([this, client, server] { Pump(client, server); });
+    }
+  }
+  void Pump(int a, int b) {
+    char buf[16384];
+    while (!stop_) {
+      if (frozen_) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        continue;
+      }
+      pollfd p[2] = {{a, POLLIN, 0}, {b, POLLIN, 0}};
+      if (poll(p, 2, 100) <= 0) continue;
+      for (int i = 0; i < 2; ++i) {
+        if ((p[i].revents & (POLLIN | POLLHUP)) == 0) continue;
+        const ssize_t n = read(p[i].fd, buf, sizeof buf);
+        if (n <= 0) return;
+        if (write(i == 0 ? b : a, buf, static_cast<size_t>(n)) != n) return;
+      }
+    }
+  }
+
+  int target_port_;
+  int listener_ = -1;
+  int port_ = 0;
+  std::atomic<bool> stop_{false}, frozen_{false};
+  std::thread accept_;
+  std::vector<std::thread> threads_;  // the pumps, started by accept_
+  std::vector<int> fds_;
+};
+
+// Two replicas on one SQLite file (a lease works there too). A phone's
+// connection to replica a goes half-open (the proxy freezes): a's keepalive
+// pings go unanswered, a closes the connection and frees the session's lease,
+// and the phone's resume on replica b succeeds within seconds, not after a's
+// idle timeout (300 s).
+TEST(Keepalive, AHalfOpenConnectionFreesItsSessionForAnotherReplica) {
+  const std::string db = testing::TempDir("keepalive") + "/s.db";
+  const std::vector<std::string> fast = {"--no-ocr", "--keepalive-s", "1", "--keepalive-timeout-s",
+                                         "1"};
+  auto with = [&](const char* id) {
+    std::vector<std::string> args = fast;
+    args.insert(args.end(), {"--replica-id", id});
+    return args;
+  };
+  testing::ServerProcess a, b;
+  ASSERT_TRUE(a.Start(db, 0, with("a"))) << a.error();
+  ASSERT_TRUE(b.Start(db, 0, with("b"))) << b.error();
+  FreezingProxy proxy(a.port());
+  auto walk = client::SimulateWalk("indoor_corridor", 3, 1'000'000'000);
+  ASSERT_TRUE(walk.ok()) << walk.status().ToString();
+  v1::OpenSession open;
+  open.set_device_id("half-open-phone");
+  open.set_fresh_device(true);
+  auto first = client::SessionStream::Open(
+      client::Connect("127.0.0.1:" + std::to_string(proxy.port())), open);
+  ASSERT_TRUE(first.ok()) << first.status().ToString();
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE((*first)->Send(walk->batches[i]).ok());
+  ASSERT_TRUE((*first)->Close().ok());  // resumable: no end_of_walk
+  const std::string id = (*first)->session_id(), secret = (*first)->resume_secret();
+  EXPECT_EQ((*first)->last_acked(), 3u);
+  first->reset();
+
+  // A second stream through the proxy holds the session on a; then the
+  // network drops it without a word.
+  client::StreamOptions quick;
+  quick.max_reconnects = 2;
+  auto held = client::SessionStream::Resume(
+      client::Connect("127.0.0.1:" + std::to_string(proxy.port())), id, secret, quick);
+  ASSERT_TRUE(held.ok()) << held.status().ToString();
+  proxy.Freeze();
+  const auto frozen_at = std::chrono::steady_clock::now();
+
+  client::StreamOptions patient;
+  patient.max_reconnects = 12;  // about 20 s
+  auto resumed = client::SessionStream::Resume(client::Connect(b.address()), id, secret, patient);
+  ASSERT_TRUE(resumed.ok()) << resumed.status().ToString();
+  const double waited =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - frozen_at).count();
+  std::printf("resumed on replica b %.1f s after the connection to a went half-open\n", waited);
+  EXPECT_LT(waited, 15);
+  EXPECT_EQ((*resumed)->last_acked(), 3u);
+  ASSERT_TRUE((*resumed)->Send(walk->batches[3]).ok());
+  ASSERT_TRUE((*resumed)->Close().ok());
+  EXPECT_EQ((*resumed)->last_acked(), 4u);
+  (*held)->Abandon();
 }
 
 }  // namespace
