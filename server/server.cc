@@ -286,6 +286,10 @@ core::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& optio
     builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_GRACE_MS,
                                static_cast<int>(options.max_connection_age_grace.count() * 1000));
   }
+  // A second server on a port that one already serves fails to bind rather
+  // than share it (gRPC's default, SO_REUSEPORT, would split the connections
+  // between them silently).
+  builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
   if (options.keepalive.count() > 0) {
     builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS,
                                static_cast<int>(options.keepalive.count() * 1000));

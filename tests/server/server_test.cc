@@ -19,8 +19,8 @@ namespace seamnav::server {
 namespace {
 
 grpc::health::v1::HealthCheckResponse::ServingStatus Check(int port) {
-  auto channel = grpc::CreateChannel("127.0.0.1:" + std::to_string(port),
-                                     grpc::InsecureChannelCredentials());
+  auto channel =
+      grpc::CreateChannel("127.0.0.1:" + std::to_string(port), grpc::InsecureChannelCredentials());
   auto stub = grpc::health::v1::Health::NewStub(channel);
   grpc::ClientContext ctx;
   ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
@@ -43,6 +43,26 @@ TEST(Server, AnswersHealthOnLoopback) {
   (*server)->Shutdown();
 }
 
+// A second server on a port the first serves is refused, rather than the
+// two splitting the connections between them (SO_REUSEPORT).
+TEST(Server, ASecondServerOnTheSamePortFailsToStart) {
+  ServerOptions o;
+  o.listen_address = "127.0.0.1:0";
+  o.db_path = ":memory:";
+  o.ocr = false;
+  auto first = Server::Start(o);
+  ASSERT_TRUE(first.ok()) << first.status().ToString();
+  o.listen_address = "127.0.0.1:" + std::to_string((*first)->port());
+  auto second = Server::Start(o);
+  EXPECT_FALSE(second.ok());
+  if (!second.ok()) {
+    EXPECT_NE(second.status().message().find("cannot listen"), std::string::npos)
+        << second.status().ToString();
+  }
+  EXPECT_EQ(Check((*first)->port()), grpc::health::v1::HealthCheckResponse::SERVING);
+  (*first)->Shutdown();
+}
+
 TEST(Server, RejectsBadListenAddress) {
   ServerOptions o;
   o.listen_address = "no-port";
@@ -59,8 +79,8 @@ TEST(ServerProcess, ServesThenDrainsOnSigterm) {
   if (pid == 0) {
     dup2(out[1], STDOUT_FILENO);
     close(out[0]);
-    execl(SEAMNAV_SERVER_BIN, SEAMNAV_SERVER_BIN, "--listen", "127.0.0.1:0", "--db", ":memory:",
-          "--no-ocr", nullptr);
+    execl(SEAMNAV_SERVER_BIN, SEAMNAV_SERVER_BIN, "--listen", "127.0.0.1:0", "--db",
+          ":memory:", "--no-ocr", nullptr);
     _exit(127);
   }
   close(out[1]);
