@@ -91,7 +91,7 @@ std::string HostName() {
 }  // namespace
 
 std::string DefaultReplicaId(std::string_view db_path, std::string_view listen_address) {
-  if (!storage::IsPostgresUri(db_path)) return "local";
+  if (!storage::IsPostgresUri(db_path)) return std::string(kLocalReplicaId);
   std::string host = HostName();
   if (host.empty()) host = "seamnav";
   const size_t colon = listen_address.rfind(':');
@@ -177,7 +177,7 @@ SessionManager::SessionManager(const ServiceOptions& options, storage::Store* st
       pool_(std::make_unique<ThreadPool>(options.workers)),
       timer_(std::make_unique<Timer>()) {
   replica_.replica_id =
-      options_.replica_id.empty() ? DefaultReplicaId("", "") : options_.replica_id;
+      options_.replica_id.empty() ? std::string(kLocalReplicaId) : options_.replica_id;
   replica_.host = HostName();
   replica_.started_unix_ms = NowUnixMs();
   // Queued before any session's write, so it commits first.

@@ -67,7 +67,8 @@ struct ServiceOptions {
   // hold max_sessions until idle_timeout; it stays resumable from storage.
   std::chrono::seconds detached_timeout{60};
   // Several replicas on one database (storage/store.h, "Leases"). This
-  // process's replica id ("": DefaultReplicaId); its
+  // process's replica id ("": kLocalReplicaId; the server passes
+  // DefaultReplicaId); its
   // heartbeat keeps its leases for lease_time and is renewed every quarter
   // of it. A session on a replica that died moves after at most lease_time
   // (a replica that shuts down frees its sessions at once).
@@ -159,6 +160,8 @@ std::string NewResumeSecret();
 // on one host differ by port. On SQLite (one machine): "local", so whatever
 // process opens the file next takes the sessions back at once.
 std::string DefaultReplicaId(std::string_view db_path, std::string_view listen_address);
+// The replica id on SQLite, and of a manager given none.
+inline constexpr std::string_view kLocalReplicaId = "local";
 // Wall-clock milliseconds since the Unix epoch.
 int64_t NowUnixMs();
 

@@ -96,12 +96,7 @@ class SessionManagerTest : public ::testing::Test {
   // Applies a batch and waits for its answer.
   core::StatusOr<v1::BatchUpdate> Apply(const std::shared_ptr<LiveSession>& session,
                                         const StreamOwner* stream, const v1::SensorBatch& batch) {
-    std::promise<core::StatusOr<v1::BatchUpdate>> answer;
-    auto got = answer.get_future();
-    manager_->ApplyBatch(session, stream, batch, [&](core::StatusOr<v1::BatchUpdate> update) {
-      answer.set_value(std::move(update));
-    });
-    return got.get();
+    return Apply_(*manager_, session, stream, batch);
   }
 
   // Apply on any manager.
