@@ -1,5 +1,6 @@
 #include "client/logs/line_reader.h"
 
+#include <algorithm>
 #include <cstring>
 
 namespace seamnav::logs {
@@ -14,7 +15,10 @@ std::unique_ptr<LineReader> LineReader::Open(const std::filesystem::path& path, 
 }
 
 bool LineReader::Next(std::string_view* line) {
-  constexpr size_t kChunk = 1 << 20;
+  // Chunks grow from 4 KiB to 1 MiB: a short file costs a short buffer (each
+  // chunk is zero-filled before the read), a long one large reads.
+  constexpr size_t kFirstChunk = 4 << 10;
+  constexpr size_t kMaxChunk = 1 << 20;
   while (true) {
     const char* begin = buffer_.data() + pos_;
     const size_t avail = buffer_.size() - pos_;
@@ -33,11 +37,13 @@ bool LineReader::Next(std::string_view* line) {
     // Keep the partial line, read the next chunk after it.
     buffer_.erase(0, pos_);
     pos_ = 0;
+    const size_t chunk = chunk_ == 0 ? kFirstChunk : std::min(2 * chunk_, kMaxChunk);
+    chunk_ = chunk;
     const size_t old = buffer_.size();
-    buffer_.resize(old + kChunk);
-    const size_t got = std::fread(buffer_.data() + old, 1, kChunk, file_.get());
+    buffer_.resize(old + chunk);
+    const size_t got = std::fread(buffer_.data() + old, 1, chunk, file_.get());
     buffer_.resize(old + got);
-    if (got < kChunk) {
+    if (got < chunk) {
       eof_ = true;
       error_ = std::ferror(file_.get()) != 0;
     }

@@ -1,6 +1,6 @@
-// Lines of a text file, read in bounded chunks (1 MiB at a time, however
-// large the file): each without its newline, the last one also when the file
-// does not end in one. The log readers share it.
+// Lines of a text file, read in bounded chunks (4 KiB at first, doubling up
+// to 1 MiB at a time, however large the file): each without its newline, the last one also when the
+// file does not end in one. The log readers share it.
 //
 // Not thread-safe; one reader per file.
 #pragma once
@@ -33,6 +33,7 @@ class LineReader {
   std::unique_ptr<std::FILE, FileCloser> file_;
   std::string buffer_;  // bounded chunk of the file
   size_t pos_ = 0;      // start of the unread part of buffer_
+  size_t chunk_ = 0;    // size of the last read, 0 before the first
   bool eof_ = false;
   bool error_ = false;
   bool strip_bom_ = false;

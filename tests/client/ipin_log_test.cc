@@ -1,8 +1,11 @@
 #include "client/logs/ipin_log.h"
+#include "client/logs/line_reader.h"
 
 #include <cstdio>
 #include <fstream>
 #include <random>
+#include <string>
+#include <vector>
 
 #include <unistd.h>
 
@@ -213,6 +216,40 @@ TEST(IpinLog, MissingFileIsNotFound) {
   auto r = IpinReader::Open("/nonexistent/log.txt");
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.status().code(), core::StatusCode::kNotFound);
+}
+
+// Every line comes back whole wherever the reader's chunks (4 KiB growing to
+// 1 MiB) split it: short and empty lines, lines longer than a chunk, a BOM
+// only stripped once, a last line without its newline.
+TEST(LineReader, LinesAcrossChunkBoundariesComeBackWhole) {
+  std::mt19937 rng(7);
+  std::vector<std::string> lines;
+  std::string text = "\xEF\xBB\xBF";
+  size_t total = 0;
+  while (total < (5u << 20)) {
+    const int kind = static_cast<int>(rng() % 100);
+    const size_t len = kind == 0 ? (1u << 20) + rng() % (2u << 20) : kind < 10 ? 0 : rng() % 300;
+    std::string line(len, 'x');
+    for (auto& c : line) c = static_cast<char>('a' + rng() % 26);
+    total += line.size() + 1;
+    text += line + "\n";
+    lines.push_back(std::move(line));
+  }
+  lines.push_back("\xEF\xBB\xBFlast");  // not at the start: kept
+  text += lines.back();
+  const auto p = WriteTemp("chunks", text);
+  auto reader = LineReader::Open(p, /*strip_bom=*/true);
+  ASSERT_NE(reader, nullptr);
+  std::string_view line;
+  size_t n = 0;
+  while (reader->Next(&line)) {
+    ASSERT_LT(n, lines.size());
+    ASSERT_EQ(line, lines[n]) << "line " << n;
+    ++n;
+  }
+  EXPECT_EQ(n, lines.size());
+  EXPECT_FALSE(reader->error());
+  std::remove(p.c_str());
 }
 
 }  // namespace
