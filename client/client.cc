@@ -220,6 +220,19 @@ bool SessionStream::ReadOne(grpc::Status* end) {
   }
   if (!response.has_update()) return true;
   const auto& u = response.update();
+  if (u.has_problem() && u.problem().retry_after_ms() > 0) {
+    // Over a batches-per-second quota: this batch and the ones sent after it
+    // were refused. End this stream; the reconnect waits as told, resumes
+    // and sends them again.
+    constexpr int64_t kMaxWaitMs = 60'000;
+    retry_after_ = std::chrono::milliseconds(std::min(u.problem().retry_after_ms(), kMaxWaitMs));
+    ++rate_limited_;
+    context_->TryCancel();
+    stream_->Finish();
+    stream_.reset();
+    *end = grpc::Status(grpc::StatusCode::UNAVAILABLE, u.problem().message());
+    return false;
+  }
   // One answer per batch, in order: this one answers the oldest unanswered.
   if (!unacked_.empty()) unacked_.pop_front();
   last_acked_ = std::max(last_acked_, u.sequence());
@@ -230,6 +243,10 @@ bool SessionStream::ReadOne(grpc::Status* end) {
 core::Status SessionStream::Reconnect(const core::Status& why) {
   const auto broke = std::chrono::steady_clock::now();
   core::Status last = why;
+  if (retry_after_.count() > 0) {
+    std::this_thread::sleep_for(retry_after_);
+    retry_after_ = {};
+  }
   for (int attempt = 0;; ++attempt) {
     if (attempt >= options_.max_reconnects) {
       return core::FailedPrecondition("gave up after " + std::to_string(attempt) +

@@ -89,6 +89,9 @@ class SessionStream {
   // The longest outage so far: from the break being seen to the resumed
   // stream (zero without one).
   std::chrono::steady_clock::duration longest_outage() const { return longest_outage_; }
+  // Batches refused by a batches-per-second quota (each sent again after
+  // the wait the server named).
+  int rate_limited() const { return rate_limited_; }
   // When the last reconnect resumed the stream (epoch: never).
   std::chrono::steady_clock::time_point last_resumed() const { return last_resumed_; }
 
@@ -111,6 +114,8 @@ class SessionStream {
   std::deque<v1::SensorBatch> unacked_;
   uint64_t last_acked_ = 0;
   int reconnects_ = 0;
+  int rate_limited_ = 0;
+  std::chrono::milliseconds retry_after_{0};  // before the next reconnect
   std::chrono::steady_clock::duration longest_outage_{};
   std::chrono::steady_clock::time_point last_resumed_{};
   bool closed_ = false;

@@ -12,7 +12,7 @@ find_package(prometheus-cpp CONFIG REQUIRED)  # /metrics (prometheus-cpp-dev)
 # no gRPC.
 add_library(seamnav_sessions STATIC sessions/session_manager.cc sessions/map_catalog.cc
                                     sessions/tracks.cc sessions/executor.cc sessions/secrets.cc
-                                    sessions/auth.cc)
+                                    sessions/auth.cc sessions/quotas.cc)
 target_include_directories(seamnav_sessions PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(seamnav_sessions PUBLIC seamnav_session seamnav_storage seamnav_formats
                                               seamnav_mapformats spdlog::spdlog Threads::Threads

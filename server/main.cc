@@ -6,10 +6,13 @@
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <string>
 
 #include <semaphore.h>
@@ -50,6 +53,23 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--max-sessions-per-key", options.service.max_sessions_per_key,
                  "live sessions one API key may hold (0: no limit but --max-sessions)")
+      ->capture_default_str();
+  app.add_option("--max-batches-per-s-per-tenant",
+                 options.service.quotas.max_batches_per_s_per_tenant,
+                 "batches per second one tenant may send, with 30 s of burst (0: no limit)")
+      ->capture_default_str();
+  app.add_option("--max-batches-per-s-per-key", options.service.quotas.max_batches_per_s_per_key,
+                 "batches per second one API key may send, with 30 s of burst (0: no limit)")
+      ->capture_default_str();
+  int64_t stored_mb_tenant = 0, stored_mb_key = 0;
+  app.add_option("--max-stored-mb-per-tenant", stored_mb_tenant,
+                 "MiB of raw batches and tracks one tenant may store (0: no limit)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option("--max-stored-mb-per-key", stored_mb_key,
+                 "MiB of raw batches and tracks the sessions of one device key may store "
+                 "(0: no limit)")
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   app.add_option("--retention-days", options.service.retention_days,
                  "delete stored sessions (raw batches, tracks) created more than this many days "
@@ -136,6 +156,10 @@ int main(int argc, char** argv) {
   options.service.detached_timeout = std::chrono::seconds(detached_s);
   options.shutdown_grace = std::chrono::milliseconds(grace_ms);
   options.service.lease_time = std::chrono::milliseconds(lease_ms);
+  constexpr int64_t kMiB = int64_t{1} << 20;
+  constexpr int64_t kMaxMiB = std::numeric_limits<int64_t>::max() / kMiB;
+  options.service.quotas.max_stored_bytes_per_tenant = std::min(stored_mb_tenant, kMaxMiB) * kMiB;
+  options.service.quotas.max_stored_bytes_per_key = std::min(stored_mb_key, kMaxMiB) * kMiB;
   options.max_connection_age = std::chrono::seconds(max_age_s);
   options.keepalive = std::chrono::seconds(keepalive_s);
   options.keepalive_timeout = std::chrono::seconds(keepalive_timeout_s);

@@ -96,6 +96,12 @@ class ServiceCollectable final : public prometheus::Collectable {
     counter("seamnav_batches_refused_total",
             "Batches refused in their update's problem (limits, gaps, ended walks)",
             c.refused_batches.load());
+    counter("seamnav_quota_rate_refusals_total",
+            "Batches refused by the batches-per-second quota of their tenant or key",
+            c.rate_refusals.load());
+    counter("seamnav_quota_storage_refusals_total",
+            "Batches and session opens refused by the storage quota of their tenant or key",
+            c.storage_refusals.load());
     counter("seamnav_samples_total", "Sensor samples applied to navigators", c.samples.load());
     counter("seamnav_samples_dropped_total",
             "Samples dropped (not finite, impossible, going back in time)",

@@ -77,6 +77,10 @@ std::string ServerOptions::Describe() const {
     << " max_sessions=" << service.max_sessions
     << " max_sessions_per_tenant=" << service.max_sessions_per_tenant
     << " max_sessions_per_key=" << service.max_sessions_per_key
+    << " max_batches_per_s_per_tenant=" << service.quotas.max_batches_per_s_per_tenant
+    << " max_batches_per_s_per_key=" << service.quotas.max_batches_per_s_per_key
+    << " max_stored_bytes_per_tenant=" << service.quotas.max_stored_bytes_per_tenant
+    << " max_stored_bytes_per_key=" << service.quotas.max_stored_bytes_per_key
     << " retention_days=" << service.retention_days
     << " max_inflight_batches=" << service.max_inflight_batches
     << " idle_timeout_s=" << service.idle_timeout.count()

@@ -17,6 +17,7 @@ seamnav_test(auth_test SOURCES server/auth_test.cc LIBS seamnav_client seamnav_s
 target_compile_definitions(auth_test PRIVATE SEAMNAV_SERVER_BIN="$<TARGET_FILE:seamnav-server>")
 add_dependencies(auth_test seamnav-server)
 seamnav_test(auth_unit_test SOURCES server/auth_unit_test.cc LIBS seamnav_sessions)
+seamnav_test(quotas_test SOURCES server/quotas_test.cc LIBS seamnav_sessions)
 # TLS and mutual TLS (a real server process, certificates from openssl).
 seamnav_test(tls_test SOURCES server/tls_test.cc LIBS seamnav_client seamnav_server)
 target_compile_definitions(tls_test PRIVATE SEAMNAV_SERVER_BIN="$<TARGET_FILE:seamnav-server>")

@@ -133,6 +133,7 @@ core::Status ServiceOptions::Validate() const {
   if (!replica_id.empty()) {
     if (auto s = session::CheckIdentifier(replica_id, "replica_id"); !s.ok()) return s;
   }
+  if (auto s = quotas.Validate(); !s.ok()) return s;
   if (max_batch_bytes < 1024) return core::InvalidArgument("max_batch_bytes must be >= 1024");
   if (auto s = navigator.Validate(); !s.ok())
     return core::InvalidArgument("navigator: " + s.message());
@@ -175,7 +176,8 @@ SessionManager::SessionManager(const ServiceOptions& options, storage::Store* st
       maps_(maps),
       door_reader_(std::move(door_reader)),
       pool_(std::make_unique<ThreadPool>(options.workers)),
-      timer_(std::make_unique<Timer>()) {
+      timer_(std::make_unique<Timer>()),
+      quotas_(options.quotas) {
   replica_.replica_id =
       options_.replica_id.empty() ? std::string(kLocalReplicaId) : options_.replica_id;
   replica_.host = HostName();
@@ -185,6 +187,7 @@ SessionManager::SessionManager(const ServiceOptions& options, storage::Store* st
   ServiceLog()->info("replica {}: leases last {} ms, snapshots every {} batches",
                      replica_.replica_id, options_.lease_time.count(), options_.snapshot_every);
   timer_->After(std::chrono::seconds(1), [this] { Reap(); });
+  if (options_.quotas.limits_storage()) RefreshUsage();
   if (options_.retention_days > 0) {
     timer_->After(std::chrono::seconds(10), [this] { RetentionSweep(); });
   }
@@ -342,6 +345,12 @@ core::Status SessionManager::Open(const Principal& principal, const v1::OpenSess
                                   " key cannot open sessions (device or admin keys can)");
   }
   if (auto s = RoomForOneMore(principal); !s.ok()) return s;
+  const std::optional<std::string> owner_key =
+      principal.role == Role::kDevice ? std::optional<std::string>(principal.key_id) : std::nullopt;
+  if (auto refused = quotas_.AdmitSession(principal.tenant_id, owner_key)) {
+    counters_.storage_refusals++;
+    return refused->status;
+  }
   InitialState state;
   if (!open.device_id().empty() && !open.fresh_device()) {
     auto device = store_->LoadDevice(DeviceKey(principal.tenant_id, open.device_id()));
@@ -704,11 +713,13 @@ void SessionManager::ApplyBatch(const std::shared_ptr<LiveSession>& live, const 
     done(core::Unavailable("session " + live->id + " lost a write; resume it to continue"));
     return;
   }
-  auto refuse = [&](core::StatusCode code, const std::string& message) {
+  auto refuse = [&](core::StatusCode code, const std::string& message,
+                    std::chrono::milliseconds retry_after = {}) {
     counters_.refused_batches++;
     ServiceLog()->debug("session {}: batch {} refused: {}", live->id, batch.sequence(), message);
     update.mutable_problem()->set_code(CanonicalCode(code));
     update.mutable_problem()->set_message(message);
+    if (retry_after.count() > 0) update.mutable_problem()->set_retry_after_ms(retry_after.count());
   };
   const uint64_t seq = batch.sequence();
   // Sized once: the size check and the stored bytes below share it.
@@ -730,6 +741,10 @@ void SessionManager::ApplyBatch(const std::shared_ptr<LiveSession>& live, const 
     refuse(core::StatusCode::kFailedPrecondition, "the walk ended at batch " +
                                                       std::to_string(live->applied_seq) +
                                                       " (end_of_walk); open a new session");
+  } else if (auto quota = quotas_.AdmitBatch(live->tenant_id, live->held_by_key, live->owner_key_id,
+                                             Clock::now())) {
+    (quota->retry_after.count() > 0 ? counters_.rate_refusals : counters_.storage_refusals)++;
+    refuse(quota->status.code(), quota->status.message(), quota->retry_after);
   } else {
     const int64_t before = live->engine->last_t_ns();
     const auto started = Clock::now();
@@ -748,7 +763,11 @@ void SessionManager::ApplyBatch(const std::shared_ptr<LiveSession>& live, const 
       live->applied_seq = seq;
       std::vector<storage::TrackPointRow> rows;
       rows.reserve(static_cast<size_t>(update.points_size()));
-      for (const auto& p : update.points()) rows.push_back(ToRow(p));
+      int64_t stored_bytes = static_cast<int64_t>(bytes);
+      for (const auto& p : update.points()) {
+        rows.push_back(ToRow(p));
+        stored_bytes += static_cast<int64_t>(rows.back().payload.size());
+      }
       const auto [first, last] = BatchSpan(before, batch.t0_ns(), live->engine->last_t_ns());
       const bool ended = live->engine->ended();
       storage::BatchWrite write;
@@ -762,46 +781,47 @@ void SessionManager::ApplyBatch(const std::shared_ptr<LiveSession>& live, const 
       write.lease_token = live->lease_token;
       // Queued under the session's lock, so batches reach the store in the
       // order they were applied whichever stream applied them.
-      store_->AppendBatch(
-          std::move(write), [this, live, seq, ended, navigated, done = std::move(done),
-                             update = std::move(update)](core::Status s) mutable {
-            counters_.commit.Add(Clock::now() - navigated);
-            {
-              std::lock_guard<std::mutex> l(live->mu);
-              if (s.ok()) {
-                live->durable_seq = std::max(live->durable_seq, seq);
-              } else {
-                live->broken = true;
-                if (storage::IsLeaseLost(s)) live->leased = false;
-              }
-            }
-            if (storage::IsLeaseLost(s)) {
-              counters_.leases_lost++;
-              ServiceLog()->warn("session {}: batch {} not stored: {}", live->id, seq, s.message());
-              done(core::Aborted("session " + live->id + " was taken over by another replica (" +
-                                 s.message() + ")"));
-              return;
-            }
-            if (!s.ok()) {
-              counters_.storage_errors++;
-              ServiceLog()->error("session {}: storing batch {} failed: {}", live->id, seq,
-                                  s.ToString());
-              done(core::Unavailable("storing batch " + std::to_string(seq) +
-                                     " failed: " + s.message()));
-              return;
-            }
-            if (ended) {
-              // The walk is over: keep what the device learned, close the session.
-              pool_->Post([this, live, seq] {
-                std::lock_guard<std::mutex> l(live->mu);
-                if (live->closed) return;
-                live->closed = true;
-                ServiceLog()->info("session {} ended (end_of_walk) at batch {}", live->id, seq);
-                store_->CloseSession(live->id, NowUnixMs(), nullptr);
-              });
-            }
-            done(std::move(update));
+      store_->AppendBatch(std::move(write), [this, live, seq, ended, navigated, stored_bytes,
+                                             done = std::move(done),
+                                             update = std::move(update)](core::Status s) mutable {
+        counters_.commit.Add(Clock::now() - navigated);
+        if (s.ok()) quotas_.AddStored(live->tenant_id, live->owner_key_id, stored_bytes);
+        {
+          std::lock_guard<std::mutex> l(live->mu);
+          if (s.ok()) {
+            live->durable_seq = std::max(live->durable_seq, seq);
+          } else {
+            live->broken = true;
+            if (storage::IsLeaseLost(s)) live->leased = false;
+          }
+        }
+        if (storage::IsLeaseLost(s)) {
+          counters_.leases_lost++;
+          ServiceLog()->warn("session {}: batch {} not stored: {}", live->id, seq, s.message());
+          done(core::Aborted("session " + live->id + " was taken over by another replica (" +
+                             s.message() + ")"));
+          return;
+        }
+        if (!s.ok()) {
+          counters_.storage_errors++;
+          ServiceLog()->error("session {}: storing batch {} failed: {}", live->id, seq,
+                              s.ToString());
+          done(core::Unavailable("storing batch " + std::to_string(seq) +
+                                 " failed: " + s.message()));
+          return;
+        }
+        if (ended) {
+          // The walk is over: keep what the device learned, close the session.
+          pool_->Post([this, live, seq] {
+            std::lock_guard<std::mutex> l(live->mu);
+            if (live->closed) return;
+            live->closed = true;
+            ServiceLog()->info("session {} ended (end_of_walk) at batch {}", live->id, seq);
+            store_->CloseSession(live->id, NowUnixMs(), nullptr);
           });
+        }
+        done(std::move(update));
+      });
       // Every snapshot_every batches the engine's state follows its batch
       // (queued after it, fenced like it), so a rebuild runs only what came
       // after.
@@ -878,6 +898,17 @@ void SessionManager::RetentionSweep() {
     timer_->After(more ? std::chrono::seconds(1) : options_.retention_sweep,
                   [this] { RetentionSweep(); });
   }
+}
+
+void SessionManager::RefreshUsage() {
+  if (stopping_) return;
+  auto usage = store_->LoadStorageUsage();
+  if (usage.ok()) {
+    quotas_.SetUsage(*usage);
+  } else {
+    ServiceLog()->warn("storage quotas: {}", usage.status().ToString());
+  }
+  if (!stopping_) timer_->After(options_.quotas.usage_refresh, [this] { RefreshUsage(); });
 }
 
 void SessionManager::Reap() {

@@ -35,6 +35,7 @@
 #include "server/sessions/auth.h"
 #include "server/sessions/executor.h"
 #include "server/sessions/map_catalog.h"
+#include "server/sessions/quotas.h"
 #include "server/storage/store.h"
 #include "session/session_engine.h"
 
@@ -55,6 +56,10 @@ struct ServiceOptions {
   // a live session over counts nothing new.
   int max_sessions_per_tenant = 0;
   int max_sessions_per_key = 0;
+  // Batches per second and bytes stored per tenant and per key
+  // (server/sessions/quotas.h); a batch over one is refused in its update's
+  // problem (RESOURCE_EXHAUSTED), an open over the storage quota refused.
+  QuotaOptions quotas;
   // Stored sessions created more than this many days ago are deleted with
   // their raw batches and tracks (0: kept for ever), checked every
   // retention_sweep; a live session is never deleted.
@@ -118,6 +123,8 @@ struct ServiceCounters {
   std::atomic<int64_t> batches{0};
   std::atomic<int64_t> duplicates{0};
   std::atomic<int64_t> refused_batches{0};
+  std::atomic<int64_t> rate_refusals{0};     // batches refused: batches per second
+  std::atomic<int64_t> storage_refusals{0};  // batches and opens refused: bytes stored
   std::atomic<int64_t> dropped_samples{0};
   std::atomic<int64_t> sessions_opened{0};
   std::atomic<int64_t> sessions_resumed{0};
@@ -238,6 +245,7 @@ class SessionManager {
   // returns how many. Does nothing when retention_days is 0.
   core::StatusOr<int> ExpireSessions(int64_t now_unix_ms, size_t max = 1000);
   int live_sessions() const;
+  const Quotas& quotas() const { return quotas_; }
   // RESOURCE_EXHAUSTED naming the limit when one more live session would pass
   // max_sessions, max_sessions_per_tenant or max_sessions_per_key.
   core::Status RoomForOneMore(const Principal& principal) const;
@@ -246,6 +254,8 @@ class SessionManager {
   void Reap();
   void RetentionSweep();
   void Heartbeat();
+  // Reads the stored bytes per tenant and key for the storage quotas.
+  void RefreshUsage();
   // Takes the session's lease for this replica; UNAVAILABLE (retry) while
   // another live replica holds it.
   core::StatusOr<storage::LeaseGrant> AcquireLease(const std::string& session_id);
@@ -267,6 +277,7 @@ class SessionManager {
   std::atomic<bool> draining_{false};
   std::atomic<bool> stopping_{false};
   storage::ReplicaRecord replica_;
+  Quotas quotas_;
 
   mutable std::mutex sessions_mu_;
   std::map<std::string, std::shared_ptr<LiveSession>> sessions_;

@@ -350,6 +350,11 @@ StatusOr<LeaseGrant> PostgresStore::AcquireLeaseSync(std::string session_id, std
   });
 }
 
+StatusOr<std::vector<StorageUsage>> PostgresStore::LoadStorageUsage() const {
+  return Read<std::vector<StorageUsage>>(
+      false, [&](pg::Connection& c) { return pgtables::ReadStorageUsage(c); });
+}
+
 StatusOr<std::vector<ReplicaRecord>> PostgresStore::ListReplicas() const {
   return Read<std::vector<ReplicaRecord>>(
       false, [&](pg::Connection& c) { return pgtables::ReadReplicas(c); });

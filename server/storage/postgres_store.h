@@ -80,6 +80,7 @@ class PostgresStore final : public Store {
   core::StatusOr<std::optional<SnapshotRow>> LoadSnapshot(
       std::string_view session_id) const override;
   core::StatusOr<std::vector<ReplicaRecord>> ListReplicas() const override;
+  core::StatusOr<std::vector<StorageUsage>> LoadStorageUsage() const override;
   core::StatusOr<LeaseGrant> AcquireLeaseSync(std::string session_id, std::string replica_id,
                                               int64_t now_unix_ms) override;
   void CloseSession(std::string session_id, int64_t closed_unix_ms, Callback done) override;

@@ -470,6 +470,16 @@ StatusOr<std::vector<ReplicaRecord>> ReadReplicas(pg::Connection& c) {
   return replicas;
 }
 
+StatusOr<std::vector<StorageUsage>> ReadStorageUsage(pg::Connection& c) {
+  STORAGE_ASSIGN_OR_RETURN(pg::Result r, c.Query(tables::kStorageUsageSql, pg::Params()),
+                           "sessions: storage usage");
+  std::vector<StorageUsage> usage;
+  for (int i = 0; i < r.rows(); ++i) {
+    usage.push_back({r.Text(i, 0), r.OptionalText(i, 1), r.Int64(i, 2)});
+  }
+  return usage;
+}
+
 StatusOr<SessionRecord> ReadSession(pg::Connection& c, std::string_view session_id) {
   const std::string context = "sessions: load " + Quote(session_id);
   static const std::string kSql =

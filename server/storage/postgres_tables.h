@@ -37,6 +37,7 @@ core::Status UpsertSnapshot(pg::Connection& c, std::string_view session_id, int6
 core::StatusOr<std::optional<SnapshotRow>> ReadSnapshot(pg::Connection& c,
                                                         std::string_view session_id);
 core::StatusOr<std::vector<ReplicaRecord>> ReadReplicas(pg::Connection& c);
+core::StatusOr<std::vector<StorageUsage>> ReadStorageUsage(pg::Connection& c);
 core::Status ReplaceBuilding(pg::Connection& c, const core::map::Building& building,
                              std::string_view source_geojson, std::string_view tenant_id,
                              int64_t imported_unix_ms);

@@ -94,6 +94,14 @@ struct LeaseGrant {
   int64_t last_sequence = 0;
 };
 
+// Bytes stored (raw batch and track point payloads) by the sessions of one
+// tenant opened by one device key (none: opened without a device key).
+struct StorageUsage {
+  std::string tenant_id{};
+  std::optional<std::string> owner_key_id{};
+  int64_t bytes = 0;
+};
+
 // One row of `session_snapshots`: the session's engine state after batch
 // `sequence` (opaque bytes to storage), written by the lease holder `lease_token`.
 struct SnapshotRow {

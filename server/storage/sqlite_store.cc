@@ -315,6 +315,10 @@ StatusOr<std::optional<SnapshotRow>> SqliteStore::LoadSnapshot(std::string_view 
       [&](Database& c) { return tables::ReadSnapshot(c, session_id); });
 }
 
+StatusOr<std::vector<StorageUsage>> SqliteStore::LoadStorageUsage() const {
+  return Read<std::vector<StorageUsage>>([&](Database& c) { return tables::ReadStorageUsage(c); });
+}
+
 StatusOr<std::vector<ReplicaRecord>> SqliteStore::ListReplicas() const {
   return Read<std::vector<ReplicaRecord>>([&](Database& c) { return tables::ReadReplicas(c); });
 }

@@ -55,6 +55,7 @@ class SqliteStore final : public Store {
   core::StatusOr<std::optional<SnapshotRow>> LoadSnapshot(
       std::string_view session_id) const override;
   core::StatusOr<std::vector<ReplicaRecord>> ListReplicas() const override;
+  core::StatusOr<std::vector<StorageUsage>> LoadStorageUsage() const override;
   void CloseSession(std::string session_id, int64_t closed_unix_ms, Callback done) override;
   void SaveDevice(DeviceRecord device, Callback done) override;
   void SaveBuilding(core::map::Building building, std::string source_geojson, std::string tenant_id,

@@ -265,6 +265,8 @@ class Store {
       std::string_view session_id) const = 0;
   // Every replica row, id ascending.
   virtual core::StatusOr<std::vector<ReplicaRecord>> ListReplicas() const = 0;
+  // Bytes stored per tenant and opening device key (the storage quotas).
+  virtual core::StatusOr<std::vector<StorageUsage>> LoadStorageUsage() const = 0;
 
   // Synchronous forms: queue, then wait for the callback's status. For
   // tests and tools; not from a write callback (FAILED_PRECONDITION there).

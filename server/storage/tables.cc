@@ -656,6 +656,19 @@ StatusOr<std::vector<ReplicaRecord>> ReadReplicas(Database& db) {
   return replicas;
 }
 
+StatusOr<std::vector<StorageUsage>> ReadStorageUsage(Database& db) {
+  const std::string context = "sessions: storage usage";
+  STORAGE_ASSIGN_OR_RETURN(Statement * stmt, db.Cached(kStorageUsageSql), context);
+  ResetOnExit reset(stmt);
+  std::vector<StorageUsage> usage;
+  while (true) {
+    STORAGE_ASSIGN_OR_RETURN(bool row, stmt->Step(), context);
+    if (!row) break;
+    usage.push_back({stmt->ColumnText(0), stmt->ColumnOptionalText(1), stmt->ColumnInt64(2)});
+  }
+  return usage;
+}
+
 StatusOr<SessionRecord> ReadSession(Database& db, std::string_view session_id) {
   const std::string context = "sessions: load " + Quote(session_id);
   static const std::string kSql =

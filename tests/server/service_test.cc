@@ -636,6 +636,37 @@ TEST(ServiceLimits, SessionsPastTheLimitAreRefused) {
   EXPECT_EQ(server.Terminate(), 0);  // SIGTERM drains cleanly with a session open
 }
 
+// Over the batches-per-second quota the server refuses in the batch's
+// problem with a wait, and the client waits, resumes and sends again: the
+// whole walk arrives once, as if unlimited.
+TEST(ServiceLimits, AClientOverTheBatchRateQuotaWaitsAndLosesNothing) {
+  const std::string dir = TempDir("rate");
+  ServerProcess server;
+  ASSERT_TRUE(server.Start(dir + "/s.db", 0, {"--no-ocr", "--max-batches-per-s-per-tenant", "5"}))
+      << server.error();
+  client::SimulatedWalk walk = Walk();
+  constexpr size_t kBatches = 160;  // 150 at once (30 s at 5/s), then 5 a second
+  ASSERT_GE(walk.batches.size(), kBatches);
+  walk.batches.resize(kBatches);
+  const auto open = OpenFor(walk, "phone-rate");
+  auto stream = client::SessionStream::Open(client::Connect(server.address()), open);
+  ASSERT_TRUE(stream.ok()) << stream.status().ToString();
+  std::vector<v1::TrackPoint> live;
+  uint64_t expected_seq = 1;
+  (*stream)->set_on_update([&](const v1::BatchUpdate& u) {
+    EXPECT_EQ(u.sequence(), expected_seq++);
+    EXPECT_FALSE(u.has_problem()) << u.problem().message();
+    for (const auto& p : u.points()) live.push_back(p);
+  });
+  for (const auto& b : walk.batches) ASSERT_TRUE((*stream)->Send(b).ok());
+  ASSERT_TRUE((*stream)->Close().ok());
+  EXPECT_GE((*stream)->rate_limited(), 1);
+  EXPECT_EQ(expected_seq, kBatches + 1);
+  const auto local = LocalTrack(walk, open);
+  ExpectSameTrack(live, local);
+  ExpectSameTrack(StoredTrack(server.address(), (*stream)->session_id()), local);
+}
+
 // ------------------------------------------------------ a recorded log
 
 // A log with Wi-Fi scans through the server: the scans count as mode

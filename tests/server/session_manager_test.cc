@@ -302,6 +302,88 @@ TEST_F(SessionManagerTest, OneTenantOrOneKeyCannotTakeEverySlot) {
   EXPECT_EQ(options.Validate().message(), "max_sessions_per_tenant must be >= 0 (0: no limit)");
 }
 
+TEST_F(SessionManagerTest, ABatchOverTheRateQuotaIsRefusedUnappliedAndGoesInLater) {
+  ServiceOptions options;
+  options.workers = 1;
+  options.quotas.max_batches_per_s_per_key = 1;  // 30 at once
+  manager_ = std::make_unique<SessionManager>(options, store_.get(), maps_.get(), nullptr);
+  auto stream = std::make_shared<FakeStream>();
+  v1::OpenSession open;
+  open.set_device_id("phone");
+  std::shared_ptr<LiveSession> session;
+  v1::SessionOpened reply;
+  const Principal k1{"acme", Role::kDevice, "k1"};
+  ASSERT_TRUE(manager_->Open(k1, open, stream, &session, &reply).ok());
+  for (uint64_t seq = 1; seq <= 30; ++seq) {
+    auto u = Apply(session, stream.get(), StillSecond(seq));
+    ASSERT_TRUE(u.ok() && !u->has_problem()) << seq;
+  }
+  auto refused = Apply(session, stream.get(), StillSecond(31));
+  ASSERT_TRUE(refused.ok());
+  ASSERT_TRUE(refused->has_problem());
+  EXPECT_EQ(refused->problem().code(), CanonicalCode(core::StatusCode::kResourceExhausted));
+  EXPECT_NE(refused->problem().message().find("key k1 sends more than 1 batches per second"),
+            std::string::npos)
+      << refused->problem().message();
+  EXPECT_GT(refused->problem().retry_after_ms(), 0);
+  EXPECT_LE(refused->problem().retry_after_ms(), 1000);
+  EXPECT_EQ(refused->points_size(), 0);
+  EXPECT_EQ(manager_->counters().rate_refusals.load(), 1);
+  // Not applied: the next sequence is still 31.
+  std::this_thread::sleep_for(std::chrono::milliseconds(refused->problem().retry_after_ms()));
+  auto later = Apply(session, stream.get(), StillSecond(31));
+  ASSERT_TRUE(later.ok());
+  EXPECT_FALSE(later->has_problem()) << later->problem().message();
+  EXPECT_FALSE(later->duplicate());
+  ASSERT_TRUE(store_->Flush().ok());
+  EXPECT_EQ(store_->LoadBatches(reply.session_id(), 0, 0)->size(), 31u);
+}
+
+TEST_F(SessionManagerTest, TheStorageQuotaRefusesBatchesAndOpensAndHoldsAcrossARestart) {
+  ServiceOptions options;
+  options.workers = 1;
+  options.quotas.max_stored_bytes_per_tenant = 20'000;
+  manager_ = std::make_unique<SessionManager>(options, store_.get(), maps_.get(), nullptr);
+  auto stream = std::make_shared<FakeStream>();
+  v1::OpenSession open;
+  open.set_device_id("phone");
+  const Principal acme{"acme", Role::kDevice, "k1"}, other{"other", Role::kDevice, "k2"};
+  auto open_as = [&](const Principal& principal, std::shared_ptr<LiveSession>* session) {
+    v1::SessionOpened reply;
+    return manager_->Open(principal, open, stream, session, &reply);
+  };
+  std::shared_ptr<LiveSession> session;
+  ASSERT_TRUE(open_as(acme, &session).ok());
+  uint64_t seq = 1;
+  v1::BatchUpdate last;
+  for (; seq < 100; ++seq) {
+    auto u = Apply(session, stream.get(), StillSecond(seq));
+    ASSERT_TRUE(u.ok());
+    last = *u;
+    if (u->has_problem()) break;
+  }
+  ASSERT_TRUE(last.has_problem()) << "the quota never filled";
+  EXPECT_GT(seq, 2u);
+  EXPECT_EQ(last.problem().code(), CanonicalCode(core::StatusCode::kResourceExhausted));
+  EXPECT_NE(last.problem().message().find("(the storage quota per tenant, 20000)"),
+            std::string::npos)
+      << last.problem().message();
+  EXPECT_EQ(last.problem().retry_after_ms(), 0);
+  EXPECT_GE(manager_->quotas().tenant_bytes("acme"), 20'000);
+  std::shared_ptr<LiveSession> more;
+  core::Status s = open_as(acme, &more);
+  EXPECT_EQ(s.code(), core::StatusCode::kResourceExhausted) << s.ToString();
+  EXPECT_TRUE(open_as(other, &more).ok());  // another tenant is not held back
+  // A restarted manager reads the usage from the store.
+  session.reset();
+  more.reset();
+  manager_.reset();
+  manager_ = std::make_unique<SessionManager>(options, store_.get(), maps_.get(), nullptr);
+  EXPECT_GE(manager_->quotas().tenant_bytes("acme"), 20'000);
+  EXPECT_EQ(open_as(acme, &more).code(), core::StatusCode::kResourceExhausted);
+  EXPECT_EQ(manager_->counters().storage_refusals.load(), 1);
+}
+
 TEST_F(SessionManagerTest, RetentionDeletesOldStoredSessionsButNoLiveOneAndFreesTheFile) {
   ServiceOptions options;
   options.workers = 1;

@@ -843,6 +843,45 @@ TEST_P(StoreTest, DeleteSessionRemovesItsBatchesAndPointsOnly) {
   EXPECT_FALSE(kept->reprocessed_from.has_value());
 }
 
+// The bytes behind the storage quotas: raw batch and track point payloads,
+// summed per tenant and opening device key; a deleted session's go.
+TEST_P(StoreTest, StorageUsageSumsPayloadsPerTenantAndDeviceKey) {
+  std::unique_ptr<Store> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  auto add = [&](const std::string& id, const std::string& tenant, std::optional<std::string> key,
+                 const std::string& raw, int points) {
+    SessionRecord s = NewSession(id);
+    s.tenant_id = tenant;
+    s.owner_key_id = std::move(key);
+    ASSERT_OK(store->CreateSessionSync(s));
+    if (raw.empty()) return;
+    std::vector<TrackPointRow> rows = Points(1, points);
+    ASSERT_OK(store->AppendBatchSync(id, 1, raw, rows, 1, 2));
+  };
+  add("u1", "acme", "k1", std::string(1000, 'r'), 3);
+  add("u2", "acme", "k1", std::string(500, 'r'), 0);
+  add("u3", "acme", std::nullopt, std::string(70, 'r'), 1);
+  add("u4", "other", "k9", "", 0);  // no batches: 0 bytes
+  int64_t point_bytes = 0;
+  for (const auto& p : Points(1, 3)) point_bytes += static_cast<int64_t>(p.payload.size());
+  const int64_t one_point = static_cast<int64_t>(Points(1, 1)[0].payload.size());
+  auto usage = store->LoadStorageUsage();
+  ASSERT_TRUE(usage.ok()) << usage.status().ToString();
+  std::map<std::pair<std::string, std::string>, int64_t> got;
+  for (const auto& u : *usage) got[{u.tenant_id, u.owner_key_id.value_or("-")}] = u.bytes;
+  const std::map<std::pair<std::string, std::string>, int64_t> want = {
+      {{"acme", "k1"}, 1500 + point_bytes}, {{"acme", "-"}, 70 + one_point}, {{"other", "k9"}, 0}};
+  EXPECT_EQ(got, want);
+  ASSERT_OK(store->DeleteSessionSync("u1"));
+  usage = store->LoadStorageUsage();
+  ASSERT_TRUE(usage.ok());
+  for (const auto& u : *usage) {
+    if (u.tenant_id == "acme" && u.owner_key_id == "k1") {
+      EXPECT_EQ(u.bytes, 500);
+    }
+  }
+}
+
 TEST_P(StoreTest, DuplicateSequenceIsRefusedAndChangesNothing) {
   std::unique_ptr<Store> store = OpenStore();
   ASSERT_NE(store, nullptr);
