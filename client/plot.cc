@@ -40,6 +40,9 @@ constexpr Rgb kSubtleInk{0.38, 0.38, 0.38};
 constexpr Rgb kRoomFill{0.945, 0.945, 0.93};
 constexpr Rgb kRoomEdge{0.62, 0.62, 0.62};
 constexpr Rgb kCorridor{0.93, 0.91, 0.86};
+constexpr Rgb kPlanFloor{1.0, 1.0, 1.0};        // a floor plan's walkable outline
+constexpr Rgb kPlanObstacle{0.86, 0.86, 0.84};  // shops, pillars, voids
+constexpr Rgb kPlanEdge{0.55, 0.55, 0.55};
 constexpr Rgb kDoor{0.42, 0.42, 0.42};
 constexpr Rgb kRoomNumber{0.52, 0.52, 0.52};
 constexpr Rgb kDoorStart{0.0, 0.5, 0.25};
@@ -128,6 +131,9 @@ struct DoorShape {
   bool label = false;  // not a room door: entrances and the like
 };
 struct Scene {
+  // The drawn level's floor plans: walkable outlines, then obstacles on top.
+  std::vector<std::vector<Pt>> plan_outlines;
+  std::vector<std::vector<Pt>> plan_obstacles;
   std::vector<RoomShape> rooms;
   std::vector<std::vector<Pt>> corridors;
   std::vector<DoorShape> doors;      // of the drawn level
@@ -170,6 +176,35 @@ Scene BuildScene(const core::map::Map* map, const core::map::Building* only, int
     if (only != nullptr && &b != only) continue;
     const BuildingToPlot to_plot(b, frame);
     Scene part;
+    auto ring_to_plot = [&](const std::vector<core::map::Point2>& ring) {
+      std::vector<Pt> out;
+      out.reserve(ring.size());
+      for (const auto& v : core::map::OpenRing(ring)) out.push_back(to_plot(v));
+      return out;
+    };
+    // A floor plan may be a whole mall: the view takes in its part around
+    // the walk (the walk's box grown by half its size, at least 20 m), so
+    // a short walk is not lost in it; the rest is drawn, clipped.
+    Extent plan_extent;
+    for (const auto& plan : b.floor_plans) {
+      if (plan.level != level) continue;
+      for (const auto& ring : plan.outlines) {
+        part.plan_outlines.push_back(ring_to_plot(ring));
+        for (const auto& q : part.plan_outlines.back()) plan_extent.Add(q);
+      }
+      for (const auto& ring : plan.obstacles) part.plan_obstacles.push_back(ring_to_plot(ring));
+    }
+    if (!plan_extent.empty() && !data.empty()) {
+      const double grow = std::max(20.0, 0.5 * std::max(data.e1 - data.e0, data.n1 - data.n0));
+      Extent around;
+      around.e0 = std::max(plan_extent.e0, data.e0 - grow);
+      around.e1 = std::min(plan_extent.e1, data.e1 + grow);
+      around.n0 = std::max(plan_extent.n0, data.n0 - grow);
+      around.n1 = std::min(plan_extent.n1, data.n1 + grow);
+      part.extent.Add(around);
+    } else {
+      part.extent.Add(plan_extent);
+    }
     for (const auto& r : b.rooms) {
       if (r.level != level) continue;
       RoomShape shape{{}, r.number};
@@ -207,6 +242,8 @@ Scene BuildScene(const core::map::Map* map, const core::map::Building* only, int
       if (const auto* l = core::map::IndoorMap::FindLevel(b, level)) scene.level_name = l->name;
     }
     scene.extent.Add(part.extent);
+    for (auto& r : part.plan_outlines) scene.plan_outlines.push_back(std::move(r));
+    for (auto& r : part.plan_obstacles) scene.plan_obstacles.push_back(std::move(r));
     for (auto& r : part.rooms) scene.rooms.push_back(std::move(r));
     for (auto& c : part.corridors) scene.corridors.push_back(std::move(c));
     for (auto& d : part.doors) scene.doors.push_back(std::move(d));
@@ -630,9 +667,32 @@ void DrawPlan(Painter& p, const Layout& l, Figures& f, const PlotOptions& option
   cairo_fill_preserve(cr);
   cairo_clip(cr);
 
-  // Corridors as bands, then rooms on top, then doors.
+  // The floor plan (walkable outlines, obstacles over them), corridors as
+  // bands, then rooms on top, then doors.
   cairo_set_line_cap(cr, CAIRO_LINE_CAP_BUTT);
   cairo_set_line_join(cr, CAIRO_LINE_JOIN_MITER);
+  auto ring_path = [&](const std::vector<Pt>& ring) {
+    for (size_t i = 0; i < ring.size(); ++i) {
+      if (i == 0) {
+        cairo_move_to(cr, X(ring[i]), Y(ring[i]));
+      } else {
+        cairo_line_to(cr, X(ring[i]), Y(ring[i]));
+      }
+    }
+    cairo_close_path(cr);
+  };
+  for (const auto* rings : {&scene.plan_outlines, &scene.plan_obstacles}) {
+    const bool obstacles = rings == &scene.plan_obstacles;
+    for (const auto& ring : *rings) {
+      ring_path(ring);
+      p.Colour(obstacles ? kPlanObstacle : kPlanFloor);
+      cairo_fill_preserve(cr);
+      p.Colour(kPlanEdge);
+      cairo_set_line_width(cr, (obstacles ? 0.75 : 1.25) * s);
+      cairo_stroke(cr);
+      ++(obstacles ? f.summary.plan_obstacles_drawn : f.summary.plan_outlines_drawn);
+    }
+  }
   for (const auto& c : scene.corridors) {
     for (size_t i = 0; i < c.size(); ++i) {
       if (i == 0) {

@@ -11,15 +11,14 @@
 //   - a legend;
 //   - the plan, north up, equal scale in both axes, in a local ENU frame (the
 //     chosen building's origin when a map is given, else the first positioned
-//     track point): the rooms of one level (numbered where the number fits),
-//     corridors as bands, doors as dots (doors that are not room doors, such
-//     as entrances, labelled where there is room); the truth as a thin grey
-//     line; the track coloured by mode (indoor, outdoor, unknown), faded and
-//     dashed where the track is on another level; the track's starts (a door
-//     start, labelled with the door, when the start lies on a door of the map,
-//     else "start"), its end, and every switch between indoor and outdoor,
-//     each marked with a symbol and labelled; a scale bar in metres and a
-//     north arrow in the emptiest corner;
+//     track point): the level's floor plan (walkable outlines in white,
+//     obstacles such as shops and pillars grey over them), the rooms of one level (numbered where
+//     the number fits), corridors as bands, doors as dots (doors that are not room doors, such as
+//     entrances, labelled where there is room); the truth as a thin grey line; the track coloured
+//     by mode (indoor, outdoor, unknown), faded and dashed where the track is on another level; the
+//     track's starts (a door start, labelled with the door, when the start lies on a door of the
+//     map, else "start"), its end, and every switch between indoor and outdoor, each marked with a
+//     symbol and labelled; a scale bar in metres and a north arrow in the emptiest corner;
 //   - the error strip: position error against the truth (m) over the time
 //     since the track's first point (s), the background shaded by the true
 //     mode and a band on top with the estimated mode; without truth, only the
@@ -119,6 +118,9 @@ struct PlotSummary {
   std::vector<PlotMark> starts;          // door starts and other starts
   std::vector<PlotMark> mode_switches;   // label: the new mode
   int rooms_drawn = 0;
+  // Rings of the level's floor plans (Building::floor_plans) drawn.
+  int plan_outlines_drawn = 0;
+  int plan_obstacles_drawn = 0;
 };
 
 // Draws the picture into options.out. Errors: INVALID_ARGUMENT for bad

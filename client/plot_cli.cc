@@ -6,6 +6,7 @@
 
 #include "client/client.h"
 #include "client/eval_cli.h"
+#include "client/logs/ilc_log.h"
 #include "client/simulate.h"
 #include "core/numeric.h"
 
@@ -43,14 +44,33 @@ CLI::App* AddPlotCommand(CLI::App& app, PlotCommandOptions* o) {
           "-o,--out", [o](const std::string& v) { o->plot.out = v; },
           "the picture to write: FILE.svg or FILE.png")
       ->required();
-  plot->add_option_function<std::string>(
-          "--truth", [o](const std::string& v) { o->truth = v; },
-          "ground truth: simulator truth CSV (simulate --record), reference CSV or IPIN log")
-      ->check(CLI::ExistingFile);
-  plot->add_option_function<std::string>(
-          "--map", [o](const std::string& v) { o->map = v; },
-          "indoor map GeoJSON to draw under the track (e.g. maps/demo_campus.geojson)")
-      ->check(CLI::ExistingFile);
+  auto* truth =
+      plot->add_option_function<std::string>(
+              "--truth", [o](const std::string& v) { o->truth = v; },
+              "ground truth: simulator truth CSV (simulate --record), reference CSV or IPIN log")
+          ->check(CLI::ExistingFile);
+  auto* ilc = plot->add_option_function<std::string>(
+                      "--ilc", [o](const std::string& v) { o->ilc = v; },
+                      "ground truth: the waypoints of an ILC 2020 path file (needs --floor-plan "
+                      "and --floor-info)")
+                  ->check(CLI::ExistingFile);
+  auto* floor_info = plot->add_option_function<std::string>(
+                             "--floor-info", [o](const std::string& v) { o->floor_info = v; },
+                             "ILC floor_info.json: places --ilc's waypoints on the earth")
+                         ->check(CLI::ExistingFile);
+  auto* map = plot->add_option_function<std::string>(
+                      "--map", [o](const std::string& v) { o->map = v; },
+                      "indoor map GeoJSON to draw under the track (e.g. maps/demo_campus.geojson)")
+                  ->check(CLI::ExistingFile);
+  auto* floor_plan = plot->add_option_function<std::string>(
+                             "--floor-plan", [o](const std::string& v) { o->floor_plan = v; },
+                             "a plain GeoJSON floor plan to draw under the track (e.g. an ILC "
+                             "geojson_map.json), as maps import --format floor-plan reads it")
+                         ->check(CLI::ExistingFile);
+  truth->excludes(ilc);
+  map->excludes(floor_plan);
+  ilc->needs(floor_info)->needs(floor_plan);
+  floor_info->needs(ilc);
   plot->add_option("--building", o->building, "draw only this building of the map");
   plot->add_option_function<int>(
       "--floor", [o](const int& v) { o->floor = v; },
@@ -111,22 +131,38 @@ int RunPlot(const PlotCommandOptions& options, const MapLoader& load_map) {
     if (!truth.ok()) return fail(1, truth.status().message());
     input.truth = std::move(*truth);
   }
+  if (!options.ilc.empty()) {
+    if (options.floor_plan.empty() || options.floor_info.empty()) {
+      return fail(2, "--ilc needs --floor-plan and --floor-info");
+    }
+    auto georef = logs::ReadIlcGeoref(options.floor_plan, options.floor_info);
+    if (!georef.ok()) return fail(1, georef.status().message());
+    auto truth = ReadIlcTruth(options.ilc, *georef);
+    if (!truth.ok()) return fail(1, truth.status().message());
+    input.truth = std::move(*truth);
+  }
   std::shared_ptr<const core::map::IndoorMap> map;
-  if (!options.map.empty()) {
-    auto loaded = load_map(options.map.string());
+  if (!options.map.empty() && !options.floor_plan.empty()) {
+    return fail(2, "give --map or --floor-plan, not both");
+  }
+  if (!options.map.empty() || !options.floor_plan.empty()) {
+    const bool plan = !options.floor_plan.empty();
+    auto loaded = load_map((plan ? options.floor_plan : options.map).string(), plan);
     if (!loaded.ok()) return fail(1, loaded.status().message());
     map = *loaded;
     input.map = &map->map();
   } else if (plot.building_id) {
-    return fail(2, "--building needs --map");
+    return fail(2, "--building needs --map or --floor-plan");
   }
 
   auto summary = RenderPlot(input, plot);
   if (!summary.ok()) return fail(1, summary.status().message());
   const auto& s = *summary;
-  std::printf("seamnav plot: %s (%d x %d px): level %d, %.0f m in %.0f s, %d rooms drawn\n",
-              plot.out.c_str(), s.width_px, s.height_px, s.floor, s.distance_m, s.duration_s,
-              s.rooms_drawn);
+  std::printf(
+      "seamnav plot: %s (%d x %d px): level %d, %.0f m in %.0f s, %d rooms drawn, floor plan: %d "
+      "outlines, %d obstacles\n",
+      plot.out.c_str(), s.width_px, s.height_px, s.floor, s.distance_m, s.duration_s, s.rooms_drawn,
+      s.plan_outlines_drawn, s.plan_obstacles_drawn);
   // Times as in the picture: seconds after the first track row.
   auto list = [&](const std::vector<PlotMark>& marks) {
     std::string out;

@@ -488,7 +488,8 @@ int main(int argc, char** argv) {
   if (keys_list->parsed()) return c::KeysList(server);
   if (keys_revoke->parsed()) return c::KeysRevoke(server, key_id);
   if (plot->parsed())
-    return c::RunPlot(plot_options, [](const std::string& p) { return LoadMap(p); });
+    return c::RunPlot(plot_options,
+                      [](const std::string& p, bool floor_plan) { return LoadMap(p, floor_plan); });
   if (failover->parsed()) {
     auto report = c::RunFailover(fail);
     if (!report.ok()) {

@@ -230,6 +230,40 @@ TEST_F(PlotTest, OtherLevelAndNoMap) {
   EXPECT_TRUE(fs::file_size(o.out) > 1000);
 }
 
+// A level's floor plan is drawn under the rooms: its outline white, its
+// obstacles grey; another level's plan is not.
+TEST_F(PlotTest, TheLevelsFloorPlanIsDrawn) {
+  core::map::Map map = SmallMap();
+  core::map::FloorPlan plan;
+  plan.level = 0;
+  plan.outlines = {{{-5, -5}, {60, -5}, {60, 40}, {-5, 40}}};
+  plan.obstacles = {{{35, 0}, {40, 0}, {40, 5}, {35, 5}}, {{50, 20}, {55, 20}, {55, 25}, {50, 25}}};
+  map.buildings[0].floor_plans.push_back(plan);
+  PlotInput in = Input();
+  in.map = &map;
+  PlotOptions o;
+  o.out = dir_ / "plan.svg";
+  auto s = RenderPlot(in, o);
+  ASSERT_TRUE(s.ok()) << s.status().ToString();
+  EXPECT_EQ(s->plan_outlines_drawn, 1);
+  EXPECT_EQ(s->plan_obstacles_drawn, 2);
+  const std::string svg = Slurp(o.out);
+  EXPECT_NE(svg.find("fill:rgb(86%,86%,84%)"), std::string::npos);  // the obstacles
+  // Without the plan nothing of it.
+  PlotInput bare = Input();
+  PlotOptions ob;
+  ob.out = dir_ / "noplan.svg";
+  auto without = RenderPlot(bare, ob);
+  ASSERT_TRUE(without.ok());
+  EXPECT_EQ(without->plan_outlines_drawn, 0);
+  o.floor = 1;
+  o.out = dir_ / "plan_upper.svg";
+  s = RenderPlot(in, o);
+  ASSERT_TRUE(s.ok());
+  EXPECT_EQ(s->plan_outlines_drawn, 0);
+  EXPECT_EQ(s->plan_obstacles_drawn, 0);
+}
+
 TEST_F(PlotTest, ErrorsNameTheProblem) {
   PlotOptions o;
   o.out = dir_ / "walk.pdf";
@@ -328,7 +362,8 @@ TEST_F(PlotTest, CommandDrawsFromFiles) {
 
   o.map = dir_ / "map.geojson";
   const MapLoader unavailable =
-      [](const std::string& path) -> core::StatusOr<std::shared_ptr<const core::map::IndoorMap>> {
+      [](const std::string& path,
+         bool) -> core::StatusOr<std::shared_ptr<const core::map::IndoorMap>> {
     return core::FailedPrecondition("--map " + path + ": no GeoJSON map reader");
   };
   EXPECT_EQ(RunPlot(o, unavailable), 1);
