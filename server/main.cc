@@ -12,8 +12,10 @@
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <limits>
 #include <string>
+#include <string_view>
 
 #include <semaphore.h>
 
@@ -25,6 +27,35 @@ namespace {
 sem_t g_stop;
 
 void OnSignal(int) { sem_post(&g_stop); }  // async-signal-safe
+
+// How to call the command-line tool in the start-up hints: "seamnav" when
+// the one beside this server is the one on PATH (an installed copy, the
+// container image), else its path from the build tree (build/client/seamnav
+// beside build/server/seamnav-server), relative to the working directory
+// when inside it.
+std::string CliCommand() {
+  std::error_code ec;
+  const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (ec) return "seamnav";
+  const std::filesystem::path dir = self.parent_path();
+  for (const auto& candidate : {dir / "seamnav", dir.parent_path() / "client" / "seamnav"}) {
+    if (!std::filesystem::is_regular_file(candidate, ec)) continue;
+    if (const char* path = std::getenv("PATH"); path != nullptr) {
+      std::string_view rest(path);
+      while (!rest.empty()) {
+        const size_t colon = rest.find(':');
+        const std::filesystem::path entry(std::string(rest.substr(0, colon)));
+        if (std::filesystem::equivalent(entry / "seamnav", candidate, ec)) return "seamnav";
+        rest = colon == std::string_view::npos ? std::string_view() : rest.substr(colon + 1);
+      }
+    }
+    const auto cwd = std::filesystem::current_path(ec);
+    const auto relative = candidate.lexically_relative(cwd);
+    if (!ec && !relative.empty() && *relative.begin() != "..") return relative.string();
+    return candidate.string();
+  }
+  return "seamnav";
+}
 
 }  // namespace
 
@@ -196,19 +227,21 @@ int main(int argc, char** argv) {
   } else {
     key_hint = "  API keys: required (export SEAMNAV_API_KEY=<an admin key>)\n";
   }
+  const std::string cli = CliCommand();
   std::printf(
       "seamnav-server listening on %s (port %d); database %s; gRPC health: SERVING; door OCR: "
       "%s; metrics: %s\n"
       "%s"
-      "  try: build/client/seamnav maps list --server %s\n"
-      "       build/client/seamnav maps find-door --server %s --text \"Room 112\"\n"
-      "       build/client/seamnav replay --server %s --input LOG.txt --out track.csv\n"
-      "       build/client/seamnav tracks list --server %s\n"
+      "  try: %s maps list --server %s\n"
+      "       %s maps find-door --server %s --text \"Room 112\"\n"
+      "       %s replay --server %s --input LOG.txt --out track.csv\n"
+      "       %s tracks list --server %s\n"
       "  stop with Ctrl-C (SIGTERM drains)\n",
       options.listen_address.c_str(), (*server)->port(),
       seamnav::storage::DescribeStorePath(options.db_path).c_str(),
-      (*server)->ocr_available() ? "on" : "off", metrics.c_str(), key_hint.c_str(), address.c_str(),
-      address.c_str(), address.c_str(), address.c_str());
+      (*server)->ocr_available() ? "on" : "off", metrics.c_str(), key_hint.c_str(), cli.c_str(),
+      address.c_str(), cli.c_str(), address.c_str(), cli.c_str(), address.c_str(), cli.c_str(),
+      address.c_str());
   std::fflush(stdout);
   while (sem_wait(&g_stop) != 0 && errno == EINTR) {
   }
