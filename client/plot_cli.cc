@@ -60,8 +60,9 @@ CLI::App* AddPlotCommand(CLI::App& app, PlotCommandOptions* o) {
                          ->check(CLI::ExistingFile);
   auto* map = plot->add_option_function<std::string>(
                       "--map", [o](const std::string& v) { o->map = v; },
-                      "indoor map GeoJSON to draw under the track (e.g. maps/demo_campus.geojson)")
-                  ->check(CLI::ExistingFile);
+                      "indoor map GeoJSON to draw under the track (e.g. maps/demo_campus.geojson), "
+                      "or an IMDF venue's folder")
+                  ->check(CLI::ExistingPath);
   auto* floor_plan = plot->add_option_function<std::string>(
                              "--floor-plan", [o](const std::string& v) { o->floor_plan = v; },
                              "a plain GeoJSON floor plan to draw under the track (e.g. an ILC "

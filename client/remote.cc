@@ -1,7 +1,9 @@
 #include "client/remote.h"
 
+#include <algorithm>
 #include <cinttypes>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -164,18 +166,53 @@ int TracksExport(const std::string& server, const std::string& session_id,
   return 0;
 }
 
-int MapsImport(const std::string& server, const MapImport& import) {
-  std::ifstream in(import.file, std::ios::binary);
-  if (!in) {
-    std::fprintf(stderr, "seamnav maps import: cannot read %s\n", import.file.c_str());
-    return 1;
+core::StatusOr<std::vector<MapFileContent>> ReadImdfFolder(const std::string& folder) {
+  std::error_code ec;
+  if (!std::filesystem::is_directory(folder, ec)) {
+    return core::InvalidArgument(folder + " is not a folder (unpack an IMDF archive first)");
   }
-  std::stringstream text;
-  text << in.rdbuf();
+  std::vector<MapFileContent> files;
+  for (const auto& entry : std::filesystem::directory_iterator(folder, ec)) {
+    if (!entry.is_regular_file() || entry.path().extension() != ".geojson") continue;
+    std::ifstream in(entry.path(), std::ios::binary);
+    if (!in) return core::NotFound("cannot read " + entry.path().string());
+    std::stringstream text;
+    text << in.rdbuf();
+    files.push_back({entry.path().filename().string(), text.str()});
+  }
+  if (ec) return core::NotFound("cannot list " + folder + ": " + ec.message());
+  std::sort(files.begin(), files.end(),
+            [](const auto& a, const auto& b) { return a.name < b.name; });
+  if (files.empty()) return core::InvalidArgument(folder + " holds no .geojson files");
+  return files;
+}
+
+int MapsImport(const std::string& server, const MapImport& import) {
+  v1::ImportMapRequest request;
+  if (import.imdf) {
+    auto files = ReadImdfFolder(import.file);
+    if (!files.ok()) {
+      std::fprintf(stderr, "seamnav maps import: %s\n", files.status().message().c_str());
+      return 1;
+    }
+    request.set_format(v1::MAP_FORMAT_IMDF);
+    for (auto& f : *files) {
+      auto* out = request.add_files();
+      out->set_name(std::move(f.name));
+      out->set_content(std::move(f.content));
+    }
+  } else {
+    std::ifstream in(import.file, std::ios::binary);
+    if (!in) {
+      std::fprintf(stderr, "seamnav maps import: cannot read %s\n", import.file.c_str());
+      return 1;
+    }
+    std::stringstream text;
+    text << in.rdbuf();
+    request.set_geojson(text.str());
+  }
   auto stub = v1::Maps::NewStub(Connect(server));
   grpc::ClientContext context;
-  v1::ImportMapRequest request;
-  request.set_geojson(text.str());
   if (import.floor_plan) {
     request.set_format(v1::MAP_FORMAT_FLOOR_PLAN_GEOJSON);
     request.set_building_id(import.building_id);

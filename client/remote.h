@@ -6,8 +6,10 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "client/replay.h"
+#include "core/status.h"
 
 namespace seamnav::client {
 
@@ -34,15 +36,24 @@ int TracksExport(const std::string& server, const std::string& session_id,
 int TracksDelete(const std::string& server, const std::string& session_id);
 // What `seamnav maps import` sends: a seamnav.map/1 document, or a plain
 // GeoJSON floor plan of one level of a building.
+// One file of a multi-file map (IMDF): its name in the folder and bytes.
+struct MapFileContent {
+  std::string name;
+  std::string content;
+};
+
 struct MapImport {
-  std::string file;
+  std::string file;  // a GeoJSON file; with imdf a folder of IMDF files
   bool floor_plan = false;
+  bool imdf = false;
   std::string building_id;
   int level = 0;
   std::string building_name;
   std::string level_name;
 };
 int MapsImport(const std::string& server, const MapImport& import);
+// The .geojson files of an IMDF folder (an unpacked IMDF archive), by name.
+core::StatusOr<std::vector<MapFileContent>> ReadImdfFolder(const std::string& folder);
 int MapsList(const std::string& server);
 int MapsFindDoor(const std::string& server, const std::string& text,
                  std::optional<std::string> building_id, std::optional<int> floor);

@@ -18,6 +18,7 @@
 //                                                            SEAMNAV_API_KEY)
 //   seamnav experiment paper-tables [--seeds N] [--seed S]
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -34,6 +35,7 @@
 #include "client/sim/route.h"
 #include "client/simulate.h"
 #include "mapformats/floor_plan_geojson.h"
+#include "mapformats/imdf.h"
 #include "mapformats/map_geojson.h"
 
 namespace {
@@ -43,11 +45,24 @@ namespace {
 // of building `building_id`.
 seamnav::core::StatusOr<std::shared_ptr<const seamnav::core::map::IndoorMap>> LoadMap(
     const std::string& path, bool floor_plan = false, const std::string& building_id = "") {
+  seamnav::core::StatusOr<seamnav::core::map::Map> map = seamnav::core::Status::Ok();
+  std::error_code ec;
+  if (!floor_plan && std::filesystem::is_directory(path, ec)) {
+    // A folder is an IMDF venue.
+    auto files = seamnav::client::ReadImdfFolder(path);
+    if (!files.ok()) return files.status();
+    std::vector<seamnav::formats::ImdfFile> imdf;
+    for (auto& f : *files) imdf.push_back({std::move(f.name), std::move(f.content)});
+    auto venue = seamnav::formats::ParseImdf(imdf);
+    if (!venue.ok()) return venue.status();
+    auto indoor = seamnav::core::map::IndoorMap::Create(std::move(venue->map));
+    if (!indoor.ok()) return indoor.status();
+    return std::make_shared<const seamnav::core::map::IndoorMap>(std::move(*indoor));
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) return seamnav::core::NotFound("cannot read " + path);
   std::stringstream text;
   text << in.rdbuf();
-  seamnav::core::StatusOr<seamnav::core::map::Map> map = seamnav::core::Status::Ok();
   if (floor_plan) {
     seamnav::formats::FloorPlanImport import;
     import.building_id = building_id.empty() ? "floor-plan" : building_id;
@@ -185,7 +200,8 @@ int main(int argc, char** argv) {
   std::string replay_map, replay_building;
   replay->add_option("--map", replay_map,
                      "indoor map GeoJSON for door observations (--offline; e.g. "
-                     "maps/demo_campus.geojson); with --format ilc the floor's plan (with "
+                     "maps/demo_campus.geojson, or an IMDF venue's folder); with --format ilc the "
+                     "floor's plan (with "
                      "--server only to place the waypoints: the server matches the walk to the "
                      "plan it imported)");
   replay->add_option("--building", replay_building, "building id hint for door lookup");
@@ -318,19 +334,20 @@ int main(int argc, char** argv) {
   maps->require_subcommand(1);
   auto* maps_import = maps->add_subcommand(
       "import",
-      "import a map: a seamnav.map/1 document (docs/map-schema.md), or a level's plain GeoJSON "
-      "floor plan (--format floor-plan, e.g. an ILC 2020 geojson_map.json) for map matching");
+      "import a map: a seamnav.map/1 document (docs/map-schema.md), a level's plain GeoJSON "
+      "floor plan (--format floor-plan, e.g. an ILC 2020 geojson_map.json) for map matching, or "
+      "an IMDF venue (--format imdf, its folder)");
   seamnav::client::MapImport map_import;
   std::string map_format = "seamnav";
   add_server(maps_import);
-  maps_import->add_option("--file", map_import.file, "the GeoJSON file")
+  maps_import->add_option("--file", map_import.file, "the GeoJSON file (imdf: the folder)")
       ->required()
-      ->check(CLI::ExistingFile);
+      ->check(CLI::ExistingPath);
   maps_import
       ->add_option("--format", map_format,
-                   "seamnav (seamnav.map/1) or floor-plan (a floor outline and obstacle "
-                   "polygons; needs --building and --level)")
-      ->check(CLI::IsMember({"seamnav", "floor-plan"}))
+                   "seamnav (seamnav.map/1), floor-plan (a floor outline and obstacle "
+                   "polygons; needs --building and --level) or imdf (a folder of IMDF files)")
+      ->check(CLI::IsMember({"seamnav", "floor-plan", "imdf"}))
       ->capture_default_str();
   maps_import->add_option("--building", map_import.building_id,
                           "floor-plan: the building id (an existing building gets the level's "
@@ -462,6 +479,7 @@ int main(int argc, char** argv) {
   if (tracks_delete->parsed()) return c::TracksDelete(server, session);
   if (maps_import->parsed()) {
     map_import.floor_plan = map_format == "floor-plan";
+    map_import.imdf = map_format == "imdf";
     if (map_import.floor_plan && map_import.building_id.empty()) {
       std::fprintf(stderr, "seamnav maps import: --format floor-plan needs --building\n");
       return 2;

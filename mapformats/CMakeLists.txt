@@ -5,7 +5,8 @@
 # Converts between text and the core's map model; no I/O, no gRPC, no proto.
 find_package(nlohmann_json 3 REQUIRED)
 
-add_library(seamnav_mapformats STATIC map_geojson.cc floor_plan_geojson.cc geojson_geometry.cc)
+add_library(seamnav_mapformats STATIC map_geojson.cc floor_plan_geojson.cc geojson_geometry.cc
+                                      imdf.cc)
 target_include_directories(seamnav_mapformats PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(seamnav_mapformats PUBLIC seamnav_core
                                          PRIVATE nlohmann_json::nlohmann_json)

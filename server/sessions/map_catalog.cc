@@ -5,6 +5,7 @@
 
 #include "core/geo/wgs84.h"
 #include "mapformats/floor_plan_geojson.h"
+#include "mapformats/imdf.h"
 #include "mapformats/map_geojson.h"
 #include "session/session_engine.h"
 
@@ -85,21 +86,46 @@ core::StatusOr<v1::ImportMapResponse> MapCatalog::Import(const v1::ImportMapRequ
       break;
     case v1::MAP_FORMAT_FLOOR_PLAN_GEOJSON:
       return ImportFloorPlan(request, by);
+    case v1::MAP_FORMAT_IMDF:
+      break;
     default:
       return core::InvalidArgument("format: unknown map format " +
                                    std::to_string(static_cast<int>(request.format())));
   }
+  const bool imdf = request.format() == v1::MAP_FORMAT_IMDF;
+  const char* kind = imdf ? "an IMDF venue" : "a seamnav.map/1 document";
   for (const auto& [field, set] : {std::pair{"building_id", !request.building_id().empty()},
                                    std::pair{"level", request.level() != 0},
                                    std::pair{"building_name", !request.building_name().empty()},
                                    std::pair{"level_name", !request.level_name().empty()}}) {
     if (set) {
       return core::InvalidArgument(std::string(field) +
-                                   ": only for MAP_FORMAT_FLOOR_PLAN_GEOJSON (a seamnav.map/1 "
-                                   "document names its own buildings and levels)");
+                                   ": only for MAP_FORMAT_FLOOR_PLAN_GEOJSON (" + kind +
+                                   " names its own buildings and levels)");
     }
   }
-  auto parsed = formats::ParseMapGeoJson(request.geojson());
+  if (imdf != (request.files_size() > 0)) {
+    return core::InvalidArgument(imdf ? "files: MAP_FORMAT_IMDF needs the venue's files"
+                                      : "files: only for MAP_FORMAT_IMDF");
+  }
+  if (imdf && !request.geojson().empty()) {
+    return core::InvalidArgument("geojson: not for MAP_FORMAT_IMDF (the files are in files)");
+  }
+  core::StatusOr<core::map::Map> parsed = core::Status::Ok();
+  std::string source;  // stored with each building: its map as imported
+  if (imdf) {
+    std::vector<formats::ImdfFile> files;
+    files.reserve(static_cast<size_t>(request.files_size()));
+    for (const auto& f : request.files()) files.push_back({f.name(), f.content()});
+    auto venue = formats::ParseImdf(files);
+    if (!venue.ok()) return venue.status();
+    parsed = std::move(venue->map);
+    // Stored as seamnav.map/1, which a restart reads back.
+    source = formats::WriteMapGeoJson(*parsed);
+  } else {
+    parsed = formats::ParseMapGeoJson(request.geojson());
+    source = request.geojson();
+  }
   if (!parsed.ok()) return parsed.status();
   std::lock_guard<std::mutex> import_lock(import_mu_);
   v1::ImportMapResponse response;
@@ -129,7 +155,7 @@ core::StatusOr<v1::ImportMapResponse> MapCatalog::Import(const v1::ImportMapRequ
                 [](const auto& x, const auto& y) { return x.level < y.level; });
     }
     Count(b, &response);
-    if (auto s = store_->SaveBuildingSync(std::move(b), request.geojson(), tenant); !s.ok()) {
+    if (auto s = store_->SaveBuildingSync(std::move(b), source, tenant); !s.ok()) {
       return s;
     }
   }

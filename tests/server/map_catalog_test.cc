@@ -14,6 +14,7 @@
 
 #include "core/geo/wgs84.h"
 #include "server/storage/store.h"
+#include "tests/util/imdf_venue.h"
 
 namespace seamnav::server {
 namespace {
@@ -255,6 +256,60 @@ TEST_F(MapCatalogTest, EachTenantSeesTheSharedBuildingsAndItsOwnAndReplacesOnlyI
   check();
   Reopen();
   check();
+}
+
+// An IMDF venue through the catalogue: its building, rooms, doors and floor
+// plans are stored (as seamnav.map/1) and come back after a restart; the
+// door is found by its number; requests that mix formats are refused.
+TEST_F(MapCatalogTest, AnImdfVenueIsStoredAndItsDoorsFoundAfterARestart) {
+  v1::ImportMapRequest r;
+  r.set_format(v1::MAP_FORMAT_IMDF);
+  for (const auto& f : testing::imdf::Venue()) {
+    auto* file = r.add_files();
+    file->set_name(f.name);
+    file->set_content(f.content);
+  }
+  auto response = catalog_->Import(r);
+  ASSERT_TRUE(response.ok()) << response.status().ToString();
+  ASSERT_EQ(response->building_ids_size(), 1);
+  EXPECT_EQ(response->building_ids(0), "b1");
+  EXPECT_EQ(response->levels(), 2);
+  EXPECT_EQ(response->rooms(), 2);
+  EXPECT_EQ(response->doors(), 1);
+  EXPECT_EQ(response->floor_plans(), 2);
+  auto check = [&] {
+    const core::map::Building* b = Find("b1");
+    ASSERT_NE(b, nullptr);
+    EXPECT_EQ(b->name, "Main hall");
+    EXPECT_EQ(b->floor_plans.size(), 2u);
+    v1::FindDoorRequest find;
+    find.set_text("Room 101");
+    v1::FindDoorResponse found;
+    ASSERT_TRUE(catalog_->FindDoor(find, &found, Principal{}).ok());
+    ASSERT_GE(found.candidates_size(), 1);
+    EXPECT_EQ(found.candidates(0).door_id(), "o1");
+    EXPECT_EQ(found.candidates(0).building_id(), "b1");
+  };
+  check();
+  Reopen();
+  check();
+
+  v1::ImportMapRequest mixed = r;
+  mixed.set_geojson(kPlan);
+  EXPECT_EQ(catalog_->Import(mixed).status().message(),
+            "geojson: not for MAP_FORMAT_IMDF (the files are in files)");
+  v1::ImportMapRequest empty;
+  empty.set_format(v1::MAP_FORMAT_IMDF);
+  EXPECT_EQ(catalog_->Import(empty).status().message(),
+            "files: MAP_FORMAT_IMDF needs the venue's files");
+  v1::ImportMapRequest stray = Seamnav(kBuilding);
+  *stray.add_files() = r.files(0);
+  EXPECT_EQ(catalog_->Import(stray).status().message(), "files: only for MAP_FORMAT_IMDF");
+  v1::ImportMapRequest named = r;
+  named.set_building_id("x");
+  EXPECT_EQ(catalog_->Import(named).status().message(),
+            "building_id: only for MAP_FORMAT_FLOOR_PLAN_GEOJSON (an IMDF venue names its own "
+            "buildings and levels)");
 }
 
 TEST_F(MapCatalogTest, BadRequestsNameTheFieldAndStoreNothing) {
