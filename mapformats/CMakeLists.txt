@@ -1,7 +1,8 @@
 # seamnav_mapformats: indoor map files, read and written by the server
 # (Maps.ImportMap) and the command line (replay --map, plot) alike. Maps as
-# GeoJSON in the project's IMDF-like schema (docs/map-schema.md) and plain
-# GeoJSON floor plans (an outline and obstacle polygons, the ILC 2020 maps).
+# GeoJSON in the project's IMDF-like schema (docs/map-schema.md), plain
+# GeoJSON floor plans (an outline and obstacle polygons, the ILC 2020 maps)
+# and IMDF venues (OGC 20-094, their files).
 # Converts between text and the core's map model; no I/O, no gRPC, no proto.
 find_package(nlohmann_json 3 REQUIRED)
 

@@ -334,6 +334,15 @@ core::StatusOr<ImdfDocument> ParseImdf(const std::vector<ImdfFile>& files) {
     return &it->second;
   };
 
+  // A unit's or fixture's polygons; nullopt (and an error) for other geometry.
+  auto polygons_of = [&](const Feature& f) -> std::optional<std::vector<PolygonRings>> {
+    auto polygons = f.geometry != nullptr
+                        ? geojson::ReadPolygons(*f.geometry, f.where + ".geometry", &errors)
+                        : std::nullopt;
+    if (!polygons) errors.Add(f.where + ": geometry is not a Polygon or MultiPolygon");
+    return polygons;
+  };
+
   // Units.
   std::map<std::string, int> room_ids;  // unit id -> rooms made of it, for unique ids
   // Per building, per room: numbered by a name (not by its category).
@@ -342,13 +351,8 @@ core::StatusOr<ImdfDocument> ParseImdf(const std::vector<ImdfFile>& files) {
     const auto* levels = levels_for(f);
     if (levels == nullptr) continue;
     const std::string category = Text(*f.props, "category");
-    auto polygons = f.geometry != nullptr
-                        ? geojson::ReadPolygons(*f.geometry, f.where + ".geometry", &errors)
-                        : std::nullopt;
-    if (!polygons) {
-      errors.Add(f.where + ": geometry is not a Polygon or MultiPolygon");
-      continue;
-    }
+    auto polygons = polygons_of(f);
+    if (!polygons) continue;
     ++out.units;
     for (const LevelRef& l : *levels) {
       if (kObstacleUnits.contains(category)) {
@@ -465,13 +469,8 @@ core::StatusOr<ImdfDocument> ParseImdf(const std::vector<ImdfFile>& files) {
   for (const Feature& f : features_of("fixture")) {
     const auto* levels = levels_for(f);
     if (levels == nullptr) continue;
-    auto polygons = f.geometry != nullptr
-                        ? geojson::ReadPolygons(*f.geometry, f.where + ".geometry", &errors)
-                        : std::nullopt;
-    if (!polygons) {
-      errors.Add(f.where + ": geometry is not a Polygon or MultiPolygon");
-      continue;
-    }
+    auto polygons = polygons_of(f);
+    if (!polygons) continue;
     ++out.fixtures;
     for (const LevelRef& l : *levels) add_rings(l, *polygons, false, f.where);
   }

@@ -61,6 +61,21 @@ std::vector<v1::TrackPoint> LocalTrack(const client::SimulatedWalk& walk,
   return points;
 }
 
+// Sends every batch of the walk and closes the stream: one answer per batch,
+// in order, none refused; the live points into *live.
+void SendWalk(client::SessionStream& stream, const client::SimulatedWalk& walk,
+              std::vector<v1::TrackPoint>* live) {
+  uint64_t expected_seq = 1;
+  stream.set_on_update([&](const v1::BatchUpdate& u) {
+    EXPECT_EQ(u.sequence(), expected_seq++);
+    EXPECT_FALSE(u.has_problem()) << u.problem().message();
+    for (const auto& p : u.points()) live->push_back(p);
+  });
+  for (const auto& b : walk.batches) ASSERT_TRUE(stream.Send(b).ok());
+  ASSERT_TRUE(stream.Close().ok());
+  EXPECT_EQ(expected_seq, walk.batches.size() + 1);
+}
+
 std::vector<v1::TrackPoint> StoredTrack(const std::string& address, const std::string& session) {
   v1::GetTrackRequest request;
   request.set_session_id(session);
@@ -89,14 +104,7 @@ TEST_F(Service, LiveUpdatesAndStoredTrackEqualTheLocalEngine) {
   auto stream = client::SessionStream::Open(channel_, open);
   ASSERT_TRUE(stream.ok()) << stream.status().ToString();
   std::vector<v1::TrackPoint> live;
-  uint64_t expected_seq = 1;
-  (*stream)->set_on_update([&](const v1::BatchUpdate& u) {
-    EXPECT_EQ(u.sequence(), expected_seq++);
-    EXPECT_FALSE(u.has_problem()) << u.problem().message();
-    for (const auto& p : u.points()) live.push_back(p);
-  });
-  for (const auto& b : walk.batches) ASSERT_TRUE((*stream)->Send(b).ok());
-  ASSERT_TRUE((*stream)->Close().ok());
+  ASSERT_NO_FATAL_FAILURE(SendWalk(**stream, walk, &live));
   const auto local = LocalTrack(walk, open);
   ASSERT_GT(local.size(), 300u);
   ExpectSameTrack(live, local);
@@ -652,16 +660,8 @@ TEST(ServiceLimits, AClientOverTheBatchRateQuotaWaitsAndLosesNothing) {
   auto stream = client::SessionStream::Open(client::Connect(server.address()), open);
   ASSERT_TRUE(stream.ok()) << stream.status().ToString();
   std::vector<v1::TrackPoint> live;
-  uint64_t expected_seq = 1;
-  (*stream)->set_on_update([&](const v1::BatchUpdate& u) {
-    EXPECT_EQ(u.sequence(), expected_seq++);
-    EXPECT_FALSE(u.has_problem()) << u.problem().message();
-    for (const auto& p : u.points()) live.push_back(p);
-  });
-  for (const auto& b : walk.batches) ASSERT_TRUE((*stream)->Send(b).ok());
-  ASSERT_TRUE((*stream)->Close().ok());
+  ASSERT_NO_FATAL_FAILURE(SendWalk(**stream, walk, &live));
   EXPECT_GE((*stream)->rate_limited(), 1);
-  EXPECT_EQ(expected_seq, kBatches + 1);
   const auto local = LocalTrack(walk, open);
   ExpectSameTrack(live, local);
   ExpectSameTrack(StoredTrack(server.address(), (*stream)->session_id()), local);
