@@ -61,7 +61,7 @@ CLI::App* AddPlotCommand(CLI::App& app, PlotCommandOptions* o) {
   auto* map = plot->add_option_function<std::string>(
                       "--map", [o](const std::string& v) { o->map = v; },
                       "indoor map GeoJSON to draw under the track (e.g. maps/demo_campus.geojson), "
-                      "or an IMDF venue's folder")
+                      "or an IMDF venue's folder or .zip")
                   ->check(CLI::ExistingPath);
   auto* floor_plan = plot->add_option_function<std::string>(
                              "--floor-plan", [o](const std::string& v) { o->floor_plan = v; },

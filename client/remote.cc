@@ -189,7 +189,19 @@ core::StatusOr<std::vector<MapFileContent>> ReadImdfFolder(const std::string& fo
 
 int MapsImport(const std::string& server, const MapImport& import) {
   v1::ImportMapRequest request;
-  if (import.imdf) {
+  std::error_code ec;
+  if (import.imdf && !std::filesystem::is_directory(import.file, ec)) {
+    // An IMDF archive: sent as it is, unpacked by the server.
+    std::ifstream in(import.file, std::ios::binary);
+    if (!in) {
+      std::fprintf(stderr, "seamnav maps import: cannot read %s\n", import.file.c_str());
+      return 1;
+    }
+    std::stringstream bytes;
+    bytes << in.rdbuf();
+    request.set_format(v1::MAP_FORMAT_IMDF);
+    request.set_archive(bytes.str());
+  } else if (import.imdf) {
     auto files = ReadImdfFolder(import.file);
     if (!files.ok()) {
       std::fprintf(stderr, "seamnav maps import: %s\n", files.status().message().c_str());

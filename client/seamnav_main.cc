@@ -22,6 +22,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <string_view>
 
 #include <CLI/CLI.hpp>
 
@@ -37,6 +38,7 @@
 #include "mapformats/floor_plan_geojson.h"
 #include "mapformats/imdf.h"
 #include "mapformats/map_geojson.h"
+#include "mapformats/zip_archive.h"
 
 namespace {
 
@@ -63,7 +65,16 @@ seamnav::core::StatusOr<std::shared_ptr<const seamnav::core::map::IndoorMap>> Lo
   if (!in) return seamnav::core::NotFound("cannot read " + path);
   std::stringstream text;
   text << in.rdbuf();
-  if (floor_plan) {
+  if (!floor_plan && seamnav::formats::LooksLikeZip(text.str())) {
+    // A ZIP is an IMDF archive.
+    auto entries = seamnav::formats::ReadZip(text.str());
+    if (!entries.ok()) return entries.status();
+    std::vector<seamnav::formats::ImdfFile> imdf;
+    for (auto& e : *entries) imdf.push_back({std::move(e.name), std::move(e.content)});
+    auto venue = seamnav::formats::ParseImdf(imdf);
+    if (!venue.ok()) return venue.status();
+    map = std::move(venue->map);
+  } else if (floor_plan) {
     seamnav::formats::FloorPlanImport import;
     import.building_id = building_id.empty() ? "floor-plan" : building_id;
     auto plan = seamnav::formats::ParseFloorPlanGeoJson(text.str(), import);
@@ -198,12 +209,13 @@ int main(int argc, char** argv) {
                  "a point inside the building")
       ->excludes(start_opt);
   std::string replay_map, replay_building;
-  replay->add_option("--map", replay_map,
-                     "indoor map GeoJSON for door observations (--offline; e.g. "
-                     "maps/demo_campus.geojson, or an IMDF venue's folder); with --format ilc the "
-                     "floor's plan (with "
-                     "--server only to place the waypoints: the server matches the walk to the "
-                     "plan it imported)");
+  replay->add_option(
+      "--map", replay_map,
+      "indoor map GeoJSON for door observations (--offline; e.g. "
+      "maps/demo_campus.geojson, or an IMDF venue's folder or .zip); with --format ilc the "
+      "floor's plan (with "
+      "--server only to place the waypoints: the server matches the walk to the "
+      "plan it imported)");
   replay->add_option("--building", replay_building, "building id hint for door lookup");
   std::string replay_floor_info;
   bool no_map_matching = false;
@@ -336,17 +348,17 @@ int main(int argc, char** argv) {
       "import",
       "import a map: a seamnav.map/1 document (docs/map-schema.md), a level's plain GeoJSON "
       "floor plan (--format floor-plan, e.g. an ILC 2020 geojson_map.json) for map matching, or "
-      "an IMDF venue (--format imdf, its folder)");
+      "an IMDF venue (--format imdf, its folder or .zip archive)");
   seamnav::client::MapImport map_import;
   std::string map_format = "seamnav";
   add_server(maps_import);
-  maps_import->add_option("--file", map_import.file, "the GeoJSON file (imdf: the folder)")
+  maps_import->add_option("--file", map_import.file, "the GeoJSON file (imdf: the folder or .zip)")
       ->required()
       ->check(CLI::ExistingPath);
   maps_import
       ->add_option("--format", map_format,
                    "seamnav (seamnav.map/1), floor-plan (a floor outline and obstacle "
-                   "polygons; needs --building and --level) or imdf (a folder of IMDF files)")
+                   "polygons; needs --building and --level) or imdf (an IMDF folder or .zip)")
       ->check(CLI::IsMember({"seamnav", "floor-plan", "imdf"}))
       ->capture_default_str();
   maps_import->add_option("--building", map_import.building_id,
@@ -491,6 +503,18 @@ int main(int argc, char** argv) {
                    "seamnav maps import: --building, --level, --building-name and --level-name "
                    "are for --format floor-plan\n");
       return 2;
+    }
+    if (map_import.imdf && !std::filesystem::is_directory(map_import.file)) {
+      std::ifstream in(map_import.file, std::ios::binary);
+      char head[4] = {};
+      in.read(head, sizeof head);
+      if (!seamnav::formats::LooksLikeZip(
+              std::string_view(head, static_cast<size_t>(in.gcount())))) {
+        std::fprintf(stderr,
+                     "seamnav maps import: %s is neither an IMDF folder nor a ZIP archive\n",
+                     map_import.file.c_str());
+        return 2;
+      }
     }
     return c::MapsImport(server, map_import);
   }

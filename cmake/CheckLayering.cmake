@@ -3,7 +3,7 @@
 #
 #  core/                  the standard library and Eigen only
 #  proto/wire/, session/  no gRPC (protobuf messages only), no server/client
-#  mapformats/            core and nlohmann/json only
+#  mapformats/            core, nlohmann/json and zlib only
 #  server/sessions/       no gRPC
 #  server/ and client/    never include each other
 #
@@ -42,7 +42,7 @@ function(check_dir dir rule)
         if(inc MATCHES "^\"" AND NOT inc MATCHES "^\"(core|mapformats)/")
           set(bad TRUE)
         elseif(inc MATCHES "^<" AND NOT inc MATCHES "^<[a-z_]+>$" AND NOT inc MATCHES "^<nlohmann/"
-               AND NOT inc MATCHES "^<Eigen/")
+               AND NOT inc MATCHES "^<Eigen/" AND NOT inc STREQUAL "<zlib.h>")
           set(bad TRUE)
         endif()
       elseif(rule STREQUAL "no-grpc")

@@ -1,7 +1,8 @@
 // IMDF venues (mapformats/imdf.h): ParseImdf over up to six files, the
 // input split at NUL bytes into level, unit, opening, fixture, building and
-// venue .geojson in that order. A venue that parses is a valid map whose
-// doors lie on their levels and whose plans have outlines.
+// venue .geojson in that order; an input that starts like a ZIP archive is
+// unpacked (mapformats/zip_archive.h) and its entries are the files. A venue that parses is a valid
+// map whose doors lie on their levels and whose plans have outlines.
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -11,6 +12,7 @@
 #include "core/map/indoor_map.h"
 #include "fuzz_check.h"
 #include "mapformats/imdf.h"
+#include "mapformats/zip_archive.h"
 
 namespace map = seamnav::core::map;
 
@@ -19,12 +21,30 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
                                  "fixture.geojson", "building.geojson", "venue.geojson"};
   const std::string_view text(reinterpret_cast<const char*>(data), size);
   std::vector<seamnav::formats::ImdfFile> files;
-  size_t start = 0;
-  for (const char* name : kNames) {
-    if (start > text.size()) break;
-    const size_t end = std::min(text.find('\0', start), text.size());
-    files.push_back({name, std::string(text.substr(start, end - start))});
-    start = end + 1;
+  if (seamnav::formats::LooksLikeZip(text)) {
+    seamnav::formats::ZipLimits limits;
+    limits.max_file_bytes = size_t{1} << 20;  // a fuzz input is small; so are its files
+    limits.max_total_bytes = size_t{4} << 20;
+    auto entries = seamnav::formats::ReadZip(text, limits);
+    if (!entries.ok()) {
+      FUZZ_CHECK(entries.status().code() == seamnav::core::StatusCode::kInvalidArgument);
+      return 0;
+    }
+    size_t total = 0;
+    for (auto& e : *entries) {
+      FUZZ_CHECK(e.content.size() <= limits.max_file_bytes);
+      total += e.content.size();
+      files.push_back({std::move(e.name), std::move(e.content)});
+    }
+    FUZZ_CHECK(total <= limits.max_total_bytes);
+  } else {
+    size_t start = 0;
+    for (const char* name : kNames) {
+      if (start > text.size()) break;
+      const size_t end = std::min(text.find('\0', start), text.size());
+      files.push_back({name, std::string(text.substr(start, end - start))});
+      start = end + 1;
+    }
   }
   auto parsed = seamnav::formats::ParseImdf(files);
   if (!parsed.ok()) {

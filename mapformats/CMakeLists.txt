@@ -5,10 +5,11 @@
 # and IMDF venues (OGC 20-094, their files).
 # Converts between text and the core's map model; no I/O, no gRPC, no proto.
 find_package(nlohmann_json 3 REQUIRED)
+find_package(ZLIB REQUIRED)  # IMDF archives (zip_archive.cc)
 
 add_library(seamnav_mapformats STATIC map_geojson.cc floor_plan_geojson.cc geojson_geometry.cc
-                                      imdf.cc)
+                                      imdf.cc zip_archive.cc)
 target_include_directories(seamnav_mapformats PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(seamnav_mapformats PUBLIC seamnav_core
-                                         PRIVATE nlohmann_json::nlohmann_json)
+                                         PRIVATE nlohmann_json::nlohmann_json ZLIB::ZLIB)
 seamnav_target_settings(seamnav_mapformats)

@@ -7,6 +7,7 @@
 #include "mapformats/floor_plan_geojson.h"
 #include "mapformats/imdf.h"
 #include "mapformats/map_geojson.h"
+#include "mapformats/zip_archive.h"
 #include "session/session_engine.h"
 
 namespace seamnav::server {
@@ -104,9 +105,13 @@ core::StatusOr<v1::ImportMapResponse> MapCatalog::Import(const v1::ImportMapRequ
                                    " names its own buildings and levels)");
     }
   }
-  if (imdf != (request.files_size() > 0)) {
-    return core::InvalidArgument(imdf ? "files: MAP_FORMAT_IMDF needs the venue's files"
+  const bool has_files = request.files_size() > 0 || !request.archive().empty();
+  if (imdf != has_files) {
+    return core::InvalidArgument(imdf ? "files: MAP_FORMAT_IMDF needs the venue's files or archive"
                                       : "files: only for MAP_FORMAT_IMDF");
+  }
+  if (request.files_size() > 0 && !request.archive().empty()) {
+    return core::InvalidArgument("archive: give the files or their archive, not both");
   }
   if (imdf && !request.geojson().empty()) {
     return core::InvalidArgument("geojson: not for MAP_FORMAT_IMDF (the files are in files)");
@@ -115,7 +120,11 @@ core::StatusOr<v1::ImportMapResponse> MapCatalog::Import(const v1::ImportMapRequ
   std::string source;  // stored with each building: its map as imported
   if (imdf) {
     std::vector<formats::ImdfFile> files;
-    files.reserve(static_cast<size_t>(request.files_size()));
+    if (!request.archive().empty()) {
+      auto entries = formats::ReadZip(request.archive());
+      if (!entries.ok()) return core::InvalidArgument("archive: " + entries.status().message());
+      for (auto& e : *entries) files.push_back({std::move(e.name), std::move(e.content)});
+    }
     for (const auto& f : request.files()) files.push_back({f.name(), f.content()});
     auto venue = formats::ParseImdf(files);
     if (!venue.ok()) return venue.status();

@@ -15,6 +15,7 @@
 #include "core/geo/wgs84.h"
 #include "server/storage/store.h"
 #include "tests/util/imdf_venue.h"
+#include "tests/util/zip_writer.h"
 
 namespace seamnav::server {
 namespace {
@@ -294,6 +295,23 @@ TEST_F(MapCatalogTest, AnImdfVenueIsStoredAndItsDoorsFoundAfterARestart) {
   Reopen();
   check();
 
+  // The same venue as a ZIP archive.
+  v1::ImportMapRequest zipped;
+  zipped.set_format(v1::MAP_FORMAT_IMDF);
+  std::vector<testing::ZipWriterEntry> entries;
+  for (const auto& f : testing::imdf::Venue()) entries.push_back({f.name, f.content});
+  zipped.set_archive(testing::MakeZip(entries));
+  auto from_zip = catalog_->Import(zipped);
+  ASSERT_TRUE(from_zip.ok()) << from_zip.status().ToString();
+  EXPECT_EQ(from_zip->doors(), 1);
+  check();
+  zipped.set_archive("PK\x03\x04 is not a ZIP archive at all");
+  EXPECT_EQ(catalog_->Import(zipped).status().message(),
+            "archive: zip: no end of central directory (not a ZIP archive)");
+  zipped.add_files()->set_name("level.geojson");
+  EXPECT_EQ(catalog_->Import(zipped).status().message(),
+            "archive: give the files or their archive, not both");
+
   v1::ImportMapRequest mixed = r;
   mixed.set_geojson(kPlan);
   EXPECT_EQ(catalog_->Import(mixed).status().message(),
@@ -301,7 +319,7 @@ TEST_F(MapCatalogTest, AnImdfVenueIsStoredAndItsDoorsFoundAfterARestart) {
   v1::ImportMapRequest empty;
   empty.set_format(v1::MAP_FORMAT_IMDF);
   EXPECT_EQ(catalog_->Import(empty).status().message(),
-            "files: MAP_FORMAT_IMDF needs the venue's files");
+            "files: MAP_FORMAT_IMDF needs the venue's files or archive");
   v1::ImportMapRequest stray = Seamnav(kBuilding);
   *stray.add_files() = r.files(0);
   EXPECT_EQ(catalog_->Import(stray).status().message(), "files: only for MAP_FORMAT_IMDF");

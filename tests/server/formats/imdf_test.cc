@@ -11,7 +11,9 @@
 #include "core/geo/wgs84.h"
 #include "core/map/indoor_map.h"
 #include "core/map/walkable.h"
+#include "mapformats/zip_archive.h"
 #include "tests/util/imdf_venue.h"
+#include "tests/util/zip_writer.h"
 
 namespace seamnav::formats {
 namespace {
@@ -123,6 +125,63 @@ TEST(Imdf, ErrorsNameTheFileTheFeatureAndTheProblem) {
   files = Venue();
   files.push_back(files[3]);
   EXPECT_EQ(ParseImdf(files).status().message(), "IMDF: two unit.geojson files");
+}
+
+// IMDF archives: stored and deflated entries come back exactly, folders are
+// skipped; broken, bombed or unsupported archives are refused by entry.
+TEST(ZipArchive, EntriesComeBackAndBrokenArchivesAreRefusedByEntry) {
+  using seamnav::testing::MakeZip;
+  using seamnav::testing::ZipWriterEntry;
+  const std::string big(200'000, 'x');
+  std::vector<ZipWriterEntry> good = {{"venue/", "", false},
+                                      {"venue/level.geojson", Venue()[2].content, true},
+                                      {"venue/unit.geojson", Venue()[3].content, false},
+                                      {"venue/empty.geojson", "", true},
+                                      {"venue/big.txt", big, true}};
+  auto entries = ReadZip(MakeZip(good));
+  ASSERT_TRUE(entries.ok()) << entries.status().ToString();
+  ASSERT_EQ(entries->size(), 4u);
+  EXPECT_EQ((*entries)[0].name, "venue/level.geojson");
+  EXPECT_EQ((*entries)[0].content, Venue()[2].content);
+  EXPECT_EQ((*entries)[1].content, Venue()[3].content);
+  EXPECT_EQ((*entries)[2].content, "");
+  EXPECT_EQ((*entries)[3].content, big);
+  EXPECT_TRUE(LooksLikeZip(MakeZip(good)));
+  EXPECT_FALSE(LooksLikeZip("{\"type\": \"FeatureCollection\"}"));
+
+  auto refused = [](std::vector<ZipWriterEntry> e, const ZipLimits& limits = {}) {
+    return ReadZip(MakeZip(e), limits).status().message();
+  };
+  EXPECT_EQ(refused({{"a.geojson", "abc", true, /*bad_crc=*/true}}),
+            "zip: entry 0 (a.geojson): CRC-32 mismatch");
+  // Declared 1,000 bytes but inflating to 200,000: stopped at the declared size.
+  EXPECT_EQ(refused({{"bomb.geojson", big, true, false, 1000}}),
+            "zip: entry 0 (bomb.geojson): the deflated data does not inflate to 1000 bytes");
+  EXPECT_EQ(refused({{"a.geojson", "abc", false, false, 0, 12}}),
+            "zip: entry 0 (a.geojson): compression method 12 is not supported (stored or "
+            "deflated only)");
+  EXPECT_EQ(refused({{"a.geojson", "abc", false, false, 0, 0xffff, true}}),
+            "zip: entry 0 (a.geojson): encrypted entries are not supported");
+  ZipLimits small;
+  small.max_file_bytes = 100'000;
+  EXPECT_EQ(refused({{"big.txt", big}}, small),
+            "zip: entry 0 (big.txt): 200000 bytes uncompressed (limit 100000)");
+  small.max_files = 1;
+  EXPECT_EQ(refused({{"a", "1"}, {"b", "2"}}, small), "zip: 2 entries (limit 1)");
+  const std::string zip = MakeZip(good);
+  EXPECT_EQ(ReadZip(zip.substr(0, zip.size() / 2)).status().message(),
+            "zip: no end of central directory (not a ZIP archive)");
+  EXPECT_EQ(ReadZip("PK").status().message(), "zip: not a ZIP archive (2 bytes)");
+  // The venue from its archive parses as from its files.
+  std::vector<ZipWriterEntry> venue;
+  for (const auto& f : Venue()) venue.push_back({f.name, f.content, true});
+  auto unpacked = ReadZip(MakeZip(venue));
+  ASSERT_TRUE(unpacked.ok());
+  std::vector<ImdfFile> files;
+  for (auto& e : *unpacked) files.push_back({e.name, e.content});
+  auto doc = ParseImdf(files);
+  ASSERT_TRUE(doc.ok()) << doc.status().ToString();
+  EXPECT_EQ(doc->map.buildings[0].doors.size(), 1u);
 }
 
 }  // namespace
