@@ -7,6 +7,7 @@
 #include "client/sim/campus.h"
 #include "client/sim/route.h"
 #include "client/sim/simulator.h"
+#include "core/geo/wgs84.h"
 
 namespace seamnav::client {
 
@@ -33,7 +34,7 @@ core::StatusOr<WalkScore> RunSimulatedWalk(const SimulatedWalkOptions& options) 
     start.lat_deg = g.lat_deg;
     start.lon_deg = g.lon_deg;
     start.floor = g.level;
-    start.heading_deg = g.heading_rad * 180.0 / 3.14159265358979323846;
+    start.heading_deg = core::geo::RadToDeg(g.heading_rad);
     start.accuracy_m = 0.5;
     nav->SetStart(start);
   };
@@ -52,7 +53,8 @@ core::StatusOr<WalkScore> RunSimulatedWalk(const SimulatedWalkOptions& options) 
             s.data);
         nav->TakeUpdates(&updates);
         for (const auto& u : updates) {
-          if (walking && u.lat_deg && u.lon_deg) track.push_back({u.t_ns, *u.lat_deg, *u.lon_deg, u.floor});
+          if (walking && u.lat_deg && u.lon_deg)
+            track.push_back({u.t_ns, *u.lat_deg, *u.lon_deg, u.floor});
         }
         updates.clear();
       },
@@ -166,17 +168,19 @@ std::string FormatPaperTables(const PaperTables& t) {
                   "% dist", "mean err", "p75 err", "covered err", "paper err", "paper %");
     out += line;
     for (const auto& r : rows) {
-      std::snprintf(line, sizeof line, "  %-30s %8.2f m %7.2f%% %8.2f m %6.2f m %9.2f m %8.2f m %8.2f%%\n",
+      std::snprintf(line, sizeof line,
+                    "  %-30s %8.2f m %7.2f%% %8.2f m %6.2f m %9.2f m %8.2f m %8.2f%%\n",
                     r.label.c_str(), r.final_error_m, r.final_pct, r.mean_error_m, r.p75_error_m,
                     r.covered_mean_error_m, r.paper_error_m, r.paper_pct);
       out += line;
     }
   };
-  std::snprintf(line, sizeof line,
-                "Simulated walks, %d seeds from %llu (demo campus; distances %.0f m and %.0f m)\n\n",
-                t.seeds, static_cast<unsigned long long>(t.first_seed),
-                t.table3.empty() ? 0.0 : t.table3[0].distance_m,
-                t.table4.empty() ? 0.0 : t.table4[0].distance_m);
+  std::snprintf(
+      line, sizeof line,
+      "Simulated walks, %d seeds from %llu (demo campus; distances %.0f m and %.0f m)\n\n", t.seeds,
+      static_cast<unsigned long long>(t.first_seed),
+      t.table3.empty() ? 0.0 : t.table3[0].distance_m,
+      t.table4.empty() ? 0.0 : t.table4[0].distance_m);
   out += line;
   table("Table III: outdoor loop, positioning error by sensors used", t.table3);
   out += "\n";

@@ -12,6 +12,7 @@
 #include "client/logs/gnsslogger_log.h"
 #include "client/logs/ipin_log.h"
 #include "client/track_csv.h"
+#include "core/geo/wgs84.h"
 #include "proto/wire/batch_codec.h"
 #include "proto/wire/convert.h"
 #include "session/session_engine.h"
@@ -268,7 +269,7 @@ core::AttitudeSample AttitudeFromRotationVector(const logs::IlcRotationVector& r
   const double w = std::sqrt(std::max(0.0, 1.0 - x * x - y * y - z * z));
   const double r01 = 2 * (x * y - z * w), r11 = 1 - 2 * (x * x + z * z);
   const double r20 = 2 * (x * z - y * w), r21 = 2 * (y * z + x * w), r22 = 1 - 2 * (x * x + y * y);
-  constexpr double kDeg = 180.0 / 3.14159265358979323846;
+  constexpr double kDeg = 180.0 / core::geo::kPi;
   core::AttitudeSample a;
   a.t_ns = r.t_ns;
   a.yaw_deg = std::atan2(r01, r11) * kDeg;

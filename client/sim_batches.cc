@@ -4,6 +4,7 @@
 
 #include "client/sim/campus.h"
 #include "client/sim/route.h"
+#include "core/geo/wgs84.h"
 #include "proto/wire/batch_codec.h"
 
 namespace seamnav::client {
@@ -52,7 +53,7 @@ core::StatusOr<SimulatedWalk> SimulateWalk(const std::string& route_name, uint64
   walk.start.set_lat_deg(g0.lat_deg);
   walk.start.set_lon_deg(g0.lon_deg);
   walk.start.set_floor(g0.level);
-  walk.start.set_heading_deg(g0.heading_rad * 180.0 / M_PI);
+  walk.start.set_heading_deg(core::geo::RadToDeg(g0.heading_rad));
   walk.start.set_accuracy_m(0.5);
   return walk;
 }

@@ -1,4 +1,5 @@
 #include "client/sim/rng.h"
+#include "core/geo/wgs84.h"
 
 #include <cmath>
 
@@ -26,7 +27,7 @@ double Rng::Normal() {
   const double u1 = 1.0 - Uniform();
   const double u2 = Uniform();
   const double r = std::sqrt(-2.0 * std::log(u1));
-  const double a = 2.0 * 3.14159265358979323846 * u2;
+  const double a = 2.0 * core::geo::kPi * u2;
   spare_ = r * std::sin(a);
   have_spare_ = true;
   return r * std::cos(a);
