@@ -1,8 +1,8 @@
 # syntax=docker/dockerfile:1
 # seamnav container: docker build -t seamnav .
 #   docker run -p 50051:50051 -v seamnav-data:/var/lib/seamnav seamnav
-# Build stage: everything happens in scripts/image-build (also run by CI on a
-# plain Debian 12 machine). Runtime stage: debian:12-slim with the packages of
+# Build stage: everything happens in scripts/image-build (CI builds this image
+# with scripts/image-check). Runtime stage: debian:12-slim with the packages of
 # deploy/runtime-packages.txt, the two binaries and a non-root user.
 
 FROM debian:12 AS build

@@ -25,7 +25,8 @@ seamnav_target_settings(seamnav_experiment)
 add_library(seamnav_client STATIC client.cc remote.cc sim_batches.cc simulate.cc loadgen.cc
   failover.cc)
 target_include_directories(seamnav_client PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(seamnav_client PUBLIC seamnav_replay seamnav_sim seamnav_wire seamnav_grpc gRPC::grpc++)
+target_link_libraries(seamnav_client PUBLIC seamnav_replay seamnav_sim seamnav_wire seamnav_grpc seamnav_mapformats
+                                      gRPC::grpc++)
 seamnav_target_settings(seamnav_client)
 
 find_package(CLI11 CONFIG REQUIRED)

@@ -166,12 +166,12 @@ int TracksExport(const std::string& server, const std::string& session_id,
   return 0;
 }
 
-core::StatusOr<std::vector<MapFileContent>> ReadImdfFolder(const std::string& folder) {
+core::StatusOr<std::vector<formats::ImdfFile>> ReadImdfFolder(const std::string& folder) {
   std::error_code ec;
   if (!std::filesystem::is_directory(folder, ec)) {
     return core::InvalidArgument(folder + " is not a folder (unpack an IMDF archive first)");
   }
-  std::vector<MapFileContent> files;
+  std::vector<formats::ImdfFile> files;
   for (const auto& entry : std::filesystem::directory_iterator(folder, ec)) {
     if (!entry.is_regular_file() || entry.path().extension() != ".geojson") continue;
     std::ifstream in(entry.path(), std::ios::binary);
@@ -190,18 +190,7 @@ core::StatusOr<std::vector<MapFileContent>> ReadImdfFolder(const std::string& fo
 int MapsImport(const std::string& server, const MapImport& import) {
   v1::ImportMapRequest request;
   std::error_code ec;
-  if (import.imdf && !std::filesystem::is_directory(import.file, ec)) {
-    // An IMDF archive: sent as it is, unpacked by the server.
-    std::ifstream in(import.file, std::ios::binary);
-    if (!in) {
-      std::fprintf(stderr, "seamnav maps import: cannot read %s\n", import.file.c_str());
-      return 1;
-    }
-    std::stringstream bytes;
-    bytes << in.rdbuf();
-    request.set_format(v1::MAP_FORMAT_IMDF);
-    request.set_archive(bytes.str());
-  } else if (import.imdf) {
+  if (import.imdf && std::filesystem::is_directory(import.file, ec)) {
     auto files = ReadImdfFolder(import.file);
     if (!files.ok()) {
       std::fprintf(stderr, "seamnav maps import: %s\n", files.status().message().c_str());
@@ -221,7 +210,17 @@ int MapsImport(const std::string& server, const MapImport& import) {
     }
     std::stringstream text;
     text << in.rdbuf();
-    request.set_geojson(text.str());
+    if (!import.imdf) {
+      request.set_geojson(text.str());
+    } else if (formats::LooksLikeZip(text.view())) {
+      // An IMDF archive: sent as it is, unpacked by the server.
+      request.set_format(v1::MAP_FORMAT_IMDF);
+      request.set_archive(text.str());
+    } else {
+      std::fprintf(stderr, "seamnav maps import: %s is neither an IMDF folder nor a ZIP archive\n",
+                   import.file.c_str());
+      return 2;
+    }
   }
   auto stub = v1::Maps::NewStub(Connect(server));
   grpc::ClientContext context;

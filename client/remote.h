@@ -10,6 +10,7 @@
 
 #include "client/replay.h"
 #include "core/status.h"
+#include "mapformats/imdf.h"
 
 namespace seamnav::client {
 
@@ -36,12 +37,6 @@ int TracksExport(const std::string& server, const std::string& session_id,
 int TracksDelete(const std::string& server, const std::string& session_id);
 // What `seamnav maps import` sends: a seamnav.map/1 document, or a plain
 // GeoJSON floor plan of one level of a building.
-// One file of a multi-file map (IMDF): its name in the folder and bytes.
-struct MapFileContent {
-  std::string name;
-  std::string content;
-};
-
 struct MapImport {
   std::string file;  // a GeoJSON file; with imdf a folder of IMDF files
   bool floor_plan = false;
@@ -53,7 +48,7 @@ struct MapImport {
 };
 int MapsImport(const std::string& server, const MapImport& import);
 // The .geojson files of an IMDF folder (an unpacked IMDF archive), by name.
-core::StatusOr<std::vector<MapFileContent>> ReadImdfFolder(const std::string& folder);
+core::StatusOr<std::vector<formats::ImdfFile>> ReadImdfFolder(const std::string& folder);
 int MapsList(const std::string& server);
 int MapsFindDoor(const std::string& server, const std::string& text,
                  std::optional<std::string> building_id, std::optional<int> floor);

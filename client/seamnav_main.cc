@@ -42,46 +42,46 @@
 
 namespace {
 
-// An indoor map from a GeoJSON file: the project's schema (docs/map-schema.md),
-// or with `floor_plan` a plain GeoJSON floor plan (the ILC maps) of level 0
-// of building `building_id`.
+// A map file's text: an IMDF archive (a ZIP), or with `floor_plan` a plain
+// GeoJSON floor plan (the ILC maps) of level 0 of building `building_id`,
+// else the project's schema (docs/map-schema.md).
+seamnav::core::StatusOr<seamnav::core::map::Map> ParseMapText(std::string_view text,
+                                                              bool floor_plan,
+                                                              const std::string& building_id) {
+  if (!floor_plan && seamnav::formats::LooksLikeZip(text)) {
+    auto entries = seamnav::formats::ReadZip(text);
+    if (!entries.ok()) return entries.status();
+    auto venue = seamnav::formats::ParseImdf(*entries);
+    if (!venue.ok()) return venue.status();
+    return std::move(venue->map);
+  }
+  if (floor_plan) {
+    seamnav::formats::FloorPlanImport import;
+    import.building_id = building_id.empty() ? "floor-plan" : building_id;
+    auto plan = seamnav::formats::ParseFloorPlanGeoJson(text, import);
+    if (!plan.ok()) return plan.status();
+    return std::move(plan->map);
+  }
+  return seamnav::formats::ParseMapGeoJson(text);
+}
+
+// An indoor map from a file (ParseMapText) or an IMDF venue's folder.
 seamnav::core::StatusOr<std::shared_ptr<const seamnav::core::map::IndoorMap>> LoadMap(
     const std::string& path, bool floor_plan = false, const std::string& building_id = "") {
   seamnav::core::StatusOr<seamnav::core::map::Map> map = seamnav::core::Status::Ok();
   std::error_code ec;
   if (!floor_plan && std::filesystem::is_directory(path, ec)) {
-    // A folder is an IMDF venue.
     auto files = seamnav::client::ReadImdfFolder(path);
     if (!files.ok()) return files.status();
-    std::vector<seamnav::formats::ImdfFile> imdf;
-    for (auto& f : *files) imdf.push_back({std::move(f.name), std::move(f.content)});
-    auto venue = seamnav::formats::ParseImdf(imdf);
-    if (!venue.ok()) return venue.status();
-    auto indoor = seamnav::core::map::IndoorMap::Create(std::move(venue->map));
-    if (!indoor.ok()) return indoor.status();
-    return std::make_shared<const seamnav::core::map::IndoorMap>(std::move(*indoor));
-  }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return seamnav::core::NotFound("cannot read " + path);
-  std::stringstream text;
-  text << in.rdbuf();
-  if (!floor_plan && seamnav::formats::LooksLikeZip(text.str())) {
-    // A ZIP is an IMDF archive.
-    auto entries = seamnav::formats::ReadZip(text.str());
-    if (!entries.ok()) return entries.status();
-    std::vector<seamnav::formats::ImdfFile> imdf;
-    for (auto& e : *entries) imdf.push_back({std::move(e.name), std::move(e.content)});
-    auto venue = seamnav::formats::ParseImdf(imdf);
+    auto venue = seamnav::formats::ParseImdf(*files);
     if (!venue.ok()) return venue.status();
     map = std::move(venue->map);
-  } else if (floor_plan) {
-    seamnav::formats::FloorPlanImport import;
-    import.building_id = building_id.empty() ? "floor-plan" : building_id;
-    auto plan = seamnav::formats::ParseFloorPlanGeoJson(text.str(), import);
-    if (!plan.ok()) return plan.status();
-    map = std::move(plan->map);
   } else {
-    map = seamnav::formats::ParseMapGeoJson(text.str());
+    std::ifstream in(path, std::ios::binary);
+    if (!in) return seamnav::core::NotFound("cannot read " + path);
+    std::stringstream text;
+    text << in.rdbuf();
+    map = ParseMapText(text.view(), floor_plan, building_id);
   }
   if (!map.ok()) return map.status();
   auto indoor = seamnav::core::map::IndoorMap::Create(std::move(*map));
@@ -503,18 +503,6 @@ int main(int argc, char** argv) {
                    "seamnav maps import: --building, --level, --building-name and --level-name "
                    "are for --format floor-plan\n");
       return 2;
-    }
-    if (map_import.imdf && !std::filesystem::is_directory(map_import.file)) {
-      std::ifstream in(map_import.file, std::ios::binary);
-      char head[4] = {};
-      in.read(head, sizeof head);
-      if (!seamnav::formats::LooksLikeZip(
-              std::string_view(head, static_cast<size_t>(in.gcount())))) {
-        std::fprintf(stderr,
-                     "seamnav maps import: %s is neither an IMDF folder nor a ZIP archive\n",
-                     map_import.file.c_str());
-        return 2;
-      }
     }
     return c::MapsImport(server, map_import);
   }

@@ -31,12 +31,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       return 0;
     }
     size_t total = 0;
-    for (auto& e : *entries) {
+    for (const auto& e : *entries) {
       FUZZ_CHECK(e.content.size() <= limits.max_file_bytes);
       total += e.content.size();
-      files.push_back({std::move(e.name), std::move(e.content)});
     }
     FUZZ_CHECK(total <= limits.max_total_bytes);
+    files = std::move(*entries);
   } else {
     size_t start = 0;
     for (const char* name : kNames) {

@@ -48,13 +48,12 @@
 
 #include "core/map/indoor_map.h"
 #include "core/status.h"
+#include "mapformats/zip_archive.h"
 
 namespace seamnav::formats {
 
-struct ImdfFile {
-  std::string name;  // "level.geojson"; a directory part is ignored
-  std::string content;
-};
+// Its name is "level.geojson" and the like; a directory part is ignored.
+using ImdfFile = NamedFile;
 
 struct ImdfDocument {
   core::map::Map map;

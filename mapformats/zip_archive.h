@@ -20,10 +20,12 @@
 
 namespace seamnav::formats {
 
-struct ZipEntry {
+// One file of a multi-file map: a ZIP entry, an IMDF file (imdf.h).
+struct NamedFile {
   std::string name;  // as stored: "venue/level.geojson"
   std::string content;
 };
+using ZipEntry = NamedFile;
 
 struct ZipLimits {
   size_t max_files = 64;

@@ -123,7 +123,7 @@ core::StatusOr<v1::ImportMapResponse> MapCatalog::Import(const v1::ImportMapRequ
     if (!request.archive().empty()) {
       auto entries = formats::ReadZip(request.archive());
       if (!entries.ok()) return core::InvalidArgument("archive: " + entries.status().message());
-      for (auto& e : *entries) files.push_back({std::move(e.name), std::move(e.content)});
+      files = std::move(*entries);
     }
     for (const auto& f : request.files()) files.push_back({f.name(), f.content()});
     auto venue = formats::ParseImdf(files);

@@ -40,9 +40,6 @@ struct QuotaOptions {
   int64_t max_stored_bytes_per_key = 0;  // per device key (the sessions it opened)
   std::chrono::seconds usage_refresh{60};
 
-  bool limits_rate() const {
-    return max_batches_per_s_per_tenant > 0 || max_batches_per_s_per_key > 0;
-  }
   bool limits_storage() const {
     return max_stored_bytes_per_tenant > 0 || max_stored_bytes_per_key > 0;
   }
