@@ -18,6 +18,51 @@
 namespace seamnav::client {
 namespace {
 
+// The pixels of one value of an image floor plan as rectangles (building
+// frame): each row's runs, a run merged with the same run in the rows below.
+std::vector<std::vector<core::map::Point2>> RasterRuns(const core::map::OccupancyRaster& r,
+                                                       core::map::Occupancy value) {
+  struct Open {
+    uint32_t u0, u1, v0;
+  };
+  std::vector<std::vector<core::map::Point2>> out;
+  auto corner = [&](double u, double v) {
+    // PixelCentre(u, v) is the centre; pixel corners are half a pixel off.
+    const core::map::Point2 c0 = r.PixelCentre(0, 0), cu = r.PixelCentre(1, 0),
+                            cv = r.PixelCentre(0, 1);
+    const double du = u - 0.5, dv = v - 0.5;
+    return core::map::Point2{
+        c0.east_m + du * (cu.east_m - c0.east_m) + dv * (cv.east_m - c0.east_m),
+        c0.north_m + du * (cu.north_m - c0.north_m) + dv * (cv.north_m - c0.north_m)};
+  };
+  auto close = [&](const Open& o, uint32_t v1) {
+    out.push_back({corner(o.u0, o.v0), corner(o.u1, o.v0), corner(o.u1, v1), corner(o.u0, v1)});
+  };
+  std::vector<Open> open, next;
+  for (uint32_t v = 0; v <= r.height; ++v) {
+    next.clear();
+    size_t k = 0;  // open runs are sorted by u0
+    for (uint32_t u = 0; v < r.height && u < r.width;) {
+      if (r.At(u, v) != value) {
+        ++u;
+        continue;
+      }
+      uint32_t e = u;
+      while (e < r.width && r.At(e, v) == value) ++e;
+      while (k < open.size() && open[k].u0 < u) close(open[k++], v);
+      if (k < open.size() && open[k].u0 == u && open[k].u1 == e) {
+        next.push_back(open[k++]);
+      } else {
+        next.push_back({u, e, v});
+      }
+      u = e;
+    }
+    while (k < open.size()) close(open[k++], v);
+    open.swap(next);
+  }
+  return out;
+}
+
 using core::detect::Mode;
 
 constexpr double kNsToS = 1e-9;
@@ -134,6 +179,8 @@ struct Scene {
   // The drawn level's floor plans: walkable outlines, then obstacles on top.
   std::vector<std::vector<Pt>> plan_outlines;
   std::vector<std::vector<Pt>> plan_obstacles;
+  // Image floor plans: rectangles of pixel runs, filled without edges.
+  std::vector<std::vector<Pt>> raster_floor, raster_blocked;
   std::vector<RoomShape> rooms;
   std::vector<std::vector<Pt>> corridors;
   std::vector<DoorShape> doors;      // of the drawn level
@@ -193,6 +240,17 @@ Scene BuildScene(const core::map::Map* map, const core::map::Building* only, int
         for (const auto& q : part.plan_outlines.back()) plan_extent.Add(q);
       }
       for (const auto& ring : plan.obstacles) part.plan_obstacles.push_back(ring_to_plot(ring));
+      if (plan.raster) {
+        // An image plan: its floor as outlines, what blocks as obstacles,
+        // each as rectangles of pixel runs.
+        for (const auto& ring : RasterRuns(*plan.raster, core::map::Occupancy::kWalkable)) {
+          part.raster_floor.push_back(ring_to_plot(ring));
+          for (const auto& q : part.raster_floor.back()) plan_extent.Add(q);
+        }
+        for (const auto& ring : RasterRuns(*plan.raster, core::map::Occupancy::kBlocked)) {
+          part.raster_blocked.push_back(ring_to_plot(ring));
+        }
+      }
     }
     if (!plan_extent.empty() && !data.empty()) {
       const double grow = std::max(20.0, 0.5 * std::max(data.e1 - data.e0, data.n1 - data.n0));
@@ -244,6 +302,8 @@ Scene BuildScene(const core::map::Map* map, const core::map::Building* only, int
     scene.extent.Add(part.extent);
     for (auto& r : part.plan_outlines) scene.plan_outlines.push_back(std::move(r));
     for (auto& r : part.plan_obstacles) scene.plan_obstacles.push_back(std::move(r));
+    for (auto& r : part.raster_floor) scene.raster_floor.push_back(std::move(r));
+    for (auto& r : part.raster_blocked) scene.raster_blocked.push_back(std::move(r));
     for (auto& r : part.rooms) scene.rooms.push_back(std::move(r));
     for (auto& c : part.corridors) scene.corridors.push_back(std::move(c));
     for (auto& d : part.doors) scene.doors.push_back(std::move(d));
@@ -681,6 +741,14 @@ void DrawPlan(Painter& p, const Layout& l, Figures& f, const PlotOptions& option
     }
     cairo_close_path(cr);
   };
+  // An image plan: its floor, then what blocks, each one filled path.
+  for (const auto* rects : {&scene.raster_floor, &scene.raster_blocked}) {
+    if (rects->empty()) continue;
+    for (const auto& rect : *rects) ring_path(rect);
+    p.Colour(rects == &scene.raster_blocked ? kPlanObstacle : kPlanFloor);
+    cairo_fill(cr);
+    f.summary.plan_image_runs_drawn += static_cast<int>(rects->size());
+  }
   for (const auto* rings : {&scene.plan_outlines, &scene.plan_obstacles}) {
     const bool obstacles = rings == &scene.plan_obstacles;
     for (const auto& ring : *rings) {

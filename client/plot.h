@@ -121,6 +121,8 @@ struct PlotSummary {
   // Rings of the level's floor plans (Building::floor_plans) drawn.
   int plan_outlines_drawn = 0;
   int plan_obstacles_drawn = 0;
+  // Image floor plans: rectangles of pixel runs (floor and blocked) drawn.
+  int plan_image_runs_drawn = 0;
 };
 
 // Draws the picture into options.out. Errors: INVALID_ARGUMENT for bad

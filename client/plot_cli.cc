@@ -9,6 +9,7 @@
 #include "client/logs/ilc_log.h"
 #include "client/simulate.h"
 #include "core/numeric.h"
+#include "mapformats/floor_plan_image.h"
 
 namespace seamnav::client {
 namespace {
@@ -68,6 +69,15 @@ CLI::App* AddPlotCommand(CLI::App& app, PlotCommandOptions* o) {
                              "a plain GeoJSON floor plan to draw under the track (e.g. an ILC "
                              "geojson_map.json), as maps import --format floor-plan reads it")
                          ->check(CLI::ExistingFile);
+  auto* georef = plot->add_option_function<std::string>(
+      "--georef", [o](const std::string& v) { o->georef = v; },
+      "with a PNG --floor-plan: LAT,LON,ROTATION_DEG,M_PER_PX (its centre, up direction "
+      "clockwise from north, metres per pixel)");
+  plot->add_option_function<std::string>(
+          "--image-read", [o](const std::string& v) { o->image_read = v; },
+          "with a PNG --floor-plan: how its pixels are read, as for maps import")
+      ->needs(georef);
+  georef->needs(floor_plan);
   truth->excludes(ilc);
   map->excludes(floor_plan);
   ilc->needs(floor_info)->needs(floor_plan);
@@ -136,7 +146,17 @@ int RunPlot(const PlotCommandOptions& options, const MapLoader& load_map) {
     if (options.floor_plan.empty() || options.floor_info.empty()) {
       return fail(2, "--ilc needs --floor-plan and --floor-info");
     }
-    auto georef = logs::ReadIlcGeoref(options.floor_plan, options.floor_info);
+    // With the floor's image, the waypoints' box is the floor's size around
+    // the image centre; with its GeoJSON plan, the plan's bounding box.
+    auto georef = [&]() -> core::StatusOr<logs::IlcGeoref> {
+      if (options.georef.empty())
+        return logs::ReadIlcGeoref(options.floor_plan, options.floor_info);
+      auto g = formats::ParseImageGeoref(options.georef);
+      if (!g.ok()) return g.status();
+      auto info = logs::ReadWholeFile(options.floor_info);
+      if (!info.ok()) return info.status();
+      return logs::IlcGeorefAroundCentre(g->centre_lat_deg, g->centre_lon_deg, *info);
+    }();
     if (!georef.ok()) return fail(1, georef.status().message());
     auto truth = ReadIlcTruth(options.ilc, *georef);
     if (!truth.ok()) return fail(1, truth.status().message());
@@ -161,9 +181,12 @@ int RunPlot(const PlotCommandOptions& options, const MapLoader& load_map) {
   const auto& s = *summary;
   std::printf(
       "seamnav plot: %s (%d x %d px): level %d, %.0f m in %.0f s, %d rooms drawn, floor plan: %d "
-      "outlines, %d obstacles\n",
+      "outlines, %d obstacles%s\n",
       plot.out.c_str(), s.width_px, s.height_px, s.floor, s.distance_m, s.duration_s, s.rooms_drawn,
-      s.plan_outlines_drawn, s.plan_obstacles_drawn);
+      s.plan_outlines_drawn, s.plan_obstacles_drawn,
+      s.plan_image_runs_drawn > 0
+          ? (", an image of " + std::to_string(s.plan_image_runs_drawn) + " pixel runs").c_str()
+          : "");
   // Times as in the picture: seconds after the first track row.
   auto list = [&](const std::vector<PlotMark>& marks) {
     std::string out;

@@ -52,7 +52,9 @@ struct PlotCommandOptions {
   std::filesystem::path floor_plan;  // empty: none (excludes map)
   std::filesystem::path ilc;         // ILC walk whose waypoints are the truth
   std::filesystem::path floor_info;  // with ilc
-  std::string building;              // empty: every building near the track
+  // A PNG floor_plan's --georef and --image-read (mapformats/floor_plan_image.h).
+  std::string georef, image_read;
+  std::string building;  // empty: every building near the track
   std::optional<int> floor;
   PlotOptions plot;
 };

@@ -8,6 +8,8 @@
 #include <sstream>
 
 #include "client/client.h"
+#include "mapformats/png_image.h"
+#include "mapformats/zip_archive.h"
 #include "proto/wire/convert.h"
 
 namespace seamnav::client {
@@ -210,7 +212,32 @@ int MapsImport(const std::string& server, const MapImport& import) {
     }
     std::stringstream text;
     text << in.rdbuf();
-    if (!import.imdf) {
+    if (import.floor_plan && formats::LooksLikePng(text.view())) {
+      if (!import.image) {
+        std::fprintf(stderr,
+                     "seamnav maps import: %s is a PNG image: give its --georef "
+                     "LAT,LON,ROTATION_DEG,M_PER_PX\n",
+                     import.file.c_str());
+        return 2;
+      }
+      request.set_image(text.str());
+      const formats::ImageGeoref& georef = import.image->georef;
+      const formats::ImageClassification& classes = import.image->classes;
+      auto* g = request.mutable_image_georef();
+      g->set_centre_lat_deg(georef.centre_lat_deg);
+      g->set_centre_lon_deg(georef.centre_lon_deg);
+      g->set_rotation_deg(georef.rotation_deg);
+      g->set_m_per_px(georef.m_per_px);
+      g->set_walkable_min_luminance(classes.walkable_min_luminance);
+      g->set_min_opaque_alpha(classes.min_opaque_alpha);
+      g->set_transparent_walkable(classes.transparent_walkable);
+      g->set_outside_from_edge(classes.outside_from_edge);
+      g->set_edge_gap_m(classes.edge_gap_m);
+      g->set_min_obstacle_m2(classes.min_obstacle_m2);
+    } else if (import.image) {
+      std::fprintf(stderr, "seamnav maps import: --georef is for a PNG floor-plan image\n");
+      return 2;
+    } else if (!import.imdf) {
       request.set_geojson(text.str());
     } else if (formats::LooksLikeZip(text.view())) {
       // An IMDF archive: sent as it is, unpacked by the server.
@@ -225,7 +252,8 @@ int MapsImport(const std::string& server, const MapImport& import) {
   auto stub = v1::Maps::NewStub(Connect(server));
   grpc::ClientContext context;
   if (import.floor_plan) {
-    request.set_format(v1::MAP_FORMAT_FLOOR_PLAN_GEOJSON);
+    request.set_format(request.has_image_georef() ? v1::MAP_FORMAT_FLOOR_PLAN_IMAGE
+                                                  : v1::MAP_FORMAT_FLOOR_PLAN_GEOJSON);
     request.set_building_id(import.building_id);
     request.set_level(import.level);
     request.set_building_name(import.building_name);

@@ -10,6 +10,7 @@
 
 #include "client/replay.h"
 #include "core/status.h"
+#include "mapformats/floor_plan_image.h"
 #include "mapformats/imdf.h"
 
 namespace seamnav::client {
@@ -39,7 +40,10 @@ int TracksDelete(const std::string& server, const std::string& session_id);
 // GeoJSON floor plan of one level of a building.
 struct MapImport {
   std::string file;  // a GeoJSON file; with imdf a folder of IMDF files
+  // With floor_plan: a plain GeoJSON plan, or a PNG image placed and read
+  // by `image` (its georef and classes; its plan part is the fields below).
   bool floor_plan = false;
+  std::optional<formats::FloorPlanImageImport> image;
   bool imdf = false;
   std::string building_id;
   int level = 0;

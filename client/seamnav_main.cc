@@ -20,6 +20,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <string_view>
@@ -36,18 +37,41 @@
 #include "client/sim/route.h"
 #include "client/simulate.h"
 #include "mapformats/floor_plan_geojson.h"
+#include "mapformats/floor_plan_image.h"
 #include "mapformats/imdf.h"
 #include "mapformats/map_geojson.h"
+#include "mapformats/png_image.h"
 #include "mapformats/zip_archive.h"
 
 namespace {
 
-// A map file's text: an IMDF archive (a ZIP), or with `floor_plan` a plain
+constexpr const char* kImageReadHelp =
+    "how a PNG floor plan's pixels are read (with --georef), comma-separated: "
+    "transparent-walkable (transparent pixels are floor, not outside), outside-from-edge (floor "
+    "connected to the image's edge is outside the drawn outline), edge-gap-m=M (openings in "
+    "the outline narrower than this are closed for that; 3), min-obstacle-m2=A (blocked "
+    "specks smaller than this are floor: labels; 0), min-luminance=N (pixels at least "
+    "this bright are floor; 240), min-alpha=N (less opaque is transparent; 128)";
+
+// A map file's text: a floor-plan image (a PNG, placed and read by `image`), an IMDF
+// archive (a ZIP), or with `floor_plan` a plain
 // GeoJSON floor plan (the ILC maps) of level 0 of building `building_id`,
 // else the project's schema (docs/map-schema.md).
-seamnav::core::StatusOr<seamnav::core::map::Map> ParseMapText(std::string_view text,
-                                                              bool floor_plan,
-                                                              const std::string& building_id) {
+seamnav::core::StatusOr<seamnav::core::map::Map> ParseMapText(
+    std::string_view text, bool floor_plan, const std::string& building_id,
+    const std::optional<seamnav::formats::FloorPlanImageImport>& image) {
+  if (seamnav::formats::LooksLikePng(text)) {
+    if (!image) {
+      return seamnav::core::InvalidArgument(
+          "the map is a PNG image: give its --georef LAT,LON,ROTATION_DEG,M_PER_PX");
+    }
+    seamnav::formats::FloorPlanImageImport import = *image;
+    import.plan.building_id = building_id.empty() ? "floor-plan" : building_id;
+    auto plan = seamnav::formats::ParseFloorPlanImage(text, import);
+    if (!plan.ok()) return plan.status();
+    return std::move(plan->map);
+  }
+  if (image) return seamnav::core::InvalidArgument("--georef is for a PNG floor-plan image");
   if (!floor_plan && seamnav::formats::LooksLikeZip(text)) {
     auto entries = seamnav::formats::ReadZip(text);
     if (!entries.ok()) return entries.status();
@@ -67,7 +91,8 @@ seamnav::core::StatusOr<seamnav::core::map::Map> ParseMapText(std::string_view t
 
 // An indoor map from a file (ParseMapText) or an IMDF venue's folder.
 seamnav::core::StatusOr<std::shared_ptr<const seamnav::core::map::IndoorMap>> LoadMap(
-    const std::string& path, bool floor_plan = false, const std::string& building_id = "") {
+    const std::string& path, bool floor_plan = false, const std::string& building_id = "",
+    const std::optional<seamnav::formats::FloorPlanImageImport>& image = std::nullopt) {
   seamnav::core::StatusOr<seamnav::core::map::Map> map = seamnav::core::Status::Ok();
   std::error_code ec;
   if (!floor_plan && std::filesystem::is_directory(path, ec)) {
@@ -81,7 +106,7 @@ seamnav::core::StatusOr<std::shared_ptr<const seamnav::core::map::IndoorMap>> Lo
     if (!in) return seamnav::core::NotFound("cannot read " + path);
     std::stringstream text;
     text << in.rdbuf();
-    map = ParseMapText(text.view(), floor_plan, building_id);
+    map = ParseMapText(text.view(), floor_plan, building_id, image);
   }
   if (!map.ok()) return map.status();
   auto indoor = seamnav::core::map::IndoorMap::Create(std::move(*map));
@@ -89,11 +114,35 @@ seamnav::core::StatusOr<std::shared_ptr<const seamnav::core::map::IndoorMap>> Lo
   return std::make_shared<const seamnav::core::map::IndoorMap>(std::move(*indoor));
 }
 
+// --georef and --image-read: how a PNG map is placed and read (nullopt
+// without --georef). Prints the problem and returns false on bad input.
+bool ImageOptions(const char* command, const std::string& georef, const std::string& read,
+                  std::optional<seamnav::formats::FloorPlanImageImport>* out) {
+  if (georef.empty()) {
+    if (read.empty()) return true;
+    std::fprintf(stderr, "%s: --image-read needs --georef (a PNG floor-plan image)\n", command);
+    return false;
+  }
+  auto g = seamnav::formats::ParseImageGeoref(georef);
+  auto c = seamnav::formats::ParseImageClassification(read);
+  for (const seamnav::core::Status& s : {g.status(), c.status()}) {
+    if (!s.ok()) {
+      std::fprintf(stderr, "%s: %s\n", command, s.message().c_str());
+      return false;
+    }
+  }
+  seamnav::formats::FloorPlanImageImport image;
+  image.georef = *g;
+  image.classes = *c;
+  *out = image;
+  return true;
+}
+
 int RunReplay(bool offline, const std::string& server, const std::string& format,
               const std::string& input, const std::string& out, const std::string& start,
               bool first_posi, const std::string& map_file, const std::string& building,
               bool smoothed, const std::string& floor_info, bool no_map_matching, bool no_wifi,
-              bool no_place_vote) {
+              bool no_place_vote, const std::string& georef_text, const std::string& image_read) {
   using seamnav::client::ReplayOptions;
   if (offline == !server.empty()) {
     std::fprintf(stderr, "seamnav replay: give exactly one of --offline and --server\n");
@@ -121,13 +170,27 @@ int RunReplay(bool offline, const std::string& server, const std::string& format
   o.wifi = !no_wifi;
   o.navigator.place_vote = !no_place_vote;
   const bool ilc = o.format == seamnav::client::LogFormat::kIlc;
+  std::optional<seamnav::formats::FloorPlanImageImport> image;
+  if (!ImageOptions("seamnav replay", georef_text, image_read, &image)) return 2;
   if (!floor_info.empty()) {
     if (!ilc || map_file.empty()) {
       std::fprintf(stderr,
                    "seamnav replay: --floor-info is for --format ilc, with the floor's --map\n");
       return 2;
     }
-    auto georef = seamnav::logs::ReadIlcGeoref(map_file, floor_info);
+    // With the floor's image, the waypoints' box is the floor's size around
+    // the image centre; with its GeoJSON plan, the plan's bounding box.
+    auto georef = [&]() -> seamnav::core::StatusOr<seamnav::logs::IlcGeoref> {
+      if (!image) return seamnav::logs::ReadIlcGeoref(map_file, floor_info);
+      if (image->georef.rotation_deg != 0.0) {
+        return seamnav::core::InvalidArgument(
+            "--floor-info with an image --map needs a north-up image (rotation 0)");
+      }
+      auto info = seamnav::logs::ReadWholeFile(floor_info);
+      if (!info.ok()) return info.status();
+      return seamnav::logs::IlcGeorefAroundCentre(image->georef.centre_lat_deg,
+                                                  image->georef.centre_lon_deg, *info);
+    }();
     if (!georef.ok()) {
       std::fprintf(stderr, "seamnav replay: %s\n", georef.status().message().c_str());
       return 1;
@@ -154,7 +217,7 @@ int RunReplay(bool offline, const std::string& server, const std::string& format
     return seamnav::client::ReplayToServer(o, remote, out);
   }
   if (!map_file.empty()) {
-    auto map = LoadMap(map_file, /*floor_plan=*/ilc, building);
+    auto map = LoadMap(map_file, /*floor_plan=*/ilc, building, image);
     if (!map.ok()) {
       std::fprintf(stderr, "seamnav replay: %s\n", map.status().message().c_str());
       return 1;
@@ -217,6 +280,12 @@ int main(int argc, char** argv) {
       "--server only to place the waypoints: the server matches the walk to the "
       "plan it imported)");
   replay->add_option("--building", replay_building, "building id hint for door lookup");
+  std::string replay_georef;
+  replay->add_option("--georef", replay_georef,
+                     "a PNG --map's placement: LAT,LON,ROTATION_DEG,M_PER_PX (the image centre, "
+                     "its up direction clockwise from north, metres per pixel)");
+  std::string replay_image_read;
+  replay->add_option("--image-read", replay_image_read, kImageReadHelp);
   std::string replay_floor_info;
   bool no_map_matching = false;
   replay->add_option("--floor-info", replay_floor_info,
@@ -347,7 +416,8 @@ int main(int argc, char** argv) {
   auto* maps_import = maps->add_subcommand(
       "import",
       "import a map: a seamnav.map/1 document (docs/map-schema.md), a level's plain GeoJSON "
-      "floor plan (--format floor-plan, e.g. an ILC 2020 geojson_map.json) for map matching, or "
+      "floor plan or floor-plan image (--format floor-plan, e.g. an ILC 2020 geojson_map.json, "
+      "or a PNG with --georef) for map matching, or "
       "an IMDF venue (--format imdf, its folder or .zip archive)");
   seamnav::client::MapImport map_import;
   std::string map_format = "seamnav";
@@ -358,13 +428,20 @@ int main(int argc, char** argv) {
   maps_import
       ->add_option("--format", map_format,
                    "seamnav (seamnav.map/1), floor-plan (a floor outline and obstacle "
-                   "polygons; needs --building and --level) or imdf (an IMDF folder or .zip)")
+                   "polygons, or a PNG image with --georef; needs --building and --level) or "
+                   "imdf (an IMDF folder or .zip)")
       ->check(CLI::IsMember({"seamnav", "floor-plan", "imdf"}))
       ->capture_default_str();
   maps_import->add_option("--building", map_import.building_id,
                           "floor-plan: the building id (an existing building gets the level's "
                           "plan added; otherwise a new building)");
   maps_import->add_option("--level", map_import.level, "floor-plan: the level index (0 ground)");
+  std::string map_georef;
+  maps_import->add_option("--georef", map_georef,
+                          "floor-plan from a PNG image: LAT,LON,ROTATION_DEG,M_PER_PX (the image "
+                          "centre, its up direction clockwise from north, metres per pixel)");
+  std::string map_image_read;
+  maps_import->add_option("--image-read", map_image_read, kImageReadHelp);
   maps_import->add_option("--building-name", map_import.building_name,
                           "floor-plan: a new building's name");
   maps_import->add_option("--level-name", map_import.level_name,
@@ -461,7 +538,7 @@ int main(int argc, char** argv) {
   if (replay->parsed()) {
     return RunReplay(offline, replay_server, format, input, out, start, first_posi, replay_map,
                      replay_building, replay_smoothed, replay_floor_info, no_map_matching, no_wifi,
-                     no_place_vote);
+                     no_place_vote, replay_georef, replay_image_read);
   }
   if (simulate->parsed()) {
     sim.record = record;
@@ -492,6 +569,9 @@ int main(int argc, char** argv) {
   if (maps_import->parsed()) {
     map_import.floor_plan = map_format == "floor-plan";
     map_import.imdf = map_format == "imdf";
+    std::optional<seamnav::formats::FloorPlanImageImport> image;
+    if (!ImageOptions("seamnav maps import", map_georef, map_image_read, &image)) return 2;
+    if (image) map_import.image = *image;
     if (map_import.floor_plan && map_import.building_id.empty()) {
       std::fprintf(stderr, "seamnav maps import: --format floor-plan needs --building\n");
       return 2;
@@ -518,8 +598,16 @@ int main(int argc, char** argv) {
   if (keys_list->parsed()) return c::KeysList(server);
   if (keys_revoke->parsed()) return c::KeysRevoke(server, key_id);
   if (plot->parsed())
-    return c::RunPlot(plot_options,
-                      [](const std::string& p, bool floor_plan) { return LoadMap(p, floor_plan); });
+    return c::RunPlot(
+        plot_options,
+        [&](const std::string& p, bool floor_plan)
+            -> seamnav::core::StatusOr<std::shared_ptr<const seamnav::core::map::IndoorMap>> {
+          std::optional<seamnav::formats::FloorPlanImageImport> image;
+          if (!ImageOptions("seamnav plot", plot_options.georef, plot_options.image_read, &image)) {
+            return seamnav::core::InvalidArgument("bad --georef or --image-read");
+          }
+          return LoadMap(p, floor_plan, "", image);
+        });
   if (failover->parsed()) {
     auto report = c::RunFailover(fail);
     if (!report.ok()) {

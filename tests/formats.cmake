@@ -11,6 +11,7 @@ find_package(LibXml2 QUIET)
 seamnav_test(formats_test
   SOURCES server/formats/map_geojson_test.cc server/formats/track_export_test.cc
           server/formats/floor_plan_geojson_test.cc server/formats/imdf_test.cc
+          server/formats/floor_plan_image_test.cc
           server/formats/demo_map_test.cc ${PROJECT_SOURCE_DIR}/client/sim/demo_map.cc
   LIBS seamnav_formats seamnav_sim seamnav_replay nlohmann_json::nlohmann_json)
 if(LibXml2_FOUND)

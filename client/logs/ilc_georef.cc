@@ -42,6 +42,25 @@ core::StatusOr<Json> Parse(std::string_view text, const char* what) {
   }
 }
 
+// floor_info.json's map_info width and height, m.
+core::Status ReadFloorSize(const Json& info, IlcGeoref* out) {
+  IlcGeoref& g = *out;
+  const auto mi = info.is_object() ? info.find("map_info") : info.end();
+  if (mi == info.end() || !mi->is_object()) {
+    return core::InvalidArgument("floor_info has no map_info object");
+  }
+  for (auto [key, field] : {std::pair{"width", &g.width_m}, std::pair{"height", &g.height_m}}) {
+    const auto v = mi->find(key);
+    if (v == mi->end() || !v->is_number() || !std::isfinite(v->get<double>()) ||
+        !(v->get<double>() > 0)) {
+      return core::InvalidArgument(std::string("floor_info map_info.") + key +
+                                   " must be a positive number of metres");
+    }
+    *field = v->get<double>();
+  }
+  return core::Status::Ok();
+}
+
 }  // namespace
 
 core::geo::Geodetic IlcGeoref::ToGeodetic(double x_m, double y_m) const {
@@ -71,19 +90,21 @@ core::StatusOr<IlcGeoref> ParseIlcGeoref(std::string_view geojson_map,
   if (!any || !(g.lon_max > g.lon_min) || !(g.lat_max > g.lat_min)) {
     return core::InvalidArgument("geojson_map has no coordinates spanning an area");
   }
-  const auto mi = info->is_object() ? info->find("map_info") : info->end();
-  if (mi == info->end() || !mi->is_object()) {
-    return core::InvalidArgument("floor_info has no map_info object");
-  }
-  for (auto [key, field] : {std::pair{"width", &g.width_m}, std::pair{"height", &g.height_m}}) {
-    const auto v = mi->find(key);
-    if (v == mi->end() || !v->is_number() || !std::isfinite(v->get<double>()) ||
-        !(v->get<double>() > 0)) {
-      return core::InvalidArgument(std::string("floor_info map_info.") + key +
-                                   " must be a positive number of metres");
-    }
-    *field = v->get<double>();
-  }
+  if (auto s = ReadFloorSize(*info, &g); !s.ok()) return s;
+  return g;
+}
+
+core::StatusOr<IlcGeoref> IlcGeorefAroundCentre(double centre_lat_deg, double centre_lon_deg,
+                                                std::string_view floor_info) {
+  auto info = Parse(floor_info, "floor_info");
+  if (!info.ok()) return info.status();
+  IlcGeoref g;
+  if (auto s = ReadFloorSize(*info, &g); !s.ok()) return s;
+  const core::geo::LocalFrame frame({centre_lat_deg, centre_lon_deg, 0.0});
+  const core::geo::Geodetic sw = frame.ToGeodetic({-g.width_m / 2, -g.height_m / 2, 0.0});
+  const core::geo::Geodetic ne = frame.ToGeodetic({g.width_m / 2, g.height_m / 2, 0.0});
+  g.lat_min = sw.lat_deg, g.lon_min = sw.lon_deg;
+  g.lat_max = ne.lat_deg, g.lon_max = ne.lon_deg;
   return g;
 }
 

@@ -118,6 +118,10 @@ struct IlcGeoref {
 };
 // From the two files' text. INVALID_ARGUMENT naming the file and the field.
 core::StatusOr<IlcGeoref> ParseIlcGeoref(std::string_view geojson_map, std::string_view floor_info);
+// For a floor-plan image of the floor centred on (lat, lon): the box of
+// floor_info's size around that centre (the ILC floor images cover the box).
+core::StatusOr<IlcGeoref> IlcGeorefAroundCentre(double centre_lat_deg, double centre_lon_deg,
+                                                std::string_view floor_info);
 // From the two files (NotFound when one cannot be read).
 core::StatusOr<IlcGeoref> ReadIlcGeoref(const std::filesystem::path& geojson_map,
                                         const std::filesystem::path& floor_info);

@@ -200,7 +200,10 @@ void ValidateBuilding(Errors& errors, const Building& b, size_t bi, double defau
       errors.Add(fw,
                  "second plan of the level (also floor_plans[" + std::to_string(it->second) + "])");
     }
-    if (fp.outlines.empty()) errors.Add(fw, "has no outline");
+    if (fp.outlines.empty() && !fp.raster) errors.Add(fw, "has no outline");
+    if (fp.raster) {
+      for (const std::string& e : RasterErrors(*fp.raster)) errors.Add(fw + ": raster", e);
+    }
     // The level's walkable grid must fit (walkable.h): the plan with the
     // level's rooms and doors, in cells of WalkableOptions::cell_m.
     {
@@ -222,6 +225,9 @@ void ValidateBuilding(Errors& errors, const Building& b, size_t bi, double defau
       }
       for (const Door& d : b.doors) {
         if (d.level == fp.level) add(d.position);
+      }
+      if (fp.raster && RasterErrors(*fp.raster).empty()) {
+        for (const Point2& p : fp.raster->Corners()) add(p);
       }
       const double cells =
           (std::ceil((x1 - x0) / grid.cell_m) + 3) * (std::ceil((y1 - y0) / grid.cell_m) + 3);
@@ -360,6 +366,7 @@ IndoorMap::IndoorMap(Map map) : map_(std::move(map)) {
       LevelPlan plan;
       plan.outlines = fp.outlines;
       plan.obstacles = fp.obstacles;
+      if (fp.raster) plan.raster = &*fp.raster;
       // The level's rooms are walled, open at the level's doors.
       for (const Room& r : b.rooms) {
         if (r.level == fp.level) plan.walled_rooms.push_back(r.polygon);

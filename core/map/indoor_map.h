@@ -33,6 +33,7 @@
 #include "core/geo/wgs84.h"
 #include "core/map/door_text.h"
 #include "core/map/geometry.h"
+#include "core/map/occupancy.h"
 #include "core/map/start_pose.h"
 #include "core/map/walkable.h"
 #include "core/status.h"
@@ -84,6 +85,9 @@ struct FloorPlan {
   std::vector<std::vector<Point2>> outlines;
   // Not walkable inside: shops, pillars, atria, holes of the outline.
   std::vector<std::vector<Point2>> obstacles;
+  // A plan imported from an image: its pixels say where the walkable ground
+  // is (the outlines may then be empty; obstacles, if any, add to it).
+  std::optional<OccupancyRaster> raster;
 };
 
 // Limits on a floor plan (validation): vertices per ring and in all.

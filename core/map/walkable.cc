@@ -159,8 +159,14 @@ WalkableGrid WalkableGrid::Build(const LevelPlan& plan, const WalkableOptions& o
     }
   }
   for (const Point2& p : plan.passages) box.Add(p);
+  const OccupancyRaster* raster =
+      plan.raster != nullptr && RasterErrors(*plan.raster).empty() ? plan.raster : nullptr;
+  if (raster != nullptr) {
+    for (const Point2& p : raster->Corners()) box.Add(p);
+  }
   if (!box.valid() || !(options.cell_m > 0)) return g;
-  const double margin = plan.outlines.empty() ? std::max(0.0, plan.margin_m) : options.cell_m;
+  const bool bounded = !plan.outlines.empty() || raster != nullptr;
+  const double margin = bounded ? options.cell_m : std::max(0.0, plan.margin_m);
   g.cell_m_ = options.cell_m;
   g.x0_ = box.x0 - margin;
   g.y0_ = box.y0 - margin;
@@ -171,7 +177,33 @@ WalkableGrid WalkableGrid::Build(const LevelPlan& plan, const WalkableOptions& o
   g.height_ = static_cast<int>(h);
   g.cells_.assign(static_cast<size_t>(g.width_) * g.height_, 0);
 
-  if (plan.outlines.empty()) {
+  if (raster != nullptr) {
+    // Each cell is what the pixel under its centre is; then every blocked
+    // pixel blocks the cell under its own centre, so a wall one pixel thin
+    // stays closed when the pixels are smaller than the cells.
+    for (int iy = 0; iy < g.height_; ++iy) {
+      for (int ix = 0; ix < g.width_; ++ix) {
+        const Occupancy o =
+            raster->Sample(g.x0_ + (ix + 0.5) * g.cell_m_, g.y0_ + (iy + 0.5) * g.cell_m_);
+        uint8_t& c = g.cells_[static_cast<size_t>(iy) * g.width_ + ix];
+        c = o == Occupancy::kWalkable  ? kInside
+            : o == Occupancy::kBlocked ? static_cast<uint8_t>(kInside | kBlocked)
+                                       : kBlocked;
+      }
+    }
+    for (uint32_t v = 0; v < raster->height; ++v) {
+      for (uint32_t u = 0; u < raster->width; ++u) {
+        if (raster->At(u, v) != Occupancy::kBlocked) continue;
+        const Point2 p = raster->PixelCentre(u, v);
+        const double gx = std::floor((p.east_m - g.x0_) / g.cell_m_);
+        const double gy = std::floor((p.north_m - g.y0_) / g.cell_m_);
+        if (gx >= 0 && gy >= 0 && gx < g.width_ && gy < g.height_) {
+          g.cells_[static_cast<size_t>(gy) * g.width_ + static_cast<size_t>(gx)] |=
+              kInside | kBlocked;
+        }
+      }
+    }
+  } else if (plan.outlines.empty()) {
     for (uint8_t& c : g.cells_) c = kInside;
   } else {
     for (const auto& ring : plan.outlines) g.FillRing(ring, kInside, true);
@@ -220,7 +252,7 @@ WalkableGrid WalkableGrid::Build(const LevelPlan& plan, const WalkableOptions& o
     }
   }
   for (const uint8_t c : g.cells_) g.blocked_ += (c & kBlocked) != 0;
-  if (!plan.outlines.empty()) {
+  if (bounded) {
     // Chamfer distance (3-4 weights, two passes) to the nearest cell outside
     // the outlines, in thirds of a cell, then in whole cells.
     const int w = g.width_, h = g.height_;

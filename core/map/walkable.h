@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "core/map/geometry.h"
+#include "core/map/occupancy.h"
 
 namespace seamnav::core::map {
 
@@ -49,6 +50,10 @@ struct LevelPlan {
   std::vector<std::vector<Point2>> walled_rooms;
   // Door positions on the level: gaps in walled_rooms' edges.
   std::vector<Point2> passages;
+  // A floor-plan image (not owned; outlives Build): where its pixels are
+  // walkable the ground is, blocked or outside pixels are not, and beyond
+  // the image is outside. Takes the place of `outlines`.
+  const OccupancyRaster* raster = nullptr;
   double margin_m = 5.0;  // grid extent around everything when outlines is empty
 };
 

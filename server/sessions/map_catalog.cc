@@ -5,6 +5,7 @@
 
 #include "core/geo/wgs84.h"
 #include "mapformats/floor_plan_geojson.h"
+#include "mapformats/floor_plan_image.h"
 #include "mapformats/imdf.h"
 #include "mapformats/map_geojson.h"
 #include "mapformats/zip_archive.h"
@@ -86,6 +87,7 @@ core::StatusOr<v1::ImportMapResponse> MapCatalog::Import(const v1::ImportMapRequ
     case v1::MAP_FORMAT_SEAMNAV:
       break;
     case v1::MAP_FORMAT_FLOOR_PLAN_GEOJSON:
+    case v1::MAP_FORMAT_FLOOR_PLAN_IMAGE:
       return ImportFloorPlan(request, by);
     case v1::MAP_FORMAT_IMDF:
       break;
@@ -101,9 +103,12 @@ core::StatusOr<v1::ImportMapResponse> MapCatalog::Import(const v1::ImportMapRequ
                                    std::pair{"level_name", !request.level_name().empty()}}) {
     if (set) {
       return core::InvalidArgument(std::string(field) +
-                                   ": only for MAP_FORMAT_FLOOR_PLAN_GEOJSON (" + kind +
+                                   ": only for MAP_FORMAT_FLOOR_PLAN_GEOJSON or _IMAGE (" + kind +
                                    " names its own buildings and levels)");
     }
+  }
+  if (!request.image().empty() || request.has_image_georef()) {
+    return core::InvalidArgument("image: only for MAP_FORMAT_FLOOR_PLAN_IMAGE");
   }
   const bool has_files = request.files_size() > 0 || !request.archive().empty();
   if (imdf != has_files) {
@@ -185,14 +190,49 @@ core::StatusOr<v1::ImportMapResponse> MapCatalog::ImportFloorPlan(
     if (value->empty()) continue;
     if (auto s = session::CheckIdentifier(*value, field); !s.ok()) return s;
   }
+  if (request.files_size() > 0 || !request.archive().empty()) {
+    return core::InvalidArgument("files: only for MAP_FORMAT_IMDF");
+  }
   formats::FloorPlanImport import;
   import.building_id = request.building_id();
   import.building_name = request.building_name();
   import.level = request.level();
   import.level_name = request.level_name();
-  auto parsed = formats::ParseFloorPlanGeoJson(request.geojson(), import);
-  if (!parsed.ok()) return parsed.status();
-  core::map::Building plan_building = std::move(parsed->map.buildings.front());
+  core::map::Building plan_building;
+  std::string plan_source;  // what is stored as the building's source if it is new
+  if (request.format() == v1::MAP_FORMAT_FLOOR_PLAN_IMAGE) {
+    if (!request.geojson().empty()) {
+      return core::InvalidArgument(
+          "geojson: not for MAP_FORMAT_FLOOR_PLAN_IMAGE (the PNG is in image)");
+    }
+    if (request.image().empty()) return core::InvalidArgument("image: the PNG is missing");
+    if (!request.has_image_georef()) {
+      return core::InvalidArgument("image_georef: required (centre, rotation, m_per_px)");
+    }
+    formats::FloorPlanImageImport image_import;
+    image_import.plan = import;
+    const v1::ImageGeoref& g = request.image_georef();
+    image_import.georef = {g.centre_lat_deg(), g.centre_lon_deg(), g.rotation_deg(), g.m_per_px()};
+    if (g.has_walkable_min_luminance()) {
+      image_import.classes.walkable_min_luminance = g.walkable_min_luminance();
+    }
+    if (g.has_min_opaque_alpha()) image_import.classes.min_opaque_alpha = g.min_opaque_alpha();
+    image_import.classes.transparent_walkable = g.transparent_walkable();
+    image_import.classes.outside_from_edge = g.outside_from_edge();
+    if (g.has_edge_gap_m()) image_import.classes.edge_gap_m = g.edge_gap_m();
+    image_import.classes.min_obstacle_m2 = g.min_obstacle_m2();
+    auto parsed = formats::ParseFloorPlanImage(request.image(), image_import);
+    if (!parsed.ok()) return parsed.status();
+    plan_building = std::move(parsed->map.buildings.front());
+  } else {
+    if (!request.image().empty() || request.has_image_georef()) {
+      return core::InvalidArgument("image: only for MAP_FORMAT_FLOOR_PLAN_IMAGE");
+    }
+    auto parsed = formats::ParseFloorPlanGeoJson(request.geojson(), import);
+    if (!parsed.ok()) return parsed.status();
+    plan_building = std::move(parsed->map.buildings.front());
+    plan_source = request.geojson();
+  }
 
   std::lock_guard<std::mutex> import_lock(import_mu_);
   std::string tenant;
@@ -209,14 +249,18 @@ core::StatusOr<v1::ImportMapResponse> MapCatalog::ImportFloorPlan(
     const core::geo::LocalFrame from(plan_building.origin);
     const core::geo::LocalFrame to(building.origin);
     core::map::FloorPlan plan = std::move(plan_building.floor_plans.front());
+    auto reframe = [&](core::map::Point2& p) {
+      const core::geo::Enu e = to.ToEnu(from.ToGeodetic({p.east_m, p.north_m, 0.0}));
+      p = {e.east_m, e.north_m};
+    };
     for (auto* rings : {&plan.outlines, &plan.obstacles}) {
       for (auto& ring : *rings) {
-        for (core::map::Point2& p : ring) {
-          const core::geo::Enu e = to.ToEnu(from.ToGeodetic({p.east_m, p.north_m, 0.0}));
-          p = {e.east_m, e.north_m};
-        }
+        for (core::map::Point2& p : ring) reframe(p);
       }
     }
+    // (The image keeps its rotation: the two frames' north differ by far
+    // less than a pixel across a building.)
+    if (plan.raster) reframe(plan.raster->centre);
     std::erase_if(building.floor_plans,
                   [&](const core::map::FloorPlan& f) { return f.level == plan.level; });
     building.floor_plans.push_back(std::move(plan));
@@ -227,7 +271,10 @@ core::StatusOr<v1::ImportMapResponse> MapCatalog::ImportFloorPlan(
     }
   } else {
     building = std::move(plan_building);
-    source = request.geojson();
+    // A new building from an image keeps its map as seamnav.map/1 (the
+    // raster itself is in the floor plan tables).
+    source = plan_source.empty() ? formats::WriteMapGeoJson(core::map::Map{{building}})
+                                 : std::move(plan_source);
   }
   v1::ImportMapResponse response;
   Count(building, &response);

@@ -175,9 +175,16 @@ CREATE TABLE session_snapshots (
 );
 )sql";
 
+// 7: schema.cc's migration 7, image floor plans (kind 'raster').
+constexpr char kMigration7[] = R"sql(
+ALTER TABLE floor_plan_rings DROP CONSTRAINT floor_plan_rings_kind_check;
+ALTER TABLE floor_plan_rings ADD CONSTRAINT floor_plan_rings_kind_check
+  CHECK (kind IN ('outline', 'obstacle', 'raster'));
+)sql";
+
 constexpr Migration kMigrations[] = {
-    {1, kMigration1}, {2, kMigration2}, {3, kMigration3},
-    {4, kMigration4}, {5, kMigration5}, {6, kMigration6},
+    {1, kMigration1}, {2, kMigration2}, {3, kMigration3}, {4, kMigration4},
+    {5, kMigration5}, {6, kMigration6}, {7, kMigration7},
 };
 
 // Serialises migrations of one database across processes (any constant

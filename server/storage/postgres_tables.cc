@@ -435,6 +435,21 @@ Status ReplaceBuilding(pg::Connection& c, const Building& b, std::string_view so
         ++ordinal;
       }
     }
+    if (plan.raster) {
+      if (Status s =
+              Run(c,
+                  "INSERT INTO floor_plan_rings (building_id, level_index, ordinal, "
+                  "kind, ring) VALUES ($1, $2, $3, 'raster', $4)",
+                  pg::Params()
+                      .Text(b.id)
+                      .Int64(plan.level)
+                      .Int64(ordinal)
+                      .Bytes(core::map::EncodeRaster(*plan.raster)),
+                  context + ": floor plan of level " + std::to_string(plan.level) + ", raster");
+          !s.ok()) {
+        return s;
+      }
+    }
   }
   return Status::Ok();
 }

@@ -190,9 +190,27 @@ CREATE TABLE session_snapshots (
 ) STRICT;
 )sql";
 
+// 7: a floor plan may be an image's occupancy raster (kind 'raster', the
+// ring column holding core::map::EncodeRaster). SQLite cannot change a CHECK
+// in place: the table is rebuilt.
+constexpr char kMigration7[] = R"sql(
+CREATE TABLE floor_plan_rings_v7 (
+  building_id TEXT NOT NULL REFERENCES buildings(id) ON DELETE CASCADE,
+  level_index INTEGER NOT NULL,
+  ordinal INTEGER NOT NULL,            -- the ring's place in its level's plan
+  kind TEXT NOT NULL CHECK (kind IN ('outline', 'obstacle', 'raster')),
+  ring BLOB NOT NULL,
+  PRIMARY KEY (building_id, level_index, ordinal)
+) STRICT;
+INSERT INTO floor_plan_rings_v7 (building_id, level_index, ordinal, kind, ring)
+  SELECT building_id, level_index, ordinal, kind, ring FROM floor_plan_rings;
+DROP TABLE floor_plan_rings;
+ALTER TABLE floor_plan_rings_v7 RENAME TO floor_plan_rings;
+)sql";
+
 constexpr Migration kMigrations[] = {
-    {1, kMigration1}, {2, kMigration2}, {3, kMigration3},
-    {4, kMigration4}, {5, kMigration5}, {6, kMigration6},
+    {1, kMigration1}, {2, kMigration2}, {3, kMigration3}, {4, kMigration4},
+    {5, kMigration5}, {6, kMigration6}, {7, kMigration7},
 };
 
 core::Status Apply(Database& db, const Migration& migration) {

@@ -610,6 +610,16 @@ Status ReplaceBuilding(Database& db, const Building& b, std::string_view source_
                                                  std::to_string(ordinal - 1));
         }
       }
+      if (plan.raster) {
+        const std::string bytes = core::map::EncodeRaster(*plan.raster);
+        stmt->BindText(1, b.id);
+        stmt->BindInt64(2, plan.level);
+        stmt->BindInt64(3, ordinal++);
+        stmt->BindText(4, "raster");
+        stmt->BindBlob(5, bytes);
+        STORAGE_RETURN_IF_ERROR(Run(stmt), context + ": floor plan of level " +
+                                               std::to_string(plan.level) + ", raster");
+      }
     }
   }
   return Status::Ok();
@@ -1086,12 +1096,19 @@ std::string EncodePoints(std::span<const Point2> points) {
 Status AddFloorPlanRing(Building* building, int level, std::string_view kind,
                         std::string_view ring) {
   const std::string where = "floor plan of level " + std::to_string(level);
-  if (kind != "outline" && kind != "obstacle") {
+  if (kind != "outline" && kind != "obstacle" && kind != "raster") {
     return Status(core::StatusCode::kDataLoss, where + ": unknown ring kind " + Quote(kind));
+  }
+  auto& plans = building->floor_plans;
+  if (kind == "raster") {
+    auto raster = core::map::DecodeRaster(ring);
+    if (!raster.ok()) return Annotate(raster.status(), where);
+    if (plans.empty() || plans.back().level != level) plans.emplace_back().level = level;
+    plans.back().raster = std::move(*raster);
+    return Status::Ok();
   }
   auto points = DecodePoints(ring);
   if (!points.ok()) return Annotate(points.status(), where);
-  auto& plans = building->floor_plans;
   if (plans.empty() || plans.back().level != level) plans.emplace_back().level = level;
   auto& rings = kind == "outline" ? plans.back().outlines : plans.back().obstacles;
   rings.push_back(std::move(*points));

@@ -15,6 +15,7 @@
 #include "core/geo/wgs84.h"
 #include "server/storage/store.h"
 #include "tests/util/imdf_venue.h"
+#include "tests/util/png_writer.h"
 #include "tests/util/zip_writer.h"
 
 namespace seamnav::server {
@@ -138,6 +139,103 @@ TEST_F(MapCatalogTest, AFloorPlanMakesABuildingWhoseGridSurvivesARestart) {
   EXPECT_EQ(list.buildings(0).floor_plan_levels(0), 2);
   Reopen();
   check();
+}
+
+// A 40 x 30 px plan at 0.5 m a pixel: a black wall across its middle row
+// but for a 4 px door at its west end, white floor, transparent beyond its
+// east edge (the last 4 columns).
+std::string ImagePlan() {
+  return testing::WriteRgbaPng(40, 30, [](uint32_t x, uint32_t y) {
+    if (x >= 36) return std::tuple{0, 0, 0, 0};
+    if (y == 15 && x >= 4) return std::tuple{0, 0, 0, 255};
+    return std::tuple{255, 255, 255, 255};
+  });
+}
+
+v1::ImportMapRequest ImageRequest(const std::string& building, int level) {
+  v1::ImportMapRequest r;
+  r.set_format(v1::MAP_FORMAT_FLOOR_PLAN_IMAGE);
+  r.set_image(ImagePlan());
+  r.set_building_id(building);
+  r.set_level(level);
+  auto* g = r.mutable_image_georef();
+  g->set_centre_lat_deg(30.0001);
+  g->set_centre_lon_deg(120.0002);
+  g->set_m_per_px(0.5);
+  return r;
+}
+
+TEST_F(MapCatalogTest, AFloorPlanImageIsStoredAsItsRasterAndJoinsABuildingInItsFrame) {
+  // Into the building of kBuilding (origin 30.0, 120.0): the raster's centre
+  // is where the georeference says, in the building's own frame.
+  ASSERT_TRUE(catalog_->Import(Seamnav(kBuilding)).ok());
+  auto response = catalog_->Import(ImageRequest("mall", 1));
+  ASSERT_TRUE(response.ok()) << response.status().ToString();
+  EXPECT_EQ(response->floor_plans(), 1);
+  auto check = [&] {
+    const core::map::Building* b = Find("mall");
+    ASSERT_NE(b, nullptr);
+    ASSERT_EQ(b->floor_plans.size(), 1u);
+    const core::map::FloorPlan& fp = b->floor_plans[0];
+    EXPECT_EQ(fp.level, 1);
+    ASSERT_TRUE(fp.raster.has_value());
+    EXPECT_EQ(fp.raster->width, 40u);
+    EXPECT_EQ(fp.raster->height, 30u);
+    const core::geo::Geodetic c = OnEarth(*b, fp.raster->centre);
+    EXPECT_NEAR(c.lat_deg, 30.0001, 1e-9);
+    EXPECT_NEAR(c.lon_deg, 120.0002, 1e-9);
+    EXPECT_EQ(b->doors.size(), 1u);  // the rest of the building stays
+    auto map = catalog_->map();
+    auto grid = map->WalkableOf(*b, 1);
+    ASSERT_NE(grid, nullptr);
+    auto at = [&](uint32_t u, uint32_t v) { return fp.raster->PixelCentre(u, v); };
+    const auto north = at(20, 5), south = at(20, 25), door_n = at(1, 13), door_s = at(1, 17);
+    EXPECT_TRUE(grid->Walkable(north.east_m, north.north_m));
+    EXPECT_FALSE(grid->StepClear(north.east_m, north.north_m, south.east_m, south.north_m));
+    EXPECT_TRUE(grid->StepClear(door_n.east_m, door_n.north_m, door_s.east_m, door_s.north_m));
+    const auto beyond = at(38, 5);
+    EXPECT_FALSE(grid->InFootprint(beyond.east_m, beyond.north_m));
+  };
+  check();
+  Reopen();  // read back from the floor plan tables
+  check();
+}
+
+TEST_F(MapCatalogTest, ABadFloorPlanImageIsRefusedWithItsReason) {
+  v1::ImportMapRequest no_georef = ImageRequest("hz", 0);
+  no_georef.clear_image_georef();
+  EXPECT_EQ(catalog_->Import(no_georef).status().message(),
+            "image_georef: required (centre, rotation, m_per_px)");
+  v1::ImportMapRequest huge = ImageRequest("hz", 0);
+  {
+    // 30000 x 30000 pixels declared over a few bytes of data.
+    testing::PngWriterOptions o;
+    o.declared_width = o.declared_height = 30000;
+    huge.set_image(testing::WriteRgbaPng(
+        2, 2,
+        [](uint32_t, uint32_t) {
+          return std::tuple{255, 255, 255, 255};
+        },
+        o));
+  }
+  const std::string why = catalog_->Import(huge).status().message();
+  EXPECT_NE(why.find("image: PNG: IHDR: 30000 x 30000 pixels is more than allowed"),
+            std::string::npos)
+      << why;
+  v1::ImportMapRequest scale = ImageRequest("hz", 0);
+  scale.mutable_image_georef()->set_m_per_px(0.0);
+  EXPECT_NE(catalog_->Import(scale).status().message().find("georef.m_per_px: 0 is outside"),
+            std::string::npos);
+  v1::ImportMapRequest stray = Seamnav(kBuilding);
+  stray.set_image("x");
+  EXPECT_EQ(catalog_->Import(stray).status().message(),
+            "image: only for MAP_FORMAT_FLOOR_PLAN_IMAGE");
+  v1::ImportMapRequest both = ImageRequest("hz", 0);
+  both.set_geojson(kPlan);
+  EXPECT_NE(catalog_->Import(both).status().message().find("geojson: not for"), std::string::npos);
+  v1::ListBuildingsResponse list;
+  ASSERT_TRUE(catalog_->ListBuildings({}, &list).ok());
+  EXPECT_EQ(list.buildings_size(), 0);  // nothing stored
 }
 
 TEST_F(MapCatalogTest, AFloorPlanJoinsAnExistingBuildingInItsOwnFrame) {
@@ -326,8 +424,8 @@ TEST_F(MapCatalogTest, AnImdfVenueIsStoredAndItsDoorsFoundAfterARestart) {
   v1::ImportMapRequest named = r;
   named.set_building_id("x");
   EXPECT_EQ(catalog_->Import(named).status().message(),
-            "building_id: only for MAP_FORMAT_FLOOR_PLAN_GEOJSON (an IMDF venue names its own "
-            "buildings and levels)");
+            "building_id: only for MAP_FORMAT_FLOOR_PLAN_GEOJSON or _IMAGE (an IMDF venue names "
+            "its own buildings and levels)");
 }
 
 TEST_F(MapCatalogTest, BadRequestsNameTheFieldAndStoreNothing) {

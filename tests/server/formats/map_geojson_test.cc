@@ -75,8 +75,9 @@ Map SampleMap() {
   // outline on level 1 (none on the basement).
   a.floor_plans.push_back({0,
                            {Rect(-1, -1, 89, 25), Rect(100, 0, 120, 10)},
-                           {Rect(20, 14, 24, 18), {{50, 2}, {52, 2}, {51, 4}}}});
-  a.floor_plans.push_back({1, {Rect(-1, -1, 89, 25)}, {}});
+                           {Rect(20, 14, 24, 18), {{50, 2}, {52, 2}, {51, 4}}},
+                           std::nullopt});
+  a.floor_plans.push_back({1, {Rect(-1, -1, 89, 25)}, {}, std::nullopt});
   m.buildings.push_back(a);
 
   core::map::Building b;

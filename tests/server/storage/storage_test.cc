@@ -229,7 +229,20 @@ Building MuseumBuilding() {
   core::map::FloorPlan basement;
   basement.level = -1;
   basement.outlines = {{{0, 0}, {20, 0}, {20, 10}, {10, 10}, {10, 20}, {0, 20.000000000000004}}};
-  b.floor_plans = {basement, ground};
+  // And an image's raster on level 1 (kind 'raster'): a 70 x 3 strip,
+  // blocked in the middle row, rotated and off-centre.
+  core::map::FloorPlan upper;
+  upper.level = 1;
+  core::map::OccupancyRaster raster;
+  raster.width = 70;
+  raster.height = 3;
+  raster.m_per_px = 0.05;
+  raster.rotation_deg = -7.25;
+  raster.centre = {3.5, -1.0 / 3.0};
+  raster.cells.assign(210, 0);
+  for (size_t i = 70; i < 140; ++i) raster.cells[i] = i % 9 == 0 ? 2 : 1;
+  upper.raster = raster;
+  b.floor_plans = {basement, ground, upper};
   return b;
 }
 
@@ -299,6 +312,17 @@ void ExpectSameBuilding(const Building& a, const Building& b) {
     EXPECT_EQ(a.floor_plans[i].level, b.floor_plans[i].level);
     same_rings(a.floor_plans[i].outlines, b.floor_plans[i].outlines);
     same_rings(a.floor_plans[i].obstacles, b.floor_plans[i].obstacles);
+    ASSERT_EQ(a.floor_plans[i].raster.has_value(), b.floor_plans[i].raster.has_value());
+    if (a.floor_plans[i].raster) {
+      const auto &x = *a.floor_plans[i].raster, &y = *b.floor_plans[i].raster;
+      EXPECT_EQ(x.width, y.width);
+      EXPECT_EQ(x.height, y.height);
+      EXPECT_EQ(x.m_per_px, y.m_per_px);
+      EXPECT_EQ(x.rotation_deg, y.rotation_deg);
+      EXPECT_EQ(x.centre.east_m, y.centre.east_m);
+      EXPECT_EQ(x.centre.north_m, y.centre.north_m);
+      EXPECT_EQ(x.cells, y.cells);
+    }
   }
 }
 
@@ -549,6 +573,31 @@ TEST_F(TempDirTest, FailedMigrationLeavesThePreviousVersion) {
   EXPECT_EQ(*db->UserVersion(), 1);
   EXPECT_FALSE(db->InTransaction());
   EXPECT_EQ(CountRows(*db, "SELECT count(*) FROM sqlite_schema WHERE name = 'b'"), 0);
+}
+
+TEST_F(TempDirTest, Migration7KeepsTheFloorPlanRingsAndAdmitsRasters) {
+  {
+    // A database at version 6 with a building and one ring of its plan.
+    core::StatusOr<Database> db = Database::Open(Path());
+    ASSERT_TRUE(db.ok());
+    const auto all = Migrations();
+    ASSERT_GE(all.size(), 7u);
+    ASSERT_OK(Migrate(*db, all.first(6)));
+    ASSERT_OK(db->Exec(
+        "INSERT INTO buildings (id, name, origin_lat_deg, origin_lon_deg, origin_alt_m, traffic, "
+        "imported_unix_ms, source_geojson) VALUES ('b', '', 30, 120, 0, NULL, 1, '{}')"));
+    ASSERT_OK(db->Exec("INSERT INTO floor_plan_rings VALUES ('b', 0, 0, 'outline', x'00')"));
+    EXPECT_FALSE(db->Exec("INSERT INTO floor_plan_rings VALUES ('b', 0, 1, 'raster', x'00')").ok());
+    ASSERT_OK(Migrate(*db, all));
+    EXPECT_EQ(*db->UserVersion(), 7);
+    EXPECT_EQ(CountRows(*db, "SELECT count(*) FROM floor_plan_rings WHERE kind = 'outline'"), 1);
+    ASSERT_OK(db->Exec("INSERT INTO floor_plan_rings VALUES ('b', 0, 1, 'raster', x'00')"));
+    EXPECT_FALSE(db->Exec("INSERT INTO floor_plan_rings VALUES ('b', 0, 2, 'other', x'00')").ok());
+    // The cascade from buildings still holds.
+    ASSERT_OK(db->Exec("PRAGMA foreign_keys = ON"));
+    ASSERT_OK(db->Exec("DELETE FROM buildings WHERE id = 'b'"));
+    EXPECT_EQ(CountRows(*db, "SELECT count(*) FROM floor_plan_rings"), 0);
+  }
 }
 
 TEST_F(TempDirTest, StoreRefusesNewerSchema) {
