@@ -15,7 +15,8 @@ target_link_libraries(seamnav_replay PUBLIC seamnav_logs seamnav_ilc_log seamnav
 seamnav_target_settings(seamnav_replay)
 
 # The paper's experiments on simulated walks.
-add_library(seamnav_experiment STATIC experiment.cc)
+# (sim/demo_map.cc: the campus as a map, for the map-matching experiment.)
+add_library(seamnav_experiment STATIC experiment.cc sim/demo_map.cc)
 target_include_directories(seamnav_experiment PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(seamnav_experiment PUBLIC seamnav_replay seamnav_sim seamnav_core)
 seamnav_target_settings(seamnav_experiment)

@@ -5,6 +5,7 @@
 
 #include "client/eval.h"
 #include "client/sim/campus.h"
+#include "client/sim/demo_map.h"
 #include "client/sim/route.h"
 #include "client/sim/simulator.h"
 #include "core/geo/wgs84.h"
@@ -26,6 +27,7 @@ core::StatusOr<WalkScore> RunSimulatedWalk(const SimulatedWalkOptions& options) 
 
   auto nav = core::Navigator::Create(options.navigator);
   if (!nav.ok()) return nav.status();
+  if (options.indoor_map) nav->SetIndoorMap(options.indoor_map);
   // The walk starts where the calibration turn ended: the walker's pose there
   // is the start fix (as a door fix would be), and only the walk is scored.
   bool walking = false;
@@ -34,7 +36,8 @@ core::StatusOr<WalkScore> RunSimulatedWalk(const SimulatedWalkOptions& options) 
     start.lat_deg = g.lat_deg;
     start.lon_deg = g.lon_deg;
     start.floor = g.level;
-    start.heading_deg = core::geo::RadToDeg(g.heading_rad);
+    start.heading_deg = std::fmod(
+        core::geo::RadToDeg(g.heading_rad) + options.start_heading_error_deg + 720.0, 360.0);
     start.accuracy_m = 0.5;
     nav->SetStart(start);
   };
@@ -185,6 +188,82 @@ std::string FormatPaperTables(const PaperTables& t) {
   table("Table III: outdoor loop, positioning error by sensors used", t.table3);
   out += "\n";
   table("Table IV: mixed route with a semi-open passage, by detection method", t.table4);
+  return out;
+}
+
+core::StatusOr<MapMatchingTable> RunMapMatchingExperiment(int seeds, uint64_t first_seed,
+                                                          double start_heading_error_deg) {
+  if (seeds < 1 || seeds > 1000) return core::InvalidArgument("seeds must be in [1, 1000]");
+  // The campus map, each building level with its footprint as the plan's
+  // outline (the rooms are walled, open at their doors).
+  const sim::Campus campus = sim::DemoCampus();
+  core::map::Map map = formats::CampusToMap(campus);
+  for (size_t i = 0; i < campus.buildings.size() && i < map.buildings.size(); ++i) {
+    core::map::Building& b = map.buildings[i];
+    std::vector<core::map::Point2> outline;
+    for (const auto& v : campus.buildings[i].footprint) outline.push_back({v.x(), v.y()});
+    for (const auto& level : b.levels) {
+      core::map::FloorPlan plan;
+      plan.level = level.index;
+      plan.outlines.push_back(outline);
+      b.floor_plans.push_back(std::move(plan));
+    }
+  }
+  auto indoor = core::map::IndoorMap::Create(std::move(map));
+  if (!indoor.ok()) return indoor.status();
+  const auto shared = std::make_shared<const core::map::IndoorMap>(std::move(*indoor));
+
+  MapMatchingTable t;
+  t.seeds = seeds;
+  t.first_seed = first_seed;
+  t.start_heading_error_deg = start_heading_error_deg;
+  for (const char* route : {"indoor_corridor", "two_floor"}) {
+    MapMatchingRow row;
+    row.route = route;
+    for (const bool matched : {false, true}) {
+      WalkScore& avg = matched ? row.map_matched : row.dead_reckoning;
+      avg.label = matched ? "map matching" : "dead reckoning";
+      for (int k = 0; k < seeds; ++k) {
+        SimulatedWalkOptions o;
+        o.route = route;
+        o.seed = first_seed + static_cast<uint64_t>(k);
+        o.start_heading_error_deg = start_heading_error_deg;
+        o.indoor_map = shared;
+        o.navigator.map_matching = matched;
+        auto w = RunSimulatedWalk(o);
+        if (!w.ok()) return w.status();
+        avg.distance_m += w->distance_m / seeds;
+        avg.final_error_m += w->final_error_m / seeds;
+        avg.mean_error_m += w->mean_error_m / seeds;
+        avg.p75_error_m += w->p75_error_m / seeds;
+      }
+    }
+    t.rows.push_back(std::move(row));
+  }
+  return t;
+}
+
+std::string FormatMapMatchingTable(const MapMatchingTable& t) {
+  std::string out;
+  char line[256];
+  std::snprintf(line, sizeof line,
+                "Map matching on the demo campus: start heading %+.0f deg wrong, seeds %llu-%llu\n",
+                t.start_heading_error_deg, static_cast<unsigned long long>(t.first_seed),
+                static_cast<unsigned long long>(t.first_seed + t.seeds - 1));
+  out += line;
+  std::snprintf(line, sizeof line, "%-16s %9s  %-22s  %-22s  %s\n", "route", "walked",
+                "dead reckoning mean/final", "map matching mean/final", "ratio of means");
+  out += line;
+  for (const auto& r : t.rows) {
+    std::snprintf(
+        line, sizeof line, "%-16s %7.0f m  %8.2f m / %8.2f m  %8.2f m / %8.2f m  %.0f%%\n",
+        r.route.c_str(), r.dead_reckoning.distance_m, r.dead_reckoning.mean_error_m,
+        r.dead_reckoning.final_error_m, r.map_matched.mean_error_m, r.map_matched.final_error_m,
+        r.dead_reckoning.mean_error_m > 0
+            ? 100.0 * r.map_matched.mean_error_m / r.dead_reckoning.mean_error_m
+            : 0.0);
+    out += line;
+  }
   return out;
 }
 

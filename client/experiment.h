@@ -13,9 +13,11 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "core/map/indoor_map.h"
 #include "core/navigator.h"
 #include "core/status.h"
 
@@ -46,12 +48,35 @@ struct SimulatedWalkOptions {
   std::string route = "outdoor_loop";
   uint64_t seed = 1;
   core::NavigatorOptions navigator;
+  // Added to the true heading of the start fix, degrees (a poor start).
+  double start_heading_error_deg = 0.0;
+  // The building's map (with floor plans: map matching), if any.
+  std::shared_ptr<const core::map::IndoorMap> indoor_map;
 };
 
 // One simulated walk through the navigator, scored against its truth.
 core::StatusOr<WalkScore> RunSimulatedWalk(const SimulatedWalkOptions& options);
 
 core::StatusOr<PaperTables> RunPaperTables(int seeds, uint64_t first_seed);
+
+// Map matching on the demo campus: the indoor routes (indoor_corridor,
+// two_floor) started with a heading start_heading_error_deg wrong, dead
+// reckoned and map-matched on the campus map with each level's floor plan
+// (the building's footprint as its outline, the rooms' walls open at their
+// doors). `seamnav experiment map-matching`.
+struct MapMatchingRow {
+  std::string route;
+  WalkScore dead_reckoning, map_matched;  // means over the seeds
+};
+struct MapMatchingTable {
+  int seeds = 0;
+  uint64_t first_seed = 0;
+  double start_heading_error_deg = 0.0;
+  std::vector<MapMatchingRow> rows;
+};
+core::StatusOr<MapMatchingTable> RunMapMatchingExperiment(int seeds, uint64_t first_seed,
+                                                          double start_heading_error_deg);
+std::string FormatMapMatchingTable(const MapMatchingTable& table);
 
 // A plain-text rendering with the paper's figures beside ours.
 std::string FormatPaperTables(const PaperTables& tables);

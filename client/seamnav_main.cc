@@ -17,6 +17,7 @@
 //   seamnav keys create|list|revoke --server HOST:PORT ...   (an admin key: --api-key or
 //                                                            SEAMNAV_API_KEY)
 //   seamnav experiment paper-tables [--seeds N] [--seed S]
+//   seamnav experiment map-matching [--seeds N] [--seed S] [--heading-error DEG]
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -370,6 +371,19 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(1, 1000));
   tables->add_option("--seed", seed, "first seed")->capture_default_str();
+  auto* map_matching = experiment->add_subcommand(
+      "map-matching",
+      "the demo campus's indoor routes started with a wrong heading, dead reckoned and "
+      "map-matched on the campus with floor plans");
+  double heading_error_deg = 90.0;
+  map_matching->add_option("--seeds", seeds, "number of seeded runs averaged per row")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000));
+  map_matching->add_option("--seed", seed, "first seed")->capture_default_str();
+  map_matching
+      ->add_option("--heading-error", heading_error_deg, "added to the start heading, degrees")
+      ->capture_default_str()
+      ->check(CLI::Range(-180.0, 180.0));
 
   std::string server = "127.0.0.1:50051";
   auto add_server = [&](CLI::App* cmd) {
@@ -625,6 +639,15 @@ int main(int argc, char** argv) {
     }
     std::fputs(report->Format().c_str(), stdout);
     return report->stream_errors == 0 && report->open_failures == 0 ? 0 : 1;
+  }
+  if (map_matching->parsed()) {
+    auto t = seamnav::client::RunMapMatchingExperiment(seeds, seed, heading_error_deg);
+    if (!t.ok()) {
+      std::fprintf(stderr, "seamnav experiment: %s\n", t.status().ToString().c_str());
+      return 1;
+    }
+    std::fputs(seamnav::client::FormatMapMatchingTable(*t).c_str(), stdout);
+    return 0;
   }
   if (tables->parsed()) {
     auto t = seamnav::client::RunPaperTables(seeds, seed);

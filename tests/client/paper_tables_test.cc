@@ -53,3 +53,34 @@ TEST(PaperTables, SeededRunsAreReproducible) {
 
 }  // namespace
 }  // namespace seamnav::client
+
+namespace seamnav::client {
+namespace {
+
+// `seamnav experiment map-matching`: both rows, both navigators, on the
+// campus with its floor plans. With the start heading right, the two stay
+// close to the walk; with it 90 deg wrong dead reckoning starts off across
+// the building, so its mean error is many times larger.
+TEST(MapMatchingExperiment, RunsBothRoutesBothWaysAndAWrongHeadingCosts) {
+  auto right = RunMapMatchingExperiment(1, 1, 0.0);
+  ASSERT_TRUE(right.ok()) << right.status().ToString();
+  auto wrong = RunMapMatchingExperiment(1, 1, 90.0);
+  ASSERT_TRUE(wrong.ok()) << wrong.status().ToString();
+  ASSERT_EQ(right->rows.size(), 2u);
+  ASSERT_EQ(wrong->rows.size(), 2u);
+  for (size_t i = 0; i < 2; ++i) {
+    SCOPED_TRACE(right->rows[i].route);
+    EXPECT_GT(right->rows[i].dead_reckoning.distance_m, 100.0);
+    EXPECT_LT(right->rows[i].dead_reckoning.mean_error_m, 5.0);
+    EXPECT_LT(right->rows[i].map_matched.mean_error_m, 8.0);
+    EXPECT_GT(wrong->rows[i].dead_reckoning.mean_error_m,
+              3.0 * right->rows[i].dead_reckoning.mean_error_m);
+  }
+  const std::string text = FormatMapMatchingTable(*wrong);
+  EXPECT_NE(text.find("start heading +90 deg wrong"), std::string::npos) << text;
+  EXPECT_NE(text.find("two_floor"), std::string::npos) << text;
+  EXPECT_FALSE(RunMapMatchingExperiment(0, 1, 90.0).ok());
+}
+
+}  // namespace
+}  // namespace seamnav::client
