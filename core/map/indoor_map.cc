@@ -354,14 +354,21 @@ std::optional<int> LevelIndexForFloorNumber(int floor_number, FloorNumbering num
 
 // ---------------------------------------------------------------- IndoorMap
 
-IndoorMap::IndoorMap(Map map) : map_(std::move(map)) {
+IndoorMap::IndoorMap(Map map, const IndoorMap* base) : map_(std::move(map)) {
   index_.reserve(map_.buildings.size());
-  for (const Building& b : map_.buildings) {
+  for (size_t i = 0; i < map_.buildings.size(); ++i) {
+    const Building& b = map_.buildings[i];
     BuildingIndex idx{geo::LocalFrame(b.origin), {}, {}, {}};
     auto elevations = LevelElevations(b, map_.default_floor_height_m);
     if (elevations.ok()) idx.elevations = std::move(elevations).value();
     idx.door_keys.reserve(b.doors.size());
     for (const Door& d : b.doors) idx.door_keys.push_back(NormaliseDoorText(d.text));
+    if (base != nullptr && i < base->map_.buildings.size() && base->map_.buildings[i].id == b.id &&
+        base->index_[i].grids.size() == b.floor_plans.size()) {
+      idx.grids = base->index_[i].grids;  // the same building: its grids are shared
+      index_.push_back(std::move(idx));
+      continue;
+    }
     for (const FloorPlan& fp : b.floor_plans) {
       LevelPlan plan;
       plan.outlines = fp.outlines;
@@ -383,9 +390,9 @@ IndoorMap::IndoorMap(Map map) : map_(std::move(map)) {
   }
 }
 
-StatusOr<IndoorMap> IndoorMap::Create(Map map) {
+StatusOr<IndoorMap> IndoorMap::Create(Map map, const IndoorMap* base) {
   if (Status s = ValidateMap(map); !s.ok()) return s;
-  return IndoorMap(std::move(map));
+  return IndoorMap(std::move(map), base);
 }
 
 size_t IndoorMap::IndexOf(const Building& building) const {

@@ -178,8 +178,12 @@ struct Placement {
 
 class IndoorMap {
  public:
-  // Validates (ValidateMap) and indexes the map.
-  static StatusOr<IndoorMap> Create(Map map);
+  // Validates (ValidateMap) and indexes the map. With `base`: the map's
+  // first buildings are base's, the same data in the same order (as the
+  // service builds each tenant's map on the shared one), and those whose id
+  // is base's at the same place share base's walkable grids instead of
+  // deriving them again.
+  static StatusOr<IndoorMap> Create(Map map, const IndoorMap* base = nullptr);
 
   const Map& map() const { return map_; }
   const Building* FindBuilding(std::string_view id) const;
@@ -229,7 +233,7 @@ class IndoorMap {
                                         std::optional<int> level = std::nullopt) const;
 
  private:
-  explicit IndoorMap(Map map);
+  IndoorMap(Map map, const IndoorMap* base);
 
   struct BuildingIndex {
     geo::LocalFrame frame;

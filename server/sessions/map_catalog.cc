@@ -28,11 +28,18 @@ core::Status MapCatalog::Load() {
     if (fresh) it->second.buildings = shared.buildings;
     it->second.buildings.push_back(std::move(b.building));
   }
-  by_tenant.emplace(kDefaultTenant, std::move(shared));
   std::unordered_map<std::string, std::shared_ptr<const core::map::IndoorMap>> maps;
+  // The shared buildings' walkable grids are derived once, and every
+  // tenant's map (the shared buildings first) shares them.
+  std::shared_ptr<const core::map::IndoorMap> shared_map;
+  if (!shared.buildings.empty()) {
+    auto indoor = core::map::IndoorMap::Create(std::move(shared));
+    if (!indoor.ok()) return indoor.status();
+    shared_map = std::make_shared<const core::map::IndoorMap>(std::move(*indoor));
+    maps.emplace(kDefaultTenant, shared_map);
+  }
   for (auto& [tenant, m] : by_tenant) {
-    if (m.buildings.empty()) continue;
-    auto indoor = core::map::IndoorMap::Create(std::move(m));
+    auto indoor = core::map::IndoorMap::Create(std::move(m), shared_map.get());
     if (!indoor.ok()) return indoor.status();
     maps.emplace(tenant, std::make_shared<const core::map::IndoorMap>(std::move(*indoor)));
   }

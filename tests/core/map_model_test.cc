@@ -461,3 +461,43 @@ TEST(Locate, RoomAndLevel) {
 
 }  // namespace
 }  // namespace seamnav::core::map
+
+namespace seamnav::core::map {
+namespace {
+
+// A map built on a base (a tenant's map on the shared one) shares the base
+// buildings' walkable grids and derives its own buildings' grids.
+TEST(IndoorMapBase, TheBaseBuildingsGridsAreSharedAndTheOthersBuilt) {
+  Building shared = Valid();
+  shared.floor_plans.push_back({0, {Rect(-1, -1, 21, 21)}, {}, std::nullopt});
+  Building own = Valid();
+  own.id = "annex";
+  own.floor_plans.push_back({0, {Rect(-1, -1, 21, 21)}, {}, std::nullopt});
+  Map base_map;
+  base_map.buildings = {shared};
+  auto base = IndoorMap::Create(base_map);
+  ASSERT_TRUE(base.ok()) << base.status().message();
+  Map tenant_map;
+  tenant_map.buildings = {shared, own};
+  auto tenant = IndoorMap::Create(tenant_map, &*base);
+  ASSERT_TRUE(tenant.ok()) << tenant.status().message();
+  const auto base_grid = base->WalkableOf(base->map().buildings[0], 0);
+  ASSERT_NE(base_grid, nullptr);
+  EXPECT_EQ(tenant->WalkableOf(tenant->map().buildings[0], 0), base_grid);
+  const auto own_grid = tenant->WalkableOf(tenant->map().buildings[1], 0);
+  ASSERT_NE(own_grid, nullptr);
+  EXPECT_NE(own_grid, base_grid);
+  // Without a base, or where the ids differ, the grid is derived anew.
+  auto alone = IndoorMap::Create(tenant_map);
+  ASSERT_TRUE(alone.ok());
+  EXPECT_NE(alone->WalkableOf(alone->map().buildings[0], 0), base_grid);
+  Map swapped;
+  swapped.buildings = {own, shared};
+  auto other = IndoorMap::Create(swapped, &*base);
+  ASSERT_TRUE(other.ok());
+  EXPECT_NE(other->WalkableOf(other->map().buildings[0], 0), base_grid);
+  EXPECT_NE(other->WalkableOf(other->map().buildings[1], 0), base_grid);
+}
+
+}  // namespace
+}  // namespace seamnav::core::map

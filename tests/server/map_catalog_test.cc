@@ -325,6 +325,8 @@ TEST_F(MapCatalogTest, EachTenantSeesTheSharedBuildingsAndItsOwnAndReplacesOnlyI
             core::StatusCode::kPermissionDenied);
   // The default tenant's admins may add to it; it stays acme's.
   ASSERT_TRUE(catalog_->Import(Plan("acme-store", 1)).ok());
+  // A plan for the shared building: every tenant's map has it.
+  ASSERT_TRUE(catalog_->Import(Plan("mall", 0)).ok());
 
   auto check = [&] {
     auto ids = [&](const std::string& tenant) {
@@ -351,6 +353,21 @@ TEST_F(MapCatalogTest, EachTenantSeesTheSharedBuildingsAndItsOwnAndReplacesOnlyI
     v1::FindDoorResponse found;
     ASSERT_TRUE(catalog_->FindDoor(door, &found, other).ok());
     EXPECT_EQ(found.candidates_size(), 1);  // the shared building's door
+    // The shared building's walkable grid is derived once: every tenant's
+    // map holds the same one.
+    std::vector<const core::map::WalkableGrid*> grids;
+    for (const char* tenant : {"default", "acme", "other"}) {
+      const auto m = catalog_->map(tenant);
+      ASSERT_NE(m, nullptr) << tenant;
+      const core::map::Building* mall = m->FindBuilding("mall");
+      ASSERT_NE(mall, nullptr) << tenant;
+      grids.push_back(m->WalkableOf(*mall, 0).get());
+    }
+    ASSERT_NE(grids[0], nullptr);
+    EXPECT_EQ(grids[1], grids[0]);
+    EXPECT_EQ(grids[2], grids[0]);
+    // acme's own building has grids of its own.
+    EXPECT_NE(acme_map->WalkableOf(*store, 0), nullptr);
   };
   check();
   Reopen();
