@@ -239,6 +239,10 @@ core::StatusOr<FloorPlanImageDocument> ParseFloorPlanImage(std::string_view png,
     }
     raster.cells[i] = static_cast<uint8_t>(o);
   }
+  size_t floor_pixels = 0;  // before the edge's floor is set outside
+  for (const uint8_t v : raster.cells) {
+    floor_pixels += v == static_cast<uint8_t>(core::map::Occupancy::kWalkable);
+  }
   // The decoded pixels are not needed any more.
   std::vector<uint8_t>().swap(image->luminance);
   std::vector<uint8_t>().swap(image->alpha);
@@ -264,8 +268,14 @@ core::StatusOr<FloorPlanImageDocument> ParseFloorPlanImage(std::string_view png,
   }
   if (out.walkable_pixels == 0) {
     return core::InvalidArgument(
-        "image: no walkable pixel (none opaque and at least walkable_min_luminance " +
-        std::to_string(c.walkable_min_luminance) + " bright)");
+        floor_pixels > 0
+            ? "image: no walkable pixel inside the outline (with outside_from_edge every floor "
+              "pixel connects to the image's edge through an opening wider than edge_gap_m " +
+                  Num(c.edge_gap_m) + " m)"
+            : "image: no walkable pixel (none " +
+                  std::string(c.transparent_walkable ? "transparent or " : "opaque and ") +
+                  "at least walkable_min_luminance " + std::to_string(c.walkable_min_luminance) +
+                  " bright)");
   }
   core::map::Building b;
   b.id = import.plan.building_id;

@@ -281,6 +281,16 @@ TEST(FloorPlanImage, ClassificationThresholdsAndGeorefErrorsNameTheField) {
                                                }),
                                   SmallImport());
   EXPECT_NE(dark.status().message().find("no walkable pixel"), std::string::npos);
+  // All floor and no outline: with outside_from_edge it is all outside.
+  FloorPlanImageImport open_plan = SmallImport();
+  open_plan.classes.outside_from_edge = true;
+  auto open = ParseFloorPlanImage(WriteRgbaPng(40, 40,
+                                               [](uint32_t, uint32_t) {
+                                                 return std::tuple{255, 255, 255, 255};
+                                               }),
+                                  open_plan);
+  EXPECT_NE(open.status().message().find("connects to the image's edge"), std::string::npos)
+      << open.status().message();
   // The PNG's own problem is named under image.
   EXPECT_NE(ParseFloorPlanImage("not a png", SmallImport())
                 .status()
