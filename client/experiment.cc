@@ -93,18 +93,17 @@ core::StatusOr<WalkScore> RunSimulatedWalk(const SimulatedWalkOptions& options) 
 
 namespace {
 
-core::StatusOr<WalkScore> Averaged(const std::string& label, const std::string& route, int seeds,
-                                   uint64_t first_seed, const core::NavigatorOptions& nav,
-                                   double paper_error_m, double paper_pct) {
+// `walk` over seeds first_seed, first_seed + 1, ... (its own seed unused).
+core::StatusOr<WalkScore> Averaged(const std::string& label, const SimulatedWalkOptions& walk,
+                                   int seeds, uint64_t first_seed, double paper_error_m = 0.0,
+                                   double paper_pct = 0.0) {
   WalkScore avg;
   avg.label = label;
   avg.paper_error_m = paper_error_m;
   avg.paper_pct = paper_pct;
   for (int i = 0; i < seeds; ++i) {
-    SimulatedWalkOptions o;
-    o.route = route;
+    SimulatedWalkOptions o = walk;
     o.seed = first_seed + static_cast<uint64_t>(i);
-    o.navigator = nav;
     auto w = RunSimulatedWalk(o);
     if (!w.ok()) return w.status();
     avg.distance_m += w->distance_m / seeds;
@@ -138,7 +137,10 @@ core::StatusOr<PaperTables> RunPaperTables(int seeds, uint64_t first_seed) {
   for (const Rung& r : rungs) {
     core::NavigatorOptions o;
     o.fusion = r.level;
-    auto w = Averaged(r.label, "outdoor_loop", seeds, first_seed, o, r.paper_m, r.paper_pct);
+    SimulatedWalkOptions walk;
+    walk.route = "outdoor_loop";
+    walk.navigator = o;
+    auto w = Averaged(r.label, walk, seeds, first_seed, r.paper_m, r.paper_pct);
     if (!w.ok()) return w.status();
     t.table3.push_back(*w);
   }
@@ -154,7 +156,10 @@ core::StatusOr<PaperTables> RunPaperTables(int seeds, uint64_t first_seed) {
   for (const Detection& d : detections) {
     core::NavigatorOptions o;
     o.detect.fusion = d.fusion;
-    auto w = Averaged(d.label, "mixed", seeds, first_seed, o, d.paper_m, d.paper_pct);
+    SimulatedWalkOptions walk;
+    walk.route = "mixed";
+    walk.navigator = o;
+    auto w = Averaged(d.label, walk, seeds, first_seed, d.paper_m, d.paper_pct);
     if (!w.ok()) return w.status();
     t.table4.push_back(*w);
   }
@@ -221,22 +226,14 @@ core::StatusOr<MapMatchingTable> RunMapMatchingExperiment(int seeds, uint64_t fi
     MapMatchingRow row;
     row.route = route;
     for (const bool matched : {false, true}) {
-      WalkScore& avg = matched ? row.map_matched : row.dead_reckoning;
-      avg.label = matched ? "map matching" : "dead reckoning";
-      for (int k = 0; k < seeds; ++k) {
-        SimulatedWalkOptions o;
-        o.route = route;
-        o.seed = first_seed + static_cast<uint64_t>(k);
-        o.start_heading_error_deg = start_heading_error_deg;
-        o.indoor_map = shared;
-        o.navigator.map_matching = matched;
-        auto w = RunSimulatedWalk(o);
-        if (!w.ok()) return w.status();
-        avg.distance_m += w->distance_m / seeds;
-        avg.final_error_m += w->final_error_m / seeds;
-        avg.mean_error_m += w->mean_error_m / seeds;
-        avg.p75_error_m += w->p75_error_m / seeds;
-      }
+      SimulatedWalkOptions walk;
+      walk.route = route;
+      walk.start_heading_error_deg = start_heading_error_deg;
+      walk.indoor_map = shared;
+      walk.navigator.map_matching = matched;
+      auto avg = Averaged(matched ? "map matching" : "dead reckoning", walk, seeds, first_seed);
+      if (!avg.ok()) return avg.status();
+      (matched ? row.map_matched : row.dead_reckoning) = std::move(*avg);
     }
     t.rows.push_back(std::move(row));
   }
