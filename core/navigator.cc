@@ -296,6 +296,20 @@ void Navigator::LocateOnPlan(const Eigen::Vector2d& enu_m) {
 void Navigator::MatchStep(const Eigen::Vector2d& before_enu_m, double length_m,
                           double heading_rad) {
   if (!matcher_) return;
+  // A floor change (the barometer's) onto a level of the building with a
+  // plan of its own: the particles go on on that level's plan (the building
+  // frame is the same on every level; the stairs and lifts are where they
+  // were a level below).
+  const bool floor_known = floor_.estimate().initialised || (start_ && start_->floor);
+  if (floor_known && floor_.floor() != plan_level_) {
+    if (const map::Building* b = indoor_map_->FindBuilding(plan_building_id_)) {
+      if (auto grid = indoor_map_->WalkableOf(*b, floor_.floor()); grid && !grid->empty()) {
+        plan_grid_ = std::move(grid);
+        plan_level_ = floor_.floor();
+        matcher_->SetGrid(plan_grid_.get());
+      }
+    }
+  }
   if (!matcher_->active()) {
     const Eigen::Vector2d b = before_enu_m + plan_offset_m_;
     const double sigma = std::max(0.3, DrAccuracyM(before_enu_m));

@@ -85,6 +85,11 @@ class MapMatcher {
   // One step of the dead-reckoned walk: its length and absolute heading.
   void Step(double length_m, double heading_rad);
 
+  // The walk goes on on another grid in the same frame (another level of
+  // the building, reached by stairs or a lift): every particle keeps its
+  // position, heading correction and scale. `grid` must outlive the matcher.
+  void SetGrid(const WalkableGrid* grid) { grid_ = grid; }
+
   // The dead-reckoned heading turned by delta_rad (the walk-level heading
   // offset moved): each particle keeps its own absolute heading.
   void HeadingTurned(double delta_rad);

@@ -679,6 +679,73 @@ TEST(Navigator, MapMatchingHoldsAWrongStartHeadingInTheCorridor) {
   }
 }
 
+// The ring corridor on two levels; level 1 has a wall across the east
+// corridor (the walk's third leg) that level 0 does not have.
+std::shared_ptr<const map::IndoorMap> TwoLevelRing(const StartPose& at, bool wall_upstairs) {
+  map::Map m;
+  map::Building b;
+  b.id = "ring2";
+  b.origin = {at.lat_deg, at.lon_deg, 0.0};
+  b.levels.push_back({0, "", 0.0, 4.0});
+  b.levels.push_back({1, "", 4.0, 4.0});
+  for (const int level : {0, 1}) {
+    map::FloorPlan fp;
+    fp.level = level;
+    fp.outlines.push_back({{-3, -3}, {29, -3}, {29, 29}, {-3, 29}});
+    fp.obstacles.push_back({{3, 3}, {23, 3}, {23, 23}, {3, 23}});
+    if (level == 1 && wall_upstairs)
+      fp.obstacles.push_back({{22, 12}, {30, 12}, {30, 14}, {22, 14}});
+    b.floor_plans.push_back(fp);
+  }
+  m.buildings.push_back(b);
+  auto indoor = map::IndoorMap::Create(m);
+  EXPECT_TRUE(indoor.ok()) << indoor.status().message();
+  return std::make_shared<const map::IndoorMap>(std::move(*indoor));
+}
+
+TEST(Navigator, AFloorChangeMatchesTheWalkToTheNewLevelsPlan) {
+  // The barometer says the walker climbed a storey during the first leg:
+  // from then on the walk is matched to level 1's plan, whose wall across
+  // the third leg kills the cloud there (the filter re-seeds); on level 0's
+  // plan, or with the same plan upstairs, nothing stops it.
+  SquareWalk w;
+  const StartPose start{49.46, 11.11, 0.0, 0, 0.0};
+  auto run = [&](bool wall_upstairs, bool climb) {
+    NavigatorOptions o;
+    o.declination_deg = 0.0;
+    Navigator nav(o);
+    nav.SetIndoorMap(TwoLevelRing(start, wall_upstairs));
+    nav.SetStart(start);
+    int64_t last = 0, next_pressure_ns = 0;
+    w.Run([&](const auto& s) {
+      while (next_pressure_ns <= s.t_ns) {
+        // 1013.25 hPa, then 4 m up (-0.48 hPa) between 4 s and 12 s.
+        const double t = next_pressure_ns * 1e-9;
+        const double up = climb ? std::clamp((t - 4.0) / 8.0, 0.0, 1.0) * 4.0 : 0.0;
+        nav.Add(PressureSample{next_pressure_ns, 1013.25 - 0.12 * up});
+        next_pressure_ns += 40'000'000;
+      }
+      nav.Add(s);
+      last = s.t_ns;
+    });
+    nav.Flush(last);
+    std::vector<NavUpdate> out;
+    nav.TakeUpdates(&out);
+    EXPECT_TRUE(nav.map_matcher() != nullptr);
+    return std::pair{out, nav.map_matcher() ? nav.map_matcher()->reseeds() : -1};
+  };
+  const auto [upstairs, reseeds_upstairs] = run(true, true);
+  ASSERT_TRUE(upstairs.back().floor.has_value());
+  EXPECT_EQ(*upstairs.back().floor, 1);
+  EXPECT_GT(reseeds_upstairs, 0);
+  const auto [same, reseeds_same] = run(false, true);
+  EXPECT_EQ(*same.back().floor, 1);
+  EXPECT_EQ(reseeds_same, 0);
+  const auto [downstairs, reseeds_downstairs] = run(true, false);
+  EXPECT_EQ(*downstairs.back().floor, 0);
+  EXPECT_EQ(reseeds_downstairs, 0);
+}
+
 TEST(Navigator, OptionsValidateNamesTheField) {
   NavigatorOptions o;
   o.steps.thr_min_mps2 = -1;
