@@ -1,5 +1,6 @@
 # libFuzzer targets for every parser of untrusted input (scripts/fuzz runs
-# them; fuzz/README.md says what each feeds and checks).
+# them; each target's opening comment says what it feeds and checks, and the
+# README's fuzz section lists them with their figures).
 #
 # A project of its own, never part of the regular build or ctest: it needs
 # clang (libFuzzer) and compiles the whole library stack with coverage and
