@@ -9,6 +9,7 @@
 #include "client/sim/route.h"
 #include "client/sim/simulator.h"
 #include "core/geo/wgs84.h"
+#include "core/numeric.h"
 
 namespace seamnav::client {
 
@@ -36,8 +37,8 @@ core::StatusOr<WalkScore> RunSimulatedWalk(const SimulatedWalkOptions& options) 
     start.lat_deg = g.lat_deg;
     start.lon_deg = g.lon_deg;
     start.floor = g.level;
-    start.heading_deg = std::fmod(
-        core::geo::RadToDeg(g.heading_rad) + options.start_heading_error_deg + 720.0, 360.0);
+    start.heading_deg =
+        core::geo::Wrap360(core::geo::RadToDeg(g.heading_rad) + options.start_heading_error_deg);
     start.accuracy_m = 0.5;
     nav->SetStart(start);
   };
@@ -241,25 +242,20 @@ core::StatusOr<MapMatchingTable> RunMapMatchingExperiment(int seeds, uint64_t fi
 }
 
 std::string FormatMapMatchingTable(const MapMatchingTable& t) {
-  std::string out;
-  char line[256];
-  std::snprintf(line, sizeof line,
-                "Map matching on the demo campus: start heading %+.0f deg wrong, seeds %llu-%llu\n",
-                t.start_heading_error_deg, static_cast<unsigned long long>(t.first_seed),
-                static_cast<unsigned long long>(t.first_seed + t.seeds - 1));
-  out += line;
-  std::snprintf(line, sizeof line, "%-16s %9s  %-22s  %-22s  %s\n", "route", "walked",
-                "dead reckoning mean/final", "map matching mean/final", "ratio of means");
-  out += line;
+  std::string out = core::StrFormat(
+      "Map matching on the demo campus: start heading %+.0f deg wrong, seeds %llu-%llu\n",
+      t.start_heading_error_deg, static_cast<unsigned long long>(t.first_seed),
+      static_cast<unsigned long long>(t.first_seed + t.seeds - 1));
+  out += core::StrFormat("%-16s %9s  %-22s  %-22s  %s\n", "route", "walked",
+                         "dead reckoning mean/final", "map matching mean/final", "ratio of means");
   for (const auto& r : t.rows) {
-    std::snprintf(
-        line, sizeof line, "%-16s %7.0f m  %8.2f m / %8.2f m  %8.2f m / %8.2f m  %.0f%%\n",
-        r.route.c_str(), r.dead_reckoning.distance_m, r.dead_reckoning.mean_error_m,
-        r.dead_reckoning.final_error_m, r.map_matched.mean_error_m, r.map_matched.final_error_m,
-        r.dead_reckoning.mean_error_m > 0
-            ? 100.0 * r.map_matched.mean_error_m / r.dead_reckoning.mean_error_m
-            : 0.0);
-    out += line;
+    out += core::StrFormat("%-16s %7.0f m  %8.2f m / %8.2f m  %8.2f m / %8.2f m  %.0f%%\n",
+                           r.route.c_str(), r.dead_reckoning.distance_m,
+                           r.dead_reckoning.mean_error_m, r.dead_reckoning.final_error_m,
+                           r.map_matched.mean_error_m, r.map_matched.final_error_m,
+                           r.dead_reckoning.mean_error_m > 0
+                               ? 100.0 * r.map_matched.mean_error_m / r.dead_reckoning.mean_error_m
+                               : 0.0);
   }
   return out;
 }

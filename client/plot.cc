@@ -26,17 +26,9 @@ std::vector<std::vector<core::map::Point2>> RasterRuns(const core::map::Occupanc
     uint32_t u0, u1, v0;
   };
   std::vector<std::vector<core::map::Point2>> out;
-  auto corner = [&](double u, double v) {
-    // PixelCentre(u, v) is the centre; pixel corners are half a pixel off.
-    const core::map::Point2 c0 = r.PixelCentre(0, 0), cu = r.PixelCentre(1, 0),
-                            cv = r.PixelCentre(0, 1);
-    const double du = u - 0.5, dv = v - 0.5;
-    return core::map::Point2{
-        c0.east_m + du * (cu.east_m - c0.east_m) + dv * (cv.east_m - c0.east_m),
-        c0.north_m + du * (cu.north_m - c0.north_m) + dv * (cv.north_m - c0.north_m)};
-  };
   auto close = [&](const Open& o, uint32_t v1) {
-    out.push_back({corner(o.u0, o.v0), corner(o.u1, o.v0), corner(o.u1, v1), corner(o.u0, v1)});
+    out.push_back({r.ImagePoint(o.u0, o.v0), r.ImagePoint(o.u1, o.v0), r.ImagePoint(o.u1, v1),
+                   r.ImagePoint(o.u0, v1)});
   };
   std::vector<Open> open, next;
   for (uint32_t v = 0; v <= r.height; ++v) {

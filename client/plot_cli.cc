@@ -153,9 +153,8 @@ int RunPlot(const PlotCommandOptions& options, const MapLoader& load_map) {
         return logs::ReadIlcGeoref(options.floor_plan, options.floor_info);
       auto g = formats::ParseImageGeoref(options.georef);
       if (!g.ok()) return g.status();
-      auto info = logs::ReadWholeFile(options.floor_info);
-      if (!info.ok()) return info.status();
-      return logs::IlcGeorefAroundCentre(g->centre_lat_deg, g->centre_lon_deg, *info);
+      return logs::ReadIlcGeorefAroundCentre(g->centre_lat_deg, g->centre_lon_deg, g->rotation_deg,
+                                             options.floor_info);
     }();
     if (!georef.ok()) return fail(1, georef.status().message());
     auto truth = ReadIlcTruth(options.ilc, *georef);

@@ -181,17 +181,10 @@ int RunReplay(bool offline, const std::string& server, const std::string& format
     }
     // With the floor's image, the waypoints' box is the floor's size around
     // the image centre; with its GeoJSON plan, the plan's bounding box.
-    auto georef = [&]() -> seamnav::core::StatusOr<seamnav::logs::IlcGeoref> {
-      if (!image) return seamnav::logs::ReadIlcGeoref(map_file, floor_info);
-      if (image->georef.rotation_deg != 0.0) {
-        return seamnav::core::InvalidArgument(
-            "--floor-info with an image --map needs a north-up image (rotation 0)");
-      }
-      auto info = seamnav::logs::ReadWholeFile(floor_info);
-      if (!info.ok()) return info.status();
-      return seamnav::logs::IlcGeorefAroundCentre(image->georef.centre_lat_deg,
-                                                  image->georef.centre_lon_deg, *info);
-    }();
+    auto georef = image ? seamnav::logs::ReadIlcGeorefAroundCentre(
+                              image->georef.centre_lat_deg, image->georef.centre_lon_deg,
+                              image->georef.rotation_deg, floor_info)
+                        : seamnav::logs::ReadIlcGeoref(map_file, floor_info);
     if (!georef.ok()) {
       std::fprintf(stderr, "seamnav replay: %s\n", georef.status().message().c_str());
       return 1;

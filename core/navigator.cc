@@ -272,17 +272,18 @@ void Navigator::SetIndoorMap(std::shared_ptr<const map::IndoorMap> indoor_map) {
   indoor_map_ = std::move(indoor_map);
 }
 
+std::optional<int> Navigator::KnownFloor() const {
+  if (floor_.estimate().initialised || (start_ && start_->floor)) return floor_.floor();
+  return std::nullopt;
+}
+
 void Navigator::LocateOnPlan(const Eigen::Vector2d& enu_m) {
   matcher_.reset();
   plan_grid_.reset();
   plan_building_id_.clear();
   if (!indoor_map_ || !options_.map_matching || !frame_) return;
   const geo::Geodetic here = frame_->ToGeodetic({enu_m.x(), enu_m.y(), 0.0});
-  const floor::FloorEstimate& fe = floor_.estimate();
-  const std::optional<int> level = fe.initialised || (start_ && start_->floor)
-                                       ? std::optional<int>(floor_.floor())
-                                       : std::nullopt;
-  const auto placed = indoor_map_->LocateOnPlan(here, level);
+  const auto placed = indoor_map_->LocateOnPlan(here, KnownFloor());
   if (!placed) return;
   plan_grid_ = indoor_map_->WalkableOf(*placed->building, placed->level);
   if (!plan_grid_ || plan_grid_->empty()) return;
@@ -300,12 +301,11 @@ void Navigator::MatchStep(const Eigen::Vector2d& before_enu_m, double length_m,
   // plan of its own: the particles go on on that level's plan (the building
   // frame is the same on every level; the stairs and lifts are where they
   // were a level below).
-  const bool floor_known = floor_.estimate().initialised || (start_ && start_->floor);
-  if (floor_known && floor_.floor() != plan_level_) {
+  if (const std::optional<int> floor = KnownFloor(); floor && *floor != plan_level_) {
     if (const map::Building* b = indoor_map_->FindBuilding(plan_building_id_)) {
-      if (auto grid = indoor_map_->WalkableOf(*b, floor_.floor()); grid && !grid->empty()) {
+      if (auto grid = indoor_map_->WalkableOf(*b, *floor); grid && !grid->empty()) {
         plan_grid_ = std::move(grid);
-        plan_level_ = floor_.floor();
+        plan_level_ = *floor;
         matcher_->SetGrid(plan_grid_.get());
       }
     }
@@ -390,11 +390,8 @@ void Navigator::UpdatePlaceVote() {
   } else if (matcher_ && matcher_->active()) {
     p = Eigen::Vector2d(matcher_->Mean().east_m, matcher_->Mean().north_m) - plan_offset_m_;
   }
-  const floor::FloorEstimate& fe = floor_.estimate();
-  const std::optional<int> level = fe.initialised || (start_ && start_->floor)
-                                       ? std::optional<int>(floor_.floor())
-                                       : std::nullopt;
-  const auto placed = indoor_map_->LocateOnPlan(frame_->ToGeodetic({p.x(), p.y(), 0.0}), level);
+  const auto placed =
+      indoor_map_->LocateOnPlan(frame_->ToGeodetic({p.x(), p.y(), 0.0}), KnownFloor());
   const auto grid = placed ? indoor_map_->WalkableOf(*placed->building, placed->level) : nullptr;
   if (!grid) {
     place_entered_ = false;
@@ -1216,8 +1213,8 @@ void Navigator::Emit(int64_t t_ns, NavUpdate::Trigger trigger) {
     u.lat_deg = g.lat_deg;
     u.lon_deg = g.lon_deg;
   }
+  u.floor = KnownFloor();
   const floor::FloorEstimate& fe = floor_.estimate();
-  if (fe.initialised || (start_ && start_->floor)) u.floor = floor_.floor();
   if (fe.initialised) u.height_m = fe.height_m;
   u.mode = decision_.mode;
   u.decision = decision_;

@@ -531,6 +531,8 @@ class Navigator {
 
   // Map matching: the plan under the walk, its grid, and the navigator
   // frame's origin in the building's frame (building = navigator + offset).
+  // The floor, once the barometer has one or the start gave it.
+  std::optional<int> KnownFloor() const;
   void LocateOnPlan(const Eigen::Vector2d& enu_m);
   void UpdatePlaceVote();
   bool place_entered_ = false;

@@ -7,17 +7,14 @@
 #include <string>
 #include <vector>
 
+#include "core/numeric.h"
 #include "mapformats/png_image.h"
 
 namespace seamnav::formats {
 
 namespace {
 
-std::string Num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
+std::string Num(double v) { return core::FormatNumber(v); }
 
 // Box dilation of a w x h mask by r pixels (separable; beyond the image is
 // clear).

@@ -108,6 +108,18 @@ core::StatusOr<IlcGeoref> IlcGeorefAroundCentre(double centre_lat_deg, double ce
   return g;
 }
 
+core::StatusOr<IlcGeoref> ReadIlcGeorefAroundCentre(double centre_lat_deg, double centre_lon_deg,
+                                                    double rotation_deg,
+                                                    const std::filesystem::path& floor_info) {
+  if (rotation_deg != 0.0) {
+    return core::InvalidArgument(
+        "the ILC waypoints need a north-up floor image (rotation 0) to be placed");
+  }
+  auto info = ReadWholeFile(floor_info);
+  if (!info.ok()) return info.status();
+  return IlcGeorefAroundCentre(centre_lat_deg, centre_lon_deg, *info);
+}
+
 core::StatusOr<IlcGeoref> ReadIlcGeoref(const std::filesystem::path& geojson_map,
                                         const std::filesystem::path& floor_info) {
   auto map = ReadWholeFile(geojson_map);

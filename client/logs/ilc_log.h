@@ -122,6 +122,11 @@ core::StatusOr<IlcGeoref> ParseIlcGeoref(std::string_view geojson_map, std::stri
 // floor_info's size around that centre (the ILC floor images cover the box).
 core::StatusOr<IlcGeoref> IlcGeorefAroundCentre(double centre_lat_deg, double centre_lon_deg,
                                                 std::string_view floor_info);
+// The same from the file, for an image placed with rotation_deg: it must be
+// north-up (0), as the ILC images are. INVALID_ARGUMENT otherwise.
+core::StatusOr<IlcGeoref> ReadIlcGeorefAroundCentre(double centre_lat_deg, double centre_lon_deg,
+                                                    double rotation_deg,
+                                                    const std::filesystem::path& floor_info);
 // From the two files (NotFound when one cannot be read).
 core::StatusOr<IlcGeoref> ReadIlcGeoref(const std::filesystem::path& geojson_map,
                                         const std::filesystem::path& floor_info);

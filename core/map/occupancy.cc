@@ -4,32 +4,14 @@
 #include <cstring>
 
 #include "core/geo/wgs84.h"
+#include "core/numeric.h"
+#include "core/state_archive.h"
 
 namespace seamnav::core::map {
 
 namespace {
 
 constexpr char kMagic[4] = {'S', 'N', 'R', '1'};
-
-void PutU32(std::string& out, uint32_t v) {
-  for (int i = 0; i < 4; ++i) out.push_back(static_cast<char>((v >> (8 * i)) & 0xff));
-}
-void PutF64(std::string& out, double v) {
-  uint64_t bits = 0;
-  std::memcpy(&bits, &v, sizeof bits);
-  for (int i = 0; i < 8; ++i) out.push_back(static_cast<char>((bits >> (8 * i)) & 0xff));
-}
-uint64_t GetLe(const char* p, int n) {
-  uint64_t v = 0;
-  for (int i = 0; i < n; ++i) v |= uint64_t{static_cast<unsigned char>(p[i])} << (8 * i);
-  return v;
-}
-double GetF64(const char* p) {
-  const uint64_t bits = GetLe(p, 8);
-  double v = 0.0;
-  std::memcpy(&v, &bits, sizeof v);
-  return v;
-}
 
 // Image axes in the building frame: `right` along a row, `down` along a column.
 struct Axes {
@@ -44,9 +26,9 @@ Axes AxesOf(const OccupancyRaster& r) {
 
 }  // namespace
 
-Point2 OccupancyRaster::PixelCentre(uint32_t u, uint32_t v) const {
+Point2 OccupancyRaster::ImagePoint(double x, double y) const {
   const Axes ax = AxesOf(*this);
-  const double cu = u + 0.5 - width / 2.0, cv = v + 0.5 - height / 2.0;
+  const double cu = x - width / 2.0, cv = y - height / 2.0;
   return {centre.east_m + cu * ax.rx + cv * ax.dx, centre.north_m + cu * ax.ry + cv * ax.dy};
 }
 
@@ -63,14 +45,8 @@ Occupancy OccupancyRaster::Sample(double east_m, double north_m) const {
 }
 
 std::vector<Point2> OccupancyRaster::Corners() const {
-  const Axes ax = AxesOf(*this);
-  const double hw = width / 2.0, hh = height / 2.0;
-  std::vector<Point2> out;
-  for (const auto& [cu, cv] : {std::pair{-hw, -hh}, {hw, -hh}, {hw, hh}, {-hw, hh}}) {
-    out.push_back(
-        {centre.east_m + cu * ax.rx + cv * ax.dx, centre.north_m + cu * ax.ry + cv * ax.dy});
-  }
-  return out;
+  const double w = width, h = height;
+  return {ImagePoint(0, 0), ImagePoint(w, 0), ImagePoint(w, h), ImagePoint(0, h)};
 }
 
 std::vector<std::string> RasterErrors(const OccupancyRaster& r) {
@@ -93,9 +69,8 @@ std::vector<std::string> RasterErrors(const OccupancyRaster& r) {
     }
   }
   if (!(r.m_per_px >= kMinRasterMPerPx && r.m_per_px <= kMaxRasterMPerPx)) {
-    errors.push_back("m_per_px " + std::to_string(r.m_per_px) + " is outside [" +
-                     std::to_string(kMinRasterMPerPx) + ", " + std::to_string(kMaxRasterMPerPx) +
-                     "]");
+    errors.push_back("m_per_px " + FormatNumber(r.m_per_px) + " is outside [" +
+                     FormatNumber(kMinRasterMPerPx) + ", " + FormatNumber(kMaxRasterMPerPx) + "]");
   }
   if (!std::isfinite(r.rotation_deg) || std::abs(r.rotation_deg) > 360.0) {
     errors.push_back("rotation_deg must be finite, within [-360, 360]");
@@ -107,13 +82,10 @@ std::vector<std::string> RasterErrors(const OccupancyRaster& r) {
 }
 
 std::string EncodeRaster(const OccupancyRaster& r) {
-  std::string out(kMagic, sizeof kMagic);
-  PutU32(out, r.width);
-  PutU32(out, r.height);
-  PutF64(out, r.m_per_px);
-  PutF64(out, r.rotation_deg);
-  PutF64(out, r.centre.east_m);
-  PutF64(out, r.centre.north_m);
+  StateWriter header;
+  header.WriteRaw(kMagic, sizeof kMagic);
+  header(r.width, r.height, r.m_per_px, r.rotation_deg, r.centre.east_m, r.centre.north_m);
+  std::string out = header.Take();
   for (size_t i = 0; i < r.cells.size();) {
     const uint8_t value = r.cells[i];
     size_t j = i + 1;
@@ -139,12 +111,9 @@ StatusOr<OccupancyRaster> DecodeRaster(std::string_view bytes) {
     return loss("no SNR1 header");
   }
   OccupancyRaster r;
-  const char* p = bytes.data() + 4;
-  r.width = static_cast<uint32_t>(GetLe(p, 4));
-  r.height = static_cast<uint32_t>(GetLe(p + 4, 4));
-  r.m_per_px = GetF64(p + 8);
-  r.rotation_deg = GetF64(p + 16);
-  r.centre = {GetF64(p + 24), GetF64(p + 32)};
+  StateReader header(bytes.substr(sizeof kMagic, kHeader - sizeof kMagic));
+  header(r.width, r.height, r.m_per_px, r.rotation_deg, r.centre.east_m, r.centre.north_m);
+  if (Status s = header.Finish(); !s.ok()) return s;  // (the length was checked above)
   if (r.width == 0 || r.height == 0 || r.width > kMaxRasterSide || r.height > kMaxRasterSide ||
       static_cast<size_t>(r.width) * r.height > kMaxRasterPixels) {
     return loss("bad size " + std::to_string(r.width) + " x " + std::to_string(r.height));

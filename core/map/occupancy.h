@@ -49,8 +49,11 @@ struct OccupancyRaster {
   }
   // The pixel under a building-frame point; kOutside beyond the image.
   Occupancy Sample(double east_m, double north_m) const;
-  // The centre of pixel (u, v) in the building frame.
-  Point2 PixelCentre(uint32_t u, uint32_t v) const;
+  // The point at image coordinates (x, y) (pixel edges at whole numbers, the
+  // top-left corner at (0, 0)) in the building frame.
+  Point2 ImagePoint(double x, double y) const;
+  // The centre of pixel (u, v) in the building frame: ImagePoint(u + 0.5, v + 0.5).
+  Point2 PixelCentre(uint32_t u, uint32_t v) const { return ImagePoint(u + 0.5, v + 0.5); }
   // The image's four corners in the building frame (top-left, top-right,
   // bottom-right, bottom-left).
   std::vector<Point2> Corners() const;

@@ -280,8 +280,14 @@ core::StatusOr<v1::ImportMapResponse> MapCatalog::ImportFloorPlan(
     building = std::move(plan_building);
     // A new building from an image keeps its map as seamnav.map/1 (the
     // raster itself is in the floor plan tables).
-    source = plan_source.empty() ? formats::WriteMapGeoJson(core::map::Map{{building}})
-                                 : std::move(plan_source);
+    if (plan_source.empty()) {
+      core::map::Map written;  // (written without copying the raster)
+      written.buildings.push_back(std::move(building));
+      source = formats::WriteMapGeoJson(written);
+      building = std::move(written.buildings.front());
+    } else {
+      source = std::move(plan_source);
+    }
   }
   v1::ImportMapResponse response;
   Count(building, &response);

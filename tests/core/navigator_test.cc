@@ -549,17 +549,22 @@ TEST(Navigator, IndoorHandoverKeepsTheOutputAndATurnUnderWay) {
 // A building whose floor plan is a ring corridor 6 m wide around the square
 // walk (legs of ~25 m: north, east, south, west from the start), its origin
 // at the start.
+// A corridor 6 m wide around a 20 m block: the square walk's legs.
+map::FloorPlan RingPlan(int level) {
+  map::FloorPlan fp;
+  fp.level = level;
+  fp.outlines.push_back({{-3, -3}, {29, -3}, {29, 29}, {-3, 29}});
+  fp.obstacles.push_back({{3, 3}, {23, 3}, {23, 23}, {3, 23}});
+  return fp;
+}
+
 std::shared_ptr<const map::IndoorMap> RingCorridor(const StartPose& at) {
   map::Map m;
   map::Building b;
   b.id = "ring";
   b.origin = {at.lat_deg, at.lon_deg, 0.0};
   b.levels.push_back({0, "", std::nullopt, std::nullopt});
-  map::FloorPlan fp;
-  fp.level = 0;
-  fp.outlines.push_back({{-3, -3}, {29, -3}, {29, 29}, {-3, 29}});
-  fp.obstacles.push_back({{3, 3}, {23, 3}, {23, 23}, {3, 23}});
-  b.floor_plans.push_back(fp);
+  b.floor_plans.push_back(RingPlan(0));
   m.buildings.push_back(b);
   auto indoor = map::IndoorMap::Create(m);
   EXPECT_TRUE(indoor.ok()) << indoor.status().message();
@@ -689,10 +694,7 @@ std::shared_ptr<const map::IndoorMap> TwoLevelRing(const StartPose& at, bool wal
   b.levels.push_back({0, "", 0.0, 4.0});
   b.levels.push_back({1, "", 4.0, 4.0});
   for (const int level : {0, 1}) {
-    map::FloorPlan fp;
-    fp.level = level;
-    fp.outlines.push_back({{-3, -3}, {29, -3}, {29, 29}, {-3, 29}});
-    fp.obstacles.push_back({{3, 3}, {23, 3}, {23, 23}, {3, 23}});
+    map::FloorPlan fp = RingPlan(level);
     if (level == 1 && wall_upstairs)
       fp.obstacles.push_back({{22, 12}, {30, 12}, {30, 14}, {22, 14}});
     b.floor_plans.push_back(fp);
