@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <optional>
 
 #include "client/eval.h"
 #include "client/sim/campus.h"
@@ -23,6 +24,12 @@ core::StatusOr<WalkScore> RunSimulatedWalk(const SimulatedWalkOptions& options) 
   so.mag.output = sim::MagOutput::kUncalibrated;
   so.mag.report_bias = false;
   so.motion.calibration_dance_s = 15.0;
+  so.motion.carry = options.carry;
+  so.motion.walker.hold_yaw_deg = options.hold_yaw_deg;
+  if (options.carry != sim::Carry::kHandFlat || options.hold_yaw_deg != 0.0) {
+    so.mag.output = sim::MagOutput::kCalibrated;
+    so.motion.calibration_dance_s = 0.0;
+  }
   auto simulator = sim::Simulator::Create(campus, *route, so, options.seed);
   if (!simulator.ok()) return simulator.status();
 
@@ -37,8 +44,10 @@ core::StatusOr<WalkScore> RunSimulatedWalk(const SimulatedWalkOptions& options) 
     start.lat_deg = g.lat_deg;
     start.lon_deg = g.lon_deg;
     start.floor = g.level;
-    start.heading_deg =
-        core::geo::Wrap360(core::geo::RadToDeg(g.heading_rad) + options.start_heading_error_deg);
+    if (options.start_heading) {
+      start.heading_deg =
+          core::geo::Wrap360(core::geo::RadToDeg(g.heading_rad) + options.start_heading_error_deg);
+    }
     start.accuracy_m = 0.5;
     nav->SetStart(start);
   };
@@ -239,6 +248,65 @@ core::StatusOr<MapMatchingTable> RunMapMatchingExperiment(int seeds, uint64_t fi
     t.rows.push_back(std::move(row));
   }
   return t;
+}
+
+core::StatusOr<CarryTable> RunCarryExperiment(int seeds, uint64_t first_seed) {
+  if (seeds < 1 || seeds > 1000) return core::InvalidArgument("seeds must be in [1, 1000]");
+  CarryTable t;
+  t.seeds = seeds;
+  t.first_seed = first_seed;
+  struct Carrying {
+    const char* name;
+    sim::Carry carry;
+    double hold_yaw_deg;
+  };
+  const Carrying carryings[] = {{"hand, ahead", sim::Carry::kHandFlat, 0.0},
+                                {"hand, sideways", sim::Carry::kHandFlat, 90.0},
+                                {"pocket", sim::Carry::kPocket, 0.0}};
+  for (const bool start_heading : {false, true}) {
+    for (const char* route : {"indoor_corridor", "two_floor", "outdoor_loop"}) {
+      for (const Carrying& c : carryings) {
+        CarryRow row;
+        row.route = route;
+        row.carry = c.name;
+        row.start_heading = start_heading;
+        for (const bool estimated : {false, true}) {
+          SimulatedWalkOptions walk;
+          walk.route = route;
+          walk.carry = c.carry;
+          walk.hold_yaw_deg = c.hold_yaw_deg;
+          walk.start_heading = start_heading;
+          walk.navigator.carry_misalignment = estimated;
+          auto avg = Averaged(c.name, walk, seeds, first_seed);
+          if (!avg.ok()) return avg.status();
+          (estimated ? row.estimated : row.fixed_axis) = std::move(*avg);
+        }
+        t.rows.push_back(std::move(row));
+      }
+    }
+  }
+  return t;
+}
+
+std::string FormatCarryTable(const CarryTable& t) {
+  std::string out = core::StrFormat("Carrying positions on the demo campus, seeds %llu-%llu\n",
+                                    static_cast<unsigned long long>(t.first_seed),
+                                    static_cast<unsigned long long>(t.first_seed + t.seeds - 1));
+  std::optional<bool> block;
+  for (const auto& r : t.rows) {
+    if (block != r.start_heading) {
+      block = r.start_heading;
+      out += r.start_heading ? "\nstarted with the walker's heading (a door)\n"
+                             : "\nstarted without a heading (the first magnetic headings)\n";
+      out += core::StrFormat("%-16s %-15s %9s  %-26s  %-26s\n", "route", "carried", "walked",
+                             "along the phone mean/final", "carry estimated mean/final");
+    }
+    out += core::StrFormat("%-16s %-15s %7.0f m  %10.2f m / %8.2f m  %10.2f m / %8.2f m\n",
+                           r.route.c_str(), r.carry.c_str(), r.fixed_axis.distance_m,
+                           r.fixed_axis.mean_error_m, r.fixed_axis.final_error_m,
+                           r.estimated.mean_error_m, r.estimated.final_error_m);
+  }
+  return out;
 }
 
 std::string FormatMapMatchingTable(const MapMatchingTable& t) {

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "client/sim/route.h"
 #include "core/map/indoor_map.h"
 #include "core/navigator.h"
 #include "core/status.h"
@@ -52,6 +53,15 @@ struct SimulatedWalkOptions {
   double start_heading_error_deg = 0.0;
   // The building's map (with floor plans: map matching), if any.
   std::shared_ptr<const core::map::IndoorMap> indoor_map;
+  // How the phone is carried: in the hand, its top edge hold_yaw_deg
+  // clockwise from the walking direction, or in a trouser pocket. Other than
+  // held flat ahead, the phone reports a calibrated field (no calibration
+  // turn is walked with it in a pocket).
+  sim::Carry carry = sim::Carry::kHandFlat;
+  double hold_yaw_deg = 0.0;
+  // false: the start fix has no heading (the first magnetic headings give
+  // it, as on the IPIN logs).
+  bool start_heading = true;
 };
 
 // One simulated walk through the navigator, scored against its truth.
@@ -77,6 +87,24 @@ struct MapMatchingTable {
 core::StatusOr<MapMatchingTable> RunMapMatchingExperiment(int seeds, uint64_t first_seed,
                                                           double start_heading_error_deg);
 std::string FormatMapMatchingTable(const MapMatchingTable& table);
+
+// Carrying positions on the demo campus: each route walked with the phone
+// held flat ahead, held sideways (top edge 90 deg right of the walk) and in a
+// trouser pocket, started without a heading and with the walker's, navigated
+// with the carrying position estimated (NavigatorOptions::carry_misalignment)
+// and without. `seamnav experiment carry`.
+struct CarryRow {
+  std::string route, carry;
+  bool start_heading = false;
+  WalkScore fixed_axis, estimated;  // means over the seeds
+};
+struct CarryTable {
+  int seeds = 0;
+  uint64_t first_seed = 0;
+  std::vector<CarryRow> rows;
+};
+core::StatusOr<CarryTable> RunCarryExperiment(int seeds, uint64_t first_seed);
+std::string FormatCarryTable(const CarryTable& table);
 
 // A plain-text rendering with the paper's figures beside ours.
 std::string FormatPaperTables(const PaperTables& tables);

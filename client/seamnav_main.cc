@@ -18,6 +18,7 @@
 //                                                            SEAMNAV_API_KEY)
 //   seamnav experiment paper-tables [--seeds N] [--seed S]
 //   seamnav experiment map-matching [--seeds N] [--seed S] [--heading-error DEG]
+//   seamnav experiment carry [--seeds N] [--seed S]
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -368,6 +369,14 @@ int main(int argc, char** argv) {
       "map-matching",
       "the demo campus's indoor routes started with a wrong heading, dead reckoned and "
       "map-matched on the campus with floor plans");
+  auto* carry = experiment->add_subcommand(
+      "carry",
+      "the demo campus's routes with the phone held ahead, sideways and in a pocket, started "
+      "without a heading, with the carrying position estimated and without");
+  carry->add_option("--seeds", seeds, "number of seeded runs averaged per row")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000));
+  carry->add_option("--seed", seed, "first seed")->capture_default_str();
   double heading_error_deg = 90.0;
   map_matching->add_option("--seeds", seeds, "number of seeded runs averaged per row")
       ->capture_default_str()
@@ -632,6 +641,15 @@ int main(int argc, char** argv) {
     }
     std::fputs(report->Format().c_str(), stdout);
     return report->stream_errors == 0 && report->open_failures == 0 ? 0 : 1;
+  }
+  if (carry->parsed()) {
+    auto t = seamnav::client::RunCarryExperiment(seeds, seed);
+    if (!t.ok()) {
+      std::fprintf(stderr, "seamnav experiment: %s\n", t.status().ToString().c_str());
+      return 1;
+    }
+    std::fputs(seamnav::client::FormatCarryTable(*t).c_str(), stdout);
+    return 0;
   }
   if (map_matching->parsed()) {
     auto t = seamnav::client::RunMapMatchingExperiment(seeds, seed, heading_error_deg);

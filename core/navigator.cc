@@ -105,6 +105,7 @@ Status NavigatorOptions::Validate() const {
   if (Status s = Prefixed(heading_kf.Validate(), "heading_kf."); !s.ok()) return s;
   if (Status s = Prefixed(ekf.Validate(), "ekf."); !s.ok()) return s;
   if (Status s = Prefixed(floor.Validate(), "floor."); !s.ok()) return s;
+  if (Status s = Prefixed(walk_axis.Validate(), "walk_axis."); !s.ok()) return s;
   auto bad = [](const char* field, const char* limit, double v) {
     return InvalidArgument(std::string(field) + " must be " + limit + ", got " + std::to_string(v));
   };
@@ -146,6 +147,14 @@ Status NavigatorOptions::Validate() const {
   }
   if (!(mm.resample_ratio >= 0 && mm.resample_ratio <= 1)) {
     return bad("matcher.resample_ratio", "in [0, 1]", mm.resample_ratio);
+  }
+  if (!(carry_min_misalignment_deg >= 0 && carry_min_misalignment_deg <= 180)) {
+    return bad("carry_min_misalignment_deg", "in [0, 180]", carry_min_misalignment_deg);
+  }
+  if (!(carry_max_misalignment_deg >= carry_min_misalignment_deg &&
+        carry_max_misalignment_deg <= 180)) {
+    return bad("carry_max_misalignment_deg", "in [carry_min_misalignment_deg, 180]",
+               carry_max_misalignment_deg);
   }
   if (update_period_ns < 10'000'000 || update_period_ns > 60'000'000'000) {
     return bad("update_period_ns", "in [1e7, 6e10]", static_cast<double>(update_period_ns));
@@ -211,7 +220,10 @@ Navigator::Navigator(const NavigatorOptions& options)
       ekf_(options_.ekf),
       floor_(*floor::FloorTracker::Create(options_.floor, 0)),
       three_half_cycles_ns_(
-          3 * static_cast<int64_t>(std::llround(options_.steps.max_half_cycle_s * 1e9))) {
+          3 * static_cast<int64_t>(std::llround(options_.steps.max_half_cycle_s * 1e9))),
+      walk_axis_(options_.walk_axis),
+      sin_max_top_edge_(
+          std::sin(geo::DegToRad(options_.mag_heading.max_top_edge_elevation_deg))) {
   if (options_.declination_deg) {
     mag_reference_ = calib::MagneticReference::FixedDeclination(*options_.declination_deg);
   }
@@ -241,6 +253,14 @@ void Navigator::SetStart(const StartPose& start) {
   dr_anchor_t_ns_ = last_t_ns_;
   anchor_sigma_m_ = start.accuracy_m;
   distance_at_anchor_m_ = dr_.distance_m();
+  // The walk's carrying position is learned anew: at its start the phone is
+  // taken as held ahead (as when a door is photographed).
+  walk_axis_.Reset();
+  misalignment_rad_ = 0.0;
+  misalignment_established_ = false;
+  step_enu_n_ = 0;
+  start_up_.reset();
+  if (steps_.gravity().ready()) start_up_ = steps_.gravity().up_unit();
   if (start.floor) (void)floor_.SetFloor(*start.floor);
   if (start.heading_deg) {
     SetAllHeadings(geo::DegToRad(*start.heading_deg), geo::DegToRad(5.0), last_t_ns_);
@@ -429,7 +449,7 @@ double Navigator::CurrentHeadingRad() const {
     case FusionLevel::kPdr:
       break;
     case FusionLevel::kPdrMagnetic:
-      if (have_mag_heading_) return last_mag_heading_rad_;
+      if (have_mag_heading_) return CircularMean(mag_smooth_sin_, mag_smooth_cos_);
       break;
     case FusionLevel::kHeadingKf:
     case FusionLevel::kFull:
@@ -571,6 +591,94 @@ void Navigator::LearnOffsetAtStep() {
   off_att_n_ = 0;
 }
 
+void Navigator::UpdateCarryMisalignment() {
+  // The dead-reckoned position at each step, newest last.
+  step_enu_[step_enu_head_] = Eigen::Vector2d(dr_.east_m(), dr_.north_m());
+  step_enu_head_ = (step_enu_head_ + 1) % static_cast<int>(step_enu_.size());
+  step_enu_n_ = std::min(step_enu_n_ + 1, static_cast<int>(step_enu_.size()));
+  const std::optional<double> m = walk_axis_.misalignment_rad();
+  if (!m || !have_gyro_ || options_.fusion < FusionLevel::kHeadingKf) return;
+  // Small angles are a phone held ahead, and so are angles near 180 deg: the
+  // axis is sure, its sign less so (the hand's own swing can turn the phase
+  // round; on some ILC 2020 walks the strides agree on a phone held
+  // backwards). The applied angle changes only by a clear amount (the
+  // strides' scatter is 5-20 deg).
+  const double angle = std::abs(*m);
+  const double target = angle >= geo::DegToRad(options_.carry_min_misalignment_deg) &&
+                                angle <= geo::DegToRad(options_.carry_max_misalignment_deg)
+                            ? *m
+                            : 0.0;
+  const double delta = geo::WrapPi(target - misalignment_rad_);
+  if (std::abs(delta) < geo::DegToRad(30.0)) return;
+  misalignment_rad_ = target;
+  ++stats_.carry_changes;
+  // What the phone's axis said since the last step is turned into the
+  // walker's heading like what comes from now on.
+  auto turn = [delta](double* sin_sum, double* cos_sum) {
+    const double c = std::cos(delta), s = std::sin(delta);
+    const double x = *cos_sum * c - *sin_sum * s, y = *sin_sum * c + *cos_sum * s;
+    *cos_sum = x;
+    *sin_sum = y;
+  };
+  FoldMagHeadings();
+  mag_unfolded_n_ = 0;
+  turn(&mag_sin_, &mag_cos_);
+  turn(&off_mag_sin_, &off_mag_cos_);
+  turn(&off_att_sin_, &off_att_cos_);
+  turn(&init_sin_, &init_cos_);
+  turn(&mag_smooth_sin_, &mag_smooth_cos_);
+  if (have_mag_heading_) last_mag_heading_rad_ = pdr::WrapTwoPi(last_mag_heading_rad_ + delta);
+  const bool first = !misalignment_established_;
+  misalignment_established_ = true;
+  // Which headings followed the phone's axis so far, and so turn now, is
+  // read from the compass: a heading nearer the compass' walking direction
+  // than its phone axis' is the walker's already (a start's heading, a
+  // filter that held it).
+  const double walker = last_mag_heading_rad_;
+  auto phones = [&](double heading_rad) {
+    return !have_mag_heading_ || std::abs(geo::WrapPi(heading_rad + delta - walker)) <
+                                     std::abs(geo::WrapPi(heading_rad - walker));
+  };
+  if (decision_.mode == detect::Mode::kOutdoor) {
+    // Outdoors the filters' headings follow the magnetic heading.
+    if (ekf_.initialised() && phones(ekf_.state()(filter::kHeading))) {
+      filter::OutdoorState x = ekf_.state();
+      x(filter::kHeading) = pdr::WrapTwoPi(x(filter::kHeading) + delta);
+      if (!ekf_.Initialise(ekf_.t_ns(), x, ekf_.covariance()).ok()) ++stats_.filter_failures;
+    }
+    if (heading_kf_.initialised() && phones(heading_kf_.heading_rad())) {
+      (void)heading_kf_.Initialise(heading_kf_.t_ns(),
+                                   pdr::WrapTwoPi(heading_kf_.heading_rad() + delta),
+                                   heading_kf_.variance_rad2());
+    }
+  }
+  if (first) {
+    const double gyro_now = heading_.heading_rad() + heading_.pending_rotation_rad();
+    if (!phones(gyro_now)) {
+      // Dead reckoning walks the walker's way: only the evidence turns.
+      offset_.TurnEvidence(delta);
+      return;
+    }
+    if (!start_up_ || start_up_->dot(steps_.gravity().up_unit()) >= std::cos(geo::kPi / 4)) {
+      // Carried so since the start (the phone has not tilted much): the
+      // whole walk since the anchor went along the phone's axis; it turns
+      // with the offset's prior and evidence.
+      offset_.TurnEvidence(delta, /*with_prior=*/true);
+      return;
+    }
+  }
+  // The phone moved to another carrying position since (a pocket after the
+  // door's photo, a later change): the gyro followed the phone, not the
+  // walker, since the strides began to show it.
+  const int back = std::min(step_enu_n_, options_.walk_axis.window_steps + 1);
+  const int size = static_cast<int>(step_enu_.size());
+  const Eigen::Vector2d& pivot = step_enu_[(step_enu_head_ - back + size) % size];
+  dr_.RotateAbout(pivot.x(), pivot.y(), delta);
+  dr_heading_rad_ += delta;
+  SetGyroHeading(heading_.heading_rad() + delta, /*carry_turn=*/true);
+  if (matcher_ && matcher_->active()) matcher_->HeadingTurned(delta);
+}
+
 void Navigator::SeedEkf(int64_t t_ns, double east_m, double north_m, double sigma_m,
                         double heading_rad, double heading_sigma_rad) {
   const double sl = step_length_.step_length_m();
@@ -666,6 +774,10 @@ void Navigator::OnStep(const pdr::StepEvent& e) {
   }
   have_step_ = true;
   last_step_t_ns_ = e.t_ns;
+  if (options_.carry_misalignment) {
+    (void)walk_axis_.OnStep(e.t_ns);
+    UpdateCarryMisalignment();
+  }
   // The gyro's heading change since the previous step, through the eq. (7)
   // gate so that gyro bias does not drift the filters while walking straight:
   // their control input (eq. 16).
@@ -908,6 +1020,37 @@ void Navigator::Add(const AccelSample& s) {
   ++stats_.accel;
   Advance(s.t_ns);
   steps_.Add(s, [this](const pdr::StepEvent& e) { OnStep(e); });
+  // Only while walking (a step in the last 3 s, a stride's longest span plus
+  // the detector's latency): a stride's samples all come after its first step.
+  if (options_.carry_misalignment && have_step_ && s.t_ns - last_step_t_ns_ < 3'000'000'000 &&
+      steps_.gravity().ready() && heading_.attitude_initialized()) {
+    // In the navigation frame (north, east, down) of the gyro's attitude:
+    // the phone's own rotation within the stride does not leak gravity into
+    // the horizontal. The heading axis as calib::HeadingAxis picks it: the
+    // top edge (body x), or for an upright phone up x (Android x = body y).
+    const Eigen::Matrix3d c_n_b = heading_.attitude().C_n_b();  // rows: the body axes in n
+    const Eigen::Vector3d a_b = pdr::AndroidToBody(s.accel_mps2);
+    const Eigen::Vector3d a_n = c_n_b.row(0).transpose() * a_b.x() +
+                                c_n_b.row(1).transpose() * a_b.y() +
+                                c_n_b.row(2).transpose() * a_b.z();
+    double fn, fe;
+    if (std::abs(steps_.gravity().up_unit().y()) > sin_max_top_edge_) {
+      // up = -z_n: (up x y_b) = (y_b.e, -y_b.n, 0) in north, east.
+      fn = c_n_b(1, 1);
+      fe = -c_n_b(1, 0);
+    } else {
+      fn = c_n_b(0, 0);
+      fe = c_n_b(0, 1);
+    }
+    const double h = std::sqrt(fn * fn + fe * fe);
+    if (h > 1e-6) {
+      fn /= h;
+      fe /= h;
+      // Right of forward seen from above: (-fe, fn) in north, east.
+      walk_axis_.AddLevel(s.t_ns, a_n.x() * fn + a_n.y() * fe, -a_n.x() * fe + a_n.y() * fn,
+                          -a_n.z());
+    }
+  }
   if (steps_.gravity().ready() && (s.accel_mps2 - steps_.gravity().gravity_mps2()).norm() >
                                       options_.motion_accel_threshold_mps2) {
     have_motion_ = true;
@@ -991,11 +1134,24 @@ void Navigator::Add(const MagSample& s) {
     return;
   }
   if (!gravity_ready || options_.fusion == FusionLevel::kPdr) return;
-  const calib::MagHeading h =
-      calib::ComputeMagHeading(up, *field, mag_reference_, options_.mag_heading);
+  calib::MagHeading h = calib::ComputeMagHeading(up, *field, mag_reference_, options_.mag_heading);
   if (!h.valid) return;
+  // The walker's heading (see "Carrying position").
+  if (misalignment_rad_ != 0.0) h.heading_rad = pdr::WrapTwoPi(h.heading_rad + misalignment_rad_);
   last_mag_heading_rad_ = h.heading_rad;
   have_mag_heading_ = true;
+  if (options_.fusion == FusionLevel::kPdrMagnetic) {
+    // Over about a step (tau 0.5 s): a single sample is taken at the same
+    // phase of every step, where the gait's own accelerations tilt the
+    // gravity estimate the same way, and its heading error does not average.
+    const double dt = mag_smooth_t_ns_ > 0 && s.t_ns > mag_smooth_t_ns_
+                          ? static_cast<double>(s.t_ns - mag_smooth_t_ns_) * 1e-9
+                          : 0.0;
+    const double keep = mag_smooth_t_ns_ > 0 ? std::exp(-dt / 0.5) : 0.0;
+    mag_smooth_sin_ = keep * mag_smooth_sin_ + (1.0 - keep) * std::sin(h.heading_rad);
+    mag_smooth_cos_ = keep * mag_smooth_cos_ + (1.0 - keep) * std::cos(h.heading_rad);
+    mag_smooth_t_ns_ = s.t_ns;
+  }
   if (heading_absolute_ && OffsetLearning()) {
     // The offset this sample implies, weighted by how plausible the field is:
     // its magnitude and dip against the model's.
@@ -1088,8 +1244,8 @@ void Navigator::Add(const AttitudeSample& s) {
       std::abs(s.roll_deg) > max_deg) {
     return;
   }
-  const double z =
-      geo::DegToRad(s.yaw_deg + mag_reference_.declination_deg) - GyroFrameHeadingNowRad();
+  const double z = geo::DegToRad(s.yaw_deg + mag_reference_.declination_deg) + misalignment_rad_ -
+                   GyroFrameHeadingNowRad();
   off_att_sin_ += std::sin(z);
   off_att_cos_ += std::cos(z);
   ++off_att_n_;

@@ -63,8 +63,22 @@
 // offset_drift_deg_per_step (slow bends the turn gate holds, bias).
 // learn_heading_offset = false gives the paper's fixed heading. The offset is
 // the same for any carrying position (magnetometer and gyro both see the
-// phone); the angle between the phone's top edge and the walking direction is
-// not estimated (see README: limits).
+// phone).
+//
+// Carrying position: the walker does not always go where the phone's heading
+// axis points (the top edge; the screen's back for an upright phone): held
+// sideways, or upright in a trouser pocket, the walk is 90 deg or more off.
+// pdr::WalkAxisEstimator finds the walking direction in the phone's level
+// frame from the gait, stride by stride; once walk_axis.window_steps
+// strides agree on an angle between carry_min_misalignment_deg and
+// carry_max_misalignment_deg, every
+// absolute heading of the phone's axis (the magnetic heading, the phone's
+// yaw) is turned by it into the walker's. The first one established changes
+// only what that evidence says (a start or door heading is the walker's
+// already, so the offset estimate moves as far as the evidence carries it);
+// a later change is the phone moving to another carrying position: the
+// gyro heading, which followed the phone, turns by the change, and so does
+// the path walked since the strides began to show it.
 //
 // Step length indoors: GNSS-calibrated or learned as in Table II; before any
 // calibration it follows the cadence by the walk ratio
@@ -119,6 +133,7 @@
 #include "core/pdr/heading_offset.h"
 #include "core/pdr/step_detector.h"
 #include "core/pdr/step_length.h"
+#include "core/pdr/walk_axis.h"
 #include "core/samples.h"
 #include "core/status.h"
 
@@ -226,6 +241,20 @@ struct NavigatorOptions {
   // see Fuse). Needs an indoor map with floor plans (SetIndoorMap), not map matching.
   bool place_vote = true;
   double place_indoor_depth_m = 3.0;
+  // Carrying position (see "Carrying position"): the walking direction's
+  // angle from the phone's heading axis, estimated from the gait
+  // (pdr::WalkAxisEstimator), is applied once the strides agree on one
+  // between carry_min_misalignment_deg and carry_max_misalignment_deg off
+  // the axis (either side): a phone held sideways or upright in a pocket.
+  // Others are taken as a phone held pointing ahead: smaller angles are the
+  // estimate's own scatter (it reaches 30-45 deg on phones in the hand), and
+  // near 180 deg the sign is what is wrong (the hand's swing can turn the
+  // gait's phase round). false: the walk goes along the heading axis, as the
+  // paper's.
+  bool carry_misalignment = true;
+  pdr::WalkAxisOptions walk_axis;
+  double carry_min_misalignment_deg = 60.0;
+  double carry_max_misalignment_deg = 120.0;
 
   Status Validate() const;
   // Every option, for the fingerprint of a snapshot (Navigator::SaveState).
@@ -239,7 +268,8 @@ struct NavigatorOptions {
        offset_drift_deg_per_step, heading_kf_restart_after_gated, dr_min_bout_steps,
        dr_bout_max_interval_ns, compensate_step_latency, motion_accel_threshold_mps2, map_matching,
        matcher, matcher_heading_sigma_deg, matcher_anchor_heading_sigma_deg,
-       matcher_accuracy_floor_m, place_vote, place_indoor_depth_m);
+       matcher_accuracy_floor_m, place_vote, place_indoor_depth_m, carry_misalignment, walk_axis,
+       carry_min_misalignment_deg, carry_max_misalignment_deg);
   }
 };
 
@@ -348,10 +378,11 @@ struct NavigatorStats {
   int64_t gnss_applied = 0, gnss_gated = 0, ekf_reseeds = 0, filter_failures = 0;
   int64_t mag_fits = 0;
   int64_t heading_restarts = 0;
+  int64_t carry_changes = 0;  // misalignments applied (see "Carrying position")
   template <class Ar>
   void VisitState(Ar& ar) {
     ar(accel, gyro, mag, light, proximity, pressure, gnss, attitude, wifi, rejected, gnss_applied,
-       gnss_gated, ekf_reseeds, filter_failures, mag_fits, heading_restarts);
+       gnss_gated, ekf_reseeds, filter_failures, mag_fits, heading_restarts, carry_changes);
   }
 };
 
@@ -528,6 +559,23 @@ class Navigator {
   double GyroFrameHeadingNowRad() const;
   pdr::HeadingOffsetEstimator offset_;
   double offset_applied_rad_ = 0.0;
+
+  // Carrying position (see "Carrying position"): the gait's walking axis,
+  // the misalignment applied to every absolute heading of the phone's axis
+  // (0 until one is established), and the dead-reckoned position at the
+  // last steps (the point a carry change turns the path about).
+  void UpdateCarryMisalignment();
+  pdr::WalkAxisEstimator walk_axis_;
+  double sin_max_top_edge_;  // of options_.mag_heading.max_top_edge_elevation_deg
+  double misalignment_rad_ = 0.0;
+  bool misalignment_established_ = false;
+  // The magnetic heading smoothed over about a step (kPdrMagnetic's).
+  double mag_smooth_sin_ = 0.0, mag_smooth_cos_ = 0.0;
+  int64_t mag_smooth_t_ns_ = 0;
+  std::optional<Eigen::Vector3d> start_up_;  // the phone's up vector at SetStart
+  std::array<Eigen::Vector2d, pdr::WalkAxisEstimator::kMaxWindow + 1> step_enu_{};
+  int step_enu_head_ = 0;
+  int step_enu_n_ = 0;
 
   // Map matching: the plan under the walk, its grid, and the navigator
   // frame's origin in the building's frame (building = navigator + offset).

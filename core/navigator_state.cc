@@ -15,7 +15,7 @@ namespace {
 // "SNAV", little-endian.
 constexpr uint32_t kStateMagic = 0x56414e53;
 // Bump when a member list changes (a visit gains, loses or reorders members).
-constexpr uint32_t kStateVersion = 1;
+constexpr uint32_t kStateVersion = 2;
 
 template <class T>
 uint64_t HashOf(const T& v) {
@@ -129,6 +129,12 @@ void Navigator::VisitState(Ar& ar) {
       mag_unfolded_n_ <= mag_unfolded_rad_.size() && bout_pending_n_ < bout_pending_t_ns_.size(),
       "Navigator heading and bout buffers");
   ar(offset_, offset_applied_rad_, place_entered_, place_anchored_);
+  ar(mag_smooth_sin_, mag_smooth_cos_, mag_smooth_t_ns_, walk_axis_, misalignment_rad_, misalignment_established_, start_up_,
+     step_enu_, step_enu_head_,
+     step_enu_n_);
+  ar.Check(step_enu_head_ >= 0 && step_enu_head_ < static_cast<int>(step_enu_.size()) &&
+               step_enu_n_ >= 0 && step_enu_n_ <= static_cast<int>(step_enu_.size()),
+           "Navigator carry buffer");
 
   ar.Section("Navigator.plan");
   bool has_map = indoor_map_ != nullptr;

@@ -112,7 +112,11 @@ struct WalkerProfile {
   // are shorter (these factors) and 15 % slower.
   double first_step_factor = 0.6;
   double last_step_factor = 0.7;
-  // Forward speed oscillates within each step: v = L/T (1 - m cos(2 pi u)).
+  // Forward speed oscillates within each step: v = L/T (1 + m cos(2 pi u)),
+  // fastest at heel strike (double support, the body lowest) and slowest at
+  // mid-stance (highest), as an inverted pendulum trades speed for height
+  // (Cavagna & Margaria 1966). So the forward acceleration leads the
+  // vertical one by a quarter step, as on real phones (pdr/walk_axis.h).
   double speed_modulation = 0.10;
 
   // --- gait acceleration (walker frame, m/s^2) --------------------------------

@@ -62,13 +62,13 @@ Eigen::Vector2d ArcPoint(const Eigen::Vector2d& p0, double psi0, double kappa, d
 // continuous from step to step and zero at the start and end of a run.
 void StepProfile(double ds, double m, double v0, double v1, double u, double* f, double* fd,
                  double* fdd) {
-  const double base_end = ds * (1.0 - m);  // the oscillating profile's end speed
+  const double base_end = ds * (1.0 + m);  // the oscillating profile's end speed
   const double c0 = v0 - base_end, c1 = v1 - base_end;
   const double u2 = u * u, u3 = u2 * u;
-  *f = ds * (u - m * std::sin(kTwoPi * u) / kTwoPi) + c0 * (u3 - 2.0 * u2 + u) + c1 * (u3 - u2);
-  *fd = ds * (1.0 - m * std::cos(kTwoPi * u)) + c0 * (3.0 * u2 - 4.0 * u + 1.0) +
+  *f = ds * (u + m * std::sin(kTwoPi * u) / kTwoPi) + c0 * (u3 - 2.0 * u2 + u) + c1 * (u3 - u2);
+  *fd = ds * (1.0 + m * std::cos(kTwoPi * u)) + c0 * (3.0 * u2 - 4.0 * u + 1.0) +
         c1 * (3.0 * u2 - 2.0 * u);
-  *fdd = ds * kTwoPi * m * std::sin(kTwoPi * u) + c0 * (6.0 * u - 4.0) + c1 * (6.0 * u - 2.0);
+  *fdd = -ds * kTwoPi * m * std::sin(kTwoPi * u) + c0 * (6.0 * u - 4.0) + c1 * (6.0 * u - 2.0);
 }
 
 }  // namespace
@@ -342,12 +342,13 @@ core::StatusOr<Trajectory> Trajectory::Build(const Route& route, const Trajector
       tr.steps_.push_back(st);
     }
     walk.step_end = static_cast<int>(tr.steps_.size());
-    // Speeds at the step boundaries: (1 - m) times the mean of the two
-    // steps' average speeds; zero at the ends of the run.
+    // Speeds at the step boundaries (heel strikes, where the speed peaks):
+    // (1 + m) times the mean of the two steps' average speeds; zero at the
+    // ends of the run.
     for (int k = walk.step_begin; k + 1 < walk.step_end; ++k) {
       Step& a = tr.steps_[k];
       Step& b = tr.steps_[k + 1];
-      const double v = (1.0 - wk.speed_modulation) * 0.5 *
+      const double v = (1.0 + wk.speed_modulation) * 0.5 *
                        ((a.s1 - a.s0) / (a.t1 - a.t0) + (b.s1 - b.s0) / (b.t1 - b.t0));
       a.v1_mps = v;
       b.v0_mps = v;

@@ -19,15 +19,16 @@
 //
 // Kinematics. Along a step, the distance walked follows s(u) with u in [0, 1)
 // the phase in the step: the speed oscillates by WalkerProfile::
-// speed_modulation around the step's mean speed, is continuous from step to
-// step, and rises from / falls to zero in the first / last step of a run.
-// The horizontal acceleration (tangential s'' and centripetal s'^2 kappa on
-// arcs) is therefore exactly the second derivative of the true position
-// (vertically, the speed steps where a stair flight begins or ends). The
-// gait's vertical oscillation (WalkerProfile: A (cos 2 pi u + r2 cos(4 pi u +
-// phase2))) and lateral sway (at half the step frequency) are added to the
-// acceleration but not to the position (their displacement is ~2 cm). Lift
-// rides accelerate vertically (trapezoidal speed profile).
+// speed_modulation around the step's mean speed (fastest at heel strike),
+// is continuous from step to step, and rises from / falls to zero in the
+// first / last step of a run. The horizontal acceleration (tangential s''
+// and centripetal s'^2 kappa on arcs) is therefore exactly the second
+// derivative of the true position (vertically, the speed steps where a
+// stair flight begins or ends). The gait's vertical oscillation
+// (WalkerProfile: A (cos 2 pi u + r2 cos(4 pi u + phase2))) and lateral sway
+// (at half the step frequency) are added to the acceleration but not to the
+// position (their displacement is ~2 cm). Lift rides accelerate vertically
+// (trapezoidal speed profile).
 //
 // Attitude (R_enu_body: Android body axes x right, y up the screen, z out of
 // the screen -> ENU), hand-held flat:

@@ -58,6 +58,15 @@ Status MagHeadingOptions::Validate() const {
   return Status::Ok();
 }
 
+Eigen::Vector3d HeadingAxis(const Eigen::Vector3d& up, const MagHeadingOptions& options,
+                            bool* upright) {
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitY();  // the top edge
+  const bool steep = std::abs(axis.dot(up)) > SinOfDegrees(options.max_top_edge_elevation_deg);
+  if (steep) axis = up.cross(Eigen::Vector3d::UnitX());
+  if (upright != nullptr) *upright = steep;
+  return axis;
+}
+
 MagHeading ComputeMagHeading(const Eigen::Vector3d& up_body, const Eigen::Vector3d& field_uT,
                              const MagneticReference& reference, const MagHeadingOptions& options) {
   MagHeading out;
@@ -80,12 +89,7 @@ MagHeading ComputeMagHeading(const Eigen::Vector3d& up_body, const Eigen::Vector
 
   const Eigen::Vector3d east = field_uT.cross(u).normalized();
   const Eigen::Vector3d north = u.cross(east);
-  Eigen::Vector3d axis = Eigen::Vector3d::UnitY();  // the top edge
-  const double sin_elevation = std::abs(axis.dot(u));
-  if (sin_elevation > SinOfDegrees(options.max_top_edge_elevation_deg)) {
-    axis = u.cross(Eigen::Vector3d::UnitX());
-    out.used_upright_axis = true;
-  }
+  const Eigen::Vector3d axis = HeadingAxis(u, options, &out.used_upright_axis);
   const double ae = axis.dot(east), an = axis.dot(north);
   // x vertical and top edge vertical: impossible, guard. hypot is never below
   // the larger component, so it is only needed when both are tiny.

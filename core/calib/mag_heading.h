@@ -67,6 +67,12 @@ struct MagHeadingOptions {
   }
 };
 
+// The phone axis whose heading ComputeMagHeading reports, in the phone's
+// frame, for the unit up vector up: the top edge (+y), or U x x when the top
+// edge is steeper than options.max_top_edge_elevation_deg (*upright = true).
+Eigen::Vector3d HeadingAxis(const Eigen::Vector3d& up, const MagHeadingOptions& options,
+                            bool* upright = nullptr);
+
 struct MagHeading {
   double heading_rad = 0.0;  // true heading of the top edge, clockwise from true north, [0, 2 pi)
   double magnetic_heading_rad = 0.0;  // the same from magnetic north

@@ -65,6 +65,11 @@ class HeadingOffsetEstimator {
   // 1-sigma. Non-finite or non-positive values are ignored (returns false).
   bool Add(double z_rad, double sigma_rad);
 
+  // The evidence so far turned by delta_rad (what it measured is now known
+  // to be delta_rad off, e.g. a carrying position's misalignment), and the
+  // prior with it when it came from the same source (with_prior).
+  void TurnEvidence(double delta_rad, bool with_prior = false);
+
   // Process noise: the gyro frame may have turned by q_rad2 (variance) since.
   void Predict(double q_rad2);
 

@@ -38,6 +38,44 @@ TEST(PaperTables, LadderImprovesAtEveryRungAndDetectionHelps) {
   EXPECT_LT(comprehensive.mean_error_m, gnss_only.mean_error_m);
 }
 
+TEST(CarryingPosition, APhoneHeldSidewaysOrInAPocketWalksTheWalkersWay) {
+  // Started without a heading, the first magnetic headings give the phone
+  // axis' heading: held sideways the walk goes 90 deg off, in a pocket
+  // (upright, the screen's back to the side) 75-105 deg, until the gait
+  // shows the walking direction.
+  struct Case {
+    sim::Carry carry;
+    double hold_yaw_deg, max_ratio;
+  };
+  for (const Case& c :
+       {Case{sim::Carry::kHandFlat, 90.0, 0.2}, Case{sim::Carry::kPocket, 0.0, 0.5}}) {
+    SimulatedWalkOptions o;
+    o.route = "indoor_corridor";
+    o.carry = c.carry;
+    o.hold_yaw_deg = c.hold_yaw_deg;
+    o.start_heading = false;
+    o.navigator.carry_misalignment = false;
+    auto along = RunSimulatedWalk(o);
+    o.navigator.carry_misalignment = true;
+    auto estimated = RunSimulatedWalk(o);
+    ASSERT_TRUE(along.ok() && estimated.ok());
+    std::printf("  %s yaw %.0f: mean %.2f m along the phone, %.2f m estimated\n",
+                sim::CarryName(c.carry), c.hold_yaw_deg, along->mean_error_m,
+                estimated->mean_error_m);
+    EXPECT_GT(along->mean_error_m, 15.0);
+    EXPECT_LT(estimated->mean_error_m, c.max_ratio * along->mean_error_m);
+  }
+  // Held ahead nothing is applied: the same walk either way.
+  SimulatedWalkOptions o;
+  o.route = "indoor_corridor";
+  o.start_heading = false;
+  auto with = RunSimulatedWalk(o);
+  o.navigator.carry_misalignment = false;
+  auto without = RunSimulatedWalk(o);
+  ASSERT_TRUE(with.ok() && without.ok());
+  EXPECT_EQ(with->mean_error_m, without->mean_error_m);
+}
+
 TEST(PaperTables, SeededRunsAreReproducible) {
   SimulatedWalkOptions o;
   o.route = "outdoor_loop";

@@ -57,6 +57,29 @@ TEST(SimRoutes, ValidationRejectsBadLegs) {
   EXPECT_FALSE(r.Validate().ok());
 }
 
+TEST(SimTrajectory, TheWalkerIsFastestAtHeelStrikeAsAnInvertedPendulum) {
+  // The forward acceleration has the shape of the vertical one's derivative
+  // (it leads by a quarter step), as on real phones: pdr::WalkAxisEstimator
+  // tells forward from backward by it (on the IPIN 2023 walks, 86-100 % of
+  // the walking strides agree). Forward speed peaks at heel strike (u = 0).
+  const Trajectory t = Build(OutdoorLoopRoute());
+  double sum_fd = 0.0, sum_ff = 0.0, sum_dd = 0.0;
+  const int64_t dt = 10'000'000;
+  for (int64_t ts = t.start_t_ns() + 20'000'000'000; ts < t.start_t_ns() + 60'000'000'000;
+       ts += dt) {
+    const Kinematics k = t.At(ts);
+    if (k.activity != Activity::kWalking) continue;
+    const Eigen::Vector3d fwd(std::sin(k.heading_rad), std::cos(k.heading_rad), 0.0);
+    const double dv = (t.At(ts + dt).accel_mps2.z() - t.At(ts - dt).accel_mps2.z()) / (2e-9 * dt);
+    const double f = k.accel_mps2.dot(fwd);
+    sum_fd += f * dv;
+    sum_ff += f * f;
+    sum_dd += dv * dv;
+  }
+  ASSERT_GT(sum_ff, 0.0);
+  EXPECT_GT(sum_fd / std::sqrt(sum_ff * sum_dd), 0.5);
+}
+
 TEST(SimTrajectory, OutdoorLoopIsAbout400mWithFourLeftTurns) {
   const Trajectory t = Build(OutdoorLoopRoute());
   // Four 90-degree corners rounded with r = 2 m save 4 (2 - pi/2) r = 3.4 m.
