@@ -26,6 +26,7 @@ core::StatusOr<WalkScore> RunSimulatedWalk(const SimulatedWalkOptions& options) 
   so.motion.calibration_dance_s = 15.0;
   so.motion.carry = options.carry;
   so.motion.walker.hold_yaw_deg = options.hold_yaw_deg;
+  so.motion.pocket_from_s = options.pocket_from_s;
   if (options.carry != sim::Carry::kHandFlat || options.hold_yaw_deg != 0.0) {
     so.mag.output = sim::MagOutput::kCalibrated;
     so.motion.calibration_dance_s = 0.0;
@@ -258,11 +259,12 @@ core::StatusOr<CarryTable> RunCarryExperiment(int seeds, uint64_t first_seed) {
   struct Carrying {
     const char* name;
     sim::Carry carry;
-    double hold_yaw_deg;
+    double hold_yaw_deg, pocket_from_s;
   };
-  const Carrying carryings[] = {{"hand, ahead", sim::Carry::kHandFlat, 0.0},
-                                {"hand, sideways", sim::Carry::kHandFlat, 90.0},
-                                {"pocket", sim::Carry::kPocket, 0.0}};
+  const Carrying carryings[] = {{"hand, ahead", sim::Carry::kHandFlat, 0.0, 0.0},
+                                {"hand, sideways", sim::Carry::kHandFlat, 90.0, 0.0},
+                                {"pocket", sim::Carry::kPocket, 0.0, 0.0},
+                                {"hand, then pocket", sim::Carry::kHandFlat, 0.0, 60.0}};
   for (const bool start_heading : {false, true}) {
     for (const char* route : {"indoor_corridor", "two_floor", "outdoor_loop"}) {
       for (const Carrying& c : carryings) {
@@ -275,6 +277,7 @@ core::StatusOr<CarryTable> RunCarryExperiment(int seeds, uint64_t first_seed) {
           walk.route = route;
           walk.carry = c.carry;
           walk.hold_yaw_deg = c.hold_yaw_deg;
+          walk.pocket_from_s = c.pocket_from_s;
           walk.start_heading = start_heading;
           walk.navigator.carry_misalignment = estimated;
           auto avg = Averaged(c.name, walk, seeds, first_seed);
@@ -298,10 +301,10 @@ std::string FormatCarryTable(const CarryTable& t) {
       block = r.start_heading;
       out += r.start_heading ? "\nstarted with the walker's heading (a door)\n"
                              : "\nstarted without a heading (the first magnetic headings)\n";
-      out += core::StrFormat("%-16s %-15s %9s  %-26s  %-26s\n", "route", "carried", "walked",
+      out += core::StrFormat("%-16s %-18s %9s  %-26s  %-26s\n", "route", "carried", "walked",
                              "along the phone mean/final", "carry estimated mean/final");
     }
-    out += core::StrFormat("%-16s %-15s %7.0f m  %10.2f m / %8.2f m  %10.2f m / %8.2f m\n",
+    out += core::StrFormat("%-16s %-18s %7.0f m  %10.2f m / %8.2f m  %10.2f m / %8.2f m\n",
                            r.route.c_str(), r.carry.c_str(), r.fixed_axis.distance_m,
                            r.fixed_axis.mean_error_m, r.fixed_axis.final_error_m,
                            r.estimated.mean_error_m, r.estimated.final_error_m);

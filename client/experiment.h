@@ -59,6 +59,9 @@ struct SimulatedWalkOptions {
   // turn is walked with it in a pocket).
   sim::Carry carry = sim::Carry::kHandFlat;
   double hold_yaw_deg = 0.0;
+  // The phone goes from the hand into a pocket this long after the
+  // simulation's start, seconds (0: never; sim::TrajectoryOptions).
+  double pocket_from_s = 0.0;
   // false: the start fix has no heading (the first magnetic headings give
   // it, as on the IPIN logs).
   bool start_heading = true;
@@ -89,8 +92,9 @@ core::StatusOr<MapMatchingTable> RunMapMatchingExperiment(int seeds, uint64_t fi
 std::string FormatMapMatchingTable(const MapMatchingTable& table);
 
 // Carrying positions on the demo campus: each route walked with the phone
-// held flat ahead, held sideways (top edge 90 deg right of the walk) and in a
-// trouser pocket, started without a heading and with the walker's, navigated
+// held flat ahead, held sideways (top edge 90 deg right of the walk), in a
+// trouser pocket, and in the hand until it goes into the pocket 60 s from the
+// simulation's start, started without a heading and with the walker's, navigated
 // with the carrying position estimated (NavigatorOptions::carry_misalignment)
 // and without. `seamnav experiment carry`.
 struct CarryRow {

@@ -222,8 +222,7 @@ Navigator::Navigator(const NavigatorOptions& options)
       three_half_cycles_ns_(
           3 * static_cast<int64_t>(std::llround(options_.steps.max_half_cycle_s * 1e9))),
       walk_axis_(options_.walk_axis),
-      sin_max_top_edge_(
-          std::sin(geo::DegToRad(options_.mag_heading.max_top_edge_elevation_deg))) {
+      sin_max_top_edge_(std::sin(geo::DegToRad(options_.mag_heading.max_top_edge_elevation_deg))) {
   if (options_.declination_deg) {
     mag_reference_ = calib::MagneticReference::FixedDeclination(*options_.declination_deg);
   }
@@ -258,9 +257,9 @@ void Navigator::SetStart(const StartPose& start) {
   walk_axis_.Reset();
   misalignment_rad_ = 0.0;
   misalignment_established_ = false;
-  step_enu_n_ = 0;
-  start_up_.reset();
-  if (steps_.gravity().ready()) start_up_ = steps_.gravity().up_unit();
+  carry_pivot_enu_.reset();
+  carry_up_.reset();
+  if (steps_.gravity().ready()) carry_up_ = steps_.gravity().up_unit();
   if (start.floor) (void)floor_.SetFloor(*start.floor);
   if (start.heading_deg) {
     SetAllHeadings(geo::DegToRad(*start.heading_deg), geo::DegToRad(5.0), last_t_ns_);
@@ -592,10 +591,13 @@ void Navigator::LearnOffsetAtStep() {
 }
 
 void Navigator::UpdateCarryMisalignment() {
-  // The dead-reckoned position at each step, newest last.
-  step_enu_[step_enu_head_] = Eigen::Vector2d(dr_.east_m(), dr_.north_m());
-  step_enu_head_ = (step_enu_head_ + 1) % static_cast<int>(step_enu_.size());
-  step_enu_n_ = std::min(step_enu_n_ + 1, static_cast<int>(step_enu_.size()));
+  // Where the phone was last seen tilting into another pose (the dead-reckoned
+  // position at the first step after it): a change of carrying position.
+  const Eigen::Vector3d& up = steps_.gravity().up_unit();
+  if (carry_up_ && !carry_pivot_enu_ && carry_up_->dot(up) < std::cos(geo::kPi / 4)) {
+    carry_pivot_enu_ = Eigen::Vector2d(dr_.east_m(), dr_.north_m());
+  }
+  if (!carry_up_ && steps_.gravity().ready()) carry_up_ = up;
   const std::optional<double> m = walk_axis_.misalignment_rad();
   if (!m || !have_gyro_ || options_.fusion < FusionLevel::kHeadingKf) return;
   // Small angles are a phone held ahead, and so are angles near 180 deg: the
@@ -630,6 +632,9 @@ void Navigator::UpdateCarryMisalignment() {
   if (have_mag_heading_) last_mag_heading_rad_ = pdr::WrapTwoPi(last_mag_heading_rad_ + delta);
   const bool first = !misalignment_established_;
   misalignment_established_ = true;
+  const std::optional<Eigen::Vector2d> pivot = carry_pivot_enu_;
+  carry_pivot_enu_.reset();
+  carry_up_ = up;
   // Which headings followed the phone's axis so far, and so turn now, is
   // read from the compass: a heading nearer the compass' walking direction
   // than its phone axis' is the walker's already (a start's heading, a
@@ -652,31 +657,36 @@ void Navigator::UpdateCarryMisalignment() {
                                    heading_kf_.variance_rad2());
     }
   }
-  if (first) {
-    const double gyro_now = heading_.heading_rad() + heading_.pending_rotation_rad();
+  const double gyro_now = heading_.heading_rad() + heading_.pending_rotation_rad();
+  if (first && !pivot) {
     if (!phones(gyro_now)) {
       // Dead reckoning walks the walker's way: only the evidence turns.
       offset_.TurnEvidence(delta);
       return;
     }
-    if (!start_up_ || start_up_->dot(steps_.gravity().up_unit()) >= std::cos(geo::kPi / 4)) {
-      // Carried so since the start (the phone has not tilted much): the
-      // whole walk since the anchor went along the phone's axis; it turns
-      // with the offset's prior and evidence.
-      offset_.TurnEvidence(delta, /*with_prior=*/true);
-      return;
-    }
+    // Carried so since the start (the phone has not tilted much): the whole
+    // walk since the anchor went along the phone's axis; it turns with the
+    // offset's prior and evidence.
+    offset_.TurnEvidence(delta, /*with_prior=*/true);
+    return;
   }
-  // The phone moved to another carrying position since (a pocket after the
-  // door's photo, a later change): the gyro followed the phone, not the
-  // walker, since the strides began to show it.
-  const int back = std::min(step_enu_n_, options_.walk_axis.window_steps + 1);
-  const int size = static_cast<int>(step_enu_.size());
-  const Eigen::Vector2d& pivot = step_enu_[(step_enu_head_ - back + size) % size];
-  dr_.RotateAbout(pivot.x(), pivot.y(), delta);
-  dr_heading_rad_ += delta;
-  SetGyroHeading(heading_.heading_rad() + delta, /*carry_turn=*/true);
-  if (matcher_ && matcher_->active()) matcher_->HeadingTurned(delta);
+  // The phone moved to another carrying position (a pocket after the door's
+  // photo, a later change). Turned about the vertical only (held sideways),
+  // the gyro followed the phone: the walk is delta off. Tilted into another
+  // pose, the heading axis itself changed and the gyro's turn says little:
+  // the compass gives the walker's heading (this step's samples, else the
+  // last one). Either way the path since the change turns with it.
+  double correction = delta;
+  if (pivot && have_mag_heading_) {
+    const double compass =
+        off_mag_n_ > 0 ? std::atan2(off_mag_sin_, off_mag_cos_) + GyroFrameHeadingNowRad() : walker;
+    correction = geo::WrapPi(compass - gyro_now);
+  }
+  const Eigen::Vector2d about = pivot.value_or(Eigen::Vector2d(dr_.east_m(), dr_.north_m()));
+  dr_.RotateAbout(about.x(), about.y(), correction);
+  dr_heading_rad_ += correction;
+  SetGyroHeading(heading_.heading_rad() + correction, /*carry_turn=*/true);
+  if (matcher_ && matcher_->active()) matcher_->HeadingTurned(correction);
 }
 
 void Navigator::SeedEkf(int64_t t_ns, double east_m, double north_m, double sigma_m,

@@ -562,8 +562,10 @@ class Navigator {
 
   // Carrying position (see "Carrying position"): the gait's walking axis,
   // the misalignment applied to every absolute heading of the phone's axis
-  // (0 until one is established), and the dead-reckoned position at the
-  // last steps (the point a carry change turns the path about).
+  // (0 until one is established), the phone's up vector when it was last
+  // set (or the walk started), and where dead reckoning was when the phone
+  // was first seen tilted away from that (the point a carry change turns the
+  // path about).
   void UpdateCarryMisalignment();
   pdr::WalkAxisEstimator walk_axis_;
   double sin_max_top_edge_;  // of options_.mag_heading.max_top_edge_elevation_deg
@@ -572,10 +574,8 @@ class Navigator {
   // The magnetic heading smoothed over about a step (kPdrMagnetic's).
   double mag_smooth_sin_ = 0.0, mag_smooth_cos_ = 0.0;
   int64_t mag_smooth_t_ns_ = 0;
-  std::optional<Eigen::Vector3d> start_up_;  // the phone's up vector at SetStart
-  std::array<Eigen::Vector2d, pdr::WalkAxisEstimator::kMaxWindow + 1> step_enu_{};
-  int step_enu_head_ = 0;
-  int step_enu_n_ = 0;
+  std::optional<Eigen::Vector3d> carry_up_;
+  std::optional<Eigen::Vector2d> carry_pivot_enu_;
 
   // Map matching: the plan under the walk, its grid, and the navigator
   // frame's origin in the building's frame (building = navigator + offset).

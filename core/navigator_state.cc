@@ -129,12 +129,8 @@ void Navigator::VisitState(Ar& ar) {
       mag_unfolded_n_ <= mag_unfolded_rad_.size() && bout_pending_n_ < bout_pending_t_ns_.size(),
       "Navigator heading and bout buffers");
   ar(offset_, offset_applied_rad_, place_entered_, place_anchored_);
-  ar(mag_smooth_sin_, mag_smooth_cos_, mag_smooth_t_ns_, walk_axis_, misalignment_rad_, misalignment_established_, start_up_,
-     step_enu_, step_enu_head_,
-     step_enu_n_);
-  ar.Check(step_enu_head_ >= 0 && step_enu_head_ < static_cast<int>(step_enu_.size()) &&
-               step_enu_n_ >= 0 && step_enu_n_ <= static_cast<int>(step_enu_.size()),
-           "Navigator carry buffer");
+  ar(mag_smooth_sin_, mag_smooth_cos_, mag_smooth_t_ns_, walk_axis_, misalignment_rad_,
+     misalignment_established_, carry_up_, carry_pivot_enu_);
 
   ar.Section("Navigator.plan");
   bool has_map = indoor_map_ != nullptr;

@@ -103,6 +103,9 @@ core::Status TrajectoryOptions::Validate() const {
   if (calibration_dance_s > 0.0 && carry != Carry::kHandFlat) {
     return core::InvalidArgument("the calibration dance needs the phone in the hand (kHandFlat)");
   }
+  if (!in(pocket_from_s, 0.0, 1e6) || (pocket_from_s > 0.0 && carry != Carry::kHandFlat)) {
+    return core::InvalidArgument("pocket_from_s must be in [0, 1e6], with the phone in the hand");
+  }
   return core::Status::Ok();
 }
 
@@ -471,7 +474,8 @@ double Trajectory::LiftHeight(const Phase& ph, double t, double* v, double* a) c
 
 Trajectory::Pose Trajectory::PoseAt(double t) const {
   const WalkerProfile& wk = options_.walker;
-  const bool pocket = options_.carry == Carry::kPocket;
+  const bool pocket = options_.carry == Carry::kPocket ||
+                      (options_.pocket_from_s > 0.0 && t >= options_.pocket_from_s);
   const Eigen::Matrix3d pocket_hold = PocketBase() * RotY(wk.pocket_yaw_deg * kDeg);
   auto flat = [&wk](double yaw, double pitch, double roll) {
     return Eigen::Matrix3d(RotZ(-(wk.hold_yaw_deg * kDeg + yaw)) *
@@ -542,10 +546,11 @@ Eigen::Vector3d Trajectory::BodyRateAt(int64_t t_ns) const {
 
 Kinematics Trajectory::At(int64_t t_ns) const {
   const WalkerProfile& wk = options_.walker;
-  const bool pocket = options_.carry == Carry::kPocket;
   Kinematics k;
   k.t_ns = t_ns;
   const double t = std::clamp(static_cast<double>(t_ns - start_t_ns_) * 1e-9, 0.0, duration_s_);
+  const bool pocket = options_.carry == Carry::kPocket ||
+                      (options_.pocket_from_s > 0.0 && t >= options_.pocket_from_s);
   const Phase& ph = phases_[PhaseIndex(t)];
   const Pose pose = PoseAt(t);
   k.R_enu_body = RotZ(-pose.psi) * pose.R_walker_body;

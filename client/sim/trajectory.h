@@ -79,6 +79,10 @@ struct TrajectoryOptions {
   // gives an ellipsoid fit full coverage). Hand-held only.
   double calibration_dance_s = 0.0;
   double final_standstill_s = 2.0;
+  // The phone goes from the hand into the pocket (Carry::kPocket's pose) at
+  // this time from the start, seconds (0: never; carry must be kHandFlat): a
+  // change of carrying position during the walk. The change is instant.
+  double pocket_from_s = 0.0;
 
   core::Status Validate() const;
 };

@@ -100,6 +100,11 @@ class WalkAxisEstimator {
     ar.Section("pdr.WalkAxisEstimator");
     ar(options_, bin_t_ns_, bin_f_, bin_r_, bin_v_, bin_n_, t_ns_, f_, r_, v_, head_, size_,
        step_t_ns_, obs_sin_, obs_cos_, obs_w_, obs_head_, obs_n_);
+    ar.Check(head_ >= 0 && head_ < kBufferSamples && size_ >= 0 && size_ <= kBufferSamples &&
+                 bin_n_ >= 0 && options_.window_steps >= 1 && options_.window_steps <= kMaxWindow &&
+                 obs_head_ >= 0 && obs_head_ < options_.window_steps && obs_n_ >= 0 &&
+                 obs_n_ <= options_.window_steps,
+             "pdr.WalkAxisEstimator buffers");
   }
 
  private:

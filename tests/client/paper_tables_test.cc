@@ -76,6 +76,29 @@ TEST(CarryingPosition, APhoneHeldSidewaysOrInAPocketWalksTheWalkersWay) {
   EXPECT_EQ(with->mean_error_m, without->mean_error_m);
 }
 
+TEST(CarryingPosition, APhonePutInAPocketDuringTheWalkTurnsTheWalkBack) {
+  // Started from a door with the phone in the hand, pocketed a minute in: the
+  // gyro follows part of the phone's turn into the pocket (about 40 deg
+  // here), so from then on dead reckoning goes off, until the strides show
+  // the new carrying position and the heading (from the compass, turned into
+  // the walker's) and the path since the phone tilted turn back. (On
+  // two_floor the same change happens to leave the gyro heading right.)
+  for (const char* route : {"indoor_corridor"}) {
+    SimulatedWalkOptions o;
+    o.route = route;
+    o.pocket_from_s = 60.0;
+    o.navigator.carry_misalignment = false;
+    auto along = RunSimulatedWalk(o);
+    o.navigator.carry_misalignment = true;
+    auto estimated = RunSimulatedWalk(o);
+    ASSERT_TRUE(along.ok() && estimated.ok());
+    std::printf("  %s, pocketed at 60 s: mean %.2f m along the phone, %.2f m estimated\n", route,
+                along->mean_error_m, estimated->mean_error_m);
+    EXPECT_GT(along->mean_error_m, 10.0);
+    EXPECT_LT(estimated->mean_error_m, 0.4 * along->mean_error_m);
+  }
+}
+
 TEST(PaperTables, SeededRunsAreReproducible) {
   SimulatedWalkOptions o;
   o.route = "outdoor_loop";
