@@ -448,7 +448,11 @@ double Navigator::CurrentHeadingRad() const {
     case FusionLevel::kPdr:
       break;
     case FusionLevel::kPdrMagnetic:
-      if (have_mag_heading_) return CircularMean(mag_smooth_sin_, mag_smooth_cos_);
+      // The mean over the last step: a single sample is taken at the same
+      // phase of every step, where the gait's own accelerations tilt the
+      // gravity estimate the same way, and its error would not average.
+      if (step_mag_heading_rad_) return *step_mag_heading_rad_;
+      if (have_mag_heading_) return last_mag_heading_rad_;
       break;
     case FusionLevel::kHeadingKf:
     case FusionLevel::kFull:
@@ -628,7 +632,8 @@ void Navigator::UpdateCarryMisalignment() {
   turn(&off_mag_sin_, &off_mag_cos_);
   turn(&off_att_sin_, &off_att_cos_);
   turn(&init_sin_, &init_cos_);
-  turn(&mag_smooth_sin_, &mag_smooth_cos_);
+  turn(&step_mag_sin_, &step_mag_cos_);
+  if (step_mag_heading_rad_) step_mag_heading_rad_ = pdr::WrapTwoPi(*step_mag_heading_rad_ + delta);
   if (have_mag_heading_) last_mag_heading_rad_ = pdr::WrapTwoPi(last_mag_heading_rad_ + delta);
   const bool first = !misalignment_established_;
   misalignment_established_ = true;
@@ -784,6 +789,11 @@ void Navigator::OnStep(const pdr::StepEvent& e) {
   }
   have_step_ = true;
   last_step_t_ns_ = e.t_ns;
+  if (step_mag_n_ > 0) {
+    step_mag_heading_rad_ = CircularMean(step_mag_sin_, step_mag_cos_);
+    step_mag_sin_ = step_mag_cos_ = 0.0;
+    step_mag_n_ = 0;
+  }
   if (options_.carry_misalignment) {
     (void)walk_axis_.OnStep(e.t_ns);
     UpdateCarryMisalignment();
@@ -1151,16 +1161,10 @@ void Navigator::Add(const MagSample& s) {
   last_mag_heading_rad_ = h.heading_rad;
   have_mag_heading_ = true;
   if (options_.fusion == FusionLevel::kPdrMagnetic) {
-    // Over about a step (tau 0.5 s): a single sample is taken at the same
-    // phase of every step, where the gait's own accelerations tilt the
-    // gravity estimate the same way, and its heading error does not average.
-    const double dt = mag_smooth_t_ns_ > 0 && s.t_ns > mag_smooth_t_ns_
-                          ? static_cast<double>(s.t_ns - mag_smooth_t_ns_) * 1e-9
-                          : 0.0;
-    const double keep = mag_smooth_t_ns_ > 0 ? std::exp(-dt / 0.5) : 0.0;
-    mag_smooth_sin_ = keep * mag_smooth_sin_ + (1.0 - keep) * std::sin(h.heading_rad);
-    mag_smooth_cos_ = keep * mag_smooth_cos_ + (1.0 - keep) * std::cos(h.heading_rad);
-    mag_smooth_t_ns_ = s.t_ns;
+    // Averaged over the step (see CurrentHeadingRad).
+    step_mag_sin_ += std::sin(h.heading_rad);
+    step_mag_cos_ += std::cos(h.heading_rad);
+    ++step_mag_n_;
   }
   if (heading_absolute_ && OffsetLearning()) {
     // The offset this sample implies, weighted by how plausible the field is:

@@ -142,7 +142,7 @@ namespace seamnav::core {
 // How much of the method runs: the rungs of the paper's Table III.
 enum class FusionLevel {
   kPdr,          // gyro heading only, no magnetometer or GNSS position
-  kPdrMagnetic,  // heading = calibrated magnetic heading
+  kPdrMagnetic,  // heading = calibrated magnetic heading (its mean over the last step)
   kHeadingKf,    // heading = gyro + magnetometer Kalman filter (eqs. 15-17)
   kFull,         // + the outdoor EKF with GNSS (eqs. 18-22): the default
 };
@@ -571,9 +571,11 @@ class Navigator {
   double sin_max_top_edge_;  // of options_.mag_heading.max_top_edge_elevation_deg
   double misalignment_rad_ = 0.0;
   bool misalignment_established_ = false;
-  // The magnetic heading smoothed over about a step (kPdrMagnetic's).
-  double mag_smooth_sin_ = 0.0, mag_smooth_cos_ = 0.0;
-  int64_t mag_smooth_t_ns_ = 0;
+  // The magnetic heading averaged over the last step (kPdrMagnetic's), and
+  // the sums of the step under way.
+  std::optional<double> step_mag_heading_rad_;
+  double step_mag_sin_ = 0.0, step_mag_cos_ = 0.0;
+  int step_mag_n_ = 0;
   std::optional<Eigen::Vector3d> carry_up_;
   std::optional<Eigen::Vector2d> carry_pivot_enu_;
 

@@ -129,8 +129,8 @@ void Navigator::VisitState(Ar& ar) {
       mag_unfolded_n_ <= mag_unfolded_rad_.size() && bout_pending_n_ < bout_pending_t_ns_.size(),
       "Navigator heading and bout buffers");
   ar(offset_, offset_applied_rad_, place_entered_, place_anchored_);
-  ar(mag_smooth_sin_, mag_smooth_cos_, mag_smooth_t_ns_, walk_axis_, misalignment_rad_,
-     misalignment_established_, carry_up_, carry_pivot_enu_);
+  ar(step_mag_heading_rad_, step_mag_sin_, step_mag_cos_, step_mag_n_, walk_axis_,
+     misalignment_rad_, misalignment_established_, carry_up_, carry_pivot_enu_);
 
   ar.Section("Navigator.plan");
   bool has_map = indoor_map_ != nullptr;
