@@ -30,11 +30,8 @@ double IndoorShare(const std::filesystem::path& log, core::detect::Fusion fusion
 
 TEST(IpinDetection, ComprehensiveSaysIndoorNinetyFivePercentOfSeconds) {
   SEAMNAV_REQUIRE_DATA("ipin2023");
-  std::vector<std::filesystem::path> logs;
-  for (const auto& e : std::filesystem::directory_iterator(data_dir)) {
-    if (e.path().extension() == ".txt") logs.push_back(e.path());
-  }
-  std::sort(logs.begin(), logs.end());
+  const std::vector<std::filesystem::path> logs =
+      ::seamnav::testing::FilesWithExtension(data_dir, ".txt");
   ASSERT_EQ(logs.size(), 13u);
   std::printf("  %-44s %13s %9s %6s\n", "log", "comprehensive", "GNSS-only", "steps");
   for (const auto& log : logs) {

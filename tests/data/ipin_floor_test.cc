@@ -99,11 +99,8 @@ LogResult RunLog(const std::filesystem::path& log) {
 
 TEST(IpinFloor, TracksFloorAtPosiPoints) {
   SEAMNAV_REQUIRE_DATA("ipin2023");
-  std::vector<std::filesystem::path> logs;
-  for (const auto& e : std::filesystem::directory_iterator(data_dir)) {
-    if (e.path().extension() == ".txt") logs.push_back(e.path());
-  }
-  std::sort(logs.begin(), logs.end());
+  const std::vector<std::filesystem::path> logs =
+      ::seamnav::testing::FilesWithExtension(data_dir, ".txt");
   ASSERT_EQ(logs.size(), 13u);
   std::printf("  storey %.1f m (museum default)\n", kMuseumStoreyM);
   std::printf("  %-44s %6s %-10s %6s %7s %7s %7s %5s %13s\n", "log", "points", "floors", "hits",

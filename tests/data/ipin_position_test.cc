@@ -20,11 +20,8 @@ namespace {
 
 TEST(IpinPosition, ErrorAtPosiPointsAndFloors) {
   SEAMNAV_REQUIRE_DATA("ipin2023");
-  std::vector<std::filesystem::path> logs;
-  for (const auto& e : std::filesystem::directory_iterator(data_dir)) {
-    if (e.path().extension() == ".txt") logs.push_back(e.path());
-  }
-  std::sort(logs.begin(), logs.end());
+  const std::vector<std::filesystem::path> logs =
+      ::seamnav::testing::FilesWithExtension(data_dir, ".txt");
   ASSERT_EQ(logs.size(), 13u);
   std::printf("  %-44s %6s %8s %8s %8s %7s\n", "log", "points", "mean_m", "median_m", "p75_m",
               "floor");

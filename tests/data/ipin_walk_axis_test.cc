@@ -22,11 +22,8 @@ namespace {
 
 TEST(IpinWalkAxis, WalkingStridesPointAlongThePhoneHeldAhead) {
   SEAMNAV_REQUIRE_DATA("ipin2023");
-  std::vector<std::filesystem::path> logs;
-  for (const auto& e : std::filesystem::directory_iterator(data_dir)) {
-    if (e.path().extension() == ".txt") logs.push_back(e.path());
-  }
-  std::sort(logs.begin(), logs.end());
+  const std::vector<std::filesystem::path> logs =
+      ::seamnav::testing::FilesWithExtension(data_dir, ".txt");
   ASSERT_EQ(logs.size(), 13u);
   const core::pdr::WalkAxisOptions options;
   for (const auto& log : logs) {

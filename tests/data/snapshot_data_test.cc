@@ -70,11 +70,8 @@ void CheckLog(const client::ReplayOptions& o, const std::string& name) {
 
 TEST(SnapshotData, IpinLogsRestoredAnywhereGoOnExactly) {
   SEAMNAV_REQUIRE_DATA("ipin2023");
-  std::vector<std::filesystem::path> logs;
-  for (const auto& e : std::filesystem::directory_iterator(data_dir)) {
-    if (e.path().extension() == ".txt") logs.push_back(e.path());
-  }
-  std::sort(logs.begin(), logs.end());
+  const std::vector<std::filesystem::path> logs =
+      ::seamnav::testing::FilesWithExtension(data_dir, ".txt");
   ASSERT_FALSE(logs.empty());
   // Three logs spread over the set.
   for (const size_t i : {size_t{0}, logs.size() / 2, logs.size() - 1}) {

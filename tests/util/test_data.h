@@ -2,9 +2,12 @@
 // SEAMNAV_REQUIRE_DATA("oxford-steps") and skip cleanly when it is absent.
 #pragma once
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <optional>
+#include <string_view>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -20,6 +23,17 @@ inline std::optional<std::filesystem::path> DataDir() {
   std::filesystem::path p = std::filesystem::path(SEAMNAV_SOURCE_DIR) / ".." / "shared" / "data";
   if (std::filesystem::is_directory(p)) return std::filesystem::canonical(p);
   return std::nullopt;
+}
+
+// The files of dir whose extension is ext (e.g. ".txt"), sorted by path.
+inline std::vector<std::filesystem::path> FilesWithExtension(const std::filesystem::path& dir,
+                                                             std::string_view ext) {
+  std::vector<std::filesystem::path> out;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    if (e.path().extension() == ext) out.push_back(e.path());
+  }
+  std::sort(out.begin(), out.end());
+  return out;
 }
 
 }  // namespace seamnav::testing
