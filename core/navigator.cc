@@ -255,7 +255,11 @@ void Navigator::SetStart(const StartPose& start) {
   // The walk's carrying position is learned anew: at its start the phone is
   // taken as held ahead (as when a door is photographed).
   walk_axis_.Reset();
+  if (misalignment_rad_ != 0.0) TurnMagneticHeadings(-misalignment_rad_);
   misalignment_rad_ = 0.0;
+  step_mag_sin_ = step_mag_cos_ = 0.0;
+  step_mag_n_ = 0;
+  step_mag_heading_rad_.reset();
   misalignment_established_ = false;
   carry_pivot_enu_.reset();
   carry_up_.reset();
@@ -594,12 +598,41 @@ void Navigator::LearnOffsetAtStep() {
   off_att_n_ = 0;
 }
 
+void Navigator::TurnMagneticHeadings(double delta_rad) {
+  // What the phone's axis said since the last step is turned into the
+  // walker's heading like what comes from now on.
+  auto turn = [delta_rad](double* sin_sum, double* cos_sum) {
+    const double c = std::cos(delta_rad), s = std::sin(delta_rad);
+    const double x = *cos_sum * c - *sin_sum * s, y = *sin_sum * c + *cos_sum * s;
+    *cos_sum = x;
+    *sin_sum = y;
+  };
+  FoldMagHeadings();
+  mag_unfolded_n_ = 0;
+  turn(&mag_sin_, &mag_cos_);
+  turn(&off_mag_sin_, &off_mag_cos_);
+  turn(&off_att_sin_, &off_att_cos_);
+  turn(&init_sin_, &init_cos_);
+  turn(&step_mag_sin_, &step_mag_cos_);
+  if (step_mag_heading_rad_) {
+    step_mag_heading_rad_ = pdr::WrapTwoPi(*step_mag_heading_rad_ + delta_rad);
+  }
+  if (have_mag_heading_) last_mag_heading_rad_ = pdr::WrapTwoPi(last_mag_heading_rad_ + delta_rad);
+}
+
 void Navigator::UpdateCarryMisalignment() {
   // Where the phone was last seen tilting into another pose (the dead-reckoned
   // position at the first step after it): a change of carrying position.
   const Eigen::Vector3d& up = steps_.gravity().up_unit();
-  if (carry_up_ && !carry_pivot_enu_ && carry_up_->dot(up) < std::cos(geo::kPi / 4)) {
-    carry_pivot_enu_ = Eigen::Vector2d(dr_.east_m(), dr_.north_m());
+  // A tilt undone (a glance at the screen) is forgotten; outdoors the filter,
+  // not dead reckoning, has the position.
+  if (carry_up_) {
+    const bool tilted = carry_up_->dot(up) < std::cos(geo::kPi / 4);
+    if (!tilted || UsingEkf()) {
+      carry_pivot_enu_.reset();
+    } else if (!carry_pivot_enu_) {
+      carry_pivot_enu_ = Eigen::Vector2d(dr_.east_m(), dr_.north_m());
+    }
   }
   if (!carry_up_ && steps_.gravity().ready()) carry_up_ = up;
   const std::optional<double> m = walk_axis_.misalignment_rad();
@@ -618,23 +651,7 @@ void Navigator::UpdateCarryMisalignment() {
   if (std::abs(delta) < geo::DegToRad(30.0)) return;
   misalignment_rad_ = target;
   ++stats_.carry_changes;
-  // What the phone's axis said since the last step is turned into the
-  // walker's heading like what comes from now on.
-  auto turn = [delta](double* sin_sum, double* cos_sum) {
-    const double c = std::cos(delta), s = std::sin(delta);
-    const double x = *cos_sum * c - *sin_sum * s, y = *sin_sum * c + *cos_sum * s;
-    *cos_sum = x;
-    *sin_sum = y;
-  };
-  FoldMagHeadings();
-  mag_unfolded_n_ = 0;
-  turn(&mag_sin_, &mag_cos_);
-  turn(&off_mag_sin_, &off_mag_cos_);
-  turn(&off_att_sin_, &off_att_cos_);
-  turn(&init_sin_, &init_cos_);
-  turn(&step_mag_sin_, &step_mag_cos_);
-  if (step_mag_heading_rad_) step_mag_heading_rad_ = pdr::WrapTwoPi(*step_mag_heading_rad_ + delta);
-  if (have_mag_heading_) last_mag_heading_rad_ = pdr::WrapTwoPi(last_mag_heading_rad_ + delta);
+  TurnMagneticHeadings(delta);
   const bool first = !misalignment_established_;
   misalignment_established_ = true;
   const std::optional<Eigen::Vector2d> pivot = carry_pivot_enu_;
@@ -656,11 +673,18 @@ void Navigator::UpdateCarryMisalignment() {
       x(filter::kHeading) = pdr::WrapTwoPi(x(filter::kHeading) + delta);
       if (!ekf_.Initialise(ekf_.t_ns(), x, ekf_.covariance()).ok()) ++stats_.filter_failures;
     }
-    if (heading_kf_.initialised() && phones(heading_kf_.heading_rad())) {
-      (void)heading_kf_.Initialise(heading_kf_.t_ns(),
-                                   pdr::WrapTwoPi(heading_kf_.heading_rad() + delta),
-                                   heading_kf_.variance_rad2());
-    }
+  }
+  // The heading filter follows the magnetic heading outdoors and the gyro
+  // indoors (the one that seeds the outdoor filter at the next hand-over).
+  auto turn_kf = [this](double by_rad) {
+    if (!heading_kf_.initialised() || by_rad == 0.0) return;
+    (void)heading_kf_.Initialise(heading_kf_.t_ns(),
+                                 pdr::WrapTwoPi(heading_kf_.heading_rad() + by_rad),
+                                 heading_kf_.variance_rad2());
+  };
+  if (heading_kf_.initialised() && phones(heading_kf_.heading_rad()) &&
+      (decision_.mode == detect::Mode::kOutdoor || (first && !pivot))) {
+    turn_kf(delta);
   }
   const double gyro_now = heading_.heading_rad() + heading_.pending_rotation_rad();
   if (first && !pivot) {
@@ -687,6 +711,7 @@ void Navigator::UpdateCarryMisalignment() {
         off_mag_n_ > 0 ? std::atan2(off_mag_sin_, off_mag_cos_) + GyroFrameHeadingNowRad() : walker;
     correction = geo::WrapPi(compass - gyro_now);
   }
+  if (decision_.mode != detect::Mode::kOutdoor) turn_kf(correction);
   const Eigen::Vector2d about = pivot.value_or(Eigen::Vector2d(dr_.east_m(), dr_.north_m()));
   dr_.RotateAbout(about.x(), about.y(), correction);
   dr_heading_rad_ += correction;
@@ -787,13 +812,19 @@ void Navigator::OnStep(const pdr::StepEvent& e) {
       cadence_ns_ = 0;  // the walker had stopped
     }
   }
+  // The magnetic heading over this step (kPdrMagnetic): not over a stop
+  // before it, where the walker may have turned on the spot.
+  const bool continuing =
+      have_step_ && e.t_ns - last_step_t_ns_ <= options_.ekf.max_step_interval_ns;
+  if (step_mag_n_ > 0 && continuing) {
+    step_mag_heading_rad_ = CircularMean(step_mag_sin_, step_mag_cos_);
+  } else {
+    step_mag_heading_rad_.reset();
+  }
+  step_mag_sin_ = step_mag_cos_ = 0.0;
+  step_mag_n_ = 0;
   have_step_ = true;
   last_step_t_ns_ = e.t_ns;
-  if (step_mag_n_ > 0) {
-    step_mag_heading_rad_ = CircularMean(step_mag_sin_, step_mag_cos_);
-    step_mag_sin_ = step_mag_cos_ = 0.0;
-    step_mag_n_ = 0;
-  }
   if (options_.carry_misalignment) {
     (void)walk_axis_.OnStep(e.t_ns);
     UpdateCarryMisalignment();

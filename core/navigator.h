@@ -567,6 +567,8 @@ class Navigator {
   // was first seen tilted away from that (the point a carry change turns the
   // path about).
   void UpdateCarryMisalignment();
+  // Turns every magnetic heading held (last sample, sums under way) by delta.
+  void TurnMagneticHeadings(double delta_rad);
   pdr::WalkAxisEstimator walk_axis_;
   double sin_max_top_edge_;  // of options_.mag_heading.max_top_edge_elevation_deg
   double misalignment_rad_ = 0.0;

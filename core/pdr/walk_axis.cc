@@ -73,7 +73,7 @@ std::optional<WalkAxisObservation> WalkAxisEstimator::OnStep(int64_t t_ns) {
   step_t_ns_[0] = s1;
   step_t_ns_[1] = t_ns;
   if (s0 == 0 || s1 == 0) return std::nullopt;
-  const double span_s = static_cast<double>(t_ns - s0) * 1e-9;
+  const double span_s = (static_cast<double>(t_ns) - static_cast<double>(s0)) * 1e-9;
   if (!(span_s >= options_.min_stride_s && span_s <= options_.max_stride_s)) return std::nullopt;
   // The stride's samples, from the newest back: k samples before head_.
   int first = 0, count = 0;  // the oldest one's k, and how many

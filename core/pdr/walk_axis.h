@@ -103,7 +103,7 @@ class WalkAxisEstimator {
     ar.Check(head_ >= 0 && head_ < kBufferSamples && size_ >= 0 && size_ <= kBufferSamples &&
                  bin_n_ >= 0 && options_.window_steps >= 1 && options_.window_steps <= kMaxWindow &&
                  obs_head_ >= 0 && obs_head_ < options_.window_steps && obs_n_ >= 0 &&
-                 obs_n_ <= options_.window_steps,
+                 obs_n_ <= options_.window_steps && step_t_ns_[0] <= step_t_ns_[1],
              "pdr.WalkAxisEstimator buffers");
   }
 
