@@ -67,18 +67,22 @@
 //
 // Carrying position: the walker does not always go where the phone's heading
 // axis points (the top edge; the screen's back for an upright phone): held
-// sideways, or upright in a trouser pocket, the walk is 90 deg or more off.
-// pdr::WalkAxisEstimator finds the walking direction in the phone's level
-// frame from the gait, stride by stride; once walk_axis.window_steps
-// strides agree on an angle between carry_min_misalignment_deg and
-// carry_max_misalignment_deg, every
-// absolute heading of the phone's axis (the magnetic heading, the phone's
-// yaw) is turned by it into the walker's. The first one established changes
-// only what that evidence says (a start or door heading is the walker's
-// already, so the offset estimate moves as far as the evidence carries it);
-// a later change is the phone moving to another carrying position: the
-// gyro heading, which followed the phone, turns by the change, and so does
-// the path walked since the strides began to show it.
+// sideways, or upright in a trouser pocket, the walk is 75-105 deg off.
+// pdr::WalkAxisEstimator finds the walking direction in the level frame of
+// the gyro's attitude from the gait, stride by stride; once
+// walk_axis.window_steps strides agree on an angle between
+// carry_min_misalignment_deg and carry_max_misalignment_deg, every absolute
+// heading of the phone's axis (the magnetic heading, the phone's yaw) is
+// turned by it into the walker's. What else turns is read from the compass:
+// a heading already nearer the walker's than the phone axis' (a start's or
+// door's) stays and only the evidence turns; one that went along the phone's
+// axis since the start turns with the offset's prior, and the path since the
+// anchor with it. When the phone has tilted into another pose since (a
+// pocket after the door's photo), the gyro's turn says little about the new
+// heading axis: the heading is set from the compass and the path since the
+// tilt turns about where it was. A turn about the vertical alone (held
+// sideways later) turns the gyro heading by the change. The outdoor filters
+// turn where they followed the phone. SetStart learns it anew.
 //
 // Step length indoors: GNSS-calibrated or learned as in Table II; before any
 // calibration it follows the cadence by the walk ratio
