@@ -5,4 +5,4 @@ seamnav_test(step_length_test SOURCES core/step_length_test.cc LIBS seamnav_core
 seamnav_test(dead_reckoning_test SOURCES core/dead_reckoning_test.cc LIBS seamnav_core_pdr)
 seamnav_test(heading_offset_test SOURCES core/heading_offset_test.cc LIBS seamnav_core_pdr)
 seamnav_test(walk_axis_test SOURCES core/walk_axis_test.cc LIBS seamnav_core_pdr)
-seamnav_test(ipin_walk_axis_data_test SOURCES data/ipin_walk_axis_test.cc LIBS seamnav_core_pdr seamnav_core_calib seamnav_logs)
+seamnav_test(ipin_walk_axis_data_test SOURCES data/ipin_walk_axis_test.cc LIBS seamnav_core_pdr seamnav_core_calib seamnav_core_geo seamnav_logs)

@@ -34,8 +34,7 @@ bool HeadingOffsetEstimator::Add(double z_rad, double sigma_rad) {
 
 void HeadingOffsetEstimator::TurnEvidence(double delta_rad, bool with_prior) {
   if (!std::isfinite(delta_rad)) return;
-  if (with_prior && prior_info_ > 0.0)
-    prior_rad_ = std::remainder(prior_rad_ + delta_rad, 2.0 * geo::kPi);
+  if (with_prior && prior_info_ > 0.0) prior_rad_ = geo::WrapPi(prior_rad_ + delta_rad);
   const double c = std::cos(delta_rad), s = std::sin(delta_rad);
   const double x = sum_cos_ * c - sum_sin_ * s;
   sum_sin_ = sum_sin_ * c + sum_cos_ * s;

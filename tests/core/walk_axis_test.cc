@@ -7,10 +7,12 @@
 
 #include <gtest/gtest.h>
 
+#include "core/geo/wgs84.h"
+
 namespace seamnav::core::pdr {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+constexpr double kPi = geo::kPi;
 constexpr double kDeg = kPi / 180.0;
 
 // A walker at 0.55 s a step, the phone level with its heading axis along

@@ -13,6 +13,7 @@
 
 #include "client/logs/ipin_log.h"
 #include "core/calib/mag_heading.h"
+#include "core/geo/wgs84.h"
 #include "core/pdr/step_detector.h"
 #include "core/pdr/walk_axis.h"
 #include "tests/util/test_data.h"
@@ -45,7 +46,7 @@ TEST(IpinWalkAxis, WalkingStridesPointAlongThePhoneHeldAhead) {
           return;
         }
         ++strides;
-        const double deg = std::abs(o->misalignment_rad) * 180.0 / 3.14159265358979323846;
+        const double deg = std::abs(core::geo::RadToDeg(o->misalignment_rad));
         ahead += deg < 45.0;
         backwards += deg > 135.0;
       });
