@@ -133,11 +133,15 @@ Status NavigatorOptions::Validate() const {
         std::pair{"matcher.scale_sigma", mm.scale_sigma},
         std::pair{"matcher.reseed_radius_m", mm.reseed_radius_m},
         std::pair{"matcher.reseed_heading_sigma_deg", mm.reseed_heading_sigma_deg},
+        std::pair{"matcher.reseed_wide_heading_sigma_deg", mm.reseed_wide_heading_sigma_deg},
         std::pair{"matcher_heading_sigma_deg", matcher_heading_sigma_deg},
         std::pair{"matcher_anchor_heading_sigma_deg", matcher_anchor_heading_sigma_deg},
         std::pair{"matcher_accuracy_floor_m", matcher_accuracy_floor_m},
         std::pair{"place_indoor_depth_m", place_indoor_depth_m}}) {
     if (!(v >= 0 && v <= 1e4)) return bad(field, "in [0, 1e4]", v);
+  }
+  if (mm.lookback_steps > 1000) {
+    return bad("matcher.lookback_steps", "in [0, 1000]", static_cast<double>(mm.lookback_steps));
   }
   if (!(mm.scale_min > 0 && mm.scale_min <= 1 && mm.scale_max >= 1 && mm.scale_max <= 10)) {
     return bad("matcher.scale_min", "in (0, 1] with scale_max in [1, 10]", mm.scale_min);

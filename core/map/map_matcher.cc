@@ -110,20 +110,92 @@ void MapMatcher::Reset(const Point2& start, double sigma_m, double heading_sigma
     particles_.push_back(p);
   }
   weights_.assign(n, 1.0 / static_cast<double>(n));
+  history_.clear();
+  history_head_ = 0;
+  history_from_reset_ = true;
+  failures_ = 0;
+  steps_since_reseed_ = 0;
   Estimate();
 }
 
 void MapMatcher::HeadingTurned(double delta_rad) {
   for (Particle& p : particles_) p.dh = static_cast<float>(geo::WrapPi(p.dh - delta_rad));
   mean_dh_rad_ = geo::WrapPi(mean_dh_rad_ - delta_rad);
+  // The steps walked again after a death are in the turned frame too.
+  for (StepRecord& r : history_) {
+    r.heading = static_cast<float>(geo::WrapPi(r.heading + delta_rad));
+    r.dh = static_cast<float>(geo::WrapPi(r.dh - delta_rad));
+  }
 }
 
 void MapMatcher::Step(double length_m, double heading_rad) {
   if (particles_.empty()) return;
   ++steps_;
-  const double walk = options_.heading_walk_deg * kPi / 180.0;
   const Point2 before = mean_;
   const double dh_before = mean_dh_rad_;
+  if (options_.lookback_steps > 0) {
+    StepRecord r;
+    r.x = static_cast<float>(before.east_m);
+    r.y = static_cast<float>(before.north_m);
+    r.dh = static_cast<float>(dh_before);
+    r.scale = static_cast<float>(mean_scale_);
+    r.length = static_cast<float>(length_m);
+    r.heading = static_cast<float>(heading_rad);
+    if (history_.size() < options_.lookback_steps) {
+      history_.push_back(r);
+    } else {
+      history_[history_head_] = r;
+      history_head_ = (history_head_ + 1) % history_.size();
+      history_from_reset_ = false;
+    }
+  }
+  if (Propagate(length_m, heading_rad)) {
+    if (++steps_since_reseed_ >= static_cast<int64_t>(options_.lookback_steps)) failures_ = 0;
+    return;
+  }
+  // Every hypothesis hit a wall.
+  ++reseeds_;
+  Recover(length_m, heading_rad, before, dh_before);
+}
+
+void MapMatcher::Recover(double length_m, double heading_rad, const Point2& before,
+                         double dh_before) {
+  const double r = options_.reseed_radius_m;
+  const double sigma = options_.reseed_heading_sigma_deg * kPi / 180.0;
+  double walked_m = 0.0;
+  for (const StepRecord& s : history_) walked_m += s.length;
+  const bool start_suspect = history_from_reset_ && walked_m <= options_.wide_reseed_m;
+  // Away from the start, the heading turns the steps gone back over about
+  // their origin: no more than moves their end by the radius.
+  const struct {
+    double radius_m, sigma_rad;
+  } stages[] = {{r, start_suspect ? sigma : std::min(sigma, r / std::max(walked_m, r))},
+                {r, options_.reseed_wide_heading_sigma_deg * kPi / 180.0},
+                {2 * r, kPi}};
+  const size_t n_stages = start_suspect ? std::size(stages) : 1;
+  const size_t first = static_cast<size_t>(std::min<int64_t>(failures_, n_stages - 1));
+  ++failures_;
+  steps_since_reseed_ = 0;
+  for (size_t stage = first; stage < n_stages && !history_.empty(); ++stage) {
+    const StepRecord& origin = history_[history_head_];
+    Reseed({origin.x, origin.y}, stages[stage].radius_m, origin.dh, stages[stage].sigma_rad,
+           start_suspect ? origin.scale : mean_scale_);
+    bool alive = true;
+    for (size_t k = 0; k < history_.size() && alive; ++k) {
+      const StepRecord& s = history_[(history_head_ + k) % history_.size()];
+      alive = Propagate(s.length, s.heading);
+    }
+    if (alive) return;
+  }
+  // Nothing the map allows since then: start again around where the walk
+  // was going, rather than freeze or keep walking through walls.
+  const Point2 moved{before.east_m + length_m * std::sin(heading_rad + dh_before),
+                     before.north_m + length_m * std::cos(heading_rad + dh_before)};
+  Reseed(moved, r, dh_before, options_.reseed_heading_sigma_deg * kPi / 180.0, mean_scale_);
+}
+
+bool MapMatcher::Propagate(double length_m, double heading_rad) {
+  const double walk = options_.heading_walk_deg * kPi / 180.0;
   double total = 0.0;
   const size_t n = particles_.size();
   for (size_t i = 0; i < n; ++i) {
@@ -142,15 +214,7 @@ void MapMatcher::Step(double length_m, double heading_rad) {
     p.y = static_cast<float>(ny);
     total += weights_[i];
   }
-  if (!(total > 0.0) || !std::isfinite(total)) {
-    // Every hypothesis hit a wall: start again around where the walk was
-    // going, rather than freeze or keep walking through walls.
-    ++reseeds_;
-    const Point2 moved{before.east_m + length_m * std::sin(heading_rad + dh_before),
-                       before.north_m + length_m * std::cos(heading_rad + dh_before)};
-    Reseed(moved, dh_before);
-    return;
-  }
+  if (!(total > 0.0) || !std::isfinite(total)) return false;
   for (double& w : weights_) w /= total;
   double sum_sq = 0.0;
   for (const double w : weights_) sum_sq += w * w;
@@ -162,12 +226,14 @@ void MapMatcher::Step(double length_m, double heading_rad) {
              static_cast<double>(KldCount()) < options_.kld_shrink_ratio * static_cast<double>(n)) {
     Resample();
   }
+  return true;
 }
 
-void MapMatcher::Reseed(const Point2& centre, double heading_centre_rad) {
+void MapMatcher::Reseed(const Point2& centre, double radius_m, double heading_centre_rad,
+                        double heading_sigma_rad, double scale_centre) {
   const size_t n = options_.max_particles;
-  const double sigma_h = options_.reseed_heading_sigma_deg * kPi / 180.0;
-  const double r = options_.reseed_radius_m;
+  const bool uniform = !(heading_sigma_rad < kPi);
+  const double r = radius_m;
   particles_.resize(n);
   for (size_t i = 0; i < n; ++i) {
     Particle& p = particles_[i];
@@ -178,8 +244,10 @@ void MapMatcher::Reseed(const Point2& centre, double heading_centre_rad) {
     });
     p.x = static_cast<float>(at.east_m);
     p.y = static_cast<float>(at.north_m);
-    p.dh = static_cast<float>(geo::WrapPi(heading_centre_rad + sigma_h * Gaussian()));
-    p.scale = static_cast<float>(std::clamp(mean_scale_ + options_.scale_sigma * Gaussian(),
+    p.dh = static_cast<float>(
+        uniform ? (2 * Uniform() - 1) * kPi
+                : geo::WrapPi(heading_centre_rad + heading_sigma_rad * Gaussian()));
+    p.scale = static_cast<float>(std::clamp(scale_centre + options_.scale_sigma * Gaussian(),
                                             options_.scale_min, options_.scale_max));
   }
   weights_.assign(n, 1.0 / static_cast<double>(n));

@@ -45,9 +45,12 @@ struct MapMatcherOptions {
   double heading_walk_deg = 1.0;
   double scale_walk = 0.01;
   double step_noise_m = 0.08;
-  // The step-length scale's spread at a reset and its bounds.
+  // The step-length scale's spread at a reset and its bounds. The step
+  // model already follows cadence and learns the walker's scale; steps 30 %
+  // shorter than it says are less often a walker's than a hypothesis
+  // creeping towards a wall it would otherwise have to cross.
   double scale_sigma = 0.12;
-  double scale_min = 0.6;
+  double scale_min = 0.7;
   double scale_max = 1.5;
   // Weight factor of a particle whose step leaves walkable ground.
   double blocked_weight = 0.0;
@@ -57,17 +60,36 @@ struct MapMatcherOptions {
   double resample_ratio = 0.5;
   int kld_check_steps = 5;
   double kld_shrink_ratio = 0.8;
-  // Re-seed after every particle died: around the last estimate moved by
-  // this step, within reseed_radius_m, heading correction spread
-  // reseed_heading_sigma_deg around its last mean.
+  // Re-seed after every particle died: the filter goes back to its estimate
+  // lookback_steps steps ago (or to its last reset or level change, if more
+  // recent), seeds particles there within reseed_radius_m, and walks the
+  // steps since again, on the walls. The heading correction is spread
+  // reseed_heading_sigma_deg around its mean of then (the scale around the
+  // mean of then near the start, else the dying one's). When the filter dies
+  // within wide_reseed_m walked since its reset (the start, whose position is
+  // known), and again before it has lived lookback_steps steps, the start's
+  // heading is what was wrong: the spread widens to
+  // reseed_wide_heading_sigma_deg, then to any heading within twice the
+  // radius. (A start heading 90 deg off leaves a corridor within metres, a
+  // room up to ~14 m deep within its depth at the shortest scale; a filter
+  // that lived longer was consistent with the building, and a wide heading
+  // there would let the walk turn into open ground it never crossed.) Away
+  // from the start the heading spread is narrowed so that it moves the end of
+  // the steps walked again by no more than the radius. When even that dies on
+  // the way, the particles start again around the last estimate moved by this
+  // step (never a frozen track).
   double reseed_radius_m = 3.0;
   double reseed_heading_sigma_deg = 30.0;
+  double reseed_wide_heading_sigma_deg = 90.0;
+  size_t lookback_steps = 40;
+  double wide_reseed_m = 20.0;
   uint64_t seed = 0x5ea3a7;
   template <class Ar>
   void VisitState(Ar& ar) {
     ar(max_particles, min_particles, kld_epsilon, kld_z, kld_bin_m, kld_bin_deg, heading_walk_deg,
        scale_walk, step_noise_m, scale_sigma, scale_min, scale_max, blocked_weight, resample_ratio,
-       kld_check_steps, kld_shrink_ratio, reseed_radius_m, reseed_heading_sigma_deg, seed);
+       kld_check_steps, kld_shrink_ratio, reseed_radius_m, reseed_heading_sigma_deg,
+       reseed_wide_heading_sigma_deg, lookback_steps, wide_reseed_m, seed);
   }
 };
 
@@ -87,8 +109,14 @@ class MapMatcher {
 
   // The walk goes on on another grid in the same frame (another level of
   // the building, reached by stairs or a lift): every particle keeps its
-  // position, heading correction and scale. `grid` must outlive the matcher.
-  void SetGrid(const WalkableGrid* grid) { grid_ = grid; }
+  // position, heading correction and scale; a re-seed goes back no further
+  // than here. `grid` must outlive the matcher.
+  void SetGrid(const WalkableGrid* grid) {
+    grid_ = grid;
+    history_.clear();
+    history_head_ = 0;
+    history_from_reset_ = false;
+  }
 
   // The dead-reckoned heading turned by delta_rad (the walk-level heading
   // offset moved): each particle keeps its own absolute heading.
@@ -112,9 +140,12 @@ class MapMatcher {
   void VisitState(Ar& ar) {
     ar.Section("map.MapMatcher");
     ar(rng_, particles_, weights_, mean_, drms_m_, mean_dh_rad_, mean_scale_, reseeds_, resamples_,
-       steps_);
+       steps_, history_, history_head_, history_from_reset_, failures_, steps_since_reseed_);
     ar.Check(weights_.size() == particles_.size() && particles_.size() <= options_.max_particles,
              "MapMatcher particles");
+    ar.Check(history_.size() <= options_.lookback_steps &&
+                 (history_.empty() ? history_head_ == 0 : history_head_ < history_.size()),
+             "MapMatcher step history");
     if constexpr (Ar::kLoading) {
       // Grid cells are found from positions: finite and within reach only.
       bool sane = std::isfinite(mean_.east_m) && std::isfinite(mean_.north_m);
@@ -123,12 +154,16 @@ class MapMatcher {
                std::isfinite(p.scale);
       }
       for (const double w : weights_) sane = sane && std::isfinite(w) && w >= 0.0;
+      for (const StepRecord& r : history_) {
+        sane = sane && std::abs(r.x) < 1e7f && std::abs(r.y) < 1e7f && std::isfinite(r.dh) &&
+               std::isfinite(r.scale) && std::isfinite(r.length) && std::isfinite(r.heading);
+      }
       ar.Check(sane, "MapMatcher particle values");
     }
   }
   size_t state_bytes() const {
     return sizeof(*this) + (particles_.capacity() + scratch_.capacity()) * sizeof(Particle) +
-           weights_.capacity() * sizeof(double);
+           weights_.capacity() * sizeof(double) + history_.capacity() * sizeof(StepRecord);
   }
 
  private:
@@ -141,15 +176,35 @@ class MapMatcher {
       ar(x, y, dh, scale);
     }
   };
+  // One step as it was taken: the estimate before it (position, mean
+  // heading correction and scale) and the dead-reckoned step.
+  struct StepRecord {
+    float x, y, dh, scale;
+    float length, heading;
+    template <class Ar>
+    void VisitState(Ar& ar) {
+      ar(x, y, dh, scale, length, heading);
+    }
+  };
   double Uniform();   // [0, 1)
   double Gaussian();  // N(0, 1), from a table of 4096 quantiles (fast, deterministic)
   // A draw() position that is walkable (20 tries), else `fallback`.
   template <typename Draw>
   Point2 WalkableDraw(const Point2& fallback, Draw&& draw);
+  // Moves every particle by one step; false when every one of them died
+  // (the weights are then left unnormalised).
+  bool Propagate(double length_m, double heading_rad);
   void Estimate();
   void Resample();
   size_t KldCount() const;
-  void Reseed(const Point2& centre, double heading_centre_rad);
+  // Particles within radius_m of centre, heading corrections
+  // N(heading_centre_rad, heading_sigma_rad) (>= pi: uniform), scales
+  // N(scale_centre, scale_sigma).
+  void Reseed(const Point2& centre, double radius_m, double heading_centre_rad,
+              double heading_sigma_rad, double scale_centre);
+  // After every particle died: back to the oldest step of history_, walked
+  // again from there (see MapMatcherOptions::lookback_steps).
+  void Recover(double length_m, double heading_rad, const Point2& before, double dh_before);
 
   const WalkableGrid* grid_;
   MapMatcherOptions options_;
@@ -164,6 +219,16 @@ class MapMatcher {
   int64_t reseeds_ = 0;
   int64_t resamples_ = 0;
   int64_t steps_ = 0;
+  // The last lookback_steps steps since the last reset or level change, a
+  // ring whose oldest entry is history_[history_head_].
+  std::vector<StepRecord> history_;
+  size_t history_head_ = 0;
+  // history_'s oldest step is the first since the reset.
+  bool history_from_reset_ = false;
+  // Deaths since the filter last lived lookback_steps steps, and the steps
+  // it has lived since its last re-seed.
+  int64_t failures_ = 0;
+  int64_t steps_since_reseed_ = 0;
 };
 
 }  // namespace seamnav::core::map

@@ -148,6 +148,55 @@ TEST(MapMatcher, ReseedsWhenEveryParticleDiesAndNeverFreezes) {
   EXPECT_LT(m.Mean().north_m, 12.0);
 }
 
+// A door start whose heading is 90 deg wrong, with a room's door right in
+// front: the corridor runs east from the start (a dead end 6 m west of it), a
+// walled room 10 m deep lies south of it with its door at the start. The
+// walker goes 42 m east; the start says south, into the room, where the
+// particles live until its back wall. Going back to the start with a wider
+// and wider heading finds the corridor; re-seeding where the cloud died (in
+// the room) never did.
+TEST(MapMatcher, AStartHeadingNinetyDegreesWrongIsFoundAgainFromTheStart) {
+  LevelPlan plan;
+  plan.outlines.push_back(Rect(-6, -10, 50, 2));
+  plan.walled_rooms.push_back(Rect(-4, -10, 4, 0));
+  plan.passages.push_back({0, 0});
+  // The rest south of the corridor is solid.
+  plan.obstacles.push_back(Rect(4.01, -10, 50, -0.01));
+  plan.obstacles.push_back(Rect(-6, -10, -4.01, -0.01));
+  const WalkableGrid g = WalkableGrid::Build(plan);
+  MapMatcher m(&g);
+  m.Reset({0, 1}, 0.3, 10.0 * kPi / 180.0);
+  const double dr_heading = kPi;  // south, the walk goes east
+  for (int i = 0; i < 60; ++i) m.Step(0.7, dr_heading);
+  EXPECT_GT(m.reseeds(), 0);
+  EXPECT_LT(std::hypot(m.Mean().east_m - 42.0, m.Mean().north_m - 1.0), 5.0)
+      << m.Mean().east_m << ", " << m.Mean().north_m;
+}
+
+// Far from the start a death says the map lacks an opening the walker took,
+// not that the start was wrong: the track goes on where it was, and the walk
+// is not turned about the start into open ground it never crossed. A hall
+// open to the north except for a wall 20 m wide 8 m north of the start, with
+// a 2 m corridor through its middle that ends 17 m north (the walker goes on
+// through its end, 25 m in all). Walked again from the start with a heading
+// 50 deg off, the walk passes beside the wall.
+TEST(MapMatcher, ADeathFarFromTheStartMovesTheTrackOnlyLocally) {
+  LevelPlan plan;
+  plan.outlines.push_back(Rect(-40, -20, 40, 40));
+  plan.obstacles.push_back(Rect(-10, 8, -1, 8.5));
+  plan.obstacles.push_back(Rect(1, 8, 10, 8.5));
+  plan.obstacles.push_back(Rect(-1.5, 8, -1, 17));
+  plan.obstacles.push_back(Rect(1, 8, 1.5, 17));
+  plan.obstacles.push_back(Rect(-1.5, 17, 1.5, 17.5));
+  const WalkableGrid g = WalkableGrid::Build(plan);
+  MapMatcher m(&g);
+  m.Reset({0, 0}, 0.3, 5.0 * kPi / 180.0);
+  for (int i = 0; i < 36; ++i) m.Step(0.7, 0.0);
+  EXPECT_GT(m.reseeds(), 0);
+  EXPECT_LT(std::abs(m.Mean().east_m), 3.0) << m.Mean().east_m << ", " << m.Mean().north_m;
+  EXPECT_GT(m.Mean().north_m, 14.0);
+}
+
 TEST(MapMatcher, DeterministicForASeed) {
   const LWalk a = WalkL(15.0, 30.0, 1.0);
   const LWalk b = WalkL(15.0, 30.0, 1.0);
