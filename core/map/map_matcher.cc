@@ -113,6 +113,7 @@ void MapMatcher::Reset(const Point2& start, double sigma_m, double heading_sigma
   history_.clear();
   history_head_ = 0;
   history_from_reset_ = true;
+  start_suspect_ = false;
   failures_ = 0;
   steps_since_reseed_ = 0;
   Estimate();
@@ -150,7 +151,10 @@ void MapMatcher::Step(double length_m, double heading_rad) {
     }
   }
   if (Propagate(length_m, heading_rad)) {
-    if (++steps_since_reseed_ >= static_cast<int64_t>(options_.lookback_steps)) failures_ = 0;
+    if (++steps_since_reseed_ >= static_cast<int64_t>(options_.lookback_steps)) {
+      failures_ = 0;
+      start_suspect_ = false;
+    }
     return;
   }
   // Every hypothesis hit a wall.
@@ -164,7 +168,10 @@ void MapMatcher::Recover(double length_m, double heading_rad, const Point2& befo
   const double sigma = options_.reseed_heading_sigma_deg * kPi / 180.0;
   double walked_m = 0.0;
   for (const StepRecord& s : history_) walked_m += s.length;
-  const bool start_suspect = history_from_reset_ && walked_m <= options_.wide_reseed_m;
+  // A start found suspect stays so while the filter keeps dying.
+  const bool start_suspect =
+      history_from_reset_ && (walked_m <= options_.wide_reseed_m || start_suspect_);
+  start_suspect_ = start_suspect;
   // Away from the start, the heading turns the steps gone back over about
   // their origin: no more than moves their end by the radius.
   const struct {

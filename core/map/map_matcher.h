@@ -67,12 +67,13 @@ struct MapMatcherOptions {
   // reseed_heading_sigma_deg around its mean of then (the scale around the
   // mean of then near the start, else the dying one's). When the filter dies
   // within wide_reseed_m walked since its reset (the start, whose position is
-  // known), and again before it has lived lookback_steps steps, the start's
-  // heading is what was wrong: the spread widens to
+  // known), and again before it has lived lookback_steps steps (however far
+  // from the start by then), the start's heading is what was wrong: the spread widens to
   // reseed_wide_heading_sigma_deg, then to any heading within twice the
   // radius. (A start heading 90 deg off leaves a corridor within metres, a
-  // room up to ~14 m deep within its depth at the shortest scale; a filter
-  // that lived longer was consistent with the building, and a wide heading
+  // room about 10 m deep within 20 m at the shortest scale; deeper rooms are
+  // not found again. A filter that lived longer was consistent with the
+  // building, and a wide heading
   // there would let the walk turn into open ground it never crossed.) Away
   // from the start the heading spread is narrowed so that it moves the end of
   // the steps walked again by no more than the radius. When even that dies on
@@ -140,7 +141,8 @@ class MapMatcher {
   void VisitState(Ar& ar) {
     ar.Section("map.MapMatcher");
     ar(rng_, particles_, weights_, mean_, drms_m_, mean_dh_rad_, mean_scale_, reseeds_, resamples_,
-       steps_, history_, history_head_, history_from_reset_, failures_, steps_since_reseed_);
+       steps_, history_, history_head_, history_from_reset_, start_suspect_, failures_,
+       steps_since_reseed_);
     ar.Check(weights_.size() == particles_.size() && particles_.size() <= options_.max_particles,
              "MapMatcher particles");
     ar.Check(history_.size() <= options_.lookback_steps &&
@@ -225,9 +227,11 @@ class MapMatcher {
   size_t history_head_ = 0;
   // history_'s oldest step is the first since the reset.
   bool history_from_reset_ = false;
-  // Deaths since the filter last lived lookback_steps steps, and the steps
-  // it has lived since its last re-seed.
+  // Deaths since the filter last lived lookback_steps steps, whether the
+  // last of them blamed the start, and the steps it has lived since its last
+  // re-seed.
   int64_t failures_ = 0;
+  bool start_suspect_ = false;
   int64_t steps_since_reseed_ = 0;
 };
 

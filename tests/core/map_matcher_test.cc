@@ -155,22 +155,33 @@ TEST(MapMatcher, ReseedsWhenEveryParticleDiesAndNeverFreezes) {
 // particles live until its back wall. Going back to the start with a wider
 // and wider heading finds the corridor; re-seeding where the cloud died (in
 // the room) never did.
-TEST(MapMatcher, AStartHeadingNinetyDegreesWrongIsFoundAgainFromTheStart) {
+// Returns the matcher's distance from the truth at the end of the walk.
+double WrongDoorStart(double room_depth_m, double room_width_m = 8.0) {
   LevelPlan plan;
-  plan.outlines.push_back(Rect(-6, -10, 50, 2));
-  plan.walled_rooms.push_back(Rect(-4, -10, 4, 0));
+  plan.outlines.push_back(Rect(-6 - room_width_m / 2, -room_depth_m, 50, 2));
+  const double w = room_width_m / 2;
+  plan.walled_rooms.push_back(Rect(-w, -room_depth_m, w, 0));
   plan.passages.push_back({0, 0});
   // The rest south of the corridor is solid.
-  plan.obstacles.push_back(Rect(4.01, -10, 50, -0.01));
-  plan.obstacles.push_back(Rect(-6, -10, -4.01, -0.01));
+  plan.obstacles.push_back(Rect(w + 0.01, -room_depth_m, 50, -0.01));
+  plan.obstacles.push_back(Rect(-6 - w, -room_depth_m, -w - 0.01, -0.01));
   const WalkableGrid g = WalkableGrid::Build(plan);
   MapMatcher m(&g);
   m.Reset({0, 1}, 0.3, 10.0 * kPi / 180.0);
   const double dr_heading = kPi;  // south, the walk goes east
   for (int i = 0; i < 60; ++i) m.Step(0.7, dr_heading);
   EXPECT_GT(m.reseeds(), 0);
-  EXPECT_LT(std::hypot(m.Mean().east_m - 42.0, m.Mean().north_m - 1.0), 5.0)
-      << m.Mean().east_m << ", " << m.Mean().north_m;
+  return std::hypot(m.Mean().east_m - 42.0, m.Mean().north_m - 1.0);
+}
+
+TEST(MapMatcher, AStartHeadingNinetyDegreesWrongIsFoundAgainFromTheStart) {
+  EXPECT_LT(WrongDoorStart(10.0), 5.0);
+  // A wide room: the filter dies there first within 20 m of the start;
+  // walked again from the start with 30 deg it lives on across the room and
+  // dies again further than 20 m from the start, which stays suspect: the
+  // heading widens (46 m off when the second death was taken for a map
+  // error far from the start).
+  EXPECT_LT(WrongDoorStart(8.0, 20.0), 5.0);
 }
 
 // Far from the start a death says the map lacks an opening the walker took,
