@@ -2,7 +2,7 @@
 //   seamnav replay (--offline | --server HOST:PORT) --format ipin|native|gnsslogger|ilc
 //                  --input LOG --out TRACK.csv [--start LAT,LON[,FLOOR[,HEADING_DEG]]]
 //                  [--start-from-first-posi] [--map GEOJSON] [--building ID]
-//                  [--floor-info FLOOR_INFO.json] [--no-map-matching]
+//                  [--floor-info FLOOR_INFO.json] [--no-map-matching] [--matcher-seed N]
 //   seamnav simulate --server HOST:PORT --route NAME [--seed N] [--rate HZ] [--speed X | --fast]
 //                  [--record FILE] [--out TRACK.csv]
 //   seamnav eval --track TRACK.csv (--ipin LOG | --truth TRUTH.csv | --reference REF.csv) [--json]
@@ -19,6 +19,7 @@
 //   seamnav experiment paper-tables [--seeds N] [--seed S]
 //   seamnav experiment map-matching [--seeds N] [--seed S] [--heading-error DEG]
 //   seamnav experiment carry [--seeds N] [--seed S]
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -144,7 +145,8 @@ int RunReplay(bool offline, const std::string& server, const std::string& format
               const std::string& input, const std::string& out, const std::string& start,
               bool first_posi, const std::string& map_file, const std::string& building,
               bool smoothed, const std::string& floor_info, bool no_map_matching, bool no_wifi,
-              bool no_place_vote, const std::string& georef_text, const std::string& image_read) {
+              bool no_place_vote, const std::string& georef_text, const std::string& image_read,
+              std::optional<uint64_t> matcher_seed) {
   using seamnav::client::ReplayOptions;
   if (offline == !server.empty()) {
     std::fprintf(stderr, "seamnav replay: give exactly one of --offline and --server\n");
@@ -171,6 +173,15 @@ int RunReplay(bool offline, const std::string& server, const std::string& format
   o.navigator.map_matching = !no_map_matching;
   o.wifi = !no_wifi;
   o.navigator.place_vote = !no_place_vote;
+  if (matcher_seed) {
+    if (!server.empty()) {
+      std::fprintf(stderr,
+                   "seamnav replay: --matcher-seed is for --offline (a server's matcher is its "
+                   "own)\n");
+      return 2;
+    }
+    o.navigator.matcher.seed = *matcher_seed;
+  }
   const bool ilc = o.format == seamnav::client::LogFormat::kIlc;
   std::optional<seamnav::formats::FloorPlanImageImport> image;
   if (!ImageOptions("seamnav replay", georef_text, image_read, &image)) return 2;
@@ -288,6 +299,11 @@ int main(int argc, char** argv) {
                      "plan (geojson_map.json) and places the log's waypoints on the earth");
   replay->add_flag("--no-map-matching", no_map_matching,
                    "dead reckoning only, even where the map has a floor plan");
+  std::optional<uint64_t> matcher_seed;
+  replay->add_option("--matcher-seed", matcher_seed,
+                     "the map matcher's random numbers start from this seed (--offline; the "
+                     "tracks are as reproducible as with the default seed, the figures show how "
+                     "much they owe to it)");
   bool no_wifi = false, no_place_vote = false;
   replay->add_flag("--no-place-vote", no_place_vote,
                    "do not count being inside a floor plan's footprint as indoor evidence");
@@ -554,7 +570,7 @@ int main(int argc, char** argv) {
   if (replay->parsed()) {
     return RunReplay(offline, replay_server, format, input, out, start, first_posi, replay_map,
                      replay_building, replay_smoothed, replay_floor_info, no_map_matching, no_wifi,
-                     no_place_vote, replay_georef, replay_image_read);
+                     no_place_vote, replay_georef, replay_image_read, matcher_seed);
   }
   if (simulate->parsed()) {
     sim.record = record;

@@ -1,6 +1,7 @@
 // The walkable grid (core/map/walkable.h) and the map-matching particle
 // filter (core/map/map_matcher.h).
 #include <cmath>
+#include <cstdint>
 #include <numbers>
 #include <vector>
 
@@ -83,9 +84,11 @@ struct LWalk {
   int64_t reseeds = 0;
   size_t particles = 0;
 };
-LWalk WalkL(double bias_deg, double heading_sigma_deg, double length_scale) {
+LWalk WalkL(double bias_deg, double heading_sigma_deg, double length_scale,
+            uint64_t seed = MapMatcherOptions{}.seed) {
   const WalkableGrid g = WalkableGrid::Build(LCorridor());
   MapMatcherOptions o;
+  o.seed = seed;
   MapMatcher m(&g, o);
   m.Reset({0, 0}, 0.3, heading_sigma_deg * kPi / 180.0);
   const double bias = bias_deg * kPi / 180.0;
@@ -213,6 +216,10 @@ TEST(MapMatcher, DeterministicForASeed) {
   const LWalk b = WalkL(15.0, 30.0, 1.0);
   EXPECT_EQ(a.matched_error_m, b.matched_error_m);
   EXPECT_EQ(a.particles, b.particles);
+  // Another seed (seamnav replay --matcher-seed) draws other particles.
+  const LWalk c = WalkL(15.0, 30.0, 1.0, 7);
+  EXPECT_NE(a.matched_error_m, c.matched_error_m);
+  EXPECT_LT(c.matched_error_m, 2.0);
 }
 
 TEST(IndoorMapFloorPlan, GridsAreDerivedAndLocated) {
