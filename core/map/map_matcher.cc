@@ -134,12 +134,13 @@ void MapMatcher::Step(double length_m, double heading_rad) {
   ++steps_;
   const Point2 before = mean_;
   const double dh_before = mean_dh_rad_;
+  const double scale_before = mean_scale_;
   if (options_.lookback_steps > 0) {
     StepRecord r;
     r.x = static_cast<float>(before.east_m);
     r.y = static_cast<float>(before.north_m);
     r.dh = static_cast<float>(dh_before);
-    r.scale = static_cast<float>(mean_scale_);
+    r.scale = static_cast<float>(scale_before);
     r.length = static_cast<float>(length_m);
     r.heading = static_cast<float>(heading_rad);
     if (history_.size() < options_.lookback_steps) {
@@ -150,7 +151,7 @@ void MapMatcher::Step(double length_m, double heading_rad) {
       history_from_reset_ = false;
     }
   }
-  if (Propagate(length_m, heading_rad)) {
+  if (Propagate(length_m, heading_rad, steps_)) {
     if (++steps_since_reseed_ >= static_cast<int64_t>(options_.lookback_steps)) {
       failures_ = 0;
       start_suspect_ = false;
@@ -159,11 +160,11 @@ void MapMatcher::Step(double length_m, double heading_rad) {
   }
   // Every hypothesis hit a wall.
   ++reseeds_;
-  Recover(length_m, heading_rad, before, dh_before);
+  Recover(length_m, heading_rad, before, dh_before, scale_before);
 }
 
 void MapMatcher::Recover(double length_m, double heading_rad, const Point2& before,
-                         double dh_before) {
+                         double dh_before, double scale_before) {
   const double r = options_.reseed_radius_m;
   const double sigma = options_.reseed_heading_sigma_deg * kPi / 180.0;
   double walked_m = 0.0;
@@ -183,25 +184,39 @@ void MapMatcher::Recover(double length_m, double heading_rad, const Point2& befo
   const size_t first = static_cast<size_t>(std::min<int64_t>(failures_, n_stages - 1));
   ++failures_;
   steps_since_reseed_ = 0;
-  for (size_t stage = first; stage < n_stages && !history_.empty(); ++stage) {
+  const size_t n = history_.size();
+  // The estimates along the walk again: the history's from then on (its
+  // origin stays, so that a doubted start is still the start).
+  std::vector<StepRecord> again(n);
+  for (size_t stage = first; stage < n_stages && n > 0; ++stage) {
     const StepRecord& origin = history_[history_head_];
     Reseed({origin.x, origin.y}, stages[stage].radius_m, origin.dh, stages[stage].sigma_rad,
-           start_suspect ? origin.scale : mean_scale_);
+           start_suspect ? origin.scale : scale_before);
     bool alive = true;
-    for (size_t k = 0; k < history_.size() && alive; ++k) {
-      const StepRecord& s = history_[(history_head_ + k) % history_.size()];
-      alive = Propagate(s.length, s.heading);
+    for (size_t k = 0; k < n && alive; ++k) {
+      StepRecord& s = again[k];
+      s = history_[(history_head_ + k) % n];
+      if (k > 0) {
+        s.x = static_cast<float>(mean_.east_m);
+        s.y = static_cast<float>(mean_.north_m);
+        s.dh = static_cast<float>(mean_dh_rad_);
+        s.scale = static_cast<float>(mean_scale_);
+      }
+      alive = Propagate(s.length, s.heading, steps_ - static_cast<int64_t>(n - 1 - k));
     }
-    if (alive) return;
+    if (alive) {
+      for (size_t k = 1; k < n; ++k) history_[(history_head_ + k) % n] = again[k];
+      return;
+    }
   }
   // Nothing the map allows since then: start again around where the walk
   // was going, rather than freeze or keep walking through walls.
   const Point2 moved{before.east_m + length_m * std::sin(heading_rad + dh_before),
                      before.north_m + length_m * std::cos(heading_rad + dh_before)};
-  Reseed(moved, r, dh_before, options_.reseed_heading_sigma_deg * kPi / 180.0, mean_scale_);
+  Reseed(moved, r, dh_before, options_.reseed_heading_sigma_deg * kPi / 180.0, scale_before);
 }
 
-bool MapMatcher::Propagate(double length_m, double heading_rad) {
+bool MapMatcher::Propagate(double length_m, double heading_rad, int64_t step) {
   const double walk = options_.heading_walk_deg * kPi / 180.0;
   double total = 0.0;
   const size_t n = particles_.size();
@@ -229,7 +244,7 @@ bool MapMatcher::Propagate(double length_m, double heading_rad) {
   Estimate();
   if (n_eff < options_.resample_ratio * static_cast<double>(n)) {
     Resample();
-  } else if (options_.kld_check_steps > 0 && steps_ % options_.kld_check_steps == 0 &&
+  } else if (options_.kld_check_steps > 0 && step % options_.kld_check_steps == 0 &&
              static_cast<double>(KldCount()) < options_.kld_shrink_ratio * static_cast<double>(n)) {
     Resample();
   }

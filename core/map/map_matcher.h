@@ -193,9 +193,10 @@ class MapMatcher {
   // A draw() position that is walkable (20 tries), else `fallback`.
   template <typename Draw>
   Point2 WalkableDraw(const Point2& fallback, Draw&& draw);
-  // Moves every particle by one step; false when every one of them died
-  // (the weights are then left unnormalised).
-  bool Propagate(double length_m, double heading_rad);
+  // Moves every particle by one step, the walk's step number `step` (a step
+  // walked again keeps its number); false when every one of them died (the
+  // weights are then left unnormalised).
+  bool Propagate(double length_m, double heading_rad, int64_t step);
   void Estimate();
   void Resample();
   size_t KldCount() const;
@@ -206,7 +207,8 @@ class MapMatcher {
               double heading_sigma_rad, double scale_centre);
   // After every particle died: back to the oldest step of history_, walked
   // again from there (see MapMatcherOptions::lookback_steps).
-  void Recover(double length_m, double heading_rad, const Point2& before, double dh_before);
+  void Recover(double length_m, double heading_rad, const Point2& before, double dh_before,
+               double scale_before);
 
   const WalkableGrid* grid_;
   MapMatcherOptions options_;
@@ -222,7 +224,8 @@ class MapMatcher {
   int64_t resamples_ = 0;
   int64_t steps_ = 0;
   // The last lookback_steps steps since the last reset or level change, a
-  // ring whose oldest entry is history_[history_head_].
+  // ring whose oldest entry is history_[history_head_]; after a re-seed
+  // their estimates are those of the walk again.
   std::vector<StepRecord> history_;
   size_t history_head_ = 0;
   // history_'s oldest step is the first since the reset.
