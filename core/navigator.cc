@@ -134,6 +134,7 @@ Status NavigatorOptions::Validate() const {
         std::pair{"matcher.reseed_radius_m", mm.reseed_radius_m},
         std::pair{"matcher.reseed_heading_sigma_deg", mm.reseed_heading_sigma_deg},
         std::pair{"matcher.reseed_wide_heading_sigma_deg", mm.reseed_wide_heading_sigma_deg},
+        std::pair{"matcher.wide_reseed_m", mm.wide_reseed_m},
         std::pair{"matcher_heading_sigma_deg", matcher_heading_sigma_deg},
         std::pair{"matcher_anchor_heading_sigma_deg", matcher_anchor_heading_sigma_deg},
         std::pair{"matcher_accuracy_floor_m", matcher_accuracy_floor_m},

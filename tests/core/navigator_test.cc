@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <memory>
 #include <random>
 
@@ -765,6 +766,16 @@ TEST(Navigator, OptionsValidateNamesTheField) {
   o = {};
   o.place_indoor_depth_m = -1;
   EXPECT_FALSE(Navigator::Create(o).ok());
+  o = {};
+  o.matcher.wide_reseed_m = std::numeric_limits<double>::quiet_NaN();
+  n = Navigator::Create(o);
+  ASSERT_FALSE(n.ok());
+  EXPECT_NE(n.status().message().find("matcher.wide_reseed_m"), std::string::npos);
+  o = {};
+  o.matcher.lookback_steps = 5000;
+  n = Navigator::Create(o);
+  ASSERT_FALSE(n.ok());
+  EXPECT_NE(n.status().message().find("matcher.lookback_steps"), std::string::npos);
 }
 
 }  // namespace
