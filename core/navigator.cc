@@ -803,12 +803,14 @@ void Navigator::OnModeChange(detect::Mode from, detect::Mode to, int64_t t_ns) {
 void Navigator::OnStep(const pdr::StepEvent& e) {
   const int64_t t = std::max(e.t_ns, last_t_ns_);
   step_length_.OnStep(e.t_ns);
+  // The walker kept walking since the last step (no stop in between).
+  const int64_t interval = e.t_ns - last_step_t_ns_;
+  const bool continuing = have_step_ && interval <= options_.ekf.max_step_interval_ns;
   if (have_step_) {
     // The cadence the output is carried forward at: single intervals jitter
     // by a good fraction of a step (the detector times the extremum of a
     // noisy swing), so a short average of the walking ones.
-    const int64_t interval = e.t_ns - last_step_t_ns_;
-    if (interval > 0 && interval <= options_.ekf.max_step_interval_ns) {
+    if (interval > 0 && continuing) {
       const int64_t min_ns = std::llround(2.0 * options_.steps.min_half_cycle_s * 1e9);
       const double x = static_cast<double>(std::max(interval, min_ns));
       cadence_ns_ = cadence_ns_ > 0 ? std::llround(0.7 * static_cast<double>(cadence_ns_) + 0.3 * x)
@@ -819,8 +821,6 @@ void Navigator::OnStep(const pdr::StepEvent& e) {
   }
   // The magnetic heading over this step (kPdrMagnetic): not over a stop
   // before it, where the walker may have turned on the spot.
-  const bool continuing =
-      have_step_ && e.t_ns - last_step_t_ns_ <= options_.ekf.max_step_interval_ns;
   if (step_mag_n_ > 0 && continuing) {
     step_mag_heading_rad_ = CircularMean(step_mag_sin_, step_mag_cos_);
   } else {

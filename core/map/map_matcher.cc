@@ -81,6 +81,11 @@ double MapMatcher::Gaussian() {
   return GaussTable()[z >> (64 - kGaussTableBits)];
 }
 
+float MapMatcher::DrawHeadingCorrection(double centre_rad, double sigma_rad) {
+  return static_cast<float>(!(sigma_rad < kPi) ? (2 * Uniform() - 1) * kPi
+                                               : geo::WrapPi(centre_rad + sigma_rad * Gaussian()));
+}
+
 template <typename Draw>
 Point2 MapMatcher::WalkableDraw(const Point2& fallback, Draw&& draw) {
   // Rejection: a few tries for a walkable position, then the fallback itself.
@@ -95,7 +100,6 @@ void MapMatcher::Reset(const Point2& start, double sigma_m, double heading_sigma
   const size_t n = options_.max_particles;
   particles_.clear();
   particles_.reserve(n);
-  const bool uniform = !(heading_sigma_rad < kPi);
   for (size_t i = 0; i < n; ++i) {
     Particle p{};
     const Point2 at = WalkableDraw(start, [&] {
@@ -103,8 +107,7 @@ void MapMatcher::Reset(const Point2& start, double sigma_m, double heading_sigma
     });
     p.x = static_cast<float>(at.east_m);
     p.y = static_cast<float>(at.north_m);
-    p.dh = static_cast<float>(uniform ? (2 * Uniform() - 1) * kPi
-                                      : geo::WrapPi(heading_sigma_rad * Gaussian()));
+    p.dh = DrawHeadingCorrection(0.0, heading_sigma_rad);
     p.scale = static_cast<float>(std::clamp(1.0 + options_.scale_sigma * Gaussian(),
                                             options_.scale_min, options_.scale_max));
     particles_.push_back(p);
@@ -144,6 +147,7 @@ void MapMatcher::Step(double length_m, double heading_rad) {
     r.length = static_cast<float>(length_m);
     r.heading = static_cast<float>(heading_rad);
     if (history_.size() < options_.lookback_steps) {
+      history_.reserve(options_.lookback_steps);
       history_.push_back(r);
     } else {
       history_[history_head_] = r;
@@ -166,32 +170,31 @@ void MapMatcher::Step(double length_m, double heading_rad) {
 void MapMatcher::Recover(double length_m, double heading_rad, const Point2& before,
                          double dh_before, double scale_before) {
   const double r = options_.reseed_radius_m;
-  const double sigma = options_.reseed_heading_sigma_deg * kPi / 180.0;
+  const double sigma = geo::DegToRad(options_.reseed_heading_sigma_deg);
   double walked_m = 0.0;
   for (const StepRecord& s : history_) walked_m += s.length;
   // A start found suspect stays so while the filter keeps dying.
-  const bool start_suspect =
-      history_from_reset_ && (walked_m <= options_.wide_reseed_m || start_suspect_);
-  start_suspect_ = start_suspect;
+  start_suspect_ = history_from_reset_ && (walked_m <= options_.wide_reseed_m || start_suspect_);
   // Away from the start, the heading turns the steps gone back over about
   // their origin: no more than moves their end by the radius.
   const struct {
     double radius_m, sigma_rad;
-  } stages[] = {{r, start_suspect ? sigma : std::min(sigma, r / std::max(walked_m, r))},
-                {r, options_.reseed_wide_heading_sigma_deg * kPi / 180.0},
+  } stages[] = {{r, start_suspect_ ? sigma : std::min(sigma, r / std::max(walked_m, r))},
+                {r, geo::DegToRad(options_.reseed_wide_heading_sigma_deg)},
                 {2 * r, kPi}};
-  const size_t n_stages = start_suspect ? std::size(stages) : 1;
+  const size_t n_stages = start_suspect_ ? std::size(stages) : 1;
   const size_t first = static_cast<size_t>(std::min<int64_t>(failures_, n_stages - 1));
   ++failures_;
   steps_since_reseed_ = 0;
   const size_t n = history_.size();
   // The estimates along the walk again: the history's from then on (its
   // origin stays, so that a doubted start is still the start).
-  std::vector<StepRecord> again(n);
+  std::vector<StepRecord>& again = history_scratch_;
+  again.resize(n);
   for (size_t stage = first; stage < n_stages && n > 0; ++stage) {
     const StepRecord& origin = history_[history_head_];
     Reseed({origin.x, origin.y}, stages[stage].radius_m, origin.dh, stages[stage].sigma_rad,
-           start_suspect ? origin.scale : scale_before);
+           start_suspect_ ? origin.scale : scale_before);
     bool alive = true;
     for (size_t k = 0; k < n && alive; ++k) {
       StepRecord& s = again[k];
@@ -213,7 +216,7 @@ void MapMatcher::Recover(double length_m, double heading_rad, const Point2& befo
   // was going, rather than freeze or keep walking through walls.
   const Point2 moved{before.east_m + length_m * std::sin(heading_rad + dh_before),
                      before.north_m + length_m * std::cos(heading_rad + dh_before)};
-  Reseed(moved, r, dh_before, options_.reseed_heading_sigma_deg * kPi / 180.0, scale_before);
+  Reseed(moved, r, dh_before, sigma, scale_before);
 }
 
 bool MapMatcher::Propagate(double length_m, double heading_rad, int64_t step) {
@@ -254,21 +257,17 @@ bool MapMatcher::Propagate(double length_m, double heading_rad, int64_t step) {
 void MapMatcher::Reseed(const Point2& centre, double radius_m, double heading_centre_rad,
                         double heading_sigma_rad, double scale_centre) {
   const size_t n = options_.max_particles;
-  const bool uniform = !(heading_sigma_rad < kPi);
-  const double r = radius_m;
   particles_.resize(n);
   for (size_t i = 0; i < n; ++i) {
     Particle& p = particles_[i];
     const Point2 at = WalkableDraw(centre, [&] {
-      const double rho = r * std::sqrt(Uniform());
+      const double rho = radius_m * std::sqrt(Uniform());
       const double phi = 2 * kPi * Uniform();
       return Point2{centre.east_m + rho * std::sin(phi), centre.north_m + rho * std::cos(phi)};
     });
     p.x = static_cast<float>(at.east_m);
     p.y = static_cast<float>(at.north_m);
-    p.dh = static_cast<float>(
-        uniform ? (2 * Uniform() - 1) * kPi
-                : geo::WrapPi(heading_centre_rad + heading_sigma_rad * Gaussian()));
+    p.dh = DrawHeadingCorrection(heading_centre_rad, heading_sigma_rad);
     p.scale = static_cast<float>(std::clamp(scale_centre + options_.scale_sigma * Gaussian(),
                                             options_.scale_min, options_.scale_max));
   }

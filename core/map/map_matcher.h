@@ -65,20 +65,24 @@ struct MapMatcherOptions {
   // recent), seeds particles there within reseed_radius_m, and walks the
   // steps since again, on the walls. The heading correction is spread
   // reseed_heading_sigma_deg around its mean of then (the scale around the
-  // mean of then near the start, else the dying one's). When the filter dies
-  // within wide_reseed_m walked since its reset (the start, whose position is
-  // known), and again before it has lived lookback_steps steps (however far
-  // from the start by then), the start's heading is what was wrong: the spread widens to
-  // reseed_wide_heading_sigma_deg, then to any heading within twice the
-  // radius. (A start heading 90 deg off leaves a corridor within metres, a
-  // room about 10 m deep within 20 m at the shortest scale; deeper rooms are
-  // not found again. A filter that lived longer was consistent with the
-  // building, and a wide heading
-  // there would let the walk turn into open ground it never crossed.) Away
-  // from the start the heading spread is narrowed so that it moves the end of
-  // the steps walked again by no more than the radius. When even that dies on
-  // the way, the particles start again around the last estimate moved by this
-  // step (never a frozen track).
+  // mean of then near the start, else the dying one's).
+  //
+  // The start is suspect when the filter dies within wide_reseed_m walked
+  // since its reset (the start, whose position is known), and stays so while
+  // it keeps dying before it has lived lookback_steps steps, as long as the
+  // steps kept still reach back to the reset (within lookback_steps of it).
+  // Then the start's heading is what was wrong: a replay that dies on the way
+  // is tried again at once with the spread widened to
+  // reseed_wide_heading_sigma_deg, then with any heading within twice the
+  // radius; a death soon after starts at the next wider spread. (A start
+  // heading 90 deg off leaves a corridor within metres, a room about 10 m
+  // deep within 20 m at the shortest scale; deeper rooms are not found again.
+  // A filter that lived longer was consistent with the building, and a wide
+  // heading there would let the walk turn into open ground it never
+  // crossed.) Away from the start the heading spread is narrowed so that it
+  // moves the end of the steps walked again by no more than the radius. When
+  // even that dies on the way, the particles start again around the last
+  // estimate moved by this step (never a frozen track).
   double reseed_radius_m = 3.0;
   double reseed_heading_sigma_deg = 30.0;
   double reseed_wide_heading_sigma_deg = 90.0;
@@ -165,7 +169,8 @@ class MapMatcher {
   }
   size_t state_bytes() const {
     return sizeof(*this) + (particles_.capacity() + scratch_.capacity()) * sizeof(Particle) +
-           weights_.capacity() * sizeof(double) + history_.capacity() * sizeof(StepRecord);
+           weights_.capacity() * sizeof(double) +
+           (history_.capacity() + history_scratch_.capacity()) * sizeof(StepRecord);
   }
 
  private:
@@ -190,6 +195,9 @@ class MapMatcher {
   };
   double Uniform();   // [0, 1)
   double Gaussian();  // N(0, 1), from a table of 4096 quantiles (fast, deterministic)
+  // A heading correction: N(centre_rad, sigma_rad), or uniform when
+  // sigma_rad >= pi.
+  float DrawHeadingCorrection(double centre_rad, double sigma_rad);
   // A draw() position that is walkable (20 tries), else `fallback`.
   template <typename Draw>
   Point2 WalkableDraw(const Point2& fallback, Draw&& draw);
@@ -216,6 +224,7 @@ class MapMatcher {
   std::vector<Particle> particles_;
   std::vector<double> weights_;
   std::vector<Particle> scratch_;
+  std::vector<StepRecord> history_scratch_;  // Recover()'s, overwritten before every read
   Point2 mean_;
   double drms_m_ = 0.0;
   double mean_dh_rad_ = 0.0;

@@ -83,7 +83,8 @@ TEST(CarryingPosition, APhonePutInAPocketDuringTheWalkTurnsTheWalkBack) {
   // the new carrying position and the heading (from the compass, turned into
   // the walker's) and the path since the phone tilted turn back. (On
   // two_floor the same change happens to leave the gyro heading right.)
-  for (const char* route : {"indoor_corridor"}) {
+  {
+    const char* route = "indoor_corridor";
     SimulatedWalkOptions o;
     o.route = route;
     o.pocket_from_s = 60.0;

@@ -171,7 +171,7 @@ Point2 WrongDoorStart(double room_depth_m, double room_width_m = 8.0) {
   plan.obstacles.push_back(Rect(-6 - w, -room_depth_m, -w - 0.01, -0.01));
   const WalkableGrid g = WalkableGrid::Build(plan);
   MapMatcher m(&g);
-  m.Reset({0, 1}, 0.3, 10.0 * kPi / 180.0);
+  m.Reset({0, 1}, 0.3, geo::DegToRad(10.0));
   const double dr_heading = kPi;  // south, the walk goes east
   for (int i = 0; i < 60; ++i) m.Step(0.7, dr_heading);
   EXPECT_GT(m.reseeds(), 0);
@@ -211,7 +211,7 @@ TEST(MapMatcher, ADeathFarFromTheStartMovesTheTrackOnlyLocally) {
   plan.obstacles.push_back(Rect(-1.5, 17, 1.5, 17.5));
   const WalkableGrid g = WalkableGrid::Build(plan);
   MapMatcher m(&g);
-  m.Reset({0, 0}, 0.3, 5.0 * kPi / 180.0);
+  m.Reset({0, 0}, 0.3, geo::DegToRad(5.0));
   for (int i = 0; i < 36; ++i) m.Step(0.7, 0.0);
   EXPECT_GT(m.reseeds(), 0);
   EXPECT_LT(std::abs(m.Mean().east_m), 3.0) << m.Mean().east_m << ", " << m.Mean().north_m;

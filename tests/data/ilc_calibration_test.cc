@@ -230,11 +230,7 @@ TEST(IlcCalibration, HardIronAgreesWithAndroidWhereCoverageIsEnough) {
   SEAMNAV_REQUIRE_DATA("ilc2020");
   const auto walk_dir = data_dir / "site1" / "F1" / "path_data_files";
   ASSERT_TRUE(std::filesystem::is_directory(walk_dir)) << walk_dir;
-  std::vector<std::filesystem::path> files;
-  for (const auto& e : std::filesystem::directory_iterator(walk_dir)) {
-    if (e.path().extension() == ".txt") files.push_back(e.path());
-  }
-  std::sort(files.begin(), files.end());
+  const std::vector<std::filesystem::path> files = testing::FilesWithExtension(walk_dir, ".txt");
   ASSERT_EQ(files.size(), 25u);
 
   // Hangzhou Xixi Intime City (site 1), November 2019. WMM2025 is clamped to

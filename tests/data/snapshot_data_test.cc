@@ -102,11 +102,8 @@ TEST(SnapshotData, IlcWalksOnTheirFloorPlanRestoredAnywhereGoOnExactly) {
     auto map = std::make_shared<const core::map::IndoorMap>(std::move(*indoor));
     auto georef = logs::ReadIlcGeoref(floor / "geojson_map.json", floor / "floor_info.json");
     ASSERT_TRUE(georef.ok()) << georef.status().message();
-    std::vector<std::filesystem::path> walks;
-    for (const auto& e : std::filesystem::directory_iterator(floor / "path_data_files")) {
-      if (e.path().extension() == ".txt") walks.push_back(e.path());
-    }
-    std::sort(walks.begin(), walks.end());
+    const std::vector<std::filesystem::path> walks =
+        testing::FilesWithExtension(floor / "path_data_files", ".txt");
     ASSERT_GE(walks.size(), 2u);
     for (const auto& walk : {walks.front(), walks[walks.size() / 2]}) {
       client::ReplayOptions o;
