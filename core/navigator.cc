@@ -135,11 +135,15 @@ Status NavigatorOptions::Validate() const {
         std::pair{"matcher.reseed_heading_sigma_deg", mm.reseed_heading_sigma_deg},
         std::pair{"matcher.reseed_wide_heading_sigma_deg", mm.reseed_wide_heading_sigma_deg},
         std::pair{"matcher.wide_reseed_m", mm.wide_reseed_m},
+        std::pair{"matcher.level_link_reach_m", mm.level_link_reach_m},
         std::pair{"matcher_heading_sigma_deg", matcher_heading_sigma_deg},
         std::pair{"matcher_anchor_heading_sigma_deg", matcher_anchor_heading_sigma_deg},
         std::pair{"matcher_accuracy_floor_m", matcher_accuracy_floor_m},
         std::pair{"place_indoor_depth_m", place_indoor_depth_m}}) {
     if (!(v >= 0 && v <= 1e4)) return bad(field, "in [0, 1e4]", v);
+  }
+  if (!(mm.level_link_sigma_m >= 0.01 && mm.level_link_sigma_m <= 1e4)) {
+    return bad("matcher.level_link_sigma_m", "in [0.01, 1e4]", mm.level_link_sigma_m);
   }
   if (mm.lookback_steps > 1000) {
     return bad("matcher.lookback_steps", "in [0, 1000]", static_cast<double>(mm.lookback_steps));
@@ -327,14 +331,15 @@ void Navigator::MatchStep(const Eigen::Vector2d& before_enu_m, double length_m,
   if (!matcher_) return;
   // A floor change (the barometer's) onto a level of the building with a
   // plan of its own: the particles go on on that level's plan (the building
-  // frame is the same on every level; the stairs and lifts are where they
-  // were a level below).
+  // frame is the same on every level), near the stairs, lifts and escalators
+  // of the two levels if the map has any.
   if (const std::optional<int> floor = KnownFloor(); floor && *floor != plan_level_) {
     if (const map::Building* b = indoor_map_->FindBuilding(plan_building_id_)) {
       if (auto grid = indoor_map_->WalkableOf(*b, *floor); grid && !grid->empty()) {
+        const auto links = indoor_map_->LevelLinks(*b, plan_level_, *floor);
         plan_grid_ = std::move(grid);
         plan_level_ = *floor;
-        matcher_->SetGrid(plan_grid_.get());
+        matcher_->ChangeLevel(plan_grid_.get(), links);
       }
     }
   }

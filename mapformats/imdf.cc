@@ -32,8 +32,8 @@ const std::set<std::string_view> kObstacleUnits = {"structure", "column",    "br
 const std::set<std::string_view> kOpenUnits = {
     "walkway", "lobby", "unenclosedarea", "footbridge",    "ramp",       "platform",
     "parking", "road",  "terrace",        "movingwalkway", "fieldofplay"};
-const std::set<std::string_view> kNeeded = {"building", "level",   "unit",
-                                            "opening",  "fixture", "venue"};
+const std::set<std::string_view> kNeeded = {"building", "level", "unit",        "opening",
+                                            "fixture",  "venue", "relationship"};
 
 std::string BaseName(const std::string& name) {
   const size_t slash = name.find_last_of("/\\");
@@ -343,6 +343,25 @@ core::StatusOr<ImdfDocument> ParseImdf(const std::vector<ImdfFile>& files) {
     return polygons;
   };
 
+  // Level links a unit's category does not say: the units that a stairs,
+  // elevator or escalator relationship passes through.
+  std::map<std::string, core::map::RoomUse> linked_units;
+  for (const Feature& f : features_of("relationship")) {
+    const auto use = core::map::RoomUseFromName(Text(*f.props, "category"));
+    if (!use || *use == core::map::RoomUse::kRoom) continue;
+    auto add = [&](const Json& ref) {
+      if (ref.is_object() && Text(ref, "feature_type") == "unit") {
+        if (const std::string id = Text(ref, "id"); !id.empty()) linked_units.emplace(id, *use);
+      }
+    };
+    for (const char* key : {"origin", "destination"}) {
+      if (const auto it = f.props->find(key); it != f.props->end()) add(*it);
+    }
+    if (const auto it = f.props->find("intermediary"); it != f.props->end() && it->is_array()) {
+      for (const Json& ref : *it) add(ref);
+    }
+  }
+
   // Units.
   std::map<std::string, int> room_ids;  // unit id -> rooms made of it, for unique ids
   // Per building, per room: numbered by a name (not by its category).
@@ -377,7 +396,13 @@ core::StatusOr<ImdfDocument> ParseImdf(const std::vector<ImdfFile>& files) {
         if (n > 0 || levels->size() > 1) {
           id += "#" + std::to_string(l.index) + "." + std::to_string(n);
         }
-        building.rooms.push_back({std::move(id), number, l.index, std::move(local)});
+        core::map::RoomUse use =
+            core::map::RoomUseFromName(category).value_or(core::map::RoomUse::kRoom);
+        if (const auto linked = linked_units.find(f.id);
+            use == core::map::RoomUse::kRoom && linked != linked_units.end()) {
+          use = linked->second;
+        }
+        building.rooms.push_back({std::move(id), number, l.index, std::move(local), use});
         room_named[l.building].push_back(named);
       }
     }

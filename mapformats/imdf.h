@@ -19,7 +19,9 @@
 //                       fieldofplay) are walkable and add nothing;
 //                     - everything else (room, office, restroom, stairs,
 //                       elevator, ...) is a Room, its walls open at its doors,
-//                       numbered by its name (else its category)
+//                       numbered by its name (else its category); stairs,
+//                       elevator and escalator units are level links
+//                       (core::map::RoomUse)
 //   opening.geojson   a Door of the room it lies on (within 0.5 m of the room's
 //                     boundary, a named room first): at the middle of the
 //                     opening's LineString, corridor_bearing_deg along it, side
@@ -27,11 +29,13 @@
 //                     opening's name, else its category); a passage in the
 //                     room's walls for map matching
 //   fixture.geojson   obstacles of the level's plan (furniture, desks, ...)
+//   relationship.geojson  the units a stairs, elevator or escalator
+//                     relationship names (origin, intermediary, destination)
+//                     are level links of that kind, whatever their category
 // Other files (venue's geometry, footprint, section, amenity, anchor,
-// occupant, kiosk, relationship, address, manifest) are not needed and are
-// counted as skipped. Labels ({"en": "..."}) give their "en" value, else
-// their first. Stairs and lifts are rooms of their own level; IMDF's level
-// links (relationship.geojson) are not read.
+// occupant, kiosk, address, manifest) are not needed and are counted as
+// skipped. Labels ({"en": "..."}) give their "en" value, else their first.
+// Stairs and lifts are rooms of each level they are on (one unit per level).
 //
 // Frames: each building's origin is the centre of the bounding box of its
 // levels' coordinates (altitude 0); coordinates become its metres as in

@@ -710,6 +710,13 @@ class MapParser {
     room.number = *number;
     room.level = at->level;
     room.polygon = ToLocal(frames_[at->building], *ring);
+    // IMDF's unit categories: stairs, lifts and escalators link levels;
+    // any other category (or none) is a room, as before the links.
+    if (const Json* category = Member(r.props(), "category");
+        category != nullptr && category->is_string()) {
+      room.use = core::map::RoomUseFromName(category->get<std::string>())
+                     .value_or(core::map::RoomUse::kRoom);
+    }
     map_.buildings[at->building].rooms.push_back(std::move(room));
   }
 
@@ -1011,6 +1018,8 @@ std::string WriteMapGeoJson(const Map& map) {
     for (const Room& r : b.rooms) {
       OrderedJson p = Properties("unit", b, r.level);
       p["number"] = r.number;
+      if (r.use != core::map::RoomUse::kRoom)
+        p["category"] = std::string(core::map::RoomUseName(r.use));
       OrderedJson ring = OrderedJson::array();
       const std::span<const Point2> open = core::map::OpenRing(r.polygon);
       for (const Point2& v : open) ring.push_back(Position(frame, v));

@@ -97,6 +97,8 @@ core::map::Map CampusToMap(const sim::Campus& campus) {
           room.number = vc.name;
           room.level = l.index;
           for (const sim::Vec2& v : vc.outline) room.polygon.push_back(ToPoint(v));
+          room.use = vc.kind == sim::ConnectorKind::kLift ? core::map::RoomUse::kLift
+                                                          : core::map::RoomUse::kStairs;
           b.rooms.push_back(std::move(room));
         }
       }

@@ -15,10 +15,11 @@
 // Levels: index and name as in the campus, elevation_m = the level's height
 // above the campus ground, height_m = Campus::floor_height_m. Stairs and lift
 // (VerticalConnector) become rooms numbered by their name on every level they
-// serve. Doors keep their text, level and position (the centre of the
-// opening, on the wall line). Room doors, stairs and lift doors keep the
-// simulator's corridor bearing and side (right-hand convention: odd rooms on
-// the south side are on the right walking east along bearing 90). Doors
+// serve, of use kStairs or kLift (the level links). Doors keep their text,
+// level and position (the centre of the opening, on the wall line). Room
+// doors, stairs and lift doors keep the simulator's corridor bearing and side
+// (right-hand convention: odd rooms on the south side are on the right
+// walking east along bearing 90). Doors
 // across a corridor end (sim::DoorSide::kEnd: entrances, passage doors) get
 // the bearing pointing from the door into their corridor and the side the
 // map's traffic (right-hand) keeps doors on, so their start heading is "into

@@ -69,6 +69,41 @@ double PolygonArea(std::span<const Point2> ring) {
   return std::abs(twice) / 2.0;
 }
 
+Point2 PolygonCentroid(std::span<const Point2> ring) {
+  ring = OpenRing(ring);
+  const size_t n = ring.size();
+  if (n == 0) return {};
+  // Triangles fanned from the first vertex, relative to it.
+  const Point2& o = ring[0];
+  double twice = 0.0, cx = 0.0, cy = 0.0, mx = 0.0, my = 0.0;
+  for (size_t i = 0; i < n; ++i) {
+    mx += ring[i].east_m - o.east_m;
+    my += ring[i].north_m - o.north_m;
+  }
+  for (size_t i = 1; i + 1 < n; ++i) {
+    const double a = Cross(o, ring[i], ring[i + 1]);
+    twice += a;
+    cx += a * (ring[i].east_m + ring[i + 1].east_m - 2 * o.east_m) / 3.0;
+    cy += a * (ring[i].north_m + ring[i + 1].north_m - 2 * o.north_m) / 3.0;
+  }
+  if (std::abs(twice) < kGeometryEpsilonM * kGeometryEpsilonM) {
+    return {o.east_m + mx / static_cast<double>(n), o.north_m + my / static_cast<double>(n)};
+  }
+  return {o.east_m + cx / twice, o.north_m + cy / twice};
+}
+
+double PointPolygonDistance(const Point2& p, std::span<const Point2> ring) {
+  ring = OpenRing(ring);
+  const size_t n = ring.size();
+  if (n == 0) return std::numeric_limits<double>::infinity();
+  if (n >= 3 && PointInPolygon(p, ring)) return 0.0;
+  double best = std::hypot(p.east_m - ring[0].east_m, p.north_m - ring[0].north_m);
+  for (size_t i = 0; i < n && n > 1; ++i) {
+    best = std::min(best, PointSegmentDistance(p, ring[i], ring[(i + 1) % n]));
+  }
+  return best;
+}
+
 bool SegmentsIntersect(const Point2& a0, const Point2& a1, const Point2& b0, const Point2& b1) {
   const double d1 = Cross(b0, b1, a0);
   const double d2 = Cross(b0, b1, a1);

@@ -36,6 +36,14 @@ bool PointInPolygon(const Point2& p, std::span<const Point2> ring);
 // Absolute area, m^2 (shoelace).
 double PolygonArea(std::span<const Point2> ring);
 
+// Area centroid of the polygon (the mean of its vertices when its area is
+// about zero); the origin for an empty ring.
+Point2 PolygonCentroid(std::span<const Point2> ring);
+
+// Distance from p to the polygon, m: 0 inside or on its boundary, else to its
+// nearest edge (infinity for an empty ring).
+double PointPolygonDistance(const Point2& p, std::span<const Point2> ring);
+
 // True if the closed segments a0-a1 and b0-b1 share a point (touching,
 // crossing or collinear overlap), with kGeometryEpsilonM tolerance.
 bool SegmentsIntersect(const Point2& a0, const Point2& a1, const Point2& b0, const Point2& b1);

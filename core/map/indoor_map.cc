@@ -270,6 +270,28 @@ void ValidateBuilding(Errors& errors, const Building& b, size_t bi, double defau
 
 }  // namespace
 
+std::string_view RoomUseName(RoomUse use) {
+  switch (use) {
+    case RoomUse::kStairs:
+      return "stairs";
+    case RoomUse::kLift:
+      return "elevator";
+    case RoomUse::kEscalator:
+      return "escalator";
+    case RoomUse::kRoom:
+      break;
+  }
+  return "room";
+}
+
+std::optional<RoomUse> RoomUseFromName(std::string_view name) {
+  for (const RoomUse use :
+       {RoomUse::kRoom, RoomUse::kStairs, RoomUse::kLift, RoomUse::kEscalator}) {
+    if (name == RoomUseName(use)) return use;
+  }
+  return std::nullopt;
+}
+
 std::vector<std::string> ValidationErrors(const Map& map) {
   std::vector<std::string> out;
   Errors errors(&out);
@@ -527,6 +549,17 @@ StatusOr<StartPose> IndoorMap::StartPoseFromText(const DoorQuery& query, double 
                               "; give a building or level hint");
   }
   return StartPoseAt(*c[0].building, *c[0].door);
+}
+
+std::vector<std::span<const Point2>> IndoorMap::LevelLinks(const Building& building, int from,
+                                                           int to) const {
+  std::vector<std::span<const Point2>> links;
+  for (const Room& r : building.rooms) {
+    if (r.use != RoomUse::kRoom && (r.level == from || r.level == to)) {
+      links.push_back(OpenRing(r.polygon));
+    }
+  }
+  return links;
 }
 
 const Room* IndoorMap::RoomAt(const Building& building, int level, const Point2& p) const {

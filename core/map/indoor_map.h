@@ -26,6 +26,7 @@
 #include <cstddef>
 #include <memory>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -49,11 +50,21 @@ struct Level {
   std::optional<double> height_m;
 };
 
+// What a room is: most are rooms; stairs, lifts and escalators are the level
+// links, where a walker goes from one level to another (map matching lets a
+// walk change level only near one).
+enum class RoomUse { kRoom, kStairs, kLift, kEscalator };
+// The IMDF unit category of a use ("room", "stairs", "elevator",
+// "escalator"), and back (nullopt for any other category).
+std::string_view RoomUseName(RoomUse use);
+std::optional<RoomUse> RoomUseFromName(std::string_view name);
+
 struct Room {
   std::string id;               // unique in the building, non-empty
   std::string number;           // the room number / name as signed, non-empty: "5.12", "Cafe"
   int level = 0;                // a Level::index of the building
   std::vector<Point2> polygon;  // >= 3 vertices, simple (not self-intersecting)
+  RoomUse use = RoomUse::kRoom;
 };
 
 struct Door {
@@ -226,6 +237,11 @@ class IndoorMap {
   // obstacles, and the walls of the level's rooms, open at its doors
   // (walkable.h LevelPlan).
   std::shared_ptr<const WalkableGrid> WalkableOf(const Building& building, int level) const;
+  // The footprints of the level links (rooms whose use is not kRoom: stairs,
+  // lifts, escalators) on level `from` or `to` of a building, in map order:
+  // where a walk can go from one level to the other. Empty when neither
+  // level has one. The spans live as long as the map.
+  std::vector<std::span<const Point2>> LevelLinks(const Building& building, int from, int to) const;
   // The first building (map order) with a floor plan whose footprint holds
   // the point, on `level` if given, else on any level (the lowest first);
   // Placement::room is not looked up (nullptr).

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include "core/geo/wgs84.h"
@@ -130,6 +131,59 @@ void MapMatcher::HeadingTurned(double delta_rad) {
     r.heading = static_cast<float>(geo::WrapPi(r.heading + delta_rad));
     r.dh = static_cast<float>(geo::WrapPi(r.dh - delta_rad));
   }
+}
+
+bool MapMatcher::ChangeLevel(const WalkableGrid* grid,
+                             std::span<const std::span<const Point2>> links) {
+  SetGrid(grid);
+  if (links.empty() || particles_.empty()) return false;
+  const double reach = options_.level_link_reach_m;
+  const double sigma = options_.level_link_sigma_m;
+  // The weights sum to 1: `total` becomes the cloud's likelihood of having
+  // taken one of the links.
+  double total = 0.0;
+  for (size_t i = 0; i < particles_.size(); ++i) {
+    const Point2 at{particles_[i].x, particles_[i].y};
+    double d = std::numeric_limits<double>::infinity();
+    for (const auto& link : links) d = std::min(d, PointPolygonDistance(at, link));
+    const double excess = std::max(0.0, d - reach) / sigma;
+    weights_[i] *= std::exp(-0.5 * excess * excess);
+    total += weights_[i];
+  }
+  if (total >= std::exp(-0.5 * 3.0 * 3.0) && std::isfinite(total)) {
+    for (double& w : weights_) w /= total;
+    double sum_sq = 0.0;
+    for (const double w : weights_) sum_sq += w * w;
+    Estimate();
+    if (1.0 / sum_sq < options_.resample_ratio * static_cast<double>(particles_.size())) {
+      Resample();
+    }
+    return false;
+  }
+  // The walk took a link the track is far from: the nearest one to the
+  // estimate is where it is now.
+  size_t nearest = 0;
+  double best = std::numeric_limits<double>::infinity();
+  for (size_t k = 0; k < links.size(); ++k) {
+    if (const double d = PointPolygonDistance(mean_, links[k]); d < best) {
+      best = d;
+      nearest = k;
+    }
+  }
+  const Point2 centre = PolygonCentroid(links[nearest]);
+  const double r = options_.reseed_radius_m;
+  for (Particle& p : particles_) {
+    const Point2 at = WalkableDraw(centre, [&] {
+      const double rho = r * std::sqrt(Uniform());
+      const double phi = 2 * kPi * Uniform();
+      return Point2{centre.east_m + rho * std::sin(phi), centre.north_m + rho * std::cos(phi)};
+    });
+    p.x = static_cast<float>(at.east_m);
+    p.y = static_cast<float>(at.north_m);
+  }
+  weights_.assign(particles_.size(), 1.0 / static_cast<double>(particles_.size()));
+  Estimate();
+  return true;
 }
 
 void MapMatcher::Step(double length_m, double heading_rad) {

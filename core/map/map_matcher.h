@@ -23,6 +23,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include "core/map/geometry.h"
@@ -88,13 +89,25 @@ struct MapMatcherOptions {
   double reseed_wide_heading_sigma_deg = 90.0;
   size_t lookback_steps = 40;
   double wide_reseed_m = 20.0;
+  // A level change at the level links (ChangeLevel): a particle further than
+  // level_link_reach_m from every link (the barometer's floor change comes
+  // during the climb or the ride, or a few steps after it) keeps its weight
+  // times exp(-(excess / level_link_sigma_m)^2 / 2). When the cloud as a
+  // whole is less likely than a particle 3 sigma beyond the reach (its
+  // weights' sum falls below exp(-4.5): the track drifted away from the
+  // stairs it took), the particles keep their heading corrections and scales
+  // and start again within reseed_radius_m of the centre of the link nearest
+  // to the estimate.
+  double level_link_reach_m = 3.0;
+  double level_link_sigma_m = 2.0;
   uint64_t seed = 0x5ea3a7;
   template <class Ar>
   void VisitState(Ar& ar) {
     ar(max_particles, min_particles, kld_epsilon, kld_z, kld_bin_m, kld_bin_deg, heading_walk_deg,
        scale_walk, step_noise_m, scale_sigma, scale_min, scale_max, blocked_weight, resample_ratio,
        kld_check_steps, kld_shrink_ratio, reseed_radius_m, reseed_heading_sigma_deg,
-       reseed_wide_heading_sigma_deg, lookback_steps, wide_reseed_m, seed);
+       reseed_wide_heading_sigma_deg, lookback_steps, wide_reseed_m, level_link_reach_m,
+       level_link_sigma_m, seed);
   }
 };
 
@@ -122,6 +135,14 @@ class MapMatcher {
     history_head_ = 0;
     history_from_reset_ = false;
   }
+
+  // The walk goes on on another level that it reaches only at `links` (the
+  // footprints of the stairs, lifts and escalators between the two levels):
+  // SetGrid(grid), then the particles far from every link lose weight, or,
+  // when none is near one, start again at the link nearest to the estimate
+  // (MapMatcherOptions::level_link_reach_m). Without links, SetGrid alone.
+  // Returns true when the particles were moved to a link.
+  bool ChangeLevel(const WalkableGrid* grid, std::span<const std::span<const Point2>> links);
 
   // The dead-reckoned heading turned by delta_rad (the walk-level heading
   // offset moved): each particle keeps its own absolute heading.

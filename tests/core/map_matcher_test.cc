@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdint>
 #include <numbers>
+#include <span>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -227,6 +228,62 @@ TEST(MapMatcher, DeterministicForASeed) {
   const LWalk c = WalkL(15.0, 30.0, 1.0, 7);
   EXPECT_NE(a.matched_error_m, c.matched_error_m);
   EXPECT_LT(c.matched_error_m, 2.0);
+}
+
+// Stairs 6 m square in the south-west corner of a hall 60 x 20 m, on both
+// levels. The barometer's floor change says the walk took them: a cloud far
+// from them moves there, keeping its heading corrections; one partly near
+// them keeps the near part; without links the change moves nothing.
+TEST(MapMatcher, ALevelChangeHappensAtTheStairs) {
+  LevelPlan plan;
+  plan.outlines.push_back(Rect(0, 0, 60, 20));
+  const WalkableGrid g0 = WalkableGrid::Build(plan), g1 = WalkableGrid::Build(plan);
+  const std::vector<Point2> stairs = Rect(0, 0, 6, 6);
+  const std::vector<std::span<const Point2>> links = {stairs};
+
+  MapMatcher far(&g0);
+  far.Reset({40, 10}, 0.5, geo::DegToRad(20.0));
+  for (int i = 0; i < 5; ++i) far.Step(0.7, kPi / 2);
+  const double dh = far.MeanHeadingCorrectionRad();
+  EXPECT_TRUE(far.ChangeLevel(&g1, links));
+  EXPECT_LT(std::hypot(far.Mean().east_m - 3, far.Mean().north_m - 3), 1.5)
+      << far.Mean().east_m << ", " << far.Mean().north_m;
+  EXPECT_NEAR(far.MeanHeadingCorrectionRad(), dh, geo::DegToRad(3.0));
+  far.Step(0.7, kPi / 2);
+  EXPECT_TRUE(far.active());
+  EXPECT_EQ(far.reseeds(), 0);
+
+  MapMatcher near(&g0);
+  near.Reset({12, 3}, 3.0, geo::DegToRad(5.0));
+  const Point2 before = near.Mean();
+  EXPECT_FALSE(near.ChangeLevel(&g1, links));
+  EXPECT_LT(near.Mean().east_m, before.east_m - 1.0) << near.Mean().east_m;
+  EXPECT_GT(near.Mean().east_m, 6.0) << near.Mean().east_m;
+
+  MapMatcher none(&g0);
+  none.Reset({40, 10}, 0.5, 0.1);
+  const Point2 at = none.Mean();
+  EXPECT_FALSE(none.ChangeLevel(&g1, {}));
+  EXPECT_EQ(none.Mean().east_m, at.east_m);
+  EXPECT_EQ(none.Mean().north_m, at.north_m);
+}
+
+TEST(MapGeometry, CentroidAndDistanceOfAPolygon) {
+  const std::vector<Point2> l = {{0, 0}, {4, 0}, {4, 1}, {1, 1}, {1, 4}, {0, 4}};  // an L
+  // 4 m^2 around (2, 0.5) and 3 m^2 around (0.5, 2.5).
+  const Point2 c = PolygonCentroid(l);
+  EXPECT_NEAR(c.east_m, 9.5 / 7.0, 1e-12);
+  EXPECT_NEAR(c.north_m, 9.5 / 7.0, 1e-12);
+  const Point2 far_away = PolygonCentroid(Rect(1e6, 2e6, 1e6 + 2, 2e6 + 4));
+  EXPECT_NEAR(far_away.east_m, 1e6 + 1, 1e-6);
+  EXPECT_NEAR(far_away.north_m, 2e6 + 2, 1e-6);
+  const std::vector<Point2> flat = {{0, 0}, {2, 0}, {4, 0}};
+  EXPECT_NEAR(PolygonCentroid(flat).east_m, 2.0, 1e-12);     // no area: the vertices' mean
+  EXPECT_EQ(PointPolygonDistance({0.5, 0.5}, l), 0.0);       // inside
+  EXPECT_EQ(PointPolygonDistance({4, 0.5}, l), 0.0);         // on the boundary
+  EXPECT_NEAR(PointPolygonDistance({3, 3}, l), 2.0, 1e-12);  // in the notch
+  EXPECT_NEAR(PointPolygonDistance({-3, 0}, l), 3.0, 1e-12);
+  EXPECT_TRUE(std::isinf(PointPolygonDistance({0, 0}, {})));
 }
 
 TEST(IndoorMapFloorPlan, GridsAreDerivedAndLocated) {

@@ -749,6 +749,68 @@ TEST(Navigator, AFloorChangeMatchesTheWalkToTheNewLevelsPlan) {
   EXPECT_EQ(reseeds_downstairs, 0);
 }
 
+TEST(Navigator, AFloorChangeHappensAtTheMapsStairs) {
+  // The walker climbs a storey on the first leg, 10 m north of the start;
+  // the map's only stairs lie on the last leg, around (16, 0), more than
+  // 10 m from the track there: the barometer's floor change takes the track to
+  // the stairs. The same room as an ordinary room (no level link) leaves the
+  // track where it was.
+  SquareWalk w;
+  const StartPose start{49.46, 11.11, 0.0, 0, 0.0};
+  auto first_upstairs = [&](map::RoomUse use) {
+    map::Map m;
+    map::Building b;
+    b.id = "ring2";
+    b.origin = {start.lat_deg, start.lon_deg, 0.0};
+    b.levels.push_back({0, "", 0.0, 4.0});
+    b.levels.push_back({1, "", 4.0, 4.0});
+    for (const int level : {0, 1}) {
+      b.floor_plans.push_back(RingPlan(level));
+      const std::string l = std::to_string(level);
+      b.rooms.push_back(
+          {"stairs-" + l, "Stairs", level, {{12, -3}, {20, -3}, {20, 3}, {12, 3}}, use});
+      b.doors.push_back({"e-" + l, "Stairs", level, {20, 0}, 0.0, map::DoorSide::kLeft});
+      b.doors.push_back({"w-" + l, "Stairs", level, {12, 0}, 0.0, map::DoorSide::kRight});
+    }
+    m.buildings.push_back(b);
+    auto indoor = map::IndoorMap::Create(m);
+    EXPECT_TRUE(indoor.ok()) << indoor.status().message();
+    NavigatorOptions o;
+    o.declination_deg = 0.0;
+    Navigator nav(o);
+    nav.SetIndoorMap(std::make_shared<const map::IndoorMap>(std::move(*indoor)));
+    nav.SetStart(start);
+    int64_t last = 0, next_pressure_ns = 0;
+    w.Run([&](const auto& s) {
+      while (next_pressure_ns <= s.t_ns) {
+        const double t = next_pressure_ns * 1e-9;
+        const double up = std::clamp((t - 4.0) / 8.0, 0.0, 1.0) * 4.0;
+        nav.Add(PressureSample{next_pressure_ns, 1013.25 - 0.12 * up});
+        next_pressure_ns += 40'000'000;
+      }
+      nav.Add(s);
+      last = s.t_ns;
+    });
+    nav.Flush(last);
+    std::vector<NavUpdate> out;
+    nav.TakeUpdates(&out);
+    // Two seconds after the floor changed: the step since is matched.
+    for (size_t i = 0; i + 2 < out.size(); ++i) {
+      if (out[i].floor == 1 && out[i + 2].east_m && out[i + 2].north_m) {
+        return Eigen::Vector2d(*out[i + 2].east_m, *out[i + 2].north_m);
+      }
+    }
+    ADD_FAILURE() << "never upstairs";
+    return Eigen::Vector2d(0, 0);
+  };
+  const Eigen::Vector2d stairs(16.0, 0.0);
+  const Eigen::Vector2d linked = first_upstairs(map::RoomUse::kStairs);
+  EXPECT_LT((linked - stairs).norm(), 4.0) << linked.transpose();
+  const Eigen::Vector2d unlinked = first_upstairs(map::RoomUse::kRoom);
+  EXPECT_GT((unlinked - stairs).norm(), 8.0) << unlinked.transpose();
+  EXPECT_LT(std::abs(unlinked.x()), 3.0) << unlinked.transpose();
+}
+
 TEST(Navigator, OptionsValidateNamesTheField) {
   NavigatorOptions o;
   o.steps.thr_min_mps2 = -1;
@@ -776,6 +838,16 @@ TEST(Navigator, OptionsValidateNamesTheField) {
   n = Navigator::Create(o);
   ASSERT_FALSE(n.ok());
   EXPECT_NE(n.status().message().find("matcher.lookback_steps"), std::string::npos);
+  o = {};
+  o.matcher.level_link_sigma_m = 0;  // would divide by zero at a level change
+  n = Navigator::Create(o);
+  ASSERT_FALSE(n.ok());
+  EXPECT_NE(n.status().message().find("matcher.level_link_sigma_m"), std::string::npos);
+  o = {};
+  o.matcher.level_link_reach_m = -1;
+  n = Navigator::Create(o);
+  ASSERT_FALSE(n.ok());
+  EXPECT_NE(n.status().message().find("matcher.level_link_reach_m"), std::string::npos);
 }
 
 }  // namespace

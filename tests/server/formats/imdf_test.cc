@@ -87,6 +87,33 @@ TEST(Imdf, AVenueBecomesABuildingWithLevelsRoomsDoorsAndAFloorPlan) {
   EXPECT_FALSE(at(50, 8));      // outside the level
 }
 
+TEST(Imdf, StairsLiftsAndTheirRelationshipsAreLevelLinks) {
+  // The stairwell's category makes it a link; an elevator relationship
+  // makes the room it names one too (a malformed reference is skipped).
+  auto files = Venue();
+  files.push_back(
+      {"venue/relationship.geojson",
+       Collection({Feature("rel1",
+                           {{"category", "elevator"},
+                            {"direction", "undirected"},
+                            {"origin", {{"id", "u101"}, {"feature_type", "unit"}}},
+                            {"intermediary", seamnav::testing::imdf::Json::array(
+                                                 {{{"id", 5}, {"feature_type", 3}}})},
+                            {"destination", {{"id", "nowhere"}, {"feature_type", "unit"}}}},
+                           nullptr),
+                   Feature("rel2",
+                           {{"category", "traversal"},
+                            {"origin", {{"id", "uwalk"}, {"feature_type", "unit"}}}},
+                           nullptr)})});
+  auto doc = ParseImdf(files);
+  ASSERT_TRUE(doc.ok()) << doc.status().ToString();
+  const auto& rooms = doc->map.buildings[0].rooms;
+  ASSERT_EQ(rooms.size(), 2u);
+  EXPECT_EQ(rooms[0].use, core::map::RoomUse::kLift);    // Room 101, by the relationship
+  EXPECT_EQ(rooms[1].use, core::map::RoomUse::kStairs);  // by its category
+  EXPECT_EQ(ParseImdf(Venue())->map.buildings[0].rooms[0].use, core::map::RoomUse::kRoom);
+}
+
 TEST(Imdf, WithoutBuildingsTheVenueIsTheBuilding) {
   auto files = Venue();
   files.erase(files.begin() + 1);  // building.geojson

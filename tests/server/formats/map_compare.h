@@ -66,6 +66,7 @@ inline std::string MapDifference(const core::map::Map& a, const core::map::Map& 
       const auto& s = y.rooms[k];
       const std::string rw = w + "rooms[" + std::to_string(k) + "] (" + r.id + "): ";
       if (r.id != s.id || r.number != s.number || r.level != s.level) return rw + "id/number/level";
+      if (r.use != s.use) return rw + "use";
       const std::string d = PointsDifference(OpenRing(r.polygon), OpenRing(s.polygon), tol_m);
       if (!d.empty()) return rw + d;
     }

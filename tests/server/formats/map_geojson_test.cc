@@ -277,6 +277,41 @@ TEST(MapGeoJson, RoundTripWithinAMicrometre) {
   EXPECT_EQ(testing::MapDifference(*again, m, 1e-6), "");
 }
 
+TEST(MapGeoJson, StairsLiftsAndEscalatorsAreLevelLinks) {
+  // A unit's IMDF category: stairs, elevator and escalator link levels;
+  // any other category, or none, is a room (categories are ignored else).
+  auto use_of = [](const json& category) {
+    json doc = MinimalDoc();
+    doc["features"][2]["properties"]["category"] = category;
+    auto parsed = ParseMapGeoJson(doc.dump());
+    EXPECT_TRUE(parsed.ok()) << parsed.status().ToString();
+    return parsed.ok() ? parsed->buildings[0].rooms[0].use : core::map::RoomUse::kRoom;
+  };
+  EXPECT_EQ(use_of("stairs"), core::map::RoomUse::kStairs);
+  EXPECT_EQ(use_of("elevator"), core::map::RoomUse::kLift);
+  EXPECT_EQ(use_of("escalator"), core::map::RoomUse::kEscalator);
+  EXPECT_EQ(use_of("office"), core::map::RoomUse::kRoom);
+  EXPECT_EQ(use_of(7), core::map::RoomUse::kRoom);
+  EXPECT_EQ(use_of(nullptr), core::map::RoomUse::kRoom);
+  // Written back only for links: a map without them writes what it did.
+  EXPECT_EQ(WriteMapGeoJson(SampleMap()).find("category"), std::string::npos);
+  Map m = SampleMap();
+  m.buildings[0].rooms.push_back(
+      {"st", "Stairs", 1, {{20, 0}, {26, 0}, {26, 8}, {20, 8}}, core::map::RoomUse::kStairs});
+  const std::string text = WriteMapGeoJson(m);
+  EXPECT_NE(text.find("\"category\":\"stairs\""), std::string::npos) << text;
+  auto parsed = ParseMapGeoJson(text);
+  ASSERT_TRUE(parsed.ok()) << parsed.status().ToString();
+  EXPECT_EQ(testing::MapDifference(*parsed, m, 1e-6), "");
+  // The map's level links: the stairs, from level 1 or to it.
+  auto indoor = core::map::IndoorMap::Create(m);
+  ASSERT_TRUE(indoor.ok()) << indoor.status().ToString();
+  const auto& b = indoor->map().buildings[0];
+  EXPECT_EQ(indoor->LevelLinks(b, 0, 1).size(), 1u);
+  EXPECT_EQ(indoor->LevelLinks(b, 1, 0).size(), 1u);
+  EXPECT_EQ(indoor->LevelLinks(b, 0, -1).size(), 0u);
+}
+
 TEST(MapGeoJson, WriterOutputIsGeoJson) {
   const json doc = json::parse(WriteMapGeoJson(SampleMap()));
   EXPECT_EQ(doc["type"], "FeatureCollection");
