@@ -29,9 +29,11 @@
 //                     opening's name, else its category); a passage in the
 //                     room's walls for map matching
 //   fixture.geojson   obstacles of the level's plan (furniture, desks, ...)
-//   relationship.geojson  the units a stairs, elevator or escalator
-//                     relationship names (origin, intermediary, destination)
-//                     are level links of that kind, whatever their category
+//   relationship.geojson  the rooms a stairs, elevator or escalator
+//                     relationship names (origin, intermediary, destination
+//                     references of feature_type unit) are level links of
+//                     that kind, unless their own category makes them a link
+//                     already (obstacles and open areas stay what they are)
 // Other files (venue's geometry, footprint, section, amenity, anchor,
 // occupant, kiosk, address, manifest) are not needed and are counted as
 // skipped. Labels ({"en": "..."}) give their "en" value, else their first.

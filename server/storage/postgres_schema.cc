@@ -182,9 +182,15 @@ ALTER TABLE floor_plan_rings ADD CONSTRAINT floor_plan_rings_kind_check
   CHECK (kind IN ('outline', 'obstacle', 'raster'));
 )sql";
 
+// 8: schema.cc's migration 8, a room's use.
+constexpr char kMigration8[] = R"sql(
+ALTER TABLE rooms ADD COLUMN room_use TEXT NOT NULL DEFAULT 'room'
+  CHECK (room_use IN ('room', 'stairs', 'elevator', 'escalator'));
+)sql";
+
 constexpr Migration kMigrations[] = {
     {1, kMigration1}, {2, kMigration2}, {3, kMigration3}, {4, kMigration4},
-    {5, kMigration5}, {6, kMigration6}, {7, kMigration7},
+    {5, kMigration5}, {6, kMigration6}, {7, kMigration7}, {8, kMigration8},
 };
 
 // Serialises migrations of one database across processes (any constant

@@ -363,14 +363,15 @@ Status ReplaceBuilding(pg::Connection& c, const Building& b, std::string_view so
     const Room& r = b.rooms[i];
     if (Status s = Run(c,
                        "INSERT INTO rooms (building_id, ordinal, room_id, number, level_index, "
-                       "polygon) VALUES ($1, $2, $3, $4, $5, $6)",
+                       "polygon, room_use) VALUES ($1, $2, $3, $4, $5, $6, $7)",
                        pg::Params()
                            .Text(b.id)
                            .Int64(ToInt64(i))
                            .Text(r.id)
                            .Text(r.number)
                            .Int64(r.level)
-                           .Bytes(tables::EncodePoints(r.polygon)),
+                           .Bytes(tables::EncodePoints(r.polygon))
+                           .Text(std::string(core::map::RoomUseName(r.use))),
                        context + ": rooms[" + std::to_string(i) + "]");
         !s.ok()) {
       return s;
@@ -662,8 +663,8 @@ StatusOr<StoredBuilding> ReadBuilding(pg::Connection& c, std::string_view buildi
   }
   {
     STORAGE_ASSIGN_OR_RETURN(pg::Result r,
-                             c.Query("SELECT room_id, number, level_index, polygon FROM rooms "
-                                     "WHERE building_id = $1 ORDER BY ordinal",
+                             c.Query("SELECT room_id, number, level_index, polygon, room_use "
+                                     "FROM rooms WHERE building_id = $1 ORDER BY ordinal",
                                      pg::Params().Text(building_id)),
                              context + ": rooms");
     for (int i = 0; i < r.rows(); ++i) {
@@ -673,6 +674,8 @@ StatusOr<StoredBuilding> ReadBuilding(pg::Connection& c, std::string_view buildi
       room.level = r.Int(i, 2);
       STORAGE_ASSIGN_OR_RETURN(room.polygon, tables::DecodePoints(r.Bytes(i, 3)),
                                context + ": room " + Quote(room.id) + " polygon");
+      STORAGE_ASSIGN_OR_RETURN(room.use, tables::RoomUseColumn(r.Text(i, 4)),
+                               context + ": room " + Quote(room.id));
     }
   }
   {

@@ -208,9 +208,16 @@ DROP TABLE floor_plan_rings;
 ALTER TABLE floor_plan_rings_v7 RENAME TO floor_plan_rings;
 )sql";
 
+// 8: what a room is (core::map::RoomUse by its IMDF category): stairs, lifts
+// and escalators are where map matching lets a walk change level.
+constexpr char kMigration8[] = R"sql(
+ALTER TABLE rooms ADD COLUMN room_use TEXT NOT NULL DEFAULT 'room'
+  CHECK (room_use IN ('room', 'stairs', 'elevator', 'escalator'));
+)sql";
+
 constexpr Migration kMigrations[] = {
     {1, kMigration1}, {2, kMigration2}, {3, kMigration3}, {4, kMigration4},
-    {5, kMigration5}, {6, kMigration6}, {7, kMigration7},
+    {5, kMigration5}, {6, kMigration6}, {7, kMigration7}, {8, kMigration8},
 };
 
 core::Status Apply(Database& db, const Migration& migration) {

@@ -536,7 +536,7 @@ Status ReplaceBuilding(Database& db, const Building& b, std::string_view source_
     STORAGE_ASSIGN_OR_RETURN(
         Statement * stmt,
         db.Cached("INSERT INTO rooms (building_id, ordinal, room_id, number, level_index, "
-                  "polygon) VALUES (?1, ?2, ?3, ?4, ?5, ?6)"),
+                  "polygon, room_use) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)"),
         context);
     for (size_t i = 0; i < b.rooms.size(); ++i) {
       const Room& r = b.rooms[i];
@@ -547,6 +547,7 @@ Status ReplaceBuilding(Database& db, const Building& b, std::string_view source_
       stmt->BindText(4, r.number);
       stmt->BindInt64(5, r.level);
       stmt->BindBlob(6, polygon);
+      stmt->BindText(7, core::map::RoomUseName(r.use));
       STORAGE_RETURN_IF_ERROR(Run(stmt), context + ": rooms[" + std::to_string(i) + "]");
     }
   }
@@ -865,8 +866,8 @@ StatusOr<StoredBuilding> ReadBuilding(Database& db, std::string_view building_id
   }
   {
     STORAGE_ASSIGN_OR_RETURN(Statement * stmt,
-                             db.Cached("SELECT room_id, number, level_index, polygon FROM rooms "
-                                       "WHERE building_id = ?1 ORDER BY ordinal"),
+                             db.Cached("SELECT room_id, number, level_index, polygon, room_use "
+                                       "FROM rooms WHERE building_id = ?1 ORDER BY ordinal"),
                              context + ": rooms");
     ResetOnExit reset(stmt);
     stmt->BindText(1, building_id);
@@ -879,6 +880,8 @@ StatusOr<StoredBuilding> ReadBuilding(Database& db, std::string_view building_id
       r.level = stmt->ColumnInt(2);
       STORAGE_ASSIGN_OR_RETURN(r.polygon, DecodePoints(stmt->ColumnBlob(3)),
                                context + ": room " + Quote(r.id) + " polygon");
+      STORAGE_ASSIGN_OR_RETURN(r.use, RoomUseColumn(stmt->ColumnText(4)),
+                               context + ": room " + Quote(r.id));
     }
   }
   {
@@ -1113,6 +1116,11 @@ Status AddFloorPlanRing(Building* building, int level, std::string_view kind,
   auto& rings = kind == "outline" ? plans.back().outlines : plans.back().obstacles;
   rings.push_back(std::move(*points));
   return Status::Ok();
+}
+
+StatusOr<core::map::RoomUse> RoomUseColumn(std::string_view text) {
+  if (auto use = core::map::RoomUseFromName(text)) return *use;
+  return Status(core::StatusCode::kDataLoss, "room_use " + Quote(text) + " is not a room use");
 }
 
 StatusOr<std::vector<Point2>> DecodePoints(std::string_view bytes) {

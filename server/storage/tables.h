@@ -132,6 +132,8 @@ core::StatusOr<std::vector<ApiKeyRecord>> ReadApiKeys(Database& db);
 std::string EncodePoints(std::span<const core::map::Point2> points);
 // DATA_LOSS when the size is not a multiple of 16 bytes.
 core::StatusOr<std::vector<core::map::Point2>> DecodePoints(std::string_view bytes);
+// rooms.room_use as a core::map::RoomUse; DATA_LOSS for an unknown one.
+core::StatusOr<core::map::RoomUse> RoomUseColumn(std::string_view text);
 // One row of floor_plan_rings (read by level, then ordinal) into its
 // building's floor plans; DATA_LOSS for an unknown kind or a bad ring.
 core::Status AddFloorPlanRing(core::map::Building* building, int level, std::string_view kind,

@@ -260,12 +260,19 @@ TEST(MapMatcher, ALevelChangeHappensAtTheStairs) {
   EXPECT_LT(near.Mean().east_m, before.east_m - 1.0) << near.Mean().east_m;
   EXPECT_GT(near.Mean().east_m, 6.0) << near.Mean().east_m;
 
-  MapMatcher none(&g0);
+  // Without links, the same as SetGrid, step for step.
+  MapMatcher none(&g0), set(&g0);
   none.Reset({40, 10}, 0.5, 0.1);
-  const Point2 at = none.Mean();
+  set.Reset({40, 10}, 0.5, 0.1);
   EXPECT_FALSE(none.ChangeLevel(&g1, {}));
-  EXPECT_EQ(none.Mean().east_m, at.east_m);
-  EXPECT_EQ(none.Mean().north_m, at.north_m);
+  set.SetGrid(&g1);
+  for (int i = 0; i < 10; ++i) {
+    none.Step(0.7, kPi);
+    set.Step(0.7, kPi);
+    EXPECT_EQ(none.Mean().east_m, set.Mean().east_m);
+    EXPECT_EQ(none.Mean().north_m, set.Mean().north_m);
+    EXPECT_EQ(none.size(), set.size());
+  }
 }
 
 TEST(MapGeometry, CentroidAndDistanceOfAPolygon) {

@@ -104,13 +104,17 @@ TEST(Imdf, StairsLiftsAndTheirRelationshipsAreLevelLinks) {
                    Feature("rel2",
                            {{"category", "traversal"},
                             {"origin", {{"id", "uwalk"}, {"feature_type", "unit"}}}},
+                           nullptr),
+                   Feature("rel3",
+                           {{"category", "escalator"},
+                            {"origin", {{"id", "ustairs"}, {"feature_type", "unit"}}}},
                            nullptr)})});
   auto doc = ParseImdf(files);
   ASSERT_TRUE(doc.ok()) << doc.status().ToString();
   const auto& rooms = doc->map.buildings[0].rooms;
   ASSERT_EQ(rooms.size(), 2u);
   EXPECT_EQ(rooms[0].use, core::map::RoomUse::kLift);    // Room 101, by the relationship
-  EXPECT_EQ(rooms[1].use, core::map::RoomUse::kStairs);  // by its category
+  EXPECT_EQ(rooms[1].use, core::map::RoomUse::kStairs);  // its own category first
   EXPECT_EQ(ParseImdf(Venue())->map.buildings[0].rooms[0].use, core::map::RoomUse::kRoom);
 }
 

@@ -198,7 +198,13 @@ Building MuseumBuilding() {
   upstairs.number = "1.12";
   upstairs.level = 1;
   upstairs.polygon = Rect(-0.1, -0.2, 20, 20);
-  b.rooms = {hall, cabinet, upstairs};
+  core::map::Room lift;  // a level link
+  lift.id = "lift-0";
+  lift.number = "Lift";
+  lift.level = 0;
+  lift.polygon = Rect(15, 15, 17, 17);
+  lift.use = core::map::RoomUse::kLift;
+  b.rooms = {hall, cabinet, upstairs, lift};
   core::map::Door d1;
   d1.id = "d012";
   d1.text = "0.12";
@@ -267,6 +273,7 @@ void ExpectSameBuilding(const Building& a, const Building& b) {
     EXPECT_EQ(a.rooms[i].id, b.rooms[i].id);
     EXPECT_EQ(a.rooms[i].number, b.rooms[i].number);
     EXPECT_EQ(a.rooms[i].level, b.rooms[i].level);
+    EXPECT_EQ(a.rooms[i].use, b.rooms[i].use);
     ASSERT_EQ(a.rooms[i].polygon.size(), b.rooms[i].polygon.size());
     for (size_t k = 0; k < a.rooms[i].polygon.size(); ++k) {
       EXPECT_EQ(a.rooms[i].polygon[k].east_m, b.rooms[i].polygon[k].east_m);
@@ -588,7 +595,7 @@ TEST_F(TempDirTest, Migration7KeepsTheFloorPlanRingsAndAdmitsRasters) {
         "imported_unix_ms, source_geojson) VALUES ('b', '', 30, 120, 0, NULL, 1, '{}')"));
     ASSERT_OK(db->Exec("INSERT INTO floor_plan_rings VALUES ('b', 0, 0, 'outline', x'00')"));
     EXPECT_FALSE(db->Exec("INSERT INTO floor_plan_rings VALUES ('b', 0, 1, 'raster', x'00')").ok());
-    ASSERT_OK(Migrate(*db, all));
+    ASSERT_OK(Migrate(*db, all.first(7)));
     EXPECT_EQ(*db->UserVersion(), 7);
     EXPECT_EQ(CountRows(*db, "SELECT count(*) FROM floor_plan_rings WHERE kind = 'outline'"), 1);
     ASSERT_OK(db->Exec("INSERT INTO floor_plan_rings VALUES ('b', 0, 1, 'raster', x'00')"));
@@ -598,6 +605,23 @@ TEST_F(TempDirTest, Migration7KeepsTheFloorPlanRingsAndAdmitsRasters) {
     ASSERT_OK(db->Exec("DELETE FROM buildings WHERE id = 'b'"));
     EXPECT_EQ(CountRows(*db, "SELECT count(*) FROM floor_plan_rings"), 0);
   }
+}
+
+TEST_F(TempDirTest, Migration8GivesEveryStoredRoomTheUseRoom) {
+  core::StatusOr<Database> db = Database::Open(Path());
+  ASSERT_TRUE(db.ok());
+  const auto all = Migrations();
+  ASSERT_GE(all.size(), 8u);
+  ASSERT_OK(Migrate(*db, all.first(7)));
+  ASSERT_OK(db->Exec(
+      "INSERT INTO buildings (id, name, origin_lat_deg, origin_lon_deg, origin_alt_m, traffic, "
+      "imported_unix_ms, source_geojson) VALUES ('b', '', 30, 120, 0, NULL, 1, '{}')"));
+  ASSERT_OK(db->Exec("INSERT INTO rooms VALUES ('b', 0, 'r1', '1', 0, x'00')"));
+  ASSERT_OK(Migrate(*db, all.first(8)));
+  EXPECT_EQ(*db->UserVersion(), 8);
+  EXPECT_EQ(CountRows(*db, "SELECT count(*) FROM rooms WHERE room_use = 'room'"), 1);
+  ASSERT_OK(db->Exec("INSERT INTO rooms VALUES ('b', 1, 'r2', '2', 0, x'00', 'stairs')"));
+  EXPECT_FALSE(db->Exec("INSERT INTO rooms VALUES ('b', 2, 'r3', '3', 0, x'00', 'ramp')").ok());
 }
 
 TEST_F(TempDirTest, StoreRefusesNewerSchema) {
@@ -685,7 +709,7 @@ TEST_P(StoreTest, BuildingRoundTripIsExact) {
   EXPECT_EQ((*list)[1].name, museum.name);
   EXPECT_EQ((*list)[1].origin.lat_deg, museum.origin.lat_deg);
   EXPECT_EQ((*list)[1].level_count, 4u);
-  EXPECT_EQ((*list)[1].room_count, 3u);
+  EXPECT_EQ((*list)[1].room_count, 4u);
   EXPECT_EQ((*list)[1].door_count, 2u);
   EXPECT_EQ((*list)[1].corridor_count, 1u);
   EXPECT_EQ((*list)[0].door_count, 0u);
