@@ -75,6 +75,7 @@ Rgb Tint(Rgb c, double amount) {
 constexpr Rgb kInk{0.13, 0.13, 0.13};
 constexpr Rgb kSubtleInk{0.38, 0.38, 0.38};
 constexpr Rgb kRoomFill{0.945, 0.945, 0.93};
+constexpr Rgb kLinkFill{0.85, 0.9, 0.97};  // stairs, lifts, escalators
 constexpr Rgb kRoomEdge{0.62, 0.62, 0.62};
 constexpr Rgb kCorridor{0.93, 0.91, 0.86};
 constexpr Rgb kPlanFloor{1.0, 1.0, 1.0};        // a floor plan's walkable outline
@@ -160,6 +161,7 @@ struct Row {
 struct RoomShape {
   std::vector<Pt> ring;
   std::string number;
+  bool link = false;  // stairs, a lift or an escalator (core::map::RoomUse)
 };
 struct DoorShape {
   Pt p;
@@ -257,7 +259,7 @@ Scene BuildScene(const core::map::Map* map, const core::map::Building* only, int
     }
     for (const auto& r : b.rooms) {
       if (r.level != level) continue;
-      RoomShape shape{{}, r.number};
+      RoomShape shape{{}, r.number, r.use != core::map::RoomUse::kRoom};
       for (const auto& v : core::map::OpenRing(r.polygon)) {
         shape.ring.push_back(to_plot(v));
         part.extent.Add(shape.ring.back());
@@ -774,7 +776,7 @@ void DrawPlan(Painter& p, const Layout& l, Figures& f, const PlotOptions& option
       }
     }
     cairo_close_path(cr);
-    p.Colour(kRoomFill);
+    p.Colour(r.link ? kLinkFill : kRoomFill);
     cairo_fill_preserve(cr);
     p.Colour(kRoomEdge);
     cairo_set_line_width(cr, 1.0 * s);

@@ -13,7 +13,8 @@
 //     chosen building's origin when a map is given, else the first positioned
 //     track point): the level's floor plan (walkable outlines in white,
 //     obstacles such as shops and pillars grey over them), the rooms of one level (numbered where
-//     the number fits), corridors as bands, doors as dots (doors that are not room doors, such as
+//     the number fits; the level links, stairs, lifts and escalators, light blue), corridors as
+//     bands, doors as dots (doors that are not room doors, such as
 //     entrances, labelled where there is room); the truth as a thin grey line; the track coloured
 //     by mode (indoor, outdoor, unknown), faded and dashed where the track is on another level; the
 //     track's starts (a door start, labelled with the door, when the start lies on a door of the

@@ -164,6 +164,18 @@ TEST_F(PlotTest, SvgHasTheTrackInTheModeColours) {
   EXPECT_EQ(svg.find("stroke-opacity:0.45"), std::string::npos) << "nothing on another level";
 }
 
+TEST_F(PlotTest, StairsAndLiftsAreFilledAsLinks) {
+  PlotOptions o;
+  o.out = dir_ / "rooms.svg";
+  ASSERT_TRUE(RenderPlot(Input(), o).ok());
+  const std::string kLinkFill = "fill:rgb(85%,90%,97%)";
+  EXPECT_EQ(Slurp(o.out).find(kLinkFill), std::string::npos);
+  map_.buildings[0].rooms[0].use = core::map::RoomUse::kStairs;
+  o.out = dir_ / "stairs.svg";
+  ASSERT_TRUE(RenderPlot(Input(), o).ok());
+  EXPECT_EQ(Count(Slurp(o.out), kLinkFill), 1u);
+}
+
 // The pixel (x, y) of a decoded image as 0xRRGGBB.
 uint32_t Pixel(cairo_surface_t* image, int x, int y) {
   const unsigned char* data = cairo_image_surface_get_data(image);
