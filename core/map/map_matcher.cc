@@ -97,6 +97,14 @@ Point2 MapMatcher::WalkableDraw(const Point2& fallback, Draw&& draw) {
   return fallback;
 }
 
+Point2 MapMatcher::WalkableInDisc(const Point2& centre, double radius_m) {
+  return WalkableDraw(centre, [&] {
+    const double rho = radius_m * std::sqrt(Uniform());
+    const double phi = 2 * kPi * Uniform();
+    return Point2{centre.east_m + rho * std::sin(phi), centre.north_m + rho * std::cos(phi)};
+  });
+}
+
 void MapMatcher::Reset(const Point2& start, double sigma_m, double heading_sigma_rad) {
   const size_t n = options_.max_particles;
   particles_.clear();
@@ -173,11 +181,7 @@ bool MapMatcher::ChangeLevel(const WalkableGrid* grid,
   const Point2 centre = PolygonCentroid(links[nearest]);
   const double r = options_.reseed_radius_m;
   for (Particle& p : particles_) {
-    const Point2 at = WalkableDraw(centre, [&] {
-      const double rho = r * std::sqrt(Uniform());
-      const double phi = 2 * kPi * Uniform();
-      return Point2{centre.east_m + rho * std::sin(phi), centre.north_m + rho * std::cos(phi)};
-    });
+    const Point2 at = WalkableInDisc(centre, r);
     p.x = static_cast<float>(at.east_m);
     p.y = static_cast<float>(at.north_m);
   }
@@ -314,11 +318,7 @@ void MapMatcher::Reseed(const Point2& centre, double radius_m, double heading_ce
   particles_.resize(n);
   for (size_t i = 0; i < n; ++i) {
     Particle& p = particles_[i];
-    const Point2 at = WalkableDraw(centre, [&] {
-      const double rho = radius_m * std::sqrt(Uniform());
-      const double phi = 2 * kPi * Uniform();
-      return Point2{centre.east_m + rho * std::sin(phi), centre.north_m + rho * std::cos(phi)};
-    });
+    const Point2 at = WalkableInDisc(centre, radius_m);
     p.x = static_cast<float>(at.east_m);
     p.y = static_cast<float>(at.north_m);
     p.dh = DrawHeadingCorrection(heading_centre_rad, heading_sigma_rad);

@@ -223,6 +223,9 @@ class MapMatcher {
   // A draw() position that is walkable (20 tries), else `fallback`.
   template <typename Draw>
   Point2 WalkableDraw(const Point2& fallback, Draw&& draw);
+  // A walkable position drawn uniformly within radius_m of centre (as
+  // WalkableDraw: else centre itself).
+  Point2 WalkableInDisc(const Point2& centre, double radius_m);
   // Moves every particle by one step, the walk's step number `step` (a step
   // walked again keeps its number); false when every one of them died (the
   // weights are then left unnormalised).

@@ -706,6 +706,26 @@ std::shared_ptr<const map::IndoorMap> TwoLevelRing(const StartPose& at, bool wal
   return std::make_shared<const map::IndoorMap>(std::move(*indoor));
 }
 
+// The square walk through `nav` with a barometer at 25 Hz: 1013.25 hPa,
+// and with `climb` 4 m up (-0.48 hPa) between 4 s and 12 s.
+std::vector<NavUpdate> RunWithPressure(const SquareWalk& w, bool climb, Navigator& nav) {
+  int64_t last = 0, next_pressure_ns = 0;
+  w.Run([&](const auto& s) {
+    while (next_pressure_ns <= s.t_ns) {
+      const double t = next_pressure_ns * 1e-9;
+      const double up = climb ? std::clamp((t - 4.0) / 8.0, 0.0, 1.0) * 4.0 : 0.0;
+      nav.Add(PressureSample{next_pressure_ns, 1013.25 - 0.12 * up});
+      next_pressure_ns += 40'000'000;
+    }
+    nav.Add(s);
+    last = s.t_ns;
+  });
+  nav.Flush(last);
+  std::vector<NavUpdate> out;
+  nav.TakeUpdates(&out);
+  return out;
+}
+
 TEST(Navigator, AFloorChangeMatchesTheWalkToTheNewLevelsPlan) {
   // The barometer says the walker climbed a storey during the first leg:
   // from then on the walk is matched to level 1's plan, whose wall across
@@ -719,21 +739,7 @@ TEST(Navigator, AFloorChangeMatchesTheWalkToTheNewLevelsPlan) {
     Navigator nav(o);
     nav.SetIndoorMap(TwoLevelRing(start, wall_upstairs));
     nav.SetStart(start);
-    int64_t last = 0, next_pressure_ns = 0;
-    w.Run([&](const auto& s) {
-      while (next_pressure_ns <= s.t_ns) {
-        // 1013.25 hPa, then 4 m up (-0.48 hPa) between 4 s and 12 s.
-        const double t = next_pressure_ns * 1e-9;
-        const double up = climb ? std::clamp((t - 4.0) / 8.0, 0.0, 1.0) * 4.0 : 0.0;
-        nav.Add(PressureSample{next_pressure_ns, 1013.25 - 0.12 * up});
-        next_pressure_ns += 40'000'000;
-      }
-      nav.Add(s);
-      last = s.t_ns;
-    });
-    nav.Flush(last);
-    std::vector<NavUpdate> out;
-    nav.TakeUpdates(&out);
+    const std::vector<NavUpdate> out = RunWithPressure(w, climb, nav);
     EXPECT_TRUE(nav.map_matcher() != nullptr);
     return std::pair{out, nav.map_matcher() ? nav.map_matcher()->reseeds() : -1};
   };
@@ -780,20 +786,7 @@ TEST(Navigator, AFloorChangeHappensAtTheMapsStairs) {
     Navigator nav(o);
     nav.SetIndoorMap(std::make_shared<const map::IndoorMap>(std::move(*indoor)));
     nav.SetStart(start);
-    int64_t last = 0, next_pressure_ns = 0;
-    w.Run([&](const auto& s) {
-      while (next_pressure_ns <= s.t_ns) {
-        const double t = next_pressure_ns * 1e-9;
-        const double up = std::clamp((t - 4.0) / 8.0, 0.0, 1.0) * 4.0;
-        nav.Add(PressureSample{next_pressure_ns, 1013.25 - 0.12 * up});
-        next_pressure_ns += 40'000'000;
-      }
-      nav.Add(s);
-      last = s.t_ns;
-    });
-    nav.Flush(last);
-    std::vector<NavUpdate> out;
-    nav.TakeUpdates(&out);
+    const std::vector<NavUpdate> out = RunWithPressure(w, true, nav);
     // Two seconds after the floor changed: the step since is matched.
     for (size_t i = 0; i + 2 < out.size(); ++i) {
       if (out[i].floor == 1 && out[i + 2].east_m && out[i + 2].north_m) {
