@@ -554,10 +554,11 @@ StatusOr<StartPose> IndoorMap::StartPoseFromText(const DoorQuery& query, double 
 std::vector<std::span<const Point2>> IndoorMap::LevelLinks(const Building& building, int from,
                                                            int to) const {
   std::vector<std::span<const Point2>> links;
-  for (const Room& r : building.rooms) {
-    if (r.use != RoomUse::kRoom && (r.level == from || r.level == to)) {
-      links.push_back(OpenRing(r.polygon));
+  for (const int level : {to, from}) {
+    for (const Room& r : building.rooms) {
+      if (r.use != RoomUse::kRoom && r.level == level) links.push_back(OpenRing(r.polygon));
     }
+    if (!links.empty()) break;
   }
   return links;
 }

@@ -237,10 +237,11 @@ class IndoorMap {
   // obstacles, and the walls of the level's rooms, open at its doors
   // (walkable.h LevelPlan).
   std::shared_ptr<const WalkableGrid> WalkableOf(const Building& building, int level) const;
-  // The footprints of the level links (rooms whose use is not kRoom: stairs,
-  // lifts, escalators) on level `from` or `to` of a building, in map order:
-  // where a walk can go from one level to the other. Empty when neither
-  // level has one. The spans live as long as the map.
+  // Where a walk that went from level `from` to level `to` of a building
+  // arrives: the footprints of the level links (rooms whose use is not
+  // kRoom: stairs, lifts, escalators) on `to`, in map order, or, when `to`
+  // has none, those on `from` (a map that draws a lift on one level only).
+  // Empty when neither level has one. The spans live as long as the map.
   std::vector<std::span<const Point2>> LevelLinks(const Building& building, int from, int to) const;
   // The first building (map order) with a floor plan whose footprint holds
   // the point, on `level` if given, else on any level (the lowest first);

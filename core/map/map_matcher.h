@@ -137,8 +137,8 @@ class MapMatcher {
   }
 
   // The walk goes on on another level that it reaches only at `links` (the
-  // footprints of the stairs, lifts and escalators on the level it leaves
-  // and on the one it reaches, IndoorMap::LevelLinks):
+  // footprints of the stairs, lifts and escalators where it arrives,
+  // IndoorMap::LevelLinks):
   // SetGrid(grid), then the particles far from every link lose weight, or,
   // when none is near one, start again at the link nearest to the estimate
   // (MapMatcherOptions::level_link_reach_m). Without links, SetGrid alone.

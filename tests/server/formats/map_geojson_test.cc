@@ -303,13 +303,20 @@ TEST(MapGeoJson, StairsLiftsAndEscalatorsAreLevelLinks) {
   auto parsed = ParseMapGeoJson(text);
   ASSERT_TRUE(parsed.ok()) << parsed.status().ToString();
   EXPECT_EQ(testing::MapDifference(*parsed, m, 1e-6), "");
-  // The map's level links: the stairs, from level 1 or to it.
+  // The map's level links where a walk arrives: the stairs on level 1, or
+  // on the level left when the level reached has none.
+  m.buildings[0].rooms.push_back(
+      {"lift", "Lift", 0, {{30, 0}, {32, 0}, {32, 2}, {30, 2}}, core::map::RoomUse::kLift});
   auto indoor = core::map::IndoorMap::Create(m);
   ASSERT_TRUE(indoor.ok()) << indoor.status().ToString();
   const auto& b = indoor->map().buildings[0];
-  EXPECT_EQ(indoor->LevelLinks(b, 0, 1).size(), 1u);
-  EXPECT_EQ(indoor->LevelLinks(b, 1, 0).size(), 1u);
-  EXPECT_EQ(indoor->LevelLinks(b, 0, -1).size(), 0u);
+  auto first_east = [](const std::vector<std::span<const core::map::Point2>>& links) {
+    return links.size() == 1 ? links[0][0].east_m : -1.0;
+  };
+  EXPECT_EQ(first_east(indoor->LevelLinks(b, 0, 1)), 20.0);   // the stairs
+  EXPECT_EQ(first_east(indoor->LevelLinks(b, 1, 0)), 30.0);   // the lift
+  EXPECT_EQ(first_east(indoor->LevelLinks(b, 1, -1)), 20.0);  // none on -1: the stairs
+  EXPECT_EQ(indoor->LevelLinks(b, -1, 2).size(), 0u);
 }
 
 TEST(MapGeoJson, WriterOutputIsGeoJson) {
