@@ -142,7 +142,8 @@ class MapMatcher {
   // SetGrid(grid), then the particles far from every link lose weight, or,
   // when none is near one, start again at the link nearest to the estimate
   // (MapMatcherOptions::level_link_reach_m). Without links, SetGrid alone.
-  // Returns true when the particles were moved to a link.
+  // Returns true when the particles were moved to a link (not counted in
+  // reseeds(): no particle died).
   bool ChangeLevel(const WalkableGrid* grid, std::span<const std::span<const Point2>> links);
 
   // The dead-reckoned heading turned by delta_rad (the walk-level heading
