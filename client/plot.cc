@@ -785,22 +785,13 @@ void DrawPlan(Painter& p, const Layout& l, Figures& f, const PlotOptions& option
   // Room numbers where they fit inside the room.
   p.Font(10.5 * s);
   for (const auto& r : scene.rooms) {
-    double cx = 0, cy = 0, area = 0;
-    for (size_t i = 0; i < r.ring.size(); ++i) {
-      const Pt& a = r.ring[i];
-      const Pt& b = r.ring[(i + 1) % r.ring.size()];
-      const double cross = a.e * b.n - b.e * a.n;
-      area += cross;
-      cx += (a.e + b.e) * cross;
-      cy += (a.n + b.n) * cross;
-    }
-    if (std::abs(area) < 1e-9) continue;
-    cx /= 3 * area;
-    cy /= 3 * area;
-    const double w_m = (p.TextWidth(r.number) + 4 * s) / l.px_per_m;
-    const double h_m = 10.5 * s * 1.1 / l.px_per_m;
     std::vector<core::map::Point2> ring;
     for (const auto& v : r.ring) ring.push_back({v.e, v.n});
+    if (core::map::PolygonArea(ring) < 0.5e-9) continue;
+    const core::map::Point2 centre = core::map::PolygonCentroid(ring);
+    const double cx = centre.east_m, cy = centre.north_m;
+    const double w_m = (p.TextWidth(r.number) + 4 * s) / l.px_per_m;
+    const double h_m = 10.5 * s * 1.1 / l.px_per_m;
     bool fits = true;
     for (double dx : {-0.5, 0.5}) {
       for (double dy : {-0.5, 0.5}) {

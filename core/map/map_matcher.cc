@@ -141,6 +141,15 @@ void MapMatcher::HeadingTurned(double delta_rad) {
   }
 }
 
+bool MapMatcher::NormaliseAndEstimate(double total) {
+  for (double& w : weights_) w /= total;
+  double sum_sq = 0.0;
+  for (const double w : weights_) sum_sq += w * w;
+  const double n_eff = 1.0 / sum_sq;
+  Estimate();
+  return !(n_eff < options_.resample_ratio * static_cast<double>(particles_.size()));
+}
+
 bool MapMatcher::ChangeLevel(const WalkableGrid* grid,
                              std::span<const std::span<const Point2>> links) {
   SetGrid(grid);
@@ -159,13 +168,7 @@ bool MapMatcher::ChangeLevel(const WalkableGrid* grid,
     total += weights_[i];
   }
   if (total >= std::exp(-0.5 * 3.0 * 3.0) && std::isfinite(total)) {
-    for (double& w : weights_) w /= total;
-    double sum_sq = 0.0;
-    for (const double w : weights_) sum_sq += w * w;
-    Estimate();
-    if (1.0 / sum_sq < options_.resample_ratio * static_cast<double>(particles_.size())) {
-      Resample();
-    }
+    if (!NormaliseAndEstimate(total)) Resample();
     return false;
   }
   // The walk took a link the track is far from: the nearest one to the
@@ -298,12 +301,7 @@ bool MapMatcher::Propagate(double length_m, double heading_rad, int64_t step) {
     total += weights_[i];
   }
   if (!(total > 0.0) || !std::isfinite(total)) return false;
-  for (double& w : weights_) w /= total;
-  double sum_sq = 0.0;
-  for (const double w : weights_) sum_sq += w * w;
-  const double n_eff = 1.0 / sum_sq;
-  Estimate();
-  if (n_eff < options_.resample_ratio * static_cast<double>(n)) {
+  if (!NormaliseAndEstimate(total)) {
     Resample();
   } else if (options_.kld_check_steps > 0 && step % options_.kld_check_steps == 0 &&
              static_cast<double>(KldCount()) < options_.kld_shrink_ratio * static_cast<double>(n)) {

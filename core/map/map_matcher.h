@@ -232,6 +232,10 @@ class MapMatcher {
   // weights are then left unnormalised).
   bool Propagate(double length_m, double heading_rad, int64_t step);
   void Estimate();
+  // Divides the weights by their sum `total` (> 0) and estimates; false
+  // when the effective sample size fell below resample_ratio of the
+  // particles (time to resample).
+  bool NormaliseAndEstimate(double total);
   void Resample();
   size_t KldCount() const;
   // Particles within radius_m of centre, heading corrections
