@@ -7,6 +7,10 @@
 //   session, measured with mallinfo2 over 200 sessions.
 // BM_SessionEngineBatch: one 1 s batch (50 Hz accelerometer, gyroscope and
 //   magnetometer, a GNSS fix) decoded and navigated; items are IMU samples.
+// BM_StoreBatch/0: a 1 s batch of the simulated phone (every stream the
+//   load generator sends) serialized as protobuf, as batches were stored
+//   before; /1 packed (wire::PackBatch), as they are stored now. Counter:
+//   bytes per batch.
 // BM_GetTrackOneHour: Tracks.GetTrack over loopback gRPC for a session that
 //   walked one hour (3600 one-second batches streamed through a real
 //   in-process server into a real SQLite file, then read back whole).
@@ -23,8 +27,9 @@
 
 #include "client/client.h"
 #include "client/sim_batches.h"
-#include "session/session_engine.h"
+#include "proto/wire/batch_pack.h"
 #include "server/server.h"
+#include "session/session_engine.h"
 
 namespace seamnav {
 namespace {
@@ -103,6 +108,21 @@ void BM_SessionEngineBatch(benchmark::State& state) {
                           static_cast<int64_t>(batches.size()));
 }
 BENCHMARK(BM_SessionEngineBatch)->Unit(benchmark::kMicrosecond);
+
+void BM_StoreBatch(benchmark::State& state) {
+  const bool packed = state.range(0) == 1;
+  std::vector<v1::SensorBatch> batches;
+  for (uint64_t k = 0; k < 60; ++k) batches.push_back(client::RepeatedBatch(Walk().batches, k));
+  size_t bytes = 0, k = 0;
+  for (auto _ : state) {
+    const v1::SensorBatch& b = batches[k++ % batches.size()];
+    std::string out = packed ? wire::PackBatch(b) : b.SerializeAsString();
+    bytes += out.size();
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.counters["bytes"] = static_cast<double>(bytes) / static_cast<double>(state.iterations());
+}
+BENCHMARK(BM_StoreBatch)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 // A server with one stored one-hour session, started once.
 struct HourSession {

@@ -248,6 +248,17 @@ core::StatusOr<LoadgenReport> RunLoadgen(const LoadgenOptions& o) {
   auto walk = SimulateWalk("outdoor_loop", o.seed,
                            static_cast<int64_t>(std::llround(1e9 / o.batch_hz)), sim_options);
   if (!walk.ok()) return walk.status();
+  if (o.imu_gnss_only) {
+    for (auto& batch : walk->batches) {
+      batch.clear_mag_uncalibrated_ut();
+      batch.clear_light_lux();
+      batch.clear_proximity_cm();
+      batch.clear_pressure_hpa();
+      batch.clear_attitude_deg();
+      batch.clear_nmea();
+      batch.clear_wifi();
+    }
+  }
 
   std::vector<std::shared_ptr<grpc::Channel>> channels;
   std::vector<std::unique_ptr<v1::Navigation::Stub>> stubs;

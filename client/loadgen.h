@@ -31,6 +31,11 @@ struct LoadgenOptions {
   double ramp_s = 5.0;  // sessions start spread over this long
   int server_pid = 0;   // 0: do not measure the server
   uint64_t seed = 1;
+  // Only the accelerometer, gyroscope, calibrated magnetometer and GNSS
+  // fixes (the storage target's "50 Hz IMU + 1 Hz GNSS"); otherwise the
+  // simulated phone's every stream (raw magnetometer with its bias, NMEA,
+  // light, pressure too).
+  bool imu_gnss_only = false;
 
   core::Status Validate() const;
 };

@@ -7,6 +7,7 @@
 #include <string_view>
 
 #include "core/numeric.h"
+#include "proto/wire/batch_pack.h"
 
 namespace seamnav::wire {
 namespace {
@@ -456,12 +457,13 @@ core::Status BatchDecoder::Decode(const v1::SensorBatch& b, DecodedBatch* out) {
                                       b.mag_ut().dt_ns_size() +
                                       b.mag_uncalibrated_ut().dt_ns_size() + 16));
 
-  auto vector3 = [&](const v1::Vector3Series& s, Stream stream, double limit, auto make) {
+  auto vector3 = [&](const v1::Vector3Series& s, Stream stream, int exp, double limit, auto make) {
     const char* field = StreamField(stream);
     int64_t t = t0;
     for (int i = 0; i < s.dt_ns_size(); ++i) {
       t += s.dt_ns(i);
-      const float x = s.x(i), y = s.y(i), z = s.z(i);
+      const float x = QuantiseSample(s.x(i), exp), y = QuantiseSample(s.y(i), exp),
+                  z = QuantiseSample(s.z(i), exp);
       if (!Finite(x) || !Finite(y) || !Finite(z)) {
         Drop(out, Where(field, i) + ": value is not finite");
         continue;
@@ -476,12 +478,14 @@ core::Status BatchDecoder::Decode(const v1::SensorBatch& b, DecodedBatch* out) {
       samples.push_back(make(t, Eigen::Vector3d(x, y, z)));
     }
   };
-  vector3(b.accel_mps2(), kAccel, limits_.max_accel_mps2, [](int64_t t, const Eigen::Vector3d& v) {
-    return Sample(core::AccelSample{t, v});
-  });
-  vector3(b.gyro_radps(), kGyro, limits_.max_gyro_radps, [](int64_t t, const Eigen::Vector3d& v) {
-    return Sample(core::GyroSample{t, v});
-  });
+  vector3(b.accel_mps2(), kAccel, kAccelStepExp, limits_.max_accel_mps2,
+          [](int64_t t, const Eigen::Vector3d& v) {
+            return Sample(core::AccelSample{t, v});
+          });
+  vector3(b.gyro_radps(), kGyro, kGyroStepExp, limits_.max_gyro_radps,
+          [](int64_t t, const Eigen::Vector3d& v) {
+            return Sample(core::GyroSample{t, v});
+          });
 
   auto magnetic = [&](const v1::MagneticSeries& s, Stream stream, bool uncalibrated) {
     const char* field = StreamField(stream);
@@ -489,7 +493,9 @@ core::Status BatchDecoder::Decode(const v1::SensorBatch& b, DecodedBatch* out) {
     int64_t t = t0;
     for (int i = 0; i < s.dt_ns_size(); ++i) {
       t += s.dt_ns(i);
-      const float x = s.x_ut(i), y = s.y_ut(i), z = s.z_ut(i);
+      const float x = QuantiseSample(s.x_ut(i), kMagStepExp),
+                  y = QuantiseSample(s.y_ut(i), kMagStepExp),
+                  z = QuantiseSample(s.z_ut(i), kMagStepExp);
       if (!Finite(x) || !Finite(y) || !Finite(z)) {
         Drop(out, Where(field, i) + ": value is not finite");
         continue;
@@ -505,7 +511,9 @@ core::Status BatchDecoder::Decode(const v1::SensorBatch& b, DecodedBatch* out) {
       m.mag_uT = Eigen::Vector3d(x, y, z);
       m.uncalibrated = uncalibrated;
       if (with_bias) {
-        const float bx = s.bias_x_ut(i), by = s.bias_y_ut(i), bz = s.bias_z_ut(i);
+        const float bx = QuantiseSample(s.bias_x_ut(i), kMagStepExp),
+                    by = QuantiseSample(s.bias_y_ut(i), kMagStepExp),
+                    bz = QuantiseSample(s.bias_z_ut(i), kMagStepExp);
         if (!Finite(bx) || !Finite(by) || !Finite(bz)) {
           Drop(out, Where(field, i) + ": bias is not finite");
           continue;
@@ -519,12 +527,13 @@ core::Status BatchDecoder::Decode(const v1::SensorBatch& b, DecodedBatch* out) {
   magnetic(b.mag_ut(), kMag, false);
   magnetic(b.mag_uncalibrated_ut(), kMagUncal, true);
 
-  auto scalar = [&](const v1::ScalarSeries& s, Stream stream, double lo, double hi, auto make) {
+  auto scalar = [&](const v1::ScalarSeries& s, Stream stream, int exp, double lo, double hi,
+                    auto make) {
     const char* field = StreamField(stream);
     int64_t t = t0;
     for (int i = 0; i < s.dt_ns_size(); ++i) {
       t += s.dt_ns(i);
-      const float v = s.value(i);
+      const float v = QuantiseSample(s.value(i), exp);
       if (!Finite(v)) {
         Drop(out, Where(field, i) + ": value is not finite");
         continue;
@@ -538,14 +547,14 @@ core::Status BatchDecoder::Decode(const v1::SensorBatch& b, DecodedBatch* out) {
       samples.push_back(make(t, static_cast<double>(v)));
     }
   };
-  scalar(b.light_lux(), kLight, 0.0, limits_.max_lux, [](int64_t t, double v) {
+  scalar(b.light_lux(), kLight, kLightStepExp, 0.0, limits_.max_lux, [](int64_t t, double v) {
     return Sample(core::LightSample{t, v});
   });
-  scalar(b.proximity_cm(), kProximity, 0.0, 1e4, [](int64_t t, double v) {
+  scalar(b.proximity_cm(), kProximity, kProximityStepExp, 0.0, 1e4, [](int64_t t, double v) {
     return Sample(core::ProximitySample{t, v});
   });
-  scalar(b.pressure_hpa(), kPressure, limits_.min_pressure_hPa, limits_.max_pressure_hPa,
-         [](int64_t t, double v) {
+  scalar(b.pressure_hpa(), kPressure, kPressureStepExp, limits_.min_pressure_hPa,
+         limits_.max_pressure_hPa, [](int64_t t, double v) {
            return Sample(core::PressureSample{t, v});
          });
 
@@ -554,7 +563,9 @@ core::Status BatchDecoder::Decode(const v1::SensorBatch& b, DecodedBatch* out) {
     int64_t t = t0;
     for (int i = 0; i < a.dt_ns_size(); ++i) {
       t += a.dt_ns(i);
-      const float yaw = a.yaw_deg(i), pitch = a.pitch_deg(i), roll = a.roll_deg(i);
+      const float yaw = QuantiseSample(a.yaw_deg(i), kAttitudeStepExp),
+                  pitch = QuantiseSample(a.pitch_deg(i), kAttitudeStepExp),
+                  roll = QuantiseSample(a.roll_deg(i), kAttitudeStepExp);
       if (!Finite(yaw) || !Finite(pitch) || !Finite(roll) || std::abs(yaw) > 720 ||
           std::abs(pitch) > 720 || std::abs(roll) > 720) {
         Drop(out, Where("attitude_deg", i) + ": angles must be finite and within +-720 deg");

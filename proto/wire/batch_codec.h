@@ -7,11 +7,13 @@
 // the same series.
 //
 // Decoding (BatchDecoder, the server side and the offline replay): checks the
-// batch's shape, expands the series, drops and counts bad samples, and merges
-// all kinds into one time-ordered list for the navigator. Decoding keeps the
-// last accepted time of every stream across batches, so a sample going back
-// in time relative to its own stream is dropped (streams of different kinds
-// may interleave freely: phones deliver them in separate callbacks).
+// batch's shape, expands the series, reads every value rounded to its kind's
+// step (QuantiseSample, batch_pack.h: what a stored batch keeps), drops and
+// counts bad samples, and merges all kinds into one time-ordered list for
+// the navigator. Decoding keeps the last accepted time of every stream across
+// batches, so a sample going back in time relative to its own stream is
+// dropped (streams of different kinds may interleave freely: phones deliver
+// them in separate callbacks).
 //
 // Batch-level errors (the batch is refused as a whole, INVALID_ARGUMENT):
 // parallel arrays of different lengths, more samples than the limits, an

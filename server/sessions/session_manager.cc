@@ -10,6 +10,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "proto/wire/batch_pack.h"
 #include "server/sessions/canonical_code.h"
 #include "server/sessions/secrets.h"
 #include "server/sessions/tracks.h"
@@ -452,10 +453,10 @@ core::StatusOr<std::unique_ptr<session::SessionEngine>> SessionManager::Rebuild(
     if (rows->empty()) break;
     for (auto& row : *rows) {
       v1::SensorBatch batch;
-      if (!batch.ParseFromString(row.payload)) {
-        return core::Status(core::StatusCode::kDataLoss, "raw_batches: batch " +
-                                                             std::to_string(row.sequence) + " of " +
-                                                             record.session_id + " does not parse");
+      if (auto s = wire::UnpackBatch(row.payload, &batch); !s.ok()) {
+        return core::Status(core::StatusCode::kDataLoss,
+                            "raw_batches: batch " + std::to_string(row.sequence) + " of " +
+                                record.session_id + ": " + s.message());
       }
       v1::BatchUpdate update;
       const int64_t before = (*engine)->last_t_ns();
@@ -722,7 +723,6 @@ void SessionManager::ApplyBatch(const std::shared_ptr<LiveSession>& live, const 
     if (retry_after.count() > 0) update.mutable_problem()->set_retry_after_ms(retry_after.count());
   };
   const uint64_t seq = batch.sequence();
-  // Sized once: the size check and the stored bytes below share it.
   const size_t bytes = batch.ByteSizeLong();
   if (bytes > options_.max_batch_bytes) {
     refuse(core::StatusCode::kInvalidArgument,
@@ -763,18 +763,17 @@ void SessionManager::ApplyBatch(const std::shared_ptr<LiveSession>& live, const 
       live->applied_seq = seq;
       std::vector<storage::TrackPointRow> rows;
       rows.reserve(static_cast<size_t>(update.points_size()));
-      int64_t stored_bytes = static_cast<int64_t>(bytes);
+      storage::BatchWrite write;
+      write.payload = wire::PackBatch(batch);
+      int64_t stored_bytes = static_cast<int64_t>(write.payload.size());
       for (const auto& p : update.points()) {
         rows.push_back(ToRow(p));
         stored_bytes += static_cast<int64_t>(rows.back().payload.size());
       }
       const auto [first, last] = BatchSpan(before, batch.t0_ns(), live->engine->last_t_ns());
       const bool ended = live->engine->ended();
-      storage::BatchWrite write;
       write.session_id = live->id;
       write.sequence = static_cast<int64_t>(seq);
-      write.payload.resize(bytes);
-      batch.SerializeWithCachedSizesToArray(reinterpret_cast<uint8_t*>(write.payload.data()));
       write.points = std::move(rows);
       write.first_t_ns = first;
       write.last_t_ns = last;

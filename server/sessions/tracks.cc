@@ -34,7 +34,7 @@ core::StatusOr<std::vector<v1::TrackPoint>> LoadPoints(storage::Store& store,
   if (!rows.ok()) return rows.status();
   std::vector<v1::TrackPoint> points(rows->size());
   for (size_t i = 0; i < rows->size(); ++i) {
-    if (!points[i].ParseFromString((*rows)[i].payload)) {
+    if (!FromRow((*rows)[i], &points[i])) {
       return core::Status(core::StatusCode::kDataLoss,
                           "track_points: point " + std::to_string((*rows)[i].seq) + " of session " +
                               session_id + " does not parse");
@@ -52,8 +52,39 @@ storage::TrackPointRow ToRow(const v1::TrackPoint& p) {
   if (p.has_lon_deg()) row.lon_deg = p.lon_deg();
   if (p.has_floor()) row.floor = p.floor();
   row.mode = p.mode();
-  row.payload = p.SerializeAsString();
+  // The payload leaves out what the columns hold.
+  v1::TrackPoint rest = p;
+  rest.clear_t_ns();
+  rest.clear_lat_deg();
+  rest.clear_lon_deg();
+  rest.clear_floor();
+  rest.clear_mode();
+  row.payload = rest.SerializeAsString();
   return row;
+}
+
+bool FromRow(const storage::TrackPointRow& row, v1::TrackPoint* p) {
+  // Points stored before the payload left the columns out have them twice
+  // (the same values).
+  if (!p->ParseFromString(row.payload)) return false;
+  p->set_t_ns(row.t_ns);
+  if (row.lat_deg) {
+    p->set_lat_deg(*row.lat_deg);
+  } else {
+    p->clear_lat_deg();
+  }
+  if (row.lon_deg) {
+    p->set_lon_deg(*row.lon_deg);
+  } else {
+    p->clear_lon_deg();
+  }
+  if (row.floor) {
+    p->set_floor(*row.floor);
+  } else {
+    p->clear_floor();
+  }
+  p->set_mode(static_cast<v1::Mode>(row.mode));
+  return true;
 }
 
 core::StatusOr<std::vector<v1::TrackPoint>> LoadTrack(storage::Store& store,

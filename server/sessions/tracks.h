@@ -16,8 +16,11 @@
 
 namespace seamnav::server {
 
-// A track point as stored: the queryable columns and the serialised point.
+// A track point as stored: the queryable columns and the serialised point
+// without the fields the columns hold; FromRow puts them back (false when
+// the payload does not parse).
 storage::TrackPointRow ToRow(const v1::TrackPoint& point);
+bool FromRow(const storage::TrackPointRow& row, v1::TrackPoint* point);
 
 // The stored points with t_ns in [from_ns, to_ns] (inclusive, a missing bound
 // is open), smoothed (wire::SmoothTrack) when asked: then the whole track is

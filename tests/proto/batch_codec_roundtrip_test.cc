@@ -17,6 +17,7 @@
 
 #include <gtest/gtest.h>
 
+#include "proto/wire/batch_pack.h"
 #include "proto/wire/convert.h"
 
 namespace seamnav::wire {
@@ -33,18 +34,22 @@ const std::vector<int64_t> kTimes = {
 };
 constexpr int kBad = 2;  // the middle sample the bad-sample cases spoil
 
-// What the wire keeps of a double: its float32 rounding. Decoded values must
-// match it to float precision.
-void ExpectFloatNear(double expected, double actual, const std::string& what) {
-  const double tol = 1e-6 * std::max(1.0, std::abs(expected));
+// What the wire keeps of a double: its float32 rounding, and for the sample
+// series (exp given) the decoder's rounding to a multiple of 2^-exp. Decoded
+// values must match it exactly, and the original within half a step.
+constexpr int kNoStep = -1000;
+void ExpectFloatNear(double expected, double actual, const std::string& what, int exp = kNoStep) {
+  const auto wire = static_cast<float>(expected);
+  const double tol = 1e-6 * std::max(1.0, std::abs(expected)) +
+                     (exp == kNoStep ? 0.0 : 0.5 * std::ldexp(1.0, -exp));
   EXPECT_NEAR(expected, actual, tol) << what;
-  EXPECT_EQ(static_cast<double>(static_cast<float>(expected)), actual) << what;
+  EXPECT_EQ(static_cast<double>(exp == kNoStep ? wire : QuantiseSample(wire, exp)), actual) << what;
 }
 
 void ExpectVecNear(const Eigen::Vector3d& expected, const Eigen::Vector3d& actual,
-                   const std::string& what) {
+                   const std::string& what, int exp) {
   for (int k = 0; k < 3; ++k) {
-    ExpectFloatNear(expected[k], actual[k], what + " component " + std::to_string(k));
+    ExpectFloatNear(expected[k], actual[k], what + " component " + std::to_string(k), exp);
   }
 }
 
@@ -197,7 +202,7 @@ TEST(BatchCodecRoundTrip, Accelerometer) {
   EXPECT_EQ(d.samples.size(), 6u);
   for (int i = 0; i < 6; ++i) {
     EXPECT_EQ(got[i].t_ns, kTimes[i]) << At(i);
-    ExpectVecNear(AccelValue(i), got[i].accel_mps2, At(i));
+    ExpectVecNear(AccelValue(i), got[i].accel_mps2, At(i), kAccelStepExp);
   }
 }
 
@@ -214,7 +219,8 @@ TEST(BatchCodecRoundTrip, AccelerometerNaNInTheMiddleIsDroppedAlone) {
   ASSERT_EQ(got.size(), 5u);
   EXPECT_EQ(TimesOf(got), TimesWithout(kBad));
   for (int j = 0; j < 5; ++j) {
-    ExpectVecNear(AccelValue(Original(j, kBad)), got[j].accel_mps2, At(Original(j, kBad)));
+    ExpectVecNear(AccelValue(Original(j, kBad)), got[j].accel_mps2, At(Original(j, kBad)),
+                  kAccelStepExp);
   }
 }
 
@@ -241,7 +247,7 @@ TEST(BatchCodecRoundTrip, Gyroscope) {
   ASSERT_EQ(got.size(), 6u);
   for (int i = 0; i < 6; ++i) {
     EXPECT_EQ(got[i].t_ns, kTimes[i]) << At(i);
-    ExpectVecNear(GyroValue(i), got[i].gyro_radps, At(i));
+    ExpectVecNear(GyroValue(i), got[i].gyro_radps, At(i), kGyroStepExp);
   }
 }
 
@@ -258,7 +264,8 @@ TEST(BatchCodecRoundTrip, GyroscopeNaNInTheMiddleIsDroppedAlone) {
   ASSERT_EQ(got.size(), 5u);
   EXPECT_EQ(TimesOf(got), TimesWithout(kBad));
   for (int j = 0; j < 5; ++j) {
-    ExpectVecNear(GyroValue(Original(j, kBad)), got[j].gyro_radps, At(Original(j, kBad)));
+    ExpectVecNear(GyroValue(Original(j, kBad)), got[j].gyro_radps, At(Original(j, kBad)),
+                  kGyroStepExp);
   }
 }
 
@@ -295,7 +302,7 @@ TEST(BatchCodecRoundTrip, MagnetometerCalibrated) {
   ASSERT_EQ(got.size(), 6u);
   for (int i = 0; i < 6; ++i) {
     EXPECT_EQ(got[i].t_ns, kTimes[i]) << At(i);
-    ExpectVecNear(MagValue(i), got[i].mag_uT, At(i));
+    ExpectVecNear(MagValue(i), got[i].mag_uT, At(i), kMagStepExp);
     EXPECT_FALSE(got[i].bias_uT.has_value()) << At(i);
   }
 }
@@ -315,7 +322,7 @@ TEST(BatchCodecRoundTrip, MagnetometerCalibratedNaNInTheMiddleIsDroppedAlone) {
   ASSERT_EQ(got.size(), 5u);
   EXPECT_EQ(TimesOf(got), TimesWithout(kBad));
   for (int j = 0; j < 5; ++j) {
-    ExpectVecNear(MagValue(Original(j, kBad)), got[j].mag_uT, At(Original(j, kBad)));
+    ExpectVecNear(MagValue(Original(j, kBad)), got[j].mag_uT, At(Original(j, kBad)), kMagStepExp);
   }
 }
 
@@ -356,9 +363,9 @@ TEST(BatchCodecRoundTrip, MagnetometerUncalibratedWithBias) {
   for (int i = 0; i < 6; ++i) {
     EXPECT_EQ(got[i].t_ns, kTimes[i]) << At(i);
     EXPECT_TRUE(got[i].uncalibrated) << At(i);
-    ExpectVecNear(MagValue(i), got[i].mag_uT, At(i));
+    ExpectVecNear(MagValue(i), got[i].mag_uT, At(i), kMagStepExp);
     ASSERT_TRUE(got[i].bias_uT.has_value()) << At(i);
-    ExpectVecNear(BiasValue(i), *got[i].bias_uT, At(i) + " bias");
+    ExpectVecNear(BiasValue(i), *got[i].bias_uT, At(i) + " bias", kMagStepExp);
   }
 }
 
@@ -375,7 +382,7 @@ TEST(BatchCodecRoundTrip, MagnetometerUncalibratedWithoutBias) {
   ASSERT_EQ(got.size(), 6u);
   for (int i = 0; i < 6; ++i) {
     EXPECT_EQ(got[i].t_ns, kTimes[i]) << At(i);
-    ExpectVecNear(MagValue(i), got[i].mag_uT, At(i));
+    ExpectVecNear(MagValue(i), got[i].mag_uT, At(i), kMagStepExp);
     EXPECT_FALSE(got[i].bias_uT.has_value()) << At(i);
   }
 }
@@ -394,9 +401,9 @@ TEST(BatchCodecRoundTrip, MagnetometerUncalibratedNaNInTheMiddleIsDroppedAlone) 
   EXPECT_EQ(TimesOf(got), TimesWithout(kBad));
   for (int j = 0; j < 5; ++j) {
     const int i = Original(j, kBad);
-    ExpectVecNear(MagValue(i), got[j].mag_uT, At(i));
+    ExpectVecNear(MagValue(i), got[j].mag_uT, At(i), kMagStepExp);
     ASSERT_TRUE(got[j].bias_uT.has_value());
-    ExpectVecNear(BiasValue(i), *got[j].bias_uT, At(i) + " bias");
+    ExpectVecNear(BiasValue(i), *got[j].bias_uT, At(i) + " bias", kMagStepExp);
   }
 }
 
@@ -415,7 +422,7 @@ TEST(BatchCodecRoundTrip, MagnetometerUncalibratedNaNBiasInTheMiddleIsDroppedAlo
   for (int j = 0; j < 5; ++j) {
     const int i = Original(j, kBad);
     ASSERT_TRUE(got[j].bias_uT.has_value());
-    ExpectVecNear(BiasValue(i), *got[j].bias_uT, At(i) + " bias");
+    ExpectVecNear(BiasValue(i), *got[j].bias_uT, At(i) + " bias", kMagStepExp);
   }
 }
 
@@ -442,7 +449,7 @@ TEST(BatchCodecRoundTrip, Light) {
   ASSERT_EQ(got.size(), 6u);
   for (int i = 0; i < 6; ++i) {
     EXPECT_EQ(got[i].t_ns, kTimes[i]) << At(i);
-    ExpectFloatNear(LightValue(i), got[i].lux, At(i));
+    ExpectFloatNear(LightValue(i), got[i].lux, At(i), kLightStepExp);
   }
 }
 
@@ -457,7 +464,8 @@ TEST(BatchCodecRoundTrip, LightNaNInTheMiddleIsDroppedAlone) {
   ASSERT_EQ(got.size(), 5u);
   EXPECT_EQ(TimesOf(got), TimesWithout(kBad));
   for (int j = 0; j < 5; ++j) {
-    ExpectFloatNear(LightValue(Original(j, kBad)), got[j].lux, At(Original(j, kBad)));
+    ExpectFloatNear(LightValue(Original(j, kBad)), got[j].lux, At(Original(j, kBad)),
+                    kLightStepExp);
   }
 }
 
@@ -478,7 +486,7 @@ TEST(BatchCodecRoundTrip, Proximity) {
   ASSERT_EQ(got.size(), 6u);
   for (int i = 0; i < 6; ++i) {
     EXPECT_EQ(got[i].t_ns, kTimes[i]) << At(i);
-    ExpectFloatNear(ProximityValue(i), got[i].distance_cm, At(i));
+    ExpectFloatNear(ProximityValue(i), got[i].distance_cm, At(i), kProximityStepExp);
   }
 }
 
@@ -493,7 +501,8 @@ TEST(BatchCodecRoundTrip, ProximityNaNInTheMiddleIsDroppedAlone) {
   ASSERT_EQ(got.size(), 5u);
   EXPECT_EQ(TimesOf(got), TimesWithout(kBad));
   for (int j = 0; j < 5; ++j) {
-    ExpectFloatNear(ProximityValue(Original(j, kBad)), got[j].distance_cm, At(Original(j, kBad)));
+    ExpectFloatNear(ProximityValue(Original(j, kBad)), got[j].distance_cm, At(Original(j, kBad)),
+                    kProximityStepExp);
   }
 }
 
@@ -516,7 +525,7 @@ TEST(BatchCodecRoundTrip, Pressure) {
   ASSERT_EQ(got.size(), 6u);
   for (int i = 0; i < 6; ++i) {
     EXPECT_EQ(got[i].t_ns, kTimes[i]) << At(i);
-    ExpectFloatNear(PressureValue(i), got[i].pressure_hPa, At(i));
+    ExpectFloatNear(PressureValue(i), got[i].pressure_hPa, At(i), kPressureStepExp);
   }
 }
 
@@ -531,7 +540,8 @@ TEST(BatchCodecRoundTrip, PressureNaNInTheMiddleIsDroppedAlone) {
   ASSERT_EQ(got.size(), 5u);
   EXPECT_EQ(TimesOf(got), TimesWithout(kBad));
   for (int j = 0; j < 5; ++j) {
-    ExpectFloatNear(PressureValue(Original(j, kBad)), got[j].pressure_hPa, At(Original(j, kBad)));
+    ExpectFloatNear(PressureValue(Original(j, kBad)), got[j].pressure_hPa, At(Original(j, kBad)),
+                    kPressureStepExp);
   }
 }
 
@@ -561,9 +571,9 @@ TEST(BatchCodecRoundTrip, Attitude) {
   ASSERT_EQ(got.size(), 6u);
   for (int i = 0; i < 6; ++i) {
     EXPECT_EQ(got[i].t_ns, kTimes[i]) << At(i);
-    ExpectFloatNear(YawValue(i), got[i].yaw_deg, At(i) + " yaw");
-    ExpectFloatNear(PitchValue(i), got[i].pitch_deg, At(i) + " pitch");
-    ExpectFloatNear(RollValue(i), got[i].roll_deg, At(i) + " roll");
+    ExpectFloatNear(YawValue(i), got[i].yaw_deg, At(i) + " yaw", kAttitudeStepExp);
+    ExpectFloatNear(PitchValue(i), got[i].pitch_deg, At(i) + " pitch", kAttitudeStepExp);
+    ExpectFloatNear(RollValue(i), got[i].roll_deg, At(i) + " roll", kAttitudeStepExp);
   }
 }
 
@@ -580,7 +590,8 @@ TEST(BatchCodecRoundTrip, AttitudeNaNInTheMiddleIsDroppedAlone) {
   ASSERT_EQ(got.size(), 5u);
   EXPECT_EQ(TimesOf(got), TimesWithout(kBad));
   for (int j = 0; j < 5; ++j) {
-    ExpectFloatNear(YawValue(Original(j, kBad)), got[j].yaw_deg, At(Original(j, kBad)));
+    ExpectFloatNear(YawValue(Original(j, kBad)), got[j].yaw_deg, At(Original(j, kBad)),
+                    kAttitudeStepExp);
   }
 }
 
@@ -882,8 +893,8 @@ TEST(BatchCodecRoundTrip, AllSeriesInOneBatch) {
   ASSERT_EQ(accel.size(), 6u);
   ASSERT_EQ(att.size(), 6u);
   for (int i = 0; i < 6; ++i) {
-    ExpectVecNear(AccelValue(i), accel[i].accel_mps2, At(i));
-    ExpectFloatNear(YawValue(i), att[i].yaw_deg, At(i));
+    ExpectVecNear(AccelValue(i), accel[i].accel_mps2, At(i), kAccelStepExp);
+    ExpectFloatNear(YawValue(i), att[i].yaw_deg, At(i), kAttitudeStepExp);
   }
 }
 

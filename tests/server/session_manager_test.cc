@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <filesystem>
 #include <future>
@@ -16,8 +17,10 @@
 #include <vector>
 
 #include "proto/wire/batch_codec.h"
+#include "proto/wire/batch_pack.h"
 #include "server/sessions/canonical_code.h"
 #include "server/sessions/map_catalog.h"
+#include "server/sessions/tracks.h"
 #include "server/storage/sqlite.h"
 #include "server/storage/store.h"
 
@@ -342,7 +345,7 @@ TEST_F(SessionManagerTest, ABatchOverTheRateQuotaIsRefusedUnappliedAndGoesInLate
 TEST_F(SessionManagerTest, TheStorageQuotaRefusesBatchesAndOpensAndHoldsAcrossARestart) {
   ServiceOptions options;
   options.workers = 1;
-  options.quotas.max_stored_bytes_per_tenant = 20'000;
+  options.quotas.max_stored_bytes_per_tenant = 5'000;
   manager_ = std::make_unique<SessionManager>(options, store_.get(), maps_.get(), nullptr);
   auto stream = std::make_shared<FakeStream>();
   v1::OpenSession open;
@@ -365,11 +368,11 @@ TEST_F(SessionManagerTest, TheStorageQuotaRefusesBatchesAndOpensAndHoldsAcrossAR
   ASSERT_TRUE(last.has_problem()) << "the quota never filled";
   EXPECT_GT(seq, 2u);
   EXPECT_EQ(last.problem().code(), CanonicalCode(core::StatusCode::kResourceExhausted));
-  EXPECT_NE(last.problem().message().find("(the storage quota per tenant, 20000)"),
+  EXPECT_NE(last.problem().message().find("(the storage quota per tenant, 5000)"),
             std::string::npos)
       << last.problem().message();
   EXPECT_EQ(last.problem().retry_after_ms(), 0);
-  EXPECT_GE(manager_->quotas().tenant_bytes("acme"), 20'000);
+  EXPECT_GE(manager_->quotas().tenant_bytes("acme"), 5'000);
   std::shared_ptr<LiveSession> more;
   core::Status s = open_as(acme, &more);
   EXPECT_EQ(s.code(), core::StatusCode::kResourceExhausted) << s.ToString();
@@ -379,7 +382,7 @@ TEST_F(SessionManagerTest, TheStorageQuotaRefusesBatchesAndOpensAndHoldsAcrossAR
   more.reset();
   manager_.reset();
   manager_ = std::make_unique<SessionManager>(options, store_.get(), maps_.get(), nullptr);
-  EXPECT_GE(manager_->quotas().tenant_bytes("acme"), 20'000);
+  EXPECT_GE(manager_->quotas().tenant_bytes("acme"), 5'000);
   EXPECT_EQ(open_as(acme, &more).code(), core::StatusCode::kResourceExhausted);
   EXPECT_EQ(manager_->counters().storage_refusals.load(), 1);
 }
@@ -460,7 +463,10 @@ TEST_F(SessionManagerTest, AStoredSessionIsRebuiltFromItsBatchesAfterARestart) {
   EXPECT_EQ(manager_->Resume(Principal{}, resume, stream, &session, &reply).code(),
             core::StatusCode::kPermissionDenied);
   resume.set_resume_secret(secret);
-  ASSERT_TRUE(manager_->Resume(Principal{}, resume, stream, &session, &reply).ok());
+  {
+    auto st = manager_->Resume(Principal{}, resume, stream, &session, &reply);
+    ASSERT_TRUE(st.ok()) << st.ToString();
+  }
   EXPECT_EQ(reply.last_sequence(), 3u);
   EXPECT_EQ(manager_->counters().sessions_rebuilt.load(), 1);
   auto duplicate = Apply(session, stream.get(), StillSecond(3));
@@ -469,6 +475,119 @@ TEST_F(SessionManagerTest, AStoredSessionIsRebuiltFromItsBatchesAfterARestart) {
   auto next = Apply(session, stream.get(), StillSecond(4));
   ASSERT_TRUE(next.ok());
   EXPECT_FALSE(next->has_problem());
+}
+
+// One second of a walking phone at 50 Hz, values off the decoder's steps.
+v1::SensorBatch WalkingSecond(uint64_t sequence) {
+  wire::BatchBuilder builder;
+  const int64_t t0 = static_cast<int64_t>(sequence - 1) * 1'000'000'000;
+  for (int i = 0; i < 50; ++i) {
+    const int64_t t = t0 + i * 20'000'000;
+    const double s = std::sin(2 * M_PI * 1.9 * 1e-9 * static_cast<double>(t));
+    builder.Add(core::AccelSample{
+        t, Eigen::Vector3d(0.31 * s + 1e-4 * i, 0.2 * s - 3.3e-4, 9.81 + 2.7 * s)});
+    builder.Add(core::GyroSample{t, Eigen::Vector3d(0.012 * s, -0.0071, 0.05 + 0.0013 * s)});
+  }
+  return builder.Take(sequence);
+}
+
+// The store keeps batches packed (wire::PackBatch: the values as the
+// decoder reads them), so a session rebuilt from them after a restart goes
+// on exactly as the one that lived on: the same points, bit for bit.
+TEST_F(SessionManagerTest, ASessionRebuiltFromItsStoredBatchesGoesOnAsTheLiveOneDid) {
+  ServiceOptions options;
+  options.workers = 1;
+  options.snapshot_every = 0;  // the rebuild runs every stored batch
+  manager_ = std::make_unique<SessionManager>(options, store_.get(), maps_.get(), nullptr);
+  auto live_stream = std::make_shared<FakeStream>();
+  auto other_stream = std::make_shared<FakeStream>();
+  v1::SessionOpened live_opened, restarted_opened;
+  auto live = Open(live_stream, &live_opened);
+  auto restarted = Open(other_stream, &restarted_opened);
+  for (uint64_t seq = 1; seq <= 5; ++seq) {
+    ASSERT_TRUE(Apply(live, live_stream.get(), WalkingSecond(seq)).ok());
+    ASSERT_TRUE(Apply(restarted, other_stream.get(), WalkingSecond(seq)).ok());
+  }
+  manager_->Detach(restarted, other_stream.get());
+  restarted.reset();
+  auto live_update = Apply(live, live_stream.get(), WalkingSecond(6));
+  ASSERT_TRUE(live_update.ok());
+  manager_->Detach(live, live_stream.get());
+  live.reset();
+
+  manager_ = std::make_unique<SessionManager>(options, store_.get(), maps_.get(), nullptr);
+  v1::ResumeSession resume;
+  resume.set_session_id(restarted_opened.session_id());
+  resume.set_resume_secret(restarted_opened.resume_secret());
+  auto stream = std::make_shared<FakeStream>();
+  v1::SessionOpened reply;
+  ASSERT_TRUE(manager_->Resume(Principal{}, resume, stream, &restarted, &reply).ok());
+  EXPECT_EQ(manager_->counters().sessions_rebuilt.load(), 1);
+  auto rebuilt_update = Apply(restarted, stream.get(), WalkingSecond(6));
+  ASSERT_TRUE(rebuilt_update.ok());
+  ASSERT_GT(live_update->points_size(), 0);
+  ASSERT_EQ(rebuilt_update->points_size(), live_update->points_size());
+  for (int i = 0; i < live_update->points_size(); ++i) {
+    EXPECT_EQ(rebuilt_update->points(i).SerializeAsString(),
+              live_update->points(i).SerializeAsString())
+        << i;
+  }
+  // And the stored form is the packed one.
+  auto rows = store_->LoadBatches(restarted_opened.session_id(), 0, 0);
+  ASSERT_TRUE(rows.ok());
+  ASSERT_EQ(rows->size(), 6u);
+  EXPECT_TRUE(wire::IsPackedBatch((*rows)[0].payload));
+  EXPECT_LT((*rows)[0].payload.size() * 2, WalkingSecond(1).ByteSizeLong());
+}
+
+// A stored point: the columns hold t_ns, position, floor and mode, the
+// payload the rest; FromRow gives back the point, also from a payload that
+// still holds them (points stored before).
+TEST(TrackPointRows, TheColumnsAndThePayloadGiveBackThePoint) {
+  v1::TrackPoint p;
+  p.set_t_ns(12'345'678'901);
+  p.set_at_step(true);
+  p.set_east_m(3.5);
+  p.set_north_m(-7.25);
+  p.set_lat_deg(51.7520123456789);
+  p.set_lon_deg(-1.2577012345678);
+  p.set_floor(-1);
+  p.set_height_m(-3.1);
+  p.set_heading_deg(271.5);
+  p.set_mode(v1::MODE_INDOOR);
+  p.set_step_count(42);
+  p.set_accuracy_m(2.5);
+  p.set_mag_calibration("phone");
+  const storage::TrackPointRow row = ToRow(p);
+  EXPECT_EQ(row.t_ns, p.t_ns());
+  EXPECT_EQ(row.lat_deg, p.lat_deg());
+  EXPECT_EQ(row.lon_deg, p.lon_deg());
+  EXPECT_EQ(row.floor, -1);
+  EXPECT_EQ(row.mode, static_cast<int>(v1::MODE_INDOOR));
+  v1::TrackPoint rest;
+  ASSERT_TRUE(rest.ParseFromString(row.payload));
+  EXPECT_FALSE(rest.has_lat_deg() || rest.has_lon_deg() || rest.has_floor()) << "in the columns";
+  EXPECT_EQ(rest.t_ns(), 0);
+  EXPECT_EQ(rest.mode(), v1::MODE_UNKNOWN);
+  EXPECT_EQ(rest.step_count(), 42);
+  v1::TrackPoint back;
+  ASSERT_TRUE(FromRow(row, &back));
+  EXPECT_EQ(back.SerializeAsString(), p.SerializeAsString());
+  storage::TrackPointRow old = row;
+  old.payload = p.SerializeAsString();
+  ASSERT_TRUE(FromRow(old, &back));
+  EXPECT_EQ(back.SerializeAsString(), p.SerializeAsString());
+  // A point without a position or floor.
+  v1::TrackPoint bare;
+  bare.set_t_ns(5);
+  bare.set_mode(v1::MODE_OUTDOOR);
+  ASSERT_TRUE(FromRow(ToRow(bare), &back));
+  EXPECT_EQ(back.SerializeAsString(), bare.SerializeAsString());
+  EXPECT_FALSE(back.has_lat_deg());
+  EXPECT_FALSE(back.has_floor());
+  storage::TrackPointRow junk = row;
+  junk.payload = "\x0a\xff";
+  EXPECT_FALSE(FromRow(junk, &back));
 }
 
 // With snapshots every 3 batches, a rebuild starts from the last one (batch
