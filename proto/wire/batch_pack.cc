@@ -146,11 +146,12 @@ bool GetRice(BitReader& r, int k, uint64_t* u) {
 // ------------------------------------------------------- integer columns
 
 constexpr int kMaxOrder = 3;
-// A column longer than this is corrupt (a batch is far smaller: the
-// decoder's sample limit is 20,000 over all series). A column of zeros takes
-// a few bits whatever its length, so this bounds what corrupt bytes can
-// make UnpackBatch allocate.
-constexpr uint64_t kMaxColumn = uint64_t{1} << 22;
+// More values than this in all columns together are corrupt (a batch is far
+// smaller: the wire's 16 MiB hold 4 Mi floats, the decoder's sample limit is
+// 20,000 over all series). A column of zeros takes a few bits whatever its
+// length, so this bounds what corrupt bytes can make UnpackBatch allocate
+// and fill.
+constexpr uint64_t kMaxValues = uint64_t{1} << 22;
 
 // The prediction of x[i] by the fixed predictor of order p (its residual
 // x[i] - prediction is the p-th difference), modulo 2^64 so that any input
@@ -171,11 +172,19 @@ uint64_t Predict(const uint64_t* x, size_t i, int p) {
 // Buffers reused column after column, and the times of the series already
 // written or read (a series may share another's).
 using Times = google::protobuf::RepeatedField<int64_t>;
+using Floats = google::protobuf::RepeatedField<float>;
 struct Columns {
   std::vector<uint64_t> ints, scratch, ref;
   std::vector<uint64_t> diff[3];  // the residuals of orders 1-3
   std::vector<const Times*> times;
   size_t series_n = 0;  // the sample count of the series being written or read
+  uint64_t budget = kMaxValues;  // values still allowed in the batch being read
+  // Takes n values from the budget; false when they exceed it (corrupt).
+  bool Take(size_t n) {
+    if (n > budget) return false;
+    budget -= n;
+    return true;
+  }
 };
 
 uint64_t Magnitude(uint64_t r) {
@@ -314,7 +323,7 @@ bool GetInts(BitReader& r, size_t n, std::vector<uint64_t>* x) {
 void PutLength(BitWriter& w, size_t n) { PutWide(w, static_cast<uint64_t>(n)); }
 bool GetLength(BitReader& r, size_t* n) {
   uint64_t v = 0;
-  if (!GetWide(r, &v) || v > kMaxColumn) return false;
+  if (!GetWide(r, &v) || v > kMaxValues) return false;
   *n = static_cast<size_t>(v);
   return true;
 }
@@ -395,7 +404,7 @@ bool GetFloats(BitReader& r, Field* values, Columns& c,
                const std::vector<uint64_t>* ref = nullptr) {
   std::vector<uint64_t>& ints = c.ints;
   size_t n = 0;
-  if (!GetColumnLength(r, &n, c)) return false;
+  if (!GetColumnLength(r, &n, c) || !c.Take(n)) return false;
   values->Clear();
   if (n == 0) return true;
   values->Reserve(static_cast<int>(n));
@@ -456,7 +465,9 @@ bool GetTimes(BitReader& r, Times* dt, Columns& c) {
   uint64_t same = 0;
   if (!r.Get(3, &same)) return false;
   if (same != 0) {
-    if (same > c.times.size()) return false;
+    if (same > c.times.size() || !c.Take(static_cast<size_t>(c.times[same - 1]->size()))) {
+      return false;
+    }
     *dt = *c.times[same - 1];
     c.times.push_back(dt);
     c.series_n = static_cast<size_t>(dt->size());
@@ -465,7 +476,7 @@ bool GetTimes(BitReader& r, Times* dt, Columns& c) {
   c.times.push_back(dt);
   std::vector<uint64_t>& ints = c.ints;
   size_t n = 0;
-  if (!GetLength(r, &n)) return false;
+  if (!GetLength(r, &n) || !c.Take(n)) return false;
   if (!GetInts(r, n, &ints)) return false;
   dt->Clear();
   dt->Reserve(static_cast<int>(n));
@@ -477,23 +488,28 @@ bool GetTimes(BitReader& r, Times* dt, Columns& c) {
 // The series, in this order, each as a presence bit, then its times and
 // value columns.
 
+// A series of three value columns (vector, attitude).
+void PutThree(BitWriter& w, const Times& dt, const Floats& a, const Floats& b, const Floats& z,
+              int exp, Columns& c) {
+  PutTimes(w, dt, c);
+  PutFloats(w, a, exp, c);
+  PutFloats(w, b, exp, c);
+  PutFloats(w, z, exp, c);
+}
+bool GetThree(BitReader& r, Times* dt, Floats* a, Floats* b, Floats* z, Columns& c) {
+  return GetTimes(r, dt, c) && GetFloats(r, a, c) && GetFloats(r, b, c) && GetFloats(r, z, c);
+}
 void PutVector3(BitWriter& w, const v1::Vector3Series& s, int exp, Columns& c) {
-  PutTimes(w, s.dt_ns(), c);
-  PutFloats(w, s.x(), exp, c);
-  PutFloats(w, s.y(), exp, c);
-  PutFloats(w, s.z(), exp, c);
+  PutThree(w, s.dt_ns(), s.x(), s.y(), s.z(), exp, c);
 }
 bool GetVector3(BitReader& r, v1::Vector3Series* s, Columns& c) {
-  return GetTimes(r, s->mutable_dt_ns(), c) && GetFloats(r, s->mutable_x(), c) &&
-         GetFloats(r, s->mutable_y(), c) && GetFloats(r, s->mutable_z(), c);
+  return GetThree(r, s->mutable_dt_ns(), s->mutable_x(), s->mutable_y(), s->mutable_z(), c);
 }
 // The uncalibrated field is the calibrated one plus the bias (Android), so
 // with `calibrated` given (the same sample count) its columns are kept as
 // differences from calibrated + bias; the bias comes first for that.
-std::vector<uint64_t>* MagReference(const v1::MagneticSeries& calibrated,
-                                    const google::protobuf::RepeatedField<float>& cal_axis,
-                                    const google::protobuf::RepeatedField<float>& bias_axis, int n,
-                                    Columns& c) {
+std::vector<uint64_t>* MagReference(const v1::MagneticSeries& calibrated, const Floats& cal_axis,
+                                    const Floats& bias_axis, int n, Columns& c) {
   if (calibrated.dt_ns_size() != n || cal_axis.size() != n) return nullptr;
   if (!Steps(cal_axis, kMagStepExp, &c.ref)) return nullptr;
   if (bias_axis.size() == n) {
@@ -509,16 +525,13 @@ void PutMagnetic(BitWriter& w, const v1::MagneticSeries& s, const v1::MagneticSe
   PutFloats(w, s.bias_x_ut(), kMagStepExp, c);
   PutFloats(w, s.bias_y_ut(), kMagStepExp, c);
   PutFloats(w, s.bias_z_ut(), kMagStepExp, c);
-  const int n = s.x_ut_size();
-  auto ref = [&](const google::protobuf::RepeatedField<float>& cal_axis,
-                 const google::protobuf::RepeatedField<float>& bias_axis) {
+  const int n = static_cast<int>(c.series_n);  // the times just written: as the reader sees it
+  auto ref = [&](const Floats& cal_axis, const Floats& bias_axis) {
     return calibrated == nullptr ? nullptr : MagReference(*calibrated, cal_axis, bias_axis, n, c);
   };
   // Each column's reference is built before the column's own integers.
   std::vector<uint64_t> own;
-  auto put = [&](const google::protobuf::RepeatedField<float>& axis,
-                 const google::protobuf::RepeatedField<float>& cal_axis,
-                 const google::protobuf::RepeatedField<float>& bias_axis) {
+  auto put = [&](const Floats& axis, const Floats& cal_axis, const Floats& bias_axis) {
     const std::vector<uint64_t>* r = ref(cal_axis, bias_axis);
     if (r != nullptr) {
       own = *r;
@@ -536,11 +549,9 @@ bool GetMagnetic(BitReader& r, v1::MagneticSeries* s, const v1::MagneticSeries* 
       !GetFloats(r, s->mutable_bias_y_ut(), c) || !GetFloats(r, s->mutable_bias_z_ut(), c)) {
     return false;
   }
-  const int n = s->dt_ns_size();
+  const int n = static_cast<int>(c.series_n);
   std::vector<uint64_t> own;
-  auto get = [&](google::protobuf::RepeatedField<float>* axis,
-                 const google::protobuf::RepeatedField<float>& cal_axis,
-                 const google::protobuf::RepeatedField<float>& bias_axis) {
+  auto get = [&](Floats* axis, const Floats& cal_axis, const Floats& bias_axis) {
     const std::vector<uint64_t>* ref = nullptr;
     if (calibrated != nullptr) ref = MagReference(*calibrated, cal_axis, bias_axis, n, c);
     if (ref != nullptr) {
@@ -561,14 +572,11 @@ bool GetScalar(BitReader& r, v1::ScalarSeries* s, Columns& c) {
   return GetTimes(r, s->mutable_dt_ns(), c) && GetFloats(r, s->mutable_value(), c);
 }
 void PutAttitude(BitWriter& w, const v1::AttitudeSeries& s, Columns& c) {
-  PutTimes(w, s.dt_ns(), c);
-  PutFloats(w, s.yaw_deg(), kAttitudeStepExp, c);
-  PutFloats(w, s.pitch_deg(), kAttitudeStepExp, c);
-  PutFloats(w, s.roll_deg(), kAttitudeStepExp, c);
+  PutThree(w, s.dt_ns(), s.yaw_deg(), s.pitch_deg(), s.roll_deg(), kAttitudeStepExp, c);
 }
 bool GetAttitude(BitReader& r, v1::AttitudeSeries* s, Columns& c) {
-  return GetTimes(r, s->mutable_dt_ns(), c) && GetFloats(r, s->mutable_yaw_deg(), c) &&
-         GetFloats(r, s->mutable_pitch_deg(), c) && GetFloats(r, s->mutable_roll_deg(), c);
+  return GetThree(r, s->mutable_dt_ns(), s->mutable_yaw_deg(), s->mutable_pitch_deg(),
+                  s->mutable_roll_deg(), c);
 }
 
 core::Status Corrupt(const std::string& what) {
@@ -582,7 +590,7 @@ bool IsPackedBatch(std::string_view bytes) {
 }
 
 void QuantiseBatch(v1::SensorBatch* batch) {
-  auto round = [](google::protobuf::RepeatedField<float>* values, int exp) {
+  auto round = [](Floats* values, int exp) {
     for (float& v : *values) v = QuantiseSample(v, exp);
   };
   auto vector3 = [&](v1::Vector3Series* s, int exp) {
@@ -627,8 +635,31 @@ std::string PackBatch(const v1::SensorBatch& batch) {
   rest.set_end_of_walk(batch.end_of_walk());
   *rest.mutable_anchors() = batch.anchors();
   *rest.mutable_wifi() = batch.wifi();
-  const auto* reflection = batch.GetReflection();
-  reflection->MutableUnknownFields(&rest)->MergeFrom(reflection->GetUnknownFields(batch));
+  // Unknown fields (a newer client's), of the batch and of its series: the
+  // series keep theirs in `rest`, beside nothing else.
+  auto unknown = [](const google::protobuf::Message& from, google::protobuf::Message* to) {
+    to->GetReflection()->MutableUnknownFields(to)->MergeFrom(
+        from.GetReflection()->GetUnknownFields(from));
+  };
+  unknown(batch, &rest);
+  auto series_unknown = [&](bool has, const google::protobuf::Message& from, auto mutable_to) {
+    if (has && !from.GetReflection()->GetUnknownFields(from).empty()) unknown(from, mutable_to());
+  };
+  series_unknown(batch.has_accel_mps2(), batch.accel_mps2(),
+                 [&] { return rest.mutable_accel_mps2(); });
+  series_unknown(batch.has_gyro_radps(), batch.gyro_radps(),
+                 [&] { return rest.mutable_gyro_radps(); });
+  series_unknown(batch.has_mag_ut(), batch.mag_ut(), [&] { return rest.mutable_mag_ut(); });
+  series_unknown(batch.has_mag_uncalibrated_ut(), batch.mag_uncalibrated_ut(),
+                 [&] { return rest.mutable_mag_uncalibrated_ut(); });
+  series_unknown(batch.has_light_lux(), batch.light_lux(),
+                 [&] { return rest.mutable_light_lux(); });
+  series_unknown(batch.has_proximity_cm(), batch.proximity_cm(),
+                 [&] { return rest.mutable_proximity_cm(); });
+  series_unknown(batch.has_pressure_hpa(), batch.pressure_hpa(),
+                 [&] { return rest.mutable_pressure_hpa(); });
+  series_unknown(batch.has_attitude_deg(), batch.attitude_deg(),
+                 [&] { return rest.mutable_attitude_deg(); });
   const size_t rest_size = rest.ByteSizeLong();
 
   std::string out;

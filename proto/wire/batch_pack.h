@@ -11,7 +11,7 @@
 //
 // Packing. PackBatch keeps every field of the batch but the sample series as
 // they are (a serialized SensorBatch with those series cleared, unknown fields
-// included), and the series as a bit stream: per series its times (dt_ns),
+// included, the series' own too), and the series as a bit stream: per series its times (dt_ns),
 // or a reference to an earlier series with the very same times, and its value
 // columns as integers (the values in units of their step). Every integer
 // column gets the fixed polynomial predictor of order 0-3 that fits it best,

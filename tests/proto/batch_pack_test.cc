@@ -81,7 +81,8 @@ v1::SensorBatch PhoneSecond(uint32_t seed, int64_t t0_ns = 7'000'000'000) {
 // Every field that is not a sample series, and odd series: a NaN, an
 // infinity, a value far beyond any sensor, negative and huge intervals, a
 // series with mismatched column lengths (refused by the decoder, but the
-// packing keeps whatever it is given), and an unknown field.
+// packing keeps whatever it is given), and unknown fields, of the batch and
+// of a series.
 v1::SensorBatch Everything() {
   v1::SensorBatch b = PhoneSecond(11);
   b.set_sequence(987654321);
@@ -121,7 +122,10 @@ v1::SensorBatch Everything() {
   ap->set_bssid_hash(0x0123456789abcdefULL);
   ap->set_rssi_dbm(-67.5f);
   ap->set_frequency_mhz(5180);
-  // Field 1000, varint 42: unknown to this schema (a newer client's).
+  // Field 1000, varint 42: unknown to this schema (a newer client's); and
+  // field 70, varint 7, in the accelerometer series.
+  std::string series = b.accel_mps2().SerializeAsString() + std::string("\xb0\x04\x07", 3);
+  EXPECT_TRUE(b.mutable_accel_mps2()->ParseFromString(series));
   std::string bytes = b.SerializeAsString();
   bytes += std::string("\xc0\x3e\x2a", 3);
   v1::SensorBatch with_unknown;
@@ -193,6 +197,32 @@ TEST(BatchPack, AnEmptyBatchAndOneWithEmptySeriesComeBack) {
     EXPECT_EQ(Bytes(back), Bytes(b));
     EXPECT_EQ(back.has_gyro_radps(), b.has_gyro_radps());
   }
+}
+
+// Shapes the decoder refuses still pack and come back as they were: here
+// the uncalibrated field has one more time than values, and the calibrated
+// one as many samples as the uncalibrated values (the difference from
+// calibrated + bias must be decided alike when packing and unpacking).
+TEST(BatchPack, ABatchOfMismatchedLengthsComesBack) {
+  v1::SensorBatch b;
+  auto* cal = b.mutable_mag_ut();
+  auto* raw = b.mutable_mag_uncalibrated_ut();
+  for (int i = 0; i < 2; ++i) {
+    cal->add_dt_ns(10);
+    cal->add_x_ut(20.5f + i);
+    cal->add_y_ut(-3.0f);
+    cal->add_z_ut(-40.0f);
+    raw->add_dt_ns(10);
+    raw->add_x_ut(30.5f + i);
+    raw->add_y_ut(7.0f);
+    raw->add_z_ut(-30.0f);
+  }
+  raw->add_dt_ns(10);
+  v1::SensorBatch back;
+  const core::Status s = UnpackBatch(PackBatch(b), &back);
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  QuantiseBatch(&b);
+  EXPECT_EQ(Bytes(back), Bytes(b));
 }
 
 // Constant and all-zero columns take a few bits whatever their length (no
@@ -311,6 +341,26 @@ TEST(BatchPack, TruncatedOrCorruptBytesAreRefusedAsDataLoss) {
     spoilt[at] = static_cast<char>(spoilt[at] ^ (1 << (rng() % 8)));
     (void)UnpackBatch(spoilt, &back);
   }
+}
+
+// A packed column of zeros takes a few bits whatever its length, so packed
+// bytes could claim millions of values in a few bytes; more than the wire
+// could ever carry (16 MiB: 4 Mi floats) in all columns together is refused.
+TEST(BatchPack, MoreValuesThanABatchCanHoldAreRefused) {
+  v1::SensorBatch b;
+  auto* a = b.mutable_accel_mps2();
+  constexpr int kSamples = 1'100'000;  // 4.4 M values with the times
+  a->mutable_dt_ns()->Resize(kSamples, 0);
+  a->mutable_x()->Resize(kSamples, 0.0f);
+  a->mutable_y()->Resize(kSamples, 0.0f);
+  a->mutable_z()->Resize(kSamples, 0.0f);
+  const std::string packed = PackBatch(b);
+  EXPECT_LT(packed.size(), 100u);
+  v1::SensorBatch back;
+  EXPECT_EQ(UnpackBatch(packed, &back).code(), core::StatusCode::kDataLoss);
+  a->mutable_z()->Resize(kSamples / 2, 0.0f);  // 3.85 M values: comes back
+  ASSERT_TRUE(UnpackBatch(PackBatch(b), &back).ok());
+  EXPECT_EQ(back.accel_mps2().z_size(), kSamples / 2);
 }
 
 // What the store gains: a second of phone samples in a third of its
