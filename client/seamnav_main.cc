@@ -310,8 +310,8 @@ int main(int argc, char** argv) {
   replay->add_flag("--no-wifi", no_wifi, "leave the log's Wi-Fi scans out (as if it had none)");
   bool replay_smoothed = false;
   replay->add_flag("--smoothed", replay_smoothed,
-                   "write the smoothed track: the heading offset learned by the end applied to "
-                   "the whole walk (--offline; default: the live track)");
+                   "write the smoothed track: each dead-reckoned stretch drawn with the heading "
+                   "offset held 20 s later (--offline; default: the live track)");
 
   auto* simulate =
       app.add_subcommand("simulate", "stream a simulated walk through a server and score it live");
@@ -427,8 +427,8 @@ int main(int argc, char** argv) {
   tracks_get->add_option("--speed", speed, "replay at this multiple of real time (0: at once)");
   bool tracks_smoothed = false;
   tracks_get->add_flag("--smoothed", tracks_smoothed,
-                       "the smoothed track (the offset learned by the end applied to the whole "
-                       "walk); default: the live track");
+                       "the smoothed track (each dead-reckoned stretch drawn with the heading "
+                       "offset held 20 s later); default: the live track");
   auto* tracks_export = tracks->add_subcommand("export", "export a track as GPX, GeoJSON or CSV");
   std::string export_format = "gpx", export_out;
   add_server(tracks_export);

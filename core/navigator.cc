@@ -42,28 +42,81 @@ TurnedPoint TurnAboutAnchor(double anchor_east_m, double anchor_north_m, double 
   return out;
 }
 
-void SmoothUpdates(std::vector<NavUpdate>* updates) {
-  std::unordered_map<int64_t, double> final_rad;
-  for (const NavUpdate& u : *updates) {
-    if (u.dr_anchor) final_rad[u.dr_anchor->id] = u.dr_anchor->offset_rad;
+void SmoothUpdates(std::vector<NavUpdate>* updates, int64_t lag_ns) {
+  // Each anchor's dead-reckoned updates, in order.
+  std::unordered_map<int64_t, std::vector<size_t>> by_anchor;
+  for (size_t i = 0; i < updates->size(); ++i) {
+    const NavUpdate& u = (*updates)[i];
+    if (u.dr_anchor && u.east_m && u.north_m) by_anchor[u.dr_anchor->id].push_back(i);
   }
-  for (NavUpdate& u : *updates) {
-    if (!u.dr_anchor || !u.east_m || !u.north_m) continue;
-    const NavUpdate::DrAnchor& a = *u.dr_anchor;
-    const double turn = geo::WrapPi(final_rad[a.id] - a.offset_rad);
-    if (turn == 0.0) continue;
-    const TurnedPoint p =
-        TurnAboutAnchor(a.east_m, a.north_m, turn, *u.east_m, *u.north_m, u.lat_deg, u.lon_deg);
-    u.east_m = p.east_m;
-    u.north_m = p.north_m;
-    if (p.lat_deg) {
-      u.lat_deg = p.lat_deg;
-      u.lon_deg = p.lon_deg;
+  std::vector<double> lagged;
+  for (const auto& [id, index] : by_anchor) {
+    // The offset held lag_ns after each update (the anchor's last one near
+    // the end).
+    lagged.resize(index.size());
+    size_t ahead = 0;
+    for (size_t k = 0; k < index.size(); ++k) {
+      const int64_t t = (*updates)[index[k]].t_ns;
+      const int64_t until = t > INT64_MAX - lag_ns ? INT64_MAX : t + lag_ns;
+      ahead = std::max(ahead, k);
+      while (ahead + 1 < index.size() && (*updates)[index[ahead + 1]].t_ns <= until) ++ahead;
+      lagged[k] = (*updates)[index[ahead]].dr_anchor->offset_rad;
     }
-    if (u.heading_deg && u.heading_absolute) {
-      u.heading_deg = geo::Wrap360(*u.heading_deg + geo::RadToDeg(turn));
+    // Until the lagged offset first changes, each update is turned about the
+    // anchor by (lagged - its own offset), as the whole path since the anchor
+    // would be. After a change, the path goes on from where the smoothed one
+    // had got to: its steps in the gyro's frame (each update turned back by
+    // its own offset) turned by the lagged offset, the stretch since the
+    // last change as a whole, about where the stretch began.
+    bool first_stretch = true;
+    double base_e = 0, base_n = 0;    // where the stretch began, smoothed
+    double base_ge = 0, base_gn = 0;  // and in the gyro's frame
+    double prev_e = 0, prev_n = 0, prev_ge = 0, prev_gn = 0;
+    for (size_t k = 0; k < index.size(); ++k) {
+      NavUpdate& u = (*updates)[index[k]];
+      const NavUpdate::DrAnchor& a = *u.dr_anchor;
+      const TurnedPoint g = TurnAboutAnchor(a.east_m, a.north_m, -a.offset_rad, *u.east_m,
+                                            *u.north_m, std::nullopt, std::nullopt);
+      const double turn = geo::WrapPi(lagged[k] - a.offset_rad);
+      if (k > 0 && lagged[k] != lagged[k - 1]) {
+        first_stretch = false;
+        base_e = prev_e;
+        base_n = prev_n;
+        base_ge = prev_ge;
+        base_gn = prev_gn;
+      }
+      double east = *u.east_m, north = *u.north_m;
+      if (first_stretch) {
+        if (turn != 0.0) {
+          const TurnedPoint t = TurnAboutAnchor(a.east_m, a.north_m, turn, *u.east_m, *u.north_m,
+                                                std::nullopt, std::nullopt);
+          east = t.east_m;
+          north = t.north_m;
+        }
+      } else {
+        const TurnedPoint t = TurnAboutAnchor(base_ge, base_gn, lagged[k], g.east_m, g.north_m,
+                                              std::nullopt, std::nullopt);
+        east = base_e + (t.east_m - base_ge);
+        north = base_n + (t.north_m - base_gn);
+      }
+      prev_e = east;
+      prev_n = north;
+      prev_ge = g.east_m;
+      prev_gn = g.north_m;
+      if (east == *u.east_m && north == *u.north_m && turn == 0.0) continue;
+      if (u.lat_deg && u.lon_deg) {
+        const geo::LocalFrame here({*u.lat_deg, *u.lon_deg, 0.0});
+        const geo::Geodetic moved = here.ToGeodetic({east - *u.east_m, north - *u.north_m, 0.0});
+        u.lat_deg = moved.lat_deg;
+        u.lon_deg = moved.lon_deg;
+      }
+      u.east_m = east;
+      u.north_m = north;
+      if (u.heading_deg && u.heading_absolute) {
+        u.heading_deg = geo::Wrap360(*u.heading_deg + geo::RadToDeg(turn));
+      }
+      u.dr_anchor->offset_rad = lagged[k];
     }
-    u.dr_anchor->offset_rad = final_rad[a.id];
   }
 }
 

@@ -370,10 +370,19 @@ TurnedPoint TurnAboutAnchor(double anchor_east_m, double anchor_north_m, double 
                             double east_m, double north_m, std::optional<double> lat_deg,
                             std::optional<double> lon_deg);
 
-// The smoothed track of a whole walk's updates, in place: each dead-reckoned
-// update turned about its anchor by (its anchor's last offset - its own);
-// position, lat/lon and an absolute heading move, the rest stays.
-void SmoothUpdates(std::vector<NavUpdate>* updates);
+// The smoothed track of a whole walk's updates, in place, a fixed-lag
+// smoother of the heading offset: each dead-reckoned stretch is drawn with
+// the offset its anchor held lag_ns later (the anchor's last one near its
+// end) instead of the one it had then. While that lagged offset does not
+// change, updates are turned about their anchor by (lagged - their own
+// offset), the whole path since the anchor with them; after it changes, the
+// path goes on from the smoothed point it had reached. Position, lat/lon and
+// an absolute heading move, the rest stays. A lag longer than the walk turns
+// every anchor's path by its last offset. 20 s: on the IPIN 2023 logs and
+// the ILC dead-reckoned walks, lags of 10-30 s gave the lowest 75th
+// percentiles, below both the live track and the last offset's.
+inline constexpr int64_t kSmoothingLagNs = 20'000'000'000;
+void SmoothUpdates(std::vector<NavUpdate>* updates, int64_t lag_ns = kSmoothingLagNs);
 
 struct NavigatorStats {
   int64_t accel = 0, gyro = 0, mag = 0, light = 0, proximity = 0, pressure = 0, gnss = 0,

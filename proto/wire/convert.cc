@@ -91,6 +91,7 @@ void SmoothTrack(std::vector<v1::TrackPoint>* points) {
   for (size_t i = 0; i < points->size(); ++i) {
     const v1::TrackPoint& p = (*points)[i];
     core::NavUpdate& u = updates[i];
+    u.t_ns = p.t_ns();
     if (p.has_east_m()) u.east_m = p.east_m();
     if (p.has_north_m()) u.north_m = p.north_m();
     if (p.has_lat_deg()) u.lat_deg = p.lat_deg();

@@ -18,11 +18,11 @@ v1::Mode VoteToProto(core::detect::Vote vote);
 v1::PositionSource ToProto(core::PositionSource source);
 
 void ToTrackPoint(const core::NavUpdate& u, v1::TrackPoint* out);
-// The smoothed track (Tracks `smoothed`): every dead-reckoned point turned
-// about its anchor by the offset its anchor ended with less its own (see
-// v1::DrAnchor); position, lat/lon and an absolute heading move, the rest
-// stays. Needs the whole of each anchor's stretch: smooth before cutting a
-// time window.
+// The smoothed track (Tracks `smoothed`): core::SmoothUpdates on the points
+// (their t_ns and v1::DrAnchor), each dead-reckoned stretch drawn with the
+// offset its anchor held core::kSmoothingLagNs (20 s) later; position,
+// lat/lon and an absolute heading move, the rest stays. Needs the whole of
+// each anchor's stretch: smooth before cutting a time window.
 void SmoothTrack(std::vector<v1::TrackPoint>* points);
 void ToEvidence(const core::detect::Decision& d, v1::ModeEvidence* out);
 

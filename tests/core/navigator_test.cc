@@ -285,6 +285,48 @@ TEST(Navigator, SmoothUpdatesTurnsEachAnchorsPathByItsLastOffset) {
   EXPECT_EQ(*walk[0].east_m, *once[0].east_m);
 }
 
+// The fixed lag: a walk north at 1 m/s (in the gyro's frame) whose offset is
+// learned to be 30 deg at 50 s. With a 20 s lag the first 29 s keep the 0 deg
+// they were walked with (the offset 20 s later was still 0); from 30 s on the
+// walk is turned by 30 deg, from where it had got to. A lag longer than the
+// walk turns everything by the last offset.
+TEST(Navigator, SmoothUpdatesDrawsEachStretchWithTheOffsetHeldALagLater) {
+  std::vector<NavUpdate> walk;
+  for (int t = 0; t <= 100; ++t) {
+    const double offset = t < 50 ? 0.0 : kPi / 6;
+    const TurnedPoint live = TurnAboutAnchor(0, 0, offset, 0, t, std::nullopt, std::nullopt);
+    NavUpdate u;
+    u.t_ns = int64_t{t} * 1'000'000'000;
+    u.east_m = live.east_m;
+    u.north_m = live.north_m;
+    u.heading_deg = offset * 180 / kPi;
+    u.heading_absolute = true;
+    u.dr_anchor = NavUpdate::DrAnchor{1, 0, 0, offset};
+    walk.push_back(u);
+  }
+  auto lagged = walk;
+  SmoothUpdates(&lagged, 20'000'000'000);
+  auto at = [&](int t) { return lagged[static_cast<size_t>(t)]; };
+  EXPECT_NEAR(*at(10).east_m, 0.0, 1e-9);
+  EXPECT_NEAR(*at(10).north_m, 10.0, 1e-9);
+  EXPECT_NEAR(*at(29).north_m, 29.0, 1e-9);
+  EXPECT_NEAR(*at(29).heading_deg, 0.0, 1e-9);
+  // 40 s: 11 m on from (0, 29) at 30 deg; the live track had not turned yet.
+  EXPECT_NEAR(*at(40).east_m, 11 * 0.5, 1e-9);
+  EXPECT_NEAR(*at(40).north_m, 29 + 11 * std::sqrt(3.0) / 2, 1e-9);
+  EXPECT_NEAR(*at(40).heading_deg, 30.0, 1e-9);
+  EXPECT_NEAR(at(40).dr_anchor->offset_rad, kPi / 6, 1e-12);
+  EXPECT_NEAR(*walk[40].east_m, 0.0, 1e-9);
+  EXPECT_NEAR(*at(100).east_m, 71 * 0.5, 1e-9);
+  EXPECT_NEAR(*at(100).north_m, 29 + 71 * std::sqrt(3.0) / 2, 1e-9);
+  // A lag beyond the walk: the last offset for all, as the live end is.
+  auto whole = walk;
+  SmoothUpdates(&whole, 1'000'000'000'000);
+  EXPECT_NEAR(*whole[10].east_m, 10 * 0.5, 1e-9);
+  EXPECT_NEAR(*whole[100].east_m, *walk[100].east_m, 1e-9);
+  EXPECT_NEAR(*whole[100].north_m, *walk[100].north_m, 1e-9);
+}
+
 TEST(Navigator, DeadReckonedUpdatesCarryTheirAnchor) {
   SquareWalk w;
   w.disturbed_until_s = 3.0;

@@ -85,5 +85,45 @@ TEST(IpinPosition, ErrorAtPosiPointsAndFloors) {
   std::filesystem::remove_all(dir, ec);
 }
 
+// The smoothed track (replay --smoothed, Tracks `smoothed`: the fixed-lag
+// smoother) is the better one to hand back for a finished walk: pooled over
+// the 13 logs its 75th percentile and its mean are below the live track's.
+TEST(IpinPosition, TheSmoothedTrackBeatsTheLiveOne) {
+  SEAMNAV_REQUIRE_DATA("ipin2023");
+  const std::vector<std::filesystem::path> logs =
+      ::seamnav::testing::FilesWithExtension(data_dir, ".txt");
+  const auto dir = std::filesystem::temp_directory_path() / "seamnav_ipin_smoothed_test";
+  std::filesystem::create_directories(dir);
+  std::vector<client::Evaluation> live, smoothed;
+  for (const auto& log : logs) {
+    auto posi = client::ReadIpinTruth(log);
+    ASSERT_TRUE(posi.ok()) << posi.status().ToString();
+    for (bool smooth : {false, true}) {
+      client::ReplayOptions o;
+      o.input = log;
+      o.start_from_first_posi = true;
+      o.smoothed = smooth;
+      const auto csv = dir / (log.stem().string() + (smooth ? "_smoothed.csv" : ".csv"));
+      ASSERT_TRUE(client::ReplayOfflineToCsv(o, csv).ok());
+      auto rows = client::ReadTrackCsv(csv);
+      ASSERT_TRUE(rows.ok()) << rows.status().ToString();
+      auto e = client::Evaluate(*rows, *posi);
+      ASSERT_TRUE(e.ok()) << e.status().ToString();
+      (smooth ? smoothed : live).push_back(std::move(*e));
+    }
+  }
+  const client::Evaluation l = client::PoolEvaluations(live);
+  const client::Evaluation s = client::PoolEvaluations(smoothed);
+  ASSERT_TRUE(l.position && s.position);
+  std::printf("  live: p75 %.2f m, median %.2f m, mean %.2f m; smoothed: %.2f, %.2f, %.2f m\n",
+              l.position->p75_m, l.position->median_m, l.position->mean_m, s.position->p75_m,
+              s.position->median_m, s.position->mean_m);
+  EXPECT_EQ(s.position->points, l.position->points);
+  EXPECT_LT(s.position->p75_m, l.position->p75_m);
+  EXPECT_LT(s.position->mean_m, l.position->mean_m);
+  std::error_code ec;
+  std::filesystem::remove_all(dir, ec);
+}
+
 }  // namespace
 }  // namespace seamnav

@@ -46,5 +46,19 @@ TEST(TrackSmoothing, StoredPointsTurnByTheirAnchorsLastOffset) {
   EXPECT_FALSE(track[2].has_dr_anchor());
 }
 
+// Stored points are smoothed by their own times: points 30-40 s before their
+// anchor's offset changed keep their own (the offset 20 s later was the same).
+TEST(TrackSmoothing, StoredPointsUseTheirTimesForTheLag) {
+  constexpr int64_t kS = 1'000'000'000;
+  std::vector<v1::TrackPoint> track = {Dr(0, 7, 10.0, 0.0, 10.0), Dr(10 * kS, 7, 10.0, 0.0, 20.0),
+                                       Dr(40 * kS, 7, 100.0, 30.0, 0.0)};
+  SmoothTrack(&track);
+  EXPECT_DOUBLE_EQ(track[0].east_m(), 0.0);
+  EXPECT_DOUBLE_EQ(track[0].north_m(), 10.0);
+  EXPECT_DOUBLE_EQ(track[0].dr_anchor().offset_deg(), 10.0);
+  EXPECT_DOUBLE_EQ(track[1].dr_anchor().offset_deg(), 10.0);
+  EXPECT_DOUBLE_EQ(track[2].dr_anchor().offset_deg(), 100.0);
+}
+
 }  // namespace
 }  // namespace seamnav::wire
