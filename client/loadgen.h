@@ -34,7 +34,7 @@ struct LoadgenOptions {
   // Only the accelerometer, gyroscope, calibrated magnetometer and GNSS
   // fixes (the storage target's "50 Hz IMU + 1 Hz GNSS"); otherwise the
   // simulated phone's every stream (raw magnetometer with its bias, NMEA,
-  // light, pressure too).
+  // light, proximity, pressure, attitude, Wi-Fi too).
   bool imu_gnss_only = false;
 
   core::Status Validate() const;

@@ -69,8 +69,9 @@ struct ReplayOptions {
   // Send the logs' Wi-Fi scans (ipin WIFI, ilc TYPE_WIFI lines; BSSIDs
   // hashed, no SSID); false: as if the phone logged none.
   bool wifi = true;
-  // Write the smoothed track (core::SmoothUpdates: the heading offset known at
-  // the end applied to the whole walk) instead of the live one (--offline).
+  // Write the smoothed track (core::SmoothUpdates: each dead-reckoned stretch
+  // drawn with the heading offset held 20 s later) instead of the live one
+  // (--offline).
   bool smoothed = false;
 };
 

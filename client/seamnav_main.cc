@@ -561,7 +561,8 @@ int main(int argc, char** argv) {
   loadgen->add_option("--seed", load.seed, "simulated walk seed")->capture_default_str();
   loadgen->add_flag("--imu-gnss-only", load.imu_gnss_only,
                     "send only the accelerometer, gyroscope, calibrated magnetometer and GNSS "
-                    "fixes (no raw magnetometer, NMEA, light or pressure)");
+                    "fixes (no raw magnetometer, NMEA, light, proximity, pressure, attitude or "
+                    "Wi-Fi)");
 
   CLI11_PARSE(app, argc, argv);
   // Every channel the commands open reads them (client::Connect).

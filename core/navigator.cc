@@ -43,6 +43,7 @@ TurnedPoint TurnAboutAnchor(double anchor_east_m, double anchor_north_m, double 
 }
 
 void SmoothUpdates(std::vector<NavUpdate>* updates, int64_t lag_ns) {
+  lag_ns = std::max<int64_t>(lag_ns, 0);
   // Each anchor's dead-reckoned updates, in order.
   std::unordered_map<int64_t, std::vector<size_t>> by_anchor;
   for (size_t i = 0; i < updates->size(); ++i) {

@@ -378,9 +378,13 @@ TurnedPoint TurnAboutAnchor(double anchor_east_m, double anchor_north_m, double 
 // offset), the whole path since the anchor with them; after it changes, the
 // path goes on from the smoothed point it had reached. Position, lat/lon and
 // an absolute heading move, the rest stays. A lag longer than the walk turns
-// every anchor's path by its last offset. 20 s: on the IPIN 2023 logs and
-// the ILC dead-reckoned walks, lags of 10-30 s gave the lowest 75th
-// percentiles, below both the live track and the last offset's.
+// every anchor's path by its last offset. A smoothed track is not smoothed
+// again: after a change of the lagged offset its points are no longer their
+// anchor's path turned by their offset. 20 s: on the IPIN 2023 logs lags of
+// 10-30 s gave 75th percentiles of 4.9-5.3 m against 5.33 m live and 5.73 m
+// with the last offset; on the ILC walks dead reckoned without the map,
+// 5.0-5.2 m against 5.37/5.49 m live and 5.19/5.14 m with the last offset.
+// A negative lag counts as 0.
 inline constexpr int64_t kSmoothingLagNs = 20'000'000'000;
 void SmoothUpdates(std::vector<NavUpdate>* updates, int64_t lag_ns = kSmoothingLagNs);
 

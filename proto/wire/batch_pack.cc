@@ -624,8 +624,9 @@ void QuantiseBatch(v1::SensorBatch* batch) {
 }
 
 std::string PackBatch(const v1::SensorBatch& batch) {
-  // Every field but the series, as protobuf. SensorBatch fields added later
-  // must be listed here (batch_pack_test checks every field is carried).
+  // Every field but the series, as protobuf. Fields added later to
+  // SensorBatch or its series must be carried here or in the series' bits
+  // (batch_pack_test fails on a field it does not know).
   v1::SensorBatch rest;
   rest.set_sequence(batch.sequence());
   rest.set_t0_ns(batch.t0_ns());

@@ -77,7 +77,9 @@ bool IsPackedBatch(std::string_view bytes);
 // what UnpackBatch(PackBatch(batch)) gives back.
 void QuantiseBatch(v1::SensorBatch* batch);
 
-// The stored form of `batch`: as in the file comment.
+// The stored form of `batch`: as in the file comment. UnpackBatch refuses
+// more than 4 Mi values in all series together (more than the wire's 16 MiB
+// can carry; the decoder's limits keep applied batches far below).
 std::string PackBatch(const v1::SensorBatch& batch);
 
 // A packed batch (IsPackedBatch) or a serialized SensorBatch into *out.

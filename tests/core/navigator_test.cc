@@ -279,7 +279,8 @@ TEST(Navigator, SmoothUpdatesTurnsEachAnchorsPathByItsLastOffset) {
   EXPECT_EQ(*walk[2].east_m, 5.0);
   EXPECT_EQ(*walk[3].north_m, 9.0);
   EXPECT_EQ(*walk[4].east_m, 3.0);
-  // Smoothing a smoothed track changes nothing.
+  // Smoothing a smoothed stretch again changes nothing while its lagged
+  // offset is one (here every point is within the lag of its anchor's last).
   const auto once = walk;
   SmoothUpdates(&walk);
   EXPECT_EQ(*walk[0].east_m, *once[0].east_m);

@@ -305,13 +305,21 @@ TEST(BatchPack, ABatchStoredBeforePackingStillLoads) {
   EXPECT_EQ(bad.message(), "stored batch does not parse");
 }
 
-// Adding a field to SensorBatch must come with PackBatch carrying it.
+// Adding a field to SensorBatch or to one of its series must come with
+// PackBatch carrying it (the series keep only the columns PackBatch knows).
 TEST(BatchPack, SensorBatchHasNoFieldThePackerDoesNotKnow) {
-  const auto* d = v1::SensorBatch::descriptor();
-  std::set<int> numbers;
-  for (int i = 0; i < d->field_count(); ++i) numbers.insert(d->field(i)->number());
-  EXPECT_EQ(numbers, (std::set<int>{1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16}))
+  auto numbers = [](const google::protobuf::Descriptor* d) {
+    std::set<int> out;
+    for (int i = 0; i < d->field_count(); ++i) out.insert(d->field(i)->number());
+    return out;
+  };
+  EXPECT_EQ(numbers(v1::SensorBatch::descriptor()),
+            (std::set<int>{1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16}))
       << "a SensorBatch field was added or removed: carry it in PackBatch";
+  EXPECT_EQ(numbers(v1::Vector3Series::descriptor()), (std::set<int>{1, 2, 3, 4}));
+  EXPECT_EQ(numbers(v1::MagneticSeries::descriptor()), (std::set<int>{1, 2, 3, 4, 5, 6, 7}));
+  EXPECT_EQ(numbers(v1::ScalarSeries::descriptor()), (std::set<int>{1, 2}));
+  EXPECT_EQ(numbers(v1::AttitudeSeries::descriptor()), (std::set<int>{1, 2, 3, 4}));
 }
 
 TEST(BatchPack, TruncatedOrCorruptBytesAreRefusedAsDataLoss) {
