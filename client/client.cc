@@ -138,6 +138,8 @@ core::Status FromGrpc(const grpc::Status& status) {
       return core::OutOfRange(message);
     case grpc::StatusCode::DATA_LOSS:
       return core::Status(core::StatusCode::kDataLoss, message);
+    case grpc::StatusCode::UNAVAILABLE:  // worth another try
+      return core::Unavailable(message);
     default:
       return core::FailedPrecondition(message);
   }

@@ -215,8 +215,15 @@ core::StatusOr<FailoverReport> RunFailover(const FailoverOptions& options) {
       for (size_t i = next++; i < walks.size(); i = next++) {
         WalkResult& r = results[i];
         if (!r.completed) continue;
-        auto s =
-            Verify(channel, session_ids[i], static_cast<int64_t>(walks[i].batches.size()), live[i]);
+        // A read that meets a connection going away (the server's
+        // --max-connection-age) is tried again.
+        core::Status s;
+        for (int attempt = 0; attempt < 3; ++attempt) {
+          if (attempt > 0) std::this_thread::sleep_for(std::chrono::milliseconds(250));
+          s = Verify(channel, session_ids[i], static_cast<int64_t>(walks[i].batches.size()),
+                     live[i]);
+          if (s.code() != core::StatusCode::kUnavailable) break;
+        }
         if (s.ok()) {
           r.verified = true;
         } else {

@@ -131,6 +131,17 @@ TEST(MaxConnectionAge, StreamsEndedByConnectionAgeResumeWithNothingLostOrDoubled
   EXPECT_EQ(report->resumed, options.walks) << report->Format();
 }
 
+// UNAVAILABLE (a connection going away, a server draining) stays what it is
+// on the client side, so reads can be tried again on it.
+TEST(FromGrpc, UnavailableStaysUnavailable) {
+  const core::Status s =
+      client::FromGrpc(grpc::Status(grpc::StatusCode::UNAVAILABLE, "enter idle"));
+  EXPECT_EQ(s.code(), core::StatusCode::kUnavailable);
+  EXPECT_EQ(s.message(), "UNAVAILABLE: enter idle");
+  EXPECT_EQ(client::FromGrpc(grpc::Status(grpc::StatusCode::ABORTED, "x")).code(),
+            core::StatusCode::kFailedPrecondition);
+}
+
 // A loopback TCP proxy to `target_port` that can freeze: it then forwards
 // nothing either way but keeps both connections open, as a network that
 // silently dropped a phone (a half-open connection) does.
