@@ -526,18 +526,11 @@ void PutMagnetic(BitWriter& w, const v1::MagneticSeries& s, const v1::MagneticSe
   PutFloats(w, s.bias_y_ut(), kMagStepExp, c);
   PutFloats(w, s.bias_z_ut(), kMagStepExp, c);
   const int n = static_cast<int>(c.series_n);  // the times just written: as the reader sees it
-  auto ref = [&](const Floats& cal_axis, const Floats& bias_axis) {
-    return calibrated == nullptr ? nullptr : MagReference(*calibrated, cal_axis, bias_axis, n, c);
-  };
-  // Each column's reference is built before the column's own integers.
-  std::vector<uint64_t> own;
+  // The reference (in c.ref, which the column's own coding leaves alone) is
+  // built before the column is written.
   auto put = [&](const Floats& axis, const Floats& cal_axis, const Floats& bias_axis) {
-    const std::vector<uint64_t>* r = ref(cal_axis, bias_axis);
-    if (r != nullptr) {
-      own = *r;
-      r = &own;
-    }
-    PutFloats(w, axis, kMagStepExp, c, r);
+    PutFloats(w, axis, kMagStepExp, c,
+              calibrated ? MagReference(*calibrated, cal_axis, bias_axis, n, c) : nullptr);
   };
   put(s.x_ut(), calibrated ? calibrated->x_ut() : s.x_ut(), s.bias_x_ut());
   put(s.y_ut(), calibrated ? calibrated->y_ut() : s.y_ut(), s.bias_y_ut());
@@ -550,15 +543,9 @@ bool GetMagnetic(BitReader& r, v1::MagneticSeries* s, const v1::MagneticSeries* 
     return false;
   }
   const int n = static_cast<int>(c.series_n);
-  std::vector<uint64_t> own;
   auto get = [&](Floats* axis, const Floats& cal_axis, const Floats& bias_axis) {
-    const std::vector<uint64_t>* ref = nullptr;
-    if (calibrated != nullptr) ref = MagReference(*calibrated, cal_axis, bias_axis, n, c);
-    if (ref != nullptr) {
-      own = *ref;
-      ref = &own;
-    }
-    return GetFloats(r, axis, c, ref);
+    return GetFloats(r, axis, c,
+                     calibrated ? MagReference(*calibrated, cal_axis, bias_axis, n, c) : nullptr);
   };
   return get(s->mutable_x_ut(), calibrated ? calibrated->x_ut() : s->x_ut(), s->bias_x_ut()) &&
          get(s->mutable_y_ut(), calibrated ? calibrated->y_ut() : s->y_ut(), s->bias_y_ut()) &&

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <random>
@@ -73,13 +74,13 @@ struct SquareWalk {
   }
 };
 
-std::vector<NavUpdate> RunWalk(const SquareWalk& w, std::optional<StartPose> start,
-                               NavigatorOptions o = {}) {
-  o.declination_deg = 0.0;  // the synthetic field has none
-  Navigator nav(o);
-  if (start) nav.SetStart(*start);
+// The square walk's samples through `nav` (`before(t_ns)` ahead of each),
+// flushed at the last one; the updates it gave.
+std::vector<NavUpdate> Drive(const SquareWalk& w, Navigator& nav,
+                             const std::function<void(int64_t)>& before = nullptr) {
   int64_t last = 0;
   w.Run([&](const auto& s) {
+    if (before) before(s.t_ns);
     nav.Add(s);
     last = s.t_ns;
   });
@@ -87,6 +88,14 @@ std::vector<NavUpdate> RunWalk(const SquareWalk& w, std::optional<StartPose> sta
   std::vector<NavUpdate> out;
   nav.TakeUpdates(&out);
   return out;
+}
+
+std::vector<NavUpdate> RunWalk(const SquareWalk& w, std::optional<StartPose> start,
+                               NavigatorOptions o = {}) {
+  o.declination_deg = 0.0;  // the synthetic field has none
+  Navigator nav(o);
+  if (start) nav.SetStart(*start);
+  return Drive(w, nav);
 }
 
 TEST(Navigator, SquareWalkClosesWithGatedGyroHeading) {
@@ -622,15 +631,8 @@ std::vector<NavUpdate> RunWalkOnMap(const SquareWalk& w, const StartPose& start,
   Navigator nav(o);
   nav.SetIndoorMap(std::move(indoor));
   nav.SetStart(start);
-  int64_t last = 0;
-  w.Run([&](const auto& s) {
-    nav.Add(s);
-    last = s.t_ns;
-  });
-  nav.Flush(last);
+  std::vector<NavUpdate> out = Drive(w, nav);
   EXPECT_TRUE(!o.map_matching || nav.map_matcher() != nullptr);
-  std::vector<NavUpdate> out;
-  nav.TakeUpdates(&out);
   return out;
 }
 
@@ -752,21 +754,15 @@ std::shared_ptr<const map::IndoorMap> TwoLevelRing(const StartPose& at, bool wal
 // The square walk through `nav` with a barometer at 25 Hz: 1013.25 hPa,
 // and with `climb` 4 m up (-0.48 hPa) between 4 s and 12 s.
 std::vector<NavUpdate> RunWithPressure(const SquareWalk& w, bool climb, Navigator& nav) {
-  int64_t last = 0, next_pressure_ns = 0;
-  w.Run([&](const auto& s) {
-    while (next_pressure_ns <= s.t_ns) {
+  int64_t next_pressure_ns = 0;
+  return Drive(w, nav, [&](int64_t t_ns) {
+    while (next_pressure_ns <= t_ns) {
       const double t = next_pressure_ns * 1e-9;
       const double up = climb ? std::clamp((t - 4.0) / 8.0, 0.0, 1.0) * 4.0 : 0.0;
       nav.Add(PressureSample{next_pressure_ns, 1013.25 - 0.12 * up});
       next_pressure_ns += 40'000'000;
     }
-    nav.Add(s);
-    last = s.t_ns;
   });
-  nav.Flush(last);
-  std::vector<NavUpdate> out;
-  nav.TakeUpdates(&out);
-  return out;
 }
 
 TEST(Navigator, AFloorChangeMatchesTheWalkToTheNewLevelsPlan) {
