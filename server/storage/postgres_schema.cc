@@ -188,9 +188,15 @@ ALTER TABLE rooms ADD COLUMN room_use TEXT NOT NULL DEFAULT 'room'
   CHECK (room_use IN ('room', 'stairs', 'elevator', 'escalator'));
 )sql";
 
+// 9: schema.cc's migration 9 gives SQLite's raw batches and track points an
+// integer session key; PostgreSQL keeps the text one (the bytes per
+// walker-hour in BENCHMARKS.md are SQLite's). The number is kept so both
+// schemas count the same.
+constexpr char kMigration9[] = "SELECT 1";
+
 constexpr Migration kMigrations[] = {
-    {1, kMigration1}, {2, kMigration2}, {3, kMigration3}, {4, kMigration4},
-    {5, kMigration5}, {6, kMigration6}, {7, kMigration7}, {8, kMigration8},
+    {1, kMigration1}, {2, kMigration2}, {3, kMigration3}, {4, kMigration4}, {5, kMigration5},
+    {6, kMigration6}, {7, kMigration7}, {8, kMigration8}, {9, kMigration9},
 };
 
 // Serialises migrations of one database across processes (any constant

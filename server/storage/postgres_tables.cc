@@ -487,7 +487,16 @@ StatusOr<std::vector<ReplicaRecord>> ReadReplicas(pg::Connection& c) {
 }
 
 StatusOr<std::vector<StorageUsage>> ReadStorageUsage(pg::Connection& c) {
-  STORAGE_ASSIGN_OR_RETURN(pg::Result r, c.Query(tables::kStorageUsageSql, pg::Params()),
+  // PostgreSQL's rows name their session by its id (schema.cc's migration 9
+  // gave SQLite's an integer key).
+  static constexpr char kStorageUsageSql[] =
+      "SELECT s.tenant_id, s.owner_key_id, "
+      "CAST(COALESCE(SUM((SELECT COALESCE(SUM(LENGTH(b.payload)), 0) FROM raw_batches b "
+      "WHERE b.session_id = s.session_id) + "
+      "(SELECT COALESCE(SUM(LENGTH(p.payload)), 0) FROM track_points p "
+      "WHERE p.session_id = s.session_id)), 0) AS BIGINT) "
+      "FROM sessions s GROUP BY s.tenant_id, s.owner_key_id";
+  STORAGE_ASSIGN_OR_RETURN(pg::Result r, c.Query(kStorageUsageSql, pg::Params()),
                            "sessions: storage usage");
   std::vector<StorageUsage> usage;
   for (int i = 0; i < r.rows(); ++i) {

@@ -215,9 +215,52 @@ ALTER TABLE rooms ADD COLUMN room_use TEXT NOT NULL DEFAULT 'room'
   CHECK (room_use IN ('room', 'stairs', 'elevator', 'escalator'));
 )sql";
 
+// 9: raw batches and track points name their session by an integer key
+// (sessions.session_key, given at creation as one more than the largest)
+// instead of its 32-character id, which every row and index entry repeated:
+// 3.7 instead of 4.4 MB per walker-hour of 50 Hz IMU and 1 Hz GNSS
+// (BENCHMARKS.md). The two tables are rebuilt with their rows.
+constexpr char kMigration9[] = R"sql(
+ALTER TABLE sessions ADD COLUMN session_key INTEGER CHECK (session_key > 0);
+UPDATE sessions SET session_key = rowid;
+CREATE UNIQUE INDEX sessions_by_key ON sessions (session_key);
+CREATE TABLE raw_batches_v9 (
+  session_key INTEGER NOT NULL REFERENCES sessions(session_key) ON DELETE CASCADE,
+  sequence INTEGER NOT NULL CHECK (sequence > 0),
+  received_unix_ms INTEGER NOT NULL,
+  payload BLOB NOT NULL,               -- opaque: the stored batch (wire::PackBatch)
+  PRIMARY KEY (session_key, sequence)
+) STRICT;
+INSERT INTO raw_batches_v9 (session_key, sequence, received_unix_ms, payload)
+  SELECT s.session_key, b.sequence, b.received_unix_ms, b.payload
+  FROM raw_batches b JOIN sessions s ON s.session_id = b.session_id;
+DROP TABLE raw_batches;
+ALTER TABLE raw_batches_v9 RENAME TO raw_batches;
+CREATE TABLE track_points_v9 (
+  session_key INTEGER NOT NULL REFERENCES sessions(session_key) ON DELETE CASCADE,
+  seq INTEGER NOT NULL CHECK (seq >= 0),  -- 0-based index in the session
+  batch_sequence INTEGER NOT NULL,     -- the raw_batches.sequence it came from
+  t_ns INTEGER NOT NULL,               -- device monotonic clock
+  lat_deg REAL,
+  lon_deg REAL,
+  floor INTEGER,                       -- level index
+  mode INTEGER NOT NULL,
+  payload BLOB NOT NULL,               -- opaque: the point but its columns
+  PRIMARY KEY (session_key, seq)
+) STRICT, WITHOUT ROWID;
+INSERT INTO track_points_v9 (session_key, seq, batch_sequence, t_ns, lat_deg, lon_deg, floor,
+                             mode, payload)
+  SELECT s.session_key, p.seq, p.batch_sequence, p.t_ns, p.lat_deg, p.lon_deg, p.floor, p.mode,
+         p.payload
+  FROM track_points p JOIN sessions s ON s.session_id = p.session_id;
+DROP TABLE track_points;
+ALTER TABLE track_points_v9 RENAME TO track_points;
+CREATE INDEX track_points_by_time ON track_points (session_key, t_ns);
+)sql";
+
 constexpr Migration kMigrations[] = {
-    {1, kMigration1}, {2, kMigration2}, {3, kMigration3}, {4, kMigration4},
-    {5, kMigration5}, {6, kMigration6}, {7, kMigration7}, {8, kMigration8},
+    {1, kMigration1}, {2, kMigration2}, {3, kMigration3}, {4, kMigration4}, {5, kMigration5},
+    {6, kMigration6}, {7, kMigration7}, {8, kMigration8}, {9, kMigration9},
 };
 
 core::Status Apply(Database& db, const Migration& migration) {

@@ -93,14 +93,17 @@ SessionRecord SessionFromRow(const Statement& row) {
 }
 
 // NOT_FOUND unless the session has a row.
-Status CheckSessionExists(Database& db, std::string_view session_id, const std::string& context) {
+// The session's integer key (raw_batches and track_points name it by that).
+StatusOr<int64_t> SessionKey(Database& db, std::string_view session_id,
+                             const std::string& context) {
   STORAGE_ASSIGN_OR_RETURN(Statement * stmt,
-                           db.Cached("SELECT 1 FROM sessions WHERE session_id = ?1"), context);
+                           db.Cached("SELECT session_key FROM sessions WHERE session_id = ?1"),
+                           context);
   ResetOnExit reset(stmt);
   stmt->BindText(1, session_id);
   STORAGE_ASSIGN_OR_RETURN(bool row, stmt->Step(), context);
   if (!row) return core::NotFound(context + ": no such session");
-  return Status::Ok();
+  return stmt->ColumnInt64(0);
 }
 
 // Runs a statement expected to return nothing.
@@ -233,8 +236,9 @@ Status InsertSession(Database& db, const SessionRecord& s) {
       Statement * stmt,
       db.Cached("INSERT INTO sessions (session_id, device_id, building_id, created_unix_ms, "
                 "open_request, initial_state, reprocessed_from, resume_secret_sha256, "
-                "tenant_id, owner_key_id, lease_holder, lease_token) "
-                "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)"),
+                "tenant_id, owner_key_id, lease_holder, lease_token, session_key) "
+                "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, "
+                "(SELECT COALESCE(MAX(session_key), 0) + 1 FROM sessions))"),
       context);
   stmt->BindText(1, s.session_id);
   stmt->BindText(2, s.device_id);
@@ -270,11 +274,12 @@ Status AppendBatch(Database& db, const BatchWrite& b) {
                               std::to_string(b.sequence);
   int64_t last_sequence = 0;
   int64_t point_count = 0;
+  int64_t key = 0;
   {
     STORAGE_ASSIGN_OR_RETURN(
         Statement * stmt,
-        db.Cached("SELECT last_sequence, point_count, closed_unix_ms, lease_token FROM sessions "
-                  "WHERE session_id = ?1"),
+        db.Cached("SELECT last_sequence, point_count, closed_unix_ms, lease_token, session_key "
+                  "FROM sessions WHERE session_id = ?1"),
         context);
     ResetOnExit reset(stmt);
     stmt->BindText(1, b.session_id);
@@ -290,15 +295,16 @@ Status AppendBatch(Database& db, const BatchWrite& b) {
     if (b.lease_token != 0 && token != b.lease_token) {
       return LeaseLost(b.session_id, b.lease_token, token);
     }
+    key = stmt->ColumnInt64(4);
   }
   if (b.sequence <= last_sequence) return DuplicateBatch(b.session_id, b.sequence, last_sequence);
   {
     STORAGE_ASSIGN_OR_RETURN(
         Statement * stmt,
-        db.Cached("INSERT INTO raw_batches (session_id, sequence, received_unix_ms, payload) "
+        db.Cached("INSERT INTO raw_batches (session_key, sequence, received_unix_ms, payload) "
                   "VALUES (?1, ?2, ?3, ?4)"),
         context);
-    stmt->BindText(1, b.session_id);
+    stmt->BindInt64(1, key);
     stmt->BindInt64(2, b.sequence);
     stmt->BindInt64(3, b.received_unix_ms);
     stmt->BindBlob(4, b.payload);
@@ -307,12 +313,12 @@ Status AppendBatch(Database& db, const BatchWrite& b) {
   if (!b.points.empty()) {
     STORAGE_ASSIGN_OR_RETURN(
         Statement * stmt,
-        db.Cached("INSERT INTO track_points (session_id, seq, batch_sequence, t_ns, lat_deg, "
+        db.Cached("INSERT INTO track_points (session_key, seq, batch_sequence, t_ns, lat_deg, "
                   "lon_deg, floor, mode, payload) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)"),
         context);
     for (size_t i = 0; i < b.points.size(); ++i) {
       const TrackPointRow& p = b.points[i];
-      stmt->BindText(1, b.session_id);
+      stmt->BindInt64(1, key);
       stmt->BindInt64(2, point_count + ToInt64(i));
       stmt->BindInt64(3, b.sequence);
       stmt->BindInt64(4, p.t_ns);
@@ -631,7 +637,7 @@ Status ReplaceBuilding(Database& db, const Building& b, std::string_view source_
 
 StatusOr<std::optional<SnapshotRow>> ReadSnapshot(Database& db, std::string_view session_id) {
   const std::string context = "session_snapshots: read " + Quote(session_id);
-  STORAGE_RETURN_IF_ERROR(CheckSessionExists(db, session_id, context), "");
+  STORAGE_RETURN_IF_ERROR(SessionKey(db, session_id, context).status(), "");
   STORAGE_ASSIGN_OR_RETURN(
       Statement * stmt,
       db.Cached("SELECT sequence, lease_token, state, created_unix_ms FROM session_snapshots "
@@ -668,6 +674,13 @@ StatusOr<std::vector<ReplicaRecord>> ReadReplicas(Database& db) {
 }
 
 StatusOr<std::vector<StorageUsage>> ReadStorageUsage(Database& db) {
+  static constexpr char kStorageUsageSql[] =
+      "SELECT s.tenant_id, s.owner_key_id, "
+      "CAST(COALESCE(SUM((SELECT COALESCE(SUM(LENGTH(b.payload)), 0) FROM raw_batches b "
+      "WHERE b.session_key = s.session_key) + "
+      "(SELECT COALESCE(SUM(LENGTH(p.payload)), 0) FROM track_points p "
+      "WHERE p.session_key = s.session_key)), 0) AS BIGINT) "
+      "FROM sessions s GROUP BY s.tenant_id, s.owner_key_id";
   const std::string context = "sessions: storage usage";
   STORAGE_ASSIGN_OR_RETURN(Statement * stmt, db.Cached(kStorageUsageSql), context);
   ResetOnExit reset(stmt);
@@ -725,14 +738,14 @@ StatusOr<std::vector<SessionRecord>> ReadSessions(Database& db, const SessionFil
 StatusOr<std::vector<BatchRow>> ReadBatches(Database& db, std::string_view session_id,
                                             int64_t after_sequence, size_t limit) {
   const std::string context = "raw_batches: load session " + Quote(session_id);
-  STORAGE_RETURN_IF_ERROR(CheckSessionExists(db, session_id, context), "");
+  STORAGE_ASSIGN_OR_RETURN(int64_t key, SessionKey(db, session_id, context), "");
   STORAGE_ASSIGN_OR_RETURN(
       Statement * stmt,
       db.Cached("SELECT sequence, received_unix_ms, payload FROM raw_batches "
-                "WHERE session_id = ?1 AND sequence > ?2 ORDER BY sequence LIMIT ?3"),
+                "WHERE session_key = ?1 AND sequence > ?2 ORDER BY sequence LIMIT ?3"),
       context);
   ResetOnExit reset(stmt);
-  stmt->BindText(1, session_id);
+  stmt->BindInt64(1, key);
   stmt->BindInt64(2, after_sequence);
   stmt->BindInt64(3, limit == 0 ? -1 : ToInt64(limit));
   std::vector<BatchRow> batches;
@@ -751,19 +764,19 @@ StatusOr<std::vector<TrackPointRow>> ReadTrack(Database& db, std::string_view se
                                                std::optional<int64_t> t_from_ns,
                                                std::optional<int64_t> t_to_ns) {
   const std::string context = "track_points: load session " + Quote(session_id);
-  STORAGE_RETURN_IF_ERROR(CheckSessionExists(db, session_id, context), "");
+  STORAGE_ASSIGN_OR_RETURN(int64_t key, SessionKey(db, session_id, context), "");
   const bool windowed = t_from_ns.has_value() || t_to_ns.has_value();
-  // Without a window the primary key (session_id, seq) gives the order for free.
+  // Without a window the primary key (session_key, seq) gives the order for free.
   STORAGE_ASSIGN_OR_RETURN(
       Statement * stmt,
       db.Cached(windowed ? "SELECT seq, batch_sequence, t_ns, lat_deg, lon_deg, floor, mode, "
-                           "payload FROM track_points WHERE session_id = ?1 AND t_ns >= ?2 "
+                           "payload FROM track_points WHERE session_key = ?1 AND t_ns >= ?2 "
                            "AND t_ns < ?3 ORDER BY seq"
                          : "SELECT seq, batch_sequence, t_ns, lat_deg, lon_deg, floor, mode, "
-                           "payload FROM track_points WHERE session_id = ?1 ORDER BY seq"),
+                           "payload FROM track_points WHERE session_key = ?1 ORDER BY seq"),
       context);
   ResetOnExit reset(stmt);
-  stmt->BindText(1, session_id);
+  stmt->BindInt64(1, key);
   if (windowed) {
     stmt->BindInt64(2, t_from_ns.value_or(std::numeric_limits<int64_t>::min()));
     stmt->BindInt64(3, t_to_ns.value_or(std::numeric_limits<int64_t>::max()));

@@ -79,14 +79,7 @@ core::Status UpsertSnapshot(Database& db, std::string_view session_id, int64_t s
 core::StatusOr<std::optional<SnapshotRow>> ReadSnapshot(Database& db, std::string_view session_id);
 core::StatusOr<std::vector<ReplicaRecord>> ReadReplicas(Database& db);
 // Bytes of raw batch and track point payloads per (tenant, opening device
-// key); the same SQL on both backends.
-inline constexpr const char* kStorageUsageSql =
-    "SELECT s.tenant_id, s.owner_key_id, "
-    "CAST(COALESCE(SUM((SELECT COALESCE(SUM(LENGTH(b.payload)), 0) FROM raw_batches b "
-    "WHERE b.session_id = s.session_id) + "
-    "(SELECT COALESCE(SUM(LENGTH(p.payload)), 0) FROM track_points p "
-    "WHERE p.session_id = s.session_id)), 0) AS BIGINT) "
-    "FROM sessions s GROUP BY s.tenant_id, s.owner_key_id";
+// key).
 core::StatusOr<std::vector<StorageUsage>> ReadStorageUsage(Database& db);
 // INSERT or replace the whole row.
 core::Status UpsertDevice(Database& db, const DeviceRecord& device);

@@ -624,6 +624,70 @@ TEST_F(TempDirTest, Migration8GivesEveryStoredRoomTheUseRoom) {
   EXPECT_FALSE(db->Exec("INSERT INTO rooms VALUES ('b', 2, 'r3', '3', 0, x'00', 'ramp')").ok());
 }
 
+TEST_F(TempDirTest, Migration9KeysTheStoredBatchesAndPointsByAnIntegerAndKeepsThem) {
+  {
+    // A database at version 8 with two sessions, their batches and points.
+    core::StatusOr<Database> db = Database::Open(Path());
+    ASSERT_TRUE(db.ok());
+    const auto all = Migrations();
+    ASSERT_GE(all.size(), 9u);
+    ASSERT_OK(Migrate(*db, all.first(8)));
+    for (const char* id : {"s1", "s2"}) {
+      ASSERT_OK(db->Exec(std::string("INSERT INTO sessions (session_id, device_id, "
+                                     "created_unix_ms, open_request, initial_state) VALUES ('") +
+                         id + "', 'phone-1', 1, x'', x'')"));
+    }
+    ASSERT_OK(
+        db->Exec("INSERT INTO raw_batches VALUES ('s1', 1, 10, x'0a'), ('s1', 2, 11, x'0b'), "
+                 "('s2', 1, 12, x'0c')"));
+    ASSERT_OK(
+        db->Exec("INSERT INTO track_points VALUES ('s1', 0, 1, 100, 30.5, 120.25, 2, 1, "
+                 "x'01'), ('s2', 0, 1, 200, NULL, NULL, NULL, 2, x'02')"));
+    ASSERT_OK(
+        db->Exec("UPDATE sessions SET last_sequence = 2, point_count = 1 WHERE "
+                 "session_id = 's1'"));
+    ASSERT_OK(
+        db->Exec("UPDATE sessions SET last_sequence = 1, point_count = 1 WHERE "
+                 "session_id = 's2'"));
+    ASSERT_OK(Migrate(*db, all.first(9)));
+    EXPECT_EQ(*db->UserVersion(), 9);
+    EXPECT_EQ(CountRows(*db, "SELECT count(DISTINCT session_key) FROM sessions"), 2);
+    EXPECT_EQ(CountRows(*db,
+                        "SELECT count(*) FROM pragma_table_info('raw_batches') WHERE name = "
+                        "'session_id'"),
+              0);
+  }
+  std::unique_ptr<Store> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  core::StatusOr<std::vector<BatchRow>> batches = store->LoadBatches("s1");
+  ASSERT_TRUE(batches.ok()) << batches.status().ToString();
+  ASSERT_EQ(batches->size(), 2u);
+  EXPECT_EQ((*batches)[1].sequence, 2);
+  EXPECT_EQ((*batches)[1].received_unix_ms, 11);
+  EXPECT_EQ((*batches)[1].payload, "\x0b");
+  EXPECT_EQ(store->LoadBatches("s2")->size(), 1u);
+  core::StatusOr<std::vector<TrackPointRow>> points = store->LoadTrack("s1");
+  ASSERT_TRUE(points.ok()) << points.status().ToString();
+  ASSERT_EQ(points->size(), 1u);
+  EXPECT_EQ((*points)[0].t_ns, 100);
+  EXPECT_EQ((*points)[0].lat_deg, 30.5);
+  EXPECT_EQ((*points)[0].floor, 2);
+  EXPECT_EQ((*points)[0].payload, "\x01");
+  EXPECT_EQ((*store->LoadTrack("s2"))[0].mode, 2);
+  // A session created after the migration gets a key of its own and appends.
+  ASSERT_OK(store->CreateSessionSync(NewSession("s3")));
+  ASSERT_OK(store->AppendBatchSync("s3", 1, "b", Points(0, 2), 1, 2));
+  EXPECT_EQ(store->LoadBatches("s3")->size(), 1u);
+  EXPECT_EQ(store->LoadTrack("s3")->size(), 2u);
+  EXPECT_EQ(store->LoadBatches("s1")->size(), 2u);
+  // Deleting a session still deletes its rows.
+  ASSERT_OK(store->DeleteSessionSync("s1"));
+  core::StatusOr<Database> db = Database::Open(Path());
+  ASSERT_TRUE(db.ok());
+  EXPECT_EQ(CountRows(*db, "SELECT count(*) FROM raw_batches"), 2);
+  EXPECT_EQ(CountRows(*db, "SELECT count(*) FROM track_points"), 3);
+}
+
 TEST_F(TempDirTest, StoreRefusesNewerSchema) {
   {
     core::StatusOr<Database> db = Database::Open(Path());
@@ -1306,8 +1370,8 @@ TEST_P(StoreTest, OpFailingMidwayIsRolledBackAlone) {
   // A stray point where s1's next batch will put its second point: the
   // append fails after writing the raw batch (and, on SQLite, the first point).
   ASSERT_OK(
-      ExecSql("INSERT INTO track_points (session_id, seq, batch_sequence, t_ns, mode, payload) "
-              "VALUES ('s1', 1, 0, 0, 0, x'')",
+      ExecSql("INSERT INTO track_points (session_key, seq, batch_sequence, t_ns, mode, payload) "
+              "SELECT session_key, 1, 0, 0, 0, x'' FROM sessions WHERE session_id = 's1'",
               "INSERT INTO track_points (session_id, seq, batch_sequence, t_ns, mode, payload) "
               "VALUES ('s1', 1, 0, 0, 0, ''::bytea)"));
   StoreOptions options;
