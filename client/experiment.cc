@@ -264,6 +264,7 @@ core::StatusOr<CarryTable> RunCarryExperiment(int seeds, uint64_t first_seed) {
   const Carrying carryings[] = {{"hand, ahead", sim::Carry::kHandFlat, 0.0, 0.0},
                                 {"hand, sideways", sim::Carry::kHandFlat, 90.0, 0.0},
                                 {"pocket", sim::Carry::kPocket, 0.0, 0.0},
+                                {"swinging", sim::Carry::kSwinging, 0.0, 0.0},
                                 {"hand, then pocket", sim::Carry::kHandFlat, 0.0, 60.0}};
   for (const bool start_heading : {false, true}) {
     for (const char* route : {"indoor_corridor", "two_floor", "outdoor_loop"}) {

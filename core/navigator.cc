@@ -724,8 +724,17 @@ void Navigator::UpdateCarryMisalignment() {
   // Which headings followed the phone's axis so far, and so turn now, is
   // read from the compass: a heading nearer the compass' walking direction
   // than its phone axis' is the walker's already (a start's heading, a
-  // filter that held it).
-  const double walker = last_mag_heading_rad_;
+  // filter that held it). Where the phone has not tilted since the anchor,
+  // the compass is the walk's magnetic evidence (the walk-level offset's,
+  // in the terms of the misalignment applied so far), not its last heading,
+  // which a disturbed field can put 50 deg off (a simulated pocket at the
+  // demo campus' door 103).
+  double walker = last_mag_heading_rad_;
+  if (!pivot) {
+    if (const std::optional<double> e = offset_.evidence_rad()) {
+      walker = pdr::WrapTwoPi(*e + GyroFrameHeadingNowRad() + delta);
+    }
+  }
   auto phones = [&](double heading_rad) {
     return !have_mag_heading_ || std::abs(geo::WrapPi(heading_rad + delta - walker)) <
                                      std::abs(geo::WrapPi(heading_rad - walker));
@@ -1161,9 +1170,12 @@ void Navigator::Add(const AccelSample& s) {
     if (h > 1e-6) {
       fn /= h;
       fe /= h;
-      // Right of forward seen from above: (-fe, fn) in north, east.
+      // Right of forward seen from above: (-fe, fn) in north, east. The
+      // rotation for the lever arm of a swinging phone, in the body frame.
+      const pdr::WalkAxisEstimator::Rotation rotation{
+          heading_.last_rate_b_radps(), fn * c_n_b.col(0) + fe * c_n_b.col(1), -c_n_b.col(2)};
       walk_axis_.AddLevel(s.t_ns, a_n.x() * fn + a_n.y() * fe, -a_n.x() * fe + a_n.y() * fn,
-                          -a_n.z());
+                          -a_n.z(), rotation);
     }
   }
   if (steps_.gravity().ready() && (s.accel_mps2 - steps_.gravity().gravity_mps2()).norm() >

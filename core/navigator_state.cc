@@ -15,7 +15,7 @@ namespace {
 // "SNAV", little-endian.
 constexpr uint32_t kStateMagic = 0x56414e53;
 // Bump when a member list changes (a visit gains, loses or reorders members).
-constexpr uint32_t kStateVersion = 3;
+constexpr uint32_t kStateVersion = 4;
 
 template <class T>
 uint64_t HashOf(const T& v) {
@@ -201,7 +201,9 @@ Status Navigator::LoadState(std::string_view state) {
   }
   if (version != kStateVersion) {
     return FailedPrecondition("snapshot: format version " + std::to_string(version) +
-                              ", this build reads version " + std::to_string(kStateVersion));
+                              ", this build reads version " + std::to_string(kStateVersion) +
+                              " (the navigator's state has other members in the build that "
+                              "wrote it)");
   }
   // A checksum over everything before it: a corrupt snapshot is refused
   // before any of it is loaded (the visits' checks guard what it misses).

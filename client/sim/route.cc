@@ -24,6 +24,8 @@ const char* CarryName(Carry carry) {
       return "hand_flat";
     case Carry::kPocket:
       return "pocket";
+    case Carry::kSwinging:
+      return "swinging";
   }
   return "unknown";
 }
@@ -124,6 +126,9 @@ core::Status WalkerProfile::Validate() const {
   if (!in(thigh_swing_deg, 0.0, 60.0) || !in(pocket_yaw_deg, -180.0, 180.0) ||
       !in(hip_to_pocket_m, 0.0, 1.0)) {
     return InvalidArgument("walker pocket parameters out of range");
+  }
+  if (!in(arm_swing_deg, 0.0, 60.0) || !in(shoulder_to_hand_m, 0.0, 1.2)) {
+    return InvalidArgument("walker arm swing parameters out of range");
   }
   if (!in(pivot_rate_dps, 10.0, 720.0))
     return InvalidArgument("walker.pivot_rate_dps must be in [10, 720]");

@@ -95,6 +95,7 @@ struct Route {
 enum class Carry : uint8_t {
   kHandFlat,  // the paper's: in the hand, screen up, top edge forward (default)
   kPocket,    // trouser pocket: upright, screen sideways, swinging with the thigh
+  kSwinging,  // in the hand of the swinging arm: upright, screen sideways
 };
 const char* CarryName(Carry carry);
 
@@ -143,6 +144,13 @@ struct WalkerProfile {
   double pocket_yaw_deg = 15.0;   // rotation of the phone about its long axis in the pocket
   double hip_to_pocket_m = 0.25;  // lever arm of the swing
 
+  // --- phone in the swinging hand (kSwinging) ------------------------------------
+  // The arm swings fore and aft at the stride frequency against the leg of its
+  // side, a pendulum (Collins, Adamczyk & Kuo, Proc. R. Soc. B 2009), the
+  // phone in the hand upright with its screen sideways, as in the pocket.
+  double arm_swing_deg = 20.0;      // amplitude of the arm's swing
+  double shoulder_to_hand_m = 0.6;  // lever arm of the swing
+
   // --- turning on the spot and lifts ------------------------------------------
   double pivot_rate_dps = 90.0;  // average yaw rate of a pivot (plus 0.5 s)
   double lift_speed_mps = 1.0;
@@ -150,7 +158,7 @@ struct WalkerProfile {
   double lift_door_wait_s = 3.0;  // standing in the car before and after the ride
 
   // Height of the phone above the walking surface (magnetic field lookups,
-  // barometer): 1.1 m in the hand, 0.8 m in a pocket.
+  // barometer): 1.1 m in the hand, 0.8 m in a pocket or a swinging hand.
   double phone_height_hand_m = 1.1;
   double phone_height_pocket_m = 0.8;
 

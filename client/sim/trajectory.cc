@@ -476,6 +476,7 @@ Trajectory::Pose Trajectory::PoseAt(double t) const {
   const WalkerProfile& wk = options_.walker;
   const bool pocket = options_.carry == Carry::kPocket ||
                       (options_.pocket_from_s > 0.0 && t >= options_.pocket_from_s);
+  const bool swinging = options_.carry == Carry::kSwinging;
   const Eigen::Matrix3d pocket_hold = PocketBase() * RotY(wk.pocket_yaw_deg * kDeg);
   auto flat = [&wk](double yaw, double pitch, double roll) {
     return Eigen::Matrix3d(RotZ(-(wk.hold_yaw_deg * kDeg + yaw)) *
@@ -488,12 +489,12 @@ Trajectory::Pose Trajectory::PoseAt(double t) const {
     case PhaseKind::kStand:
     case PhaseKind::kLift:
       pose.psi = ph.psi;
-      pose.R_walker_body = pocket ? pocket_hold : flat(0.0, 0.0, 0.0);
+      pose.R_walker_body = pocket ? pocket_hold : swinging ? PocketBase() : flat(0.0, 0.0, 0.0);
       return pose;
     case PhaseKind::kPivot: {
       const double u = (t - ph.t0) / (ph.t1 - ph.t0);
       pose.psi = ph.psi + ph.dpsi * SmoothStep(u);
-      pose.R_walker_body = pocket ? pocket_hold : flat(0.0, 0.0, 0.0);
+      pose.R_walker_body = pocket ? pocket_hold : swinging ? PocketBase() : flat(0.0, 0.0, 0.0);
       return pose;
     }
     case PhaseKind::kDance: {
@@ -522,6 +523,9 @@ Trajectory::Pose Trajectory::PoseAt(double t) const {
   const double stride = std::sin(kPi * (k + u));
   if (pocket) {
     pose.R_walker_body = RotX(st.amp * wk.thigh_swing_deg * kDeg * stride) * pocket_hold;
+  } else if (swinging) {
+    // Against the leg of the same side.
+    pose.R_walker_body = RotX(-st.amp * wk.arm_swing_deg * kDeg * stride) * PocketBase();
   } else {
     pose.R_walker_body = flat(st.amp * wk.sway_yaw_deg * kDeg * stride,
                               st.amp * wk.sway_pitch_deg * kDeg * std::sin(kTwoPi * u),
@@ -551,12 +555,14 @@ Kinematics Trajectory::At(int64_t t_ns) const {
   const double t = std::clamp(static_cast<double>(t_ns - start_t_ns_) * 1e-9, 0.0, duration_s_);
   const bool pocket = options_.carry == Carry::kPocket ||
                       (options_.pocket_from_s > 0.0 && t >= options_.pocket_from_s);
+  const bool swinging = options_.carry == Carry::kSwinging;
   const Phase& ph = phases_[PhaseIndex(t)];
   const Pose pose = PoseAt(t);
   k.R_enu_body = RotZ(-pose.psi) * pose.R_walker_body;
   k.heading_rad = Wrap2Pi(pose.psi);
   k.steps = ph.steps_before;
-  const double phone_height = pocket ? wk.phone_height_pocket_m : wk.phone_height_hand_m;
+  const double phone_height =
+      pocket || swinging ? wk.phone_height_pocket_m : wk.phone_height_hand_m;
   if (ph.kind != PhaseKind::kWalk) {
     const PathPoint pp = PathAt(ph.s);
     double h = ph.h0;
@@ -611,15 +617,15 @@ Kinematics Trajectory::At(int64_t t_ns) const {
        wk.second_harmonic_ratio * std::cos(2.0 * kTwoPi * u + wk.second_harmonic_phase_rad));
   k.accel_mps2 += Eigen::Vector3d(0.0, 0.0, vertical) +
                   st.amp * wk.lateral_amplitude_mps2 * std::sin(stride_phase) * right;
-  if (pocket) {
-    // The phone on the swinging thigh: offset r (0, sin a, -cos a) in the
-    // walker frame below the hip; its second derivative.
-    const double amp = st.amp * wk.thigh_swing_deg * kDeg;
+  if (pocket || swinging) {
+    // The phone on the swinging thigh (or arm): offset r (0, sin a, -cos a)
+    // in the walker frame below the hip (or shoulder); its second derivative.
+    const double amp = st.amp * kDeg * (pocket ? wk.thigh_swing_deg : -wk.arm_swing_deg);
     const double w = kPi / period;
     const double alpha = amp * std::sin(stride_phase);
     const double alpha_d = amp * w * std::cos(stride_phase);
     const double alpha_dd = -amp * w * w * std::sin(stride_phase);
-    const double r = wk.hip_to_pocket_m;
+    const double r = pocket ? wk.hip_to_pocket_m : wk.shoulder_to_hand_m;
     const double fwd_acc = r * (alpha_dd * std::cos(alpha) - alpha_d * alpha_d * std::sin(alpha));
     const double up_acc = r * (alpha_dd * std::sin(alpha) + alpha_d * alpha_d * std::cos(alpha));
     k.accel_mps2 += fwd_acc * fwd + Eigen::Vector3d(0.0, 0.0, up_acc);

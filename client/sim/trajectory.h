@@ -41,7 +41,9 @@
 // (x forward, y up, z to the walker's right), turned by pocket_yaw_deg about
 // its long axis, and swings with the thigh (amplitude thigh_swing_deg at the
 // stride frequency about the walker's lateral axis, with the lever arm's
-// acceleration added). The calibration dance rotates the phone through two
+// acceleration added); in a swinging hand (kSwinging) the same upright phone,
+// not turned, swings with the arm (arm_swing_deg, opposite the thigh of its
+// side, lever shoulder_to_hand_m). The calibration dance rotates the phone through two
 // full turns of yaw while pitching (+-70 deg) and rolling (+-110 deg) at
 // incommensurate periods, faded in and out, so the body-frame field sweeps
 // most of the sphere.

@@ -165,6 +165,8 @@ class GyroHeading {
   // The propagated quaternion attitude (pitch/roll reporting).
   const Attitude& attitude() const { return attitude_; }
   bool attitude_initialized() const { return attitude_initialized_; }
+  // The last sample's angular rate in the body frame (AndroidToBody), rad/s.
+  const Eigen::Vector3d& last_rate_b_radps() const { return last_omega_b_radps_; }
 
   int64_t sample_count() const { return sample_count_; }
   int64_t out_of_order_count() const { return out_of_order_count_; }

@@ -70,6 +70,11 @@ double HeadingOffsetEstimator::offset_rad() const {
   return std::atan2(s, c);
 }
 
+std::optional<double> HeadingOffsetEstimator::evidence_rad() const {
+  if (!(info_ > 0.0)) return std::nullopt;
+  return std::atan2(sum_sin_, sum_cos_);
+}
+
 double HeadingOffsetEstimator::sigma_rad() const {
   if (!known()) return std::numeric_limits<double>::infinity();
   double ie = EvidenceInfo();

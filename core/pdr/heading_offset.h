@@ -77,6 +77,8 @@ class HeadingOffsetEstimator {
   bool known() const { return prior_info_ > 0.0 || info_ > 0.0; }
   // The offset in (-pi, pi]; 0 when nothing is known.
   double offset_rad() const;
+  // The evidence's circular mean alone (without the prior), when there is any.
+  std::optional<double> evidence_rad() const;
   // 1-sigma uncertainty of offset_rad(); +inf when nothing is known.
   double sigma_rad() const;
   // Pieces of evidence since Reset (not faded; the prior not counted).

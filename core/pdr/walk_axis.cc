@@ -21,6 +21,21 @@ Status WalkAxisOptions::Validate() const {
   if (!(min_sign_correlation >= 0.0 && min_sign_correlation <= 1.0)) {
     return InvalidArgument("min_sign_correlation must be in [0, 1]");
   }
+  if (!(min_lever_share > 0.0 && min_lever_share <= 1.0)) {
+    return InvalidArgument("min_lever_share must be in (0, 1]");
+  }
+  if (!(min_swing_radps >= 0.0 && max_swing_radps >= min_swing_radps)) {
+    return InvalidArgument("need 0 <= min_swing_radps <= max_swing_radps");
+  }
+  if (!(min_swing_fundamental >= 0.0 && min_swing_fundamental <= 1.0)) {
+    return InvalidArgument("min_swing_fundamental must be in [0, 1]");
+  }
+  if (!(max_swing_skew_deg >= 0.0 && max_swing_skew_deg <= 90.0)) {
+    return InvalidArgument("max_swing_skew_deg must be in [0, 90]");
+  }
+  if (!(max_lever_m >= 0.0 && max_lever_m <= 10.0)) {
+    return InvalidArgument("max_lever_m must be in [0, 10]");
+  }
   if (!(min_stride_s > 0.0 && max_stride_s > min_stride_s && max_stride_s <= 2.5)) {
     return InvalidArgument(
         "need 0 < min_stride_s < max_stride_s <= 2.5 (the sample buffer's span)");
@@ -32,11 +47,12 @@ WalkAxisEstimator::WalkAxisEstimator(const WalkAxisOptions& options) : options_(
 
 void WalkAxisEstimator::Reset() { *this = WalkAxisEstimator(options_); }
 
-void WalkAxisEstimator::Push(int64_t t_ns, double f, double r, double v) {
+void WalkAxisEstimator::Push(int64_t t_ns, double f, double r, double v, const RotationRow& rot) {
   t_ns_[head_] = t_ns;
   f_[head_] = static_cast<float>(f);
   r_[head_] = static_cast<float>(r);
   v_[head_] = static_cast<float>(v);
+  rot_[head_] = rot;
   head_ = (head_ + 1) % kBufferSamples;
   size_ = std::min(size_ + 1, kBufferSamples);
 }
@@ -53,18 +69,202 @@ void WalkAxisEstimator::AddAccel(int64_t t_ns, const Eigen::Vector3d& accel,
 
 void WalkAxisEstimator::AddLevel(int64_t t_ns, double forward_mps2, double right_mps2,
                                  double up_mps2) {
+  Bin(t_ns, forward_mps2, right_mps2, up_mps2, nullptr);
+}
+
+void WalkAxisEstimator::AddLevel(int64_t t_ns, double forward_mps2, double right_mps2,
+                                 double up_mps2, const Rotation& rotation) {
+  Bin(t_ns, forward_mps2, right_mps2, up_mps2, &rotation);
+}
+
+void WalkAxisEstimator::Bin(int64_t t_ns, double f, double r, double v, const Rotation* rotation) {
   if (bin_n_ > 0 && t_ns - bin_t_ns_ >= kBinNs) {
-    Push(bin_t_ns_, bin_f_ / bin_n_, bin_r_ / bin_n_, bin_v_ / bin_n_);
+    RotationRow rot{};
+    if (bin_has_rot_) {
+      for (int i = 0; i < 9; ++i) {
+        const double step = i < 3 ? kRateStep : kAxisStep;
+        const double q = std::clamp(bin_rot_[i] / bin_n_ / step, -32767.0, 32767.0);
+        // Not finite: 0, a row without rotation.
+        rot[i] = std::isfinite(q) ? static_cast<int16_t>(q >= 0.0 ? q + 0.5 : q - 0.5) : 0;
+      }
+    }
+    Push(bin_t_ns_, bin_f_ / bin_n_, bin_r_ / bin_n_, bin_v_ / bin_n_, rot);
     bin_n_ = 0;
   }
   if (bin_n_ == 0) {
     bin_t_ns_ = t_ns;
     bin_f_ = bin_r_ = bin_v_ = 0.0;
+    bin_rot_.fill(0.0);
+    bin_has_rot_ = rotation != nullptr;
   }
-  bin_f_ += forward_mps2;
-  bin_r_ += right_mps2;
-  bin_v_ += up_mps2;
+  bin_f_ += f;
+  bin_r_ += r;
+  bin_v_ += v;
+  if (rotation != nullptr && bin_has_rot_) {
+    for (int i = 0; i < 3; ++i) {
+      bin_rot_[i] += rotation->rate_radps[i];
+      bin_rot_[3 + i] += rotation->forward[i];
+      bin_rot_[6 + i] += rotation->up[i];
+    }
+  } else {
+    bin_has_rot_ = false;  // a bin is rotated only when all its samples are
+  }
   ++bin_n_;
+}
+
+namespace {
+
+// The principal axis of a 2-D scatter with centred second moments cxx, cyy,
+// cxy: its angle from x towards y, (-pi/2, pi/2].
+double PrincipalAxisRad(double cxx, double cyy, double cxy) {
+  return 0.5 * std::atan2(2.0 * cxy, cxx - cyy);
+}
+
+Eigen::Matrix3d Skew(const Eigen::Vector3d& w) {
+  Eigen::Matrix3d m;
+  m << 0, -w.z(), w.y(),  //
+      w.z(), 0, -w.x(),   //
+      -w.y(), w.x(), 0;
+  return m;
+}
+
+}  // namespace
+
+bool WalkAxisEstimator::FitLever(int first, int count, std::array<float, kBufferSamples>& f,
+                                 std::array<float, kBufferSamples>& r,
+                                 std::array<float, kBufferSamples>& v,
+                                 Eigen::Vector3d* lever) const {
+  auto at = [&](int j) { return (head_ - first + j + kBufferSamples) % kBufferSamples; };
+  auto rate = [&](int j) {
+    const RotationRow& q = rot_[at(j)];
+    return Eigen::Vector3d(q[0] * kRateStep, q[1] * kRateStep, q[2] * kRateStep);
+  };
+  auto axes = [&](int j, Eigen::Vector3d* fwd, Eigen::Vector3d* up) {
+    const RotationRow& q = rot_[at(j)];
+    *fwd = Eigen::Vector3d(q[3] * kAxisStep, q[4] * kAxisStep, q[5] * kAxisStep);
+    *up = Eigen::Vector3d(q[6] * kAxisStep, q[7] * kAxisStep, q[8] * kAxisStep);
+  };
+  // The swing, first (cheap, and most strides stop here): the rate about
+  // horizontal axes, less its mean over the stride (a gyro's bias, a turn's
+  // slow rate), and the axis it turns about.
+  std::array<Eigen::Vector2d, kBufferSamples> wh;  // the rate about forward, right
+  Eigen::Vector2d wh_mean = Eigen::Vector2d::Zero();
+  for (int j = 0; j < count; ++j) {
+    Eigen::Vector3d fwd, up;
+    axes(j, &fwd, &up);
+    if (!(fwd.squaredNorm() > 0.25 && up.squaredNorm() > 0.25)) return false;  // no rotation
+    const Eigen::Vector3d w = rate(j);
+    wh[j] = Eigen::Vector2d(w.dot(fwd), w.dot(fwd.cross(up)));
+    wh_mean += wh[j];
+  }
+  wh_mean /= count;
+  double cww = 0.0, crr_w = 0.0, cwr = 0.0;
+  for (int j = 0; j < count; ++j) {
+    const Eigen::Vector2d d = wh[j] - wh_mean;
+    cww += d.x() * d.x();
+    crr_w += d.y() * d.y();
+    cwr += d.x() * d.y();
+  }
+  if (!(cww + crr_w >= options_.min_swing_radps * options_.min_swing_radps * count &&
+        cww + crr_w <= options_.max_swing_radps * options_.max_swing_radps * count)) {
+    return false;
+  }
+  const double swing_axis = PrincipalAxisRad(cww, crr_w, cwr);
+  // A limb swings as a pendulum, once a stride: most of the swing's rate is
+  // at the stride's frequency (the window is one stride, its samples evenly
+  // spaced: the phase turns by 2 pi / count a sample).
+  const Eigen::Vector2d axis(std::cos(swing_axis), std::sin(swing_axis));
+  const double step_rad = 2.0 * geo::kPi / count;
+  const double cd = std::cos(step_rad), sd = std::sin(step_rad);
+  double sc = 0.0, ss = 0.0, c = 1.0, sn = 0.0;
+  for (int j = 0; j < count; ++j) {
+    const double w = (wh[j] - wh_mean).dot(axis);
+    sc += w * c;
+    ss += w * sn;
+    const double c_next = c * cd - sn * sd;
+    sn = sn * cd + c * sd;
+    c = c_next;
+  }
+  if (!(2.0 * (sc * sc + ss * ss) / count >= options_.min_swing_fundamental * (cww + crr_w))) {
+    return false;
+  }
+  // Per sample, N = L (skew(alpha) + skew(omega)^2): the lever term in the
+  // level frame is N r (L's rows: forward, right, up in the phone's frame).
+  std::array<Eigen::Matrix3d, kBufferSamples> n;
+  Eigen::Matrix3d n_mean = Eigen::Matrix3d::Zero();
+  for (int j = 0; j < count; ++j) {
+    Eigen::Vector3d fwd, up;
+    axes(j, &fwd, &up);
+    const int jm = std::max(j - 1, 0), jp = std::min(j + 1, count - 1);
+    const double dt = static_cast<double>(t_ns_[at(jp)] - t_ns_[at(jm)]) * 1e-9;
+    if (!(dt > 0.0)) return false;
+    const Eigen::Matrix3d sw = Skew(rate(j));
+    const Eigen::Matrix3d m = Skew((rate(jp) - rate(jm)) / dt) + sw * sw;
+    Eigen::Matrix3d l;
+    l.row(0) = fwd.transpose();
+    l.row(1) = fwd.cross(up).transpose();
+    l.row(2) = up.transpose();
+    n[j] = l * m;
+    n_mean += n[j];
+  }
+  n_mean /= count;
+  Eigen::Vector3d a_mean = Eigen::Vector3d::Zero();
+  for (int j = 0; j < count; ++j) a_mean += Eigen::Vector3d(f[j], r[j], v[j]);
+  a_mean /= count;
+  // Least squares over the stride's demeaned samples (the pivot's own
+  // acceleration is the residual, gravity in the means).
+  Eigen::Matrix3d g = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  double horizontal = 0.0;
+  for (int j = 0; j < count; ++j) {
+    const Eigen::Matrix3d nj = n[j] - n_mean;
+    const Eigen::Vector3d aj = Eigen::Vector3d(f[j], r[j], v[j]) - a_mean;
+    g += nj.transpose() * nj;
+    b += nj.transpose() * aj;
+    horizontal += aj.x() * aj.x() + aj.y() * aj.y();
+  }
+  if (!(horizontal > 0.0)) return false;
+  Eigen::LDLT<Eigen::Matrix3d> ldlt(g + 1e-9 * g.trace() * Eigen::Matrix3d::Identity());
+  if (ldlt.info() != Eigen::Success) return false;
+  const Eigen::Vector3d x = ldlt.solve(b);
+  if (!x.allFinite() || !(x.norm() <= options_.max_lever_m)) return false;
+  double residual = 0.0;
+  for (int j = 0; j < count; ++j) {
+    const Eigen::Vector3d e = Eigen::Vector3d(f[j], r[j], v[j]) - a_mean - (n[j] - n_mean) * x;
+    residual += e.x() * e.x() + e.y() * e.y();
+  }
+  if (!(horizontal - residual >= options_.min_lever_share * horizontal)) return false;
+  // A limb swings about the body's lateral axis: the walking axis left by the
+  // correction must be across the swing's axis (within max_swing_skew_deg of
+  // square), or this was the phone handled, not a limb carrying it.
+  std::array<float, kBufferSamples> cf, cr, cv;
+  double mf = 0.0, mr = 0.0;
+  for (int j = 0; j < count; ++j) {
+    const Eigen::Vector3d c = n[j] * x;
+    cf[j] = static_cast<float>(f[j] - c.x());
+    cr[j] = static_cast<float>(r[j] - c.y());
+    cv[j] = static_cast<float>(v[j] - c.z());
+    mf += cf[j];
+    mr += cr[j];
+  }
+  mf /= count;
+  mr /= count;
+  double cff = 0.0, crr = 0.0, cfr = 0.0;
+  for (int j = 0; j < count; ++j) {
+    cff += (cf[j] - mf) * (cf[j] - mf);
+    crr += (cr[j] - mr) * (cr[j] - mr);
+    cfr += (cf[j] - mf) * (cr[j] - mr);
+  }
+  const double walk_axis = PrincipalAxisRad(cff, crr, cfr);
+  if (std::abs(std::cos(walk_axis - swing_axis)) >
+      std::sin(geo::DegToRad(options_.max_swing_skew_deg))) {
+    return false;
+  }
+  f = cf;
+  r = cr;
+  v = cv;
+  *lever = x;
+  return true;
 }
 
 std::optional<WalkAxisObservation> WalkAxisEstimator::OnStep(int64_t t_ns) {
@@ -86,9 +286,20 @@ std::optional<WalkAxisObservation> WalkAxisEstimator::OnStep(int64_t t_ns) {
   }
   if (count < 12) return std::nullopt;
   auto at = [&](int j) { return (head_ - first + j + kBufferSamples) % kBufferSamples; };
+  std::array<float, kBufferSamples> fs, rs, vs;
+  for (int j = 0; j < count; ++j) {
+    fs[j] = f_[at(j)];
+    rs[j] = r_[at(j)];
+    vs[j] = v_[at(j)];
+  }
+  // The axis from the samples as measured (a limb's swing is along it too),
+  // its sign from the pivot's acceleration when a lever arm was taken out.
+  const std::array<float, kBufferSamples> f_axis = fs, r_axis = rs;
+  Eigen::Vector3d lever = Eigen::Vector3d::Zero();
+  const bool levered = FitLever(first, count, fs, rs, vs, &lever);
   double mf = 0.0, mr = 0.0, sff = 0.0, srr = 0.0, sfr = 0.0;
   for (int j = 0; j < count; ++j) {
-    const double f = f_[at(j)], r = r_[at(j)];
+    const double f = f_axis[j], r = r_axis[j];
     mf += f;
     mr += r;
     sff += f * f;
@@ -101,15 +312,24 @@ std::optional<WalkAxisObservation> WalkAxisEstimator::OnStep(int64_t t_ns) {
                cfr = sfr - count * mf * mr;
   const double trace = cff + crr;
   if (!(trace > 1e-9)) return std::nullopt;
-  double phi = 0.5 * std::atan2(2.0 * cfr, cff - crr);
+  double phi = PrincipalAxisRad(cff, crr, cfr);
   const double c = std::cos(phi), s = std::sin(phi);
+  if (levered) {
+    mf = mr = 0.0;
+    for (int j = 0; j < count; ++j) {
+      mf += fs[j];
+      mr += rs[j];
+    }
+    mf /= count;
+    mr /= count;
+  }
   double sad = 0.0, sdd = 0.0, sdv = 0.0;
   for (int j = 1; j + 1 < count; ++j) {
-    const int i = at(j), ip = at(j + 1), im = at(j - 1);
+    const int ip = at(j + 1), im = at(j - 1);
     const double dt = static_cast<double>(t_ns_[ip] - t_ns_[im]) * 1e-9;
     if (!(dt > 0.0)) continue;
-    const double dv = (v_[ip] - v_[im]) / dt;
-    const double ad = (f_[i] - mf) * c + (r_[i] - mr) * s;
+    const double dv = (vs[j + 1] - vs[j - 1]) / dt;
+    const double ad = (fs[j] - mf) * c + (rs[j] - mr) * s;
     sad += ad * ad;
     sdd += dv * dv;
     sdv += ad * dv;
@@ -122,6 +342,7 @@ std::optional<WalkAxisObservation> WalkAxisEstimator::OnStep(int64_t t_ns) {
     o.sign_correlation = -o.sign_correlation;
   }
   o.misalignment_rad = phi;
+  o.lever_m = lever;
   o.linearity = std::sqrt((cff - crr) * (cff - crr) + 4.0 * cfr * cfr) / trace;
   if (o.sign_correlation < options_.min_sign_correlation) return o;
   const double w = o.weight();

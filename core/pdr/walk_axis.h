@@ -25,12 +25,29 @@
 // eigenvalues, times the normalised correlation |rho| that decided the
 // sign.
 //
+// A phone on a swinging limb (in a swinging hand, or a trouser pocket on the
+// thigh) turns about a pivot (the shoulder, the hip): its accelerometer adds
+// to the pivot's acceleration the limb's alpha x r + omega x (omega x r),
+// r the pivot -> phone vector, fixed in the phone's frame while it is held
+// (the rigid-body relation of a lever arm). Fore-aft at the
+// stride frequency, that pendulum term dominates a swinging hand's
+// acceleration and hides the gait's sign. So when the samples carry the
+// phone's rotation (its rate from the gyroscope, the level axes in its
+// frame), each stride fits r by least squares (the angular acceleration from
+// the rates' differences) and, when the fitted term explains at least
+// min_lever_share of the stride's horizontal acceleration (the limb, not the
+// body, moves the phone) with |r| at most max_lever_m, takes the pivot's
+// acceleration, the samples minus the term, for the axis' sign (the axis
+// itself comes from the samples as measured: the swing is along the walk
+// too). Only a phone swinging like a limb is fitted (the swing options
+// below): one held ahead, or turned over in the hand, is unchanged.
+//
 // The strides' observations are pooled over the last window_steps strides
 // as a weighted circular mean; the estimate is given only when the pool is
 // full and its mean resultant length reaches min_resultant (the strides
-// agree). A phone swinging in the hand is dominated by the arm's pendulum,
-// not the body's gait: its strides disagree on the sign and no estimate is
-// given.
+// agree). Without the lever arm taken out, a phone swinging in the hand
+// (given only the level components) is dominated by the arm's pendulum, not
+// the body's gait: its strides disagree on the sign and no estimate is given.
 //
 // Thread safety: a value type; not synchronised.
 #pragma once
@@ -54,10 +71,28 @@ struct WalkAxisOptions {
   double min_sign_correlation = 0.25;
   double max_stride_s = 2.5;  // longer gaps between two steps are not a stride
   double min_stride_s = 0.5;
+  // The lever arm (see the header comment): fitted only where the phone
+  // swings like a limb. Its rate about horizontal axes (less the stride's
+  // mean), RMS over the stride, is within these: a limb swinging 20 deg at
+  // the stride frequency turns at about 1.4 rad/s RMS, 55 deg at 3.8 rad/s,
+  // a phone held ahead sways at a tenth of that (a phone turned over in the
+  // hand, as IPIN 2023 visitors do between exhibits, at 4-7 rad/s).
+  double min_swing_radps = 0.6;
+  double max_swing_radps = 4.0;
+  // At least this share of that rate's variance is at the stride frequency
+  // (a pendulum, once a stride; a phone handled: 0.05-0.7 on the IPIN logs).
+  double min_swing_fundamental = 0.75;
+  double min_lever_share = 0.5;
+  double max_lever_m = 1.5;
+  // ... and the walking axis it leaves within this of square to the axis
+  // the phone swings about (a limb swings about the body's lateral axis).
+  double max_swing_skew_deg = 30.0;
   Status Validate() const;
   template <class Ar>
   void VisitState(Ar& ar) {
-    ar(window_steps, min_resultant, min_sign_correlation, max_stride_s, min_stride_s);
+    ar(window_steps, min_resultant, min_sign_correlation, max_stride_s, min_stride_s,
+       min_swing_radps, max_swing_radps, min_swing_fundamental, min_lever_share, max_lever_m,
+       max_swing_skew_deg);
   }
 };
 
@@ -65,6 +100,8 @@ struct WalkAxisObservation {
   double misalignment_rad = 0.0;  // heading axis -> walking direction, clockwise, (-pi, pi]
   double linearity = 0.0;         // [0, 1]
   double sign_correlation = 0.0;  // [-1, 1] before the sign was chosen (>= 0 after)
+  // The pivot -> phone lever arm taken out (phone frame, m); zero when none.
+  Eigen::Vector3d lever_m = Eigen::Vector3d::Zero();
   double weight() const { return linearity * sign_correlation; }
 };
 
@@ -84,6 +121,14 @@ class WalkAxisEstimator {
   // The same with the sample already in the level frame: its components
   // along the heading axis' horizontal direction, to its right and up.
   void AddLevel(int64_t t_ns, double forward_mps2, double right_mps2, double up_mps2);
+  // The phone's rotation at a sample, for the lever arm: its angular rate
+  // (rad/s) and the level frame's forward and up unit axes, all in the
+  // phone's frame (any right-handed one, the same for every sample).
+  struct Rotation {
+    Eigen::Vector3d rate_radps, forward, up;
+  };
+  void AddLevel(int64_t t_ns, double forward_mps2, double right_mps2, double up_mps2,
+                const Rotation& rotation);
   // A step completed at t_ns (input time base, not before the samples it
   // ends). Returns the stride's observation when the last two steps make one
   // (pooled only when its sign correlation reaches min_sign_correlation).
@@ -98,8 +143,8 @@ class WalkAxisEstimator {
   template <class Ar>
   void VisitState(Ar& ar) {
     ar.Section("pdr.WalkAxisEstimator");
-    ar(options_, bin_t_ns_, bin_f_, bin_r_, bin_v_, bin_n_, t_ns_, f_, r_, v_, head_, size_,
-       step_t_ns_, obs_sin_, obs_cos_, obs_w_, obs_head_, obs_n_);
+    ar(options_, bin_t_ns_, bin_f_, bin_r_, bin_v_, bin_n_, bin_rot_, bin_has_rot_, t_ns_, f_, r_,
+       v_, rot_, head_, size_, step_t_ns_, obs_sin_, obs_cos_, obs_w_, obs_head_, obs_n_);
     ar.Check(head_ >= 0 && head_ < kBufferSamples && size_ >= 0 && size_ <= kBufferSamples &&
                  bin_n_ >= 0 && options_.window_steps >= 1 && options_.window_steps <= kMaxWindow &&
                  obs_head_ >= 0 && obs_head_ < options_.window_steps && obs_n_ >= 0 &&
@@ -108,16 +153,31 @@ class WalkAxisEstimator {
   }
 
  private:
-  void Push(int64_t t_ns, double f, double r, double v);
+  // A sample's rotation: rate (3, steps of kRateStep rad/s), forward (3) and
+  // up (3, steps of kAxisStep); all zero when none. 16 bits a value keeps a
+  // session's buffers small (4.6 KB).
+  using RotationRow = std::array<int16_t, 9>;
+  static constexpr double kRateStep = 1.0 / 1024;  // +-32 rad/s
+  static constexpr double kAxisStep = 1.0 / 16384;
+  void Push(int64_t t_ns, double f, double r, double v, const RotationRow& rot);
+  void Bin(int64_t t_ns, double f, double r, double v, const Rotation* rotation);
+  // The stride's lever arm (phone frame) when it explains the stride (see
+  // the header comment), and the samples' corrections in the level frame.
+  bool FitLever(int first, int count, std::array<float, kBufferSamples>& f,
+                std::array<float, kBufferSamples>& r, std::array<float, kBufferSamples>& v,
+                Eigen::Vector3d* lever) const;
 
   WalkAxisOptions options_;
   // The bin being averaged.
   int64_t bin_t_ns_ = 0;
   double bin_f_ = 0.0, bin_r_ = 0.0, bin_v_ = 0.0;
   int bin_n_ = 0;
+  std::array<double, 9> bin_rot_{};
+  bool bin_has_rot_ = false;
   // Ring buffer of level-frame components: forward, right, up.
   std::array<int64_t, kBufferSamples> t_ns_{};
   std::array<float, kBufferSamples> f_{}, r_{}, v_{};
+  std::array<RotationRow, kBufferSamples> rot_{};
   int head_ = 0;  // next slot
   int size_ = 0;
   std::array<int64_t, 2> step_t_ns_{};  // the last two steps, [0] older; 0 = none

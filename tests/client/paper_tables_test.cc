@@ -41,14 +41,15 @@ TEST(PaperTables, LadderImprovesAtEveryRungAndDetectionHelps) {
 TEST(CarryingPosition, APhoneHeldSidewaysOrInAPocketWalksTheWalkersWay) {
   // Started without a heading, the first magnetic headings give the phone
   // axis' heading: held sideways the walk goes 90 deg off, in a pocket
-  // (upright, the screen's back to the side) 75-105 deg, until the gait
-  // shows the walking direction.
+  // (upright, the screen's back to the side) 75-105 deg, in a swinging hand
+  // 90 deg, until the gait shows the walking direction (in the swinging hand
+  // once the arm's pendulum is taken out).
   struct Case {
     sim::Carry carry;
     double hold_yaw_deg, max_ratio;
   };
-  for (const Case& c :
-       {Case{sim::Carry::kHandFlat, 90.0, 0.2}, Case{sim::Carry::kPocket, 0.0, 0.5}}) {
+  for (const Case& c : {Case{sim::Carry::kHandFlat, 90.0, 0.2}, Case{sim::Carry::kPocket, 0.0, 0.5},
+                        Case{sim::Carry::kSwinging, 0.0, 0.2}}) {
     SimulatedWalkOptions o;
     o.route = "indoor_corridor";
     o.carry = c.carry;
@@ -74,6 +75,23 @@ TEST(CarryingPosition, APhoneHeldSidewaysOrInAPocketWalksTheWalkersWay) {
   auto without = RunSimulatedWalk(o);
   ASSERT_TRUE(with.ok() && without.ok());
   EXPECT_EQ(with->mean_error_m, without->mean_error_m);
+}
+
+TEST(CarryingPosition, AtADoorStartTheWalksCompassDecidesWhoseHeadingTheGyroHeld) {
+  // Started from a door with the walker's heading, the phone in a swinging
+  // hand: once the strides show the phone's axis 90 deg off, the compass
+  // must say the gyro held the walker's heading (not the phone's), or the
+  // whole walk turns 90 deg. At this walk's start the last magnetic heading
+  // is 50 deg off (37 m mean error when it decided); the walk's magnetic
+  // evidence is not.
+  SimulatedWalkOptions o;
+  o.route = "indoor_corridor";
+  o.carry = sim::Carry::kSwinging;
+  o.seed = 2;
+  auto walk = RunSimulatedWalk(o);
+  ASSERT_TRUE(walk.ok()) << walk.status().ToString();
+  std::printf("  swinging from door 103, seed 2: mean %.2f m\n", walk->mean_error_m);
+  EXPECT_LT(walk->mean_error_m, 5.0);
 }
 
 TEST(CarryingPosition, APhonePutInAPocketDuringTheWalkTurnsTheWalkBack) {

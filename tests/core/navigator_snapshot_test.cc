@@ -169,7 +169,9 @@ TEST(NavigatorSnapshot, AnotherVersionOrOtherOptionsAreRefusedAndTheNavigatorIsU
   Navigator c(o);
   const Status v = c.LoadState(bumped);
   EXPECT_EQ(v.code(), StatusCode::kFailedPrecondition);
-  EXPECT_NE(v.message().find("format version 4, this build reads version 3"), std::string::npos)
+  EXPECT_NE(v.message().find("format version 5, this build reads version 4 (the navigator's "
+                             "state has other members"),
+            std::string::npos)
       << v.message();
 
   // A failed load leaves the navigator as it was.

@@ -4,6 +4,10 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Geometry>
 
 #include <gtest/gtest.h>
 
@@ -132,6 +136,113 @@ TEST(WalkAxis, GapsAreNotStridesAndResetForgets) {
   }
 }
 
+// A phone in the hand of a swinging arm: the walker of Walk() (forward along
+// +y, x right, z up) with the phone on a pendulum of length_m below the
+// shoulder, swung by amplitude_deg at the stride frequency (alpha = A sin(pi
+// u), forward positive), the phone upright with its heading axis
+// misalignment_deg anticlockwise of the walk. The swing's rate is at
+// rate_harmonic times the stride frequency (1: a pendulum). with_rotation:
+// the samples carry the phone's rotation (else only the level components).
+struct Swing {
+  double misalignment_deg = 90.0;
+  double amplitude_deg = 20.0;
+  double length_m = 0.6;
+  double rate_harmonic = 1.0;
+  bool with_rotation = true;
+};
+
+std::vector<WalkAxisObservation> SwingWalk(const Swing& sw, int steps, WalkAxisEstimator* est) {
+  const double period_s = 0.55, rate_hz = 50.0;
+  const Eigen::Vector3d fwd(0, 1, 0), up(0, 0, 1);
+  const double m = sw.misalignment_deg * kDeg;
+  const Eigen::Vector3d heading(-std::sin(m), std::cos(m), 0);
+  const Eigen::Vector3d heading_right = heading.cross(up);
+  const double amp = sw.amplitude_deg * kDeg;
+  const double w = kPi * sw.rate_harmonic / period_s;  // rad/s of the swing's phase
+  std::vector<WalkAxisObservation> obs;
+  const int n = static_cast<int>(steps * period_s * rate_hz);
+  int next_step = 1;
+  for (int i = 0; i <= n; ++i) {
+    const double t = i / rate_hz;
+    const double u = t / period_s;
+    const double a = amp * std::sin(w * t), ad = amp * w * std::cos(w * t),
+                 add = -amp * w * w * std::sin(w * t);
+    // The body's gait, as in Walk(), and the pendulum's acceleration.
+    Eigen::Vector3d acc = (9.81 + 2.0 * std::cos(2 * kPi * u)) * up -
+                          1.0 * std::sin(2 * kPi * u) * fwd +
+                          0.4 * std::sin(kPi * u) * fwd.cross(up);
+    acc += sw.length_m * ((add * std::cos(a) - ad * ad * std::sin(a)) * fwd +
+                          (add * std::sin(a) + ad * ad * std::cos(a)) * up);
+    const int64_t t_ns = static_cast<int64_t>(std::llround(t * 1e9));
+    const double f = acc.dot(heading), r = acc.dot(heading_right), v = acc.dot(up);
+    if (sw.with_rotation) {
+      // The phone turned by a about the walker's right (x): its frame's view
+      // of the walker's vectors is the inverse rotation.
+      const Eigen::Matrix3d to_phone =
+          Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX()).toRotationMatrix().transpose();
+      est->AddLevel(t_ns, f, r, v, {Eigen::Vector3d(ad, 0, 0), to_phone * heading, to_phone * up});
+    } else {
+      est->AddLevel(t_ns, f, r, v);
+    }
+    if (u >= next_step) {
+      if (auto o = est->OnStep(t_ns)) obs.push_back(*o);
+      ++next_step;
+    }
+  }
+  return obs;
+}
+
+TEST(WalkAxis, TheSwingOfAHandIsTakenOutBeforeTheSign) {
+  // The arm's pendulum (6 m/s^2 fore and aft) drowns the body's gait: from
+  // the level components alone the strides cannot agree on a sign. With the
+  // phone's rotation the lever arm is fitted (0.6 m, along the phone's down)
+  // and the sign comes from what is left.
+  Swing sw;
+  sw.with_rotation = false;
+  WalkAxisEstimator bare;
+  SwingWalk(sw, 30, &bare);
+  const std::optional<double> without = bare.misalignment_rad();
+  EXPECT_TRUE(!without || std::abs(Deg(geo::WrapPi(*without)) - 90.0) > 45.0) << Deg(*without);
+  sw.with_rotation = true;
+  WalkAxisEstimator est;
+  const std::vector<WalkAxisObservation> obs = SwingWalk(sw, 30, &est);
+  ASSERT_TRUE(est.misalignment_rad().has_value());
+  EXPECT_NEAR(Deg(*est.misalignment_rad()), 90.0, 5.0);
+  ASSERT_FALSE(obs.empty());
+  // (0.65 m: the body's bounce at the step frequency shares some of the
+  // swing's centripetal term.)
+  EXPECT_NEAR(obs.back().lever_m.norm(), 0.6, 0.1);
+  EXPECT_NEAR(obs.back().lever_m.z(), -0.6, 0.1);
+  // The other way round too.
+  sw.misalignment_deg = -90.0;
+  WalkAxisEstimator other;
+  SwingWalk(sw, 30, &other);
+  ASSERT_TRUE(other.misalignment_rad().has_value());
+  EXPECT_NEAR(Deg(*other.misalignment_rad()), -90.0, 5.0);
+}
+
+TEST(WalkAxis, APhoneTurningOtherwiseThanALimbIsNotFitted) {
+  // Swung at three times the stride frequency (the phone handled, not a
+  // pendulum: only the fundamental's share tells), too little (0.3 deg: held
+  // ahead) or far too fast (60 deg: a phone turned over): no lever arm is
+  // taken out.
+  struct Case {
+    double harmonic, amplitude_deg, length_m;
+  };
+  for (const Case& c : {Case{3.0, 10.0, 0.6}, Case{1.0, 0.3, 0.1}, Case{1.0, 60.0, 0.1}}) {
+    Swing sw;
+    sw.rate_harmonic = c.harmonic;
+    sw.amplitude_deg = c.amplitude_deg;
+    sw.length_m = c.length_m;
+    WalkAxisEstimator est;
+    const std::vector<WalkAxisObservation> obs = SwingWalk(sw, 20, &est);
+    ASSERT_FALSE(obs.empty());
+    for (const WalkAxisObservation& o : obs) {
+      EXPECT_EQ(o.lever_m.norm(), 0.0) << c.harmonic << " " << c.amplitude_deg;
+    }
+  }
+}
+
 TEST(WalkAxis, OptionsAreChecked) {
   WalkAxisOptions o;
   EXPECT_TRUE(o.Validate().ok());
@@ -143,6 +254,12 @@ TEST(WalkAxis, OptionsAreChecked) {
   o = {};
   o.min_sign_correlation = 1.5;
   EXPECT_FALSE(o.Validate().ok());
+  o = {};
+  o.max_swing_radps = 0.1;  // below min_swing_radps
+  EXPECT_NE(o.Validate().message().find("max_swing_radps"), std::string::npos);
+  o = {};
+  o.min_swing_fundamental = 2.0;
+  EXPECT_NE(o.Validate().message().find("min_swing_fundamental"), std::string::npos);
 }
 
 }  // namespace
