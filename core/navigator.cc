@@ -724,11 +724,13 @@ void Navigator::UpdateCarryMisalignment() {
   // Which headings followed the phone's axis so far, and so turn now, is
   // read from the compass: a heading nearer the compass' walking direction
   // than its phone axis' is the walker's already (a start's heading, a
-  // filter that held it). Where the phone has not tilted since the anchor,
-  // the compass is the walk's magnetic evidence (the walk-level offset's,
-  // in the terms of the misalignment applied so far), not its last heading,
-  // which a disturbed field can put 50 deg off (a simulated pocket at the
-  // demo campus' door 103).
+  // filter that held it). Where no tilt into another pose was seen (since
+  // the start or the last carry change), the compass is the walk's magnetic
+  // evidence since the anchor (the walk-level offset's, in the terms of the
+  // misalignment applied so far), not the last heading, which a disturbed
+  // field can put 50 deg off (a simulated swinging hand at the demo campus'
+  // door 103). Outdoors that evidence is the last indoor stretch's (the
+  // offset learns indoors only).
   double walker = last_mag_heading_rad_;
   if (!pivot) {
     if (const std::optional<double> e = offset_.evidence_rad()) {

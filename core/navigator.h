@@ -67,13 +67,16 @@
 //
 // Carrying position: the walker does not always go where the phone's heading
 // axis points (the top edge; the screen's back for an upright phone): held
-// sideways, or upright in a trouser pocket, the walk is 75-105 deg off.
-// pdr::WalkAxisEstimator finds the walking direction in the level frame of
-// the gyro's attitude from the gait, stride by stride; once
+// sideways, upright in a trouser pocket or in a swinging hand, the walk is
+// 75-105 deg off. pdr::WalkAxisEstimator finds the walking direction in the
+// level frame of the gyro's attitude from the gait, stride by stride (for a
+// phone swinging on a limb, with the limb's lever arm taken out of the
+// sign: each sample carries the phone's rotation); once
 // walk_axis.window_steps strides agree on an angle between
 // carry_min_misalignment_deg and carry_max_misalignment_deg, every absolute
 // heading of the phone's axis (the magnetic heading, the phone's yaw) is
-// turned by it into the walker's. What else turns is read from the compass:
+// turned by it into the walker's. What else turns is read from the compass
+// (the walk's magnetic evidence where no tilt was seen, else the last heading):
 // a heading already nearer the walker's than the phone axis' (a start's or
 // door's) stays and only the evidence turns; one that went along the phone's
 // axis since the start turns with the offset's prior, and the path since the
@@ -249,7 +252,8 @@ struct NavigatorOptions {
   // angle from the phone's heading axis, estimated from the gait
   // (pdr::WalkAxisEstimator), is applied once the strides agree on one
   // between carry_min_misalignment_deg and carry_max_misalignment_deg off
-  // the axis (either side): a phone held sideways or upright in a pocket.
+  // the axis (either side): a phone held sideways, upright in a pocket or in
+  // a swinging hand.
   // Others are taken as a phone held pointing ahead: smaller angles are the
   // estimate's own scatter (it reaches 30-45 deg on phones in the hand), and
   // near 180 deg the sign is what is wrong (the hand's swing can turn the

@@ -84,7 +84,7 @@ void WalkAxisEstimator::Bin(int64_t t_ns, double f, double r, double v, const Ro
       for (int i = 0; i < 9; ++i) {
         const double step = i < 3 ? kRateStep : kAxisStep;
         const double q = std::clamp(bin_rot_[i] / bin_n_ / step, -32767.0, 32767.0);
-        // Not finite: 0, a row without rotation.
+        // Not a number: 0 (a row whose axes are 0 has no rotation).
         rot[i] = std::isfinite(q) ? static_cast<int16_t>(q >= 0.0 ? q + 0.5 : q - 0.5) : 0;
       }
     }
@@ -237,7 +237,7 @@ bool WalkAxisEstimator::FitLever(int first, int count, std::array<float, kBuffer
   // A limb swings about the body's lateral axis: the walking axis left by the
   // correction must be across the swing's axis (within max_swing_skew_deg of
   // square), or this was the phone handled, not a limb carrying it.
-  std::array<float, kBufferSamples> cf, cr, cv;
+  std::array<float, kBufferSamples> cf{}, cr{}, cv{};
   double mf = 0.0, mr = 0.0;
   for (int j = 0; j < count; ++j) {
     const Eigen::Vector3d c = n[j] * x;
@@ -286,7 +286,7 @@ std::optional<WalkAxisObservation> WalkAxisEstimator::OnStep(int64_t t_ns) {
   }
   if (count < 12) return std::nullopt;
   auto at = [&](int j) { return (head_ - first + j + kBufferSamples) % kBufferSamples; };
-  std::array<float, kBufferSamples> fs, rs, vs;
+  std::array<float, kBufferSamples> fs{}, rs{}, vs{};
   for (int j = 0; j < count; ++j) {
     fs[j] = f_[at(j)];
     rs[j] = r_[at(j)];

@@ -216,7 +216,9 @@ ALTER TABLE rooms ADD COLUMN room_use TEXT NOT NULL DEFAULT 'room'
 )sql";
 
 // 9: raw batches and track points name their session by an integer key
-// (sessions.session_key, given at creation as one more than the largest)
+// (sessions.session_key, given at creation as one more than the largest any
+// table holds, so rows a connection without foreign keys left behind are
+// never a new session's)
 // instead of its 32-character id, which every row and index entry repeated:
 // 3.7 instead of 4.4 MB per walker-hour of 50 Hz IMU and 1 Hz GNSS
 // (BENCHMARKS.md). The two tables are rebuilt with their rows.

@@ -238,7 +238,9 @@ Status InsertSession(Database& db, const SessionRecord& s) {
                 "open_request, initial_state, reprocessed_from, resume_secret_sha256, "
                 "tenant_id, owner_key_id, lease_holder, lease_token, session_key) "
                 "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, "
-                "(SELECT COALESCE(MAX(session_key), 0) + 1 FROM sessions))"),
+                "(SELECT COALESCE(MAX(k), 0) + 1 FROM (SELECT MAX(session_key) AS k FROM "
+                "sessions UNION ALL SELECT MAX(session_key) FROM raw_batches UNION ALL "
+                "SELECT MAX(session_key) FROM track_points)))"),
       context);
   stmt->BindText(1, s.session_id);
   stmt->BindText(2, s.device_id);

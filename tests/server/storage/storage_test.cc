@@ -688,6 +688,33 @@ TEST_F(TempDirTest, Migration9KeysTheStoredBatchesAndPointsByAnIntegerAndKeepsTh
   EXPECT_EQ(CountRows(*db, "SELECT count(*) FROM track_points"), 3);
 }
 
+TEST_F(TempDirTest, ANewSessionsKeyIsNeverThatOfRowsLeftBehind) {
+  {
+    std::unique_ptr<Store> store = OpenStore();
+    ASSERT_NE(store, nullptr);
+    ASSERT_OK(store->CreateSessionSync(NewSession("s1")));
+    ASSERT_OK(store->CreateSessionSync(NewSession("s2")));
+    ASSERT_OK(store->AppendBatchSync("s2", 1, "b", Points(1, 2), 1, 2));
+  }
+  {
+    // The newest session deleted by a connection without foreign keys (the
+    // sqlite3 shell's default): its batch and points stay behind.
+    DatabaseOptions options;
+    options.foreign_keys = false;
+    core::StatusOr<Database> db = Database::Open(Path(), options);
+    ASSERT_TRUE(db.ok());
+    ASSERT_OK(db->Exec("DELETE FROM sessions WHERE session_id = 's2'"));
+    EXPECT_EQ(CountRows(*db, "SELECT count(*) FROM raw_batches"), 1);
+  }
+  std::unique_ptr<Store> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  ASSERT_OK(store->CreateSessionSync(NewSession("s3")));
+  EXPECT_TRUE(store->LoadBatches("s3")->empty());
+  EXPECT_TRUE(store->LoadTrack("s3")->empty());
+  ASSERT_OK(store->AppendBatchSync("s3", 1, "b", Points(1, 1), 1, 2));
+  EXPECT_EQ(store->LoadTrack("s3")->size(), 1u);
+}
+
 TEST_F(TempDirTest, StoreRefusesNewerSchema) {
   {
     core::StatusOr<Database> db = Database::Open(Path());
