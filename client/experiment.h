@@ -54,7 +54,8 @@ struct SimulatedWalkOptions {
   // The building's map (with floor plans: map matching), if any.
   std::shared_ptr<const core::map::IndoorMap> indoor_map;
   // How the phone is carried: in the hand, its top edge hold_yaw_deg
-  // clockwise from the walking direction, or in a trouser pocket. Other than
+  // clockwise from the walking direction, in a trouser pocket or in a
+  // swinging hand. Other than
   // held flat ahead, the phone reports a calibrated field (no calibration
   // turn is walked with it in a pocket).
   sim::Carry carry = sim::Carry::kHandFlat;
@@ -93,7 +94,8 @@ std::string FormatMapMatchingTable(const MapMatchingTable& table);
 
 // Carrying positions on the demo campus: each route walked with the phone
 // held flat ahead, held sideways (top edge 90 deg right of the walk), in a
-// trouser pocket, and in the hand until it goes into the pocket 60 s from the
+// trouser pocket, in a swinging hand, and in the hand until it goes into the
+// pocket 60 s from the
 // simulation's start, started without a heading and with the walker's, navigated
 // with the carrying position estimated (NavigatorOptions::carry_misalignment)
 // and without. `seamnav experiment carry`.

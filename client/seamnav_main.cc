@@ -387,7 +387,8 @@ int main(int argc, char** argv) {
       "map-matched on the campus with floor plans");
   auto* carry = experiment->add_subcommand(
       "carry",
-      "the demo campus's routes with the phone held ahead, sideways and in a pocket, started "
+      "the demo campus's routes with the phone held ahead, sideways, in a pocket and in a "
+      "swinging hand, started "
       "without a heading, with the carrying position estimated and without");
   carry->add_option("--seeds", seeds, "number of seeded runs averaged per row")
       ->capture_default_str()

@@ -114,6 +114,30 @@ void WalkAxisEstimator::Bin(int64_t t_ns, double f, double r, double v, const Ro
 
 namespace {
 
+// The means and centred second moments of the points (x(j), y(j)), j < count.
+struct Moments {
+  double mx = 0.0, my = 0.0, cxx = 0.0, cyy = 0.0, cxy = 0.0;
+};
+template <class X, class Y>
+Moments MomentsOf(int count, const X& x, const Y& y) {
+  Moments m;
+  double sxx = 0.0, syy = 0.0, sxy = 0.0;
+  for (int j = 0; j < count; ++j) {
+    const double xj = x(j), yj = y(j);
+    m.mx += xj;
+    m.my += yj;
+    sxx += xj * xj;
+    syy += yj * yj;
+    sxy += xj * yj;
+  }
+  m.mx /= count;
+  m.my /= count;
+  m.cxx = sxx - count * m.mx * m.mx;
+  m.cyy = syy - count * m.my * m.my;
+  m.cxy = sxy - count * m.mx * m.my;
+  return m;
+}
+
 // The principal axis of a 2-D scatter with centred second moments cxx, cyy,
 // cxy: its angle from x towards y, (-pi/2, pi/2].
 double PrincipalAxisRad(double cxx, double cyy, double cxy) {
@@ -148,28 +172,22 @@ bool WalkAxisEstimator::FitLever(int first, int count, std::array<float, kBuffer
   // horizontal axes, less its mean over the stride (a gyro's bias, a turn's
   // slow rate), and the axis it turns about.
   std::array<Eigen::Vector2d, kBufferSamples> wh;  // the rate about forward, right
-  Eigen::Vector2d wh_mean = Eigen::Vector2d::Zero();
   for (int j = 0; j < count; ++j) {
     Eigen::Vector3d fwd, up;
     axes(j, &fwd, &up);
     if (!(fwd.squaredNorm() > 0.25 && up.squaredNorm() > 0.25)) return false;  // no rotation
     const Eigen::Vector3d w = rate(j);
     wh[j] = Eigen::Vector2d(w.dot(fwd), w.dot(fwd.cross(up)));
-    wh_mean += wh[j];
   }
-  wh_mean /= count;
-  double cww = 0.0, crr_w = 0.0, cwr = 0.0;
-  for (int j = 0; j < count; ++j) {
-    const Eigen::Vector2d d = wh[j] - wh_mean;
-    cww += d.x() * d.x();
-    crr_w += d.y() * d.y();
-    cwr += d.x() * d.y();
-  }
-  if (!(cww + crr_w >= options_.min_swing_radps * options_.min_swing_radps * count &&
-        cww + crr_w <= options_.max_swing_radps * options_.max_swing_radps * count)) {
+  const Moments swing = MomentsOf(
+      count, [&](int j) { return wh[j].x(); }, [&](int j) { return wh[j].y(); });
+  const Eigen::Vector2d wh_mean(swing.mx, swing.my);
+  const double swing_var = swing.cxx + swing.cyy;
+  if (!(swing_var >= options_.min_swing_radps * options_.min_swing_radps * count &&
+        swing_var <= options_.max_swing_radps * options_.max_swing_radps * count)) {
     return false;
   }
-  const double swing_axis = PrincipalAxisRad(cww, crr_w, cwr);
+  const double swing_axis = PrincipalAxisRad(swing.cxx, swing.cyy, swing.cxy);
   // A limb swings as a pendulum, once a stride: most of the swing's rate is
   // at the stride's frequency (the window is one stride, its samples evenly
   // spaced: the phase turns by 2 pi / count a sample).
@@ -185,7 +203,7 @@ bool WalkAxisEstimator::FitLever(int first, int count, std::array<float, kBuffer
     sn = sn * cd + c * sd;
     c = c_next;
   }
-  if (!(2.0 * (sc * sc + ss * ss) / count >= options_.min_swing_fundamental * (cww + crr_w))) {
+  if (!(2.0 * (sc * sc + ss * ss) / count >= options_.min_swing_fundamental * swing_var)) {
     return false;
   }
   // Per sample, N = L (skew(alpha) + skew(omega)^2): the lever term in the
@@ -238,24 +256,15 @@ bool WalkAxisEstimator::FitLever(int first, int count, std::array<float, kBuffer
   // correction must be across the swing's axis (within max_swing_skew_deg of
   // square), or this was the phone handled, not a limb carrying it.
   std::array<float, kBufferSamples> cf{}, cr{}, cv{};
-  double mf = 0.0, mr = 0.0;
   for (int j = 0; j < count; ++j) {
     const Eigen::Vector3d c = n[j] * x;
     cf[j] = static_cast<float>(f[j] - c.x());
     cr[j] = static_cast<float>(r[j] - c.y());
     cv[j] = static_cast<float>(v[j] - c.z());
-    mf += cf[j];
-    mr += cr[j];
   }
-  mf /= count;
-  mr /= count;
-  double cff = 0.0, crr = 0.0, cfr = 0.0;
-  for (int j = 0; j < count; ++j) {
-    cff += (cf[j] - mf) * (cf[j] - mf);
-    crr += (cr[j] - mr) * (cr[j] - mr);
-    cfr += (cf[j] - mf) * (cr[j] - mr);
-  }
-  const double walk_axis = PrincipalAxisRad(cff, crr, cfr);
+  const Moments walk = MomentsOf(
+      count, [&](int j) { return cf[j]; }, [&](int j) { return cr[j]; });
+  const double walk_axis = PrincipalAxisRad(walk.cxx, walk.cyy, walk.cxy);
   if (std::abs(std::cos(walk_axis - swing_axis)) >
       std::sin(geo::DegToRad(options_.max_swing_skew_deg))) {
     return false;
@@ -294,34 +303,21 @@ std::optional<WalkAxisObservation> WalkAxisEstimator::OnStep(int64_t t_ns) {
   }
   // The axis from the samples as measured (a limb's swing is along it too),
   // its sign from the pivot's acceleration when a lever arm was taken out.
-  const std::array<float, kBufferSamples> f_axis = fs, r_axis = rs;
-  Eigen::Vector3d lever = Eigen::Vector3d::Zero();
-  const bool levered = FitLever(first, count, fs, rs, vs, &lever);
-  double mf = 0.0, mr = 0.0, sff = 0.0, srr = 0.0, sfr = 0.0;
-  for (int j = 0; j < count; ++j) {
-    const double f = f_axis[j], r = r_axis[j];
-    mf += f;
-    mr += r;
-    sff += f * f;
-    srr += r * r;
-    sfr += f * r;
-  }
-  mf /= count;
-  mr /= count;
-  const double cff = sff - count * mf * mf, crr = srr - count * mr * mr,
-               cfr = sfr - count * mf * mr;
+  const Moments axis = MomentsOf(
+      count, [&](int j) { return fs[j]; }, [&](int j) { return rs[j]; });
+  const double cff = axis.cxx, crr = axis.cyy, cfr = axis.cxy;
   const double trace = cff + crr;
   if (!(trace > 1e-9)) return std::nullopt;
+  double mf = axis.mx, mr = axis.my;
+  Eigen::Vector3d lever = Eigen::Vector3d::Zero();
+  const bool levered = FitLever(first, count, fs, rs, vs, &lever);
   double phi = PrincipalAxisRad(cff, crr, cfr);
   const double c = std::cos(phi), s = std::sin(phi);
   if (levered) {
-    mf = mr = 0.0;
-    for (int j = 0; j < count; ++j) {
-      mf += fs[j];
-      mr += rs[j];
-    }
-    mf /= count;
-    mr /= count;
+    const Moments pivot = MomentsOf(
+        count, [&](int j) { return fs[j]; }, [&](int j) { return rs[j]; });
+    mf = pivot.mx;
+    mr = pivot.my;
   }
   double sad = 0.0, sdd = 0.0, sdv = 0.0;
   for (int j = 1; j + 1 < count; ++j) {
