@@ -1512,7 +1512,9 @@ void Navigator::Emit(int64_t t_ns, NavUpdate::Trigger trigger) {
 
 void Navigator::TakeUpdates(std::vector<NavUpdate>* out) {
   out->insert(out->end(), pending_.begin(), pending_.end());
-  pending_.clear();
+  // Freed, not kept between batches: a session's memory is what it needs to
+  // navigate (the updates of one batch are a kilobyte or two).
+  std::vector<NavUpdate>().swap(pending_);
 }
 
 void Navigator::Flush(int64_t t_ns) {

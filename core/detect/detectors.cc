@@ -376,17 +376,38 @@ Vote MagVote(double variance_uT2, int n, const DetectorOptions& options) {
   return CheckMag(input, options).vote;
 }
 
-MagWindow::MagWindow(int capacity)
-    : capacity_(std::max(capacity, 2)),
-      t_ns_(static_cast<size_t>(capacity_)),
-      xyz_uT_(3 * static_cast<size_t>(capacity_)),
-      field_uT_(static_cast<size_t>(capacity_)) {}
+MagWindow::MagWindow(int capacity) : capacity_(std::max(capacity, 2)) {}
 
 void MagWindow::Push(int64_t t_ns, const Eigen::Vector3d& mag_uT) {
   Push(t_ns, mag_uT, mag_uT.norm());
 }
 
+void MagWindow::Grow(int slots) {
+  const int old_slots = this->slots();
+  std::vector<int64_t> t(static_cast<size_t>(slots));
+  std::vector<float> xyz(3 * static_cast<size_t>(slots));
+  std::vector<float> field(static_cast<size_t>(slots));
+  for (int k = 0; k < size_; ++k) {  // oldest first
+    int i = head_ - size_ + k;
+    if (i < 0) i += old_slots;
+    const auto from = static_cast<size_t>(i), to = static_cast<size_t>(k);
+    t[to] = t_ns_[from];
+    std::copy_n(&xyz_uT_[3 * from], 3, &xyz[3 * to]);
+    field[to] = field_uT_[from];
+  }
+  t_ns_ = std::move(t);
+  xyz_uT_ = std::move(xyz);
+  field_uT_ = std::move(field);
+  head_ = size_;
+}
+
 void MagWindow::Push(int64_t t_ns, const Eigen::Vector3d& mag_uT, double field_uT) {
+  // Full: the oldest sample goes when no Compute can ask for it any more, or
+  // when capacity_ are kept; else the buffers grow.
+  if (size_ == slots() && slots() < capacity_ &&
+      (size_ == 0 || t_ns_[static_cast<size_t>(head_)] > forget_ns_)) {
+    Grow(std::min(capacity_, slots() + std::max(16, slots() / 8)));
+  }
   const auto slot = static_cast<size_t>(head_);
   t_ns_[slot] = t_ns;
   float* p = &xyz_uT_[3 * slot];
@@ -394,13 +415,14 @@ void MagWindow::Push(int64_t t_ns, const Eigen::Vector3d& mag_uT, double field_u
   p[1] = ToFloat(mag_uT.y());
   p[2] = ToFloat(mag_uT.z());
   field_uT_[slot] = ToFloat(field_uT);
-  head_ = head_ + 1 == capacity_ ? 0 : head_ + 1;
-  if (size_ < capacity_) ++size_;
+  head_ = head_ + 1 == slots() ? 0 : head_ + 1;
+  if (size_ < slots()) ++size_;
 }
 
 void MagWindow::Clear() {
   head_ = 0;
   size_ = 0;
+  forget_ns_ = std::numeric_limits<int64_t>::min();
 }
 
 MagWindow::Stats MagWindow::Compute(int64_t from_ns, int64_t to_ns) const {
@@ -408,7 +430,7 @@ MagWindow::Stats MagWindow::Compute(int64_t from_ns, int64_t to_ns) const {
   // in ring order: skip the newest ones after `to`, then count back to `from`.
   auto slot = [this](int k) {  // k-th newest sample, k = 0 is the newest
     int i = head_ - 1 - k;
-    return i < 0 ? i + capacity_ : i;
+    return i < 0 ? i + slots() : i;
   };
   int k = 0;
   while (k < size_ && t_ns_[static_cast<size_t>(slot(k))] > to_ns) ++k;
@@ -704,6 +726,8 @@ Decision EnvironmentDetector::Evaluate(int64_t t_ns) {
   d.light_reason = l.reason;
 
   const MagWindow::Stats m = mag_window_.Compute(SatSub(t_ns, options_.window_ns), t_ns);
+  // Evaluations come in time order (see above): no later window starts earlier.
+  mag_window_.Forget(SatSub(t_ns, options_.window_ns));
   d.mag_samples = m.n;
   d.mag_variance_uT2 = m.total_variance_uT2;
   d.mag_field_uT = m.mean_field_uT;

@@ -15,6 +15,7 @@
 // time. The pure functions are thread-safe.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <limits>
 #include <optional>
@@ -342,12 +343,13 @@ MagCheck CheckMag(const MagInput& input, const DetectorOptions& options);
 // The paper's M alone (no field reference): CheckMag(...).vote.
 Vote MagVote(double variance_uT2, int n, const DetectorOptions& options = {});
 
-// Fixed-capacity ring buffer of magnetometer samples for the windowed total
-// variance and mean magnitude. Push is O(1) and allocation-free; Compute is
-// O(samples in range) with a two-pass (mean, then squared deviations) sum in
-// double, which stays exact to rounding even for a 50 uT field varying by
-// 0.01 uT. Values are stored as float (resolution ~4e-6 uT at 60 uT, far
-// below sensor noise).
+// Ring buffer of magnetometer samples for the windowed total variance and
+// mean magnitude. Push is O(1) (amortised: the buffers grow, at most to the
+// capacity, only while every sample they hold may still be asked for, see
+// Forget); Compute is O(samples in range) with a two-pass (mean, then squared
+// deviations) sum in double, which stays exact to rounding even for a 50 uT
+// field varying by 0.01 uT. Values are stored as float (resolution ~4e-6 uT
+// at 60 uT, far below sensor noise).
 class MagWindow {
  public:
   struct Stats {
@@ -358,39 +360,55 @@ class MagWindow {
     double mean_field_uT = std::numeric_limits<double>::quiet_NaN();
   };
 
-  // capacity >= 2 samples (smaller values are raised to 2).
+  // capacity: the most samples kept, >= 2 (smaller values are raised to 2).
   explicit MagWindow(int capacity);
 
   // Precondition: t_ns not earlier than the previous Push (the detector
-  // enforces it). When full, the oldest sample is overwritten. The variance
-  // uses mag_uT; the mean magnitude uses field_uT (default |mag_uT|), so a
-  // caller can give the hard-iron-corrected magnitude of an uncalibrated
-  // sample while the variance stays free of bias re-estimation steps.
+  // enforces it). When capacity samples are kept, the oldest is overwritten.
+  // The variance uses mag_uT; the mean magnitude uses field_uT (default
+  // |mag_uT|), so a caller can give the hard-iron-corrected magnitude of an
+  // uncalibrated sample while the variance stays free of bias re-estimation
+  // steps.
   void Push(int64_t t_ns, const Eigen::Vector3d& mag_uT);
   void Push(int64_t t_ns, const Eigen::Vector3d& mag_uT, double field_uT);
   // Over the stored samples with from_ns < t <= to_ns.
   Stats Compute(int64_t from_ns, int64_t to_ns) const;
+  // The caller's promise that no later Compute has a from_ns before
+  // through_ns: samples at or before it are overwritten before the buffers
+  // grow. Compute answers as if the buffers held capacity() samples from the
+  // start, in the slots it needs: the navigator's 50 Hz magnetometer keeps
+  // about 160 of the 401.
+  void Forget(int64_t through_ns) { forget_ns_ = std::max(forget_ns_, through_ns); }
 
   int capacity() const { return capacity_; }
   int size() const { return size_; }
+  // Samples the buffers have room for now (<= capacity()); they grow by an
+  // eighth (at least 16) when full of samples still promised.
+  int slots() const { return static_cast<int>(t_ns_.size()); }
   void Clear();
 
   template <class Ar>
   void VisitState(Ar& ar) {
     ar.Section("detect.MagWindow");
+    const int capacity = capacity_;
+    ar(capacity_, head_, size_, forget_ns_, t_ns_, xyz_uT_, field_uT_);
+    // The capacity comes from the options at construction.
     const size_t n = t_ns_.size();
-    ar(capacity_, head_, size_, t_ns_, xyz_uT_, field_uT_);
-    // The buffers are sized from the options at construction.
-    ar.Check(t_ns_.size() == n && static_cast<size_t>(capacity_) == n && xyz_uT_.size() == 3 * n &&
-                 field_uT_.size() == n && head_ >= 0 && head_ < capacity_ && size_ >= 0 &&
-                 size_ <= capacity_,
+    ar.Check(capacity_ == capacity && n <= static_cast<size_t>(capacity_) &&
+                 xyz_uT_.size() == 3 * n && field_uT_.size() == n && head_ >= 0 &&
+                 (n == 0 ? head_ == 0 : head_ < static_cast<int>(n)) && size_ >= 0 &&
+                 size_ <= static_cast<int>(n),
              "MagWindow ring");
   }
 
  private:
+  // Moves the samples kept into buffers of `slots` (> size_) samples.
+  void Grow(int slots);
+
   int capacity_;
-  int head_ = 0;  // next slot to write
+  int head_ = 0;  // next slot to write; when full, the oldest sample
   int size_ = 0;
+  int64_t forget_ns_ = std::numeric_limits<int64_t>::min();
   std::vector<int64_t> t_ns_;
   std::vector<float> xyz_uT_;    // 3 per sample
   std::vector<float> field_uT_;  // 1 per sample

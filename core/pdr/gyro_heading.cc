@@ -66,8 +66,7 @@ GyroHeading::GyroHeading(const GyroHeadingOptions& options)
     const double blocks = std::ceil(options.history_s / options.block_duration_s);
     const size_t samples =
         static_cast<size_t>(std::ceil(options.history_s * 1e9 / kHistorySpacingNs) + blocks) + 4;
-    hist_t_ns_.resize(samples);
-    hist_ccw_rad_.resize(samples);
+    hist_cap_ = samples;
     applied_.resize(static_cast<size_t>(2 * blocks) + 4);
   }
 }
@@ -190,10 +189,23 @@ void GyroHeading::AddGyro(const GyroSample& s, const Eigen::Vector3d& up_unit_bo
   }
 }
 
-void GyroHeading::PushSample(int64_t t_ns, bool boundary) {
+void GyroHeading::GrowHistory(size_t slots) {
   const size_t cap = hist_t_ns_.size();
-  if (cap == 0) return;
+  std::vector<int64_t> t(slots);
+  std::vector<double> ccw(slots);
+  for (size_t i = 0; i < hist_size_; ++i) {  // oldest first
+    t[i] = hist_t_ns_[RingIndex(hist_head_, i, cap)];
+    ccw[i] = hist_ccw_rad_[RingIndex(hist_head_, i, cap)];
+  }
+  hist_t_ns_ = std::move(t);
+  hist_ccw_rad_ = std::move(ccw);
+  hist_head_ = 0;
+}
+
+void GyroHeading::PushSample(int64_t t_ns, bool boundary) {
+  if (hist_cap_ == 0) return;
   if (hist_size_ > 0) {
+    const size_t cap = hist_t_ns_.size();
     const size_t newest = RingIndex(hist_head_, hist_size_ - 1, cap);
     if (t_ns <= hist_t_ns_[newest]) {
       hist_ccw_rad_[newest] = total_ccw_rad_;  // same instant (a boundary after the sample)
@@ -201,6 +213,10 @@ void GyroHeading::PushSample(int64_t t_ns, bool boundary) {
     }
     if (!boundary && t_ns - hist_t_ns_[newest] < kHistorySpacingNs) return;
   }
+  if (hist_size_ == hist_t_ns_.size() && hist_size_ < hist_cap_) {
+    GrowHistory(std::min(hist_cap_, hist_size_ + std::max<size_t>(32, hist_size_ / 8)));
+  }
+  const size_t cap = hist_t_ns_.size();
   if (hist_size_ == cap) {
     hist_head_ = RingIndex(hist_head_, 1, cap);
     --hist_size_;

@@ -174,6 +174,9 @@ class GyroHeading {
   int64_t invalid_count() const { return invalid_count_; }
   int64_t turn_block_count() const { return turn_block_count_; }
   int64_t held_block_count() const { return held_block_count_; }
+  // The history's samples: room for now, and the most it grows to.
+  size_t history_slots() const { return hist_t_ns_.size(); }
+  size_t history_capacity() const { return hist_cap_; }
 
   const GyroHeadingOptions& options() const { return options_; }
 
@@ -181,7 +184,7 @@ class GyroHeading {
   template <class Ar>
   void VisitState(Ar& ar) {
     ar.Section("pdr.GyroHeading");
-    const size_t hist_cap = hist_t_ns_.size(), applied_cap = applied_.size();
+    const size_t applied_cap = applied_.size();
     ar(block_ns_, max_gap_ns_, min_partial_ns_, heading_rad_, integrated_heading_rad_, turning_,
        block_ccw_rad_, block_covered_ns_, block_begin_t_ns_, prev_valid_, prev_turn_, prev_applied_,
        prev_ccw_rad_, prev_mean_radps_, prev_begin_t_ns_, prev_end_t_ns_, total_ccw_rad_,
@@ -190,12 +193,13 @@ class GyroHeading {
        attitude_initialized_, sample_count_, out_of_order_count_, gap_count_, invalid_count_,
        turn_block_count_, held_block_count_);
     if constexpr (Ar::kLoading) {
-      // The rings are sized from the options at construction.
-      ar.Check(hist_t_ns_.size() == hist_cap && hist_ccw_rad_.size() == hist_cap &&
-                   applied_.size() == applied_cap && hist_size_ <= hist_cap &&
-                   (hist_head_ < hist_cap || hist_cap == 0) && applied_size_ <= applied_cap &&
-                   (applied_head_ < applied_cap || applied_cap == 0),
-               "GyroHeading history rings");
+      // The rings' capacities come from the options at construction.
+      const size_t slots = hist_t_ns_.size();
+      ar.Check(
+          slots <= hist_cap_ && hist_ccw_rad_.size() == slots && applied_.size() == applied_cap &&
+              hist_size_ <= slots && (hist_head_ < slots || (slots == 0 && hist_head_ == 0)) &&
+              applied_size_ <= applied_cap && (applied_head_ < applied_cap || applied_cap == 0),
+          "GyroHeading history rings");
     }
   }
 
@@ -206,6 +210,8 @@ class GyroHeading {
   void StartBlock();
   // History: stores (t_ns, total ccw rotation) and applied blocks.
   void PushSample(int64_t t_ns, bool boundary);
+  // Moves the sample ring into `slots` (> hist_size_) entries.
+  void GrowHistory(size_t slots);
   void PushApplied(int64_t begin_t_ns, int64_t end_t_ns, double ccw_rad);
   // Total counter-clockwise rotation integrated up to t_ns (interpolated).
   double CcwAt(int64_t t_ns) const;
@@ -244,6 +250,9 @@ class GyroHeading {
     }
   };
   double total_ccw_rad_ = 0.0;
+  // The sample ring grows as it fills, up to hist_cap_ (history_s at the
+  // finest spacing kept): a 50 Hz gyro fills about half of it.
+  size_t hist_cap_ = 0;
   std::vector<int64_t> hist_t_ns_;
   std::vector<double> hist_ccw_rad_;
   size_t hist_head_ = 0;  // index of the oldest sample

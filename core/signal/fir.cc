@@ -91,7 +91,7 @@ double MagnitudeResponse(const std::vector<double>& taps, double freq_hz, double
 }
 
 StreamingFir::StreamingFir(std::vector<double> taps)
-    : taps_(taps.rbegin(), taps.rend()), forward_(std::move(taps)), sums_(forward_.size(), 0.0) {}
+    : forward_(std::move(taps)), sums_(forward_.size(), 0.0) {}
 
 double StreamingFir::Process(double x) {
   const size_t n = forward_.size();

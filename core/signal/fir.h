@@ -56,12 +56,13 @@ class StreamingFir {
   // Filters one sample. The output is delayed by group_delay() samples.
   double Process(double x);
   void Reset();
-  int group_delay() const { return static_cast<int>(taps_.size() - 1) / 2; }
-  bool primed() const { return seen_ >= taps_.size(); }
-  const std::vector<double>& taps() const { return taps_; }
+  int group_delay() const { return static_cast<int>(forward_.size() - 1) / 2; }
+  bool primed() const { return seen_ >= forward_.size(); }
+  // As designed: taps()[j] weighs the sample j before the output's last.
+  const std::vector<double>& taps() const { return forward_; }
 
   // The filter's state for a snapshot (core/state_archive.h): the taps as
-  // designed, the open sums and the position; the reversed taps are rebuilt.
+  // designed, the open sums and the position.
   template <class Ar>
   void VisitState(Ar& ar) {
     ar.Section("signal.StreamingFir");
@@ -69,12 +70,10 @@ class StreamingFir {
     if constexpr (Ar::kLoading) {
       ar.Check(sums_.size() == forward_.size() && (pos_ < forward_.size() || pos_ == 0),
                "StreamingFir sums and position");
-      taps_.assign(forward_.rbegin(), forward_.rend());
     }
   }
 
  private:
-  std::vector<double> taps_;  // reversed: taps_[i] weighs the i-th oldest sample of the window
   std::vector<double>
       forward_;  // as designed: forward_[j] weighs the sample j before the output's last
   // Running sums of the outputs still open: the output of sample m is at

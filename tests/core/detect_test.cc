@@ -242,6 +242,52 @@ TEST(MagWindow, MatchesDirectComputationOverSlidingWindows) {
   }
 }
 
+TEST(MagWindow, AWindowThatForgetsAnswersAsOneThatKeepsEverythingAndStaysSmall) {
+  // The detector's use: a 1 s window evaluated every second, Forget(from)
+  // after each evaluation; the phone's rate goes 50 Hz -> 400 Hz (the
+  // capacity's rate) -> 25 Hz. Every answer equals that of a window of the
+  // same capacity that never forgets, to the last bit.
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0.0, 1.3);
+  MagWindow keeping(401), forgetting(401);
+  int64_t t = 3 * kSec, next_eval = 4 * kSec, forgotten = 0;
+  int most_slots_at_50hz = 0, most_slots = 0;
+  for (int i = 0; i < 12000; ++i) {
+    const int64_t step = i < 3000 ? 20 * kMs : i < 9000 ? 2500'000 : 40 * kMs;
+    t += step + (i % 3 - 1) * (step / 10);
+    const Eigen::Vector3d x(30.0 + noise(rng), -5.0 + noise(rng), -40.0 + noise(rng));
+    keeping.Push(t, x);
+    forgetting.Push(t, x);
+    int& most = i < 3000 ? most_slots_at_50hz : most_slots;
+    most = std::max(most, forgetting.slots());
+    while (next_eval <= t) {
+      // The last two windows, and the oldest still promised (from the last
+      // Forget on).
+      for (const auto& [from, to] : {std::pair{next_eval - kSec, next_eval},
+                                     std::pair{next_eval - 1300 * kMs, next_eval - 300 * kMs},
+                                     std::pair{forgotten, next_eval}}) {
+        const MagWindow::Stats a = keeping.Compute(from, to);
+        const MagWindow::Stats b = forgetting.Compute(from, to);
+        ASSERT_EQ(a.n, b.n) << "at " << to;
+        if (a.n >= 2) {
+          ASSERT_EQ(a.total_variance_uT2, b.total_variance_uT2) << "at " << to;
+        }
+        if (a.n >= 1) {
+          ASSERT_EQ(a.mean_field_uT, b.mean_field_uT) << "at " << to;
+        }
+      }
+      forgotten = next_eval - 1300 * kMs;
+      forgetting.Forget(forgotten);
+      next_eval += kSec;
+    }
+  }
+  EXPECT_EQ(keeping.slots(), 401);
+  // At 50 Hz, two seconds of samples at most: 128 slots, not 401.
+  EXPECT_LE(most_slots_at_50hz, 128);
+  EXPECT_EQ(most_slots, 401);  // at 400 Hz the capacity bounds it, as before
+  EXPECT_LE(forgetting.slots(), 401);
+}
+
 TEST(MagWindow, ConstantFieldHasZeroVarianceAndFewSamplesNaN) {
   MagWindow w(16);
   EXPECT_TRUE(std::isnan(w.Compute(0, 100).total_variance_uT2));
@@ -468,9 +514,12 @@ TEST(Detector, AddMagAndEvaluateDoNotAllocate) {
   det.SetReferenceFieldMagnitude(48.6);
   det.AddGnss(GoodFix(0));
   det.AddLight({0, 3000.0});
-  const long before = g_allocations.load();
+  // The window's buffers grow to the rate in the first seconds (MagWindow);
+  // from then on nothing allocates.
+  long before = 0;
   int64_t t = 0;
-  for (int s = 1; s <= 5; ++s) {
+  for (int s = 1; s <= 10; ++s) {
+    if (s == 6) before = g_allocations.load();
     for (; t < s * kSec; t += 10 * kMs) {
       det.AddMag({t, Eigen::Vector3d(20.0, 5.0, -43.0), Eigen::Vector3d(1.0, 2.0, 3.0)});
     }

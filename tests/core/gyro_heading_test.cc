@@ -246,6 +246,42 @@ TEST(GyroHeading, HeadingAtReTimesAnAppliedTurnAsTheGyroMeasuredIt) {
   EXPECT_EQ(plain.HeadingAt(g.t_ns() - 2'000'000'000), plain.heading_rad());
 }
 
+TEST(GyroHeading, TheHistoryGrowsWithTheRateItIsFedAndStillReachesBack) {
+  // 20 s at 50 Hz, then 20 s at 200 Hz with a 90 deg turn in it: the history
+  // keeps 4 s either way, in about half its capacity at 50 Hz; HeadingAt()
+  // 3.5 s back re-times the turn across the ring's growth.
+  GyroHeading h;
+  const double t0 = 30.3, t1 = t0 + kPi / 2;
+  Walker w{.sway_radps = 0.0,
+           .bias_radps = 0.0,
+           .noise_radps = 0.0,
+           .turn_start_s = t0,
+           .turn_end_s = t1,
+           .turn_cw_radps = 1.0};
+  const auto truth = [&](double t) { return std::clamp(t - t0, 0.0, kPi / 2); };
+  Feeder slow(&h, 50.0, 0.1);
+  slow.Run(20.0, [&](double t) { return Eigen::Vector3d(0, 0, w.Ccw(t, slow.rng())); });
+  EXPECT_LE(h.history_slots(), 256u);
+  EXPECT_LT(h.history_slots(), h.history_capacity());
+  Feeder fast(&h, 200.0, 0.1);
+  fast.Skip(static_cast<double>(slow.t_ns()) * 1e-9 + 0.02);
+  double worst_deg = 0.0;
+  for (int k = 0; k < 800; ++k) {
+    fast.Run(0.025, [&](double t) { return Eigen::Vector3d(0, 0, w.Ccw(t, fast.rng())); });
+    const double then_s = static_cast<double>(fast.t_ns()) * 1e-9 - 3.5;
+    if (then_s < 20.5) continue;
+    const int64_t then_ns = static_cast<int64_t>(std::llround(then_s * 1e9));
+    worst_deg = std::max(worst_deg, AngleDiffDeg(h.HeadingAt(then_ns), truth(then_s)));
+  }
+  std::printf("turn re-timed from 3.5 s later across the history's growth: worst %.2f deg\n",
+              worst_deg);
+  EXPECT_LT(worst_deg, 1.0);
+  // 4 s at 100 samples a second (the finest spacing kept): it grew past the
+  // 50 Hz size, within the capacity.
+  EXPECT_GT(h.history_slots(), 350u);
+  EXPECT_LE(h.history_slots(), h.history_capacity());
+}
+
 TEST(GyroHeading, RatesFrom50To400HzWithJitter) {
   for (double hz : {50.0, 100.0, 200.0, 400.0}) {
     const double worst =
