@@ -10,7 +10,8 @@
 // here -1 = the detector has no usable evidence this second.
 //
 // Time is int64 nanoseconds on the session's monotonic clock (see
-// core/samples.h). Nothing here allocates after construction; nothing here is
+// core/samples.h). Nothing here allocates once the magnetometer window has
+// grown to the phone's rate (MagWindow, the first seconds); nothing here is
 // thread-safe: one EnvironmentDetector per session, used from one thread at a
 // time. The pure functions are thread-safe.
 #pragma once
@@ -376,8 +377,9 @@ class MagWindow {
   // The caller's promise that no later Compute has a from_ns before
   // through_ns: samples at or before it are overwritten before the buffers
   // grow. Compute answers as if the buffers held capacity() samples from the
-  // start, in the slots it needs: the navigator's 50 Hz magnetometer keeps
-  // about 160 of the 401.
+  // start, in the slots it needs: through the navigator, the simulated
+  // phone's 50 Hz magnetometer (calibrated and raw at the same instants)
+  // grew it to 204 of the 401 (BM_SessionEngineMemory).
   void Forget(int64_t through_ns) { forget_ns_ = std::max(forget_ns_, through_ns); }
 
   int capacity() const { return capacity_; }
@@ -535,11 +537,11 @@ struct DetectorStats {
 // arrive in time order (equal times are fine); a sample earlier than the
 // previous one of its stream is dropped and counted, as is a non-finite one.
 // Memory is bounded: the latest light, proximity and GNSS message, and a
-// magnetometer ring buffer sized at construction. AddMag is O(1) and
-// allocation-free. Call Evaluate once per window_ns, after adding the samples
-// up to t_ns; the latest light/proximity/GNSS values count even if stamped
-// after t_ns (age 0), while the magnetic window is exactly (t_ns - window_ns,
-// t_ns].
+// magnetometer ring buffer of at most the capacity the options give, grown
+// to the samples a window needs (MagWindow::Forget). AddMag is O(1), and
+// allocation-free once the buffer has grown. Call Evaluate once per window_ns, after adding the
+// samples up to t_ns; the latest light/proximity/GNSS values count even if stamped after t_ns (age
+// 0), while the magnetic window is exactly (t_ns - window_ns, t_ns].
 class EnvironmentDetector {
  public:
   // Precondition: options.Validate().ok(). Invalid options do not crash, but

@@ -239,7 +239,8 @@ class GyroHeading {
   int64_t prev_end_t_ns_ = 0;
 
   // History for HeadingAt(): rings of samples (time, total ccw rotation, never
-  // wrapped or reset) and of applied blocks, sized at construction.
+  // wrapped or reset), grown as it fills up to hist_cap_, and of applied
+  // blocks, sized at construction.
   struct AppliedBlock {
     int64_t begin_t_ns = 0;
     int64_t end_t_ns = 0;

@@ -282,7 +282,8 @@ TEST(MagWindow, AWindowThatForgetsAnswersAsOneThatKeepsEverythingAndStaysSmall) 
     }
   }
   EXPECT_EQ(keeping.slots(), 401);
-  // At 50 Hz, two seconds of samples at most: 128 slots, not 401.
+  // At 50 Hz, about 2.3 s of samples at most (a second between evaluations,
+  // 1.3 s promised back): 128 slots, not 401.
   EXPECT_LE(most_slots_at_50hz, 128);
   EXPECT_EQ(most_slots, 401);  // at 400 Hz the capacity bounds it, as before
   EXPECT_LE(forgetting.slots(), 401);

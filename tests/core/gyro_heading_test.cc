@@ -247,37 +247,50 @@ TEST(GyroHeading, HeadingAtReTimesAnAppliedTurnAsTheGyroMeasuredIt) {
 }
 
 TEST(GyroHeading, TheHistoryGrowsWithTheRateItIsFedAndStillReachesBack) {
-  // 20 s at 50 Hz, then 20 s at 200 Hz with a 90 deg turn in it: the history
-  // keeps 4 s either way, in about half its capacity at 50 Hz; HeadingAt()
-  // 3.5 s back re-times the turn across the ring's growth.
+  // 20 s at 50 Hz, then 20 s at 200 Hz, each with a clockwise 90 deg turn at
+  // 1 rad/s while the history grows (its first seconds at 50 Hz; from 20.5
+  // s on at 200 Hz, where a wrapped ring is moved into a larger one five
+  // times): the history keeps 4 s either way, in about half its capacity at
+  // 50 Hz, and HeadingAt() 1.5, 2.5 and 3.5 s back (once the blocks there
+  // are judged) re-times both turns from samples written before and after
+  // each growth.
   GyroHeading h;
-  const double t0 = 30.3, t1 = t0 + kPi / 2;
-  Walker w{.sway_radps = 0.0,
-           .bias_radps = 0.0,
-           .noise_radps = 0.0,
-           .turn_start_s = t0,
-           .turn_end_s = t1,
-           .turn_cw_radps = 1.0};
-  const auto truth = [&](double t) { return std::clamp(t - t0, 0.0, kPi / 2); };
+  const double ta = 1.3, tb = 20.3;
+  const auto turning = [&](double t) {
+    return (t >= ta && t < ta + kPi / 2) || (t >= tb && t < tb + kPi / 2);
+  };
+  const auto truth = [&](double t) {
+    return std::clamp(t - ta, 0.0, kPi / 2) + std::clamp(t - tb, 0.0, kPi / 2);
+  };
+  const auto rate = [&](double t) { return Eigen::Vector3d(0, 0, turning(t) ? -1.0 : 0.0); };
+  double worst_deg = 0.0;
+  const auto check = [&](int64_t now_ns) {
+    for (const double lag_s : {1.5, 2.5, 3.5}) {
+      const double then_s = static_cast<double>(now_ns) * 1e-9 - lag_s;
+      if (then_s < 0.2) continue;
+      const int64_t then_ns = static_cast<int64_t>(std::llround(then_s * 1e9));
+      worst_deg = std::max(worst_deg, AngleDiffDeg(h.HeadingAt(then_ns), truth(then_s)));
+    }
+  };
   Feeder slow(&h, 50.0, 0.1);
-  slow.Run(20.0, [&](double t) { return Eigen::Vector3d(0, 0, w.Ccw(t, slow.rng())); });
+  while (slow.t_ns() < 20'000'000'000) {
+    slow.Run(0.025, rate);
+    check(slow.t_ns());
+  }
   EXPECT_LE(h.history_slots(), 256u);
   EXPECT_LT(h.history_slots(), h.history_capacity());
-  Feeder fast(&h, 200.0, 0.1);
+  // Exactly 200 Hz: every second sample is kept (10 ms apart), 100 a second.
+  Feeder fast(&h, 200.0, 0.0);
   fast.Skip(static_cast<double>(slow.t_ns()) * 1e-9 + 0.02);
-  double worst_deg = 0.0;
-  for (int k = 0; k < 800; ++k) {
-    fast.Run(0.025, [&](double t) { return Eigen::Vector3d(0, 0, w.Ccw(t, fast.rng())); });
-    const double then_s = static_cast<double>(fast.t_ns()) * 1e-9 - 3.5;
-    if (then_s < 20.5) continue;
-    const int64_t then_ns = static_cast<int64_t>(std::llround(then_s * 1e9));
-    worst_deg = std::max(worst_deg, AngleDiffDeg(h.HeadingAt(then_ns), truth(then_s)));
+  while (fast.t_ns() < 40'000'000'000) {
+    fast.Run(0.025, rate);
+    check(fast.t_ns());
   }
-  std::printf("turn re-timed from 3.5 s later across the history's growth: worst %.2f deg\n",
+  std::printf("turns re-timed from 1.5-3.5 s later across the history's growth: worst %.2f deg\n",
               worst_deg);
   EXPECT_LT(worst_deg, 1.0);
-  // 4 s at 100 samples a second (the finest spacing kept): it grew past the
-  // 50 Hz size, within the capacity.
+  // 4 s at 100 samples a second: it grew past the 50 Hz size, within the
+  // capacity.
   EXPECT_GT(h.history_slots(), 350u);
   EXPECT_LE(h.history_slots(), h.history_capacity());
 }
