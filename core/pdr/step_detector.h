@@ -14,12 +14,26 @@
 // (grid_rate_hz, or the input rate when that is lower), so the filter's
 // frequency response is the designed one whatever the phone delivers.
 //
+// The walk is seen from its first sample (beyond the paper). The filter needs
+// half its span of samples before and after the one it centres on; before the
+// first sample of the stream (or the first after a gap) there is nothing, and
+// a filter that waited to be full would miss the steps of the first half
+// span (with the 16 samples that tell the input rate, about 1.8 s: the first
+// waypoint of a short walk). So the detector keeps the samples that tell the
+// rate and, on the grid, the first half span, and then starts the filter as
+// if the walker had stood before the start at their mean vertical
+// acceleration: the band-pass removes that constant exactly (zero DC gain),
+// so the first output, centred on the first sample, is the swing of the real
+// samples alone, and it comes no later than it would have anyway.
+//
 // Not thread-safe; one instance per session. Memory is bounded by the filter length.
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
+#include <vector>
 
 #include "core/pdr/gravity.h"
 #include "core/samples.h"
@@ -100,9 +114,9 @@ class StepDetector {
   void VisitState(Ar& ar) {
     ar.Section("pdr.StepDetector");
     ar(gravity_, resampler_, fir_, grid_period_ns_, delay_ns_, configured_, first_t_ns_, last_t_ns_,
-       probe_count_, direction_, cand_value_, cand_t_ns_, have_last_extremum_, last_ext_value_,
-       last_ext_t_ns_, half_steps_, dropped_, min_half_ns_, max_half_ns_, reversal_mps2_,
-       swing_ema_mps2_, last_accept_t_ns_);
+       probe_count_, probe_t_ns_, probe_v_, lead_, direction_, cand_value_, cand_t_ns_,
+       have_last_extremum_, last_ext_value_, last_ext_t_ns_, half_steps_, dropped_, min_half_ns_,
+       max_half_ns_, reversal_mps2_, swing_ema_mps2_, last_accept_t_ns_);
   }
 
  private:
@@ -124,6 +138,13 @@ class StepDetector {
   int64_t first_t_ns_ = 0;
   int64_t last_t_ns_ = 0;
   int64_t probe_count_ = 0;
+  // The samples that tell the input rate, fed to the grid once it is set.
+  static constexpr int kProbeSamples = 16;
+  std::array<int64_t, kProbeSamples> probe_t_ns_{};
+  std::array<double, kProbeSamples> probe_v_{};
+  // The first grid samples of a run (up to the filter's group delay), held
+  // until their mean can stand for the time before the run.
+  std::vector<double> lead_;
 
   // Extremum tracking on the filtered signal.
   int direction_ = 0;  // +1 rising (tracking a max), -1 falling (tracking a min), 0 unknown
@@ -160,11 +181,20 @@ void StepDetector::Add(const AccelSample& s, OnStep&& on_step) {
     // Measure the input rate over the first 16 samples before designing.
     if (probe_count_ == 0) first_t_ns_ = s.t_ns;
     last_t_ns_ = s.t_ns;
+    probe_t_ns_[static_cast<size_t>(probe_count_)] = s.t_ns;
+    probe_v_[static_cast<size_t>(probe_count_)] = v;
     ++probe_count_;
-    if (probe_count_ < 16) return;
+    if (probe_count_ < kProbeSamples) return;
     const double span_s = static_cast<double>(s.t_ns - first_t_ns_) * 1e-9;
     const double rate_hz = span_s > 0 ? (probe_count_ - 1) / span_s : options_.grid_rate_hz;
     ConfigureFor(rate_hz);
+    // The samples that told the rate, this one included, start the grid.
+    for (size_t i = 0; i < kProbeSamples; ++i) {
+      resampler_.Add(probe_t_ns_[i], probe_v_[i], [&](int64_t t, double x, bool restarted) {
+        OnGridSample(t, x, restarted, on_step);
+      });
+    }
+    return;
   }
   last_t_ns_ = s.t_ns;
   ++probe_count_;
@@ -179,6 +209,23 @@ void StepDetector::OnGridSample(int64_t t_ns, double v, bool restarted, OnStep& 
     fir_.Reset();
     direction_ = 0;
     have_last_extremum_ = false;
+    lead_.clear();
+  }
+  const auto half_span = static_cast<size_t>(fir_.group_delay());
+  if (half_span > 0 && fir_.seen() == 0) {
+    // The run's first half span waits for its mean (see the header).
+    if (lead_.capacity() < half_span) lead_.reserve(half_span);
+    lead_.push_back(v);
+    if (lead_.size() < half_span) return;
+    double sum = 0.0;
+    for (double x : lead_) sum += x;
+    const double before = sum / static_cast<double>(lead_.size());
+    for (size_t i = 0; i < half_span; ++i) fir_.Process(before);
+    // Filled to one short of its length: the next sample's output is the
+    // first one, centred on the run's first sample.
+    for (double x : lead_) fir_.Process(x);
+    std::vector<double>().swap(lead_);  // a gap's restart is rare: hold nothing until then
+    return;
   }
   const double y = fir_.Process(v);
   if (!fir_.primed()) return;

@@ -58,6 +58,7 @@ class StreamingFir {
   void Reset();
   int group_delay() const { return static_cast<int>(forward_.size() - 1) / 2; }
   bool primed() const { return seen_ >= forward_.size(); }
+  size_t seen() const { return seen_; }
   // As designed: taps()[j] weighs the sample j before the output's last.
   const std::vector<double>& taps() const { return forward_; }
 

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <functional>
 #include <random>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <Eigen/Geometry>
@@ -60,22 +61,63 @@ TEST(StepDetector, CountsAtEveryPhoneRate) {
   for (double rate : {50.0, 100.0, 200.0, 400.0}) {
     GaitSim sim;
     sim.rate_hz = rate;
-    // 60 s at 1.8 steps/s = 108 steps; the filter's 3 s of priming loses ~5.
+    // 60 s at 1.8 steps/s = 108 steps; the steps of the last 1.5 s (the
+    // filter's delay) are not reported yet.
     const int64_t n = Count(sim, 60.0);
-    EXPECT_NEAR(n, 108 - 1.8 * 3, 3) << "rate " << rate;
+    EXPECT_NEAR(n, 108 - 1.8 * 1.5, 2) << "rate " << rate;
+  }
+}
+
+// A walk that starts with the stream: its first steps are counted, at their
+// times, although the filter has no samples from before the start (it starts
+// as if the walker had stood there at the mean vertical acceleration of the
+// first half span). A filter that waited until it was full, after the 16
+// samples that tell the rate, lost the first ~1.8 s: 3 of the 10 s walk's
+// first 7 steps. The steps of the last 1.5 s (the filter's delay) are not
+// reported yet. The same after a gap that restarts the grid.
+TEST(StepDetector, CountsTheStepsOfTheFirstSeconds) {
+  for (double rate : {25.0, 50.0, 100.0, 200.0}) {
+    for (unsigned seed = 1; seed <= 4; ++seed) {
+      GaitSim sim;
+      sim.rate_hz = rate;
+      sim.seed = seed;
+      StepDetector det;
+      std::vector<int64_t> times;
+      auto on_step = [&](const StepEvent& e) { times.push_back(e.t_ns); };
+      sim.Run(10.0, [&](const AccelSample& s) { det.Add(s, on_step); });
+      // 8.5 s reported at 1.8 steps/s: 15 steps. The gait's first extremum
+      // is at 0.14 s, so the first whole step ends at its third, 0.69 s
+      // (later if the detector skipped the 16 samples that told it the rate:
+      // 0.64 s of them at 25 Hz).
+      ASSERT_FALSE(times.empty()) << "rate " << rate << " seed " << seed;
+      EXPECT_GE(times.size(), 14u) << "rate " << rate << " seed " << seed;
+      EXPECT_LE(times.size(), 16u) << "rate " << rate << " seed " << seed;
+      EXPECT_LT(times.front(), 800'000'000) << "rate " << rate << " seed " << seed;
+      // A second walk after a 2 s gap (longer than max_gap_s) restarts the
+      // filter: its first steps count as well.
+      const size_t before = times.size();
+      const int64_t shift = 12'000'000'000;
+      sim.seed = seed + 10;
+      sim.Run(10.0, [&](const AccelSample& s) {
+        det.Add(AccelSample{s.t_ns + shift, s.accel_mps2}, on_step);
+      });
+      ASSERT_GT(times.size(), before);
+      EXPECT_GE(times.size() - before, 14u) << "rate " << rate << " seed " << seed;
+      EXPECT_LT(times[before], shift + 800'000'000) << "rate " << rate << " seed " << seed;
+    }
   }
 }
 
 TEST(StepDetector, SecondHarmonicDoesNotDoubleCount) {
   GaitSim sim;
   sim.harmonic = 1.0;
-  EXPECT_NEAR(Count(sim, 60.0), 103, 3);
+  EXPECT_NEAR(Count(sim, 60.0), 108 - 1.8 * 1.5, 2);
 }
 
 TEST(StepDetector, AnyCarryingOrientationInDefaultMode) {
   GaitSim sim;
   sim.up = Eigen::Vector3d(0.3, 0.95, 0.05);  // phone upright in a pocket
-  EXPECT_NEAR(Count(sim, 60.0), 103, 3);
+  EXPECT_NEAR(Count(sim, 60.0), 108 - 1.8 * 1.5, 2);
   // The paper's Z-axis mode assumes the phone lies flat; it undercounts here.
   StepDetectorOptions z;
   z.axis = VerticalAxis::kPhoneZ;
@@ -140,7 +182,7 @@ TEST(StepDetector, SwingAboveThrMaxIsNotAStep) {
   // valley, inside the band) is counted, so only the upper bound rejected it.
   GaitSim strong = violent;
   strong.amp_mps2 = 10.0;
-  EXPECT_NEAR(Count(strong, 30.0), 54 - 1.8 * 3, 3);
+  EXPECT_NEAR(Count(strong, 30.0), 54 - 1.8 * 1.5, 2);
 }
 
 TEST(StepDetector, KnocksAndADropDoNotChangeTheCount) {
@@ -164,7 +206,7 @@ TEST(StepDetector, KnocksAndADropDoNotChangeTheCount) {
     GaitSim clean;
     clean.seed = seed;
     const int64_t expected = Count(clean, 30.0);
-    ASSERT_NEAR(expected, 54 - 1.8 * 3, 3) << "seed " << seed;
+    ASSERT_NEAR(expected, 54 - 1.8 * 1.5, 2) << "seed " << seed;
     GaitSim handled = clean;
     handled.handling = [&](double t, double vert) {
       for (const Knock& k : knocks) {
