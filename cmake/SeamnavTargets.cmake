@@ -18,6 +18,13 @@ function(seamnav_core_module name)
   target_include_directories(seamnav_core_${name} PUBLIC ${PROJECT_SOURCE_DIR})
   target_link_libraries(seamnav_core_${name} PUBLIC Eigen3::Eigen ${ARG_DEPS})
   seamnav_target_settings(seamnav_core_${name})
+  # The navigation core's own code at -O3 and with math functions that need
+  # not set errno (a square root is then one instruction). Neither changes a
+  # result: -O3 vectorises without reassociating (no -ffast-math) and the
+  # x86-64 baseline has no fused multiply-add to contract into; every replay
+  # is byte-identical (BENCHMARKS.md, "Compiler flags of the core").
+  target_compile_options(seamnav_core_${name}
+                         PRIVATE $<$<CONFIG:Release,RelWithDebInfo>:-O3 -fno-math-errno>)
 endfunction()
 
 # The link side of the layering (the include side is the `layering` test,
