@@ -117,6 +117,15 @@ class StepDetector {
        probe_count_, probe_t_ns_, probe_v_, lead_, direction_, cand_value_, cand_t_ns_,
        have_last_extremum_, last_ext_value_, last_ext_t_ns_, half_steps_, dropped_, min_half_ns_,
        max_half_ns_, reversal_mps2_, swing_ema_mps2_, last_accept_t_ns_);
+    if constexpr (Ar::kLoading) {
+      // Add indexes the probe arrays by the count until the rate is known,
+      // and the lead is held only before a run's filter starts, up to its
+      // half span.
+      const size_t half_span = fir_.taps().empty() ? 0 : static_cast<size_t>(fir_.group_delay());
+      ar.Check((configured_ || (probe_count_ >= 0 && probe_count_ < kProbeSamples)) &&
+                   (lead_.empty() || (configured_ && fir_.seen() == 0 && lead_.size() < half_span)),
+               "StepDetector probe samples and lead");
+    }
   }
 
  private:

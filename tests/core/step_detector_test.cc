@@ -6,6 +6,7 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include "core/state_archive.h"
 #include <Eigen/Geometry>
 
 namespace seamnav::core::pdr {
@@ -85,13 +86,15 @@ TEST(StepDetector, CountsTheStepsOfTheFirstSeconds) {
       std::vector<int64_t> times;
       auto on_step = [&](const StepEvent& e) { times.push_back(e.t_ns); };
       sim.Run(10.0, [&](const AccelSample& s) { det.Add(s, on_step); });
-      // 8.5 s reported at 1.8 steps/s: 15 steps. The gait's first extremum
+      // 8.5 s reported at 1.8 steps/s: 15 steps, the last of them not yet
+      // confirmed by the extremum after it; 14 (the filter that waited found
+      // 10-11, its first at 2.3-2.9 s). The gait's first extremum
       // is at 0.14 s, so the first whole step ends at its third, 0.69 s
       // (later if the detector skipped the 16 samples that told it the rate:
       // 0.64 s of them at 25 Hz).
       ASSERT_FALSE(times.empty()) << "rate " << rate << " seed " << seed;
-      EXPECT_GE(times.size(), 14u) << "rate " << rate << " seed " << seed;
-      EXPECT_LE(times.size(), 16u) << "rate " << rate << " seed " << seed;
+      EXPECT_GE(times.size(), 13u) << "rate " << rate << " seed " << seed;
+      EXPECT_LE(times.size(), 15u) << "rate " << rate << " seed " << seed;
       EXPECT_LT(times.front(), 800'000'000) << "rate " << rate << " seed " << seed;
       // A second walk after a 2 s gap (longer than max_gap_s) restarts the
       // filter: its first steps count as well.
@@ -102,10 +105,46 @@ TEST(StepDetector, CountsTheStepsOfTheFirstSeconds) {
         det.Add(AccelSample{s.t_ns + shift, s.accel_mps2}, on_step);
       });
       ASSERT_GT(times.size(), before);
-      EXPECT_GE(times.size() - before, 14u) << "rate " << rate << " seed " << seed;
+      EXPECT_GE(times.size() - before, 13u) << "rate " << rate << " seed " << seed;
       EXPECT_LT(times[before], shift + 800'000'000) << "rate " << rate << " seed " << seed;
     }
   }
+}
+
+// A snapshot that would make the detector index its probe arrays past their
+// end (the rate not known yet, with more samples counted than the probe holds)
+// is refused when it loads, instead of writing out of bounds at the next sample.
+TEST(StepDetector, ASnapshotOutsideTheProbeIsRefused) {
+  GaitSim sim;
+  StepDetector det;
+  int fed = 0;
+  sim.Run(30.0, [&](const AccelSample& s) {
+    if (fed++ < 1111) det.Add(s, [](const StepEvent&) {});
+  });
+  StateWriter w;
+  w(det);
+  std::string bytes = w.Take();
+  {
+    StepDetector copy;
+    StateReader r(bytes);
+    r(copy);
+    ASSERT_TRUE(r.Finish().ok()) << r.status().ToString();
+  }
+  // configured_ (a byte), first_t_ns_ and last_t_ns_, then probe_count_ =
+  // 1111 (the gravity filter, earlier, counts the same samples).
+  const std::string count("\x57\x04\0\0\0\0\0\0", 8);
+  const size_t at = bytes.rfind(count);
+  ASSERT_NE(at, std::string::npos);
+  ASSERT_GE(at, 17u);
+  ASSERT_EQ(bytes[at - 17], '\x01');
+  bytes[at - 17] = '\0';  // "the rate is not known yet"
+  StepDetector copy;
+  StateReader r(bytes);
+  r(copy);
+  const Status st = r.Finish();
+  EXPECT_EQ(st.code(), StatusCode::kDataLoss) << st.ToString();
+  EXPECT_NE(st.message().find("StepDetector probe samples and lead"), std::string::npos)
+      << st.ToString();
 }
 
 TEST(StepDetector, SecondHarmonicDoesNotDoubleCount) {
