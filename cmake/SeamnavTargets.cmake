@@ -20,11 +20,14 @@ function(seamnav_core_module name)
   seamnav_target_settings(seamnav_core_${name})
   # The navigation core's own code at -O3 and with math functions that need
   # not set errno (a square root is then one instruction). Neither changes a
-  # result: -O3 vectorises without reassociating (no -ffast-math) and the
-  # x86-64 baseline has no fused multiply-add to contract into; every replay
-  # is byte-identical (BENCHMARKS.md, "Compiler flags of the core").
-  target_compile_options(seamnav_core_${name}
-                         PRIVATE $<$<CONFIG:Release,RelWithDebInfo>:-O3 -fno-math-errno>)
+  # result: -O3 vectorises without reassociating (no -ffast-math), and
+  # -ffp-contract=off keeps a * b + c two roundings even where the target
+  # has a fused multiply-add (-march=x86-64-v3, arm64; the x86-64 baseline
+  # has none, so there it changes nothing); every replay is byte-identical
+  # (BENCHMARKS.md, "Compiler flags of the core").
+  target_compile_options(
+    seamnav_core_${name}
+    PRIVATE $<$<CONFIG:Release,RelWithDebInfo>:-O3 -fno-math-errno -ffp-contract=off>)
 endfunction()
 
 # The link side of the layering (the include side is the `layering` test,
