@@ -218,6 +218,7 @@ void StepDetector::OnGridSample(int64_t t_ns, double v, bool restarted, OnStep& 
     fir_.Reset();
     direction_ = 0;
     have_last_extremum_ = false;
+    half_steps_ -= half_steps_ % 2;  // a half step before the gap ends no step after it
     lead_.clear();
   }
   const auto half_span = static_cast<size_t>(fir_.group_delay());

@@ -106,6 +106,9 @@ TEST(StepDetector, CountsTheStepsOfTheFirstSeconds) {
       });
       ASSERT_GT(times.size(), before);
       EXPECT_GE(times.size() - before, 13u) << "rate " << rate << " seed " << seed;
+      // Its first step is its own: a half step left over from the first walk
+      // (it ends on an odd one) does not complete a step across the gap.
+      EXPECT_GT(times[before], shift + 600'000'000) << "rate " << rate << " seed " << seed;
       EXPECT_LT(times[before], shift + 800'000'000) << "rate " << rate << " seed " << seed;
     }
   }
