@@ -113,7 +113,7 @@ class StepDetector {
   template <class Ar>
   void VisitState(Ar& ar) {
     ar.Section("pdr.StepDetector");
-    ar(gravity_, resampler_, fir_, grid_period_ns_, delay_ns_, configured_, first_t_ns_, last_t_ns_,
+    ar(gravity_, resampler_, fir_, grid_period_ns_, delay_ns_, configured_, last_t_ns_,
        probe_count_, probe_t_ns_, probe_v_, lead_, direction_, cand_value_, cand_t_ns_,
        have_last_extremum_, last_ext_value_, last_ext_t_ns_, half_steps_, dropped_, min_half_ns_,
        max_half_ns_, reversal_mps2_, swing_ema_mps2_, last_accept_t_ns_);
@@ -144,7 +144,6 @@ class StepDetector {
 
   // Rate discovery: the grid runs at min(grid_rate_hz, input rate).
   bool configured_ = false;
-  int64_t first_t_ns_ = 0;
   int64_t last_t_ns_ = 0;
   int64_t probe_count_ = 0;
   // The samples that tell the input rate, fed to the grid once it is set.
@@ -188,13 +187,12 @@ void StepDetector::Add(const AccelSample& s, OnStep&& on_step) {
   }
   if (!configured_) {
     // Measure the input rate over the first 16 samples before designing.
-    if (probe_count_ == 0) first_t_ns_ = s.t_ns;
     last_t_ns_ = s.t_ns;
     probe_t_ns_[static_cast<size_t>(probe_count_)] = s.t_ns;
     probe_v_[static_cast<size_t>(probe_count_)] = v;
     ++probe_count_;
     if (probe_count_ < kProbeSamples) return;
-    const double span_s = static_cast<double>(s.t_ns - first_t_ns_) * 1e-9;
+    const double span_s = static_cast<double>(s.t_ns - probe_t_ns_[0]) * 1e-9;
     const double rate_hz = span_s > 0 ? (probe_count_ - 1) / span_s : options_.grid_rate_hz;
     ConfigureFor(rate_hz);
     // The samples that told the rate, this one included, start the grid.

@@ -6,8 +6,8 @@
 #include <vector>
 
 #include <gtest/gtest.h>
-#include "core/state_archive.h"
 #include <Eigen/Geometry>
+#include "core/state_archive.h"
 
 namespace seamnav::core::pdr {
 namespace {
@@ -133,14 +133,14 @@ TEST(StepDetector, ASnapshotOutsideTheProbeIsRefused) {
     r(copy);
     ASSERT_TRUE(r.Finish().ok()) << r.status().ToString();
   }
-  // configured_ (a byte), first_t_ns_ and last_t_ns_, then probe_count_ =
+  // configured_ (a byte), last_t_ns_, then probe_count_ =
   // 1111 (the gravity filter, earlier, counts the same samples).
   const std::string count("\x57\x04\0\0\0\0\0\0", 8);
   const size_t at = bytes.rfind(count);
   ASSERT_NE(at, std::string::npos);
-  ASSERT_GE(at, 17u);
-  ASSERT_EQ(bytes[at - 17], '\x01');
-  bytes[at - 17] = '\0';  // "the rate is not known yet"
+  ASSERT_GE(at, 9u);
+  ASSERT_EQ(bytes[at - 9], '\x01');
+  bytes[at - 9] = '\0';  // "the rate is not known yet"
   StepDetector copy;
   StateReader r(bytes);
   r(copy);
