@@ -4,8 +4,6 @@
 #include <complex>
 #include <string>
 
-#include <Eigen/Core>
-
 namespace seamnav::core::signal {
 namespace {
 
@@ -93,21 +91,29 @@ double MagnitudeResponse(const std::vector<double>& taps, double freq_hz, double
 StreamingFir::StreamingFir(std::vector<double> taps)
     : forward_(std::move(taps)), sums_(forward_.size(), 0.0) {}
 
+namespace {
+
+// sums[k] += w[k] * x: one multiply and one add per element, each rounded
+// once (-ffp-contract=off), the same in every lane width, so the AVX2 clone
+// (chosen at load time where the CPU has it) gives the baseline's bits.
+__attribute__((target_clones("avx2", "default"))) void AddScaled(
+    double* __restrict sums, const double* __restrict w, size_t count, double x) {
+  for (size_t k = 0; k < count; ++k) sums[k] += w[k] * x;
+}
+
+}  // namespace
+
 double StreamingFir::Process(double x) {
   const size_t n = forward_.size();
   if (n == 0) return x;
   // The output of sample seen_ + j is at (pos_ + j) % n: two contiguous runs.
   // Its term here is the (n - 1 - j)-th of its window, after the ones of the
   // samples before, so every sum takes its terms oldest first.
-  // Element-wise (Eigen packs two lanes, each the same multiply and add).
-  using Span = Eigen::Map<Eigen::ArrayXd>;
-  using ConstSpan = Eigen::Map<const Eigen::ArrayXd>;
-  const auto first = static_cast<Eigen::Index>(n - pos_);
-  const auto rest = static_cast<Eigen::Index>(pos_);
+  const size_t first = n - pos_;
   double* sums = sums_.data();
   const double* w = forward_.data();
-  Span(sums + pos_, first) += ConstSpan(w, first) * x;
-  Span(sums, rest) += ConstSpan(w + first, rest) * x;
+  AddScaled(sums + pos_, w, first, x);
+  AddScaled(sums, w + first, pos_, x);
   // This sample's output is complete; its slot starts the output of sample
   // seen_ + n, which the next sample opens.
   const double y = sums[pos_];
