@@ -1,6 +1,7 @@
 #include "proto/wire/batch_codec.h"
 
 #include <algorithm>
+#include <array>
 #include <cctype>
 #include <cmath>
 #include <random>
@@ -453,6 +454,10 @@ core::Status BatchDecoder::Decode(const v1::SensorBatch& b, DecodedBatch* out) {
   }
 
   auto& samples = out->samples;
+  // Where each stream's samples start (MergeTimeRuns), in the order pushed.
+  std::array<size_t, 12> bounds{};
+  size_t runs = 0;
+  auto run_ends = [&] { bounds[++runs] = samples.size(); };
   samples.reserve(static_cast<size_t>(b.accel_mps2().dt_ns_size() + b.gyro_radps().dt_ns_size() +
                                       b.mag_ut().dt_ns_size() +
                                       b.mag_uncalibrated_ut().dt_ns_size() + 16));
@@ -482,10 +487,12 @@ core::Status BatchDecoder::Decode(const v1::SensorBatch& b, DecodedBatch* out) {
           [](int64_t t, const Eigen::Vector3d& v) {
             return Sample(core::AccelSample{t, v});
           });
+  run_ends();
   vector3(b.gyro_radps(), kGyro, kGyroStepExp, limits_.max_gyro_radps,
           [](int64_t t, const Eigen::Vector3d& v) {
             return Sample(core::GyroSample{t, v});
           });
+  run_ends();
 
   auto magnetic = [&](const v1::MagneticSeries& s, Stream stream, bool uncalibrated) {
     const char* field = StreamField(stream);
@@ -525,7 +532,9 @@ core::Status BatchDecoder::Decode(const v1::SensorBatch& b, DecodedBatch* out) {
     }
   };
   magnetic(b.mag_ut(), kMag, false);
+  run_ends();
   magnetic(b.mag_uncalibrated_ut(), kMagUncal, true);
+  run_ends();
 
   auto scalar = [&](const v1::ScalarSeries& s, Stream stream, int exp, double lo, double hi,
                     auto make) {
@@ -550,13 +559,16 @@ core::Status BatchDecoder::Decode(const v1::SensorBatch& b, DecodedBatch* out) {
   scalar(b.light_lux(), kLight, kLightStepExp, 0.0, limits_.max_lux, [](int64_t t, double v) {
     return Sample(core::LightSample{t, v});
   });
+  run_ends();
   scalar(b.proximity_cm(), kProximity, kProximityStepExp, 0.0, 1e4, [](int64_t t, double v) {
     return Sample(core::ProximitySample{t, v});
   });
+  run_ends();
   scalar(b.pressure_hpa(), kPressure, kPressureStepExp, limits_.min_pressure_hPa,
          limits_.max_pressure_hPa, [](int64_t t, double v) {
            return Sample(core::PressureSample{t, v});
          });
+  run_ends();
 
   {
     const auto& a = b.attitude_deg();
@@ -575,6 +587,7 @@ core::Status BatchDecoder::Decode(const v1::SensorBatch& b, DecodedBatch* out) {
       samples.push_back(core::AttitudeSample{t, yaw, pitch, roll});
     }
   }
+  run_ends();
 
   for (int i = 0; i < b.gnss_size(); ++i) {
     const auto& f = b.gnss(i);
@@ -655,6 +668,7 @@ core::Status BatchDecoder::Decode(const v1::SensorBatch& b, DecodedBatch* out) {
     if (!AcceptTime(kGnss, "gnss", i, g.t_ns, out)) continue;
     samples.push_back(g);
   }
+  run_ends();
 
   for (int i = 0; i < b.nmea_size(); ++i) {
     const auto& n = b.nmea(i);
@@ -673,6 +687,7 @@ core::Status BatchDecoder::Decode(const v1::SensorBatch& b, DecodedBatch* out) {
     // same epochs twice: the fixes win, NMEA is decoded (and checked) only.
     if (epoch && !seen_[kGnss]) samples.push_back(epoch->fix);
   }
+  run_ends();
 
   for (int i = 0; i < b.wifi_size(); ++i) {
     const auto& w = b.wifi(i);
@@ -700,10 +715,60 @@ core::Status BatchDecoder::Decode(const v1::SensorBatch& b, DecodedBatch* out) {
     samples.push_back(std::move(scan));
   }
 
-  std::stable_sort(samples.begin(), samples.end(), [](const Sample& a, const Sample& b) {
-    return SampleTimeNs(a) < SampleTimeNs(b);
-  });
+  run_ends();
+  MergeTimeRuns(&samples, std::span<const size_t>(bounds.data(), runs + 1), &out->merge_scratch);
   return core::Status::Ok();
+}
+
+void MergeTimeRuns(std::vector<Sample>* samples, std::span<const size_t> bounds,
+                   std::vector<Sample>* scratch) {
+  auto& all = *samples;
+  // The runs with samples: where each is and its next sample's time.
+  struct Run {
+    size_t next, end;
+    int64_t t_ns;
+  };
+  std::array<Run, 16> open{};
+  size_t n_open = 0;
+  bool in_order = bounds.size() <= open.size() + 1;
+  for (size_t k = 0; in_order && k + 1 < bounds.size(); ++k) {
+    const size_t begin = bounds[k], end = bounds[k + 1];
+    if (begin == end) continue;
+    int64_t last = SampleTimeNs(all[begin]);
+    for (size_t i = begin + 1; i < end && in_order; ++i) {
+      const int64_t t = SampleTimeNs(all[i]);
+      in_order = t >= last;
+      last = t;
+    }
+    open[n_open++] = {begin, end, SampleTimeNs(all[begin])};
+  }
+  if (!in_order) {
+    std::stable_sort(all.begin(), all.end(), [](const Sample& a, const Sample& b) {
+      return SampleTimeNs(a) < SampleTimeNs(b);
+    });
+    return;
+  }
+  if (n_open <= 1) return;  // one run: in order already
+  scratch->clear();
+  scratch->reserve(all.size());
+  while (n_open > 1) {
+    // The earliest next sample; on a tie the earlier run's (strict <).
+    size_t best = 0;
+    for (size_t k = 1; k < n_open; ++k) {
+      if (open[k].t_ns < open[best].t_ns) best = k;
+    }
+    Run& r = open[best];
+    scratch->push_back(std::move(all[r.next]));
+    if (++r.next < r.end) {
+      r.t_ns = SampleTimeNs(all[r.next]);
+    } else {
+      for (size_t k = best; k + 1 < n_open; ++k) open[k] = open[k + 1];
+      --n_open;
+    }
+  }
+  for (size_t i = open[0].next; i < open[0].end; ++i) scratch->push_back(std::move(all[i]));
+  all.swap(*scratch);
+  scratch->clear();
 }
 
 std::optional<core::GnssFix> BatchDecoder::FlushNmea(int64_t t_ns) {

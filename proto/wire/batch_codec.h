@@ -32,6 +32,7 @@
 #include <cstdint>
 #include <string>
 #include <variant>
+#include <span>
 #include <vector>
 
 #include "core/nmea/nmea.h"
@@ -150,7 +151,17 @@ struct DecodedBatch {
   const v1::SensorBatch* batch = nullptr;  // doors are read from here
   int32_t dropped = 0;
   std::vector<std::string> drop_reasons;  // the first few
+  std::vector<Sample> merge_scratch;       // MergeTimeRuns' buffer, its capacity kept
 };
+
+// Puts *samples, made of the runs [bounds[k], bounds[k + 1]), into time
+// order with the result of std::stable_sort by SampleTimeNs (equal times
+// keep their order: an earlier run's sample first). Runs already in time
+// order (the decoder's streams are: each drops what goes back in time) are
+// merged in one pass, the samples moved through *scratch; otherwise the
+// whole is stable-sorted. `bounds` starts at 0 and ends at samples->size().
+void MergeTimeRuns(std::vector<Sample>* samples, std::span<const size_t> bounds,
+                   std::vector<Sample>* scratch);
 
 class BatchDecoder {
  public:

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <random>
 #include <string>
 #include <variant>
 #include <vector>
@@ -895,6 +896,88 @@ TEST(BatchCodecRoundTrip, AllSeriesInOneBatch) {
   for (int i = 0; i < 6; ++i) {
     ExpectVecNear(AccelValue(i), accel[i].accel_mps2, At(i), kAccelStepExp);
     ExpectFloatNear(YawValue(i), att[i].yaw_deg, At(i), kAttitudeStepExp);
+  }
+}
+
+// Samples of different streams at the same time come out in the streams'
+// order (accelerometer, gyroscope, magnetometer, uncalibrated magnetometer,
+// light, proximity, pressure, attitude, GNSS), as a stable sort of the
+// streams one after another gives them: the navigator sees them so.
+TEST(BatchCodecRoundTrip, SamplesAtTheSameTimeKeepTheStreamOrder) {
+  BatchBuilder b;
+  for (int i = 0; i < 4; ++i) {
+    const int64_t t = kTimes[i];
+    b.Add(FixValue(i));  // added first, decoded last of its time
+    b.Add(core::AttitudeSample{t, YawValue(i), PitchValue(i), RollValue(i)});
+    b.Add(core::PressureSample{t, PressureValue(i)});
+    b.Add(core::LightSample{t, LightValue(i)});
+    b.Add(UncalSample(i));
+    core::MagSample m;
+    m.t_ns = t;
+    m.mag_uT = MagValue(i);
+    b.Add(m);
+    b.Add(core::GyroSample{t, GyroValue(i)});
+    b.Add(core::AccelSample{t, AccelValue(i)});
+  }
+  const DecodedBatch d = DecodeOk(b.Take(7));
+  ASSERT_EQ(d.samples.size(), 4u * 8u);
+  for (size_t k = 0; k < d.samples.size(); ++k) {
+    const Sample& s = d.samples[k];
+    EXPECT_EQ(SampleTimeNs(s), kTimes[k / 8]) << k;
+    // The kind at each place of a time's eight: the variant's index, with
+    // the uncalibrated field after the calibrated one.
+    const size_t kind = s.index();
+    const bool uncal = std::holds_alternative<core::MagSample>(s) &&
+                       std::get<core::MagSample>(s).uncalibrated;
+    const size_t expected[8] = {0, 1, 2, 2, 3, 5, 6, 7};
+    EXPECT_EQ(kind, expected[k % 8]) << k;
+    EXPECT_EQ(uncal, k % 8 == 3) << k;
+  }
+}
+
+// MergeTimeRuns gives what std::stable_sort by time gives, runs in order or
+// not: many runs with many equal times, tagged so that a swap of two equal
+// times shows.
+std::vector<Sample> TaggedRuns(uint32_t seed, int runs, bool spoil, std::vector<size_t>* bounds) {
+  std::mt19937 rng(seed);
+  std::vector<Sample> all;
+  bounds->assign(1, 0);
+  double tag = 0.0;
+  for (int r = 0; r < runs; ++r) {
+    const int n = static_cast<int>(rng() % 12);  // some runs empty
+    int64_t t = static_cast<int64_t>(rng() % 5);
+    for (int i = 0; i < n; ++i) {
+      t += static_cast<int64_t>(rng() % 3);  // 0: a tie within the run too
+      all.push_back(core::AccelSample{t, Eigen::Vector3d(tag++, r, i)});
+    }
+    bounds->push_back(all.size());
+  }
+  if (spoil && all.size() > 3) {
+    std::get<core::AccelSample>(all[all.size() / 2]).t_ns = -1;  // back in time
+  }
+  return all;
+}
+
+TEST(MergeTimeRuns, EqualsAStableSortByTime) {
+  for (uint32_t seed = 1; seed <= 200; ++seed) {
+    for (const bool spoil : {false, true}) {
+      std::vector<size_t> bounds;
+      std::vector<Sample> merged = TaggedRuns(seed, 1 + static_cast<int>(seed % 11), spoil, &bounds);
+      std::vector<Sample> sorted = merged;
+      std::stable_sort(sorted.begin(), sorted.end(), [](const Sample& a, const Sample& b) {
+        return SampleTimeNs(a) < SampleTimeNs(b);
+      });
+      std::vector<Sample> scratch;
+      MergeTimeRuns(&merged, bounds, &scratch);
+      ASSERT_EQ(merged.size(), sorted.size());
+      for (size_t k = 0; k < merged.size(); ++k) {
+        const auto& m = std::get<core::AccelSample>(merged[k]);
+        const auto& e = std::get<core::AccelSample>(sorted[k]);
+        ASSERT_EQ(m.t_ns, e.t_ns) << "seed " << seed << " at " << k;
+        ASSERT_EQ(m.accel_mps2.x(), e.accel_mps2.x()) << "seed " << seed << " at " << k;
+      }
+      EXPECT_TRUE(scratch.empty());
+    }
   }
 }
 
