@@ -260,6 +260,12 @@ Status NavigatorOptions::Validate() const {
   if (dr_min_bout_steps < 1 || dr_min_bout_steps > 8) {
     return bad("dr_min_bout_steps", "in [1, 8]", dr_min_bout_steps);
   }
+  if (!(dr_first_step_scale >= 0.3 && dr_first_step_scale <= 1.0)) {
+    return bad("dr_first_step_scale", "in [0.3, 1]", dr_first_step_scale);
+  }
+  if (!(dr_second_step_scale >= 0.3 && dr_second_step_scale <= 1.0)) {
+    return bad("dr_second_step_scale", "in [0.3, 1]", dr_second_step_scale);
+  }
   if (dr_bout_max_interval_ns < 100'000'000 || dr_bout_max_interval_ns > 5'000'000'000) {
     return bad("dr_bout_max_interval_ns", "in [1e8, 5e9]",
                static_cast<double>(dr_bout_max_interval_ns));
@@ -850,8 +856,7 @@ void Navigator::OnModeChange(detect::Mode from, detect::Mode to, int64_t t_ns) {
   } else if (!was_outdoor && is_outdoor) {
     // The outdoor filter takes every step (it has GNSS to keep it honest):
     // the steps of a bout still held are walked before it starts from here.
-    for (size_t i = 0; i < bout_pending_n_; ++i) DrStep(bout_pending_t_ns_[i]);
-    bout_pending_n_ = 0;
+    WalkHeldSteps();
     bout_len_ = 0;
     if (options_.fusion == FusionLevel::kFull && frame_ && heading_known_) {
       const double sigma = anchor_sigma_m_ + options_.handover_sigma_growth_per_m *
@@ -876,6 +881,7 @@ void Navigator::OnStep(const pdr::StepEvent& e) {
   // The walker kept walking since the last step (no stop in between).
   const int64_t interval = e.t_ns - last_step_t_ns_;
   const bool continuing = have_step_ && interval <= options_.ekf.max_step_interval_ns;
+  const bool after_pause = !have_step_ || interval > options_.dr_bout_max_interval_ns;
   if (have_step_) {
     // The cadence the output is carried forward at: single intervals jitter
     // by a good fraction of a step (the detector times the extremum of a
@@ -942,7 +948,7 @@ void Navigator::OnStep(const pdr::StepEvent& e) {
   if (UsingEkf()) {
     EkfStep(e.t_ns);
   } else if (heading_known_) {
-    DrStepInBout(e.t_ns);
+    DrStepInBout(e.t_ns, after_pause);
   }
   Emit(t, NavUpdate::Trigger::kStep);
 }
@@ -955,7 +961,7 @@ void Navigator::FoldMagHeadings() {
   mag_unfolded_n_ = 0;
 }
 
-void Navigator::DrStepInBout(int64_t step_t_ns) {
+void Navigator::DrStepInBout(int64_t step_t_ns, bool after_pause) {
   const int min_steps = options_.dr_min_bout_steps;
   if (min_steps <= 1) {
     DrStep(step_t_ns);
@@ -969,6 +975,7 @@ void Navigator::DrStepInBout(int64_t step_t_ns) {
   if (!continues) {
     bout_len_ = 0;
     bout_pending_n_ = 0;
+    bout_from_rest_ = after_pause;
   }
   bout_last_t_ns_ = step_t_ns;
   ++bout_len_;
@@ -977,12 +984,28 @@ void Navigator::DrStepInBout(int64_t step_t_ns) {
     return;
   }
   // The bout is walking: its held steps first, at their own times.
-  for (size_t i = 0; i < bout_pending_n_; ++i) DrStep(bout_pending_t_ns_[i]);
-  bout_pending_n_ = 0;
-  DrStep(step_t_ns);
+  WalkHeldSteps();
+  DrStep(step_t_ns, BoutStepScale(static_cast<size_t>(bout_len_ - 1)));
 }
 
-void Navigator::DrStep(int64_t step_t_ns) {
+double Navigator::BoutStepScale(size_t index) const {
+  if (!bout_from_rest_) return 1.0;
+  switch (index) {
+    case 0:
+      return options_.dr_first_step_scale;
+    case 1:
+      return options_.dr_second_step_scale;
+    default:
+      return 1.0;
+  }
+}
+
+void Navigator::WalkHeldSteps() {
+  for (size_t i = 0; i < bout_pending_n_; ++i) DrStep(bout_pending_t_ns_[i], BoutStepScale(i));
+  bout_pending_n_ = 0;
+}
+
+void Navigator::DrStep(int64_t step_t_ns, double scale) {
   if (options_.compensate_step_latency && step_t_ns < dr_anchor_t_ns_) return;
   // The heading the walker had at the step: a heading carried by the gyro
   // (gated, or the heading filter's, whose control input it is) less the
@@ -991,7 +1014,7 @@ void Navigator::DrStep(int64_t step_t_ns) {
       have_gyro_ && !(options_.fusion == FusionLevel::kPdrMagnetic && have_mag_heading_);
   const bool timed = options_.compensate_step_latency && from_gyro;
   const double heading_rad = CurrentHeadingRad() - (timed ? GyroSinceRad(step_t_ns) : 0.0);
-  const double length_m = StepLengthNowM();
+  const double length_m = StepLengthNowM() * scale;
   const Eigen::Vector2d before(dr_.east_m(), dr_.north_m());
   dr_.Step(length_m, heading_rad);
   MatchStep(before, length_m, heading_rad);

@@ -222,6 +222,14 @@ struct NavigatorOptions {
   // steps are then walked at their own times); 1: every step, as the paper.
   int dr_min_bout_steps = 3;
   int64_t dr_bout_max_interval_ns = 1'000'000'000;
+  // Gait initiation: a walker starting from standing reaches a steady stride
+  // within two or three steps (Breniere & Do 1986; Jian, Winter et al.
+  // 1993), and the step model, fed by cadence and the walk's scale, knows
+  // only the steady one. The first and second steps of a bout (with
+  // dr_min_bout_steps >= 2, which tracks bouts) are walked at these shares of
+  // the model's length; 1 and 1: as the model says.
+  double dr_first_step_scale = 0.6;
+  double dr_second_step_scale = 0.8;
   // Carry the fused output forward over the step detector's latency (see the
   // header comment); false: the output is the EKF's state at the last step.
   bool compensate_step_latency = true;
@@ -274,10 +282,10 @@ struct NavigatorOptions {
        handover_sigma_growth_per_m, initial_heading_samples, learn_heading_offset,
        offset_mag_step_sigma_deg, offset_attitude_step_sigma_deg, offset_evidence_floor_deg,
        offset_drift_deg_per_step, heading_kf_restart_after_gated, dr_min_bout_steps,
-       dr_bout_max_interval_ns, compensate_step_latency, motion_accel_threshold_mps2, map_matching,
-       matcher, matcher_heading_sigma_deg, matcher_anchor_heading_sigma_deg,
-       matcher_accuracy_floor_m, place_vote, place_indoor_depth_m, carry_misalignment, walk_axis,
-       carry_min_misalignment_deg, carry_max_misalignment_deg);
+       dr_bout_max_interval_ns, dr_first_step_scale, dr_second_step_scale, compensate_step_latency,
+       motion_accel_threshold_mps2, map_matching, matcher, matcher_heading_sigma_deg,
+       matcher_anchor_heading_sigma_deg, matcher_accuracy_floor_m, place_vote, place_indoor_depth_m,
+       carry_misalignment, walk_axis, carry_min_misalignment_deg, carry_max_misalignment_deg);
   }
 };
 
@@ -486,14 +494,22 @@ class Navigator {
   void SetFrame(const geo::Geodetic& origin);
   // The EKF at a step's own time (see "Step latency").
   void EkfStep(int64_t step_t_ns);
-  // A dead-reckoning step at its own time (see "Step latency").
-  void DrStep(int64_t step_t_ns);
-  // DrStep for the steps of a walking bout (dr_min_bout_steps).
-  void DrStepInBout(int64_t step_t_ns);
+  // A step of dead reckoning at step_t_ns, of the step model's length times
+  // `scale` (the first steps of a bout are shorter: BoutStepScale).
+  void DrStep(int64_t step_t_ns, double scale = 1.0);
+  // The share of the model's length of the bout's step `index` (0: its first).
+  double BoutStepScale(size_t index) const;
+  // Walks the held steps of the bout, each at its own time and length.
+  void WalkHeldSteps();
+  // DrStep for the steps of a walking bout (dr_min_bout_steps);
+  // after_pause: the walker had taken no step for dr_bout_max_interval_ns
+  // (not: dead reckoning takes over from the outdoor filter mid-walk).
+  void DrStepInBout(int64_t step_t_ns, bool after_pause);
   std::array<int64_t, 8> bout_pending_t_ns_{};  // dr_min_bout_steps <= 8
   size_t bout_pending_n_ = 0;
   int bout_len_ = 0;
   int64_t bout_last_t_ns_ = 0;
+  bool bout_from_rest_ = false;  // the bout began after a pause: its first steps are short
   // A good GNSS fix for the EKF, in the local frame.
   struct PendingFix {
     int64_t t_ns = 0;

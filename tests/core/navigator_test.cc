@@ -253,6 +253,58 @@ TEST(Navigator, StepsOutsideAWalkingBoutAreNotWalked) {
   EXPECT_GT(*ge.north_m, 20.0);
 }
 
+// Two bouts of walking north (1.8 steps/s), 10 s each, with 3 s standing
+// between them.
+std::vector<NavUpdate> RunTwoBouts(const NavigatorOptions& o) {
+  Navigator nav(o);
+  nav.SetStart(StartPose{49.46, 11.11, 0.0, 0, 0.0});
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n(0, 1);
+  const double rate = 50, f = 1.8;
+  int64_t last = 0;
+  for (int k = 0; k < static_cast<int>(23 * rate); ++k) {
+    const double t = k / rate;
+    const int64_t t_ns = static_cast<int64_t>(std::llround(t * 1e9));
+    const bool walking = t < 10 || t >= 13;
+    const double vert = walking ? 2.0 * std::sin(2 * kPi * f * t) : 0.0;
+    nav.Add(AccelSample{t_ns, {0.1 * n(rng), 0.1 * n(rng), 9.81 + vert + 0.1 * n(rng)}});
+    nav.Add(GyroSample{t_ns + 1'000'000, {0.01 * n(rng), 0.01 * n(rng), 0.01 * n(rng)}});
+    last = t_ns + 1'000'000;
+  }
+  nav.Flush(last);
+  std::vector<NavUpdate> out;
+  nav.TakeUpdates(&out);
+  return out;
+}
+
+// Gait initiation: the first two steps of a bout begun from standing are
+// walked at 0.6 and 0.8 of the model's length, in each bout; the rest as the
+// model says (the mid-walk hand-over from the outdoor filter, where the bout
+// begins while walking, is IndoorHandoverKeepsTheOutputAndATurnUnderWay).
+TEST(Navigator, TheFirstStepsFromStandingAreShorter) {
+  const auto shortened = RunTwoBouts(NavigatorOptions{});
+  NavigatorOptions steady;
+  steady.dr_first_step_scale = 1.0;
+  steady.dr_second_step_scale = 1.0;
+  const auto full = RunTwoBouts(steady);
+  ASSERT_FALSE(shortened.empty());
+  ASSERT_FALSE(full.empty());
+  const NavUpdate& s = shortened.back();
+  const NavUpdate& f = full.back();
+  ASSERT_TRUE(s.north_m && f.north_m);
+  EXPECT_EQ(s.step_count, f.step_count);
+  EXPECT_GT(*f.north_m, 20.0);
+  // Each bout loses 0.4 + 0.2 of a step.
+  const double step_m = f.step_length_m;
+  EXPECT_GT(step_m, 0.4);
+  EXPECT_NEAR(*f.north_m - *s.north_m, 2 * 0.6 * step_m, 0.15 * step_m);
+  // The first bout alone, before the pause: 0.6 of a step.
+  const NavUpdate& s1 = At(shortened, 11.5);
+  const NavUpdate& f1 = At(full, 11.5);
+  ASSERT_TRUE(s1.north_m && f1.north_m);
+  EXPECT_NEAR(*f1.north_m - *s1.north_m, 0.6 * f1.step_length_m, 0.15 * step_m);
+}
+
 TEST(Navigator, SmoothUpdatesTurnsEachAnchorsPathByItsLastOffset) {
   // Anchor 1 at (0, 0): a point 10 m north with no offset applied yet, then
   // the anchor's last point with 90 deg applied. Anchor 2 at (5, 5) ends
@@ -860,6 +912,11 @@ TEST(Navigator, OptionsValidateNamesTheField) {
   o = {};
   o.place_indoor_depth_m = -1;
   EXPECT_FALSE(Navigator::Create(o).ok());
+  o = {};
+  o.dr_first_step_scale = 0.0;  // a bout would start standing still
+  n = Navigator::Create(o);
+  ASSERT_FALSE(n.ok());
+  EXPECT_NE(n.status().message().find("dr_first_step_scale"), std::string::npos);
   o = {};
   o.matcher.wide_reseed_m = std::numeric_limits<double>::quiet_NaN();
   n = Navigator::Create(o);
