@@ -17,9 +17,10 @@ namespace {
 
 class BitWriter {
  public:
-  explicit BitWriter(std::string* out) : out_(out) {}
+  // Appends to *out (which it grows ahead in blocks and trims at Finish).
+  explicit BitWriter(std::string* out) : out_(out), pos_(out->size()) {}
   // The low `bits` (0-64) of v, least significant first.
-  void Put(uint64_t v, int bits) {
+  [[gnu::always_inline]] void Put(uint64_t v, int bits) {
     if (bits > 32) {
       Put32(v & 0xffffffffu, 32);
       Put32(v >> 32, bits - 32);
@@ -29,30 +30,39 @@ class BitWriter {
   }
   // Whole bytes out; the last one padded with zeros.
   void Finish() {
+    out_->resize(pos_);
     while (fill_ > 0) {
       out_->push_back(static_cast<char>(acc_ & 0xff));
       acc_ >>= 8;
       fill_ = std::max(0, fill_ - 8);
     }
     acc_ = 0;
+    pos_ = out_->size();
   }
 
  private:
-  void Put32(uint64_t v, int bits) {
-    if (bits == 0) return;
+  // bits in [0, 32] (0: nothing).
+  [[gnu::always_inline]] void Put32(uint64_t v, int bits) {
     acc_ |= (v & ((uint64_t{1} << bits) - 1)) << fill_;
     fill_ += bits;
     if (fill_ >= 32) {
-      const char bytes[4] = {static_cast<char>(acc_ & 0xff), static_cast<char>((acc_ >> 8) & 0xff),
-                             static_cast<char>((acc_ >> 16) & 0xff),
-                             static_cast<char>((acc_ >> 24) & 0xff)};
-      out_->append(bytes, 4);
+      if (pos_ + 4 > out_->size()) {
+        const size_t room = out_->capacity();  // free up to the capacity
+        out_->resize(room >= pos_ + 4 ? room : 2 * room + 64);
+      }
+      char* p = out_->data() + pos_;
+      p[0] = static_cast<char>(acc_ & 0xff);
+      p[1] = static_cast<char>((acc_ >> 8) & 0xff);
+      p[2] = static_cast<char>((acc_ >> 16) & 0xff);
+      p[3] = static_cast<char>((acc_ >> 24) & 0xff);
+      pos_ += 4;
       acc_ >>= 32;
       fill_ -= 32;
     }
   }
 
   std::string* out_;
+  size_t pos_;        // the bytes of *out_ written; the rest is room ahead
   uint64_t acc_ = 0;  // fill_ (< 32) bits waiting
   int fill_ = 0;
 };
@@ -175,9 +185,9 @@ using Times = google::protobuf::RepeatedField<int64_t>;
 using Floats = google::protobuf::RepeatedField<float>;
 struct Columns {
   std::vector<uint64_t> ints, scratch, ref;
-  std::vector<uint64_t> diff[3];  // the residuals of orders 1-3
+  std::vector<uint64_t> diff;  // the residuals of the order chosen (1-3)
   std::vector<const Times*> times;
-  size_t series_n = 0;  // the sample count of the series being written or read
+  size_t series_n = 0;           // the sample count of the series being written or read
   uint64_t budget = kMaxValues;  // values still allowed in the batch being read
   // Takes n values from the budget; false when they exceed it (corrupt).
   bool Take(size_t n) {
@@ -191,6 +201,11 @@ uint64_t Magnitude(uint64_t r) {
   const auto s = static_cast<int64_t>(r);
   return s < 0 ? uint64_t{0} - r : r;
 }
+// static_cast<double>(Magnitude(r)), in two instructions: rounding to
+// nearest is symmetric, and -2^63 converts exactly.
+double MagnitudeAsDouble(uint64_t r) {
+  return std::fabs(static_cast<double>(static_cast<int64_t>(r)));
+}
 
 // x's length is known to the reader. Order (2 bits); the first `order`
 // values in full (PutWide of their zigzag); the greatest common divisor of
@@ -202,30 +217,33 @@ uint64_t Magnitude(uint64_t r) {
 void PutInts(BitWriter& w, const std::vector<uint64_t>& x, Columns& c, bool divisor) {
   const size_t n = x.size();
   if (n == 0) return;
-  // The residuals of every order, successive differences, and their sizes
-  // (in one pass; four sums so that they add up independently).
-  const std::vector<uint64_t>* r[kMaxOrder + 1] = {&x, &c.diff[0], &c.diff[1], &c.diff[2]};
-  for (auto& d : c.diff) d.resize(n);
-  double cost[kMaxOrder + 1] = {0, 0, 0, 0};
-  uint64_t d1 = 0, d2 = 0;
-  for (size_t i = 0; i < n; ++i) {
-    cost[0] += static_cast<double>(Magnitude(x[i]));
-    if (i == 0) continue;
-    const uint64_t e1 = x[i] - x[i - 1];
-    c.diff[0][i] = e1;
-    cost[1] += static_cast<double>(Magnitude(e1));
-    if (i >= 2) {
-      const uint64_t e2 = e1 - d1;
-      c.diff[1][i] = e2;
-      cost[2] += static_cast<double>(Magnitude(e2));
-      if (i >= 3) {
-        const uint64_t e3 = e2 - d2;
-        c.diff[2][i] = e3;
-        cost[3] += static_cast<double>(Magnitude(e3));
+  // The size of the residuals of every order (successive differences), in
+  // one pass; four sums so that they add up independently, each in the
+  // order of i.
+  double cost[kMaxOrder + 1] = {MagnitudeAsDouble(x[0]), 0, 0, 0};
+  if (n > 1) {
+    uint64_t d1 = x[1] - x[0];
+    cost[0] += MagnitudeAsDouble(x[1]);
+    cost[1] += MagnitudeAsDouble(d1);
+    if (n > 2) {
+      const uint64_t e1 = x[2] - x[1];
+      uint64_t d2 = e1 - d1;
+      cost[0] += MagnitudeAsDouble(x[2]);
+      cost[1] += MagnitudeAsDouble(e1);
+      cost[2] += MagnitudeAsDouble(d2);
+      d1 = e1;
+      for (size_t i = 3; i < n; ++i) {
+        const uint64_t f1 = x[i] - x[i - 1];
+        const uint64_t f2 = f1 - d1;
+        const uint64_t f3 = f2 - d2;
+        cost[0] += MagnitudeAsDouble(x[i]);
+        cost[1] += MagnitudeAsDouble(f1);
+        cost[2] += MagnitudeAsDouble(f2);
+        cost[3] += MagnitudeAsDouble(f3);
+        d1 = f1;
+        d2 = f2;
       }
-      d2 = e2;
     }
-    d1 = e1;
   }
   int order = 0;
   for (int p = 1; p <= kMaxOrder && static_cast<size_t>(p) < n; ++p) {
@@ -235,14 +253,35 @@ void PutInts(BitWriter& w, const std::vector<uint64_t>& x, Columns& c, bool divi
   const auto start = static_cast<size_t>(order);
   for (size_t i = 0; i < start; ++i) PutWide(w, ZigZag(x[i]));
   if (start == n) return;
-  const std::vector<uint64_t>& res = *r[order];
+  // The chosen order's residuals (its p-th differences, modulo 2^64).
+  const uint64_t* res = x.data();
+  if (order > 0) {
+    std::vector<uint64_t>& d = c.diff;
+    d.resize(n);
+    const uint64_t* v = x.data();
+    // x[i] - Predict(v, i, order), one loop per order.
+    switch (order) {
+      case 1:
+        for (size_t i = start; i < n; ++i) d[i] = v[i] - v[i - 1];
+        break;
+      case 2:
+        for (size_t i = start; i < n; ++i) d[i] = v[i] - (2 * v[i - 1] - v[i - 2]);
+        break;
+      default:
+        for (size_t i = start; i < n; ++i) {
+          d[i] = v[i] - (3 * v[i - 1] - 3 * v[i - 2] + v[i - 3]);
+        }
+        break;
+    }
+    res = d.data();
+  }
   uint64_t g = 0;
   if (divisor) {
     for (size_t i = start; i < n && g != 1; ++i) g = std::gcd(g, Magnitude(res[i]));
   } else {
-    uint64_t any = 0;
-    for (size_t i = start; i < n; ++i) any |= res[i];
-    g = any != 0 ? 1 : 0;
+    // A residual that is not 0 adds at least 1 to the chosen order's cost,
+    // which sums their sizes from `start` on.
+    g = cost[order] > 0 ? 1 : 0;
   }
   PutWide(w, g);
   if (g == 0) return;
@@ -255,10 +294,12 @@ void PutInts(BitWriter& w, const std::vector<uint64_t>& x, Columns& c, bool divi
   // of a batch) which the escape codes better.
   uint64_t count[65] = {};
   double sum[65] = {};
+  uint64_t all = 0;  // every z's bits: the longest z's length
   for (size_t i = start; i < n; ++i) {
     const uint64_t q = g == 1 ? Magnitude(res[i]) : Magnitude(res[i]) / g;
     const uint64_t z = ZigZag(static_cast<int64_t>(res[i]) < 0 ? uint64_t{0} - q : q);
     u[i - start] = z;
+    all |= z;
     const int len = BitLength(z);
     ++count[len];
     sum[len] += static_cast<double>(z);
@@ -269,7 +310,7 @@ void PutInts(BitWriter& w, const std::vector<uint64_t>& x, Columns& c, bool divi
   }
   int lens[65];
   int used = 0;
-  for (int len = 0; len <= 64; ++len) {
+  for (int len = 0, longest = BitLength(all); len <= longest; ++len) {
     if (count[len] != 0) lens[used++] = len;
   }
   int k = 0;

@@ -246,6 +246,30 @@ TEST(BatchPack, AStillPhoneComesBackInAFewBytes) {
   EXPECT_EQ(Bytes(back), Bytes(b));
 }
 
+// A column that is still but for one sample one step off (the smallest
+// residual there is, its sizes summing to 1) is not taken for a still one,
+// wherever the sample is and whatever the order of the predictor chosen
+// (order 0 for a spike on zeros, 1 for a step on a constant, 2 on a ramp).
+TEST(BatchPack, AColumnOneStepOffStillComesBack) {
+  const float step = static_cast<float>(Pow2(-kAccelStepExp));
+  for (int n : {1, 2, 3, 4, 50}) {
+    for (int j = 0; j < n; ++j) {
+      v1::SensorBatch b;
+      auto* a = b.mutable_accel_mps2();
+      for (int i = 0; i < n; ++i) {
+        a->add_dt_ns(i == 0 ? 0 : 20'000'000);
+        a->add_x(i == j ? step : 0.0f);                                   // a spike
+        a->add_y(9.0f + (i >= j ? step : 0.0f));                          // a step
+        a->add_z(static_cast<float>(i) * 0.5f + (i == j ? step : 0.0f));  // a ramp
+      }
+      v1::SensorBatch back;
+      ASSERT_TRUE(UnpackBatch(PackBatch(b), &back).ok());
+      QuantiseBatch(&b);
+      ASSERT_EQ(Bytes(back), Bytes(b)) << "n " << n << ", sample " << j;
+    }
+  }
+}
+
 // The decoder reads the original and its packed form alike: same samples,
 // bit for bit, same drops, across several batches of one session.
 TEST(BatchPack, DecodingThePackedBatchGivesTheSameSamples) {
