@@ -119,10 +119,17 @@ struct StoreOptions {
   // Pooled read connections, >= 1 (SQLite: file databases only; PostgreSQL:
   // connections besides the writer's).
   int read_connections = 2;
-  // SQLite page cache per connection, KiB (grows as used), >= 64. The
-  // writer's working set is a few pages per live session. Unused by
-  // PostgreSQL (the server's shared_buffers).
-  int64_t cache_size_kib = 32768;
+  // SQLite page cache per connection, KiB (grows as used), >= 64. Unused by
+  // PostgreSQL (the server's shared_buffers). Small on purpose: a commit in
+  // which SQLite's B-tree balancing renumbered pages (it parks one at the
+  // page number after the 1 GiB lock byte; the interleaved inserts of many
+  // sessions split pages often) ends by scanning the whole hash
+  // table of the writer's cache, one division per slot in SQLite 3.40, so
+  // a commit costs more the larger the cache (BENCHMARKS.md: 32 MiB spent
+  // 7% of the server's CPU there); and a reader's cache is dropped whenever
+  // a write came between its reads. Pages the cache misses come from the
+  // operating system's.
+  int64_t cache_size_kib = 4096;
   // How long SQLite waits for a lock held by another process, >= 0. For
   // PostgreSQL: the writer's lock_timeout (a row lock another client holds).
   std::chrono::milliseconds busy_timeout{5000};
