@@ -203,26 +203,21 @@ TEST(Navigator, AStartHeadingHoldsAgainstABuildingsBentField) {
   EXPECT_GT(heading_error(unfloored.back()), 8.0);
 }
 
-// A visitor standing at an exhibit, handling the phone: one step-like swing
-// (a single cycle at 1.8 Hz) every 2.5 s for 40 s, then 20 s of walking north.
-std::vector<NavUpdate> RunStandingThenWalking(const NavigatorOptions& o) {
+// A phone held level by a walker heading north: 50 Hz accelerometer and
+// gyroscope for `seconds`, the vertical acceleration vert(t) on gravity,
+// noise from `seed`.
+std::vector<NavUpdate> RunVertical(const NavigatorOptions& o, double seconds, uint32_t seed,
+                                   const std::function<double(double)>& vert) {
   Navigator nav(o);
   nav.SetStart(StartPose{49.46, 11.11, 0.0, 0, 0.0});
-  std::mt19937 rng(11);
+  std::mt19937 rng(seed);
   std::normal_distribution<double> n(0, 1);
-  const double rate = 50, f = 1.8;
+  const double rate = 50;
   int64_t last = 0;
-  for (int k = 0; k < static_cast<int>(60 * rate); ++k) {
+  for (int k = 0; k < static_cast<int>(seconds * rate); ++k) {
     const double t = k / rate;
     const int64_t t_ns = static_cast<int64_t>(std::llround(t * 1e9));
-    double vert = 0.0;
-    if (t < 40) {
-      const double in = std::fmod(t, 2.5);
-      if (t > 5 && in < 1.0 / f) vert = 2.0 * std::sin(2 * kPi * f * in);
-    } else {
-      vert = 2.0 * std::sin(2 * kPi * f * t);
-    }
-    nav.Add(AccelSample{t_ns, {0.1 * n(rng), 0.1 * n(rng), 9.81 + vert + 0.1 * n(rng)}});
+    nav.Add(AccelSample{t_ns, {0.1 * n(rng), 0.1 * n(rng), 9.81 + vert(t) + 0.1 * n(rng)}});
     nav.Add(GyroSample{t_ns + 1'000'000, {0.01 * n(rng), 0.01 * n(rng), 0.01 * n(rng)}});
     last = t_ns + 1'000'000;
   }
@@ -230,6 +225,17 @@ std::vector<NavUpdate> RunStandingThenWalking(const NavigatorOptions& o) {
   std::vector<NavUpdate> out;
   nav.TakeUpdates(&out);
   return out;
+}
+
+// A visitor standing at an exhibit, handling the phone: one step-like swing
+// (a single cycle at 1.8 Hz) every 2.5 s for 40 s, then 20 s of walking north.
+std::vector<NavUpdate> RunStandingThenWalking(const NavigatorOptions& o) {
+  const double f = 1.8;
+  return RunVertical(o, 60, 11, [f](double t) {
+    if (t >= 40) return 2.0 * std::sin(2 * kPi * f * t);
+    const double in = std::fmod(t, 2.5);
+    return t > 5 && in < 1.0 / f ? 2.0 * std::sin(2 * kPi * f * in) : 0.0;
+  });
 }
 
 TEST(Navigator, StepsOutsideAWalkingBoutAreNotWalked) {
@@ -256,25 +262,11 @@ TEST(Navigator, StepsOutsideAWalkingBoutAreNotWalked) {
 // Two bouts of walking north (1.8 steps/s), 10 s each, with 3 s standing
 // between them.
 std::vector<NavUpdate> RunTwoBouts(const NavigatorOptions& o) {
-  Navigator nav(o);
-  nav.SetStart(StartPose{49.46, 11.11, 0.0, 0, 0.0});
-  std::mt19937 rng(5);
-  std::normal_distribution<double> n(0, 1);
-  const double rate = 50, f = 1.8;
-  int64_t last = 0;
-  for (int k = 0; k < static_cast<int>(23 * rate); ++k) {
-    const double t = k / rate;
-    const int64_t t_ns = static_cast<int64_t>(std::llround(t * 1e9));
+  const double f = 1.8;
+  return RunVertical(o, 23, 5, [f](double t) {
     const bool walking = t < 10 || t >= 13;
-    const double vert = walking ? 2.0 * std::sin(2 * kPi * f * t) : 0.0;
-    nav.Add(AccelSample{t_ns, {0.1 * n(rng), 0.1 * n(rng), 9.81 + vert + 0.1 * n(rng)}});
-    nav.Add(GyroSample{t_ns + 1'000'000, {0.01 * n(rng), 0.01 * n(rng), 0.01 * n(rng)}});
-    last = t_ns + 1'000'000;
-  }
-  nav.Flush(last);
-  std::vector<NavUpdate> out;
-  nav.TakeUpdates(&out);
-  return out;
+    return walking ? 2.0 * std::sin(2 * kPi * f * t) : 0.0;
+  });
 }
 
 // Gait initiation: the first two steps of a bout begun from standing are
