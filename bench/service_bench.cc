@@ -11,6 +11,7 @@
 //   load generator sends) serialized as protobuf, as batches were stored
 //   before; /1 packed (wire::PackBatch), as they are stored now. Counter:
 //   bytes per batch.
+// BM_LoadBatch: a packed batch read back (wire::UnpackBatch).
 // BM_GetTrackOneHour: Tracks.GetTrack over loopback gRPC for a session that
 //   walked one hour (3600 one-second batches streamed through a real
 //   in-process server into a real SQLite file, then read back whole).
@@ -123,6 +124,22 @@ void BM_StoreBatch(benchmark::State& state) {
   state.counters["bytes"] = static_cast<double>(bytes) / static_cast<double>(state.iterations());
 }
 BENCHMARK(BM_StoreBatch)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+
+// A stored batch read back (wire::UnpackBatch of BM_StoreBatch/1's packed
+// batches), as a session resumed or replayed from storage reads each.
+void BM_LoadBatch(benchmark::State& state) {
+  std::vector<std::string> packed;
+  for (uint64_t k = 0; k < 60; ++k) {
+    packed.push_back(wire::PackBatch(client::RepeatedBatch(Walk().batches, k)));
+  }
+  v1::SensorBatch out;
+  size_t k = 0;
+  for (auto _ : state) {
+    if (!wire::UnpackBatch(packed[k++ % packed.size()], &out).ok()) std::abort();
+    benchmark::DoNotOptimize(out.accel_mps2().x_size());
+  }
+}
+BENCHMARK(BM_LoadBatch)->Unit(benchmark::kMicrosecond);
 
 // A server with one stored one-hour session, started once.
 struct HourSession {

@@ -70,31 +70,65 @@ class BitWriter {
 class BitReader {
  public:
   explicit BitReader(std::string_view in) : in_(in) {}
-  // False (and keeps failing) past the end of the input.
+  // The next `bits` (0-64), least significant first; false (and keeps
+  // failing) past the end of the input.
   bool Get(int bits, uint64_t* v) {
-    uint64_t out = 0;
-    int done = 0;
-    while (done < bits) {
-      if (fill_ == 0) {
-        if (pos_ >= in_.size()) return ok_ = false;
-        acc_ = static_cast<uint8_t>(in_[pos_++]);
-        fill_ = 8;
-      }
-      const int take = std::min(bits - done, fill_);
-      out |= (acc_ & ((uint64_t{1} << take) - 1)) << done;
-      acc_ >>= take;
-      fill_ -= take;
-      done += take;
+    if (bits > 32) {
+      uint64_t low = 0, high = 0;
+      if (!Get32(32, &low) || !Get32(bits - 32, &high)) return false;
+      *v = low | (high << 32);
+      return true;
     }
-    *v = out;
-    return ok_;
+    return Get32(bits, v);
+  }
+  // A run of up to `max` (<= 32) one bits: false past the end; else *ones
+  // is the run's length, and the zero that ended it (if it is shorter than
+  // max) is taken too.
+  bool Ones(int max, uint64_t* ones) {
+    if (!ok_) return false;
+    Refill();
+    const int n = std::countr_one(acc_);  // stops at a zero beyond fill_ too
+    if (n >= max && fill_ >= max) {
+      Take(max);
+      *ones = static_cast<uint64_t>(max);
+      return true;
+    }
+    if (n >= fill_) return ok_ = false;  // no zero before the end
+    Take(n + 1);
+    *ones = static_cast<uint64_t>(n);
+    return true;
   }
   bool ok() const { return ok_; }
 
  private:
+  // bits <= 32.
+  bool Get32(int bits, uint64_t* v) {
+    if (!ok_) return false;
+    if (fill_ < bits) {
+      Refill();
+      if (fill_ < bits) return ok_ = false;
+    }
+    *v = acc_ & ((uint64_t{1} << bits) - 1);
+    Take(bits);
+    return true;
+  }
+  // Whole bytes into acc_ while they fit (fill_ ends above 56 unless the
+  // input ended); the bits above fill_ are zero.
+  void Refill() {
+    while (fill_ <= 56 && pos_ < in_.size()) {
+      acc_ |= uint64_t{static_cast<uint8_t>(in_[pos_++])} << fill_;
+      fill_ += 8;
+    }
+  }
+  // bits <= 32 <= fill_.
+  void Take(int bits) {
+    acc_ >>= bits;
+    fill_ -= bits;
+  }
+
   std::string_view in_;
   size_t pos_ = 0;
-  uint64_t acc_ = 0;
+  uint64_t acc_ = 0;  // fill_ (<= 64) bits read ahead
   int fill_ = 0;
   bool ok_ = true;
 };
@@ -140,12 +174,8 @@ void PutRice(BitWriter& w, uint64_t u, int k) {
   }
 }
 bool GetRice(BitReader& r, int k, uint64_t* u) {
-  uint64_t q = 0, bit = 0;
-  while (q < kEscape) {
-    if (!r.Get(1, &bit)) return false;
-    if (bit == 0) break;
-    ++q;
-  }
+  uint64_t q = 0;
+  if (!r.Ones(static_cast<int>(kEscape), &q)) return false;
   if (q == kEscape) return GetWide(r, u);
   uint64_t low = 0;
   if (!r.Get(k, &low)) return false;
