@@ -1491,7 +1491,12 @@ void Navigator::Emit(int64_t t_ns, NavUpdate::Trigger trigger) {
     if (matcher_ && matcher_->active()) {
       // The plan's posterior, carried forward as dead reckoning is.
       const map::Point2 m = matcher_->Mean();
-      const Eigen::Vector2d carried = p - Eigen::Vector2d(dr_.east_m(), dr_.north_m());
+      // The walk since the last step, turned by the particles' mean heading
+      // correction and scaled by their mean step scale, as its steps will be.
+      const Eigen::Vector2d c = p - Eigen::Vector2d(dr_.east_m(), dr_.north_m());
+      const double dh = matcher_->MeanHeadingCorrectionRad(), k = matcher_->MeanScale();
+      const double cd = std::cos(dh), sd = std::sin(dh);
+      const Eigen::Vector2d carried(k * (c.x() * cd + c.y() * sd), k * (c.y() * cd - c.x() * sd));
       p = Eigen::Vector2d(m.east_m, m.north_m) - plan_offset_m_ + carried;
     }
     u.east_m = p.x();

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <cstdio>
 #include <functional>
 #include <limits>
@@ -772,6 +773,38 @@ TEST(Navigator, MapMatchingHoldsAWrongStartHeadingInTheCorridor) {
     EXPECT_EQ(off[i].east_m, plain[i].east_m);
     EXPECT_EQ(off[i].mode, plain[i].mode);
   }
+}
+
+TEST(Navigator, BetweenStepsTheMatchedWalkGoesOnAlongTheMatchersHeading) {
+  // A start heading 25 deg wrong and no magnetometer: dead reckoning heads
+  // 25 deg east of north on the first leg, and the corridor has the
+  // particles correct it. Between two steps the position is carried forward
+  // at the walker's pace: along the corrected heading, as the next step will
+  // go, not along dead reckoning's.
+  SquareWalk w;
+  w.with_mag = false;
+  const StartPose start{49.46, 11.11, 0.0, std::nullopt, 25.0};
+  const auto matched = RunWalkOnMap(w, start, RingCorridor(start));
+  double sum_deg = 0.0;
+  int n = 0;
+  for (size_t i = 0; i + 1 < matched.size(); ++i) {
+    const NavUpdate& a = matched[i];
+    const NavUpdate& b = matched[i + 1];
+    const double t = a.t_ns * 1e-9;
+    if (t < 8.0 || t > 17.0 || a.trigger != NavUpdate::Trigger::kStep ||
+        b.trigger != NavUpdate::Trigger::kTick || !a.east_m || !b.east_m) {
+      continue;
+    }
+    const double dx = *b.east_m - *a.east_m, dy = *b.north_m - *a.north_m;
+    if (std::hypot(dx, dy) < 0.1) continue;
+    sum_deg += std::atan2(dx, dy) * 180.0 / std::numbers::pi;
+    ++n;
+  }
+  ASSERT_GE(n, 3);
+  // Dead reckoning's direction is 25 deg; the particles' mean correction
+  // over this stretch of the leg is about -11 deg (the corridor still lets
+  // some of them lean).
+  EXPECT_LT(std::abs(sum_deg / n), 20.0) << "carried " << sum_deg / n << " deg from north";
 }
 
 // The ring corridor on two levels; level 1 has a wall across the east
