@@ -193,6 +193,9 @@ Status NavigatorOptions::Validate() const {
         std::pair{"matcher_heading_sigma_deg", matcher_heading_sigma_deg},
         std::pair{"matcher_anchor_heading_sigma_deg", matcher_anchor_heading_sigma_deg},
         std::pair{"matcher_accuracy_floor_m", matcher_accuracy_floor_m},
+        std::pair{"level_move_min_mps", level_move_min_mps},
+        std::pair{"level_move_walked_hz", level_move_walked_hz},
+        std::pair{"level_move_rode_hz", level_move_rode_hz},
         std::pair{"place_indoor_depth_m", place_indoor_depth_m}}) {
     if (!(v >= 0 && v <= 1e4)) return bad(field, "in [0, 1e4]", v);
   }
@@ -221,6 +224,13 @@ Status NavigatorOptions::Validate() const {
   }
   if (update_period_ns < 10'000'000 || update_period_ns > 60'000'000'000) {
     return bad("update_period_ns", "in [1e7, 6e10]", static_cast<double>(update_period_ns));
+  }
+  if (!(level_move_window_ns >= 0 && level_move_window_ns <= 3'600'000'000'000)) {
+    return bad("level_move_window_ns", "in [0, 3.6e12]", static_cast<double>(level_move_window_ns));
+  }
+  if (!(level_move_min_ns >= 0 && level_move_min_ns <= level_move_window_ns)) {
+    return bad("level_move_min_ns", "in [0, level_move_window_ns]",
+               static_cast<double>(level_move_min_ns));
   }
   if (!(mag_heading_sigma_deg > 0 && mag_heading_sigma_deg <= 90)) {
     return bad("mag_heading_sigma_deg", "in (0, 90]", mag_heading_sigma_deg);
@@ -396,7 +406,7 @@ void Navigator::MatchStep(const Eigen::Vector2d& before_enu_m, double length_m,
   if (const std::optional<int> floor = KnownFloor(); floor && *floor != plan_level_) {
     if (const map::Building* b = indoor_map_->FindBuilding(plan_building_id_)) {
       if (auto grid = indoor_map_->WalkableOf(*b, *floor); grid && !grid->empty()) {
-        const auto links = indoor_map_->LevelLinks(*b, plan_level_, *floor);
+        const auto links = indoor_map_->LevelLinks(*b, plan_level_, *floor, LevelMoveNow());
         plan_grid_ = std::move(grid);
         plan_level_ = *floor;
         matcher_->ChangeLevel(plan_grid_.get(), links);
@@ -409,6 +419,33 @@ void Navigator::MatchStep(const Eigen::Vector2d& before_enu_m, double length_m,
     matcher_->Reset({b.x(), b.y()}, sigma, matcher_heading_sigma_rad_);
   }
   matcher_->Step(length_m, heading_rad);
+}
+
+map::LevelMove Navigator::LevelMoveNow() const {
+  // Only what both logs have seen: steps are known a detector's latency late.
+  const int64_t until = last_t_ns_ - StepLatencyNs();
+  const int64_t from = until - options_.level_move_window_ns;
+  const size_t hn = height_log_.size(), sn = step_log_.size();
+  int64_t moving_ns = 0;
+  int64_t steps = 0;
+  for (size_t k = 1; k < height_log_n_; ++k) {
+    // Consecutive entries, oldest first.
+    const auto& [t0, h0] = height_log_[(height_log_head_ + hn - height_log_n_ + k - 1) % hn];
+    const auto& [t1, h1] = height_log_[(height_log_head_ + hn - height_log_n_ + k) % hn];
+    if (t1 <= t0 || t0 < from || t1 > until) continue;
+    const double dt_s = static_cast<double>(t1 - t0) * 1e-9;
+    if (std::abs(h1 - h0) < options_.level_move_min_mps * dt_s) continue;
+    moving_ns += t1 - t0;
+    for (size_t j = 0; j < step_log_n_; ++j) {
+      const int64_t t = step_log_[(step_log_head_ + sn - 1 - j) % sn];
+      if (t > t0 && t <= t1) ++steps;
+    }
+  }
+  if (moving_ns < options_.level_move_min_ns) return map::LevelMove::kAny;
+  const double hz = static_cast<double>(steps) / (static_cast<double>(moving_ns) * 1e-9);
+  if (hz >= options_.level_move_walked_hz) return map::LevelMove::kWalked;
+  if (hz <= options_.level_move_rode_hz) return map::LevelMove::kRode;
+  return map::LevelMove::kAny;
 }
 
 void Navigator::SetMagCalibration(const calib::MagCalibration& calibration) {
@@ -503,6 +540,14 @@ void Navigator::UpdatePlaceVote() {
 }
 
 void Navigator::OnTick(int64_t t_ns) {
+  if (const floor::FloorEstimate& fe = floor_.estimate(); fe.initialised) {
+    // The median's half window and the low-pass: when the height was so.
+    const int64_t lag_ns = static_cast<int64_t>(
+        std::llround((options_.floor.median_window_s / 2 + options_.floor.lowpass_tau_s) * 1e9));
+    height_log_[height_log_head_] = {t_ns - lag_ns, fe.raw_height_m};
+    height_log_head_ = (height_log_head_ + 1) % height_log_.size();
+    height_log_n_ = std::min(height_log_n_ + 1, height_log_.size());
+  }
   const detect::Mode before = decision_.mode;
   UpdatePlaceVote();
   decision_ = detector_.Evaluate(t_ns);
@@ -878,6 +923,9 @@ void Navigator::OnModeChange(detect::Mode from, detect::Mode to, int64_t t_ns) {
 void Navigator::OnStep(const pdr::StepEvent& e) {
   const int64_t t = std::max(e.t_ns, last_t_ns_);
   step_length_.OnStep(e.t_ns);
+  step_log_[step_log_head_] = e.t_ns;
+  step_log_head_ = (step_log_head_ + 1) % step_log_.size();
+  step_log_n_ = std::min(step_log_n_ + 1, step_log_.size());
   // The walker kept walking since the last step (no stop in between).
   const int64_t interval = e.t_ns - last_step_t_ns_;
   const bool continuing = have_step_ && interval <= options_.ekf.max_step_interval_ns;

@@ -250,6 +250,18 @@ struct NavigatorOptions {
   // whose steps and map are both imperfect (on the ILC 2020 walks the spread
   // alone held 42 % of the errors instead of a DRMS radius's 63 %).
   double matcher_accuracy_floor_m = 2.0;
+  // At a floor change the particles go to the level links that the walk
+  // could have taken (IndoorMap::LevelLinks): over the last
+  // level_move_window_ns, the seconds in which the barometer's height moved
+  // by at least level_move_min_mps are the move; steps at
+  // level_move_walked_hz or more during it walked (stairs, escalators), at
+  // level_move_rode_hz or less rode (lifts, escalators); in between, or
+  // with less than level_move_min_ns of move seen, any link.
+  int64_t level_move_window_ns = 30'000'000'000;
+  int64_t level_move_min_ns = 2'000'000'000;
+  double level_move_min_mps = 0.15;
+  double level_move_walked_hz = 0.8;
+  double level_move_rode_hz = 0.2;
   // The place vote (detect::Fuse with P): a walker who has been at least
   // place_indoor_depth_m inside a floor plan's footprint, or was anchored
   // (SetStart, a door) inside it, is indoors while inside it (where neither GNSS nor light can say;
@@ -284,8 +296,10 @@ struct NavigatorOptions {
        offset_drift_deg_per_step, heading_kf_restart_after_gated, dr_min_bout_steps,
        dr_bout_max_interval_ns, dr_first_step_scale, dr_second_step_scale, compensate_step_latency,
        motion_accel_threshold_mps2, map_matching, matcher, matcher_heading_sigma_deg,
-       matcher_anchor_heading_sigma_deg, matcher_accuracy_floor_m, place_vote, place_indoor_depth_m,
-       carry_misalignment, walk_axis, carry_min_misalignment_deg, carry_max_misalignment_deg);
+       matcher_anchor_heading_sigma_deg, matcher_accuracy_floor_m, level_move_window_ns,
+       level_move_min_ns, level_move_min_mps, level_move_walked_hz, level_move_rode_hz, place_vote,
+       place_indoor_depth_m, carry_misalignment, walk_axis, carry_min_misalignment_deg,
+       carry_max_misalignment_deg);
   }
 };
 
@@ -510,6 +524,14 @@ class Navigator {
   int bout_len_ = 0;
   int64_t bout_last_t_ns_ = 0;
   bool bout_from_rest_ = false;  // the bout began after a pause: its first steps are short
+  // The barometer's height once a second (at the tick, dated back by its
+  // smoothing's lag; the raw height: the drift's re-anchorings would be
+  // jumps) and the times of the last steps, rings whose next entry goes at
+  // *_head_: how a floor change was made (LevelMoveNow).
+  std::array<std::pair<int64_t, double>, 32> height_log_{};
+  size_t height_log_n_ = 0, height_log_head_ = 0;
+  std::array<int64_t, 64> step_log_{};
+  size_t step_log_n_ = 0, step_log_head_ = 0;
   // A good GNSS fix for the EKF, in the local frame.
   struct PendingFix {
     int64_t t_ns = 0;
@@ -627,6 +649,9 @@ class Navigator {
   bool place_entered_ = false;
   bool place_anchored_ = false;  // SetStart since the last place vote
   void MatchStep(const Eigen::Vector2d& before_enu_m, double length_m, double heading_rad);
+  // How the walk reached the floor it is on now: the steps during the
+  // barometer's recent vertical move (NavigatorOptions::level_move_*).
+  map::LevelMove LevelMoveNow() const;
   std::shared_ptr<const map::IndoorMap> indoor_map_;
   std::shared_ptr<const map::WalkableGrid> plan_grid_;
   std::optional<map::MapMatcher> matcher_;

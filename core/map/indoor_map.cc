@@ -551,14 +551,31 @@ StatusOr<StartPose> IndoorMap::StartPoseFromText(const DoorQuery& query, double 
   return StartPoseAt(*c[0].building, *c[0].door);
 }
 
+bool LinkAllows(RoomUse use, LevelMove move) {
+  switch (use) {
+    case RoomUse::kRoom:
+      return false;
+    case RoomUse::kStairs:
+      return move != LevelMove::kRode;
+    case RoomUse::kLift:
+      return move != LevelMove::kWalked;
+    case RoomUse::kEscalator:
+      return true;
+  }
+  return false;
+}
+
 std::vector<std::span<const Point2>> IndoorMap::LevelLinks(const Building& building, int from,
-                                                           int to) const {
+                                                           int to, LevelMove move) const {
   std::vector<std::span<const Point2>> links;
-  for (const int level : {to, from}) {
-    for (const Room& r : building.rooms) {
-      if (r.use != RoomUse::kRoom && r.level == level) links.push_back(OpenRing(r.polygon));
+  for (const LevelMove m : {move, LevelMove::kAny}) {
+    for (const int level : {to, from}) {
+      for (const Room& r : building.rooms) {
+        if (r.level == level && LinkAllows(r.use, m)) links.push_back(OpenRing(r.polygon));
+      }
+      if (!links.empty()) return links;
     }
-    if (!links.empty()) break;
+    if (m == LevelMove::kAny) break;
   }
   return links;
 }

@@ -59,6 +59,13 @@ enum class RoomUse { kRoom, kStairs, kLift, kEscalator };
 std::string_view RoomUseName(RoomUse use);
 std::optional<RoomUse> RoomUseFromName(std::string_view name);
 
+// How a walk changed level, as the steps during the barometer's climb or
+// descent tell it: walked (stairs, or up a moving escalator), rode (a lift,
+// or standing on an escalator), or unknown.
+enum class LevelMove { kAny, kWalked, kRode };
+// Whether a link of this use can be taken by a move of that kind.
+bool LinkAllows(RoomUse use, LevelMove move);
+
 struct Room {
   std::string id;               // unique in the building, non-empty
   std::string number;           // the room number / name as signed, non-empty: "5.12", "Cafe"
@@ -241,8 +248,12 @@ class IndoorMap {
   // arrives: the footprints of the level links (rooms whose use is not
   // kRoom: stairs, lifts, escalators) on `to`, in map order, or, when `to`
   // has none, those on `from` (a map that draws a lift on one level only).
-  // Empty when neither level has one. The spans live as long as the map.
-  std::vector<std::span<const Point2>> LevelLinks(const Building& building, int from, int to) const;
+  // Empty when neither level has one. `move` keeps only the links that
+  // move allows (LevelMove), unless neither level has one of those (a map
+  // that draws only its lifts, a move told wrong): then every link. The
+  // spans live as long as the map.
+  std::vector<std::span<const Point2>> LevelLinks(const Building& building, int from, int to,
+                                                  LevelMove move = LevelMove::kAny) const;
   // The first building (map order) with a floor plan whose footprint holds
   // the point, on `level` if given, else on any level (the lowest first);
   // Placement::room is not looked up (nullptr).

@@ -2,11 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numbers>
 #include <cstdio>
 #include <functional>
 #include <limits>
 #include <memory>
+#include <numbers>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -918,6 +918,104 @@ TEST(Navigator, AFloorChangeHappensAtTheMapsStairs) {
   const Eigen::Vector2d unlinked = first_upstairs(map::RoomUse::kRoom);
   EXPECT_GT((unlinked - stairs).norm(), 8.0) << unlinked.transpose();
   EXPECT_LT(std::abs(unlinked.x()), 3.0) << unlinked.transpose();
+}
+
+// A level phone walking north from (0, 0) up the west corridor of the ring
+// on two levels, at 1.8 steps/s while walking(t), standing otherwise, the
+// barometer up(t) metres above the start; `links` are rooms on both levels
+// (their use and outline). Where the track is two updates after the first
+// step walked on the new floor (the particles go to the links at a step).
+Eigen::Vector2d WhereTheFloorChanged(
+    const std::vector<std::pair<map::RoomUse, std::vector<map::Point2>>>& links, double seconds,
+    const std::function<bool(double)>& walking, const std::function<double(double)>& up) {
+  const StartPose start{49.46, 11.11, 0.0, 0, 0.0};
+  map::Map m;
+  map::Building b;
+  b.id = "ring2";
+  b.origin = {start.lat_deg, start.lon_deg, 0.0};
+  b.levels.push_back({0, "", 0.0, 4.0});
+  b.levels.push_back({1, "", 4.0, 4.0});
+  for (const int level : {0, 1}) {
+    b.floor_plans.push_back(RingPlan(level));
+    const std::string l = std::to_string(level);
+    for (size_t k = 0; k < links.size(); ++k) {
+      const std::string id = "link" + std::to_string(k) + "-" + l;
+      b.rooms.push_back({id, "Link " + std::to_string(k), level, links[k].second, links[k].first});
+    }
+    // The room across the south corridor has a door at each end.
+    b.doors.push_back({"e-" + l, "Link", level, {20, 0}, 0.0, map::DoorSide::kLeft});
+    b.doors.push_back({"w-" + l, "Link", level, {12, 0}, 0.0, map::DoorSide::kRight});
+  }
+  m.buildings.push_back(b);
+  auto indoor = map::IndoorMap::Create(m);
+  EXPECT_TRUE(indoor.ok()) << indoor.status().message();
+  NavigatorOptions o;
+  o.declination_deg = 0.0;
+  Navigator nav(o);
+  nav.SetIndoorMap(std::make_shared<const map::IndoorMap>(std::move(*indoor)));
+  nav.SetStart(start);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n(0, 1);
+  const double rate = 50, f = 1.8;
+  int64_t last = 0;
+  for (int k = 0; k < static_cast<int>(seconds * rate); ++k) {
+    const double t = k / rate;
+    const int64_t t_ns = static_cast<int64_t>(std::llround(t * 1e9));
+    const double vert = walking(t) ? 2.0 * std::sin(2 * kPi * f * t) : 0.0;
+    nav.Add(AccelSample{t_ns, {0.1 * n(rng), 0.1 * n(rng), 9.81 + vert + 0.1 * n(rng)}});
+    nav.Add(GyroSample{t_ns + 1'000'000, {0.01 * n(rng), 0.01 * n(rng), 0.01 * n(rng)}});
+    if (k % 2 == 0) nav.Add(PressureSample{t_ns + 2'000'000, 1013.25 - 0.12 * up(t)});
+    last = t_ns + 2'000'000;
+  }
+  nav.Flush(last);
+  std::vector<NavUpdate> out;
+  nav.TakeUpdates(&out);
+  for (size_t i = 0; i + 2 < out.size(); ++i) {
+    if (out[i].floor == 1 && out[i].trigger == NavUpdate::Trigger::kStep && out[i + 2].east_m &&
+        out[i + 2].north_m) {
+      return Eigen::Vector2d(*out[i + 2].east_m, *out[i + 2].north_m);
+    }
+  }
+  ADD_FAILURE() << "never upstairs";
+  return Eigen::Vector2d(0, 0);
+}
+
+TEST(Navigator, AWalkThatSteppedUpAFloorTookTheStairsNotTheLift) {
+  // The walker climbs a storey while walking up the west corridor, beside a
+  // lift (just outside the corridor's west wall, within reach of the track);
+  // the only stairs lie across the south corridor, more than 10 m away.
+  // Steps all the way up: the stairs, not the lift beside the track.
+  const std::vector<map::Point2> beside{{-7, 7}, {-3, 7}, {-3, 13}, {-7, 13}};
+  const std::vector<map::Point2> across{{12, -3}, {20, -3}, {20, 3}, {12, 3}};
+  const auto walking = [](double) { return true; };
+  const auto climb = [](double t) { return std::clamp((t - 4.0) / 8.0, 0.0, 1.0) * 4.0; };
+  const Eigen::Vector2d stairs(16.0, 0.0);
+  const Eigen::Vector2d walked = WhereTheFloorChanged(
+      {{map::RoomUse::kLift, beside}, {map::RoomUse::kStairs, across}}, 20, walking, climb);
+  EXPECT_LT((walked - stairs).norm(), 4.0) << walked.transpose();
+  // The same rooms both stairs: the ones beside the track.
+  const Eigen::Vector2d any = WhereTheFloorChanged(
+      {{map::RoomUse::kStairs, beside}, {map::RoomUse::kStairs, across}}, 20, walking, climb);
+  EXPECT_GT((any - stairs).norm(), 8.0) << any.transpose();
+  EXPECT_LT(std::abs(any.x()), 3.0) << any.transpose();
+}
+
+TEST(Navigator, AWalkerWhoStoodWhileTheFloorChangedTookTheLift) {
+  // The walker walks 6 s up the west corridor, stands 10 s while the
+  // barometer rises a storey (a lift ride, 8-14 s), and walks on; stairs
+  // lie beside where the walker stood, the only lift across the south
+  // corridor: the lift.
+  const std::vector<map::Point2> beside{{-7, 4}, {-3, 4}, {-3, 11}, {-7, 11}};
+  const std::vector<map::Point2> across{{12, -3}, {20, -3}, {20, 3}, {12, 3}};
+  const auto walking = [](double t) { return t < 6 || t >= 16; };
+  const auto ride = [](double t) { return std::clamp((t - 8.0) / 6.0, 0.0, 1.0) * 4.0; };
+  const Eigen::Vector2d lift(16.0, 0.0);
+  const Eigen::Vector2d rode = WhereTheFloorChanged(
+      {{map::RoomUse::kStairs, beside}, {map::RoomUse::kLift, across}}, 26, walking, ride);
+  EXPECT_LT((rode - lift).norm(), 4.0) << rode.transpose();
+  const Eigen::Vector2d any = WhereTheFloorChanged(
+      {{map::RoomUse::kLift, beside}, {map::RoomUse::kLift, across}}, 26, walking, ride);
+  EXPECT_GT((any - lift).norm(), 8.0) << any.transpose();
 }
 
 TEST(Navigator, OptionsValidateNamesTheField) {

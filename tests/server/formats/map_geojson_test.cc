@@ -317,6 +317,16 @@ TEST(MapGeoJson, StairsLiftsAndEscalatorsAreLevelLinks) {
   EXPECT_EQ(first_east(indoor->LevelLinks(b, 1, 0)), 30.0);   // the lift
   EXPECT_EQ(first_east(indoor->LevelLinks(b, 1, -1)), 20.0);  // none on -1: the stairs
   EXPECT_EQ(indoor->LevelLinks(b, -1, 2).size(), 0u);
+  // Only the links the move allows, on either level; any link when neither
+  // level has one of those.
+  using core::map::LevelMove;
+  EXPECT_EQ(first_east(indoor->LevelLinks(b, 0, 1, LevelMove::kWalked)), 20.0);
+  EXPECT_EQ(first_east(indoor->LevelLinks(b, 0, 1, LevelMove::kRode)), 30.0);
+  EXPECT_EQ(first_east(indoor->LevelLinks(b, 1, 0, LevelMove::kWalked)), 20.0);
+  EXPECT_EQ(first_east(indoor->LevelLinks(b, 1, 2, LevelMove::kRode)), 20.0);
+  EXPECT_TRUE(core::map::LinkAllows(core::map::RoomUse::kEscalator, LevelMove::kRode));
+  EXPECT_TRUE(core::map::LinkAllows(core::map::RoomUse::kEscalator, LevelMove::kWalked));
+  EXPECT_FALSE(core::map::LinkAllows(core::map::RoomUse::kRoom, LevelMove::kAny));
 }
 
 TEST(MapGeoJson, WriterOutputIsGeoJson) {
