@@ -807,15 +807,21 @@ TEST(Navigator, BetweenStepsTheMatchedWalkGoesOnAlongTheMatchersHeading) {
   EXPECT_LT(std::abs(sum_deg / n), 20.0) << "carried " << sum_deg / n << " deg from north";
 }
 
-// The ring corridor on two levels; level 1 has a wall across the east
-// corridor (the walk's third leg) that level 0 does not have.
-std::shared_ptr<const map::IndoorMap> TwoLevelRing(const StartPose& at, bool wall_upstairs) {
-  map::Map m;
+// Building "ring2" at `at` with levels 0 and 1, 4 m apart (no plans yet).
+map::Building TwoLevelBuilding(const StartPose& at) {
   map::Building b;
   b.id = "ring2";
   b.origin = {at.lat_deg, at.lon_deg, 0.0};
   b.levels.push_back({0, "", 0.0, 4.0});
   b.levels.push_back({1, "", 4.0, 4.0});
+  return b;
+}
+
+// The ring corridor on two levels; level 1 has a wall across the east
+// corridor (the walk's third leg) that level 0 does not have.
+std::shared_ptr<const map::IndoorMap> TwoLevelRing(const StartPose& at, bool wall_upstairs) {
+  map::Map m;
+  map::Building b = TwoLevelBuilding(at);
   for (const int level : {0, 1}) {
     map::FloorPlan fp = RingPlan(level);
     if (level == 1 && wall_upstairs)
@@ -871,6 +877,30 @@ TEST(Navigator, AFloorChangeMatchesTheWalkToTheNewLevelsPlan) {
   EXPECT_EQ(reseeds_downstairs, 0);
 }
 
+// The ring corridor on two levels 4 m apart with `links` on both (their
+// use and outline), and a door at each end of the south corridor's stretch
+// from x = 12 to 20, where a room across the corridor is entered.
+std::shared_ptr<const map::IndoorMap> TwoLevelRingWithLinks(
+    const StartPose& at,
+    const std::vector<std::pair<map::RoomUse, std::vector<map::Point2>>>& links) {
+  map::Map m;
+  map::Building b = TwoLevelBuilding(at);
+  for (const int level : {0, 1}) {
+    b.floor_plans.push_back(RingPlan(level));
+    const std::string l = std::to_string(level);
+    for (size_t k = 0; k < links.size(); ++k) {
+      const std::string id = "link" + std::to_string(k) + "-" + l;
+      b.rooms.push_back({id, "Link " + std::to_string(k), level, links[k].second, links[k].first});
+    }
+    b.doors.push_back({"e-" + l, "Link", level, {20, 0}, 0.0, map::DoorSide::kLeft});
+    b.doors.push_back({"w-" + l, "Link", level, {12, 0}, 0.0, map::DoorSide::kRight});
+  }
+  m.buildings.push_back(b);
+  auto indoor = map::IndoorMap::Create(m);
+  EXPECT_TRUE(indoor.ok()) << indoor.status().message();
+  return std::make_shared<const map::IndoorMap>(std::move(*indoor));
+}
+
 TEST(Navigator, AFloorChangeHappensAtTheMapsStairs) {
   // The walker climbs a storey on the first leg, 10 m north of the start;
   // the map's only stairs lie on the last leg, around (16, 0), more than
@@ -880,27 +910,10 @@ TEST(Navigator, AFloorChangeHappensAtTheMapsStairs) {
   SquareWalk w;
   const StartPose start{49.46, 11.11, 0.0, 0, 0.0};
   auto first_upstairs = [&](map::RoomUse use) {
-    map::Map m;
-    map::Building b;
-    b.id = "ring2";
-    b.origin = {start.lat_deg, start.lon_deg, 0.0};
-    b.levels.push_back({0, "", 0.0, 4.0});
-    b.levels.push_back({1, "", 4.0, 4.0});
-    for (const int level : {0, 1}) {
-      b.floor_plans.push_back(RingPlan(level));
-      const std::string l = std::to_string(level);
-      b.rooms.push_back(
-          {"stairs-" + l, "Stairs", level, {{12, -3}, {20, -3}, {20, 3}, {12, 3}}, use});
-      b.doors.push_back({"e-" + l, "Stairs", level, {20, 0}, 0.0, map::DoorSide::kLeft});
-      b.doors.push_back({"w-" + l, "Stairs", level, {12, 0}, 0.0, map::DoorSide::kRight});
-    }
-    m.buildings.push_back(b);
-    auto indoor = map::IndoorMap::Create(m);
-    EXPECT_TRUE(indoor.ok()) << indoor.status().message();
     NavigatorOptions o;
     o.declination_deg = 0.0;
     Navigator nav(o);
-    nav.SetIndoorMap(std::make_shared<const map::IndoorMap>(std::move(*indoor)));
+    nav.SetIndoorMap(TwoLevelRingWithLinks(start, {{use, {{12, -3}, {20, -3}, {20, 3}, {12, 3}}}}));
     nav.SetStart(start);
     const std::vector<NavUpdate> out = RunWithPressure(w, true, nav);
     // Two seconds after the floor changed: the step since is matched.
@@ -920,39 +933,19 @@ TEST(Navigator, AFloorChangeHappensAtTheMapsStairs) {
   EXPECT_LT(std::abs(unlinked.x()), 3.0) << unlinked.transpose();
 }
 
-// A level phone walking north from (0, 0) up the west corridor of the ring
-// on two levels, at 1.8 steps/s while walking(t), standing otherwise, the
-// barometer up(t) metres above the start; `links` are rooms on both levels
-// (their use and outline). Where the track is two updates after the first
-// step walked on the new floor (the particles go to the links at a step).
+// A level phone walking north from (0, 0) up the west corridor of
+// TwoLevelRingWithLinks(links), at 1.8 steps/s while walking(t), standing
+// otherwise, the barometer up(t) metres above the start. Where the track is
+// two updates after the first step walked on the new floor (the particles
+// go to the links at a step).
 Eigen::Vector2d WhereTheFloorChanged(
     const std::vector<std::pair<map::RoomUse, std::vector<map::Point2>>>& links, double seconds,
     const std::function<bool(double)>& walking, const std::function<double(double)>& up) {
   const StartPose start{49.46, 11.11, 0.0, 0, 0.0};
-  map::Map m;
-  map::Building b;
-  b.id = "ring2";
-  b.origin = {start.lat_deg, start.lon_deg, 0.0};
-  b.levels.push_back({0, "", 0.0, 4.0});
-  b.levels.push_back({1, "", 4.0, 4.0});
-  for (const int level : {0, 1}) {
-    b.floor_plans.push_back(RingPlan(level));
-    const std::string l = std::to_string(level);
-    for (size_t k = 0; k < links.size(); ++k) {
-      const std::string id = "link" + std::to_string(k) + "-" + l;
-      b.rooms.push_back({id, "Link " + std::to_string(k), level, links[k].second, links[k].first});
-    }
-    // The room across the south corridor has a door at each end.
-    b.doors.push_back({"e-" + l, "Link", level, {20, 0}, 0.0, map::DoorSide::kLeft});
-    b.doors.push_back({"w-" + l, "Link", level, {12, 0}, 0.0, map::DoorSide::kRight});
-  }
-  m.buildings.push_back(b);
-  auto indoor = map::IndoorMap::Create(m);
-  EXPECT_TRUE(indoor.ok()) << indoor.status().message();
   NavigatorOptions o;
   o.declination_deg = 0.0;
   Navigator nav(o);
-  nav.SetIndoorMap(std::make_shared<const map::IndoorMap>(std::move(*indoor)));
+  nav.SetIndoorMap(TwoLevelRingWithLinks(start, links));
   nav.SetStart(start);
   std::mt19937 rng(3);
   std::normal_distribution<double> n(0, 1);
@@ -980,42 +973,42 @@ Eigen::Vector2d WhereTheFloorChanged(
   return Eigen::Vector2d(0, 0);
 }
 
-TEST(Navigator, AWalkThatSteppedUpAFloorTookTheStairsNotTheLift) {
-  // The walker climbs a storey while walking up the west corridor, beside a
-  // lift (just outside the corridor's west wall, within reach of the track);
-  // the only stairs lie across the south corridor, more than 10 m away.
-  // Steps all the way up: the stairs, not the lift beside the track.
-  const std::vector<map::Point2> beside{{-7, 7}, {-3, 7}, {-3, 13}, {-7, 13}};
+// The track after a floor change, with a link of kind `other` beside it
+// (just outside the west corridor's wall, within reach) and the only one of
+// kind `took` across the south corridor, more than 10 m away: at the one
+// across. With both of kind `took`: beside the track.
+void ExpectTheLinkTaken(map::RoomUse took, map::RoomUse other,
+                        const std::vector<map::Point2>& beside, double seconds,
+                        const std::function<bool(double)>& walking,
+                        const std::function<double(double)>& up) {
   const std::vector<map::Point2> across{{12, -3}, {20, -3}, {20, 3}, {12, 3}};
-  const auto walking = [](double) { return true; };
-  const auto climb = [](double t) { return std::clamp((t - 4.0) / 8.0, 0.0, 1.0) * 4.0; };
-  const Eigen::Vector2d stairs(16.0, 0.0);
-  const Eigen::Vector2d walked = WhereTheFloorChanged(
-      {{map::RoomUse::kLift, beside}, {map::RoomUse::kStairs, across}}, 20, walking, climb);
-  EXPECT_LT((walked - stairs).norm(), 4.0) << walked.transpose();
-  // The same rooms both stairs: the ones beside the track.
-  const Eigen::Vector2d any = WhereTheFloorChanged(
-      {{map::RoomUse::kStairs, beside}, {map::RoomUse::kStairs, across}}, 20, walking, climb);
-  EXPECT_GT((any - stairs).norm(), 8.0) << any.transpose();
+  const Eigen::Vector2d centre(16.0, 0.0);
+  const Eigen::Vector2d told =
+      WhereTheFloorChanged({{other, beside}, {took, across}}, seconds, walking, up);
+  EXPECT_LT((told - centre).norm(), 4.0) << told.transpose();
+  const Eigen::Vector2d any =
+      WhereTheFloorChanged({{took, beside}, {took, across}}, seconds, walking, up);
+  EXPECT_GT((any - centre).norm(), 8.0) << any.transpose();
   EXPECT_LT(std::abs(any.x()), 3.0) << any.transpose();
+}
+
+TEST(Navigator, AWalkThatSteppedUpAFloorTookTheStairsNotTheLift) {
+  // The walker climbs a storey (4-12 s) while walking up the west corridor,
+  // beside a lift: steps all the way up, so the stairs.
+  ExpectTheLinkTaken(
+      map::RoomUse::kStairs, map::RoomUse::kLift, {{-7, 7}, {-3, 7}, {-3, 13}, {-7, 13}}, 20,
+      [](double) { return true; },
+      [](double t) { return std::clamp((t - 4.0) / 8.0, 0.0, 1.0) * 4.0; });
 }
 
 TEST(Navigator, AWalkerWhoStoodWhileTheFloorChangedTookTheLift) {
   // The walker walks 6 s up the west corridor, stands 10 s while the
-  // barometer rises a storey (a lift ride, 8-14 s), and walks on; stairs
-  // lie beside where the walker stood, the only lift across the south
-  // corridor: the lift.
-  const std::vector<map::Point2> beside{{-7, 4}, {-3, 4}, {-3, 11}, {-7, 11}};
-  const std::vector<map::Point2> across{{12, -3}, {20, -3}, {20, 3}, {12, 3}};
-  const auto walking = [](double t) { return t < 6 || t >= 16; };
-  const auto ride = [](double t) { return std::clamp((t - 8.0) / 6.0, 0.0, 1.0) * 4.0; };
-  const Eigen::Vector2d lift(16.0, 0.0);
-  const Eigen::Vector2d rode = WhereTheFloorChanged(
-      {{map::RoomUse::kStairs, beside}, {map::RoomUse::kLift, across}}, 26, walking, ride);
-  EXPECT_LT((rode - lift).norm(), 4.0) << rode.transpose();
-  const Eigen::Vector2d any = WhereTheFloorChanged(
-      {{map::RoomUse::kLift, beside}, {map::RoomUse::kLift, across}}, 26, walking, ride);
-  EXPECT_GT((any - lift).norm(), 8.0) << any.transpose();
+  // barometer rises a storey (a lift ride, 8-14 s) beside stairs, and walks
+  // on: no step while the height moved, so the lift.
+  ExpectTheLinkTaken(
+      map::RoomUse::kLift, map::RoomUse::kStairs, {{-7, 4}, {-3, 4}, {-3, 11}, {-7, 11}}, 26,
+      [](double t) { return t < 6 || t >= 16; },
+      [](double t) { return std::clamp((t - 8.0) / 6.0, 0.0, 1.0) * 4.0; });
 }
 
 TEST(Navigator, OptionsValidateNamesTheField) {
