@@ -425,7 +425,7 @@ map::LevelMove Navigator::LevelMoveNow() const {
   // Only what both logs have seen: steps are known a detector's latency late.
   const int64_t until = last_t_ns_ - StepLatencyNs();
   const int64_t from = until - options_.level_move_window_ns;
-  const size_t hn = height_log_.size(), sn = step_log_.size();
+  const size_t hn = height_log_.size();
   int64_t moving_ns = 0;
   int64_t steps = 0;
   for (size_t k = 1; k < height_log_n_; ++k) {
@@ -436,10 +436,7 @@ map::LevelMove Navigator::LevelMoveNow() const {
     const double dt_s = static_cast<double>(t1 - t0) * 1e-9;
     if (std::abs(h1 - h0) < options_.level_move_min_mps * dt_s) continue;
     moving_ns += t1 - t0;
-    for (size_t j = 0; j < step_log_n_; ++j) {
-      const int64_t t = step_log_[(step_log_head_ + sn - 1 - j) % sn];
-      if (t > t0 && t <= t1) ++steps;
-    }
+    steps += step_length_.StepsUpTo(t1) - step_length_.StepsUpTo(t0);
   }
   if (moving_ns < options_.level_move_min_ns) return map::LevelMove::kAny;
   const double hz = static_cast<double>(steps) / (static_cast<double>(moving_ns) * 1e-9);
@@ -923,9 +920,6 @@ void Navigator::OnModeChange(detect::Mode from, detect::Mode to, int64_t t_ns) {
 void Navigator::OnStep(const pdr::StepEvent& e) {
   const int64_t t = std::max(e.t_ns, last_t_ns_);
   step_length_.OnStep(e.t_ns);
-  step_log_[step_log_head_] = e.t_ns;
-  step_log_head_ = (step_log_head_ + 1) % step_log_.size();
-  step_log_n_ = std::min(step_log_n_ + 1, step_log_.size());
   // The walker kept walking since the last step (no stop in between).
   const int64_t interval = e.t_ns - last_step_t_ns_;
   const bool continuing = have_step_ && interval <= options_.ekf.max_step_interval_ns;

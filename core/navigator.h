@@ -526,12 +526,10 @@ class Navigator {
   bool bout_from_rest_ = false;  // the bout began after a pause: its first steps are short
   // The barometer's height once a second (at the tick, dated back by its
   // smoothing's lag; the raw height: the drift's re-anchorings would be
-  // jumps) and the times of the last steps, rings whose next entry goes at
-  // *_head_: how a floor change was made (LevelMoveNow).
+  // jumps), a ring whose next entry goes at height_log_head_: how a floor
+  // change was made (LevelMoveNow, with the step times step_length_ keeps).
   std::array<std::pair<int64_t, double>, 32> height_log_{};
   size_t height_log_n_ = 0, height_log_head_ = 0;
-  std::array<int64_t, 64> step_log_{};
-  size_t step_log_n_ = 0, step_log_head_ = 0;
   // A good GNSS fix for the EKF, in the local frame.
   struct PendingFix {
     int64_t t_ns = 0;

@@ -124,14 +124,12 @@ void Navigator::VisitState(Ar& ar) {
   ar(have_gyro_, heading_known_, heading_absolute_, started_, next_tick_ns_, last_t_ns_, mag_sin_,
      mag_cos_, mag_n_, mag_unfolded_rad_, mag_unfolded_n_, last_mag_heading_rad_, have_mag_heading_,
      init_sin_, init_cos_, init_n_, bout_pending_t_ns_, bout_pending_n_, bout_len_, bout_last_t_ns_,
-     bout_from_rest_, height_log_, height_log_n_, height_log_head_, step_log_, step_log_n_,
-     step_log_head_);
+     bout_from_rest_, height_log_, height_log_n_, height_log_head_);
   ar.Check(
       mag_unfolded_n_ <= mag_unfolded_rad_.size() && bout_pending_n_ < bout_pending_t_ns_.size(),
       "Navigator heading and bout buffers");
-  ar.Check(height_log_n_ <= height_log_.size() && height_log_head_ < height_log_.size() &&
-               step_log_n_ <= step_log_.size() && step_log_head_ < step_log_.size(),
-           "Navigator level move logs");
+  ar.Check(height_log_n_ <= height_log_.size() && height_log_head_ < height_log_.size(),
+           "Navigator level move log");
   ar(offset_, offset_applied_rad_, place_entered_, place_anchored_);
   ar(step_mag_heading_rad_, step_mag_sin_, step_mag_cos_, step_mag_n_, walk_axis_,
      misalignment_rad_, misalignment_established_, carry_up_, carry_pivot_enu_);

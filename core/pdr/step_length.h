@@ -137,6 +137,9 @@ class StepLengthEstimator {
 
   // One step detected at t_ns (device clock, ns).
   void OnStep(int64_t t_ns);
+  // Steps detected at or before t_ns, counted from the first (the last
+  // kStepRing of them are told apart by time; older ones all count).
+  int64_t StepsUpTo(int64_t t_ns) const;
   // A fix judged good (HDOP, satellites, walking-reach gate) at t_ns, in a local
   // east/north frame, m. Non-finite positions are ignored and counted.
   void OnGoodGnss(int64_t t_ns, double east_m, double north_m);
@@ -220,7 +223,6 @@ class StepLengthEstimator {
     }
   };
 
-  int64_t StepsUpTo(int64_t t_ns) const;
   // Starts a segment at f. The chain of segments sharing end fixes continues
   // only when f is the end of the segment just closed (chain = true).
   void Anchor(const Fix& f, bool chain = false);
