@@ -202,6 +202,10 @@ Status NavigatorOptions::Validate() const {
   if (!(mm.level_link_sigma_m >= 0.01 && mm.level_link_sigma_m <= 1e4)) {
     return bad("matcher.level_link_sigma_m", "in [0.01, 1e4]", mm.level_link_sigma_m);
   }
+  if (!(mm.scale_reversion_steps == 0 ||
+        (mm.scale_reversion_steps >= 1 && mm.scale_reversion_steps <= 1e6))) {
+    return bad("matcher.scale_reversion_steps", "0 or in [1, 1e6]", mm.scale_reversion_steps);
+  }
   if (mm.lookback_steps > 1000) {
     return bad("matcher.lookback_steps", "in [0, 1000]", static_cast<double>(mm.lookback_steps));
   }

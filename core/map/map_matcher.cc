@@ -282,13 +282,16 @@ void MapMatcher::Recover(double length_m, double heading_rad, const Point2& befo
 
 bool MapMatcher::Propagate(double length_m, double heading_rad, int64_t step) {
   const double walk = options_.heading_walk_deg * kPi / 180.0;
+  const double keep =
+      options_.scale_reversion_steps > 0 ? 1.0 - 1.0 / options_.scale_reversion_steps : 1.0;
   double total = 0.0;
   const size_t n = particles_.size();
   for (size_t i = 0; i < n; ++i) {
     Particle& p = particles_[i];
     p.dh = static_cast<float>(geo::WrapPi(p.dh + walk * Gaussian()));
-    p.scale = static_cast<float>(std::clamp(p.scale + options_.scale_walk * Gaussian(),
-                                            options_.scale_min, options_.scale_max));
+    p.scale = static_cast<float>(
+        std::clamp(1.0 + (p.scale - 1.0) * keep + options_.scale_walk * Gaussian(),
+                   options_.scale_min, options_.scale_max));
     const double h = heading_rad + p.dh;
     const double l = length_m * p.scale;
     const double nx = p.x + l * std::sin(h) + options_.step_noise_m * Gaussian();

@@ -46,6 +46,15 @@ struct MapMatcherOptions {
   double heading_walk_deg = 1.0;
   double scale_walk = 0.01;
   double step_noise_m = 0.08;
+  // The scale walks back towards the step model's (1) by 1/scale_reversion_steps
+  // of its distance from it per step (0: a pure random walk): an
+  // Ornstein-Uhlenbeck walk whose spread, scale_walk * sqrt(steps / 2), is
+  // the reset's (scale_sigma). Walls only ever cut off the longer scales of a
+  // walk that reaches them (the far end of a corridor ahead), never the
+  // shorter ones of a walk that turns back before them; a pure random walk
+  // keeps feeding scales to the cut, and the survivors' scale creeps down at
+  // every wall walked to, while the walker's own stride did not change.
+  double scale_reversion_steps = 300.0;
   // The step-length scale's spread at a reset and its bounds. The step
   // model already follows cadence and learns the walker's scale; steps 30 %
   // shorter than it says are less often a walker's than a hypothesis
@@ -104,10 +113,10 @@ struct MapMatcherOptions {
   template <class Ar>
   void VisitState(Ar& ar) {
     ar(max_particles, min_particles, kld_epsilon, kld_z, kld_bin_m, kld_bin_deg, heading_walk_deg,
-       scale_walk, step_noise_m, scale_sigma, scale_min, scale_max, blocked_weight, resample_ratio,
-       kld_check_steps, kld_shrink_ratio, reseed_radius_m, reseed_heading_sigma_deg,
-       reseed_wide_heading_sigma_deg, lookback_steps, wide_reseed_m, level_link_reach_m,
-       level_link_sigma_m, seed);
+       scale_walk, step_noise_m, scale_reversion_steps, scale_sigma, scale_min, scale_max,
+       blocked_weight, resample_ratio, kld_check_steps, kld_shrink_ratio, reseed_radius_m,
+       reseed_heading_sigma_deg, reseed_wide_heading_sigma_deg, lookback_steps, wide_reseed_m,
+       level_link_reach_m, level_link_sigma_m, seed);
   }
 };
 

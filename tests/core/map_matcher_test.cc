@@ -2,6 +2,7 @@
 // filter (core/map/map_matcher.h).
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <numbers>
 #include <span>
 #include <vector>
@@ -217,6 +218,46 @@ TEST(MapMatcher, ADeathFarFromTheStartMovesTheTrackOnlyLocally) {
   EXPECT_GT(m.reseeds(), 0);
   EXPECT_LT(std::abs(m.Mean().east_m), 3.0) << m.Mean().east_m << ", " << m.Mean().north_m;
   EXPECT_GT(m.Mean().north_m, 14.0);
+}
+
+// A dead-end corridor 2 m wide and 40 m long walked end to end seven times,
+// the steps exactly as long as the model says. Each end wall cuts off the
+// scales that would have taken the walk through it, and nothing cuts off the
+// shorter ones of a walk that turns back before it: with a pure random walk
+// the survivors' scale crept down at every end (0.80 at the seventh, the
+// estimate 6.1 m short of the far end). Walked back towards the step model's,
+// the scale settles (0.87, 3.7 m short).
+struct CorridorLengths {
+  double scale = 0.0, error_m = 0.0;
+};
+CorridorLengths WalkTheCorridorSevenTimes(double scale_reversion_steps) {
+  LevelPlan plan;
+  plan.outlines.push_back(Rect(-1, -1, 1, 41));
+  const WalkableGrid g = WalkableGrid::Build(plan);
+  MapMatcherOptions o;
+  o.scale_reversion_steps = scale_reversion_steps;
+  MapMatcher m(&g, o);
+  m.Reset({0, 0}, 0.3, geo::DegToRad(5.0));
+  double north = 0.0;
+  for (int length = 0; length < 7; ++length) {
+    const double heading = length % 2 == 0 ? 0.0 : kPi;
+    for (int i = 0; i < 56; ++i) {  // 39.2 m, to 0.2 m from the far wall
+      m.Step(0.7, heading);
+      north += 0.7 * std::cos(heading);
+    }
+  }
+  return {m.MeanScale(), std::hypot(m.Mean().east_m, m.Mean().north_m - north)};
+}
+
+TEST(MapMatcher, EndWallsDoNotWearTheStepScaleDown) {
+  const CorridorLengths reverting =
+      WalkTheCorridorSevenTimes(MapMatcherOptions{}.scale_reversion_steps);
+  EXPECT_GT(reverting.scale, 0.84);
+  EXPECT_LT(reverting.error_m, 4.8);
+  const CorridorLengths random_walk = WalkTheCorridorSevenTimes(0.0);
+  EXPECT_LT(reverting.error_m, random_walk.error_m);
+  std::printf("  scale %.3f error %.2f m (random walk: scale %.3f error %.2f m)\n", reverting.scale,
+              reverting.error_m, random_walk.scale, random_walk.error_m);
 }
 
 TEST(MapMatcher, DeterministicForASeed) {

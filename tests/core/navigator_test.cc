@@ -1039,6 +1039,11 @@ TEST(Navigator, OptionsValidateNamesTheField) {
   ASSERT_FALSE(n.ok());
   EXPECT_NE(n.status().message().find("matcher.wide_reseed_m"), std::string::npos);
   o = {};
+  o.matcher.scale_reversion_steps = 0.5;  // would overshoot the step model's scale every step
+  n = Navigator::Create(o);
+  ASSERT_FALSE(n.ok());
+  EXPECT_NE(n.status().message().find("matcher.scale_reversion_steps"), std::string::npos);
+  o = {};
   o.matcher.lookback_steps = 5000;
   n = Navigator::Create(o);
   ASSERT_FALSE(n.ok());
