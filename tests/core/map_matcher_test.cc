@@ -140,6 +140,36 @@ TEST(MapMatcher, ConvergedFilterShrinksToFewParticles) {
   EXPECT_LT(w.particles, MapMatcherOptions{}.max_particles);
 }
 
+// The reported spread is the cloud's DRMS radius, both axes: particles
+// started 1 m (1 sigma per axis) around the start in open ground are
+// sqrt(2) m from it on average.
+TEST(MapMatcher, TheSpreadIsTheCloudsRadiusOverBothAxes) {
+  LevelPlan plan;
+  plan.outlines.push_back(Rect(-50, -50, 50, 50));
+  const WalkableGrid g = WalkableGrid::Build(plan);
+  MapMatcher m(&g);
+  m.Reset({0, 0}, 1.0, geo::DegToRad(5.0));
+  EXPECT_NEAR(m.DrmsM(), std::sqrt(2.0), 0.1);
+}
+
+// The dead-reckoned heading turned under the matcher (a heading offset
+// learned, an anchor's heading): the particles' corrections take the turn
+// back, so the walk goes on where it went. In open ground, north 20 steps,
+// then the dead reckoning's heading turned by 0.3 rad and its steps with it.
+TEST(MapMatcher, ATurnOfTheDeadReckonedHeadingIsTakenBackByTheCorrections) {
+  LevelPlan plan;
+  plan.outlines.push_back(Rect(-50, -50, 50, 50));
+  const WalkableGrid g = WalkableGrid::Build(plan);
+  MapMatcher m(&g);
+  m.Reset({0, 0}, 0.3, geo::DegToRad(2.0));
+  for (int i = 0; i < 20; ++i) m.Step(0.7, 0.0);
+  m.HeadingTurned(0.3);
+  EXPECT_NEAR(m.MeanHeadingCorrectionRad(), -0.3, 0.05);
+  for (int i = 0; i < 20; ++i) m.Step(0.7, 0.3);
+  EXPECT_LT(std::abs(m.Mean().east_m), 1.0) << m.Mean().east_m;
+  EXPECT_NEAR(m.Mean().north_m, 28.0, 1.5);
+}
+
 TEST(MapMatcher, ReseedsWhenEveryParticleDiesAndNeverFreezes) {
   LevelPlan plan;
   plan.outlines.push_back(Rect(-1, -1, 1, 10));  // a dead end 10 m north
