@@ -138,6 +138,13 @@ TEST_F(AuthUnit, MissingMalformedUnknownAndRevokedKeysAreUnauthenticated) {
       EXPECT_EQ(p.status().message().find(wrong.substr(21)), std::string::npos);
     }
   }
+  // Each says what is wrong with it.
+  EXPECT_EQ(auth_->Authenticate("Basic abc").status().message(),
+            "authorization must be 'Bearer <key>'");
+  EXPECT_EQ(auth_->Authenticate("Bearer snk_short").status().message(),
+            "authorization: not a seamnav API key");
+  EXPECT_EQ(auth_->Authenticate(Bearer(wrong)).status().message(),
+            "authorization: unknown or revoked API key");
   EXPECT_TRUE(auth_->Authenticate("bearer " + made->key).ok());  // the scheme is case-blind
   Principal admin;
   ASSERT_TRUE(auth_->Revoke(made->record.key_id, admin).ok());

@@ -43,6 +43,12 @@ TEST(Quotas, AKeysBucketHoldsThirtySecondsOfBatchesAndRefillsAtItsRate) {
         << i;
   }
   EXPECT_TRUE(quotas.AdmitBatch("acme", "k1", std::nullopt, kT0));
+  // An hour idle fills the bucket to its thirty seconds, no more.
+  const auto later = kT0 + milliseconds(500 + 500 * 100) + std::chrono::hours(1);
+  for (int i = 0; i < 60; ++i) {
+    ASSERT_FALSE(quotas.AdmitBatch("acme", "k1", std::nullopt, later)) << i;
+  }
+  EXPECT_TRUE(quotas.AdmitBatch("acme", "k1", std::nullopt, later));
 }
 
 TEST(Quotas, ARefusedBatchTakesNoTokenFromTheOtherBucket) {
