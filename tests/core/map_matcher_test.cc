@@ -68,6 +68,20 @@ TEST(WalkableGrid, ThinWallsCannotBeJumpedDiagonally) {
   EXPECT_FALSE(g.StepClear(2, 9.5, 2, 10.6));  // beside it
 }
 
+// Without an outline the grid reaches 5 m around the plan and is walkable
+// there; beyond its edge nothing is, not even a step within one cell.
+TEST(WalkableGrid, NothingBeyondTheGridsEdgeIsWalkable) {
+  LevelPlan plan;
+  plan.walled_rooms.push_back(Rect(0, 0, 10, 10));
+  const WalkableGrid g = WalkableGrid::Build(plan);
+  const double top = g.origin().north_m + g.height() * g.cell_m();
+  const double right = g.origin().east_m + g.width() * g.cell_m();
+  EXPECT_TRUE(g.StepClear(5, top - 0.6, 5, top - 0.1));
+  EXPECT_FALSE(g.StepClear(5, top - 0.3, 5, top + 0.3));  // across the edge
+  EXPECT_FALSE(g.StepClear(right - 0.3, 5, right + 0.5, 5));
+  EXPECT_FALSE(g.StepClear(100, 100, 100.05, 100));  // far outside, in one cell
+}
+
 TEST(WalkableGrid, EmptyPlanIsEverywhereWalkableAndHugePlansAreRefused) {
   const WalkableGrid none = WalkableGrid::Build(LevelPlan{});
   EXPECT_TRUE(none.empty());
