@@ -154,13 +154,18 @@ TEST(MapMatcher, ConvergedFilterShrinksToFewParticles) {
   EXPECT_LT(w.particles, MapMatcherOptions{}.max_particles);
 }
 
+// A hall 100 m square, nothing in it.
+WalkableGrid OpenGround() {
+  LevelPlan plan;
+  plan.outlines.push_back(Rect(-50, -50, 50, 50));
+  return WalkableGrid::Build(plan);
+}
+
 // The reported spread is the cloud's DRMS radius, both axes: particles
 // started 1 m (1 sigma per axis) around the start in open ground are
 // sqrt(2) m from it on average.
 TEST(MapMatcher, TheSpreadIsTheCloudsRadiusOverBothAxes) {
-  LevelPlan plan;
-  plan.outlines.push_back(Rect(-50, -50, 50, 50));
-  const WalkableGrid g = WalkableGrid::Build(plan);
+  const WalkableGrid g = OpenGround();
   MapMatcher m(&g);
   m.Reset({0, 0}, 1.0, geo::DegToRad(5.0));
   EXPECT_NEAR(m.DrmsM(), std::sqrt(2.0), 0.1);
@@ -171,9 +176,7 @@ TEST(MapMatcher, TheSpreadIsTheCloudsRadiusOverBothAxes) {
 // back, so the walk goes on where it went. In open ground, north 20 steps,
 // then the dead reckoning's heading turned by 0.3 rad and its steps with it.
 TEST(MapMatcher, ATurnOfTheDeadReckonedHeadingIsTakenBackByTheCorrections) {
-  LevelPlan plan;
-  plan.outlines.push_back(Rect(-50, -50, 50, 50));
-  const WalkableGrid g = WalkableGrid::Build(plan);
+  const WalkableGrid g = OpenGround();
   MapMatcher m(&g);
   m.Reset({0, 0}, 0.3, geo::DegToRad(2.0));
   for (int i = 0; i < 20; ++i) m.Step(0.7, 0.0);
