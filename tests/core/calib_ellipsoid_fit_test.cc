@@ -136,6 +136,33 @@ TEST(EllipsoidFit, RejectsDegenerateInput) {
   EXPECT_EQ(FitEllipsoid(bad).status().code(), StatusCode::kInvalidArgument);
 }
 
+TEST(EllipsoidFit, WeightsAreCheckedAndAZeroWeightLeavesAPointOut) {
+  std::mt19937 rng(3);
+  const Eigen::Matrix3d k = TrueSoftIron();
+  const Eigen::Vector3d h0(25.0, -40.0, 120.0);
+  std::vector<Eigen::Vector3d> pts = Measure(Directions(60, -1.0, &rng), 48.0, k, h0, 0.0, &rng);
+  // A point far off the ellipsoid (a magnet passing by), weighted out.
+  pts.push_back(h0 + Eigen::Vector3d(300.0, 0.0, 0.0));
+  std::vector<double> w(pts.size(), 1.0);
+  w.back() = 0.0;
+  auto fit = FitEllipsoid(pts, {}, w);
+  ASSERT_TRUE(fit.ok()) << fit.status().ToString();
+  EXPECT_LT((fit->center_uT - h0).norm(), 1e-6);
+  EXPECT_NEAR(fit->field_uT, 48.0, 1e-6);
+  EXPECT_GT((FitEllipsoid(pts)->center_uT - h0).norm(), 1.0);  // counted, it pulls the centre
+  // A negative or non-finite weight is refused, as are too few points of
+  // positive weight (nine of the ten needed).
+  w.back() = -1.0;
+  auto negative = FitEllipsoid(pts, {}, w);
+  ASSERT_FALSE(negative.ok());
+  EXPECT_NE(negative.status().message().find("weight is negative"), std::string::npos);
+  std::vector<double> few(pts.size(), 0.0);
+  for (int i = 0; i < 9; ++i) few[i] = 1.0;
+  auto sparse = FitEllipsoid(pts, {}, few);
+  ASSERT_FALSE(sparse.ok());
+  EXPECT_NE(sparse.status().message().find("positive weight"), std::string::npos);
+}
+
 std::vector<Eigen::Vector2d> Arc(int n, double from_rad, double to_rad, double radius,
                                  const Eigen::Matrix2d& k, const Eigen::Vector2d& c, double noise,
                                  std::mt19937* rng) {

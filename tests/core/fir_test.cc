@@ -59,6 +59,31 @@ TEST(BandPass, ValidateNamesFieldAndLimit) {
   EXPECT_FALSE(d.Validate().ok());
 }
 
+TEST(Windows, EndsAndMiddleOfEachWindow) {
+  // Hamming: 0.08 at the ends, 1 in the middle; Blackman: 0 and 1; the
+  // rectangular window 1 throughout.
+  EXPECT_NEAR(WindowValue(Window::kHamming, 0, 101), 0.08, 1e-12);
+  EXPECT_NEAR(WindowValue(Window::kHamming, 100, 101), 0.08, 1e-12);
+  EXPECT_NEAR(WindowValue(Window::kHamming, 50, 101), 1.0, 1e-12);
+  EXPECT_NEAR(WindowValue(Window::kBlackman, 0, 101), 0.0, 1e-12);
+  EXPECT_NEAR(WindowValue(Window::kBlackman, 50, 101), 1.0, 1e-12);
+  EXPECT_EQ(WindowValue(Window::kRectangular, 7, 101), 1.0);
+  EXPECT_EQ(WindowValue(Window::kHamming, 0, 1), 1.0);  // a single tap
+}
+
+TEST(LowPass, UnitGainAtZeroAndCutAboveTheCutoff) {
+  for (Window w : {Window::kHamming, Window::kBlackman}) {
+    auto h = DesignLowPass(50.0, 5.0, 101, w);
+    ASSERT_TRUE(h.ok()) << h.status().ToString();
+    EXPECT_NEAR(MagnitudeResponse(*h, 0.0, 50.0), 1.0, 1e-12);
+    EXPECT_NEAR(MagnitudeResponse(*h, 1.0, 50.0), 1.0, 0.01);
+    EXPECT_NEAR(MagnitudeResponse(*h, 5.0, 50.0), 0.5, 0.05);  // -6 dB at the cutoff
+    EXPECT_LT(MagnitudeResponse(*h, 10.0, 50.0), 0.01);
+  }
+  EXPECT_FALSE(DesignLowPass(50.0, 25.0, 101, Window::kHamming).ok());  // at Nyquist
+  EXPECT_FALSE(DesignLowPass(50.0, 5.0, 100, Window::kHamming).ok());  // even
+}
+
 TEST(StreamingFir, MatchesDirectConvolution) {
   std::vector<double> taps = {0.1, -0.2, 0.3, 0.4, -0.5};
   StreamingFir fir(taps);

@@ -868,6 +868,41 @@ TEST(FixAssembler, HdopAndPositionPrecedence) {
   EXPECT_FALSE(e2[0].fix.alt_m);
 }
 
+TEST(FixAssembler, UtcSecondsAcrossTheEndOfFebruary) {
+  // RMC's date and time as Unix seconds: the civil calendar's leap day and
+  // the days of January and February counted in the year before March.
+  const struct {
+    const char* time;
+    const char* date;
+    double unix_s;
+  } cases[] = {
+      {"120000", "290224", 1709208000.0},  // 2024-02-29 12:00
+      {"000000", "010324", 1709251200.0},  // 2024-03-01, a day later than without the leap day
+      {"000000", "280223", 1677542400.0},  // 2023-02-28
+      {"000000", "010100", 946684800.0},   // 2000-01-01
+  };
+  for (const auto& c : cases) {
+    const std::vector<EpochFix> e = Assemble({Nmea(std::string("GPRMC,") + c.time +
+                                                   ",A,4807.0100,N,01131.0100,E,,," + c.date +
+                                                   ",,,A")});
+    ASSERT_EQ(e.size(), 1u) << c.date;
+    ASSERT_TRUE(e[0].fix.utc_s) << c.date;
+    EXPECT_DOUBLE_EQ(*e[0].fix.utc_s, c.unix_s) << c.date;
+  }
+}
+
+TEST(FixAssembler, AWholeReceiverCountOfAnUnknownTalkerWinsOverTheSum) {
+  // A talker that names no constellation (here IN, an integrated
+  // navigation system) counts the receiver's satellites as a whole, like GN:
+  // its 12 is the count, not 12 plus GPGGA's 8.
+  const std::vector<EpochFix> epochs = Assemble({
+      Nmea("GPGGA,123519,4807.0200,N,01131.0200,E,1,08,0.9,545.4,M,,M,,"),
+      Nmea("INGGA,123519,4807.0200,N,01131.0200,E,1,12,0.9,545.4,M,,M,,"),
+  });
+  ASSERT_EQ(epochs.size(), 1u);
+  EXPECT_EQ(epochs[0].fix.satellites_used, 12);
+}
+
 TEST(FixAssembler, NullFix) {
   const std::vector<EpochFix> epochs = Assemble({
       "$GPRMC,030851.00,V,,,,,,,100806,,,N*7D",
