@@ -81,7 +81,7 @@ TEST(LowPass, UnitGainAtZeroAndCutAboveTheCutoff) {
     EXPECT_LT(MagnitudeResponse(*h, 10.0, 50.0), 0.01);
   }
   EXPECT_FALSE(DesignLowPass(50.0, 25.0, 101, Window::kHamming).ok());  // at Nyquist
-  EXPECT_FALSE(DesignLowPass(50.0, 5.0, 100, Window::kHamming).ok());  // even
+  EXPECT_FALSE(DesignLowPass(50.0, 5.0, 100, Window::kHamming).ok());   // even
 }
 
 TEST(StreamingFir, MatchesDirectConvolution) {

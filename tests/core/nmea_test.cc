@@ -882,9 +882,8 @@ TEST(FixAssembler, UtcSecondsAcrossTheEndOfFebruary) {
       {"000000", "010100", 946684800.0},   // 2000-01-01
   };
   for (const auto& c : cases) {
-    const std::vector<EpochFix> e = Assemble({Nmea(std::string("GPRMC,") + c.time +
-                                                   ",A,4807.0100,N,01131.0100,E,,," + c.date +
-                                                   ",,,A")});
+    const std::vector<EpochFix> e = Assemble({Nmea(
+        std::string("GPRMC,") + c.time + ",A,4807.0100,N,01131.0100,E,,," + c.date + ",,,A")});
     ASSERT_EQ(e.size(), 1u) << c.date;
     ASSERT_TRUE(e[0].fix.utc_s) << c.date;
     EXPECT_DOUBLE_EQ(*e[0].fix.utc_s, c.unix_s) << c.date;
