@@ -266,7 +266,9 @@ BENCHMARK(BM_NavigatorLoadState)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 // (200 m x 150 m, a grid of 8 x 6 shop blocks of 19 m x 19 m with 6 m
 // corridors between them), walking loops around a block with a heading
 // 10 deg off; timed once converged (after 200 steps). Reports the particle
-// count and the filter's memory.
+// count and the filter's memory. Argument 1: with a compass at every step
+// (25 deg, saying the heading is 5 deg off), as the navigator gives it once
+// the walk has magnetic evidence; 0: without.
 void BM_MapMatcherStep(benchmark::State& state) {
   using core::map::Point2;
   static const core::map::WalkableGrid grid = [] {
@@ -286,9 +288,13 @@ void BM_MapMatcherStep(benchmark::State& state) {
   m.Reset({28, 28}, 0.5, 15.0 * 3.14159265358979 / 180.0);
   const double bias = 10.0 * 3.14159265358979 / 180.0;
   int64_t k = 0;
+  const bool compass = state.range(0) != 0;
   auto step = [&] {
     const int leg = static_cast<int>((k / 36) % 4);
     ++k;
+    if (compass) {
+      m.SetCompass(core::map::MapMatcher::Compass{-bias / 2, 25.0 * 3.14159265358979 / 180.0});
+    }
     m.Step(0.7, leg * 3.14159265358979 / 2 + bias);
   };
   for (int i = 0; i < 200; ++i) step();
@@ -299,7 +305,7 @@ void BM_MapMatcherStep(benchmark::State& state) {
   state.counters["state_bytes"] = static_cast<double>(m.state_bytes());
   state.counters["grid_bytes"] = static_cast<double>(grid.bytes());
 }
-BENCHMARK(BM_MapMatcherStep);
+BENCHMARK(BM_MapMatcherStep)->Arg(0)->Arg(1);
 
 // Map import's self-intersection check of one ring of N vertices (a simple
 // one, so every candidate pair is looked at): the grid search.

@@ -206,6 +206,10 @@ Status NavigatorOptions::Validate() const {
         (mm.scale_reversion_steps >= 1 && mm.scale_reversion_steps <= 1e6))) {
     return bad("matcher.scale_reversion_steps", "0 or in [1, 1e6]", mm.scale_reversion_steps);
   }
+  if (mm.compass_window_steps < 0 || mm.compass_window_steps > 1'000'000) {
+    return bad("matcher.compass_window_steps", "in [0, 1000000]",
+               static_cast<double>(mm.compass_window_steps));
+  }
   if (mm.lookback_steps > 1000) {
     return bad("matcher.lookback_steps", "in [0, 1000]", static_cast<double>(mm.lookback_steps));
   }
@@ -422,6 +426,19 @@ void Navigator::MatchStep(const Eigen::Vector2d& before_enu_m, double length_m,
     const double sigma = std::max(0.3, DrAccuracyM(before_enu_m));
     matcher_->Reset({b.x(), b.y()}, sigma, matcher_heading_sigma_rad_);
   }
+  // The compass's evidence beside the walk's own offset: how far it would
+  // turn the heading the matcher is given, never trusted beyond the
+  // building's residual bias (offset_evidence_floor_deg) however much of it
+  // was averaged.
+  std::optional<map::MapMatcher::Compass> compass;
+  if (const std::optional<double> evidence = offset_.evidence_rad()) {
+    const double sigma =
+        std::max(offset_.evidence_sigma_rad(), geo::DegToRad(options_.offset_evidence_floor_deg));
+    if (std::isfinite(sigma)) {
+      compass = map::MapMatcher::Compass{geo::WrapPi(*evidence - offset_applied_rad_), sigma};
+    }
+  }
+  matcher_->SetCompass(compass);
   matcher_->Step(length_m, heading_rad);
 }
 

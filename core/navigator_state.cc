@@ -15,7 +15,7 @@ namespace {
 // "SNAV", little-endian.
 constexpr uint32_t kStateMagic = 0x56414e53;
 // Bump when a member list changes (a visit gains, loses or reorders members).
-constexpr uint32_t kStateVersion = 10;
+constexpr uint32_t kStateVersion = 11;
 
 template <class T>
 uint64_t HashOf(const T& v) {

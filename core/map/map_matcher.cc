@@ -286,6 +286,11 @@ bool MapMatcher::Propagate(double length_m, double heading_rad, int64_t step) {
       options_.scale_reversion_steps > 0 ? 1.0 - 1.0 / options_.scale_reversion_steps : 1.0;
   double total = 0.0;
   const size_t n = particles_.size();
+  // The compass's weight, exp(-compass_k d^2) (0: none).
+  double compass_k = 0.0;
+  if (compass_ && options_.compass_window_steps > 0 && compass_->sigma_rad > 0) {
+    compass_k = 0.5 / (compass_->sigma_rad * compass_->sigma_rad * options_.compass_window_steps);
+  }
   for (size_t i = 0; i < n; ++i) {
     Particle& p = particles_[i];
     p.dh = static_cast<float>(geo::WrapPi(p.dh + walk * Gaussian()));
@@ -298,6 +303,10 @@ bool MapMatcher::Propagate(double length_m, double heading_rad, int64_t step) {
     const double ny = p.y + l * std::cos(h) + options_.step_noise_m * Gaussian();
     if (grid_ != nullptr && !grid_->StepClear(p.x, p.y, nx, ny)) {
       weights_[i] *= options_.blocked_weight;
+    }
+    if (compass_k > 0) {
+      const double d = geo::WrapPi(p.dh - compass_->dh_rad);
+      weights_[i] *= std::exp(-compass_k * d * d);
     }
     p.x = static_cast<float>(nx);
     p.y = static_cast<float>(ny);

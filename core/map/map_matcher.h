@@ -23,6 +23,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -98,6 +99,15 @@ struct MapMatcherOptions {
   double reseed_wide_heading_sigma_deg = 90.0;
   size_t lookback_steps = 40;
   double wide_reseed_m = 20.0;
+  // The compass (SetCompass): at every step a particle's weight is
+  // multiplied by exp(-d^2 / (2 sigma^2 K)), d the distance of its heading
+  // correction from the compass's, sigma the compass's, K =
+  // compass_window_steps: over K steps the compass counts once at its sigma
+  // (its errors along a walk are not independent; a building bends the field
+  // the same way along a corridor). In open ground the walls let any heading
+  // through, and a cloud would otherwise turn freely where they cut the
+  // others. 0: the compass is not used.
+  int compass_window_steps = 20;
   // A level change at the level links (ChangeLevel): a particle further than
   // level_link_reach_m from every link (the barometer's floor change comes
   // during the climb or the ride, or a few steps after it) keeps its weight
@@ -116,7 +126,7 @@ struct MapMatcherOptions {
        scale_walk, step_noise_m, scale_reversion_steps, scale_sigma, scale_min, scale_max,
        blocked_weight, resample_ratio, kld_check_steps, kld_shrink_ratio, reseed_radius_m,
        reseed_heading_sigma_deg, reseed_wide_heading_sigma_deg, lookback_steps, wide_reseed_m,
-       level_link_reach_m, level_link_sigma_m, seed);
+       compass_window_steps, level_link_reach_m, level_link_sigma_m, seed);
   }
 };
 
@@ -133,6 +143,18 @@ class MapMatcher {
 
   // One step of the dead-reckoned walk: its length and absolute heading.
   void Step(double length_m, double heading_rad);
+
+  // What the walker's absolute heading evidence (the compass) says of the
+  // dead-reckoned heading of the coming steps: it would turn it by dh_rad,
+  // 1-sigma sigma_rad (> 0); nullopt: no such evidence (see
+  // compass_window_steps). The caller sets it before every Step; it is not
+  // part of the state.
+  struct Compass {
+    double dh_rad = 0.0;
+    double sigma_rad = 0.0;
+  };
+  void SetCompass(std::optional<Compass> compass) { compass_ = compass; }
+  const std::optional<Compass>& compass() const { return compass_; }
 
   // The walk goes on on another grid in the same frame (another level of
   // the building, reached by stairs or a lift): every particle keeps its
@@ -283,6 +305,7 @@ class MapMatcher {
   // re-seed.
   int64_t failures_ = 0;
   bool start_suspect_ = false;
+  std::optional<Compass> compass_;  // set by the caller before each Step
   int64_t steps_since_reseed_ = 0;
 };
 

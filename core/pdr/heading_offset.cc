@@ -75,8 +75,7 @@ std::optional<double> HeadingOffsetEstimator::evidence_rad() const {
   return std::atan2(sum_sin_, sum_cos_);
 }
 
-double HeadingOffsetEstimator::sigma_rad() const {
-  if (!known()) return std::numeric_limits<double>::infinity();
+double HeadingOffsetEstimator::ScatteredEvidenceInfo() const {
   double ie = EvidenceInfo();
   if (info_ > 0 && n_ > 1.5) {
     // The scatter of the evidence about its mean against what its sigmas promise.
@@ -85,7 +84,17 @@ double HeadingOffsetEstimator::sigma_rad() const {
     const double expected = n_ / info_;
     if (expected > 0 && scatter > expected) ie *= expected / scatter;
   }
-  return std::sqrt(1.0 / (prior_info_ + ie));
+  return ie;
+}
+
+double HeadingOffsetEstimator::sigma_rad() const {
+  if (!known()) return std::numeric_limits<double>::infinity();
+  return std::sqrt(1.0 / (prior_info_ + ScatteredEvidenceInfo()));
+}
+
+double HeadingOffsetEstimator::evidence_sigma_rad() const {
+  const double ie = ScatteredEvidenceInfo();
+  return ie > 0 ? std::sqrt(1.0 / ie) : std::numeric_limits<double>::infinity();
 }
 
 }  // namespace seamnav::core::pdr

@@ -81,6 +81,9 @@ class HeadingOffsetEstimator {
   std::optional<double> evidence_rad() const;
   // 1-sigma uncertainty of offset_rad(); +inf when nothing is known.
   double sigma_rad() const;
+  // 1-sigma uncertainty of evidence_rad() alone (never below the floor, and
+  // inflated by the evidence's scatter as sigma_rad() is); +inf without any.
+  double evidence_sigma_rad() const;
   // Pieces of evidence since Reset (not faded; the prior not counted).
   long evidence_count() const { return count_; }
 
@@ -93,6 +96,8 @@ class HeadingOffsetEstimator {
  private:
   // The evidence's information after the floor (I_e').
   double EvidenceInfo() const;
+  // EvidenceInfo() deflated when the evidence scatters more than its sigmas say.
+  double ScatteredEvidenceInfo() const;
 
   double floor_rad_ = 0.0;
   double prior_rad_ = 0.0;

@@ -92,6 +92,29 @@ TEST(HeadingOffset, EvidenceFloorKeepsAnIndependentPriorInPlay) {
   EXPECT_GT(alone.offset_rad(), 14 * kDeg);
 }
 
+TEST(HeadingOffset, TheEvidencesOwnSigmaLeavesThePriorOutAndKeepsTheFloor) {
+  // A door's heading (5 deg) and 400 pieces of evidence at 40 deg each,
+  // floored at 15 deg: the offset's sigma is the two combined, the
+  // evidence's alone is the floor; unfloored, 40 / sqrt(400) = 2 deg.
+  HeadingOffsetEstimator e;
+  e.Reset(0.0, 5 * kDeg, 15 * kDeg);
+  EXPECT_TRUE(std::isinf(e.evidence_sigma_rad()));  // only the prior
+  for (int i = 0; i < 400; ++i) e.Add(20 * kDeg, 40 * kDeg);
+  EXPECT_NEAR(e.evidence_sigma_rad(), 15 * kDeg, 1e-9);
+  EXPECT_LT(e.sigma_rad(), 5 * kDeg);
+  HeadingOffsetEstimator u;
+  u.Reset(0.0, 5 * kDeg);
+  for (int i = 0; i < 400; ++i) u.Add(20 * kDeg, 40 * kDeg);
+  EXPECT_NEAR(u.evidence_sigma_rad(), 2 * kDeg, 1e-9);
+  // Evidence scattered three times wider than its sigmas claim: inflated.
+  std::mt19937 rng(5);
+  std::normal_distribution<double> wide(0.0, 30 * kDeg);
+  HeadingOffsetEstimator w;
+  for (int i = 0; i < 100; ++i) w.Add(45 * kDeg + wide(rng), 10 * kDeg);
+  EXPECT_GT(w.evidence_sigma_rad(), 2.4 * kDeg);
+  EXPECT_NEAR(w.evidence_sigma_rad(), w.sigma_rad(), 1e-12);  // no prior: the same
+}
+
 TEST(HeadingOffset, PredictFadesOldEvidence) {
   HeadingOffsetEstimator e;
   for (int i = 0; i < 200; ++i) e.Add(0.0, 20 * kDeg);

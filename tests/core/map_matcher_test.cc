@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <numbers>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -185,6 +186,39 @@ TEST(MapMatcher, ATurnOfTheDeadReckonedHeadingIsTakenBackByTheCorrections) {
   for (int i = 0; i < 20; ++i) m.Step(0.7, 0.3);
   EXPECT_LT(std::abs(m.Mean().east_m), 1.0) << m.Mean().east_m;
   EXPECT_NEAR(m.Mean().north_m, 28.0, 1.5);
+}
+
+// The compass in open ground, where no wall tells one heading from
+// another: a cloud started with corrections spread 30 deg about 0 moves
+// towards the 0.4 rad correction the compass asks for, within its window
+// of steps, and stays where it was without a compass or with the window 0.
+double CorrectionAfterSteps(std::optional<MapMatcher::Compass> compass, int window_steps,
+                            double turn_rad = 0.0, double spread_deg = 30.0) {
+  const WalkableGrid g = OpenGround();
+  MapMatcherOptions o;
+  o.compass_window_steps = window_steps;
+  MapMatcher m(&g, o);
+  m.Reset({0, 0}, 0.3, geo::DegToRad(spread_deg));
+  m.HeadingTurned(turn_rad);  // the corrections about -turn_rad
+  for (int i = 0; i < 40; ++i) {
+    m.SetCompass(compass);
+    m.Step(0.7, turn_rad);
+  }
+  return m.MeanHeadingCorrectionRad();
+}
+
+TEST(MapMatcher, TheCompassPullsTheHeadingCorrectionsWhereTheWallsDoNot) {
+  const MapMatcher::Compass compass{0.4, geo::DegToRad(10.0)};
+  const int window = MapMatcherOptions{}.compass_window_steps;
+  EXPECT_NEAR(CorrectionAfterSteps(compass, window), 0.4, 0.1);
+  EXPECT_NEAR(CorrectionAfterSteps(std::nullopt, window), 0.0, 0.1);
+  EXPECT_NEAR(CorrectionAfterSteps(compass, 0), 0.0, 0.1);
+  // Across the wrap: corrections 0.1 rad about -2.6 (none beyond -pi), a
+  // sharp compass at +3.0, 0.68 rad away across -pi (not 5.6 rad the other
+  // way round): the cloud goes over -pi towards it.
+  const double wrapped = CorrectionAfterSteps(MapMatcher::Compass{3.0, geo::DegToRad(2.0)}, window,
+                                              2.6, geo::RadToDeg(0.1));
+  EXPECT_LT(std::abs(geo::WrapPi(wrapped - 3.0)), 0.4) << wrapped;
 }
 
 TEST(MapMatcher, ReseedsWhenEveryParticleDiesAndNeverFreezes) {

@@ -169,7 +169,7 @@ TEST(NavigatorSnapshot, AnotherVersionOrOtherOptionsAreRefusedAndTheNavigatorIsU
   Navigator c(o);
   const Status v = c.LoadState(bumped);
   EXPECT_EQ(v.code(), StatusCode::kFailedPrecondition);
-  EXPECT_NE(v.message().find("format version 11, this build reads version 10 (the navigator's "
+  EXPECT_NE(v.message().find("format version 12, this build reads version 11 (the navigator's "
                              "state has other members"),
             std::string::npos)
       << v.message();

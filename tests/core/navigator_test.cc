@@ -656,17 +656,23 @@ map::FloorPlan RingPlan(int level) {
   return fp;
 }
 
-std::shared_ptr<const map::IndoorMap> RingCorridor(const StartPose& at) {
+// Building `id` at `at` with one level, 0, and its plan.
+std::shared_ptr<const map::IndoorMap> OneLevelBuilding(const char* id, const StartPose& at,
+                                                       map::FloorPlan plan) {
   map::Map m;
   map::Building b;
-  b.id = "ring";
+  b.id = id;
   b.origin = {at.lat_deg, at.lon_deg, 0.0};
   b.levels.push_back({0, "", std::nullopt, std::nullopt});
-  b.floor_plans.push_back(RingPlan(0));
+  b.floor_plans.push_back(std::move(plan));
   m.buildings.push_back(b);
   auto indoor = map::IndoorMap::Create(m);
   EXPECT_TRUE(indoor.ok()) << indoor.status().message();
   return std::make_shared<const map::IndoorMap>(std::move(*indoor));
+}
+
+std::shared_ptr<const map::IndoorMap> RingCorridor(const StartPose& at) {
+  return OneLevelBuilding("ring", at, RingPlan(0));
 }
 
 std::vector<NavUpdate> RunWalkOnMap(const SquareWalk& w, const StartPose& start,
@@ -805,6 +811,69 @@ TEST(Navigator, BetweenStepsTheMatchedWalkGoesOnAlongTheMatchersHeading) {
   // over this stretch of the leg is about -11 deg (the corridor still lets
   // some of them lean).
   EXPECT_LT(std::abs(sum_deg / n), 20.0) << "carried " << sum_deg / n << " deg from north";
+}
+
+// A hall 200 m square around the start, nothing in it: no wall tells one
+// heading from another.
+std::shared_ptr<const map::IndoorMap> OpenHall(const StartPose& at) {
+  map::FloorPlan fp;
+  fp.level = 0;
+  fp.outlines.push_back({{-100, -100}, {100, -100}, {100, 100}, {-100, 100}});
+  return OneLevelBuilding("hall", at, std::move(fp));
+}
+
+// The track's direction from its position at t0_s to that at t1_s, degrees
+// clockwise from north (the last update at or before each time).
+double DirectionDeg(const std::vector<NavUpdate>& us, double t0_s, double t1_s) {
+  std::optional<Eigen::Vector2d> a, b;
+  for (const NavUpdate& u : us) {
+    if (!u.east_m || !u.north_m) continue;
+    const Eigen::Vector2d p(*u.east_m, *u.north_m);
+    if (u.t_ns * 1e-9 <= t0_s) a = p;
+    if (u.t_ns * 1e-9 <= t1_s) b = p;
+  }
+  EXPECT_TRUE(a && b && (*b - *a).norm() > 1.0);
+  if (!a || !b) return std::numeric_limits<double>::quiet_NaN();
+  return std::atan2(b->x() - a->x(), b->y() - a->y()) * 180.0 / kPi;
+}
+
+TEST(Navigator, TheCompassTurnsAMatchedWalkOffADoorsWrongHeadingWhereNoWallDoes) {
+  // A door's heading 40 deg east of the walk's north, an honest compass: the
+  // walk's offset barely moves (the door's 5 deg against the compass's
+  // building-bias floor), but in open ground the particles' corrections
+  // follow the compass, where without it nothing would turn them.
+  SquareWalk w;
+  w.legs = 1;
+  const StartPose start{49.46, 11.11, 0.0, std::nullopt, 40.0};
+  NavigatorOptions no_map;
+  no_map.map_matching = false;
+  const double dr = DirectionDeg(RunWalkOnMap(w, start, OpenHall(start), no_map), 10, 20);
+  const double matched = DirectionDeg(RunWalkOnMap(w, start, OpenHall(start)), 10, 20);
+  EXPECT_GT(dr, 30.0);
+  EXPECT_LT(matched, dr - 3.0) << "dead reckoning " << dr << " deg";
+  EXPECT_GT(matched, 0.0);
+}
+
+TEST(Navigator, TheCompassIsNeverTrustedBeyondTheBuildingsBias) {
+  // No start heading: the walk's offset is the compass's own evidence, a
+  // minute of agreeing magnetic samples whose mean is known to a degree or
+  // two. But a building bends the field the same way along a corridor, so
+  // the matcher gets it no sharper than the building's bias
+  // (offset_evidence_floor_deg), and saying what the offset already says.
+  SquareWalk w;
+  w.legs = 1;
+  const StartPose start{49.46, 11.11, 0.0, std::nullopt, std::nullopt};
+  NavigatorOptions o;
+  o.declination_deg = 0.0;
+  Navigator nav(o);
+  nav.SetIndoorMap(OpenHall(start));
+  nav.SetStart(start);
+  Drive(w, nav);
+  ASSERT_NE(nav.map_matcher(), nullptr);
+  const auto& compass = nav.map_matcher()->compass();
+  ASSERT_TRUE(compass.has_value());
+  EXPECT_NEAR(compass->sigma_rad, o.offset_evidence_floor_deg * kPi / 180.0, 1e-9);
+  EXPECT_LT(std::abs(compass->dh_rad), 0.02);
 }
 
 // Building "ring2" at `at` with levels 0 and 1, 4 m apart (no plans yet).
@@ -1043,6 +1112,11 @@ TEST(Navigator, OptionsValidateNamesTheField) {
   n = Navigator::Create(o);
   ASSERT_FALSE(n.ok());
   EXPECT_NE(n.status().message().find("matcher.scale_reversion_steps"), std::string::npos);
+  o = {};
+  o.matcher.compass_window_steps = -1;
+  n = Navigator::Create(o);
+  ASSERT_FALSE(n.ok());
+  EXPECT_NE(n.status().message().find("matcher.compass_window_steps"), std::string::npos);
   o = {};
   o.matcher.lookback_steps = 5000;
   n = Navigator::Create(o);
