@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <limits>
+#include <string>
 
 #include "proto/wire/batch_codec.h"
 
@@ -23,14 +24,19 @@ v1::SensorBatch StillSecond(uint64_t sequence, int64_t t0_ns) {
   return builder.Take(sequence);
 }
 
-std::unique_ptr<SessionEngine> Engine() {
+// A session started at a known pose, heading east.
+SessionParams Params() {
   SessionParams params;
   core::StartPose start;
   start.lat_deg = 51.75;
   start.lon_deg = -1.25;
   start.heading_deg = 90.0;
   params.start = start;
-  auto engine = SessionEngine::Create(std::move(params));
+  return params;
+}
+
+std::unique_ptr<SessionEngine> Engine() {
+  auto engine = SessionEngine::Create(Params());
   EXPECT_TRUE(engine.ok()) << engine.status().ToString();
   return std::move(*engine);
 }
@@ -122,8 +128,47 @@ TEST(SessionParamsFromOpen, IdentifiersWithControlOrBidiCharactersAreRefusedByFi
   EXPECT_NE(bidi.message().find("open.building_id: a bidirectional"), std::string::npos)
       << bidi.message();
   EXPECT_FALSE(refused("x\xe2\x81\xa6y", "").ok());
+  EXPECT_FALSE(refused("x\xe2\x81\xa9y", "").ok());     // U+2069, the last isolate
+  EXPECT_FALSE(refused("phone\xe2\x80\xae", "").ok());  // an override as the last bytes
+  EXPECT_FALSE(refused("phone\x7f", "").ok());          // DEL
+  EXPECT_TRUE(refused("x\xe2\x80\xa9y", "").ok());      // U+2029 is not a bidi control
+  EXPECT_TRUE(refused(std::string(128, 'a'), "").ok());
   EXPECT_FALSE(refused(std::string(129, 'a'), "").ok());
   EXPECT_FALSE(refused("", "").ok());
+}
+
+TEST(SessionEngineSnapshot, ACorruptForeignOrNewerSnapshotIsRefusedWithItsReason) {
+  auto engine = Engine();
+  v1::BatchUpdate update;
+  ASSERT_TRUE(engine->Apply(StillSecond(1, 1'000'000'000), &update).ok());
+  const std::string state = engine->SaveState();
+  ASSERT_TRUE(SessionEngine::Restore(Params(), state).ok());
+  std::string flipped = state;
+  flipped[state.size() / 2] = static_cast<char>(flipped[state.size() / 2] ^ 0x01);
+  auto corrupt = SessionEngine::Restore(Params(), flipped);
+  ASSERT_FALSE(corrupt.ok());
+  EXPECT_EQ(corrupt.status().code(), core::StatusCode::kDataLoss);
+  // The engine's own checksum, over everything but itself (the navigator's
+  // state inside has one of its own).
+  EXPECT_NE(
+      corrupt.status().message().find("checksum mismatch over " +
+                                      std::to_string(state.size() - sizeof(uint64_t)) + " bytes"),
+      std::string::npos)
+      << corrupt.status().message();
+  std::string foreign = state;
+  foreign[0] = static_cast<char>(foreign[0] ^ 0x01);  // the magic
+  auto other = SessionEngine::Restore(Params(), foreign);
+  ASSERT_FALSE(other.ok());
+  EXPECT_NE(other.status().message().find("not a session snapshot"), std::string::npos)
+      << other.status().message();
+  std::string newer = state;
+  newer[4] = static_cast<char>(newer[4] + 1);  // the format version, after the magic
+  auto later = SessionEngine::Restore(Params(), newer);
+  ASSERT_FALSE(later.ok());
+  EXPECT_EQ(later.status().code(), core::StatusCode::kFailedPrecondition);
+  EXPECT_NE(later.status().message().find("session format version"), std::string::npos)
+      << later.status().message();
+  EXPECT_FALSE(SessionEngine::Restore(Params(), state.substr(0, 10)).ok());  // truncated
 }
 
 }  // namespace
