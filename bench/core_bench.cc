@@ -285,17 +285,17 @@ void BM_MapMatcherStep(benchmark::State& state) {
   core::map::MapMatcher m(&grid);
   // A loop around the block at (31..50, 31..50), on the corridors' centre
   // lines (x, y = 28 and 53): 25 m legs of 36 steps of 0.7 m.
-  m.Reset({28, 28}, 0.5, 15.0 * 3.14159265358979 / 180.0);
-  const double bias = 10.0 * 3.14159265358979 / 180.0;
+  m.Reset({28, 28}, 0.5, 15.0 * kPi / 180.0);
+  const double bias = 10.0 * kPi / 180.0;
   int64_t k = 0;
   const bool compass = state.range(0) != 0;
   auto step = [&] {
     const int leg = static_cast<int>((k / 36) % 4);
     ++k;
     if (compass) {
-      m.SetCompass(core::map::MapMatcher::Compass{-bias / 2, 25.0 * 3.14159265358979 / 180.0});
+      m.SetCompass(core::map::MapMatcher::Compass{-bias / 2, 25.0 * kPi / 180.0});
     }
-    m.Step(0.7, leg * 3.14159265358979 / 2 + bias);
+    m.Step(0.7, leg * kPi / 2 + bias);
   };
   for (int i = 0; i < 200; ++i) step();
   for (auto _ : state) step();
